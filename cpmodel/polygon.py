@@ -1,0 +1,202 @@
+"""Convex support polygons: validation, construction and distances (numeric, NumPy).
+
+Polygons are ``(K, 2)`` arrays of vertices in counter-clockwise (CCW) order, world frame [m].
+:func:`normalize_polygon` is the door every public polygon argument goes through: it accepts
+clockwise input (and reverses it), drops repeated and collinear vertices, and rejects
+polygons with fewer than 3 vertices, zero area or a non-convex shape.
+The symbolic tilting-avoidance projection (:mod:`cpmodel.projection`) takes polygons padded to
+a fixed number of vertices (:func:`pad_polygon`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cpmodel.errors import InvalidPolygonError
+
+__all__ = [
+    "MAX_VERTICES",
+    "convex_hull",
+    "normalize_polygon",
+    "pad_polygon",
+    "point_in_polygon",
+    "polygon_margin",
+    "rectangle",
+]
+
+#: Vertices of the padded polygon the symbolic projection takes (hull of two rectangles <= 8).
+MAX_VERTICES = 8
+
+_EPS = 1e-12
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def normalize_polygon(polygon: np.ndarray, name: str = "polygon") -> np.ndarray:
+    """Validate a convex polygon and return it CCW without repeated/collinear vertices.
+
+    Parameters
+    ----------
+    polygon : array_like, shape (K, 2)
+        Vertices in order (CW or CCW) [m], K >= 3.
+    name : str
+        Argument name used in error messages.
+
+    Returns
+    -------
+    ndarray, shape (K', 2)
+        CCW vertices, K' >= 3.
+
+    Raises
+    ------
+    InvalidPolygonError
+        Fewer than 3 vertices, non-finite values, zero area, or not convex.
+    """
+    try:
+        arr = np.array(polygon, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidPolygonError(name, polygon, "an array of shape (K, 2) with K >= 3") from None
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 3:
+        raise InvalidPolygonError(
+            name, polygon, "an array of shape (K, 2) with K >= 3", f"shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InvalidPolygonError(name, polygon, "finite (no NaN or inf)")
+    scale = max(1.0, float(np.max(np.abs(arr))))
+    tol = _EPS * scale * scale
+    # drop repeated consecutive vertices (cyclically)
+    keep = [p for i, p in enumerate(arr) if np.linalg.norm(p - arr[i - 1]) > 1e-12 * scale]
+    pts = np.array(keep) if keep else arr[:1]
+    if len(pts) < 3:
+        raise InvalidPolygonError(name, polygon, "a polygon with >= 3 distinct vertices")
+    x, y = pts[:, 0], pts[:, 1]
+    area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    if abs(area2) <= tol:
+        raise InvalidPolygonError(name, polygon, "a polygon with non-zero area")
+    if area2 < 0:
+        pts = pts[::-1]
+    # drop collinear vertices, then check convexity
+    changed = True
+    while changed and len(pts) >= 3:
+        changed = False
+        for i in range(len(pts)):
+            if abs(_cross(pts[i - 1], pts[i], pts[(i + 1) % len(pts)])) <= tol:
+                pts = np.delete(pts, i, axis=0)
+                changed = True
+                break
+    if len(pts) < 3:
+        raise InvalidPolygonError(name, polygon, "a polygon with non-zero area")
+    n = len(pts)
+    for i in range(n):
+        if _cross(pts[i - 1], pts[i], pts[(i + 1) % n]) < -tol:
+            raise InvalidPolygonError(name, polygon, "a convex polygon", f"reflex vertex {i}")
+    # a convex polygon turns once: the sum of exterior angles is 2*pi (rules out stars)
+    edges = np.roll(pts, -1, axis=0) - pts
+    ang = np.arctan2(edges[:, 1], edges[:, 0])
+    turn = np.mod(np.diff(np.append(ang, ang[0])), 2 * np.pi)
+    if abs(float(np.sum(turn)) - 2 * np.pi) > 1e-6:
+        raise InvalidPolygonError(name, polygon, "a convex polygon", "self-intersecting")
+    return np.ascontiguousarray(pts)
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull (Andrew's monotone chain), CCW, without collinear vertices.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 2)
+        Points [m], N >= 3, not all collinear.
+    """
+    pts = np.unique(np.asarray(points, dtype=float), axis=0)
+    if len(pts) < 3:
+        raise InvalidPolygonError("points", points, ">= 3 distinct points")
+    pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+
+    def half(seq: np.ndarray) -> list[np.ndarray]:
+        out: list[np.ndarray] = []
+        for p in seq:
+            while len(out) >= 2 and _cross(out[-2], out[-1], p) <= _EPS:
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = half(pts), half(pts[::-1])
+    hull = np.array(lower[:-1] + upper[:-1])
+    return normalize_polygon(hull, "points")
+
+
+def rectangle(center: np.ndarray, length: float, width: float, yaw: float = 0.0) -> np.ndarray:
+    """CCW vertices of a rectangle (a foot sole) centred at ``center``.
+
+    Parameters
+    ----------
+    center : array_like, shape (2,)
+        Centre (ankle projection) [m].
+    length, width : float
+        Extent along the foot's x and y axes [m].
+    yaw : float
+        Foot orientation about z [rad].
+    """
+    c = np.asarray(center, dtype=float)[:2]
+    hx, hy = 0.5 * length, 0.5 * width
+    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    rot = np.array([[cy, -sy], [sy, cy]])
+    return local @ rot.T + c
+
+
+def polygon_margin(point: np.ndarray, polygon: np.ndarray) -> np.ndarray | float:
+    """Signed distance of points to the polygon boundary: > 0 inside, < 0 outside [m].
+
+    Inside, this is the distance to the nearest edge line; outside, minus the Euclidean
+    distance to the polygon.
+
+    Parameters
+    ----------
+    point : array_like, shape (2,) or (N, 2)
+    polygon : array_like, shape (K, 2), CCW convex (see :func:`normalize_polygon`)
+    """
+    poly = np.asarray(polygon, dtype=float)
+    p = np.atleast_2d(np.asarray(point, dtype=float))
+    a = poly
+    b = np.roll(poly, -1, axis=0)
+    e = b - a  # (K,2)
+    length = np.linalg.norm(e, axis=1)
+    nrm = np.stack([e[:, 1], -e[:, 0]], axis=1) / length[:, None]  # outward normals (CCW)
+    d_line = np.einsum(
+        "nkj,kj->nk", p[:, None, :] - a[None, :, :], nrm
+    )  # (N,K) >0 outside the edge line
+    inside = np.all(d_line <= 0.0, axis=1)
+    # distance to segments (for outside points)
+    t = np.einsum("nkj,kj->nk", p[:, None, :] - a[None, :, :], e) / (length**2)[None, :]
+    t = np.clip(t, 0.0, 1.0)
+    closest = a[None, :, :] + t[..., None] * e[None, :, :]
+    dist = np.min(np.linalg.norm(p[:, None, :] - closest, axis=2), axis=1)
+    margin = np.where(inside, -np.max(d_line, axis=1), -dist)
+    return float(margin[0]) if np.ndim(point) == 1 else margin
+
+
+def point_in_polygon(point: np.ndarray, polygon: np.ndarray, tol: float = 1e-12) -> bool:
+    """True if ``point`` lies inside the CCW convex polygon or on its boundary (within tol)."""
+    return bool(polygon_margin(np.asarray(point, dtype=float)[:2], polygon) >= -tol)
+
+
+def pad_polygon(polygon: np.ndarray, max_vertices: int = MAX_VERTICES) -> tuple[np.ndarray, int]:
+    """Pad a CCW polygon to ``max_vertices`` rows by repeating its last vertex.
+
+    Returns
+    -------
+    vertices : ndarray, shape (max_vertices, 2)
+    n_vertices : int
+        Number of real vertices (the symbolic projection ignores rows beyond it).
+    """
+    poly = np.asarray(polygon, dtype=float)
+    k = poly.shape[0]
+    if k > max_vertices:
+        raise InvalidPolygonError("polygon", polygon, f"at most {max_vertices} vertices")
+    out = np.empty((max_vertices, 2))
+    out[:k] = poly
+    out[k:] = poly[-1]
+    return out, k

@@ -1,0 +1,2 @@
+"""verification: analyses and reproductions of the paper (python-control checks, figures,
+benchmark, report)."""
