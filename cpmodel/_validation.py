@@ -97,7 +97,9 @@ def check_points(value: Any, name: str, dim: int = 2) -> tuple[np.ndarray, bool]
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise InvalidParameterError(name, value, f"an array of shape ({dim},) or (N, {dim})")
+        raise InvalidParameterError(
+            name, value, f"an array of shape ({dim},) or (N, {dim})"
+        ) from None
     if arr.ndim == 1 and arr.shape[0] == dim:
         single = True
         arr = arr.reshape(1, dim)

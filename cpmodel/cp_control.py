@@ -162,6 +162,8 @@ def cp_control_law(
     return out[0] if single else out
 
 
-def ideal_zmp(cp_start: np.ndarray, cp_end: np.ndarray, omega: float, duration: float) -> np.ndarray:
+def ideal_zmp(
+    cp_start: np.ndarray, cp_end: np.ndarray, omega: float, duration: float
+) -> np.ndarray:
     """Constant ZMP that moves the CP from ``cp_start`` to ``cp_end`` in ``duration`` (eq. 12)."""
     return cp_control_law(cp_start, cp_end, omega, duration)

@@ -93,3 +93,25 @@ class BufferedFunction:
             else:
                 result.append(out.reshape(shape, order="F").copy())
         return result
+
+
+_MAPPED: dict[tuple[int, int], BufferedFunction] = {}
+
+
+def mapped(function: ca.Function, n: int) -> BufferedFunction:
+    """A cached :class:`BufferedFunction` of ``function.map(n)`` (inputs stacked by column).
+
+    Avoids the slow NumPy <-> ``casadi.DM`` conversions of a plain call on long horizons.
+    The cache is keyed by the Function object and ``n``; callers must not keep references to
+    ``outputs`` across calls.
+    """
+    key = (id(function), n)
+    buf = _MAPPED.get(key)
+    if buf is None:
+        buf = BufferedFunction(function.map(n))
+        _MAPPED[key] = buf
+        _KEEP.append(function)  # keep the id valid for the cache's lifetime
+    return buf
+
+
+_KEEP: list[ca.Function] = []

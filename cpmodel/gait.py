@@ -58,12 +58,12 @@ from enum import IntEnum
 from functools import cached_property
 from typing import Literal
 
-import casadi as ca
 import numpy as np
 
 from cpmodel._validation import check_finite, check_positive, check_positive_int
 from cpmodel.cp_control import ControlMode, CptReference, build_cps_dT, build_ideal_zmp
 from cpmodel.errors import InvalidParameterError, InvalidPlanError
+from cpmodel.fast import mapped
 from cpmodel.lip import GRAVITY, build_cp_solution
 from cpmodel.lip import omega as lip_omega
 from cpmodel.polygon import MAX_VERTICES, convex_hull, pad_polygon, polygon_margin, rectangle
@@ -73,8 +73,8 @@ __all__ = [
     "ControllerTargets",
     "GaitParameters",
     "GaitPlan",
-    "PlanSamples",
     "Phase",
+    "PlanSamples",
     "Support",
     "default_gait",
 ]
@@ -494,7 +494,9 @@ class GaitPlan:
             ``cpt_reference`` deciding what happens past the phase end, see
             :class:`~cpmodel.cp_control.CptReference`). ``CPS``:
             :math:`\\xi_d = \\xi_{eos}` of the phase,
-            :math:`dT = \\max(t_{phase} - \\tau, dT_{min})`.
+            :math:`dT = \\max(t_{phase} - \\tau, dT_{min})`; in the final (standing)
+            phase, which has no deadline, :math:`dT = dT_{min}` (the value the last step
+            ended with), so the CP is held at the rest point with the stiffest gain.
         dT, dT_min : float, optional
             Override the plan's parameters [s].
         """
@@ -518,7 +520,12 @@ class GaitPlan:
                 cp_des[last] = arr["cp0"][k[last]]
         else:
             tau = np.clip(tt - arr["t0"][k], 0.0, None)
-            dts = np.asarray(build_cps_dT()(tau[None, :], arr["T"][k][None, :], d_min)).ravel()
+            f = mapped(build_cps_dT(), len(tt))
+            f.inputs[0][:], f.inputs[1][:], f.inputs[2][:] = tau, arr["T"][k], d_min
+            f.evaluate()
+            dts = f.outputs[0].copy()
+            # the final phase is standing with no deadline: keep the saturated dT_min
+            dts[k == self.n_phases - 1] = d_min
             cp_des = arr["eos"][k]
         return ControllerTargets(time=tt, cp_desired=cp_des, dT=dts, cp_ref=cp_ref)
 
@@ -573,7 +580,7 @@ class GaitPlan:
     def time_grid(self, Ts: float = 0.001, extra_time: float = 0.0) -> np.ndarray:
         """Sample instants ``k * Ts`` covering the plan (plus ``extra_time``) [s]."""
         dt = check_positive(Ts, "Ts", "s")
-        n = int(round((self.duration + extra_time) / dt))
+        n = round((self.duration + extra_time) / dt)
         return np.arange(n + 1) * dt
 
 
@@ -588,12 +595,17 @@ def _eval_cp_solution(
     cp0: np.ndarray, zmp: np.ndarray, omega: float, tau: np.ndarray
 ) -> np.ndarray:
     """Evaluate eq. (13) row-wise through the symbolic Function (auto-mapped)."""
-    f = build_cp_solution()
     n = len(tau)
     if n == 0:
         return np.zeros((0, 2))
-    res = f(ca.DM(cp0.T), ca.DM(zmp.T), omega, ca.DM(np.asarray(tau).reshape(1, n)))
-    return np.array(res).T.reshape(n, 2)
+    f = mapped(build_cp_solution(), n)
+    # inputs stacked by column: (2, n) column-major == (n, 2) row-major
+    f.inputs[0][:] = np.ascontiguousarray(cp0).ravel()
+    f.inputs[1][:] = np.ascontiguousarray(zmp).ravel()
+    f.inputs[2][:] = omega
+    f.inputs[3][:] = tau
+    f.evaluate()
+    return f.outputs[0].reshape(n, 2).copy()
 
 
 def default_gait(**overrides: object) -> GaitPlan:

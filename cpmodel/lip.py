@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from cpmodel._validation import check_finite, check_points, check_positive
+from cpmodel.errors import InvalidParameterError
 
 __all__ = [
     "GRAVITY",
@@ -179,10 +180,8 @@ def capture_point(com: np.ndarray, com_vel: np.ndarray, omega: float) -> np.ndar
         Capture point [m].
     """
     c, single = check_points(com, "com")
-    v, single_v = check_points(com_vel, "com_vel")
+    v, _ = check_points(com_vel, "com_vel")
     if c.shape != v.shape:
-        from cpmodel.errors import InvalidParameterError
-
         raise InvalidParameterError("com_vel", com_vel, f"an array of the shape of com {c.shape}")
     w = check_positive(omega, "omega", "1/s")
     out = np.array(build_capture_point()(_as_columns(c), _as_columns(v), w)).T

@@ -1,0 +1,86 @@
+"""Generated C for CasADi Functions: generate, compile once, load back as a Function.
+
+``compile_function(f)`` writes ``f`` (and everything it calls) as C with CasADi's code
+generator, compiles it with the machine's C compiler (``$CC``, default ``cc``) into a shared
+library in a cache directory keyed by the SHA-256 of the source, and returns
+``casadi.external`` of it: a Function with the same name, inputs and outputs, evaluated by
+compiled code. Tests compare it with the symbolic Function to round-off. The cache directory
+is ``$CPWALK_CACHE`` or ``~/.cache/cpwalk``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+from cpmodel.errors import CPWalkError
+
+__all__ = ["CompilerUnavailableError", "cache_dir", "compile_function", "have_compiler"]
+
+
+class CompilerUnavailableError(CPWalkError, RuntimeError):
+    """No working C compiler was found (set ``$CC``)."""
+
+
+def cache_dir() -> Path:
+    """Directory for compiled Functions (``$CPWALK_CACHE`` or ``~/.cache/cpwalk``)."""
+    root = os.environ.get("CPWALK_CACHE")
+    path = Path(root) if root else Path.home() / ".cache" / "cpwalk"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _compiler() -> str | None:
+    cc = os.environ.get("CC", "cc")
+    return shutil.which(cc) or shutil.which("gcc")
+
+
+def have_compiler() -> bool:
+    """True if a C compiler is available."""
+    return _compiler() is not None
+
+
+def generate_source(function: ca.Function) -> str:
+    """C source of ``function`` (CasADi code generator, with mem/work helpers)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        name = f"{function.name()}.c"
+        gen = ca.CodeGenerator(name, {"with_header": False, "casadi_real": "double"})
+        gen.add(function)
+        gen.generate(tmp + os.sep)
+        return Path(tmp, name).read_text()
+
+
+def compile_function(function: ca.Function, *, opt: str = "-O2") -> ca.Function:
+    """Compile ``function`` to C and return it as an external CasADi Function.
+
+    Raises
+    ------
+    CompilerUnavailableError
+        If no C compiler is found or compilation fails.
+    """
+    cc = _compiler()
+    if cc is None:
+        raise CompilerUnavailableError("no C compiler found (install gcc or set $CC)")
+    src = generate_source(function)
+    key = hashlib.sha256((src + opt + ca.__version__).encode()).hexdigest()[:16]
+    lib = cache_dir() / f"{function.name()}_{key}.so"
+    if not lib.exists():
+        with tempfile.TemporaryDirectory() as tmp:
+            c_file = Path(tmp, f"{function.name()}.c")
+            c_file.write_text(src)
+            tmp_lib = Path(tmp, lib.name)
+            cmd = [cc, opt, "-shared", "-fPIC", "-o", str(tmp_lib), str(c_file), "-lm"]
+            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            if proc.returncode != 0:
+                raise CompilerUnavailableError(
+                    f"compiling {function.name()} failed: {proc.stderr[-2000:]}"
+                )
+            # atomic publish: concurrent processes may compile the same function
+            os.replace(tmp_lib, lib)
+    return ca.external(function.name(), str(lib))

@@ -1,0 +1,193 @@
+r"""The CP controllers as sampled-data controllers (CPT and CPS), FMI-free.
+
+One control period at :math:`t_k` (paper Fig. 10, Sec. III-E): from the measured COM state
+compute the CP (7), the desired ZMP (12) for the plan's target :math:`(\xi_d, dT)` at
+:math:`t_k`, and project it onto the current support polygon (Sec. III-D). The whole
+state-dependent part is one named CasADi Function, ``cp_controller_step``
+(:func:`build_cp_controller_step`), composed of the symbolic Functions of
+:mod:`cpmodel.lip`, :mod:`cpmodel.cp_control` and :mod:`cpmodel.projection`; the
+time-only part (targets, polygons, feet) comes from the :class:`~cpmodel.gait.GaitPlan`.
+
+:class:`CapturePointController` evaluates it step by step through a buffer (for FMU slaves
+and other step-wise hosts); :mod:`cpmodel.simulation` evaluates the same Function mapped over
+the whole horizon.
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from cpmodel._validation import check_positive
+from cpmodel.cp_control import ControlMode, CptReference, build_cp_control_law, build_cps_dT
+from cpmodel.errors import InvalidParameterError
+from cpmodel.fast import BufferedFunction
+from cpmodel.gait import TIME_EPS, GaitPlan
+from cpmodel.lip import build_capture_point, build_cp_solution
+from cpmodel.polygon import MAX_VERTICES
+from cpmodel.projection import build_projection
+
+__all__ = ["CapturePointController", "ControllerOutput", "build_cp_controller_step"]
+
+
+@cache
+def build_cp_controller_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    """``(com, com_vel, cp_desired, dT, omega, vertices, n_vertices) ->
+    (cp, zmp_desired, zmp_cmd, projection_case)``: eqs. (7), (12) and Sec. III-D."""
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    cpd, dT, w = ca.SX.sym("cp_desired", 2), ca.SX.sym("dT"), ca.SX.sym("omega")
+    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
+    cp = build_capture_point()(com, vel, w)
+    p_d = build_cp_control_law()(cp, cpd, w, dT)
+    p_p, case = build_projection(max_vertices)(p_d, cp, cpd, verts, nv)
+    return ca.Function(
+        "cp_controller_step",
+        [com, vel, cpd, dT, w, verts, nv],
+        [cp, p_d, p_p, case],
+        ["com", "com_vel", "cp_desired", "dT", "omega", "vertices", "n_vertices"],
+        ["cp", "zmp_desired", "zmp_cmd", "projection_case"],
+    )
+
+
+@dataclass(frozen=True)
+class ControllerOutput:
+    """Outputs of one control period (DESIGN.md names)."""
+
+    cp: np.ndarray
+    zmp_des: np.ndarray
+    zmp_cmd: np.ndarray
+    cp_des: np.ndarray
+    cp_ref: np.ndarray
+    dT_now: float
+    foot_left: np.ndarray
+    foot_right: np.ndarray
+    support: int
+    step_index: int
+    walking_done: bool
+    projection_case: int
+
+
+class CapturePointController:
+    """Step-wise CP controller (CPT or CPS) on a gait plan.
+
+    Parameters
+    ----------
+    plan : GaitPlan
+    mode : ControlMode
+        CPT (0) or CPS (1).
+    dT : float, optional
+        CPT's constant dT [s] (default: the plan's).
+    dT_min : float, optional
+        CPS's lower saturation of dT [s] (default: the plan's).
+    cpt_reference : CptReference
+        What CPT aims at in the last dT of a phase.
+    """
+
+    def __init__(
+        self,
+        plan: GaitPlan,
+        mode: ControlMode | int = ControlMode.CPT,
+        *,
+        dT: float | None = None,
+        dT_min: float | None = None,
+        cpt_reference: CptReference | int = CptReference.NEXT_PHASE,
+    ) -> None:
+        try:
+            self.mode = ControlMode(int(mode))
+        except ValueError:
+            raise InvalidParameterError("mode", mode, "0 (CPT) or 1 (CPS)") from None
+        try:
+            self.cpt_reference = CptReference(int(cpt_reference))
+        except ValueError:
+            raise InvalidParameterError(
+                "cpt_reference", cpt_reference, "0 (next phase) or 1 (extrapolate)"
+            ) from None
+        self.plan = plan
+        self.dT = check_positive(plan.params.dT if dT is None else dT, "dT", "s")
+        self.dT_min = check_positive(
+            plan.params.dT_min if dT_min is None else dT_min, "dT_min", "s"
+        )
+        self.omega = plan.omega
+        ph = plan.phases
+        self._t0 = [p.t_start for p in ph]
+        self._dur = [p.duration for p in ph]
+        self._cp0 = [p.cp_start for p in ph]
+        self._zmp = [p.zmp for p in ph]
+        self._eos = [p.cp_end for p in ph]
+        self._support = [int(p.support) for p in ph]
+        verts, counts = plan.padded_polygons
+        self._verts = [np.ascontiguousarray(v.T) for v in verts]
+        self._nv = [float(c) for c in counts]
+        self._step = BufferedFunction(build_cp_controller_step())
+        self._cpsol = BufferedFunction(build_cp_solution())
+        self._cpsdT = BufferedFunction(build_cps_dT())
+        self._cpsol.set(2, self.omega)
+
+    def _phase(self, t: float) -> int:
+        k = bisect.bisect_right(self._t0, t + TIME_EPS) - 1
+        return min(max(k, 0), len(self._t0) - 1)
+
+    def _cp_ref_at(self, t: float, k: int | None = None, tau: float | None = None) -> np.ndarray:
+        if k is None:
+            k = self._phase(t)
+        last = k == len(self._t0) - 1
+        if tau is None:
+            tau = min(max(t - self._t0[k], 0.0), self._dur[k])
+        if last:
+            return self._cp0[k].copy()
+        f = self._cpsol
+        f.set(0, self._cp0[k])
+        f.set(1, self._zmp[k])
+        f.set(3, tau)
+        f.evaluate()
+        return f.outputs[0].copy()
+
+    def targets(self, t: float) -> tuple[np.ndarray, float, np.ndarray, int]:
+        """``(cp_desired, dT, cp_ref, phase)`` at time ``t`` (same rules as the plan)."""
+        k = self._phase(t)
+        cp_ref = self._cp_ref_at(t, k)
+        if self.mode == ControlMode.CPT:
+            if self.cpt_reference == CptReference.NEXT_PHASE:
+                cp_des = self._cp_ref_at(t + self.dT)
+            else:
+                tau = max(t - self._t0[k], 0.0) + self.dT
+                cp_des = self._cp_ref_at(t, k, tau)
+            return cp_des, self.dT, cp_ref, k
+        f = self._cpsdT
+        f.set(0, max(t - self._t0[k], 0.0))
+        f.set(1, self._dur[k])
+        f.set(2, self.dT_min)
+        f.evaluate()
+        return self._eos[k].copy(), float(f.outputs[0][0]), cp_ref, k
+
+    def step(self, t: float, com: np.ndarray, com_vel: np.ndarray) -> ControllerOutput:
+        """One control period at time ``t`` [s] from the measured COM state."""
+        cp_des, dT, cp_ref, k = self.targets(t)
+        f = self._step
+        f.set(0, com)
+        f.set(1, com_vel)
+        f.set(2, cp_des)
+        f.set(3, dT)
+        f.set(4, self.omega)
+        f.inputs[5][:] = self._verts[k].ravel(order="F")
+        f.set(6, self._nv[k])
+        f.evaluate()
+        fl, fr = self.plan.feet(t)
+        return ControllerOutput(
+            cp=f.outputs[0].copy(),
+            zmp_des=f.outputs[1].copy(),
+            zmp_cmd=f.outputs[2].copy(),
+            cp_des=cp_des,
+            cp_ref=cp_ref,
+            dT_now=dT,
+            foot_left=fl[0],
+            foot_right=fr[0],
+            support=self._support[k],
+            step_index=k,
+            walking_done=k == len(self._t0) - 1,
+            projection_case=round(float(f.outputs[3][0])),
+        )

@@ -1,0 +1,385 @@
+r"""In-process closed-loop simulation: CP controllers (CPT/CPS) and preview control on the LIP.
+
+One macro step at :math:`t_k` follows DESIGN.md ("Semantics of one co-simulation macro
+step"): read the plant outputs :math:`y(t_k)` → controller step (outputs computed from the
+inputs at :math:`t_k`, held over the period) → plant step with the commanded ZMP and the push
+force held constant (ZOH). Row :math:`k` of the result holds the plant outputs at
+:math:`t_k` and the controller outputs computed from them.
+
+Fast path: for the CP controllers the state-dependent part of one macro step, controller
+(``cp_controller_step``) and plant (``lip_plant_step``), is a single CasADi Function,
+``cp_closed_loop_step``; it is mapped over the horizon with ``Function.mapaccum`` and
+evaluated once, by default as generated and compiled C (:mod:`cpmodel.codegen`), else by
+CasADi's virtual machine. The time-only inputs (targets, polygons, pushes) are sampled from
+the plan beforehand. :func:`simulate_stepwise` runs the same loop step by step with
+:class:`~cpmodel.controllers.CapturePointController` and :class:`~cpmodel.plant.LipPlant`:
+the second computation the tests compare with.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from cpmodel._validation import check_finite, check_nonnegative, check_points
+from cpmodel.codegen import CompilerUnavailableError, compile_function, have_compiler
+from cpmodel.controllers import CapturePointController, build_cp_controller_step
+from cpmodel.cp_control import ControlMode, CptReference
+from cpmodel.errors import InvalidParameterError, SimulationError
+from cpmodel.fast import BufferedFunction
+from cpmodel.gait import GaitPlan
+from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
+from cpmodel.polygon import MAX_VERTICES
+
+__all__ = [
+    "CSV_COLUMNS",
+    "PushProfile",
+    "SimulationResult",
+    "build_cp_closed_loop_step",
+    "simulate_cp",
+    "simulate_stepwise",
+]
+
+#: Column order of the time-series schema (DESIGN.md), after which extras follow.
+CSV_COLUMNS: tuple[str, ...] = (
+    "time",
+    "com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y",
+    "zmp_cmd_x", "zmp_cmd_y", "zmp_des_x", "zmp_des_y",
+    "cp_x", "cp_y", "cp_des_x", "cp_des_y", "cp_ref_x", "cp_ref_y", "dT_now",
+    "foot_left_x", "foot_left_y", "foot_left_z", "foot_right_x", "foot_right_y", "foot_right_z",
+    "support", "step_index",
+)  # fmt: skip
+
+_INT_COLUMNS = {"support", "step_index", "projection_case", "walking_done"}
+
+
+@dataclass(frozen=True)
+class PushProfile:
+    """A constant external force on the COM over a time window.
+
+    Parameters
+    ----------
+    force : tuple of float
+        (Fx, Fy) [N].
+    t_start : float
+        Start [s].
+    duration : float
+        Length of the window [s] (impulse = force * duration).
+    """
+
+    force: tuple[float, float] = (0.0, 0.0)
+    t_start: float = 0.0
+    duration: float = 0.0
+
+    def __post_init__(self) -> None:
+        f = check_points(self.force, "force")[0][0]
+        if np.any(np.abs(f) > 1e4):
+            raise InvalidParameterError("force", self.force, "|F| <= 1e4 N per axis")
+        check_finite(self.t_start, "t_start")
+        check_nonnegative(self.duration, "duration", "s")
+
+    @property
+    def impulse(self) -> np.ndarray:
+        """Force impulse [N s]."""
+        return np.asarray(self.force, dtype=float) * self.duration
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Force held over ``[t_k, t_k + Ts)``, sampled at ``t`` (N, 2) [N]."""
+        on = (t >= self.t_start - 1e-12) & (t < self.t_start + self.duration - 1e-12)
+        return np.where(on[:, None], np.asarray(self.force, dtype=float)[None, :], 0.0)
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A recorded closed-loop run: one row per control period.
+
+    ``columns`` maps the DESIGN.md time-series names (plus extras such as
+    ``projection_case``, ``push_force_x/y``, ``walking_done``) to arrays of equal length.
+    """
+
+    controller: str
+    columns: dict[str, np.ndarray]
+    plan: GaitPlan
+    Ts: float
+    meta: dict[str, object] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample instants [s]."""
+        return self.columns["time"]
+
+    def xy(self, name: str) -> np.ndarray:
+        """Stack ``name_x``, ``name_y`` as (N, 2)."""
+        return np.column_stack([self.columns[f"{name}_x"], self.columns[f"{name}_y"]])
+
+    def column_names(self) -> list[str]:
+        """Schema columns first, then extras in insertion order."""
+        extras = [c for c in self.columns if c not in CSV_COLUMNS]
+        return [c for c in CSV_COLUMNS if c in self.columns] + extras
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the DESIGN.md CSV (``time`` first, then the schema, then extras)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        names = self.column_names()
+        data = [self.columns[n] for n in names]
+        with path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(names)
+            for row in zip(*data, strict=True):
+                writer.writerow(
+                    [
+                        str(int(v)) if n in _INT_COLUMNS else repr(float(v))
+                        for n, v in zip(names, row, strict=True)
+                    ]
+                )
+        return path
+
+    def max_cp_error(self) -> float:
+        """Max over time of ``|cp - cp_ref|`` (Euclidean) [m]."""
+        return float(np.max(np.linalg.norm(self.xy("cp") - self.xy("cp_ref"), axis=1)))
+
+
+# ------------------------------------------------------------------------------ fast path
+@cache
+def build_cp_closed_loop_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    """One macro step of CP controller + LIP plant as a single Function.
+
+    ``(state, cp_desired, dT, vertices, n_vertices, push_force, com_bias, omega, Ad, Bd)
+    -> (state_next, record)`` with ``record = [com, com_vel, zmp, cp, zmp_desired, zmp_cmd,
+    projection_case]`` (13 rows) at the start of the step.
+    """
+    state = ca.SX.sym("state", 3, 2)
+    cpd, dT = ca.SX.sym("cp_desired", 2), ca.SX.sym("dT")
+    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
+    push, bias, w = ca.SX.sym("push_force", 2), ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
+    ad, bd = ca.SX.sym("Ad", 3, 3), ca.SX.sym("Bd", 3, 2)
+    com, vel, zmp, _cp_meas = build_lip_plant_output()(state, bias, w)
+    cp, p_d, p_p, case = build_cp_controller_step(max_vertices)(com, vel, cpd, dT, w, verts, nv)
+    nxt = build_lip_plant_step()(state, p_p, push, ad, bd)
+    record = ca.vertcat(com, vel, zmp, cp, p_d, p_p, case)
+    return ca.Function(
+        "cp_closed_loop_step",
+        [state, cpd, dT, verts, nv, push, bias, w, ad, bd],
+        [nxt, record],
+        ["state", "cp_desired", "dT", "vertices", "n_vertices", "push_force", "com_bias",
+         "omega", "Ad", "Bd"],
+        ["state_next", "record"],
+    )  # fmt: skip
+
+
+Evaluator = Literal["auto", "compiled", "vm"]
+
+
+@cache
+def _horizon_function(n: int, evaluator: str) -> tuple[BufferedFunction, str]:
+    step = build_cp_closed_loop_step()
+    if evaluator in ("auto", "compiled") and have_compiler():
+        try:
+            step = compile_function(step)
+            used = "compiled"
+        except CompilerUnavailableError:
+            if evaluator == "compiled":
+                raise
+            used = "vm"
+    elif evaluator == "compiled":
+        raise CompilerUnavailableError("evaluator='compiled' needs a C compiler")
+    else:
+        used = "vm"
+    return BufferedFunction(step.mapaccum("cp_closed_loop_horizon", n, 1)), used
+
+
+def _initial_state(
+    plan: GaitPlan, com0: np.ndarray | None, com_vel0: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    c = plan.com_start if com0 is None else check_points(com0, "com0")[0][0]
+    v = np.zeros(2) if com_vel0 is None else check_points(com_vel0, "com_vel0")[0][0]
+    return c, v
+
+
+def simulate_cp(
+    plan: GaitPlan,
+    mode: ControlMode | int = ControlMode.CPT,
+    *,
+    plant: LipPlantParameters | None = None,
+    push: PushProfile | None = None,
+    cpt_reference: CptReference | int = CptReference.NEXT_PHASE,
+    dT: float | None = None,
+    dT_min: float | None = None,
+    extra_time: float = 0.0,
+    targets: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
+    com0: Sequence[float] | None = None,
+    com_vel0: Sequence[float] | None = None,
+    evaluator: Evaluator = "auto",
+) -> SimulationResult:
+    """Simulate a CP controller (CPT or CPS) on the LIP plant over the plan (fast path).
+
+    Parameters
+    ----------
+    plan : GaitPlan
+    mode : ControlMode
+        CPT (0) or CPS (1).
+    plant : LipPlantParameters, optional
+        Plant (ZMP lag, COM bias, mass, Ts); default ideal LIP at the plan's COM height.
+    push : PushProfile, optional
+        External force on the COM.
+    cpt_reference : CptReference
+        CPT's target past a phase end (see :class:`~cpmodel.cp_control.CptReference`).
+    dT, dT_min : float, optional
+        Override the plan's CPT dT / CPS dT_min [s].
+    extra_time : float
+        Simulate this long past the end of the plan [s] (the plan holds its rest point).
+    targets : callable, optional
+        ``targets(t) -> (cp_desired (N, 2), dT (N,))`` replacing the plan's, e.g. a constant
+        target for standing experiments.
+    com0, com_vel0 : array_like, optional
+        Initial true COM state (default: the plan's start, at rest).
+    evaluator : {"auto", "compiled", "vm"}
+        Generated C (``"compiled"``), CasADi's VM (``"vm"``), or compiled when possible.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    mode = ControlMode(int(mode))
+    pp = plant if plant is not None else LipPlantParameters(
+        com_height=plan.params.com_height, gravity=plan.params.gravity
+    )
+    if abs(pp.com_height - plan.params.com_height) > 1e-12:
+        raise InvalidParameterError(
+            "plant.com_height", pp.com_height, f"equal to the plan's {plan.params.com_height} m"
+        )
+    check_nonnegative(extra_time, "extra_time", "s")
+    t = plan.time_grid(pp.Ts, extra_time)
+    n = len(t)
+    tg = plan.controller_targets(t, mode, dT=dT, dT_min=dT_min, cpt_reference=cpt_reference)
+    cp_des, dts = tg.cp_desired, tg.dT
+    if targets is not None:
+        cp_des, dts = targets(t)
+        cp_des = np.broadcast_to(np.asarray(cp_des, dtype=float), (n, 2))
+        dts = np.broadcast_to(np.asarray(dts, dtype=float), (n,))
+    samples = plan.sample(t)
+    forces = push.sample(t) if push is not None else np.zeros((n, 2))
+    c0, v0 = _initial_state(plan, com0, com_vel0)
+    lip = LipPlant(pp, c0, v0)
+    horizon, used = _horizon_function(n, evaluator)
+    # column-major buffers: a (rows, n) stack is the row-major ravel of an (n, rows) array
+    ins = horizon.inputs
+    ins[0][:] = lip.state.ravel(order="F")
+    ins[1][:] = cp_des.ravel()
+    ins[2][:] = dts
+    ins[3][:] = samples.polygon_vertices.ravel()
+    ins[4][:] = samples.polygon_n
+    ins[5][:] = forces.ravel()
+    ins[6][:] = np.tile(np.asarray(pp.com_bias, dtype=float), n)
+    ins[7][:] = pp.omega
+    ins[8][:] = np.tile(lip.Ad.ravel(order="F"), n)
+    ins[9][:] = np.tile(lip.Bd.ravel(order="F"), n)
+    horizon.evaluate()
+    records = horizon.outputs[1].reshape(n, 13).T
+    states = horizon.outputs[0].reshape(2 * n, 3).T
+    rec = records.copy()
+    if not np.all(np.isfinite(rec)):
+        raise SimulationError("the closed loop produced non-finite values")
+    cols = _columns(t, rec[0:2], rec[2:4], rec[4:6], rec[6:8], rec[8:10], rec[10:12],
+                    cp_des, tg.cp_ref, dts, samples, forces)  # fmt: skip
+    cols["projection_case"] = np.round(rec[12]).astype(int)
+    final = states[:, -2:].copy()
+    return SimulationResult(
+        controller=mode.name,
+        columns=cols,
+        plan=plan,
+        Ts=pp.Ts,
+        meta={"evaluator": used, "final_state": final, "plant": pp,
+              "cpt_reference": CptReference(int(cpt_reference)).name},
+    )  # fmt: skip
+
+
+def _columns(
+    t: np.ndarray,
+    com: np.ndarray,
+    vel: np.ndarray,
+    zmp: np.ndarray,
+    cp: np.ndarray,
+    zmp_des: np.ndarray,
+    zmp_cmd: np.ndarray,
+    cp_des: np.ndarray,
+    cp_ref: np.ndarray,
+    dts: np.ndarray,
+    samples: object,
+    forces: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Assemble schema columns; 2-row arrays are (2, N), point arrays (N, 2)."""
+    cols: dict[str, np.ndarray] = {"time": t}
+    for name, arr in (("com", com), ("zmp", zmp), ("zmp_cmd", zmp_cmd), ("zmp_des", zmp_des),
+                      ("cp", cp)):  # fmt: skip
+        cols[f"{name}_x"], cols[f"{name}_y"] = arr[0].copy(), arr[1].copy()
+    cols["com_vx"], cols["com_vy"] = vel[0].copy(), vel[1].copy()
+    for name, arr in (("cp_des", cp_des), ("cp_ref", cp_ref)):
+        cols[f"{name}_x"], cols[f"{name}_y"] = arr[:, 0].copy(), arr[:, 1].copy()
+    cols["dT_now"] = np.asarray(dts, dtype=float).copy()
+    for side in ("left", "right"):
+        f = getattr(samples, f"foot_{side}")
+        for i, ax in enumerate("xyz"):
+            cols[f"foot_{side}_{ax}"] = f[:, i].copy()
+    cols["support"] = samples.support.astype(int)
+    cols["step_index"] = samples.step_index.astype(int)
+    cols["walking_done"] = samples.walking_done.astype(int)
+    cols["push_force_x"], cols["push_force_y"] = forces[:, 0].copy(), forces[:, 1].copy()
+    return cols
+
+
+# ------------------------------------------------------------------------------ step-wise
+def simulate_stepwise(
+    plan: GaitPlan,
+    mode: ControlMode | int = ControlMode.CPT,
+    *,
+    plant: LipPlantParameters | None = None,
+    push: PushProfile | None = None,
+    cpt_reference: CptReference | int = CptReference.NEXT_PHASE,
+    dT: float | None = None,
+    dT_min: float | None = None,
+    extra_time: float = 0.0,
+) -> SimulationResult:
+    """The same closed loop as :func:`simulate_cp`, one Python step at a time.
+
+    Uses :class:`~cpmodel.controllers.CapturePointController` (buffered CasADi) and the
+    numeric :class:`~cpmodel.plant.LipPlant`; slower, and the independent second computation.
+    """
+    pp = plant if plant is not None else LipPlantParameters(
+        com_height=plan.params.com_height, gravity=plan.params.gravity
+    )
+    ctrl = CapturePointController(plan, mode, dT=dT, dT_min=dT_min, cpt_reference=cpt_reference)
+    lip = LipPlant(pp, plan.com_start, np.zeros(2))
+    t = plan.time_grid(pp.Ts, extra_time)
+    n = len(t)
+    forces = push.sample(t) if push is not None else np.zeros((n, 2))
+    buf = {k: np.zeros((n, 2)) for k in ("com", "vel", "zmp", "cp", "zd", "zc", "cpd", "cpr")}
+    dts = np.zeros(n)
+    case = np.zeros(n, dtype=int)
+    for k, tk in enumerate(t):
+        y = lip.outputs()
+        o = ctrl.step(float(tk), y["com"], y["com_vel"])
+        buf["com"][k], buf["vel"][k], buf["zmp"][k] = y["com"], y["com_vel"], y["zmp"]
+        buf["cp"][k], buf["zd"][k], buf["zc"][k] = o.cp, o.zmp_des, o.zmp_cmd
+        buf["cpd"][k], buf["cpr"][k] = o.cp_des, o.cp_ref
+        dts[k], case[k] = o.dT_now, o.projection_case
+        lip.step(o.zmp_cmd, forces[k])
+    samples = plan.sample(t)
+    cols = _columns(t, buf["com"].T, buf["vel"].T, buf["zmp"].T, buf["cp"].T, buf["zd"].T,
+                    buf["zc"].T, buf["cpd"], buf["cpr"], dts, samples, forces)  # fmt: skip
+    cols["projection_case"] = case
+    return SimulationResult(
+        controller=ControlMode(int(mode)).name, columns=cols, plan=plan, Ts=pp.Ts,
+        meta={"evaluator": "stepwise", "final_state": lip.state, "plant": pp},
+    )  # fmt: skip
