@@ -429,6 +429,26 @@ class GaitPlan:
         """Ideal constant ZMP of each phase, shape (n_phases, 2)."""
         return np.array([ph.zmp for ph in self.phases])
 
+    @cached_property
+    def footstep_zmp(self) -> np.ndarray:
+        """Conventional footstep ZMP reference per phase, shape (n_phases, 2) [m].
+
+        The stance ankle (plus ``zmp_anchor_offset``) in single support, the midpoint of both
+        feet in double support: the reference a ZMP-based pattern generator is usually
+        given (used by the preview controller; the CP plan's own ideal ZMP is
+        :attr:`zmp_ideal`).
+        """
+        fwd, inw = self.params.zmp_anchor_offset
+        out = np.empty((self.n_phases, 2))
+        for i, ph in enumerate(self.phases):
+            if ph.support == Support.DOUBLE:
+                out[i] = 0.5 * (ph.foot_left_start + ph.foot_right_start)
+            elif ph.support == Support.LEFT:
+                out[i] = ph.foot_left_start + np.array([fwd, -inw])
+            else:
+                out[i] = ph.foot_right_start + np.array([fwd, inw])
+        return out
+
     @property
     def phase_starts(self) -> np.ndarray:
         """Start time of every phase [s], shape (n_phases,)."""

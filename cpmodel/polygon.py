@@ -16,6 +16,7 @@ from cpmodel.errors import InvalidPolygonError
 
 __all__ = [
     "MAX_VERTICES",
+    "closest_point",
     "convex_hull",
     "normalize_polygon",
     "pad_polygon",
@@ -200,3 +201,19 @@ def pad_polygon(polygon: np.ndarray, max_vertices: int = MAX_VERTICES) -> tuple[
     out[:k] = poly
     out[k:] = poly[-1]
     return out, k
+
+
+def closest_point(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Euclidean projection of a point onto a CCW convex polygon (the point if inside).
+
+    Used to clamp commands that have no CP line (the preview controller's ZMP command).
+    """
+    p = np.asarray(point, dtype=float)[:2]
+    poly = np.asarray(polygon, dtype=float)
+    if polygon_margin(p, poly) >= 0.0:
+        return p.copy()
+    a = poly
+    e = np.roll(poly, -1, axis=0) - a
+    t = np.clip(np.einsum("kj,kj->k", p - a, e) / np.einsum("kj,kj->k", e, e), 0.0, 1.0)
+    cand = a + t[:, None] * e
+    return cand[int(np.argmin(np.linalg.norm(cand - p, axis=1)))].copy()

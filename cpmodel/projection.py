@@ -230,11 +230,11 @@ def _projection_expr(
         return ca.atan2(ca.fabs(_cross(r, w)), _dot(r, w))
 
     best_alpha = angle(col[0])
-    best_dist = _dot(col[0] - p_d, col[0] - p_d)
+    best_dist = _dot(pa_list[0], pa_list[0])  # |v_0 - p_d|^2
     p_angle = col[0]
     for j in range(1, m):
         alpha = angle(col[j])
-        dist = _dot(col[j] - p_d, col[j] - p_d)
+        dist = _dot(pa_list[j], pa_list[j])
         better = ca.logic_or(
             alpha < best_alpha - _ANGLE_TOL,
             ca.logic_and(alpha <= best_alpha + _ANGLE_TOL, dist < best_dist),
@@ -250,8 +250,10 @@ def _projection_expr(
     p_close = col[0]
     for j, (a, u, length, pa) in enumerate(zip(a_list, u_list, len_list, pa_list, strict=True)):
         s = ca.fmin(ca.fmax(_dot(pa, u), 0.0), length)
-        q = a + s * u
-        dist = _dot(q - p_d, q - p_d) + ca.if_else(invalid[j], _BIG, 0.0)
+        su = s * u
+        q = a + su
+        qp = su - pa  # q - p_d
+        dist = _dot(qp, qp) + ca.if_else(invalid[j], _BIG, 0.0)
         better = dist < best_dist
         worse = ca.logic_not(better)
         best_dist = _sel(better, worse, dist, best_dist)
@@ -308,6 +310,7 @@ def build_projection(max_vertices: int = MAX_VERTICES) -> ca.Function:
         [zmp, case],
         ["zmp_desired", "cp", "cp_desired", "vertices", "n_vertices"],
         ["zmp", "case"],
+        {"cse": True},
     )
 
 

@@ -36,7 +36,13 @@ from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.fast import BufferedFunction
 from cpmodel.gait import GaitPlan
 from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
-from cpmodel.polygon import MAX_VERTICES
+from cpmodel.polygon import MAX_VERTICES, closest_point
+from cpmodel.preview import (
+    PreviewGains,
+    PreviewPatternGenerator,
+    ZmpComStabilizer,
+    compute_preview_gains,
+)
 
 __all__ = [
     "CSV_COLUMNS",
@@ -44,6 +50,7 @@ __all__ = [
     "SimulationResult",
     "build_cp_closed_loop_step",
     "simulate_cp",
+    "simulate_preview",
     "simulate_stepwise",
 ]
 
@@ -383,3 +390,91 @@ def simulate_stepwise(
         controller=ControlMode(int(mode)).name, columns=cols, plan=plan, Ts=pp.Ts,
         meta={"evaluator": "stepwise", "final_state": lip.state, "plant": pp},
     )  # fmt: skip
+
+
+# ------------------------------------------------------------------------------ preview
+def simulate_preview(
+    plan: GaitPlan,
+    *,
+    plant: LipPlantParameters | None = None,
+    push: PushProfile | None = None,
+    extra_time: float = 0.0,
+    gains: PreviewGains | None = None,
+    stabilizer: ZmpComStabilizer | None = None,
+    reference: Literal["footsteps", "plan"] = "footsteps",
+) -> SimulationResult:
+    r"""Preview control (Kajita 2003 pattern + ZMP/COM stabiliser) on the LIP plant.
+
+    The pattern generator sees a piecewise-constant ZMP reference, by default the
+    conventional footstep reference (:attr:`~cpmodel.gait.GaitPlan.footstep_zmp`: stance
+    ankle in single support, midpoint of the feet in double support), or with
+    ``reference="plan"`` the CP plan's own ideal ZMP, and produces :math:`(c_{ref}, \dot c_{ref}, p_{ref})` at every 1 ms instant
+    (computed for the whole grid at once: it depends on time only). Each control period the
+    stabiliser commands :math:`p = p_{ref} + K_x (c_m - c_{ref}) + K_v(\dot c_m - \dot c_{ref})`
+    from the measured COM state, clamped to the current support polygon by Euclidean
+    projection (the preview controller has no CP line, so the paper's projection does not
+    apply). Columns: ``zmp_des`` is the stabiliser's command before the clamp, ``zmp_cmd``
+    after; ``cp_des`` is the CP of the pattern, :math:`c_{ref} + \dot c_{ref}/\omega`;
+    ``cp_ref`` the plan's ideal CP (for comparison, as in the paper's Fig. 13); ``dT_now`` is
+    0 (not applicable); ``projection_case`` is 1 when the clamp did nothing, 3 when it moved
+    the ZMP.
+
+    Parameters
+    ----------
+    gains : PreviewGains, optional
+        Default :func:`~cpmodel.preview.compute_preview_gains` at the plan's COM height
+        (dt = 5 ms, 1.6 s preview, Qe = 1, Qx = 0, R = 1e-6).
+    stabilizer : ZmpComStabilizer, optional
+        Default :meth:`ZmpComStabilizer.from_poles` (both COM-error poles at -2 omega).
+    reference : {"footsteps", "plan"}
+        The ZMP reference of the pattern generator (see above).
+    """
+    if reference not in ("footsteps", "plan"):
+        raise InvalidParameterError("reference", reference, "'footsteps' or 'plan'")
+    pp = plant if plant is not None else LipPlantParameters(
+        com_height=plan.params.com_height, gravity=plan.params.gravity
+    )
+    w = pp.omega
+    g = gains if gains is not None else _default_preview_gains(plan.params.com_height,
+                                                                 plan.params.gravity)
+    stab = stabilizer if stabilizer is not None else ZmpComStabilizer.from_poles(w)
+    zmp_ref = plan.footstep_zmp if reference == "footsteps" else plan.zmp_ideal
+    gen = PreviewPatternGenerator(g, plan.phase_starts, zmp_ref, com0=plan.com_start)
+    check_nonnegative(extra_time, "extra_time", "s")
+    t = plan.time_grid(pp.Ts, extra_time)
+    n = len(t)
+    pat = gen.generate(t)
+    forces = push.sample(t) if push is not None else np.zeros((n, 2))
+    lip = LipPlant(pp, plan.com_start, np.zeros(2))
+    k_phase = plan.phase_index(t)
+    polys = [ph.polygon for ph in plan.phases]
+    kx, kv = stab.gain_position, stab.gain_velocity
+    com, vel, zmp = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
+    zd, zc = np.zeros((n, 2)), np.zeros((n, 2))
+    case = np.ones(n, dtype=int)
+    for k in range(n):
+        y = lip.outputs()
+        com[k], vel[k], zmp[k] = y["com"], y["com_vel"], y["zmp"]
+        # the stabiliser law of ZmpComStabilizer.command, inlined for the 1 ms loop
+        zd[k] = pat.zmp[k] + kx * (y["com"] - pat.com[k]) + kv * (y["com_vel"] - pat.com_vel[k])
+        zc[k] = closest_point(zd[k], polys[k_phase[k]])
+        if np.any(zc[k] != zd[k]):
+            case[k] = 3
+        lip.step(zc[k], forces[k])
+    cp = com + vel / w
+    samples = plan.sample(t)
+    cols = _columns(t, com.T, vel.T, zmp.T, cp.T, zd.T, zc.T, pat.com + pat.com_vel / w,
+                    samples.cp_ref, np.zeros(n), samples, forces)  # fmt: skip
+    cols["projection_case"] = case
+    if not np.all(np.isfinite(zc)):
+        raise SimulationError("the preview closed loop produced non-finite values")
+    return SimulationResult(
+        controller="PREVIEW", columns=cols, plan=plan, Ts=pp.Ts,
+        meta={"evaluator": "stepwise", "final_state": lip.state, "plant": pp,
+              "pattern": pat, "stabilizer": stab, "preview_reference": reference},
+    )  # fmt: skip
+
+
+@cache
+def _default_preview_gains(com_height: float, gravity: float) -> PreviewGains:
+    return compute_preview_gains(com_height, gravity)

@@ -1,0 +1,1015 @@
+r"""Preview-control baseline of the paper's benchmark (Sec. V): Kajita 2003 + a ZMP/COM stabiliser.
+
+The paper compares its CP controllers with "a conventional preview controller [2] as pattern
+generator, and the underlying ZMP controller is the same as in [5]". This module provides both
+parts: the pattern generator of Kajita et al. 2003 ("Biped walking pattern generation by using
+preview control of zero-moment point", ref. [2]) and a ZMP/COM state-feedback stabiliser in the
+role of the ZMP controller of Choi et al. (ref. [5]).
+
+1. Pattern generator (Kajita 2003)
+----------------------------------
+Cart-table model per axis, state :math:`x = [c, \dot c, \ddot c]^T` (COM position, velocity,
+acceleration), input the COM jerk :math:`u`, held constant over each sample :math:`dt`
+(5 ms by default), output the cart-table ZMP:
+
+.. math::
+
+    x_{k+1} &= A x_k + B u_k,\quad
+    A = \begin{bmatrix}1 & dt & dt^2/2\\ 0 & 1 & dt\\ 0 & 0 & 1\end{bmatrix},\quad
+    B = \begin{bmatrix}dt^3/6\\ dt^2/2\\ dt\end{bmatrix}                          \\
+    p_k &= C x_k,\quad C = [1,\ 0,\ -z_c/g]
+
+(the continuous form :math:`p = c - (z_c/g)\,\ddot c` is the LIP eq. (2) solved for the ZMP).
+With the tracking error :math:`e_k = p_k - p^{ref}_k` and the increments
+:math:`\Delta x_k = x_k - x_{k-1}`, :math:`\Delta u_k = u_k - u_{k-1}`, the cost
+
+.. math::
+
+    J = \sum_k Q_e e_k^2 + \Delta x_k^T Q_x \Delta x_k + R\,\Delta u_k^2
+
+is minimised on the integral-augmented (Katayama) system with state
+:math:`\tilde x_k = [e_k;\ \Delta x_k]`:
+
+.. math::
+
+    \tilde x_{k+1} = \tilde A \tilde x_k + \tilde B \Delta u_k - \tilde I\,\Delta p^{ref}_{k+1},
+    \quad \tilde A = \begin{bmatrix}1 & CA\\ 0 & A\end{bmatrix},\
+    \tilde B = \begin{bmatrix}CB\\ B\end{bmatrix},\
+    \tilde I = \begin{bmatrix}1\\ 0\end{bmatrix}.
+
+``control.dlqr`` (python-control; slycot's DARE solver where available) gives the Riccati
+solution :math:`\tilde P` and :math:`K = (R + \tilde B^T\tilde P\tilde B)^{-1}\tilde B^T\tilde
+P\tilde A = [G_i,\ G_x]` (the first column of :math:`\tilde A` is :math:`\tilde I`, the others
+:math:`\tilde F = [CA; A]`). The preview gains follow Kajita's recursion with the closed-loop
+matrix :math:`\tilde A_c = \tilde A - \tilde B K`:
+
+.. math::
+
+    G_d(1) &= -G_i,\qquad \tilde X(1) = -\tilde A_c^T \tilde P \tilde I,            \\
+    G_d(j) &= (R + \tilde B^T\tilde P\tilde B)^{-1}\tilde B^T \tilde X(j-1),\quad
+    \tilde X(j) = \tilde A_c^T \tilde X(j-1),\qquad j = 2..N.
+
+**Sign convention (used everywhere in this module).** All of :math:`G_d` is negative
+(:math:`G_d(1) = -G_i < 0`) and the law *subtracts* every term:
+
+.. math::
+
+    u_k = u_{off} - G_i \sum_{i=0}^{k} e_i - G_x x_k - \sum_{j=1}^{N} G_d(j)\, p^{ref}_{k+j}.
+
+Flipping only :math:`G_d(1)` to :math:`+G_i` (a mix of the two conventions found in open
+implementations) overshoots a 0.1 m ZMP step by 38 %; this convention gives 3.2 %.
+
+This absolute law is the running sum of the optimal incremental law
+:math:`\Delta u_k = -K\tilde x_k - \sum_j G_d(j)\,\Delta p^{ref}_{k+j}` (so :math:`G_d(j)` is
+exactly the gain of the previewed reference *increment* :math:`j` samples ahead). Summing from
+a start at rest (:math:`u_{-1} = 0`, :math:`x_{-1} = x_0 = [c_0, 0, 0]^T`) leaves the constant
+
+.. math::
+
+    u_{off} = G_x x_0 + \sum_{j=1}^{N} G_d(j)\, p^{ref}_{j-1},
+
+which makes the pattern the LQ-optimal motion *from rest* even when a ZMP step already lies
+inside the first preview window, and makes the law translation invariant (a robot at rest on
+a constant reference stays at rest wherever it stands). With :math:`p^{ref} \equiv 0` in the
+first window and :math:`c_0 = 0` it is zero, the usual textbook start.
+
+Between the 5 ms samples the COM pattern is the exact cart-table solution for the held jerk
+(piecewise cubic in time, :math:`C^2`-continuous), evaluated at any instant
+:math:`t = t_k + \tau`, :math:`0 \le \tau < dt`:
+
+.. math::
+
+    c(t) = c_k + \dot c_k\tau + \ddot c_k\tau^2/2 + u_k\tau^3/6,\quad
+    \dot c(t) = \dot c_k + \ddot c_k\tau + u_k\tau^2/2,\quad
+    p(t) = c(t) - (z_c/g)(\ddot c_k + u_k\tau),
+
+so a 1 ms control loop (:math:`T_s = 0.001` s) reads a continuous pattern that equals the
+5 ms samples exactly at the sample instants.
+
+2. ZMP/COM stabiliser (role of Choi et al. [5])
+-----------------------------------------------
+The plant's input is the ZMP (LIP eq. (2), :math:`\ddot c = \omega^2 (c - p)`, optionally
+with the first-order ZMP lag of eq. (24), :math:`T\dot p = p_{cmd} - p`). Around the pattern
+:math:`(c_{ref}, \dot c_{ref}, p_{ref})` -- which satisfies
+:math:`\ddot c_{ref} = \omega^2 (c_{ref} - p_{ref})` because :math:`p_{ref}` is the
+cart-table ZMP of the pattern -- the stabiliser commands
+
+.. math::
+
+    p_{cmd} = p_{ref} + K_x\,(c_m - c_{ref}) + K_v\,(\dot c_m - \dot c_{ref})
+
+with the measured COM state :math:`(c_m, \dot c_m)`. The COM error :math:`\tilde c` then obeys
+:math:`\ddot{\tilde c} = -\omega^2 K_v \dot{\tilde c} - \omega^2 (K_x - 1)\tilde c`, so poles
+:math:`\lambda_{1,2}` (real and negative, or a conjugate pair) are placed by
+
+.. math::
+
+    K_v = -(\lambda_1 + \lambda_2)/\omega^2,\qquad K_x = 1 + \lambda_1\lambda_2/\omega^2.
+
+The default places both at :math:`-2\omega` (:math:`K_x = 5`, :math:`K_v = 4/\omega`). With the
+ZMP lag the characteristic polynomial is
+:math:`T s^3 + s^2 + \omega^2 (K_v - T) s + \omega^2 (K_x - 1)`, stable (Routh) iff
+:math:`K_x > 1` and :math:`T < K_v / K_x` (0.8/ω ≈ 0.23 s for the default at
+:math:`z_c = 0.8` m, far above the 0.05 s of the benchmark).
+
+*Two competing goals.* As in [5], the ZMP error and the COM error compete: the deviation of
+the commanded ZMP from the pattern, :math:`p_{cmd} - p_{ref}`, is the price paid to remove COM
+error (:math:`K_x` metres of ZMP per metre of COM error, :math:`K_v` seconds per m/s). Faster
+poles remove COM errors and pushes faster but move the ZMP further from the pattern (and into
+the support-polygon clipping the simulation applies); :meth:`ZmpComStabilizer.from_lqr` makes
+the trade explicit by minimising
+:math:`\int q_c \tilde c^2 + q_v \dot{\tilde c}^2 + (p_{cmd} - p_{ref})^2\,dt`.
+The CP law (12) with a constant reference is the special case with poles
+:math:`\{-\omega,\ -(K-1)\omega\}`, :math:`K = 1/(1 - e^{-\omega dT})`: its COM error
+converges at the natural rate :math:`\omega` while this law acts on both modes. A constant
+COM measurement bias :math:`\Delta c` (eq. (16)) leaves a true COM offset
+:math:`-K_x \Delta c / (K_x - 1)`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cache
+from typing import Any
+
+import casadi as ca
+import control
+import numpy as np
+
+from cpmodel._validation import (
+    check_finite,
+    check_in_range,
+    check_positive,
+    check_positive_int,
+)
+from cpmodel.errors import InvalidParameterError
+from cpmodel.lip import GRAVITY
+
+__all__ = [
+    "PatternResult",
+    "PreviewGains",
+    "PreviewPatternGenerator",
+    "PreviewState",
+    "ZmpComStabilizer",
+    "build_preview_stabilizer",
+    "cart_table_matrices",
+    "compute_preview_gains",
+]
+
+#: Tolerance [in samples] when mapping a time onto the 5 ms sample grid, so that e.g.
+#: ``0.8 / 0.005 = 159.99999999999997`` counts as sample 160.
+_GRID_TOL = 1e-9
+
+
+def _readonly(arr: np.ndarray, dtype: type = float) -> np.ndarray:
+    out = np.array(arr, dtype=dtype)
+    out.setflags(write=False)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Gains
+# ---------------------------------------------------------------------------------------------
+
+
+def cart_table_matrices(
+    com_height: float, gravity: float = GRAVITY, dt: float = 0.005
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete cart-table model (Kajita 2003) with the jerk held over ``dt``.
+
+    Parameters
+    ----------
+    com_height : float
+        Constant COM height :math:`z_c` [m], > 0.
+    gravity : float, optional
+        Gravitational acceleration [m/s^2], > 0.
+    dt : float, optional
+        Sample time of the cart-table model [s], > 0.
+
+    Returns
+    -------
+    A : ndarray, shape (3, 3)
+        State transition of ``[c, c_dot, c_ddot]``.
+    B : ndarray, shape (3,)
+        Jerk input vector ``[dt^3/6, dt^2/2, dt]``.
+    C : ndarray, shape (3,)
+        ZMP output row ``[1, 0, -z_c/g]``.
+    """
+    z_c = check_positive(com_height, "com_height", "m")
+    g = check_positive(gravity, "gravity", "m/s^2")
+    h = check_positive(dt, "dt", "s")
+    A = np.array([[1.0, h, h * h / 2.0], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
+    B = np.array([h**3 / 6.0, h * h / 2.0, h])
+    C = np.array([1.0, 0.0, -z_c / g])
+    return A, B, C
+
+
+@dataclass(frozen=True, eq=False)
+class PreviewGains:
+    r"""Gains of Kajita's preview controller (integral-augmented LQR with preview).
+
+    Sign convention: :math:`u_k = u_{off} - G_i\sum_{i\le k} e_i - G_x x_k -
+    \sum_{j=1}^{N} G_d(j)\,p^{ref}_{k+j}` with all of ``Gd`` negative (``Gd[0] == -Gi``).
+    Arrays are read-only.
+
+    Attributes
+    ----------
+    com_height, gravity : float
+        :math:`z_c` [m] and :math:`g` [m/s^2] of the cart-table model.
+    dt : float
+        Sample time [s].
+    horizon : float
+        Preview horizon as requested [s]; ``n_preview = round(horizon / dt)`` samples are used.
+    Qe, Qx, R : float
+        Weights of the error, of the state increments (``Qx * I_3``) and of the jerk increment.
+    Gi : float
+        Integral gain [m/s^3 per m·sample].
+    Gx : ndarray, shape (3,)
+        State gains on ``[c, c_dot, c_ddot]``.
+    Gd : ndarray, shape (N,)
+        Preview gains; ``Gd[j-1]`` multiplies :math:`p^{ref}_{k+j}`.
+    A, B, C : ndarray
+        Discrete cart-table matrices (see :func:`cart_table_matrices`).
+    riccati : ndarray, shape (4, 4)
+        Stabilising DARE solution :math:`\tilde P` of the augmented system.
+    closed_loop_poles : ndarray, shape (4,)
+        Eigenvalues of :math:`\tilde A - \tilde B K` (complex; all inside the unit circle).
+    """
+
+    com_height: float
+    gravity: float
+    dt: float
+    horizon: float
+    Qe: float
+    Qx: float
+    R: float
+    Gi: float
+    Gx: np.ndarray
+    Gd: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    riccati: np.ndarray
+    closed_loop_poles: np.ndarray
+
+    @property
+    def n_preview(self) -> int:
+        """Number of preview samples N."""
+        return int(self.Gd.shape[0])
+
+    def augmented_system(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        r"""The integral-augmented system :math:`(\tilde A, \tilde B, \tilde Q)` the DARE solves."""
+        return _augmented(self.A, self.B, self.C, self.Qe, self.Qx)
+
+
+def _augmented(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, Qe: float, Qx: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    At = np.zeros((4, 4))
+    At[0, 0] = 1.0
+    At[0, 1:] = C @ A
+    At[1:, 1:] = A
+    Bt = np.concatenate([[C @ B], B]).reshape(4, 1)
+    Qt = np.diag([Qe, Qx, Qx, Qx])
+    return At, Bt, Qt
+
+
+def compute_preview_gains(
+    com_height: float,
+    gravity: float = GRAVITY,
+    dt: float = 0.005,
+    horizon: float = 1.6,
+    Qe: float = 1.0,
+    Qx: float = 0.0,
+    R: float = 1e-6,
+) -> PreviewGains:
+    r"""Kajita 2003 preview gains from python-control's ``dlqr`` (DARE) and Kajita's recursion.
+
+    Parameters
+    ----------
+    com_height : float
+        COM height :math:`z_c` [m], > 0.
+    gravity : float, optional
+        Gravitational acceleration [m/s^2], > 0.
+    dt : float, optional
+        Sample time of the cart-table model [s], > 0 (Kajita: 5 ms).
+    horizon : float, optional
+        Preview horizon [s], >= ``dt`` (paper: 1.6 s); ``N = round(horizon / dt)``.
+    Qe : float, optional
+        Weight of the ZMP tracking error, > 0 (the integral mode must be detectable).
+    Qx : float, optional
+        Weight of the state increments (times the identity), >= 0.
+    R : float, optional
+        Weight of the jerk increment, > 0.
+
+    Returns
+    -------
+    PreviewGains
+        With the defaults and :math:`z_c = 0.814` m: ``Gi ≈ 618.7``,
+        ``Gx ≈ [72719, 21550, 177]``.
+
+    Raises
+    ------
+    InvalidParameterError
+        If a parameter is out of range or the DARE has no stabilising solution.
+    """
+    z_c = check_positive(com_height, "com_height", "m")
+    g = check_positive(gravity, "gravity", "m/s^2")
+    h = check_positive(dt, "dt", "s")
+    hor = check_finite(horizon, "horizon")
+    if not hor >= h:
+        raise InvalidParameterError("horizon", horizon, f">= dt = {h:g} s")
+    n = round(hor / h)
+    if n > 100_000:
+        raise InvalidParameterError("horizon", horizon, "at most 100000 samples of dt")
+    qe = check_positive(Qe, "Qe")
+    qx = check_in_range(Qx, "Qx", 0.0, math.inf)
+    r = check_positive(R, "R")
+    return _compute_gains(z_c, g, h, hor, n, qe, qx, r)
+
+
+@cache
+def _compute_gains(
+    z_c: float, g: float, dt: float, horizon: float, n: int, Qe: float, Qx: float, R: float
+) -> PreviewGains:
+    A, B, C = cart_table_matrices(z_c, g, dt)
+    At, Bt, Qt = _augmented(A, B, C, Qe, Qx)
+    Rm = np.array([[R]])
+    try:
+        K, P, _ = control.dlqr(At, Bt, Qt, Rm)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise InvalidParameterError(
+            "R", R, "a weight for which the DARE has a stabilising solution", str(exc)
+        ) from None
+    K = np.asarray(K, dtype=float)
+    P = np.asarray(P, dtype=float)
+    Ac = At - Bt @ K
+    poles = np.linalg.eigvals(Ac)
+    if not (np.all(np.isfinite(P)) and np.max(np.abs(poles)) < 1.0):
+        raise InvalidParameterError(
+            "R", R, "a weight for which the DARE has a stabilising solution"
+        )
+    S = float(R + (Bt.T @ P @ Bt)[0, 0])
+    Gi = float(K[0, 0])
+    Gx = K[0, 1:].copy()
+    It = np.zeros(4)
+    It[0] = 1.0
+    Gd = np.empty(n)
+    Gd[0] = -Gi
+    X = -Ac.T @ P @ It
+    bt = Bt[:, 0]
+    for j in range(1, n):
+        Gd[j] = bt @ X / S
+        X = Ac.T @ X
+    return PreviewGains(
+        com_height=z_c,
+        gravity=g,
+        dt=dt,
+        horizon=horizon,
+        Qe=Qe,
+        Qx=Qx,
+        R=R,
+        Gi=Gi,
+        Gx=_readonly(Gx),
+        Gd=_readonly(Gd),
+        A=_readonly(A),
+        B=_readonly(B),
+        C=_readonly(C),
+        riccati=_readonly(P),
+        closed_loop_poles=_readonly(poles, complex),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Pattern generator
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class PreviewState:
+    r"""Internal state of a :class:`PreviewPatternGenerator` (for save/restore, FMU rollback).
+
+    Attributes
+    ----------
+    sample : int
+        Index k of the current 5 ms sample (time ``k * dt``).
+    com_state : ndarray, shape (3, 2)
+        Rows ``[c, c_dot, c_ddot]`` at sample k, columns x and y [m, m/s, m/s^2].
+    error_sum : ndarray, shape (2,)
+        :math:`\sum_{i\le k} e_i` [m].
+    jerk : ndarray, shape (2,)
+        Jerk :math:`u_k` held over ``[k dt, (k+1) dt)`` [m/s^3].
+    jerk_offset : ndarray, shape (2,)
+        :math:`u_{off}` [m/s^3] (constant of the start at rest).
+    """
+
+    sample: int
+    com_state: np.ndarray
+    error_sum: np.ndarray
+    jerk: np.ndarray
+    jerk_offset: np.ndarray
+
+    #: Length of :meth:`to_array`.
+    SIZE = 13
+
+    def to_array(self) -> np.ndarray:
+        """Flat float vector ``[sample, com_state (column-major 6), error_sum, jerk, offset]``."""
+        return np.concatenate(
+            [
+                [float(self.sample)],
+                self.com_state.ravel(order="F"),
+                self.error_sum,
+                self.jerk,
+                self.jerk_offset,
+            ]
+        )
+
+    @classmethod
+    def from_array(cls, values: Sequence[float] | np.ndarray) -> PreviewState:
+        """Inverse of :meth:`to_array`."""
+        arr = np.asarray(values, dtype=float)
+        if arr.shape != (cls.SIZE,) or not np.all(np.isfinite(arr)):
+            raise InvalidParameterError(
+                "values", values, f"a finite array of shape ({cls.SIZE},)", f"shape {arr.shape}"
+            )
+        k = arr[0]
+        if k < 0 or k != round(k):
+            raise InvalidParameterError("values[0]", k, "a non-negative integer sample index")
+        return cls(
+            sample=round(k),
+            com_state=_readonly(arr[1:7].reshape((3, 2), order="F")),
+            error_sum=_readonly(arr[7:9]),
+            jerk=_readonly(arr[9:11]),
+            jerk_offset=_readonly(arr[11:13]),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class PatternResult:
+    """COM/ZMP pattern on a time grid (from :meth:`PreviewPatternGenerator.generate`).
+
+    Attributes
+    ----------
+    time : ndarray, shape (T,)
+        Evaluation instants [s].
+    com, com_vel, com_acc : ndarray, shape (T, 2)
+        COM reference position [m], velocity [m/s], acceleration [m/s^2].
+    zmp : ndarray, shape (T, 2)
+        Cart-table ZMP of the pattern :math:`c - (z_c/g)\\ddot c` [m] (feed it to the
+        stabiliser as ``zmp_ref``).
+    zmp_ref : ndarray, shape (T, 2)
+        Planned piecewise-constant reference ZMP [m].
+    """
+
+    time: np.ndarray
+    com: np.ndarray
+    com_vel: np.ndarray
+    com_acc: np.ndarray
+    zmp: np.ndarray
+    zmp_ref: np.ndarray
+
+    def zmp_error(self) -> np.ndarray:
+        """Pattern ZMP minus planned ZMP, shape (T, 2) [m]."""
+        return self.zmp - self.zmp_ref
+
+    def max_zmp_error(self) -> np.ndarray:
+        """Largest absolute ZMP tracking error per axis, shape (2,) [m]."""
+        return np.max(np.abs(self.zmp_error()), axis=0)
+
+    def rms_zmp_error(self) -> np.ndarray:
+        """RMS ZMP tracking error per axis, shape (2,) [m]."""
+        return np.sqrt(np.mean(self.zmp_error() ** 2, axis=0))
+
+
+def _check_reference(times: Any, values: Any) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        t = np.array(times, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError("zmp_ref_times", times, "a 1-D array of times [s]") from None
+    if t.ndim != 1 or t.shape[0] < 1:
+        raise InvalidParameterError(
+            "zmp_ref_times", times, "a non-empty 1-D array of times [s]", f"shape {t.shape}"
+        )
+    if not np.all(np.isfinite(t)):
+        raise InvalidParameterError("zmp_ref_times", times, "finite (no NaN or inf)")
+    if np.any(np.diff(t) <= 0.0):
+        raise InvalidParameterError("zmp_ref_times", times, "strictly increasing")
+    try:
+        v = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            "zmp_ref_values", values, f"an array of shape ({t.shape[0]}, 2)"
+        ) from None
+    if v.shape != (t.shape[0], 2):
+        raise InvalidParameterError(
+            "zmp_ref_values", values, f"an array of shape ({t.shape[0]}, 2)", f"shape {v.shape}"
+        )
+    if not np.all(np.isfinite(v)):
+        raise InvalidParameterError("zmp_ref_values", values, "finite (no NaN or inf)")
+    return t, v
+
+
+def _check_vec2(value: Any, name: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(name, value, "an array of shape (2,)") from None
+    if arr.shape != (2,):
+        raise InvalidParameterError(name, value, "an array of shape (2,)", f"shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidParameterError(name, value, "finite (no NaN or inf)")
+    return arr
+
+
+class PreviewPatternGenerator:
+    r"""Kajita 2003 COM/ZMP pattern for a piecewise-constant reference ZMP, x and y independent.
+
+    Parameters
+    ----------
+    gains : PreviewGains
+        From :func:`compute_preview_gains` (same gains for x and y).
+    zmp_ref_times : array_like, shape (M,)
+        Strictly increasing start times of the reference segments [s]. Segment ``i`` holds
+        ``zmp_ref_values[i]`` from ``zmp_ref_times[i]`` until ``zmp_ref_times[i+1]``; the last
+        holds forever; before ``zmp_ref_times[0]`` the first value holds.
+    zmp_ref_values : array_like, shape (M, 2)
+        Reference ZMP of each segment [m] (world x, y).
+    com0 : array_like, shape (2,), optional
+        Initial COM position [m], at rest. Default: the reference ZMP at t = 0.
+
+    Notes
+    -----
+    The cart-table runs on its own grid :math:`t_k = k\,dt`, k = 0, 1, ...; a segment starting
+    at :math:`t_i` is seen by sample k iff :math:`k\,dt \ge t_i` (with a 1e-9 sample tolerance
+    against round-off). :meth:`pattern` serves any instant (e.g. a 1 ms loop) by advancing the
+    5 ms model when ``t`` crosses its sample instants and interpolating with the exact jerk
+    polynomial in between; :meth:`generate` computes a whole grid at once (vectorised preview
+    sum) and does not touch the generator's state.
+    """
+
+    def __init__(
+        self,
+        gains: PreviewGains,
+        zmp_ref_times: Sequence[float] | np.ndarray,
+        zmp_ref_values: Sequence[Sequence[float]] | np.ndarray,
+        com0: Sequence[float] | np.ndarray | None = None,
+    ) -> None:
+        if not isinstance(gains, PreviewGains):
+            raise InvalidParameterError("gains", gains, "a PreviewGains (compute_preview_gains)")
+        self._gains = gains
+        self._dt = gains.dt
+        self._N = gains.n_preview
+        self._Gd = np.ascontiguousarray(gains.Gd)
+        self._Gx = np.ascontiguousarray(gains.Gx)
+        self._A = np.ascontiguousarray(gains.A)
+        self._B = np.ascontiguousarray(gains.B)
+        self._C = np.ascontiguousarray(gains.C)
+        self._zc_g = gains.com_height / gains.gravity
+        self._set_reference(zmp_ref_times, zmp_ref_values)
+        self.reset(com0)
+
+    # -- reference -------------------------------------------------------------------------
+
+    def _set_reference(self, times: Any, values: Any) -> None:
+        t, v = _check_reference(times, values)
+        self._ref_times = _readonly(t)
+        self._ref_values = _readonly(v)
+        # first sample index of each segment
+        kb = np.ceil(t / self._dt - _GRID_TOL)
+        self._k_breaks = np.maximum(kb, 0.0).astype(np.int64)
+        length = int(max(self._k_breaks[-1], 0)) + self._N + 2
+        self._r_grid = self._ref_at_samples(np.arange(length))
+
+    def _ref_at_samples(self, k: np.ndarray) -> np.ndarray:
+        seg = np.searchsorted(self._k_breaks, k, side="right") - 1
+        return self._ref_values[np.clip(seg, 0, None)]
+
+    def _ref_grid(self, stop: int) -> np.ndarray:
+        """Reference at samples 0..stop-1, shape (stop, 2)."""
+        if stop <= self._r_grid.shape[0]:
+            return self._r_grid[:stop]
+        tail = np.broadcast_to(self._ref_values[-1], (stop - self._r_grid.shape[0], 2))
+        return np.concatenate([self._r_grid, tail])
+
+    def _window(self, k: int) -> np.ndarray:
+        """Reference at samples k+1..k+N, shape (N, 2)."""
+        lo, hi = k + 1, k + 1 + self._N
+        if hi <= self._r_grid.shape[0]:
+            return self._r_grid[lo:hi]
+        # past the grid: lo > last break, and the grid's last N + 2 entries are the final value
+        return self._r_grid[-self._N :]
+
+    def zmp_reference(self, times: float | Sequence[float] | np.ndarray) -> np.ndarray:
+        """Planned piecewise-constant reference ZMP at ``times``, shape (2,) or (T, 2) [m]."""
+        t = np.asarray(times, dtype=float)
+        seg = np.searchsorted(self._ref_times, t + _GRID_TOL * self._dt, side="right") - 1
+        return self._ref_values[np.clip(seg, 0, None)].copy()
+
+    # -- properties ------------------------------------------------------------------------
+
+    @property
+    def gains(self) -> PreviewGains:
+        """The preview gains."""
+        return self._gains
+
+    @property
+    def dt(self) -> float:
+        """Sample time of the internal cart-table model [s]."""
+        return self._dt
+
+    @property
+    def com0(self) -> np.ndarray:
+        """Initial COM position [m]."""
+        return self._com0.copy()
+
+    @property
+    def sample(self) -> int:
+        """Index of the current internal sample."""
+        return self._k
+
+    # -- state -----------------------------------------------------------------------------
+
+    def _initial(self, com0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        x = np.zeros((3, 2))
+        x[0] = com0
+        offset = self._Gx[0] * com0 + self._Gd @ self._ref_grid(self._N)
+        s = self._C @ x - self._r_grid[0]
+        u = offset - self._gains.Gi * s - self._Gx @ x - self._Gd @ self._window(0)
+        return x, s, u, offset
+
+    def reset(
+        self,
+        com0: Sequence[float] | np.ndarray | None = None,
+        zmp_ref_times: Sequence[float] | np.ndarray | None = None,
+        zmp_ref_values: Sequence[Sequence[float]] | np.ndarray | None = None,
+    ) -> None:
+        """Restart at t = 0 at rest, optionally with a new initial COM and/or reference.
+
+        Parameters
+        ----------
+        com0 : array_like, shape (2,), optional
+            Initial COM [m]; default: the reference ZMP at t = 0.
+        zmp_ref_times, zmp_ref_values : array_like, optional
+            A new reference (both or neither), as in the constructor.
+        """
+        if (zmp_ref_times is None) != (zmp_ref_values is None):
+            raise InvalidParameterError(
+                "zmp_ref_times/zmp_ref_values", (zmp_ref_times, zmp_ref_values), "both or neither"
+            )
+        if zmp_ref_times is not None:
+            self._set_reference(zmp_ref_times, zmp_ref_values)
+        c0 = self._r_grid[0].copy() if com0 is None else _check_vec2(com0, "com0")
+        self._com0 = c0
+        self._k = 0
+        self._x, self._s, self._u, self._offset = self._initial(c0)
+
+    def get_state(self) -> PreviewState:
+        """Copy of the internal state."""
+        return PreviewState(
+            sample=self._k,
+            com_state=_readonly(self._x),
+            error_sum=_readonly(self._s),
+            jerk=_readonly(self._u),
+            jerk_offset=_readonly(self._offset),
+        )
+
+    def set_state(self, state: PreviewState) -> None:
+        """Restore a state from :meth:`get_state` (same reference and gains assumed)."""
+        if not isinstance(state, PreviewState):
+            raise InvalidParameterError("state", state, "a PreviewState (get_state)")
+        x = np.array(state.com_state, dtype=float)
+        parts = (state.error_sum, state.jerk, state.jerk_offset)
+        arrs = [np.array(p, dtype=float) for p in parts]
+        if x.shape != (3, 2) or any(a.shape != (2,) for a in arrs):
+            raise InvalidParameterError("state", state, "arrays of shapes (3, 2) and (2,)")
+        if not (np.all(np.isfinite(x)) and all(np.all(np.isfinite(a)) for a in arrs)):
+            raise InvalidParameterError("state", state, "finite (no NaN or inf)")
+        self._k = check_positive_int(state.sample, "state.sample", allow_zero=True)
+        self._x = x
+        self._s, self._u, self._offset = arrs
+
+    # -- evaluation ------------------------------------------------------------------------
+
+    def _advance(self) -> None:
+        self._x = self._A @ self._x + np.outer(self._B, self._u)
+        self._k += 1
+        k = self._k
+        r_k = self._r_grid[k] if k < self._r_grid.shape[0] else self._ref_values[-1]
+        self._s = self._s + (self._C @ self._x - r_k)
+        self._u = (
+            self._offset
+            - self._gains.Gi * self._s
+            - self._Gx @ self._x
+            - self._Gd @ self._window(k)
+        )
+
+    def _split(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = np.floor(t / self._dt + _GRID_TOL).astype(np.int64)
+        return n, t - n * self._dt
+
+    def _interp(
+        self, x: np.ndarray, u: np.ndarray, tau: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # x: (..., 3, 2) rows c, c_dot, c_ddot; u: (..., 2); tau: (...)
+        tau = tau[..., None]
+        c, v, a = x[..., 0, :], x[..., 1, :], x[..., 2, :]
+        pos = c + tau * (v + tau * (a / 2.0 + tau * u / 6.0))
+        vel = v + tau * (a + tau * u / 2.0)
+        acc = a + tau * u
+        return pos, vel, acc, pos - self._zc_g * acc
+
+    def pattern(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """COM reference and cart-table ZMP at instant ``t`` (advances the internal model).
+
+        Parameters
+        ----------
+        t : float
+            Time [s], >= the current internal sample time (use :meth:`set_state` to go back).
+
+        Returns
+        -------
+        com_ref : ndarray, shape (2,)
+            COM position [m].
+        com_vel_ref : ndarray, shape (2,)
+            COM velocity [m/s].
+        zmp_pattern : ndarray, shape (2,)
+            Cart-table ZMP of the pattern [m].
+        """
+        tt = check_finite(t, "t")
+        if tt < 0.0:
+            raise InvalidParameterError("t", t, ">= 0 s")
+        n, tau = self._split(np.array(tt))
+        n_int = int(n)
+        if n_int < self._k:
+            raise InvalidParameterError(
+                "t",
+                t,
+                f">= {self._k * self._dt:g} s (the current sample)",
+                "the pattern only runs forward; use set_state to roll back",
+            )
+        while self._k < n_int:
+            self._advance()
+        pos, vel, _, zmp = self._interp(self._x, self._u, tau)
+        return pos, vel, zmp
+
+    def generate(self, times: Sequence[float] | np.ndarray) -> PatternResult:
+        """The whole pattern on a time grid, from the initial state (the state is untouched).
+
+        Runs the same recursion as :meth:`pattern` with the preview sums of all samples
+        computed at once (a sliding-window matrix product), then interpolates all instants in
+        one vectorised evaluation.
+
+        Parameters
+        ----------
+        times : array_like, shape (T,)
+            Evaluation instants [s], finite and >= 0 (any order).
+
+        Returns
+        -------
+        PatternResult
+        """
+        try:
+            t = np.array(times, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidParameterError("times", times, "a 1-D array of times [s]") from None
+        if t.ndim != 1 or t.shape[0] < 1:
+            raise InvalidParameterError("times", times, "a non-empty 1-D array of times [s]")
+        if not np.all(np.isfinite(t)) or np.any(t < 0.0):
+            raise InvalidParameterError("times", times, "finite and >= 0 s")
+        n, tau = self._split(t)
+        n_samples = int(n.max()) + 1
+        N = self._N
+        r_ext = self._ref_grid(n_samples + N + 1)
+        # preview sums F[k] = sum_j Gd[j-1] r[k+j], k = 0..n_samples-1
+        windows = np.lib.stride_tricks.sliding_window_view(r_ext[1:], N, axis=0)
+        F = windows[:n_samples] @ self._Gd  # (n_samples, 2)
+        xs = np.empty((n_samples, 3, 2))
+        us = np.empty((n_samples, 2))
+        x, s, u, offset = self._initial(self._com0)
+        A, B, C, Gx, Gi = self._A, self._B, self._C, self._Gx, self._gains.Gi
+        xs[0], us[0] = x, u
+        for k in range(1, n_samples):
+            x = A @ x + np.outer(B, u)
+            s = s + (C @ x - r_ext[k])
+            u = offset - Gi * s - Gx @ x - F[k]
+            xs[k], us[k] = x, u
+        pos, vel, acc, zmp = self._interp(xs[n], us[n], tau)
+        return PatternResult(
+            time=_readonly(t),
+            com=_readonly(pos),
+            com_vel=_readonly(vel),
+            com_acc=_readonly(acc),
+            zmp=_readonly(zmp),
+            zmp_ref=_readonly(self.zmp_reference(t)),
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# Stabiliser
+# ---------------------------------------------------------------------------------------------
+
+
+@cache
+def build_preview_stabilizer() -> ca.Function:
+    """Stabiliser law, 2-D: ``(com, com_vel, com_ref, com_vel_ref, zmp_ref, gain_position,
+    gain_velocity) -> (zmp_cmd)`` with ``zmp_cmd = zmp_ref + Kx (com - com_ref) + Kv (...)``."""
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    com_ref, vel_ref = ca.SX.sym("com_ref", 2), ca.SX.sym("com_vel_ref", 2)
+    zmp_ref = ca.SX.sym("zmp_ref", 2)
+    kx, kv = ca.SX.sym("gain_position"), ca.SX.sym("gain_velocity")
+    cmd = zmp_ref + kx * (com - com_ref) + kv * (vel - vel_ref)
+    return ca.Function(
+        "preview_stabilizer",
+        [com, vel, com_ref, vel_ref, zmp_ref, kx, kv],
+        [cmd],
+        ["com", "com_vel", "com_ref", "com_vel_ref", "zmp_ref", "gain_position", "gain_velocity"],
+        ["zmp_cmd"],
+    )
+
+
+def _check_array2(value: Any, name: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(name, value, "an array of shape (2,) or (N, 2)") from None
+    if arr.ndim not in (1, 2) or arr.shape[-1] != 2:
+        raise InvalidParameterError(
+            name, value, "an array of shape (2,) or (N, 2)", f"shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InvalidParameterError(name, value, "finite (no NaN or inf)")
+    return arr
+
+
+@dataclass(frozen=True)
+class ZmpComStabilizer:
+    r"""ZMP/COM state feedback around the preview pattern (role of the ZMP controller of [5]).
+
+    :math:`p_{cmd} = p_{ref} + K_x (c_m - c_{ref}) + K_v (\dot c_m - \dot c_{ref})`, per axis;
+    see the module docstring for the pole placement, the lag bound and the trade-off.
+
+    Parameters
+    ----------
+    omega : float
+        LIP natural frequency :math:`\sqrt{g/z_c}` [1/s], > 0 (used for the analysis).
+    gain_position : float
+        :math:`K_x` [m/m], > 1 (otherwise the loop is unstable).
+    gain_velocity : float
+        :math:`K_v` [s], > 0.
+    """
+
+    omega: float
+    gain_position: float
+    gain_velocity: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "omega", check_positive(self.omega, "omega", "1/s"))
+        kx = check_finite(self.gain_position, "gain_position")
+        if not kx > 1.0:
+            raise InvalidParameterError(
+                "gain_position", self.gain_position, "> 1", "K_x <= 1 cannot stabilise the LIP"
+            )
+        object.__setattr__(self, "gain_position", kx)
+        object.__setattr__(
+            self, "gain_velocity", check_positive(self.gain_velocity, "gain_velocity", "s")
+        )
+
+    @classmethod
+    def from_poles(
+        cls, omega: float, poles: Sequence[complex] | np.ndarray | None = None
+    ) -> ZmpComStabilizer:
+        r"""Gains placing the COM-error poles (no lag) at ``poles``.
+
+        Parameters
+        ----------
+        omega : float
+            LIP natural frequency [1/s], > 0.
+        poles : sequence of 2 complex, optional
+            Two poles with negative real part, both real or a conjugate pair [1/s].
+            Default :math:`(-2\omega, -2\omega)`.
+        """
+        w = check_positive(omega, "omega", "1/s")
+        if poles is None:
+            poles = (-2.0 * w, -2.0 * w)
+        try:
+            lam = np.array(poles, dtype=complex)
+        except (TypeError, ValueError):
+            raise InvalidParameterError("poles", poles, "two complex numbers") from None
+        if lam.shape != (2,) or not np.all(np.isfinite(lam)):
+            raise InvalidParameterError("poles", poles, "two finite complex numbers")
+        if not np.all(lam.real < 0.0):
+            raise InvalidParameterError("poles", poles, "in the open left half plane")
+        real_pair = np.all(np.abs(lam.imag) <= 1e-12 * np.abs(lam))
+        conj_pair = np.isclose(lam[0], np.conj(lam[1]), rtol=1e-12, atol=0.0)
+        if not (real_pair or conj_pair):
+            raise InvalidParameterError("poles", poles, "both real or a complex-conjugate pair")
+        kv = float(-(lam[0] + lam[1]).real) / w**2
+        kx = 1.0 + float((lam[0] * lam[1]).real) / w**2
+        return cls(w, kx, kv)
+
+    @classmethod
+    def from_lqr(
+        cls, omega: float, com_weight: float, com_vel_weight: float = 0.0
+    ) -> ZmpComStabilizer:
+        r"""LQR gains trading COM error against ZMP deviation from the pattern.
+
+        Minimises :math:`\int q_c\tilde c^2 + q_v\dot{\tilde c}^2 + (p_{cmd}-p_{ref})^2\,dt`.
+
+        Parameters
+        ----------
+        omega : float
+            LIP natural frequency [1/s], > 0.
+        com_weight : float
+            :math:`q_c` [1/m^2 per 1/m^2 of ZMP deviation], > 0: COM error vs ZMP deviation.
+        com_vel_weight : float, optional
+            :math:`q_v` [s^2], >= 0.
+        """
+        w = check_positive(omega, "omega", "1/s")
+        qc = check_positive(com_weight, "com_weight")
+        qv = check_in_range(com_vel_weight, "com_vel_weight", 0.0, math.inf)
+        A = np.array([[0.0, 1.0], [w * w, 0.0]])
+        B = np.array([[0.0], [-w * w]])
+        K, _, _ = control.lqr(A, B, np.diag([qc, qv]), np.array([[1.0]]))
+        # p~ = -K e  ->  Kx = -K[0], Kv = -K[1]
+        return cls(w, float(-K[0, 0]), float(-K[0, 1]))
+
+    @property
+    def max_stable_zmp_lag(self) -> float:
+        """Largest first-order ZMP lag T [s] for which the loop stays stable: ``Kv / Kx``."""
+        return self.gain_velocity / self.gain_position
+
+    def closed_loop_matrix(self, zmp_lag: float = 0.0) -> np.ndarray:
+        r"""Closed-loop matrix of the COM error per axis.
+
+        Parameters
+        ----------
+        zmp_lag : float, optional
+            First-order ZMP lag T [s], >= 0 (eq. 24); 0 = ideal ZMP tracking.
+
+        Returns
+        -------
+        ndarray, shape (2, 2) for T = 0 (state :math:`[\tilde c, \dot{\tilde c}]`) or (3, 3)
+        (state :math:`[\tilde c, \dot{\tilde c}, \tilde p]`).
+        """
+        T = check_in_range(zmp_lag, "zmp_lag", 0.0, math.inf, "s")
+        w2, kx, kv = self.omega**2, self.gain_position, self.gain_velocity
+        if T == 0.0:
+            return np.array([[0.0, 1.0], [w2 * (1.0 - kx), -w2 * kv]])
+        return np.array(
+            [[0.0, 1.0, 0.0], [w2, 0.0, -w2], [kx / T, kv / T, -1.0 / T]]
+        )
+
+    def poles(self, zmp_lag: float = 0.0) -> np.ndarray:
+        """Eigenvalues of :meth:`closed_loop_matrix` [1/s]."""
+        return np.linalg.eigvals(self.closed_loop_matrix(zmp_lag))
+
+    def command(
+        self,
+        com: Sequence[float] | np.ndarray,
+        com_vel: Sequence[float] | np.ndarray,
+        com_ref: Sequence[float] | np.ndarray,
+        com_vel_ref: Sequence[float] | np.ndarray,
+        zmp_ref: Sequence[float] | np.ndarray,
+    ) -> np.ndarray:
+        """Commanded ZMP (before any support-polygon clipping).
+
+        Parameters
+        ----------
+        com, com_vel : array_like, shape (2,) or (N, 2)
+            Measured COM position [m] and velocity [m/s].
+        com_ref, com_vel_ref : array_like, shape (2,) or (N, 2)
+            Pattern COM position [m] and velocity [m/s].
+        zmp_ref : array_like, shape (2,) or (N, 2)
+            Pattern (cart-table) ZMP [m].
+
+        Returns
+        -------
+        ndarray, broadcast shape of the inputs
+            :math:`p_{cmd}` [m].
+        """
+        try:  # fast path: all five of the same shape
+            stack = np.array((com, com_vel, com_ref, com_vel_ref, zmp_ref), dtype=float)
+        except (TypeError, ValueError):
+            stack = None
+        if (
+            stack is None
+            or stack.ndim not in (2, 3)
+            or stack.shape[-1] != 2
+            or not np.isfinite(stack).all()
+        ):
+            c = _check_array2(com, "com")
+            v = _check_array2(com_vel, "com_vel")
+            cr = _check_array2(com_ref, "com_ref")
+            vr = _check_array2(com_vel_ref, "com_vel_ref")
+            pr = _check_array2(zmp_ref, "zmp_ref")
+            try:
+                np.broadcast_shapes(c.shape, v.shape, cr.shape, vr.shape, pr.shape)
+            except ValueError:
+                raise InvalidParameterError(
+                    "com", com, "arrays of broadcast-compatible shapes (2,) or (N, 2)"
+                ) from None
+        else:
+            c, v, cr, vr, pr = stack
+        return pr + self.gain_position * (c - cr) + self.gain_velocity * (v - vr)

@@ -1,0 +1,123 @@
+"""Shared fixtures: seeded random inputs for the named CasADi Functions and a finite-difference
+Jacobian check.
+
+The symbolic Functions of :mod:`cpmodel` name their inputs, so one table of input domains (by
+input name, SI units) serves every builder: positions within a foot-sized region around the
+origin, walking-speed velocities, LIP frequencies of a 0.4-1.6 m COM height, and time spans of a
+control horizon.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import casadi as ca
+import numpy as np
+import pytest
+
+#: Uniform sampling interval of each named Function input (low, high) [SI units].
+INPUT_DOMAINS: dict[str, tuple[float, float]] = {
+    # positions [m]
+    "com": (-0.3, 0.3),
+    "com0": (-0.3, 0.3),
+    "cp": (-0.3, 0.3),
+    "cp0": (-0.3, 0.3),
+    "cp_desired": (-0.3, 0.3),
+    "cp_start": (-0.3, 0.3),
+    "cp_end": (-0.3, 0.3),
+    "zmp": (-0.3, 0.3),
+    "theta": (-0.3, 0.3),
+    # velocities [m/s]
+    "com_vel": (-0.6, 0.6),
+    "com_vel0": (-0.6, 0.6),
+    # LIP natural frequency [1/s] (z_c from 1.6 m down to 0.4 m)
+    "omega": (2.5, 5.0),
+    # times [s]
+    "t": (0.0, 1.0),
+    "dT": (0.02, 0.8),
+    "duration": (0.02, 0.8),
+    "time_in_phase": (0.0, 1.0),
+    "phase_duration": (0.5, 1.0),
+    "dT_min": (0.02, 0.1),
+}
+
+SampleInputs = Callable[[ca.Function, np.random.Generator], list[np.ndarray]]
+JacobianPairs = Callable[
+    [ca.Function, list[np.ndarray], float], list[tuple[str, str, np.ndarray, np.ndarray]]
+]
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A freshly seeded generator per test (tests do not depend on their order)."""
+    return np.random.default_rng(20110925)
+
+
+@pytest.fixture
+def sample_inputs() -> SampleInputs:
+    """``sample(f, rng)`` draws one numeric value per input of ``f`` from :data:`INPUT_DOMAINS`.
+
+    Each value is a float64 array of the input's CasADi shape ``(size1, size2)`` (squeezed to
+    ``(size1,)`` for column vectors).
+    """
+
+    def sample(f: ca.Function, gen: np.random.Generator) -> list[np.ndarray]:
+        values = []
+        for i in range(f.n_in()):
+            low, high = INPUT_DOMAINS[f.name_in(i)]
+            shape = (f.size1_in(i), f.size2_in(i))
+            x = gen.uniform(low, high, size=shape)
+            values.append(x[:, 0] if shape[1] == 1 else x)
+        return values
+
+    return sample
+
+
+def _flat(value: np.ndarray | ca.DM) -> np.ndarray:
+    """Column-major flattening, the order CasADi uses for Jacobian rows/columns."""
+    return np.asarray(ca.DM(value)).ravel(order="F")
+
+
+@pytest.fixture
+def jacobian_pairs() -> JacobianPairs:
+    """``pairs(f, args, h)``: CasADi Jacobian and central-difference Jacobian of ``f`` at ``args``.
+
+    The symbolic Jacobian is ``casadi.jacobian`` of the SX expression obtained by calling ``f``
+    with fresh symbols; the numeric one perturbs each input component by
+    ``+-h * max(1, |x_k|)`` and evaluates ``f`` itself. Returns one
+    ``(output_name, input_name, J_casadi, J_fd)`` tuple per output/input pair.
+    """
+
+    def pairs(
+        f: ca.Function, args: list[np.ndarray], h: float
+    ) -> list[tuple[str, str, np.ndarray, np.ndarray]]:
+        syms = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+        outs = f.call(syms)
+        blocks = [ca.jacobian(o, s) for o in outs for s in syms]
+        jac = ca.Function(f"{f.name()}_jacobians", syms, blocks)
+        j_sym = [np.asarray(ca.densify(b)) for b in jac.call([ca.DM(a) for a in args])]
+
+        result = []
+        for i_out in range(f.n_out()):
+            for i_in in range(f.n_in()):
+                x0 = np.asarray(args[i_in], dtype=float)
+                flat = x0.ravel(order="F")
+                cols = []
+                for k in range(flat.size):
+                    step = h * max(1.0, abs(flat[k]))
+                    plus, minus = flat.copy(), flat.copy()
+                    plus[k] += step
+                    minus[k] -= step
+                    a_plus, a_minus = list(args), list(args)
+                    a_plus[i_in] = plus.reshape(x0.shape, order="F")
+                    a_minus[i_in] = minus.reshape(x0.shape, order="F")
+                    f_plus = _flat(f.call([ca.DM(a) for a in a_plus])[i_out])
+                    f_minus = _flat(f.call([ca.DM(a) for a in a_minus])[i_out])
+                    cols.append((f_plus - f_minus) / (2.0 * step))
+                j_fd = np.stack(cols, axis=1)
+                result.append(
+                    (f.name_out(i_out), f.name_in(i_in), j_sym[i_out * f.n_in() + i_in], j_fd)
+                )
+        return result
+
+    return pairs

@@ -1,0 +1,164 @@
+"""Figures of the LIP benchmark: the Fig. 13 analogue, top views, sweeps, CPT modes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon as MplPolygon  # noqa: E402
+
+from cpmodel.simulation import SimulationResult  # noqa: E402
+
+if TYPE_CHECKING:
+    from verification.benchmark import BenchmarkResult
+
+__all__ = ["plot_fig13", "plot_sweeps", "plot_top_view", "write_benchmark_figures"]
+
+_LABEL = {"cpt": "CPT (dT = 50 ms)", "cps": "CPS (dT ≥ 50 ms)", "preview": "preview (1.6 s)"}
+
+
+def plot_fig13(runs: dict[str, SimulationResult], title: str, path: Path) -> Path:
+    """x, ξ, p over time for x and y (rows), one column per controller (paper Fig. 13)."""
+    names = list(runs)
+    fig, axes = plt.subplots(2, len(names), figsize=(4.2 * len(names), 6.0), sharex=True,
+                             squeeze=False)  # fmt: skip
+    for j, name in enumerate(names):
+        r = runs[name]
+        t = r.time
+        for i, ax_name in enumerate("xy"):
+            ax = axes[i, j]
+            ax.plot(t, r[f"cp_ref_{ax_name}"], color="0.6", lw=2.5, label=r"$\xi_{ref}$")
+            ax.plot(t, r[f"com_{ax_name}"], color="C0", lw=1.2, label="COM $x$")
+            ax.plot(t, r[f"cp_{ax_name}"], color="C3", lw=1.2, label=r"CP $\xi$")
+            ax.plot(t, r[f"zmp_cmd_{ax_name}"], color="C2", lw=0.9, label="ZMP $p$ (cmd)")
+            if np.any(r[f"zmp_{ax_name}"][1:] != r[f"zmp_cmd_{ax_name}"][:-1]):
+                ax.plot(t, r[f"zmp_{ax_name}"], color="C1", lw=0.8, ls="--", label="ZMP real")
+            ax.grid(alpha=0.3)
+            if j == 0:
+                ax.set_ylabel(f"{ax_name} [m]")
+            if i == 0:
+                ax.set_title(_LABEL.get(name, name))
+            if i == 1:
+                ax.set_xlabel("time [s]")
+    axes[0, 0].legend(loc="upper left", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_top_view(runs: dict[str, SimulationResult], title: str, path: Path) -> Path:
+    """Footprints, support polygons, ZMP, CP and COM paths seen from above."""
+    names = list(runs)
+    fig, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 4.4), squeeze=False)
+    for j, name in enumerate(names):
+        r = runs[name]
+        ax = axes[0, j]
+        plan = r.plan
+        for ph in plan.phases:
+            face = "none" if ph.support == 0 else "C7"
+            ax.add_patch(MplPolygon(ph.polygon, closed=True, fc=face, alpha=0.15,
+                                    ec="0.4", lw=0.8, ls="--" if ph.support == 0 else "-"))  # fmt: skip
+        ax.plot(r["zmp_cmd_x"], r["zmp_cmd_y"], color="C2", lw=0.8, label="ZMP (cmd)")
+        ax.plot(r["cp_x"], r["cp_y"], color="C3", lw=1.2, label="CP")
+        ax.plot(r["com_x"], r["com_y"], color="C0", lw=1.2, label="COM")
+        ax.plot(plan.cp_eos[:, 0], plan.cp_eos[:, 1], "k+", ms=8, label=r"$\xi_{eos}$")
+        ax.set_aspect("equal")
+        ax.set_title(_LABEL.get(name, name))
+        ax.set_xlabel("x [m]")
+        ax.grid(alpha=0.3)
+        if j == 0:
+            ax.set_ylabel("y [m]")
+            ax.legend(loc="lower right", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_sweeps(res: BenchmarkResult, path: Path) -> Path:
+    """Max CP error and stability over the dT sweep (CPT) and the ZMP lag sweep."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    ax = axes[0]
+    for lag in sorted({p.zmp_lag for p in res.sweeps if p.parameter == "dT"}):
+        pts = [p for p in res.sweeps if p.parameter == "dT" and p.zmp_lag == lag]
+        ax.semilogy([p.value for p in pts], [p.max_cp_error for p in pts], "o-",
+                    label=f"CPT, T = {lag:g} s")  # fmt: skip
+    ax.set_xlabel("dT [s]")
+    ax.set_ylabel("max CP error [m]")
+    ax.set_title("dT sweep (CPT)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    for c in ("cpt", "cps", "preview"):
+        pts = [p for p in res.sweeps if p.parameter == "zmp_lag" and p.controller == c]
+        if not pts:
+            continue
+        err = [min(p.max_cp_error, 10.0) for p in pts]
+        (line,) = ax.semilogy([p.value for p in pts], err, "o-", label=_LABEL[c])
+        bad = [p for p in pts if not p.stable]
+        ax.semilogy([p.value for p in bad], [min(p.max_cp_error, 10.0) for p in bad], "x",
+                    color=line.get_color(), ms=10, mew=2)  # fmt: skip
+    w = res.plan.omega
+    ax.axvline(1.0 / w, color="k", ls=":", label=r"$T = 1/\omega$")
+    ax.set_xlabel("ZMP lag T [s]")
+    ax.set_ylabel("max CP error [m] (x = failed)")
+    ax.set_title("ZMP lag sweep")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_cpt_modes(default: SimulationResult, extrap: SimulationResult, path: Path) -> Path:
+    """Commanded ZMP and CP error of CPT: reference taken in the next phase vs extrapolated."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    plan = default.plan
+    t = default.time
+    ideal = plan.zmp_ideal[plan.phase_index(t)]
+    for r, lab, c in ((default, "next phase (default)", "C3"), (extrap, "extrapolate", "C0")):
+        axes[0].plot(t, r["zmp_cmd_y"], color=c, lw=1, label=lab)
+        err = np.linalg.norm(r.xy("cp") - r.xy("cp_ref"), axis=1)
+        axes[1].semilogy(t, np.maximum(err, 1e-16), color=c, lw=1, label=lab)
+    axes[0].plot(t, ideal[:, 1], "k--", lw=0.8, label="ideal ZMP")
+    axes[0].set_ylabel("ZMP y [m]")
+    axes[0].legend(fontsize=8)
+    axes[1].set_ylabel(r"$|\xi - \xi_{ref}|$ [m]")
+    axes[1].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle("CPT on the ideal LIP: what happens in the last dT of a phase")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_benchmark_figures(res: BenchmarkResult, out: Path) -> list[Path]:
+    """All benchmark figures into ``out``; returns the paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    scenarios = sorted({s for (_c, s) in res.runs}, key=lambda s: (s != "nominal", s))
+    for s in scenarios:
+        runs = {c: res.runs[(c, s)] for c in ("cpt", "cps", "preview") if (c, s) in res.runs}
+        if not runs:
+            continue
+        files.append(plot_fig13(runs, f"LIP benchmark, scenario '{s}'", out / f"fig13_{s}.png"))
+        files.append(plot_top_view(runs, f"top view, scenario '{s}'", out / f"top_{s}.png"))
+    if res.sweeps:
+        files.append(plot_sweeps(res, out / "sweeps.png"))
+    if ("cpt", "nominal") in res.runs and ("cpt_extrapolate", "nominal") in res.runs:
+        files.append(plot_cpt_modes(res.runs[("cpt", "nominal")],
+                                    res.runs[("cpt_extrapolate", "nominal")],
+                                    out / "cpt_modes.png"))  # fmt: skip
+    return files

@@ -1,0 +1,212 @@
+"""``report.md`` of the LIP benchmark: metrics tables, the paper's findings, sweeps, speed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cpmodel.simulation import SimulationResult
+
+if TYPE_CHECKING:
+    from verification.benchmark import BenchmarkResult
+
+__all__ = ["decay_time_constants", "paper_findings", "write_benchmark_report"]
+
+
+def _mm(x: float | None) -> str:
+    return "–" if x is None else f"{1e3 * x:.2f}"
+
+
+def decay_time_constants(run: SimulationResult, start_fraction: float = 0.0) -> list[float]:
+    """Time for the CP error to fall to 1/e of its value at each single-support phase start.
+
+    Measured from the phase start; ``nan`` where it does not fall within the phase.
+    """
+    err = np.linalg.norm(run.xy("cp") - run.xy("cp_ref"), axis=1)
+    t = run.time
+    out = []
+    for ph in run.plan.phases[1:-1]:
+        i0 = int(np.searchsorted(t, ph.t_start - 1e-9))
+        i1 = int(np.searchsorted(t, ph.t_end - 1e-9))
+        e0 = err[i0]
+        seg = err[i0:i1]
+        below = np.nonzero(seg < e0 / np.e)[0]
+        out.append(float(t[i0 + below[0]] - t[i0]) if (e0 > 1e-12 and len(below)) else np.nan)
+    return out
+
+
+def paper_findings(res: BenchmarkResult) -> list[dict[str, object]]:
+    """The qualitative findings of Sec. V-A, each with our numbers and a verdict."""
+    m = res.metrics
+    scen = sorted({s for (c, s) in m if c in ("cpt", "cps", "preview")})
+    have = all((c, s) in m for c in ("cpt", "cps", "preview") for s in scen)
+    findings: list[dict[str, object]] = []
+    if not have or not scen:
+        return findings
+    lags = {s: m[("preview", s)].com_lag for s in scen}
+    lag_cps = {s: m[("cps", s)].com_lag for s in scen}
+    findings.append({
+        "claim": "the preview controller's action is delayed with respect to the CP controllers",
+        "numbers": "COM lag of preview behind CPT: "
+        + ", ".join(f"{s} {1e3 * (lags[s] or 0):.0f} ms" for s in scen)
+        + "; CPS behind CPT: " + ", ".join(f"{s} {1e3 * (lag_cps[s] or 0):.0f} ms" for s in scen),
+        "confirmed": all((lags[s] or 0) > 0 for s in scen),
+    })
+    best = {s: min(("cpt", "cps", "preview"), key=lambda c: m[(c, s)].rms_cp_error) for s in scen}
+    findings.append({
+        "claim": "CPT tracks the reference best (smallest CP error)",
+        "numbers": "; ".join(
+            f"{s}: RMS CP error CPT {_mm(m[('cpt', s)].rms_cp_error)} / CPS "
+            f"{_mm(m[('cps', s)].rms_cp_error)} / preview {_mm(m[('preview', s)].rms_cp_error)}"
+            " mm" for s in scen),
+        "confirmed": all(best[s] == "cpt" for s in scen),
+        "detail": "best per scenario: " + ", ".join(f"{s}: {best[s]}" for s in scen),
+    })
+    mid = {c: {s: float(np.mean(m[(c, s)].cp_error_mid_step)) for s in scen}
+           for c in ("cpt", "cps")}  # fmt: skip
+    eos = {c: {s: float(np.mean(m[(c, s)].cp_error_end_of_step)) for s in scen}
+           for c in ("cpt", "cps")}  # fmt: skip
+    findings.append({
+        "claim": "CPS deviates more than CPT mid-step",
+        "numbers": "; ".join(f"{s}: mean mid-step CP error CPS {_mm(mid['cps'][s])} vs CPT "
+                             f"{_mm(mid['cpt'][s])} mm" for s in scen),
+        "confirmed": all(mid["cps"][s] > mid["cpt"][s] for s in scen),
+    })
+    findings.append({
+        "claim": "CPS ends each step close to the reference (smaller error at the end of a "
+        "step than mid-step)",
+        "numbers": "; ".join(f"{s}: CPS end-of-step {_mm(eos['cps'][s])} vs mid-step "
+                             f"{_mm(mid['cps'][s])} mm" for s in scen),
+        "confirmed": all(eos["cps"][s] < mid["cps"][s] for s in scen),
+        "detail": "with dT saturated at dT_min = 50 ms the CP cannot reach ξ_eos in the last "
+        "50 ms: in the saturated window the CP error to ξ_eos decays only as "
+        "exp(-ω t / (e^{ω dT_min} - 1)), i.e. to ~40 % over 50 ms",
+    })
+    amp = {c: {s: m[(c, s)].zmp_cmd_peak_to_peak_x + m[(c, s)].zmp_cmd_peak_to_peak_y
+               for s in scen} for c in ("cpt", "cps")}  # fmt: skip
+    findings.append({
+        "claim": "CPT has the larger ZMP amplitude (higher gains than CPS)",
+        "numbers": "; ".join(f"{s}: peak-to-peak of p_cmd - p_ideal (x + y) CPT "
+                             f"{_mm(amp['cpt'][s])} vs CPS {_mm(amp['cps'][s])} mm" for s in scen),
+        "confirmed": all(amp["cpt"][s] > amp["cps"][s] for s in scen),
+    })
+    return findings
+
+
+def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
+    """Write ``report.md``."""
+    plan = res.plan
+    p = plan.params
+    lines = ["# cpwalk LIP benchmark (paper Sec. V-A, Fig. 13)", ""]
+    lines += [
+        f"Plan: {p.n_steps} steps of {p.step_length} m, {p.step_time} s per step, step width "
+        f"{p.step_width} m, feet {p.foot_length} x {p.foot_width} m, z_c = {p.com_height} m "
+        f"(ω = {plan.omega:.4f} 1/s), initial/final double support {p.initial_ds_time} / "
+        f"{p.final_ds_time} s, ξ_eos method '{p.eos_method}'. CPT dT = {p.dT} s, CPS dT_min = "
+        f"{p.dT_min} s, preview 1.6 s at 5 ms. Control period 1 ms, loop ordering of DESIGN.md.",
+        "",
+        f"Ideal ZMP margin to the support polygon edges (plan): {_mm(plan.zmp_margin)} mm.",
+        "",
+        "| phase | support | start [s] | ξ_start [m] | ξ_eos [m] | ideal ZMP [m] | margin [mm] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for ph in plan.phases:
+        lines.append(
+            f"| {ph.index} | {ph.support.name} | {ph.t_start:.2f} | {np.round(ph.cp_start, 4)} "
+            f"| {np.round(ph.cp_end, 4)} | {np.round(ph.zmp, 4)} | {_mm(ph.zmp_margin)} |"
+        )
+    lines += ["", "## Metrics", "",
+              "Definitions: `verification/metrics.py`. Lengths in mm, lag in ms; "
+              "'proj' = share of samples where tilting avoidance changed the ZMP.", ""]  # fmt: skip
+    header = ("| scenario | controller | RMS CP | max CP | RMS ZMP track | max ZMP track | "
+              "min margin real/cmd | proj % | mean CP end-of-step | mean CP mid-step | "
+              "max ZMP excursion | final COM err | final speed [mm/s] | COM lag | RTF |")
+    lines += [header, "|" + "---|" * 15]
+    for (c, s), mt in sorted(res.metrics.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        wall = res.timings.get((c, s))
+        rtf = f"{res.runs[(c, s)].time[-1] / wall:.0f}x" if wall else "–"
+        lines.append(
+            f"| {s} | {c} | {_mm(mt.rms_cp_error)} | {_mm(mt.max_cp_error)} | "
+            f"{_mm(mt.rms_zmp_tracking_error)} | {_mm(mt.max_zmp_tracking_error)} | "
+            f"{_mm(mt.min_zmp_margin)} / {_mm(mt.min_zmp_cmd_margin)} | "
+            f"{100 * mt.projection_active_fraction:.1f} | "
+            f"{_mm(float(np.mean(mt.cp_error_end_of_step)))} | "
+            f"{_mm(float(np.mean(mt.cp_error_mid_step)))} | {_mm(mt.max_zmp_excursion)} | "
+            f"{_mm(mt.final_com_error)} | {1e3 * mt.final_com_speed:.3f} | "
+            f"{'–' if mt.com_lag is None else f'{1e3 * mt.com_lag:.0f}'} | {rtf} |"
+        )
+    # eq. 12 claim and the default modes
+    lines += ["", "## The ideal LIP: the paper's claim for eq. (12) and the default modes", ""]
+    if ("cpt_extrapolate", "nominal") in res.metrics:
+        me = res.metrics[("cpt_extrapolate", "nominal")]
+        lines.append(
+            f"- CPT with the current phase's reference extrapolated past its end: max CP error "
+            f"{me.max_cp_error:.2e} m, max |p_cmd - p_ideal| "
+            f"{res.extras.get('cpt_extrapolate_max_zmp_deviation', float('nan')):.2e} m: the "
+            "commanded ZMP is the plan's piecewise-constant ideal ZMP and the CP follows ξ_ref "
+            "to round-off, as the paper claims for (12)."
+        )
+    for c, label in (("cpt", "CPT (default: ξ_d taken in the next phase)"),
+                     ("cps", "CPS (dT saturated at dT_min)")):  # fmt: skip
+        if (c, "nominal") not in res.metrics:
+            continue
+        mt = res.metrics[(c, "nominal")]
+        tau = decay_time_constants(res.runs[(c, "nominal")])
+        lines.append(
+            f"- {label}: max ZMP excursion from the ideal ZMP {_mm(mt.max_zmp_excursion)} mm, "
+            f"projection active {100 * mt.projection_active_fraction:.1f} % of the time in "
+            f"{mt.projection_episodes} episodes; CP error at the end of each phase "
+            f"{', '.join(_mm(v) for v in mt.cp_error_end_of_step)} mm; 1/e decay time of the "
+            f"CP error after each step start {', '.join(f'{1e3 * v:.0f}' for v in tau)} ms."
+        )
+    w, dT = plan.omega, p.dT
+    lines += [
+        f"- Why: in the last dT of a phase CPT's target ξ_ref(t + dT) lies on the next phase's "
+        "path, which leaves ξ_eos in a new direction; eq. (12) then asks for a ZMP that moves "
+        "towards the next foot before it has landed, the projection clips it to the current "
+        "foot, and the CP ends the phase off ξ_eos. After the switch the error decays with the "
+        f"closed-loop eigenvalue ω/(1 - e^(ω dT)) = {w / (1 - np.exp(w * dT)):.1f} 1/s "
+        f"(1/e time {1e3 * (np.exp(w * dT) - 1) / w:.0f} ms, eq. 15). CPS aims at ξ_eos but "
+        "with dT held at dT_min in the last 50 ms it arrives late; its error in the next step "
+        "is corrected only by the end of that step (dT = t_step at the start: low gain).",
+        "",
+    ]
+    lines += ["## The paper's qualitative findings (Sec. V-A) against our numbers", ""]
+    for f in paper_findings(res):
+        verdict = "**confirmed**" if f["confirmed"] else "**not confirmed**"
+        lines.append(f"- {f['claim']}: {verdict}. {f['numbers']}.")
+        if f.get("detail"):
+            lines.append(f"  ({f['detail']})")
+    lines += [
+        "",
+        "The paper's Fig. 13 comes from a multibody simulation (OpenHRP3) in which swing-leg "
+        "dynamics perturb the LIP; on the ideal LIP most errors come from the phase "
+        "transitions only. The preview controller is fed the conventional footstep ZMP "
+        "reference (ankles in single support, midpoint in double support).",
+        "",
+    ]
+    if res.sweeps:
+        lines += ["## Stability sweeps", "",
+                  "| controller | parameter | value | T [s] | stable | max CP err [mm] | "
+                  "min real-ZMP margin [mm] | proj % |", "|---|---|---|---|---|---|---|---|"]
+        for sp in res.sweeps:
+            lines.append(
+                f"| {sp.controller} | {sp.parameter} | {sp.value:g} | {sp.zmp_lag:g} | "
+                f"{'yes' if sp.stable else '**no**'} | "
+                f"{_mm(sp.max_cp_error) if sp.max_cp_error < 1.0 else '> 1000 (diverged)'} | "
+                f"{_mm(sp.min_zmp_margin)} | {100 * sp.projection_active_fraction:.1f} |"
+            )
+        lines += ["", f"1/ω = {1 / plan.omega:.4f} s: the analysis (Sec. IV-C) predicts "
+                  "divergence of the CP loop for T > 1/ω whatever dT.", ""]  # fmt: skip
+    lines += ["## Speed", ""]
+    for c in sorted({k[0] for k in res.timings}):
+        lines.append(f"- {c}: {res.realtime_factor(c):.0f}x real time (median over its runs, "
+                     "simulated seconds per wall second, this machine, this run)")  # fmt: skip
+    lines += ["", "## Figures", ""]
+    for f in res.files:
+        if f.suffix == ".png":
+            lines.append(f"![{f.stem}](figures/{f.name})")
+    path.write_text("\n".join(lines) + "\n")
+    return path

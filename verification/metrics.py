@@ -1,0 +1,195 @@
+"""Metrics of a closed-loop walking run (the benchmark table of Sec. V-A).
+
+All metrics are computed from a :class:`~cpmodel.simulation.SimulationResult` (the DESIGN.md
+columns), so in-process runs and FMU co-simulations are measured by the same code.
+
+Definitions
+-----------
+CP error
+    :math:`\\|\\xi(t_k) - \\xi_{ref}(t_k)\\|` (Euclidean, measured CP against the plan's ideal
+    CP); RMS and max over the whole run, per axis and combined.
+ZMP tracking error
+    real vs commanded ZMP. The command computed at :math:`t_{k-1}` is held over
+    :math:`[t_{k-1}, t_k)`; the error at :math:`t_k` is
+    :math:`\\|p(t_k) - p_{cmd}(t_{k-1})\\|` (zero for the ideal plant, the lag's effect
+    otherwise).
+ZMP margin
+    signed distance to the edge of the support polygon of the phase at :math:`t_k` (> 0
+    inside) of the commanded ZMP :math:`p_{cmd}(t_k)` and of the real ZMP at the end of the
+    period it is held over, :math:`p(t_{k+1}^-)` (for the ideal plant this is the command
+    itself; with lag it shows how far the lagging real ZMP is outside the current polygon,
+    which a real foot cannot do: it would tilt).
+Projection activity
+    fraction of samples where the tilting avoidance changed the ZMP (case 2 or 3), and the
+    number of separate episodes.
+End-of-step CP error
+    CP error at the end of every phase (the sample at the next phase's start time).
+Mid-step CP error
+    CP error at the middle of every single-support phase.
+ZMP excursion
+    :math:`\\|p_{cmd} - p_{ideal}\\|`: how far the command leaves the plan's ideal piecewise
+    constant ZMP; max and RMS, and its peak-to-peak amplitude per axis.
+Final state
+    distance of the true COM (measured minus ``com_bias``) to the rest point and the COM
+    speed at the last sample.
+COM lag
+    time shift :math:`\\tau` that minimises the RMS of
+    :math:`\\dot x_c(t) - \\dot x_{c,ref}(t - \\tau)` (forward COM velocity, insensitive to
+    constant position offsets such as those a COM bias causes) against a reference run (CPT
+    in the same scenario), found on a 1 ms grid of shifts in [-0.5, 0.5] s: > 0 means this
+    run's COM moves later.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from cpmodel.polygon import polygon_margin
+from cpmodel.simulation import SimulationResult
+
+__all__ = ["RunMetrics", "com_lag", "compute_metrics"]
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Summary figures of one run (SI units)."""
+
+    rms_cp_error: float
+    max_cp_error: float
+    rms_cp_error_x: float
+    rms_cp_error_y: float
+    rms_zmp_tracking_error: float
+    max_zmp_tracking_error: float
+    min_zmp_margin: float
+    min_zmp_cmd_margin: float
+    projection_active_fraction: float
+    projection_episodes: int
+    cp_error_end_of_step: list[float]
+    cp_error_mid_step: list[float]
+    max_zmp_excursion: float
+    rms_zmp_excursion: float
+    zmp_cmd_peak_to_peak_x: float
+    zmp_cmd_peak_to_peak_y: float
+    final_com_error: float
+    final_com_speed: float
+    com_lag: float | None
+    stable: bool
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready dict."""
+        return asdict(self)
+
+    @property
+    def ends_at_rest(self) -> bool:
+        """|COM velocity| < 1e-3 m/s and COM within 1e-3 m of the rest point."""
+        return self.final_com_speed < 1e-3 and self.final_com_error < 1e-3
+
+
+def _margins(points: np.ndarray, result: SimulationResult, rows: slice) -> np.ndarray:
+    plan = result.plan
+    k = plan.phase_index(result.time[rows])
+    out = np.empty(len(points))
+    for i, ph in enumerate(plan.phases):
+        sel = k == i
+        if np.any(sel):
+            out[sel] = polygon_margin(points[sel], ph.polygon)
+    return out
+
+
+def com_lag(
+    result: SimulationResult, reference: SimulationResult, max_shift: float = 0.5
+) -> float:
+    """COM time lag of ``result`` behind ``reference`` [s] (see module docstring)."""
+    x = result["com_vx"]
+    xr = reference["com_vx"]
+    n = min(len(x), len(xr))
+    x, xr = x[:n], xr[:n]
+    steps = round(max_shift / result.Ts)
+    best, best_cost = 0, np.inf
+    for s in range(-steps, steps + 1):
+        if s >= 0:
+            d = x[s:] - xr[: n - s]
+        else:
+            d = x[: n + s] - xr[-s:]
+        cost = float(np.sqrt(np.mean(d * d)))
+        if cost < best_cost:
+            best, best_cost = s, cost
+    return best * result.Ts
+
+
+def _bias(result: SimulationResult) -> np.ndarray:
+    plant = result.meta.get("plant")
+    bias = getattr(plant, "com_bias", (0.0, 0.0))
+    return np.asarray(bias, dtype=float)
+
+
+def _episodes(active: np.ndarray) -> int:
+    a = active.astype(int)
+    return int(np.sum(np.diff(np.concatenate([[0], a])) == 1))
+
+
+def compute_metrics(
+    result: SimulationResult,
+    reference: SimulationResult | None = None,
+    *,
+    divergence_limit: float = 0.5,
+) -> RunMetrics:
+    """Compute :class:`RunMetrics` of a run.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    reference : SimulationResult, optional
+        Run to measure the COM lag against (CPT nominal); ``None`` -> ``com_lag = None``.
+    divergence_limit : float
+        A CP error above this [m], or non-finite values, marks the run unstable.
+    """
+    plan = result.plan
+    t = result.time
+    cp_err = result.xy("cp") - result.xy("cp_ref")
+    cp_norm = np.linalg.norm(cp_err, axis=1)
+    zmp, zmp_cmd = result.xy("zmp"), result.xy("zmp_cmd")
+    track = np.linalg.norm(zmp[1:] - zmp_cmd[:-1], axis=1)
+    k = plan.phase_index(t)
+    zmp_ideal = plan.zmp_ideal[k]
+    exc = np.linalg.norm(zmp_cmd - zmp_ideal, axis=1)
+    case = result.columns.get("projection_case")
+    active = (case != 1) if case is not None else np.zeros(len(t), dtype=bool)
+    eos, mid = [], []
+    for ph in plan.phases[:-1]:
+        i_end = int(np.searchsorted(t, ph.t_end - 1e-9))
+        if i_end < len(t):
+            eos.append(float(cp_norm[i_end]))
+        if ph.support != 0:
+            i_mid = int(np.searchsorted(t, ph.t_start + 0.5 * ph.duration - 1e-9))
+            if i_mid < len(t):
+                mid.append(float(cp_norm[i_mid]))
+    bias = _bias(result)
+    com_true = result.xy("com")[-1] - bias
+    vel = np.array([result["com_vx"][-1], result["com_vy"][-1]])
+    finite = bool(np.all(np.isfinite(cp_norm)))
+    stable = finite and float(np.max(cp_norm)) < divergence_limit
+    return RunMetrics(
+        rms_cp_error=float(np.sqrt(np.mean(cp_norm**2))),
+        max_cp_error=float(np.max(cp_norm)),
+        rms_cp_error_x=float(np.sqrt(np.mean(cp_err[:, 0] ** 2))),
+        rms_cp_error_y=float(np.sqrt(np.mean(cp_err[:, 1] ** 2))),
+        rms_zmp_tracking_error=float(np.sqrt(np.mean(track**2))),
+        max_zmp_tracking_error=float(np.max(track)),
+        min_zmp_margin=float(np.min(_margins(zmp[1:], result, slice(0, -1)))),
+        min_zmp_cmd_margin=float(np.min(_margins(zmp_cmd, result, slice(None)))),
+        projection_active_fraction=float(np.mean(active)),
+        projection_episodes=_episodes(active),
+        cp_error_end_of_step=eos,
+        cp_error_mid_step=mid,
+        max_zmp_excursion=float(np.max(exc)),
+        rms_zmp_excursion=float(np.sqrt(np.mean(exc**2))),
+        zmp_cmd_peak_to_peak_x=float(np.ptp(zmp_cmd[:, 0] - zmp_ideal[:, 0])),
+        zmp_cmd_peak_to_peak_y=float(np.ptp(zmp_cmd[:, 1] - zmp_ideal[:, 1])),
+        final_com_error=float(np.linalg.norm(com_true - plan.rest_point)),
+        final_com_speed=float(np.linalg.norm(vel)),
+        com_lag=None if reference is None else com_lag(result, reference),
+        stable=stable,
+    )
