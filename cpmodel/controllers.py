@@ -157,6 +157,8 @@ class CapturePointController:
                 tau = max(t - self._t0[k], 0.0) + self.dT
                 cp_des = self._cp_ref_at(t, k, tau)
             return cp_des, self.dT, cp_ref, k
+        if k == len(self._t0) - 1:  # final standing phase: no deadline, keep dT_min
+            return self._eos[k].copy(), self.dT_min, cp_ref, k
         f = self._cpsdT
         f.set(0, max(t - self._t0[k], 0.0))
         f.set(1, self._dur[k])

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-__all__ = ["BufferedFunction"]
+__all__ = ["BufferedFunction", "ChunkedMap", "chunked"]
 
 
 class BufferedFunction:
@@ -95,23 +95,111 @@ class BufferedFunction:
         return result
 
 
-_MAPPED: dict[tuple[int, int], BufferedFunction] = {}
+_KEEP: list[ca.Function] = []  # keeps cached Functions alive (cache keys are ids)
 
+class ChunkedMap:
+    """Evaluate a Function over many samples in fixed-size chunks, as compiled C if possible.
 
-def mapped(function: ca.Function, n: int) -> BufferedFunction:
-    """A cached :class:`BufferedFunction` of ``function.map(n)`` (inputs stacked by column).
+    ``function.map(chunk)`` (or ``function.mapaccum(chunk)`` with ``accumulate=True``) is
+    generated as C and compiled once (:mod:`cpmodel.codegen`, cached on disk), then evaluated
+    chunk by chunk through a buffer: any number of samples costs ``ceil(n / chunk)`` calls of
+    compiled code, about 30x faster than CasADi's VM map of a small Function. Without a C
+    compiler (or with ``evaluator="vm"``) the VM evaluates the same chunked map.
 
-    Avoids the slow NumPy <-> ``casadi.DM`` conversions of a plain call on long horizons.
-    The cache is keyed by the Function object and ``n``; callers must not keep references to
-    ``outputs`` across calls.
+    Parameters
+    ----------
+    function : casadi.Function
+        The per-sample Function.
+    chunk : int
+        Samples per call.
+    accumulate : bool
+        ``mapaccum`` semantics: input 0 is the initial accumulator, output 0 its value after
+        each sample (fed back as input 0 of the next).
+    evaluator : {"auto", "compiled", "vm"}
     """
-    key = (id(function), n)
-    buf = _MAPPED.get(key)
-    if buf is None:
-        buf = BufferedFunction(function.map(n))
-        _MAPPED[key] = buf
-        _KEEP.append(function)  # keep the id valid for the cache's lifetime
-    return buf
+
+    def __init__(
+        self,
+        function: ca.Function,
+        chunk: int = 1024,
+        *,
+        accumulate: bool = False,
+        evaluator: str = "auto",
+    ) -> None:
+        from cpmodel.codegen import CompilerUnavailableError, compile_function, have_compiler
+
+        self.function = function
+        self.chunk = chunk
+        self.accumulate = accumulate
+        name = f"{function.name()}_{'accum' if accumulate else 'map'}{chunk}"
+        mapped_f = (
+            function.mapaccum(name, chunk, 1)
+            if accumulate
+            else function.map(name, "serial", chunk, [], [])
+        )
+        self.evaluator = "vm"
+        if evaluator in ("auto", "compiled") and have_compiler():
+            try:
+                mapped_f = compile_function(mapped_f)
+                self.evaluator = "compiled"
+            except CompilerUnavailableError:
+                if evaluator == "compiled":
+                    raise
+        elif evaluator == "compiled":
+            raise CompilerUnavailableError("evaluator='compiled' needs a C compiler")
+        self._buf = BufferedFunction(mapped_f)
+        self._in_sizes = [function.numel_in(i) for i in range(function.n_in())]
+        self._out_sizes = [function.numel_out(i) for i in range(function.n_out())]
+
+    def __call__(self, n: int, *args: np.ndarray | float) -> list[np.ndarray]:
+        """Evaluate ``n`` samples.
+
+        Each argument is either per sample, shape ``(n, numel_i)`` (a matrix input flattened
+        column-major), or broadcast, shape ``(numel_i,)`` or a scalar. With ``accumulate``,
+        argument 0 is the initial accumulator ``(numel_0,)``. Returns one ``(n, numel_out)``
+        array per output.
+        """
+        c = self.chunk
+        buf = self._buf
+        outs = [np.empty((n, k)) for k in self._out_sizes]
+        arrs = []
+        for i, (a, k) in enumerate(zip(args, self._in_sizes, strict=True)):
+            arr = np.asarray(a, dtype=float)
+            per_sample = arr.ndim == 2 and not (self.accumulate and i == 0)
+            if per_sample:
+                arr = arr.reshape(n, k)
+            else:
+                buf.inputs[i].reshape(-1, k)[:] = arr.reshape(k)
+            arrs.append(arr if per_sample else None)
+        for start in range(0, n, c):
+            stop = min(start + c, n)
+            m = stop - start
+            for i, arr in enumerate(arrs):
+                if arr is None:
+                    continue
+                view = buf.inputs[i].reshape(c, -1)
+                view[:m] = arr[start:stop]
+                if m < c:
+                    view[m:] = arr[stop - 1]
+            buf.evaluate()
+            for j, out in enumerate(outs):
+                out[start:stop] = buf.outputs[j].reshape(c, -1)[:m]
+            if self.accumulate:
+                buf.inputs[0][:] = outs[0][stop - 1]
+        return outs
 
 
-_KEEP: list[ca.Function] = []
+_CHUNKED: dict[tuple[int, int, bool, str], ChunkedMap] = {}
+
+
+def chunked(
+    function: ca.Function, chunk: int = 1024, *, accumulate: bool = False, evaluator: str = "auto"
+) -> ChunkedMap:
+    """Process-wide cache of :class:`ChunkedMap` objects."""
+    key = (id(function), chunk, accumulate, evaluator)
+    obj = _CHUNKED.get(key)
+    if obj is None:
+        obj = ChunkedMap(function, chunk, accumulate=accumulate, evaluator=evaluator)
+        _CHUNKED[key] = obj
+        _KEEP.append(function)
+    return obj

@@ -63,7 +63,7 @@ import numpy as np
 from cpmodel._validation import check_finite, check_positive, check_positive_int
 from cpmodel.cp_control import ControlMode, CptReference, build_cps_dT, build_ideal_zmp
 from cpmodel.errors import InvalidParameterError, InvalidPlanError
-from cpmodel.fast import mapped
+from cpmodel.fast import chunked
 from cpmodel.lip import GRAVITY, build_cp_solution
 from cpmodel.lip import omega as lip_omega
 from cpmodel.polygon import MAX_VERTICES, convex_hull, pad_polygon, polygon_margin, rectangle
@@ -502,6 +502,7 @@ class GaitPlan:
         dT: float | None = None,
         dT_min: float | None = None,
         cpt_reference: CptReference | int = CptReference.NEXT_PHASE,
+        cp_ref: np.ndarray | None = None,
     ) -> ControllerTargets:
         """Desired CP :math:`\\xi_d` and :math:`dT` of the CP law at times ``t``.
 
@@ -519,6 +520,8 @@ class GaitPlan:
             ended with), so the CP is held at the rest point with the stiffest gain.
         dT, dT_min : float, optional
             Override the plan's parameters [s].
+        cp_ref : ndarray, optional
+            :meth:`cp_reference` of ``t`` if the caller already has it (saves its evaluation).
         """
         mode = ControlMode(int(mode))
         cpt_reference = CptReference(int(cpt_reference))
@@ -527,7 +530,7 @@ class GaitPlan:
         tt = np.atleast_1d(np.asarray(t, dtype=float))
         k = self.phase_index(tt)
         arr = self._phase_arrays()
-        cp_ref = self.cp_reference(tt)
+        cp_ref = self.cp_reference(tt) if cp_ref is None else cp_ref
         if mode == ControlMode.CPT:
             dts = np.full(tt.shape, d_T)
             if cpt_reference == CptReference.NEXT_PHASE:
@@ -540,10 +543,11 @@ class GaitPlan:
                 cp_des[last] = arr["cp0"][k[last]]
         else:
             tau = np.clip(tt - arr["t0"][k], 0.0, None)
-            f = mapped(build_cps_dT(), len(tt))
-            f.inputs[0][:], f.inputs[1][:], f.inputs[2][:] = tau, arr["T"][k], d_min
-            f.evaluate()
-            dts = f.outputs[0].copy()
+            n = len(tt)
+            (dts,) = chunked(build_cps_dT())(
+                n, tau.reshape(n, 1), arr["T"][k].reshape(n, 1), d_min
+            )
+            dts = dts.ravel()
             # the final phase is standing with no deadline: keep the saturated dT_min
             dts[k == self.n_phases - 1] = d_min
             cp_des = arr["eos"][k]
@@ -614,18 +618,12 @@ def _double_hull(feet: tuple[np.ndarray, np.ndarray], p: GaitParameters) -> np.n
 def _eval_cp_solution(
     cp0: np.ndarray, zmp: np.ndarray, omega: float, tau: np.ndarray
 ) -> np.ndarray:
-    """Evaluate eq. (13) row-wise through the symbolic Function (auto-mapped)."""
+    """Evaluate eq. (13) row-wise through the symbolic Function (chunked, compiled map)."""
     n = len(tau)
     if n == 0:
         return np.zeros((0, 2))
-    f = mapped(build_cp_solution(), n)
-    # inputs stacked by column: (2, n) column-major == (n, 2) row-major
-    f.inputs[0][:] = np.ascontiguousarray(cp0).ravel()
-    f.inputs[1][:] = np.ascontiguousarray(zmp).ravel()
-    f.inputs[2][:] = omega
-    f.inputs[3][:] = tau
-    f.evaluate()
-    return f.outputs[0].reshape(n, 2).copy()
+    (out,) = chunked(build_cp_solution())(n, cp0, zmp, omega, np.reshape(tau, (n, 1)))
+    return out
 
 
 def default_gait(**overrides: object) -> GaitPlan:

@@ -8,10 +8,10 @@ force held constant (ZOH). Row :math:`k` of the result holds the plant outputs a
 
 Fast path: for the CP controllers the state-dependent part of one macro step, controller
 (``cp_controller_step``) and plant (``lip_plant_step``), is a single CasADi Function,
-``cp_closed_loop_step``; it is mapped over the horizon with ``Function.mapaccum`` and
-evaluated once, by default as generated and compiled C (:mod:`cpmodel.codegen`), else by
-CasADi's virtual machine. The time-only inputs (targets, polygons, pushes) are sampled from
-the plan beforehand. :func:`simulate_stepwise` runs the same loop step by step with
+``cp_closed_loop_step``; it is evaluated over the horizon as ``mapaccum`` chunks of
+``HORIZON_CHUNK`` steps (:class:`~cpmodel.fast.ChunkedMap`), by default generated and
+compiled C (:mod:`cpmodel.codegen`), else by CasADi's virtual machine. The time-only
+inputs (targets, polygons, pushes) are sampled from the plan beforehand. :func:`simulate_stepwise` runs the same loop step by step with
 :class:`~cpmodel.controllers.CapturePointController` and :class:`~cpmodel.plant.LipPlant`:
 the second computation the tests compare with.
 """
@@ -29,11 +29,10 @@ import casadi as ca
 import numpy as np
 
 from cpmodel._validation import check_finite, check_nonnegative, check_points
-from cpmodel.codegen import CompilerUnavailableError, compile_function, have_compiler
 from cpmodel.controllers import CapturePointController, build_cp_controller_step
 from cpmodel.cp_control import ControlMode, CptReference
 from cpmodel.errors import InvalidParameterError, SimulationError
-from cpmodel.fast import BufferedFunction
+from cpmodel.fast import chunked
 from cpmodel.gait import GaitPlan
 from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
 from cpmodel.polygon import MAX_VERTICES, closest_point
@@ -187,23 +186,8 @@ def build_cp_closed_loop_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
 
 Evaluator = Literal["auto", "compiled", "vm"]
 
-
-@cache
-def _horizon_function(n: int, evaluator: str) -> tuple[BufferedFunction, str]:
-    step = build_cp_closed_loop_step()
-    if evaluator in ("auto", "compiled") and have_compiler():
-        try:
-            step = compile_function(step)
-            used = "compiled"
-        except CompilerUnavailableError:
-            if evaluator == "compiled":
-                raise
-            used = "vm"
-    elif evaluator == "compiled":
-        raise CompilerUnavailableError("evaluator='compiled' needs a C compiler")
-    else:
-        used = "vm"
-    return BufferedFunction(step.mapaccum("cp_closed_loop_horizon", n, 1)), used
+#: Samples per call of the compiled closed-loop horizon.
+HORIZON_CHUNK = 1024
 
 
 def _initial_state(
@@ -269,39 +253,44 @@ def simulate_cp(
     check_nonnegative(extra_time, "extra_time", "s")
     t = plan.time_grid(pp.Ts, extra_time)
     n = len(t)
-    tg = plan.controller_targets(t, mode, dT=dT, dT_min=dT_min, cpt_reference=cpt_reference)
+    samples = plan.sample(t)
+    tg = plan.controller_targets(
+        t, mode, dT=dT, dT_min=dT_min, cpt_reference=cpt_reference, cp_ref=samples.cp_ref
+    )
     cp_des, dts = tg.cp_desired, tg.dT
     if targets is not None:
         cp_des, dts = targets(t)
         cp_des = np.broadcast_to(np.asarray(cp_des, dtype=float), (n, 2))
         dts = np.broadcast_to(np.asarray(dts, dtype=float), (n,))
-    samples = plan.sample(t)
     forces = push.sample(t) if push is not None else np.zeros((n, 2))
     c0, v0 = _initial_state(plan, com0, com_vel0)
     lip = LipPlant(pp, c0, v0)
-    horizon, used = _horizon_function(n, evaluator)
-    # column-major buffers: a (rows, n) stack is the row-major ravel of an (n, rows) array
-    ins = horizon.inputs
-    ins[0][:] = lip.state.ravel(order="F")
-    ins[1][:] = cp_des.ravel()
-    ins[2][:] = dts
-    ins[3][:] = samples.polygon_vertices.ravel()
-    ins[4][:] = samples.polygon_n
-    ins[5][:] = forces.ravel()
-    ins[6][:] = np.tile(np.asarray(pp.com_bias, dtype=float), n)
-    ins[7][:] = pp.omega
-    ins[8][:] = np.tile(lip.Ad.ravel(order="F"), n)
-    ins[9][:] = np.tile(lip.Bd.ravel(order="F"), n)
-    horizon.evaluate()
-    records = horizon.outputs[1].reshape(n, 13).T
-    states = horizon.outputs[0].reshape(2 * n, 3).T
+    horizon = chunked(
+        build_cp_closed_loop_step(), HORIZON_CHUNK, accumulate=True, evaluator=evaluator
+    )
+    # a (rows, cols) matrix input per sample is its column-major ravel
+    states, records = horizon(
+        n,
+        lip.state.ravel(order="F"),
+        cp_des,
+        dts.reshape(n, 1),
+        samples.polygon_vertices.reshape(n, 2 * MAX_VERTICES),
+        samples.polygon_n.reshape(n, 1),
+        forces,
+        np.asarray(pp.com_bias, dtype=float),
+        pp.omega,
+        lip.Ad.ravel(order="F"),
+        lip.Bd.ravel(order="F"),
+    )
+    records = records.T
+    used = horizon.evaluator
     rec = records.copy()
     if not np.all(np.isfinite(rec)):
         raise SimulationError("the closed loop produced non-finite values")
     cols = _columns(t, rec[0:2], rec[2:4], rec[4:6], rec[6:8], rec[8:10], rec[10:12],
                     cp_des, tg.cp_ref, dts, samples, forces)  # fmt: skip
     cols["projection_case"] = np.round(rec[12]).astype(int)
-    final = states[:, -2:].copy()
+    final = states[-1].reshape(3, 2, order="F")
     return SimulationResult(
         controller=mode.name,
         columns=cols,
@@ -408,7 +397,8 @@ def simulate_preview(
     The pattern generator sees a piecewise-constant ZMP reference, by default the
     conventional footstep reference (:attr:`~cpmodel.gait.GaitPlan.footstep_zmp`: stance
     ankle in single support, midpoint of the feet in double support), or with
-    ``reference="plan"`` the CP plan's own ideal ZMP, and produces :math:`(c_{ref}, \dot c_{ref}, p_{ref})` at every 1 ms instant
+    ``reference="plan"`` the CP plan's own ideal ZMP, and produces
+    :math:`(c_{ref}, \dot c_{ref}, p_{ref})` at every 1 ms instant
     (computed for the whole grid at once: it depends on time only). Each control period the
     stabiliser commands :math:`p = p_{ref} + K_x (c_m - c_{ref}) + K_v(\dot c_m - \dot c_{ref})`
     from the measured COM state, clamped to the current support polygon by Euclidean

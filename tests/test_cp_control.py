@@ -86,7 +86,7 @@ def test_control_law_reaches_cp_desired_under_lip_solve_ivp(rng: np.random.Gener
         xi_end = capture_point(sol.y[:2, -1], sol.y[2:, -1], w)
         worst = max(worst, float(np.max(np.abs(xi_end - xi_d))))
     # DOP853 at rtol 1e-11 over <= 0.55 s: global error ~1e-11 * |y| with |v| <= ~10 m/s for
-    # the aggressive ZMPs of short dT, divided by omega in eq. (7); measured ~1e-12
+    # the aggressive ZMPs of short dT, divided by omega in eq. (7); measured 3e-12
     assert worst < 1e-9
 
 

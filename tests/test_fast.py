@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from cpmodel.cp_control import build_cp_control_law, build_cps_dT, build_ideal_zmp
-from cpmodel.fast import BufferedFunction
+from cpmodel.fast import BufferedFunction, ChunkedMap, chunked
 from cpmodel.lip import (
     build_capture_point,
     build_com_dynamics,
@@ -131,6 +131,50 @@ def test_two_instances_do_not_share_buffers() -> None:
     np.testing.assert_array_equal(a.outputs[0], ra)
     np.testing.assert_array_equal(a.outputs[0], [2.0, 0.0])
     np.testing.assert_array_equal(b.outputs[0], [0.0, 3.0])
+
+
+@pytest.mark.parametrize("name", ["cp_solution", "cps_dT", "lip_solution", "cp_control_law"])
+def test_chunked_map_equals_sample_loop(name: str, rng, sample_inputs) -> None:
+    """``ChunkedMap`` over n samples (n not a multiple of the chunk) vs. n plain calls.
+
+    The VM evaluator is used (no compilation in unit tests); per-sample inputs are ``(n, numel)``
+    and the last input is broadcast as one value for all samples.
+    """
+    f = BUILDERS[name]()
+    n, chunk = 11, 4
+    samples = [sample_inputs(f, rng) for _ in range(n)]
+    shared = samples[0][-1]
+    for args in samples:
+        args[-1] = shared
+    per_sample = [np.stack([np.atleast_1d(a[i]) for a in samples]) for i in range(f.n_in() - 1)]
+    cm = ChunkedMap(f, chunk, evaluator="vm")
+    assert cm.evaluator == "vm"
+    outs = cm(n, *per_sample, shared)
+    assert [o.shape for o in outs] == [(n, f.numel_out(k)) for k in range(f.n_out())]
+    for j, args in enumerate(samples):
+        for k, expected in enumerate(_plain(f, args)):
+            # the serial map runs the same SX virtual machine per sample: identical numbers
+            np.testing.assert_array_equal(outs[k][j], expected)
+
+
+def test_chunked_map_accumulate_equals_recursion(rng: np.random.Generator) -> None:
+    """``accumulate=True``: output 0 of sample j is input 0 of sample j + 1 (CP over phases)."""
+    f = build_cp_solution()
+    n, chunk = 9, 4
+    zmps, w, ts = rng.uniform(-0.3, 0.3, (n, 2)), 3.5, rng.uniform(0.0, 0.3, (n, 1))
+    cp0 = np.array([0.05, -0.02])
+    outs = ChunkedMap(f, chunk, accumulate=True, evaluator="vm")(n, cp0, zmps, w, ts)
+    cp = cp0
+    for j in range(n):
+        cp = _plain(f, [cp, zmps[j], w, ts[j, 0]])[0]
+        np.testing.assert_array_equal(outs[0][j], cp)
+
+
+def test_chunked_cache_returns_same_object() -> None:
+    f = build_cps_dT()
+    a = chunked(f, 8, evaluator="vm")
+    assert chunked(f, 8, evaluator="vm") is a
+    assert chunked(f, 16, evaluator="vm") is not a
 
 
 # --------------------------------------------------------------------------------------------

@@ -8,11 +8,11 @@ from typing import TYPE_CHECKING
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Polygon as MplPolygon  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Polygon as MplPolygon
 
-from cpmodel.simulation import SimulationResult  # noqa: E402
+from cpmodel.simulation import SimulationResult
 
 if TYPE_CHECKING:
     from verification.benchmark import BenchmarkResult
@@ -63,9 +63,9 @@ def plot_top_view(runs: dict[str, SimulationResult], title: str, path: Path) -> 
         ax = axes[0, j]
         plan = r.plan
         for ph in plan.phases:
-            face = "none" if ph.support == 0 else "C7"
-            ax.add_patch(MplPolygon(ph.polygon, closed=True, fc=face, alpha=0.15,
-                                    ec="0.4", lw=0.8, ls="--" if ph.support == 0 else "-"))  # fmt: skip
+            double = ph.support == 0
+            ax.add_patch(MplPolygon(ph.polygon, closed=True, fc="none" if double else "C7",
+                                    alpha=0.15, ec="0.4", lw=0.8, ls="--" if double else "-"))
         ax.plot(r["zmp_cmd_x"], r["zmp_cmd_y"], color="C2", lw=0.8, label="ZMP (cmd)")
         ax.plot(r["cp_x"], r["cp_y"], color="C3", lw=1.2, label="CP")
         ax.plot(r["com_x"], r["com_y"], color="C0", lw=1.2, label="COM")

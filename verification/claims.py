@@ -2,7 +2,8 @@
 
 A :class:`VerificationClaim` holds the analytic value (closed form of the paper or an own
 derivation), the computed value (python-control on the CasADi model, bisection, ...), the
-tolerance and whether :math:`\\max|\\text{analytic} - \\text{computed}| \\le \\text{tolerance}`.
+tolerance and whether every element has :math:`|a - c| \\le \\text{tolerance} + \\text{rtol}\\,|a|`
+(``rtol = 0`` by default: a maximum-absolute-error check).
 Values may be scalars or arrays, real, complex or boolean (booleans compare as 0/1, so a
 boolean claim needs tolerance 0). :class:`VerifyResult` collects the claims and the figures of
 one ``cpwalk verify`` run. Both serialise to JSON without NaN or infinity tokens: non-finite
@@ -79,11 +80,14 @@ class VerificationClaim:
     computed : ndarray
         The value computed independently (same shape as ``analytic``).
     tolerance : float
-        Allowed maximum absolute error (in the unit of the values).
+        Allowed absolute error (in the unit of the values).
     passed : bool
-        ``max_error <= tolerance`` (False on shape mismatch or non-finite error).
+        Every element has :math:`|a - c| \\le` ``tolerance + rtol * |a|`` (False on shape
+        mismatch, empty values or non-finite error).
     detail : str
-        Units, grid, worst point, why the tolerance is what it is.
+        Units, grid, why the tolerance is what it is.
+    rtol : float
+        Additional relative tolerance (0 for a pure absolute-error claim).
     max_error : float
         :math:`\\max|\\text{analytic} - \\text{computed}|` (``inf`` on shape mismatch).
     n_points : int
@@ -98,6 +102,7 @@ class VerificationClaim:
     tolerance: float
     passed: bool
     detail: str = ""
+    rtol: float = 0.0
     max_error: float = 0.0
     n_points: int = 1
 
@@ -111,9 +116,14 @@ class VerificationClaim:
         computed: Any,
         tolerance: float,
         *,
+        rtol: float = 0.0,
         detail: str = "",
     ) -> VerificationClaim:
-        """Build a claim and decide ``passed`` from the maximum absolute error.
+        """Build a claim and decide ``passed`` from the absolute error.
+
+        ``passed`` is True iff every element satisfies
+        :math:`|a - c| \\le \\text{tolerance} + \\text{rtol}\\,|a|` (with the default
+        ``rtol = 0``: the maximum absolute error is at most ``tolerance``).
 
         Parameters
         ----------
@@ -122,14 +132,17 @@ class VerificationClaim:
         analytic, computed : scalar or array_like (real, complex or bool)
             Values to compare; shapes must match.
         tolerance : float
-            Allowed maximum absolute error, >= 0.
+            Allowed absolute error, >= 0.
+        rtol : float, optional
+            Additional allowed error relative to ``|analytic|``, >= 0.
         detail : str, optional
             Free text for the report.
         """
         a, c = _as_array(analytic), _as_array(computed)
-        tol = float(tolerance)
-        if not (math.isfinite(tol) and tol >= 0.0):
-            raise ValueError(f"tolerance must be finite and >= 0, got {tolerance!r}")
+        tol, rel = float(tolerance), float(rtol)
+        if not (math.isfinite(tol) and tol >= 0.0 and math.isfinite(rel) and rel >= 0.0):
+            raise ValueError(f"tolerances must be finite and >= 0, got {tolerance!r}, {rtol!r}")
+        passed = False
         if a.shape != c.shape:
             err = math.inf
             detail = f"shape mismatch {a.shape} vs {c.shape}; " + detail
@@ -138,8 +151,11 @@ class VerificationClaim:
             detail = "no values to compare; " + detail
         else:
             diff = np.abs(a - c)
-            err = float(np.max(diff)) if np.all(np.isfinite(diff)) else math.inf
-        passed = bool(math.isfinite(err) and err <= tol)
+            if np.all(np.isfinite(diff)):
+                err = float(np.max(diff))
+                passed = bool(np.all(diff <= tol + rel * np.abs(a)))
+            else:
+                err = math.inf
         return cls(
             claim_id=claim_id,
             reference=reference,
@@ -147,6 +163,7 @@ class VerificationClaim:
             analytic=_frozen(analytic),
             computed=_frozen(computed),
             tolerance=tol,
+            rtol=rel,
             passed=passed,
             detail=detail,
             max_error=err,
@@ -172,6 +189,7 @@ class VerificationClaim:
             "analytic": json_safe(np.asarray(self.analytic)),
             "computed": json_safe(np.asarray(self.computed)),
             "tolerance": json_safe(self.tolerance),
+            "rtol": json_safe(self.rtol),
             "max_error": json_safe(self.max_error),
             "n_points": self.n_points,
             "passed": self.passed,

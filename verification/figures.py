@@ -19,7 +19,7 @@ canvas: no pyplot state, no display needed).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -303,8 +303,8 @@ def discrete_limits_data(
     """Compute the sampled-data stability limits over ``Ts_values``."""
     ts = np.asarray(Ts_values, dtype=float)
 
-    def each(f: object) -> np.ndarray:
-        return np.array([f(float(x)) for x in ts])  # type: ignore[operator]
+    def each(f: Callable[[float], float]) -> np.ndarray:
+        return np.array([f(float(x)) for x in ts])
 
     return DiscreteLimitsData(
         float(omega), float(dT), float(zmp_lag), ts,

@@ -1,0 +1,146 @@
+"""``cpwalk``: the command line of cpwalk.
+
+Subcommands
+-----------
+``cpwalk verify [--out DIR] [--quick]``
+    Analytic verification of Sec. II-IV with python-control: ``report.md``, ``report.json``,
+    figures (Fig. 11, Fig. 12, sampled-data analysis). Exits 1 if a claim fails.
+``cpwalk bench [--out DIR] [--scenario NAME ...] [--controller NAME ...] [options]``
+    The LIP walking benchmark of Sec. V-A (CPT, CPS, preview): CSVs, ``metrics.json``,
+    figures, ``report.md``.
+``cpwalk bench-speed``
+    Speed of the in-process simulations (simulated seconds per wall second).
+
+Errors in the arguments (unknown names, values out of range, impossible plans) are reported
+before anything runs, with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from cpmodel.errors import CPWalkError
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="cpwalk",
+        description="Capture Point walking control (Englsberger et al. 2011): model-based "
+        "design with CasADi, python-control and FMI.",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    v = sub.add_parser("verify", help="analytic verification (eqs. 15-31, Figs. 11-12)")
+    v.add_argument("--out", type=Path, default=Path("build/verify"), help="output directory")
+    v.add_argument("--quick", action="store_true", help="smaller grid (for smoke tests)")
+
+    b = sub.add_parser("bench", help="LIP walking benchmark (Sec. V-A, Fig. 13)")
+    b.add_argument("--out", type=Path, default=Path("build/bench"), help="output directory")
+    b.add_argument("--scenario", nargs="+", metavar="NAME", help="scenario names (default all)")
+    b.add_argument("--controller", nargs="+", metavar="NAME",
+                   help="controllers: cpt cps preview (default all)")  # fmt: skip
+    b.add_argument("--zmp-lag", type=float, metavar="T",
+                   help="add a 'custom' scenario with this ZMP lag [s]")  # fmt: skip
+    b.add_argument("--com-bias", type=float, nargs=2, metavar=("X", "Y"),
+                   help="add a 'custom' scenario with this COM bias [m]")  # fmt: skip
+    b.add_argument("--n-steps", type=int, help="number of steps (default 5)")
+    b.add_argument("--step-length", type=float, help="step length [m] (default 0.10)")
+    b.add_argument("--step-time", type=float, help="step time [s] (default 0.8)")
+    b.add_argument("--step-width", type=float, help="step width [m] (default 0.20)")
+    b.add_argument("--dT", type=float, help="CPT dT [s] (default 0.05)")
+    b.add_argument("--dT-min", type=float, help="CPS dT_min [s] (default 0.05)")
+    b.add_argument("--eos-method", choices=("offset", "recursion"), help="ξ_eos placement")
+    b.add_argument("--no-sweeps", action="store_true", help="skip the dT and lag sweeps")
+    b.add_argument("--no-figures", action="store_true", help="skip the figures")
+    b.add_argument("--quiet", action="store_true", help="no progress display")
+
+    s = sub.add_parser("bench-speed", help="speed of the in-process simulations")
+    s.add_argument("--repeat", type=int, default=5, help="timed repetitions per controller")
+    return p
+
+
+def _plan_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from cpmodel.gait import default_gait
+
+    keys = {
+        "n_steps": args.n_steps,
+        "step_length": args.step_length,
+        "step_time": args.step_time,
+        "step_width": args.step_width,
+        "dT": args.dT,
+        "dT_min": args.dT_min,
+        "eos_method": args.eos_method,
+    }
+    return default_gait(**{k: v for k, v in keys.items() if v is not None})
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from verification.verify import run_verify
+
+    result = run_verify(args.out, quick=args.quick)
+    n_fail = len(result.failed)
+    print(f"cpwalk verify: {len(result.claims) - n_fail} of {len(result.claims)} claims pass; "
+          f"report in {args.out / 'report.md'}")  # fmt: skip
+    for c in result.failed:
+        print(f"  FAIL {c.claim_id} ({c.reference}): computed {c.computed} vs {c.analytic}")
+    return 0 if result.passed else 1
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from verification.benchmark import check_controllers, run_benchmark
+    from verification.scenarios import Scenario, get_scenario
+
+    plan = _plan_from_args(args)
+    for name in args.scenario or []:
+        get_scenario(name)
+    check_controllers(args.controller or [])
+    custom = None
+    if args.zmp_lag is not None or args.com_bias is not None:
+        custom = Scenario(
+            "custom",
+            "from the command line",
+            zmp_lag=args.zmp_lag or 0.0,
+            com_bias=tuple(args.com_bias) if args.com_bias else (0.0, 0.0),
+        )
+        custom.plant(plan.params.com_height, plan.params.gravity)  # validates the values
+    res = run_benchmark(
+        args.out,
+        scenarios=args.scenario,
+        controllers=args.controller,
+        plan=plan,
+        sweeps=not args.no_sweeps,
+        figures=not args.no_figures,
+        progress=not args.quiet,
+        custom=custom,
+    )
+    print(f"cpwalk bench: {len(res.runs)} runs; report in {args.out / 'report.md'}")
+    for c in sorted({k[0] for k in res.timings}):
+        print(f"  {c}: {res.realtime_factor(c):.0f}x real time")
+    return 0
+
+
+def _cmd_bench_speed(args: argparse.Namespace) -> int:
+    from verification.speed import run_speed_benchmark
+
+    run_speed_benchmark(repeat=args.repeat)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``cpwalk`` console script."""
+    args = _parser().parse_args(argv)
+    handlers = {"verify": _cmd_verify, "bench": _cmd_bench, "bench-speed": _cmd_bench_speed}
+    try:
+        return handlers[args.command](args)
+    except CPWalkError as exc:
+        print(f"cpwalk {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
