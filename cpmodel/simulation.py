@@ -11,7 +11,8 @@ Fast path: for the CP controllers the state-dependent part of one macro step, co
 ``cp_closed_loop_step``; it is evaluated over the horizon as ``mapaccum`` chunks of
 ``HORIZON_CHUNK`` steps (:class:`~cpmodel.fast.ChunkedMap`), by default generated and
 compiled C (:mod:`cpmodel.codegen`), else by CasADi's virtual machine. The time-only
-inputs (targets, polygons, pushes) are sampled from the plan beforehand. :func:`simulate_stepwise` runs the same loop step by step with
+inputs (targets, polygons, pushes) are sampled from the plan beforehand.
+:func:`simulate_stepwise` runs the same loop step by step with
 :class:`~cpmodel.controllers.CapturePointController` and :class:`~cpmodel.plant.LipPlant`:
 the second computation the tests compare with.
 """

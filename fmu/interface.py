@@ -1,0 +1,212 @@
+"""The FMU interface contract (DESIGN.md): one table of variables for every FMU.
+
+Every FMU of cpwalk registers its variables from :data:`VARIABLES` through
+:func:`variables_of`; the same table drives the ``modelDescription.xml`` post-processing
+(units, descriptions, initial attributes) and the interface documentation
+(:func:`markdown_table`). Names are a public contract: any controller FMU connects to any
+plant FMU by equal names.
+
+Causalities are per FMU model: ``CapturePointController``, ``PreviewController``,
+``LipPlant``, ``BipedPlant``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+__all__ = [
+    "CONTROLLER_MODELS",
+    "MODEL_NAMES",
+    "PLANT_MODELS",
+    "UNITS",
+    "VARIABLES",
+    "Variable",
+    "markdown_table",
+    "variables_of",
+]
+
+Causality = Literal["input", "output", "parameter"]
+VarType = Literal["Real", "Integer", "Boolean"]
+
+MODEL_NAMES = ("CapturePointController", "PreviewController", "LipPlant", "BipedPlant")
+CONTROLLER_MODELS = ("CapturePointController", "PreviewController")
+PLANT_MODELS = ("LipPlant", "BipedPlant")
+
+#: Unit definitions written into modelDescription.xml: name -> SI base-unit exponents.
+UNITS: dict[str, dict[str, int]] = {
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "kg": {"kg": 1},
+    "rad": {"rad": 1},
+    "1": {},
+}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable.
+
+    Parameters
+    ----------
+    name : str
+        FMI name (DESIGN.md).
+    type : {"Real", "Integer", "Boolean"}
+    unit : str
+        A key of :data:`UNITS` ("1" for dimensionless).
+    description : str
+    causality : dict
+        Model name -> causality ("input", "output", "parameter") for the models that have it.
+    start : float
+        Start value (inputs and parameters: the default; outputs: the value before
+        initialization ends).
+    tunable : bool
+        For parameters: may change between runs (all are fixed during a run, read when
+        initialization ends).
+    """
+
+    name: str
+    type: VarType
+    unit: str
+    description: str
+    causality: dict[str, Causality] = field(default_factory=dict)
+    start: float = 0.0
+
+
+_C = ("CapturePointController", "PreviewController")
+_CTRL_OUT = {m: "output" for m in _C}
+_CTRL_IN = {m: "input" for m in _C}
+_PLANTS_OUT = {"LipPlant": "output", "BipedPlant": "output"}
+
+
+def _both(ctrl: Causality | None, plant: Causality | None, plants: tuple[str, ...] = PLANT_MODELS,
+          ctrls: tuple[str, ...] = _C) -> dict[str, Causality]:  # fmt: skip
+    out: dict[str, Causality] = {}
+    if ctrl:
+        out.update({m: ctrl for m in ctrls})
+    if plant:
+        out.update({m: plant for m in plants})
+    return out
+
+
+def _par(models: tuple[str, ...]) -> dict[str, Causality]:
+    return {m: "parameter" for m in models}
+
+
+_ALL = MODEL_NAMES
+_CP = ("CapturePointController",)
+_WALK = ("CapturePointController", "PreviewController", "BipedPlant")
+
+VARIABLES: tuple[Variable, ...] = (
+    # --- signals ---------------------------------------------------------------------------
+    Variable("com_x", "Real", "m", "measured COM position x (true + com_bias_x)",
+             _both("input", "output")),
+    Variable("com_y", "Real", "m", "measured COM position y (true + com_bias_y)",
+             _both("input", "output")),
+    Variable("com_vx", "Real", "m/s", "measured COM velocity x", _both("input", "output")),
+    Variable("com_vy", "Real", "m/s", "measured COM velocity y", _both("input", "output")),
+    Variable("zmp_x", "Real", "m", "measured (real) ZMP x (controller: logged only)",
+             _both("input", "output")),
+    Variable("zmp_y", "Real", "m", "measured (real) ZMP y (controller: logged only)",
+             _both("input", "output")),
+    Variable("zmp_cmd_x", "Real", "m", "commanded ZMP x after tilting avoidance (p_p)",
+             _both("output", "input")),
+    Variable("zmp_cmd_y", "Real", "m", "commanded ZMP y after tilting avoidance (p_p)",
+             _both("output", "input")),
+    Variable("zmp_des_x", "Real", "m", "ZMP x of the control law before projection (p_d)",
+             _both("output", None)),
+    Variable("zmp_des_y", "Real", "m", "ZMP y of the control law before projection (p_d)",
+             _both("output", None)),
+    Variable("cp_x", "Real", "m", "capture point x from the measured COM state (eq. 7)",
+             _both("output", "output")),
+    Variable("cp_y", "Real", "m", "capture point y from the measured COM state (eq. 7)",
+             _both("output", "output")),
+    Variable("cp_des_x", "Real", "m", "CP target xi_d x used in eq. 12", _both("output", None)),
+    Variable("cp_des_y", "Real", "m", "CP target xi_d y used in eq. 12", _both("output", None)),
+    Variable("cp_ref_x", "Real", "m", "ideal reference CP xi_ref(t) x", _both("output", None)),
+    Variable("cp_ref_y", "Real", "m", "ideal reference CP xi_ref(t) y", _both("output", None)),
+    Variable("dT_now", "Real", "s",
+             "dT used at this instant (constant for CPT, saw tooth for CPS, 0 for preview)",
+             _both("output", None)),
+    *(
+        Variable(f"foot_{side}_{ax}", "Real", "m",
+                 f"planned {side} foot position {ax} incl. swing trajectory",
+                 _both("output", "input", plants=("BipedPlant",)))
+        for side in ("left", "right") for ax in "xyz"
+    ),
+    Variable("support", "Integer", "1", "0 double support, 1 left foot, 2 right foot",
+             _both("output", "input", plants=("BipedPlant",))),
+    Variable("step_index", "Integer", "1", "current phase of the plan (0 initial double "
+             "support, 1..n_steps steps, n_steps + 1 final double support)",
+             _both("output", None)),
+    Variable("walking_done", "Boolean", "1", "plan finished (final double support reached)",
+             _both("output", None)),
+    Variable("projection_case", "Integer", "1",
+             "tilting avoidance case of Fig. 9 (1 inside, 2 line intersection, 3 min angle)",
+             _both("output", None)),
+    Variable("push_force_x", "Real", "N", "external force on the COM / torso x",
+             _both(None, "input")),
+    Variable("push_force_y", "Real", "N", "external force on the COM / torso y",
+             _both(None, "input")),
+    Variable("fallen", "Boolean", "1", "the robot fell (torso tilt or height limit)",
+             {"BipedPlant": "output"}),
+    # --- parameters -----------------------------------------------------------------------
+    Variable("com_height", "Real", "m", "constant COM height z_c", _par(_ALL), 0.8),
+    Variable("gravity", "Real", "m/s2", "gravitational acceleration", _par(_ALL), 9.81),
+    Variable("mode", "Integer", "1", "0 = CP tracking control (CPT), 1 = CP end-of-step (CPS)",
+             _par(_CP), 0),
+    Variable("cpt_reference", "Integer", "1", "CPT target past a phase end: 0 = ideal CP of "
+             "the next phase, 1 = extrapolate the current phase", _par(_CP),
+             0),
+    Variable("dT", "Real", "s", "CPT: constant time to reach xi_d", _par(_CP),
+             0.05),
+    Variable("dT_min", "Real", "s", "CPS: lower saturation of dT", _par(_CP),
+             0.05),
+    Variable("step_length", "Real", "m", "forward advance per step", _par(_WALK), 0.10),
+    Variable("step_width", "Real", "m", "lateral distance of the feet centres", _par(_WALK), 0.20),
+    Variable("step_time", "Real", "s", "duration of a single-support step", _par(_WALK), 0.8),
+    Variable("n_steps", "Integer", "1", "number of steps", _par(_WALK), 5),
+    Variable("foot_length", "Real", "m", "sole length (x)", _par(_WALK), 0.22),
+    Variable("foot_width", "Real", "m", "sole width (y)", _par(_WALK), 0.12),
+    Variable("initial_ds_time", "Real", "s", "initial double-support duration", _par(_C), 0.8),
+    Variable("final_ds_time", "Real", "s", "final double-support (standing) duration", _par(_C),
+             2.0),
+    Variable("swing_height", "Real", "m", "peak swing-foot lift", _par(_C), 0.05),
+    Variable("eos_method", "Integer", "1", "xi_eos placement: 0 = constant offset (paper), "
+             "1 = backward recursion to ZMP anchors", _par(_C), 0),
+    Variable("preview_horizon", "Real", "s", "preview time of the pattern generator",
+             _par(("PreviewController",)), 1.6),
+    Variable("zmp_lag", "Real", "s", "first-order ZMP lag T (eq. 24); 0 = ideal",
+             _par(("LipPlant",)), 0.0),
+    Variable("com_bias_x", "Real", "m", "COM measurement error x (eq. 16)", _par(PLANT_MODELS)),
+    Variable("com_bias_y", "Real", "m", "COM measurement error y (eq. 16)", _par(PLANT_MODELS)),
+    Variable("mass", "Real", "kg", "robot mass", _par(("LipPlant",)), 50.0),
+    Variable("com0_x", "Real", "m", "initial true COM position x", _par(("LipPlant",)), 0.0),
+    Variable("com0_y", "Real", "m", "initial true COM position y", _par(("LipPlant",)), 0.0),
+    Variable("com_vx0", "Real", "m/s", "initial COM velocity x", _par(("LipPlant",)), 0.0),
+    Variable("com_vy0", "Real", "m/s", "initial COM velocity y", _par(("LipPlant",)), 0.0),
+)  # fmt: skip
+
+
+def variables_of(model: str) -> list[tuple[Variable, Causality]]:
+    """The variables of ``model`` with their causality, in table order."""
+    if model not in MODEL_NAMES:
+        from cpmodel.errors import InvalidParameterError
+
+        raise InvalidParameterError("model", model, "one of " + ", ".join(MODEL_NAMES))
+    return [(v, v.causality[model]) for v in VARIABLES if model in v.causality]
+
+
+def markdown_table() -> str:
+    """The interface as a Markdown table (for the docs)."""
+    lines = ["| name | type | unit | " + " | ".join(MODEL_NAMES) + " | meaning |",
+             "|---|---|---|" + "---|" * len(MODEL_NAMES) + "---|"]  # fmt: skip
+    for v in VARIABLES:
+        cells = [v.causality.get(m, "–") for m in MODEL_NAMES]
+        lines.append(f"| `{v.name}` | {v.type} | {v.unit} | " + " | ".join(cells)
+                     + f" | {v.description} |")  # fmt: skip
+    return "\n".join(lines)
