@@ -178,7 +178,7 @@ class CapturePointController:
         f.inputs[5][:] = self._verts[k].ravel(order="F")
         f.set(6, self._nv[k])
         f.evaluate()
-        fl, fr = self.plan.feet(t)
+        fl, fr = self.plan.feet_at(t)
         return ControllerOutput(
             cp=f.outputs[0].copy(),
             zmp_des=f.outputs[1].copy(),
@@ -186,8 +186,8 @@ class CapturePointController:
             cp_des=cp_des,
             cp_ref=cp_ref,
             dT_now=dT,
-            foot_left=fl[0],
-            foot_right=fr[0],
+            foot_left=fl,
+            foot_right=fr,
             support=self._support[k],
             step_index=k,
             walking_done=k == len(self._t0) - 1,

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from enum import IntEnum
 from functools import cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -71,8 +72,9 @@ def _sym(name: str, n: int = 1) -> ca.SX:
 
 
 def _law(cp: ca.SX, cp_desired: ca.SX, w: ca.SX, dT: ca.SX) -> ca.SX:
-    b = ca.exp(w * dT)
-    return (cp_desired - b * cp) / (1 - b)
+    # (xi_d - b xi) / (1 - b) = xi + (xi_d - xi) / (1 - b) with 1 - b = -expm1(w dT): no
+    # inf/inf = NaN when b overflows (w dT > 709.78), no cancellation in 1 - b for small dT
+    return cp - (cp_desired - cp) / ca.expm1(w * dT)
 
 
 @cache
@@ -148,22 +150,33 @@ def cp_control_law(
     ndarray, same shape as ``cp``
         Desired ZMP :math:`p_d` [m].
     """
-    c, single = check_points(cp, "cp")
-    d, _ = check_points(cp_desired, "cp_desired")
-    if d.shape != c.shape:
-        if d.shape[0] != 1:
-            raise InvalidParameterError(
-                "cp_desired", cp_desired, f"an array of shape (2,) or {c.shape}"
-            )
-        d = np.broadcast_to(d, c.shape)
-    w = check_positive(omega, "omega", "1/s")
-    t = check_positive(dT, "dT", "s")
-    out = np.array(build_cp_control_law()(ca.DM(c.T), ca.DM(np.ascontiguousarray(d).T), w, t)).T
-    return out[0] if single else out
+    return _evaluate_law(
+        build_cp_control_law(), (cp, cp_desired, omega, dT), ("cp", "cp_desired", "omega", "dT")
+    )
 
 
 def ideal_zmp(
     cp_start: np.ndarray, cp_end: np.ndarray, omega: float, duration: float
 ) -> np.ndarray:
     """Constant ZMP that moves the CP from ``cp_start`` to ``cp_end`` in ``duration`` (eq. 12)."""
-    return cp_control_law(cp_start, cp_end, omega, duration)
+    return _evaluate_law(
+        build_ideal_zmp(),
+        (cp_start, cp_end, omega, duration),
+        ("cp_start", "cp_end", "omega", "duration"),
+    )
+
+
+def _evaluate_law(
+    f: ca.Function, args: tuple[Any, Any, Any, Any], names: tuple[str, str, str, str]
+) -> np.ndarray:
+    """Validate ``(cp, cp_desired, omega, dT)``-like arguments under their own names; evaluate."""
+    c, single = check_points(args[0], names[0])
+    d, _ = check_points(args[1], names[1])
+    if d.shape != c.shape:
+        if d.shape[0] != 1:
+            raise InvalidParameterError(names[1], args[1], f"an array of shape (2,) or {c.shape}")
+        d = np.broadcast_to(d, c.shape)
+    w = check_positive(args[2], names[2], "1/s")
+    t = check_positive(args[3], names[3], "s")
+    out = np.array(f(ca.DM(c.T), ca.DM(np.ascontiguousarray(d).T), w, t)).T
+    return out[0] if single else out

@@ -14,6 +14,8 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
+from cpmodel.errors import InvalidParameterError
+
 __all__ = ["BufferedFunction", "ChunkedMap", "chunked"]
 
 
@@ -65,14 +67,30 @@ class BufferedFunction:
         return self._index_out[name]
 
     def set(self, index: int, value: np.ndarray | float | Sequence[float]) -> None:
-        """Copy ``value`` into input ``index`` (column-major for matrices)."""
+        """Copy ``value`` into input ``index`` (column-major for matrices).
+
+        Raises
+        ------
+        InvalidParameterError
+            ``value`` has not the input's number of entries (a 2-D value for a matrix input:
+            not its shape). Nothing is broadcast.
+        """
         arr = np.asarray(value, dtype=float)
         shape = self._in_shapes[index]
-        if arr.ndim == 2:
+        target = self.inputs[index]
+        if arr.ndim == 2 and shape[1] > 1:
+            if arr.shape != shape:
+                raise InvalidParameterError(
+                    self.function.name_in(index), value, f"an array of shape {shape}"
+                )
             # CasADi stores matrices column-major
-            self.inputs[index][:] = arr.reshape(shape).ravel(order="F")
+            target[:] = arr.ravel(order="F")
         else:
-            self.inputs[index][:] = arr.ravel()
+            if arr.size != target.size:
+                raise InvalidParameterError(
+                    self.function.name_in(index), value, f"{target.size} value(s), shape {shape}"
+                )
+            target[:] = arr.ravel()
 
     def evaluate(self) -> None:
         """Evaluate with the current inputs; results land in :attr:`outputs`."""

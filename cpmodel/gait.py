@@ -53,6 +53,7 @@ Phase membership: phase :math:`k` holds on :math:`[t_k, t_{k+1})`; a time within
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
 from enum import IntEnum
 from functools import cached_property
@@ -571,6 +572,28 @@ class GaitPlan:
             out.append(np.column_stack([xy, z]))
         return out[0], out[1]
 
+    def feet_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`feet` for one instant, in scalar arithmetic (fast path for step-wise hosts).
+
+        Returns the left and right foot positions (x, y, z), each shape (3,).
+        """
+        k = _bisect_phase(self._t_starts_list, t)
+        ph = self.phases[k]
+        s = min(max((t - ph.t_start) / ph.duration, 0.0), 1.0)
+        h = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+        lift = self.params.swing_height * 64.0 * s**3 * (1.0 - s) ** 3
+        out = []
+        for a, b in ((ph.foot_left_start, ph.foot_left_end),
+                     (ph.foot_right_start, ph.foot_right_end)):  # fmt: skip
+            moving = a[0] != b[0] or a[1] != b[1]
+            out.append(np.array([a[0] + h * (b[0] - a[0]), a[1] + h * (b[1] - a[1]),
+                                 lift if moving else 0.0]))  # fmt: skip
+        return out[0], out[1]
+
+    @cached_property
+    def _t_starts_list(self) -> list[float]:
+        return [float(x) for x in self._t_starts]
+
     @cached_property
     def padded_polygons(self) -> tuple[np.ndarray, np.ndarray]:
         """Support polygons padded to ``MAX_VERTICES``: (n_phases, MAX_VERTICES, 2), (n,)."""
@@ -606,6 +629,11 @@ class GaitPlan:
         dt = check_positive(Ts, "Ts", "s")
         n = round((self.duration + extra_time) / dt)
         return np.arange(n + 1) * dt
+
+
+def _bisect_phase(starts: list[float], t: float) -> int:
+    k = bisect.bisect_right(starts, t + TIME_EPS) - 1
+    return min(max(k, 0), len(starts) - 1)
 
 
 def _double_hull(feet: tuple[np.ndarray, np.ndarray], p: GaitParameters) -> np.ndarray:

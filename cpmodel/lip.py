@@ -92,8 +92,10 @@ def build_lip_solution() -> ca.Function:
     com0, vel0, zmp = _sym("com0", 2), _sym("com_vel0", 2), _sym("zmp", 2)
     w, t = _sym("omega"), _sym("t")
     ch, sh = ca.cosh(w * t), ca.sinh(w * t)
-    com = ch * com0 + sh / w * vel0 + (1 - ch) * zmp
-    vel = w * sh * com0 + ch * vel0 - w * sh * zmp
+    # eq. (4) regrouped around the ZMP: exact at the equilibrium com0 = zmp, vel0 = 0 (the
+    # printed form cancels (1 - cosh) zmp against cosh com0 for large omega t)
+    com = zmp + ch * (com0 - zmp) + sh / w * vel0
+    vel = w * sh * (com0 - zmp) + ch * vel0
     return ca.Function(
         "lip_solution",
         [com0, vel0, zmp, w, t],
@@ -158,8 +160,29 @@ def build_cp_solution() -> ca.Function:
     )
 
 
+_MAX_EXP_ARG = 700.0  # exp, cosh and sinh overflow float64 beyond 709.78
+
+
 def _as_columns(points: np.ndarray) -> ca.DM:
     return ca.DM(points.T)
+
+
+def _like(arr: np.ndarray, shape: tuple[int, ...], name: str, value: object) -> np.ndarray:
+    """``arr`` of shape (N', 2) matched to ``shape`` (N, 2): equal, or one row broadcast."""
+    if arr.shape == shape:
+        return arr
+    if arr.shape[0] == 1:
+        return np.broadcast_to(arr, shape)
+    raise InvalidParameterError(name, value, f"an array of shape (2,) or {shape}")
+
+
+def _check_time(t: float, w: float) -> float:
+    tt = check_finite(t, "t")
+    if w * abs(tt) > _MAX_EXP_ARG:
+        raise InvalidParameterError(
+            "t", t, f"|t| <= {_MAX_EXP_ARG / w:.6g} s", f"omega * |t| <= {_MAX_EXP_ARG:g}"
+        )
+    return tt
 
 
 def capture_point(com: np.ndarray, com_vel: np.ndarray, omega: float) -> np.ndarray:
@@ -192,9 +215,9 @@ def cp_solution(cp0: np.ndarray, zmp: np.ndarray, omega: float, t: float) -> np.
     """CP after time ``t`` under a constant ZMP (eq. 13). Shapes as :func:`capture_point`."""
     c, single = check_points(cp0, "cp0")
     p, _ = check_points(zmp, "zmp")
-    p = np.broadcast_to(p, c.shape)
+    p = _like(p, c.shape, "zmp", zmp)
     w = check_positive(omega, "omega", "1/s")
-    tt = check_finite(t, "t")
+    tt = _check_time(t, w)
     out = np.array(build_cp_solution()(_as_columns(c), _as_columns(p), w, tt)).T
     return out[0] if single else out
 
@@ -206,11 +229,10 @@ def lip_solution(
     c, single = check_points(com0, "com0")
     v, _ = check_points(com_vel0, "com_vel0")
     p, _ = check_points(zmp, "zmp")
+    v = _like(v, c.shape, "com_vel0", com_vel0)
+    p = _like(p, c.shape, "zmp", zmp)
     w = check_positive(omega, "omega", "1/s")
-    tt = check_finite(t, "t")
-    com, vel = build_lip_solution()(
-        _as_columns(c), _as_columns(np.broadcast_to(v, c.shape)),
-        _as_columns(np.broadcast_to(p, c.shape)), w, tt,
-    )
+    tt = _check_time(t, w)
+    com, vel = build_lip_solution()(_as_columns(c), _as_columns(v), _as_columns(p), w, tt)
     com, vel = np.array(com).T, np.array(vel).T
     return (com[0], vel[0]) if single else (com, vel)

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from cpmodel.errors import InvalidPolygonError
+from cpmodel._validation import check_finite, check_points, check_positive
+from cpmodel.errors import InvalidParameterError, InvalidPolygonError
 
 __all__ = [
     "MAX_VERTICES",
@@ -110,7 +111,8 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     points : array_like, shape (N, 2)
         Points [m], N >= 3, not all collinear.
     """
-    pts = np.unique(np.asarray(points, dtype=float), axis=0)
+    arr, _ = check_points(points, "points")
+    pts = np.unique(arr, axis=0)
     if len(pts) < 3:
         raise InvalidPolygonError("points", points, ">= 3 distinct points")
     pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
@@ -140,8 +142,16 @@ def rectangle(center: np.ndarray, length: float, width: float, yaw: float = 0.0)
     yaw : float
         Foot orientation about z [rad].
     """
-    c = np.asarray(center, dtype=float)[:2]
-    hx, hy = 0.5 * length, 0.5 * width
+    try:
+        c = np.array(center, dtype=float)
+    except (TypeError, ValueError):
+        c = np.empty(0)
+    if c.shape not in ((2,), (3,)) or not np.all(np.isfinite(c)):
+        raise InvalidParameterError("center", center, "a finite array of shape (2,) or (3,)")
+    c = c[:2]
+    hx = 0.5 * check_positive(length, "length", "m")
+    hy = 0.5 * check_positive(width, "width", "m")
+    yaw = check_finite(yaw, "yaw")
     local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
     cy, sy = np.cos(yaw), np.sin(yaw)
     rot = np.array([[cy, -sy], [sy, cy]])
@@ -157,10 +167,15 @@ def polygon_margin(point: np.ndarray, polygon: np.ndarray) -> np.ndarray | float
     Parameters
     ----------
     point : array_like, shape (2,) or (N, 2)
-    polygon : array_like, shape (K, 2), CCW convex (see :func:`normalize_polygon`)
+    polygon : array_like, shape (K, 2), convex, CW or CCW (see :func:`normalize_polygon`)
     """
-    poly = np.asarray(polygon, dtype=float)
-    p = np.atleast_2d(np.asarray(point, dtype=float))
+    p, single = check_points(point, "point")
+    margin = _margin(p, normalize_polygon(polygon, "polygon"))
+    return float(margin[0]) if single else margin
+
+
+def _margin(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """:func:`polygon_margin` of validated points ``(N, 2)`` and a normalised CCW polygon."""
     a = poly
     b = np.roll(poly, -1, axis=0)
     e = b - a  # (K,2)
@@ -175,8 +190,7 @@ def polygon_margin(point: np.ndarray, polygon: np.ndarray) -> np.ndarray | float
     t = np.clip(t, 0.0, 1.0)
     closest = a[None, :, :] + t[..., None] * e[None, :, :]
     dist = np.min(np.linalg.norm(p[:, None, :] - closest, axis=2), axis=1)
-    margin = np.where(inside, -np.max(d_line, axis=1), -dist)
-    return float(margin[0]) if np.ndim(point) == 1 else margin
+    return np.where(inside, -np.max(d_line, axis=1), -dist)
 
 
 def point_in_polygon(point: np.ndarray, polygon: np.ndarray, tol: float = 1e-12) -> bool:
@@ -208,9 +222,19 @@ def closest_point(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 
     Used to clamp commands that have no CP line (the preview controller's ZMP command).
     """
-    p = np.asarray(point, dtype=float)[:2]
-    poly = np.asarray(polygon, dtype=float)
-    if polygon_margin(p, poly) >= 0.0:
+    pts, single = check_points(point, "point")
+    if not single:
+        raise InvalidParameterError("point", point, "an array of shape (2,)")
+    return closest_point_unchecked(pts[0], normalize_polygon(polygon, "polygon"))
+
+
+def closest_point_unchecked(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """:func:`closest_point` without validation, for hot loops.
+
+    ``p`` must be a finite (2,) array and ``poly`` a normalised CCW polygon
+    (:func:`normalize_polygon`, e.g. a :class:`~cpmodel.gait.Phase` polygon).
+    """
+    if _margin(p.reshape(1, 2), poly)[0] >= 0.0:
         return p.copy()
     a = poly
     e = np.roll(poly, -1, axis=0) - a

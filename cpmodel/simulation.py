@@ -36,7 +36,7 @@ from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.fast import chunked
 from cpmodel.gait import GaitPlan
 from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
-from cpmodel.polygon import MAX_VERTICES, closest_point
+from cpmodel.polygon import MAX_VERTICES, closest_point_unchecked
 from cpmodel.preview import (
     PreviewGains,
     PreviewPatternGenerator,
@@ -448,7 +448,7 @@ def simulate_preview(
         com[k], vel[k], zmp[k] = y["com"], y["com_vel"], y["zmp"]
         # the stabiliser law of ZmpComStabilizer.command, inlined for the 1 ms loop
         zd[k] = pat.zmp[k] + kx * (y["com"] - pat.com[k]) + kv * (y["com_vel"] - pat.com_vel[k])
-        zc[k] = closest_point(zd[k], polys[k_phase[k]])
+        zc[k] = closest_point_unchecked(zd[k], polys[k_phase[k]])
         if np.any(zc[k] != zd[k]):
             case[k] = 3
         lip.step(zc[k], forces[k])

@@ -156,8 +156,8 @@ def plot_fig11(data: Fig11Data, path: Path) -> Path:
     for ax in (ax_re, ax_im):
         ax.axvline(dc, color="r", lw=1)
         ax.grid(True, alpha=0.3)
-    ax_re.text(dc, ax_re.get_ylim()[0], f"  dT_crit = {dc:.4f} s (eq. 28)", color="r",
-               va="bottom")
+    ax_re.text(dc, 0.6, f"  dT_crit = {dc:.4f} s (eq. 28)", color="r", va="center",
+               transform=ax_re.get_xaxis_transform())
     ax_re.set_ylabel(r"Re $\lambda_{1,2}$ [1/s]")
     ax_im.set_ylabel(r"Im $\lambda_{1,2}$ [1/s]")
     ax_im.set_xlabel("dT [s]")
@@ -329,10 +329,9 @@ def plot_discrete_limits(data: DiscreteLimitsData, path: Path) -> Path:
     ax_t.axhline(1.0 / w, color="k", lw=1, label=r"continuous: $T < 1/\omega$")
     ax_t.plot(ts_ms, data.T_limit, "o-", color="C0", label="ZOH, no delay")
     ax_t.plot(ts_ms, data.T_limit_delay, "s-", color="C1", label="ZOH + 1 sample delay")
-    ax_t.plot(ts_ms, 1.0 / w - K * 0.5 * data.Ts, "--", color="C0", lw=1,
-              label=r"$1/\omega - K T_s/2$")
-    ax_t.plot(ts_ms, 1.0 / w - K * 1.5 * data.Ts, "--", color="C1", lw=1,
-              label=r"$1/\omega - 3K T_s/2$")
+    ax_t.plot(ts_ms, 1.0 / w - K * 0.5 * data.Ts, "k--", lw=0.8, zorder=3,
+              label=r"first order: $1/\omega - K T_s/2$, $1/\omega - 3K T_s/2$")
+    ax_t.plot(ts_ms, 1.0 / w - K * 1.5 * data.Ts, "k--", lw=0.8, zorder=3)
     ax_t.set_xscale("log")
     ax_t.set_xlabel("control period Ts [ms]")
     ax_t.set_ylabel("largest stable ZMP lag T [s]")

@@ -745,7 +745,7 @@ def _claims_margins(grid: VerifyGrid) -> list[VerificationClaim]:
         lo, hi = lw[max(k - 1, 0)], lw[min(k + 1, lw.size - 1)]
         res = minimize_scalar(dist, bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-10})
-        a_sm.append(min(float(res.fun), dist(lw[k]), 1.0))
+        a_sm.append(min(float(res.fun), dist(lw[k]), K - 1.0, 1.0))  # K - 1 = |1 + L(0)|
         c_sm.append(m.stability_margin or 0.0)
     out.append(_claim(
         "margins.lag", "own derivation",
@@ -764,7 +764,8 @@ def _claims_margins(grid: VerifyGrid) -> list[VerificationClaim]:
         "stability margin 1/‖S‖∞ (control.system_norm) vs min |1 + L(jw)| on a dense grid",
         np.array(a_sm), np.array(c_sm), 1e-6, rtol=1e-6,
         detail="min over 4001 log-spaced w in [1e-3, 1e5] rad/s refined by bounded scalar "
-        "minimisation (scipy), L in closed form, capped at 1 = |1 + L(j∞)|",
+        "minimisation (scipy), L in closed form, and the end points |1 + L(0)| = K − 1, "
+        "|1 + L(j∞)| = 1",
     ))
     return out
 
