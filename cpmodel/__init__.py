@@ -7,6 +7,7 @@ from cpmodel.codegen import CompilerUnavailableError, compile_function, have_com
 from cpmodel.controllers import (
     CapturePointController,
     ControllerOutput,
+    PreviewController,
     build_cp_controller_step,
 )
 from cpmodel.cp_control import (
@@ -118,6 +119,7 @@ __all__ = [
     "PatternResult",
     "Phase",
     "PlanSamples",
+    "PreviewController",
     "PreviewGains",
     "PreviewPatternGenerator",
     "PreviewState",

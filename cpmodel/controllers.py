@@ -28,10 +28,22 @@ from cpmodel.errors import InvalidParameterError
 from cpmodel.fast import BufferedFunction
 from cpmodel.gait import TIME_EPS, GaitPlan
 from cpmodel.lip import build_capture_point, build_cp_solution
-from cpmodel.polygon import MAX_VERTICES
+from cpmodel.polygon import MAX_VERTICES, closest_point_unchecked
+from cpmodel.preview import (
+    PreviewGains,
+    PreviewPatternGenerator,
+    PreviewState,
+    ZmpComStabilizer,
+    compute_preview_gains,
+)
 from cpmodel.projection import build_projection
 
-__all__ = ["CapturePointController", "ControllerOutput", "build_cp_controller_step"]
+__all__ = [
+    "CapturePointController",
+    "ControllerOutput",
+    "PreviewController",
+    "build_cp_controller_step",
+]
 
 
 @cache
@@ -125,7 +137,11 @@ class CapturePointController:
         self._step = BufferedFunction(build_cp_controller_step())
         self._cpsol = BufferedFunction(build_cp_solution())
         self._cpsdT = BufferedFunction(build_cps_dT())
-        self._cpsol.set(2, self.omega)
+        # hot path: write straight into the buffers (no per-call conversions)
+        self._cpsol.inputs[2][0] = self.omega
+        self._step.inputs[4][0] = self.omega
+        self._cpsdT.inputs[2][0] = self.dT_min
+        self._step_phase = -1
 
     def _phase(self, t: float) -> int:
         k = bisect.bisect_right(self._t0, t + TIME_EPS) - 1
@@ -140,9 +156,9 @@ class CapturePointController:
         if last:
             return self._cp0[k].copy()
         f = self._cpsol
-        f.set(0, self._cp0[k])
-        f.set(1, self._zmp[k])
-        f.set(3, tau)
+        f.inputs[0][:] = self._cp0[k]
+        f.inputs[1][:] = self._zmp[k]
+        f.inputs[3][0] = tau
         f.evaluate()
         return f.outputs[0].copy()
 
@@ -160,9 +176,8 @@ class CapturePointController:
         if k == len(self._t0) - 1:  # final standing phase: no deadline, keep dT_min
             return self._eos[k].copy(), self.dT_min, cp_ref, k
         f = self._cpsdT
-        f.set(0, max(t - self._t0[k], 0.0))
-        f.set(1, self._dur[k])
-        f.set(2, self.dT_min)
+        f.inputs[0][0] = max(t - self._t0[k], 0.0)
+        f.inputs[1][0] = self._dur[k]
         f.evaluate()
         return self._eos[k].copy(), float(f.outputs[0][0]), cp_ref, k
 
@@ -170,13 +185,15 @@ class CapturePointController:
         """One control period at time ``t`` [s] from the measured COM state."""
         cp_des, dT, cp_ref, k = self.targets(t)
         f = self._step
-        f.set(0, com)
-        f.set(1, com_vel)
-        f.set(2, cp_des)
-        f.set(3, dT)
-        f.set(4, self.omega)
-        f.inputs[5][:] = self._verts[k].ravel(order="F")
-        f.set(6, self._nv[k])
+        ins = f.inputs
+        ins[0][:] = com
+        ins[1][:] = com_vel
+        ins[2][:] = cp_des
+        ins[3][0] = dT
+        if k != self._step_phase:
+            ins[5][:] = self._verts[k].ravel(order="F")
+            ins[6][0] = self._nv[k]
+            self._step_phase = k
         f.evaluate()
         fl, fr = self.plan.feet_at(t)
         return ControllerOutput(
@@ -192,4 +209,87 @@ class CapturePointController:
             step_index=k,
             walking_done=k == len(self._t0) - 1,
             projection_case=round(float(f.outputs[3][0])),
+        )
+
+
+class PreviewController:
+    """Step-wise preview controller: Kajita 2003 pattern + ZMP/COM stabiliser + clamp.
+
+    The same law as :func:`cpmodel.simulation.simulate_preview` (which evaluates the pattern
+    for the whole grid at once), one control period at a time, for FMU slaves. Outputs use
+    the names of :class:`ControllerOutput`; ``cp_des`` is the pattern's CP
+    :math:`c_{ref} + \\dot c_{ref}/\\omega`, ``dT_now`` is 0 and ``projection_case`` is 1
+    (clamp inactive) or 3 (clamped to the support polygon).
+
+    Parameters
+    ----------
+    plan : GaitPlan
+    gains : PreviewGains, optional
+        Default :func:`~cpmodel.preview.compute_preview_gains` at the plan's COM height.
+    stabilizer : ZmpComStabilizer, optional
+        Default poles at :math:`-2\\omega`.
+    reference : {"footsteps", "plan"}
+        ZMP reference of the pattern generator (see ``simulate_preview``).
+    """
+
+    def __init__(
+        self,
+        plan: GaitPlan,
+        *,
+        gains: PreviewGains | None = None,
+        stabilizer: ZmpComStabilizer | None = None,
+        reference: str = "footsteps",
+    ) -> None:
+        if reference not in ("footsteps", "plan"):
+            raise InvalidParameterError("reference", reference, "'footsteps' or 'plan'")
+        self.plan = plan
+        self.omega = plan.omega
+        p = plan.params
+        self.gains = gains if gains is not None else compute_preview_gains(p.com_height, p.gravity)
+        self.stabilizer = (
+            stabilizer if stabilizer is not None else ZmpComStabilizer.from_poles(self.omega)
+        )
+        zmp_ref = plan.footstep_zmp if reference == "footsteps" else plan.zmp_ideal
+        self.generator = PreviewPatternGenerator(
+            self.gains, plan.phase_starts, zmp_ref, com0=plan.com_start
+        )
+        self._lookup = CapturePointController(plan, ControlMode.CPT)
+        self._polys = [ph.polygon for ph in plan.phases]
+        self._support = [int(ph.support) for ph in plan.phases]
+
+    def reset(self) -> None:
+        """Back to the initial state (pattern at rest at the plan's start)."""
+        self.generator.reset(self.plan.com_start)
+
+    def get_state(self) -> np.ndarray:
+        """Internal state (the pattern generator's) as a flat array, for FMU rollback."""
+        return self.generator.get_state().to_array()
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Restore a state from :meth:`get_state`."""
+        self.generator.set_state(PreviewState.from_array(state))
+
+    def step(self, t: float, com: np.ndarray, com_vel: np.ndarray) -> ControllerOutput:
+        """One control period at ``t`` [s] (times must not decrease between calls)."""
+        c_ref, v_ref, p_ref = self.generator.pattern(t)
+        com = np.asarray(com, dtype=float)
+        vel = np.asarray(com_vel, dtype=float)
+        s = self.stabilizer
+        p_d = p_ref + s.gain_position * (com - c_ref) + s.gain_velocity * (vel - v_ref)
+        k = self._lookup._phase(t)
+        p_c = closest_point_unchecked(p_d, self._polys[k])
+        fl, fr = self.plan.feet_at(t)
+        return ControllerOutput(
+            cp=com + vel / self.omega,
+            zmp_des=p_d,
+            zmp_cmd=p_c,
+            cp_des=c_ref + v_ref / self.omega,
+            cp_ref=self._lookup._cp_ref_at(t, k),
+            dT_now=0.0,
+            foot_left=fl,
+            foot_right=fr,
+            support=self._support[k],
+            step_index=k,
+            walking_done=k == len(self._polys) - 1,
+            projection_case=1 if np.array_equal(p_c, p_d) else 3,
         )

@@ -77,6 +77,7 @@ __all__ = [
     "INPUT_NAMES",
     "MAX_OMEGA_DT",
     "MIN_OMEGA_DT",
+    "MIN_OMEGA_LAG",
     "OUTPUT_NAMES",
     "ClosedLoopModel",
     "DiscreteClosedLoop",
@@ -112,6 +113,9 @@ OUTPUT_NAMES: tuple[str, str, str] = ("x_c", "xi", "p")
 #: above, :math:`e^{\omega dT}` overflows a double.
 MIN_OMEGA_DT = 1e-10
 MAX_OMEGA_DT = 700.0
+#: Smallest non-zero :math:`\omega T`: a shorter lag makes :math:`|A| \sim 1/T` so large that
+#: the other poles drown in the eigenvalue round-off :math:`\varepsilon |A|`.
+MIN_OMEGA_LAG = 1e-9
 
 
 # --------------------------------------------------------------------------------------------
@@ -131,6 +135,14 @@ def _check_loop_params(omega: Any, dT: Any, zmp_lag: Any) -> tuple[float, float,
             f"in [{MIN_OMEGA_DT / w:.3g}, {MAX_OMEGA_DT / w:.3g}] s for omega = {w:g} 1/s",
             f"omega*dT = {wd:.3g} must lie in [{MIN_OMEGA_DT:g}, {MAX_OMEGA_DT:g}]: below, "
             "1 - exp(omega*dT) has no significant digits; above, exp(omega*dT) overflows",
+        )
+    if 0.0 < w * t < MIN_OMEGA_LAG:
+        raise InvalidParameterError(
+            "zmp_lag",
+            zmp_lag,
+            f"0 or >= {MIN_OMEGA_LAG / w:.3g} s for omega = {w:g} 1/s",
+            f"omega*T = {w * t:.3g} < {MIN_OMEGA_LAG:g}: the lag pole -1/T would dwarf the "
+            "others below round-off; use zmp_lag = 0 for an ideal ZMP",
         )
     return w, d, t
 
@@ -396,7 +408,7 @@ def closed_loop_model(omega: float, dT: float, zmp_lag: float = 0.0) -> ClosedLo
         CP arrival time of the law (12) [s], > 0, with
         :math:`10^{-10} \\le \\omega\\,dT \\le 700`.
     zmp_lag : float, optional
-        ZMP lag T of (24) [s], >= 0 (0: no lag state).
+        ZMP lag T of (24) [s], >= 0 (0: no lag state); if > 0, :math:`\\omega T \\ge 10^{-9}`.
 
     Returns
     -------
@@ -428,7 +440,13 @@ def closed_loop_poles(omega: float, dT: float, zmp_lag: float = 0.0) -> np.ndarr
 
 
 def is_stable(omega: float, dT: float, zmp_lag: float = 0.0) -> bool:
-    """True if the continuous CP loop is asymptotically stable (all poles in Re < 0)."""
+    """True if the continuous CP loop is asymptotically stable (all poles in Re < 0).
+
+    The verdict is numerically meaningful while the slow pole
+    :math:`\\approx -\\omega e^{-\\omega dT}/(1-\\omega T)` (it tends to 0, eq. 31) stays well
+    above the eigenvalue round-off :math:`\\varepsilon |A|`, i.e. for
+    :math:`\\omega\\,dT \\lesssim 25`.
+    """
     return closed_loop_model(omega, dT, zmp_lag).is_stable()
 
 
@@ -961,7 +979,8 @@ class LoopMargins:
         Frequency of ``phase_margin`` [rad/s]; None if |L| never crosses 1.
     stability_margin : float or None
         :math:`\\min_w |1 + L(jw)| = 1/\\|S\\|_\\infty` [-], from the H-infinity norm of the
-        sensitivity :math:`S = 1/(1+L)` (None only in :func:`closed_form_margins` with lag).
+        sensitivity :math:`S = 1/(1+L)`, capped by :math:`|1 + L|` on a frequency grid as a
+        guard (None only in :func:`closed_form_margins` with lag).
     delay_margin : float
         Extra input delay the loop tolerates, ``phase_margin [rad] / gain_crossover`` [s];
         ``math.inf`` without a gain crossover.
@@ -1038,8 +1057,13 @@ def loop_margins(omega: float, dT: float, zmp_lag: float = 0.0) -> LoopMargins:
     else:
         pm, w_gc, delay = math.inf, None, math.inf
     S = control.feedback(control.ss([], [], [], [[1.0]]), L)
-    s_norm = float(control.system_norm(S, p="inf"))
+    # tol 1e-8: with tol 1e-10 slycot's ab13dd returned ||S|| = 1 (wrong) at some points here
+    s_norm = float(control.system_norm(S, p="inf", tol=1e-8))
     sm = 1.0 / s_norm if (math.isfinite(s_norm) and s_norm > 0.0) else 0.0
+    # guard against such failures: |1 + L| on a frequency grid (incl. w = 0) bounds sm above
+    freqs = np.concatenate([[0.0], np.geomspace(1e-3 * w, 1e4 * max(w, 1.0 / t if t else w), 2001)])
+    resp = np.asarray(L(1j * freqs)).ravel()
+    sm = min(sm, float(np.min(np.abs(1.0 + resp))), 1.0)
     return LoopMargins(w, d, t, gm_lower, gm_upper, pm, w_pc, w_gc, sm, delay)
 
 

@@ -1,0 +1,522 @@
+"""A fixed-step co-simulation master for FMI 2.0 co-simulation FMUs, built on fmpy.
+
+:class:`CoSimulation` holds named FMU instances (:class:`FmuInstance`, a thin wrapper of
+``fmpy.fmi2.FMU2Slave``), connections declared by variable names, start values per
+instance, and the variables to record. All FMI calls go through :meth:`FmuInstance._call`,
+the one place that checks status codes: any status other than OK/warning raises
+:class:`~cpmodel.errors.FMUCallError` naming the instance, the call, the communication time,
+the status and what the FMU logged.
+
+Macro step at :math:`t_k` (communication step :math:`h`), DESIGN.md semantics
+("gauss-seidel", the default):
+
+1. every *controller* instance gets its inputs from the current outputs of their sources
+   (the plants' :math:`y(t_k)`) and steps ``doStep(t_k, h)``; a sampled-data controller's
+   outputs are then :math:`u(t_k)`, computed from its inputs at :math:`t_k`;
+2. the row of :math:`t_k` is recorded (plant outputs :math:`y(t_k)`, controller outputs
+   :math:`u(t_k)`);
+3. every *plant* instance gets its inputs (:math:`u(t_k)`) and steps ``doStep(t_k, h)``,
+   which makes its outputs :math:`y(t_{k+1})`.
+
+``"jacobi"`` (what libcosim does): all inputs are set from the outputs available at
+:math:`t_k`, the row is recorded, then all instances step. The plant then sees the controller
+outputs of the previous step, :math:`u(t_{k-1})`: one step of delay in the loop.
+
+Initialisation: plants are initialised first (parameters, then
+``exitInitializationMode``), then each controller gets its inputs from the plants' initial
+outputs before its own ``exitInitializationMode``, so every output is valid at :math:`t_0`.
+Roles are taken from the FMU's model name (``fmu.interface.CONTROLLER_MODELS``), or given.
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from collections.abc import Iterable, Mapping, Sequence
+from ctypes import byref
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+from fmpy.fmi2 import calloc as _calloc
+from fmpy.fmi2 import free as _free
+
+from cpmodel.errors import FMUCallError, InvalidParameterError
+from fmu.interface import CONTROLLER_MODELS
+
+__all__ = ["CoSimResult", "CoSimulation", "Connection", "FmuInstance"]
+
+Role = Literal["controller", "plant"]
+Ordering = Literal["gauss-seidel", "jacobi"]
+
+
+class FmuInstance:
+    """One instance of an FMU (FMI 2.0 co-simulation) with name-based access.
+
+    Parameters
+    ----------
+    name : str
+        Instance name (unique in a :class:`CoSimulation`).
+    path : path
+        The ``.fmu`` file.
+    start_values : mapping, optional
+        Variable name -> start value, set in initialization mode.
+    role : {"controller", "plant"}, optional
+        Default: "controller" for the models in ``fmu.interface.CONTROLLER_MODELS``.
+    logging : bool
+        Turn the FMU's logging on (messages are collected in :attr:`log` either way when
+        the FMU calls the logger).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        path: str | Path,
+        start_values: Mapping[str, float | int | bool] | None = None,
+        *,
+        role: Role | None = None,
+        logging: bool = True,
+    ) -> None:
+        self.name = name
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise InvalidParameterError("path", str(path), "an existing .fmu file")
+        self.model_description = read_model_description(str(self.path))
+        md = self.model_description
+        if md.coSimulation is None:
+            raise InvalidParameterError("path", str(path), "a co-simulation FMU")
+        self.model_name = md.modelName
+        self.role: Role = role or (
+            "controller" if self.model_name in CONTROLLER_MODELS else "plant"
+        )
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.start_values = dict(start_values or {})
+        for key in self.start_values:
+            self._variable(key)
+        self.log: list[str] = []
+        self._logging = logging
+        self._unzipdir = extract(str(self.path))
+        self._slave: FMU2Slave | None = None
+        self.time = 0.0
+
+    # ------------------------------------------------------------------ names
+    def _variable(self, name: str):  # type: ignore[no-untyped-def]
+        try:
+            return self.variables[name]
+        except KeyError:
+            raise InvalidParameterError(
+                f"{self.name}.{name}", name,
+                f"a variable of {self.model_name}: " + ", ".join(sorted(self.variables)),
+            ) from None  # fmt: skip
+
+    def names(self, causality: str) -> list[str]:
+        """Variable names of a causality ("input", "output", "parameter")."""
+        return [v.name for v in self.variables.values() if v.causality == causality]
+
+    # ------------------------------------------------------------------ FMI calls
+    def _call(self, call: str, fn, *args, **kwargs):  # type: ignore[no-untyped-def]
+        try:
+            return fn(*args, **kwargs)
+        except FMICallException as exc:
+            status = int(getattr(exc, "status", 3))
+            log = " | ".join(self.log[-5:])
+            raise FMUCallError(self.name, call, self.time, status, log) from None
+
+    def _logger(self, component, instance_name, status, category, message) -> None:  # type: ignore[no-untyped-def]
+        label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        self.log.append(f"[{label[status] if 0 <= status < 6 else status}] {text}")
+
+    def instantiate(self) -> None:
+        """Load, instantiate and set up the experiment (start time 0)."""
+        md = self.model_description
+        self._slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=self._unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=self.name,
+        )
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(byref(cb))
+        except Exception:
+            pass
+        self._callbacks = cb
+        try:
+            self._slave.instantiate(callbacks=cb, loggingOn=self._logging)
+        except Exception as exc:  # fmpy raises a bare Exception here
+            raise FMUCallError(self.name, "fmi2Instantiate", 0.0, 3, str(exc)) from None
+        self._call("fmi2SetupExperiment", self._slave.setupExperiment, startTime=0.0)
+
+    def enter_initialization(self) -> None:
+        """Enter initialization mode and apply the start values."""
+        s = self._require()
+        self._call("fmi2EnterInitializationMode", s.enterInitializationMode)
+        for name, value in self.start_values.items():
+            self.set({name: value})
+
+    def exit_initialization(self) -> None:
+        """Leave initialization mode (parameters are read here)."""
+        self._call("fmi2ExitInitializationMode", self._require().exitInitializationMode)
+
+    def set(self, values: Mapping[str, float | int | bool]) -> None:
+        """Set variables by name (any type)."""
+        s = self._require()
+        groups: dict[str, tuple[list[int], list]] = {}
+        for name, value in values.items():
+            v = self._variable(name)
+            vrs, vals = groups.setdefault(v.type, ([], []))
+            vrs.append(v.valueReference)
+            vals.append(value)
+        for typ, (vrs, vals) in groups.items():
+            if typ == "Real":
+                self._call("fmi2SetReal", s.setReal, vrs, [float(x) for x in vals])
+            elif typ == "Integer":
+                self._call("fmi2SetInteger", s.setInteger, vrs, [int(x) for x in vals])
+            elif typ == "Boolean":
+                self._call("fmi2SetBoolean", s.setBoolean, vrs, [bool(x) for x in vals])
+            else:
+                raise InvalidParameterError("type", typ, "Real, Integer or Boolean")
+
+    def get(self, names: Sequence[str]) -> list[float]:
+        """Get variables by name (returned as floats)."""
+        s = self._require()
+        out = []
+        for name in names:
+            v = self._variable(name)
+            if v.type == "Real":
+                out.append(self._call("fmi2GetReal", s.getReal, [v.valueReference])[0])
+            elif v.type == "Integer":
+                out.append(float(self._call("fmi2GetInteger", s.getInteger,
+                                            [v.valueReference])[0]))  # fmt: skip
+            else:
+                out.append(float(self._call("fmi2GetBoolean", s.getBoolean,
+                                            [v.valueReference])[0]))  # fmt: skip
+        return out
+
+    def do_step(self, t: float, h: float) -> None:
+        """``fmi2DoStep(t, h)``."""
+        self.time = t
+        self._call("fmi2DoStep", self._require().doStep, currentCommunicationPoint=t,
+                   communicationStepSize=h)  # fmt: skip
+        self.time = t + h
+
+    def terminate(self) -> None:
+        """Terminate and free the instance (safe to call twice)."""
+        if self._slave is None:
+            return
+        try:
+            self._slave.terminate()
+        except FMICallException:
+            pass
+        self._slave.freeInstance()
+        self._slave = None
+
+    def close(self) -> None:
+        """:meth:`terminate` and remove the extracted files."""
+        self.terminate()
+        shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+    def _require(self) -> FMU2Slave:
+        if self._slave is None:
+            raise FMUCallError(self.name, "(not instantiated)", self.time, 4)
+        return self._slave
+
+    # fast vectorised access for the stepping loop --------------------------------------
+    def _vr_groups(self, names: Sequence[str]) -> dict[str, tuple[list[int], list[int]]]:
+        """Value references by type, with the positions in ``names``."""
+        groups: dict[str, tuple[list[int], list[int]]] = {}
+        for i, n in enumerate(names):
+            v = self._variable(n)
+            vrs, pos = groups.setdefault(v.type, ([], []))
+            vrs.append(v.valueReference)
+            pos.append(i)
+        return groups
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``source.output -> target.input``."""
+
+    source: str
+    output: str
+    target: str
+    input: str
+
+
+@dataclass
+class CoSimResult:
+    """Recorded columns of a co-simulation (one row per communication step)."""
+
+    columns: dict[str, np.ndarray]
+    step_size: float
+    ordering: str
+    meta: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def time(self) -> np.ndarray:
+        """Communication points [s]."""
+        return self.columns["time"]
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write all columns (``time`` first)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        names = list(self.columns)
+        with path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(names)
+            for row in zip(*(self.columns[n] for n in names), strict=True):
+                w.writerow([repr(float(x)) for x in row])
+        return path
+
+
+class CoSimulation:
+    """A system of FMU instances, connected by variable names, stepped at a fixed step.
+
+    Parameters
+    ----------
+    step_size : float
+        Communication step [s], > 0.
+    ordering : {"gauss-seidel", "jacobi"}
+        See the module docstring.
+    """
+
+    def __init__(self, step_size: float = 0.001, ordering: Ordering = "gauss-seidel") -> None:
+        if not (np.isfinite(step_size) and step_size > 0):
+            raise InvalidParameterError("step_size", step_size, "> 0 s")
+        if ordering not in ("gauss-seidel", "jacobi"):
+            raise InvalidParameterError("ordering", ordering, "'gauss-seidel' or 'jacobi'")
+        self.step_size = float(step_size)
+        self.ordering = ordering
+        self.instances: dict[str, FmuInstance] = {}
+        self.connections: list[Connection] = []
+        self.recorded: list[tuple[str, str, str]] = []  # (column, instance, variable)
+
+    def add(
+        self,
+        name: str,
+        path: str | Path,
+        start_values: Mapping[str, float | int | bool] | None = None,
+        *,
+        role: Role | None = None,
+    ) -> FmuInstance:
+        """Add an FMU instance."""
+        if name in self.instances:
+            raise InvalidParameterError("name", name, "a new instance name")
+        inst = FmuInstance(name, path, start_values, role=role)
+        self.instances[name] = inst
+        return inst
+
+    def _inst(self, name: str) -> FmuInstance:
+        try:
+            return self.instances[name]
+        except KeyError:
+            raise InvalidParameterError(
+                "instance", name, "one of " + ", ".join(self.instances)
+            ) from None
+
+    def connect(self, source: str, output: str, target: str, input: str) -> None:
+        """Connect ``source.output`` to ``target.input`` (names and causalities checked)."""
+        src, dst = self._inst(source), self._inst(target)
+        if src._variable(output).causality != "output":
+            raise InvalidParameterError(
+                f"{source}.{output}", output, "an output of " + source + ": "
+                + ", ".join(src.names("output")),
+            )  # fmt: skip
+        if dst._variable(input).causality != "input":
+            raise InvalidParameterError(
+                f"{target}.{input}", input, "an input of " + target + ": "
+                + ", ".join(dst.names("input")),
+            )  # fmt: skip
+        if any(c.target == target and c.input == input for c in self.connections):
+            raise InvalidParameterError(f"{target}.{input}", input, "an unconnected input")
+        self.connections.append(Connection(source, output, target, input))
+
+    def connect_by_name(self, source: str, target: str) -> list[Connection]:
+        """Connect every output of ``source`` to the input of ``target`` with the same name."""
+        src, dst = self._inst(source), self._inst(target)
+        made = []
+        for name in src.names("output"):
+            if name in dst.variables and dst.variables[name].causality == "input":
+                self.connect(source, name, target, name)
+                made.append(self.connections[-1])
+        return made
+
+    def record(self, spec: Iterable[str | tuple[str, str, str]]) -> None:
+        """Record ``"instance.variable"`` (column = variable) or (column, instance, var)."""
+        for item in spec:
+            if isinstance(item, str):
+                inst, _, var = item.partition(".")
+                item = (var, inst, var)
+            col, inst, var = item
+            self._inst(inst)._variable(var)
+            self.recorded.append((col, inst, var))
+
+    # ------------------------------------------------------------------ running
+    def _exchange(self, targets: Sequence[FmuInstance]) -> None:
+        names = {t.name for t in targets}
+        by_target: dict[str, dict[str, float]] = {}
+        for c in self.connections:
+            if c.target in names:
+                val = self.instances[c.source].get([c.output])[0]
+                by_target.setdefault(c.target, {})[c.input] = val
+        for t in targets:
+            if t.name in by_target:
+                t.set(by_target[t.name])
+
+    def initialize(self) -> None:
+        """Instantiate everything; plants first, then controllers (see module docstring)."""
+        plants = [i for i in self.instances.values() if i.role == "plant"]
+        ctrls = [i for i in self.instances.values() if i.role == "controller"]
+        for inst in self.instances.values():
+            inst.instantiate()
+        for inst in plants:
+            inst.enter_initialization()
+            self._exchange([inst])
+            inst.exit_initialization()
+        for inst in ctrls:
+            inst.enter_initialization()
+            self._exchange([inst])
+            inst.exit_initialization()
+
+    def run(self, stop_time: float, *, progress: bool = False) -> CoSimResult:
+        """Initialise, step to ``stop_time`` and return the recording (then free the FMUs).
+
+        Rows are the communication points ``k * step_size``, k = 0 .. round(stop/step).
+        """
+        if not (np.isfinite(stop_time) and stop_time > 0):
+            raise InvalidParameterError("stop_time", stop_time, "> 0 s")
+        n = round(stop_time / self.step_size) + 1
+        h = self.step_size
+        try:
+            self.initialize()
+            plan = _SteppingPlan(self)
+            data = np.empty((n, len(self.recorded)))
+            from tqdm import tqdm
+
+            for k in tqdm(range(n), disable=not progress, desc="co-simulation", unit="step",
+                          mininterval=0.5):  # fmt: skip
+                t = k * h
+                if self.ordering == "gauss-seidel":
+                    plan.exchange(plan.controllers)
+                    plan.step(plan.controllers, t, h)
+                    data[k] = plan.sample()
+                    plan.exchange(plan.plants)
+                    plan.step(plan.plants, t, h)
+                else:
+                    plan.exchange(plan.controllers + plan.plants)
+                    data[k] = plan.sample()
+                    plan.step(plan.controllers + plan.plants, t, h)
+        finally:
+            for inst in self.instances.values():
+                inst.terminate()
+        cols = {"time": np.arange(n) * h}
+        for j, (col, _inst, _var) in enumerate(self.recorded):
+            cols[col] = data[:, j]
+        return CoSimResult(columns=cols, step_size=h, ordering=self.ordering)
+
+    def close(self) -> None:
+        """Free all instances and their extracted files."""
+        for inst in self.instances.values():
+            inst.close()
+
+
+class _SteppingPlan:
+    """Precomputed, batched value-reference lists for the stepping loop.
+
+    Per target instance, the connected outputs are read with one ``fmi2Get*`` call per
+    (source, type) and written with one ``fmi2Set*`` call per type; recording reads one
+    batch per (instance, type). No name lookups happen per step.
+    """
+
+    def __init__(self, sim: CoSimulation) -> None:
+        insts = list(sim.instances.values())
+        self.controllers = [i for i in insts if i.role == "controller"]
+        self.plants = [i for i in insts if i.role == "plant"]
+        self._links: dict[str, tuple[list, dict[str, tuple[list[int], list[int]]]]] = {}
+        for target in insts:
+            conns = [c for c in sim.connections if c.target == target.name]
+            if not conns:
+                continue
+            reads: dict[tuple[str, str], tuple[FmuInstance, str, list[int], list[int]]] = {}
+            writes: dict[str, tuple[list[int], list[int]]] = {}
+            for j, c in enumerate(conns):
+                src = sim.instances[c.source]
+                sv, dv = src._variable(c.output), target._variable(c.input)
+                key = (c.source, sv.type)
+                if key not in reads:
+                    reads[key] = (src, sv.type, [], [])
+                reads[key][2].append(sv.valueReference)
+                reads[key][3].append(j)
+                wv, wp = writes.setdefault(dv.type, ([], []))
+                wv.append(dv.valueReference)
+                wp.append(j)
+            self._links[target.name] = (list(reads.values()), writes)
+        rec: dict[tuple[str, str], tuple[FmuInstance, str, list[int], list[int]]] = {}
+        for j, (_col, iname, var) in enumerate(sim.recorded):
+            inst = sim.instances[iname]
+            v = inst._variable(var)
+            key = (iname, v.type)
+            if key not in rec:
+                rec[key] = (inst, v.type, [], [])
+            rec[key][2].append(v.valueReference)
+            rec[key][3].append(j)
+        self._rec = list(rec.values())
+        self._n_rec = len(sim.recorded)
+
+    @staticmethod
+    def _read(inst: FmuInstance, typ: str, vrs: list[int]) -> list:
+        s = inst._require()
+        if typ == "Real":
+            return inst._call("fmi2GetReal", s.getReal, vrs)
+        if typ == "Integer":
+            return inst._call("fmi2GetInteger", s.getInteger, vrs)
+        return inst._call("fmi2GetBoolean", s.getBoolean, vrs)
+
+    def exchange(self, targets: Sequence[FmuInstance]) -> None:
+        for t in targets:
+            entry = self._links.get(t.name)
+            if entry is None:
+                continue
+            reads, writes = entry
+            n = sum(len(r[2]) for r in reads)
+            vals: list = [0.0] * n
+            for src, typ, vrs, pos in reads:
+                for p, v in zip(pos, self._read(src, typ, vrs), strict=True):
+                    vals[p] = v
+            s = t._require()
+            for typ, (vrs, pos) in writes.items():
+                if typ == "Real":
+                    t._call("fmi2SetReal", s.setReal, vrs, [float(vals[p]) for p in pos])
+                elif typ == "Integer":
+                    t._call("fmi2SetInteger", s.setInteger, vrs, [int(vals[p]) for p in pos])
+                else:
+                    t._call("fmi2SetBoolean", s.setBoolean, vrs, [bool(vals[p]) for p in pos])
+
+    @staticmethod
+    def step(insts: Sequence[FmuInstance], t: float, h: float) -> None:
+        for i in insts:
+            i.do_step(t, h)
+
+    def sample(self) -> list[float]:
+        row = [0.0] * self._n_rec
+        for inst, typ, vrs, pos in self._rec:
+            for p, v in zip(pos, self._read(inst, typ, vrs), strict=True):
+                row[p] = float(v)
+        return row
