@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import csv
 import shutil
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from ctypes import byref
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -307,6 +307,7 @@ class CoSimulation:
         self.instances: dict[str, FmuInstance] = {}
         self.connections: list[Connection] = []
         self.recorded: list[tuple[str, str, str]] = []  # (column, instance, variable)
+        self.drivers: list[tuple[str, str, Callable[[float], float]]] = []
 
     def add(
         self,
@@ -357,6 +358,15 @@ class CoSimulation:
                 self.connect(source, name, target, name)
                 made.append(self.connections[-1])
         return made
+
+    def drive(self, instance: str, input: str, fn: Callable[[float], float]) -> None:
+        """Drive an unconnected input with a function of time, set before each macro step."""
+        inst = self._inst(instance)
+        if inst._variable(input).causality != "input":
+            raise InvalidParameterError(f"{instance}.{input}", input, "an input of " + instance)
+        if any(c.target == instance and c.input == input for c in self.connections):
+            raise InvalidParameterError(f"{instance}.{input}", input, "an unconnected input")
+        self.drivers.append((instance, input, fn))
 
     def record(self, spec: Iterable[str | tuple[str, str, str]]) -> None:
         """Record ``"instance.variable"`` (column = variable) or (column, instance, var)."""
@@ -413,6 +423,8 @@ class CoSimulation:
             for k in tqdm(range(n), disable=not progress, desc="co-simulation", unit="step",
                           mininterval=0.5):  # fmt: skip
                 t = k * h
+                for iname, var, fn in self.drivers:
+                    self.instances[iname].set({var: fn(t)})
                 if self.ordering == "gauss-seidel":
                     plan.exchange(plan.controllers)
                     plan.step(plan.controllers, t, h)

@@ -41,6 +41,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from verification.analysis import (
+    build_closed_loop_linearization,
     closed_form_discrete_dT_limit,
     closed_form_margins,
     closed_form_poles,
@@ -49,6 +50,7 @@ from verification.analysis import (
     critical_dT,
     critical_dT_from_poles,
     discrete_closed_loop,
+    discrete_dT_limit,
     discrete_lag_limit,
     loop_margins,
     real_pole_transition_dT,
@@ -105,7 +107,9 @@ NOTES = (
     "at w = 0, with no upper gain margin for ωT < 1. Phase margin and crossover follow from "
     "(w²+ω²)(1+w²T²) = K²ω². The stability margin is taken as 1/‖S‖∞ (control.system_norm): "
     "control.stability_margins returns sm = inf with a NaN frequency for T = 0, although "
-    "min|1+L(jw)| = min(1, K−1) (attained for w → ∞ when K ≥ 2).",
+    "min|1+L(jw)| = min(1, K−1) (attained for w → ∞ when K ≥ 2); and system_norm with "
+    "tol = 1e-10 (slycot ab13dd) returned ‖S‖∞ = 1 at some grid points, so tol = 1e-8 is used "
+    "and the result is capped by |1+L| on a frequency grid.",
 )
 
 
@@ -260,8 +264,6 @@ def _claims_nominal(grid: VerifyGrid, s: _Samples) -> list[VerificationClaim]:
         detail=f"{len(pts)} points incl. dT from 5 ms to 2 s",
     ))
     # eq. 20: A does not depend on the bias (Jacobian at a point with dx_c != 0)
-    from verification.analysis import build_closed_loop_linearization
-
     lin = build_closed_loop_linearization(False)
     a20, c20 = [], []
     for k, (w, d, _) in enumerate(pts):
@@ -641,8 +643,6 @@ def _claims_discrete(grid: VerifyGrid) -> list[VerificationClaim]:
         detail=f"ω ∈ {list(grid.omegas)}, Ts ∈ {list(grid.Ts)} s; |z| sorted",
     ))
     # dT limit
-    from verification.analysis import discrete_dT_limit
-
     a_d, c_d, a_h, c_h = [], [], [], []
     for w_ in grid.omegas:
         for h in grid.Ts:

@@ -1,0 +1,294 @@
+r"""Tests of :mod:`cpmodel.plant`: the exact ZOH discretisation of the LIP with ZMP lag and push.
+
+Second computations:
+
+* ``zmp_lag = 0``: one step of ``(Ad, Bd)`` equals eq. (4) (:func:`cpmodel.lip.lip_solution`)
+  plus the closed-form response to a constant force,
+  :math:`\Delta x = F (\cosh\omega T_s - 1)/(m\omega^2)`,
+  :math:`\Delta v = F \sinh(\omega T_s)/(m\omega)`;
+* ``zmp_lag > 0``: ``solve_ivp`` of the 3-state system
+  :math:`\dot x = v,\ \dot v = \omega^2(x - p) + F/m,\ \dot p = (p_c - p)/T` (2, 24) restarted
+  at every sample over random zero-order-hold input sequences, and the closed form of the
+  decoupled lag :math:`p_{k+1} = p_c + e^{-T_s/T}(p_k - p_c)`;
+* the symbolic ``lip_plant_step`` / ``lip_plant_output`` against the numeric
+  :class:`~cpmodel.plant.LipPlant`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from cpmodel.errors import InvalidParameterError, SimulationError
+from cpmodel.lip import lip_solution
+from cpmodel.plant import (
+    LipPlant,
+    LipPlantParameters,
+    build_lip_plant_output,
+    build_lip_plant_step,
+    lip_discretization,
+)
+
+IVP = {"method": "DOP853", "rtol": 1e-12, "atol": 1e-14}
+
+
+def _random_state(rng: np.random.Generator) -> np.ndarray:
+    """(3, 2) state: COM [m], velocity [m/s], real ZMP [m]; columns x, y."""
+    return np.vstack(
+        [rng.uniform(-0.3, 0.3, 2), rng.uniform(-0.6, 0.6, 2), rng.uniform(-0.3, 0.3, 2)]
+    )
+
+
+def test_discretization_without_lag_is_eq4_plus_push(rng: np.random.Generator) -> None:
+    for _ in range(50):
+        w = float(rng.uniform(2.5, 5.0))
+        h = float(rng.uniform(1e-4, 0.05))
+        m = float(rng.uniform(20.0, 100.0))
+        ad, bd = lip_discretization(w, 0.0, h, m)
+        assert ad.shape == (3, 3) and bd.shape == (3, 2)
+        for axis in range(2):
+            x, v, p = _random_state(rng)[:, axis]
+            pc, f = float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-200.0, 200.0))
+            nxt = ad @ [x, v, p] + bd @ [pc, f]
+            com, vel = lip_solution([x, 0.0], [v, 0.0], [pc, 0.0], w, h)
+            dx = f * (math.cosh(w * h) - 1.0) / (m * w * w)
+            dv = f * math.sinh(w * h) / (m * w)
+            # expm (Pade, scaling and squaring) vs. cosh/sinh: relative ~1e-15 of <= 1 m
+            np.testing.assert_allclose(nxt[:2], [com[0] + dx, vel[0] + dv], rtol=0, atol=1e-13)
+            # the ZMP state holds the command just applied; the old ZMP has no influence
+            assert nxt[2] == pc
+        np.testing.assert_array_equal(ad[2], 0.0)
+        np.testing.assert_array_equal(ad[:, 2], 0.0)
+        np.testing.assert_array_equal(bd[2], [1.0, 0.0])
+
+
+def _integrate_lagged(
+    state: np.ndarray, u: np.ndarray, w: float, lag: float, m: float, h: float
+) -> np.ndarray:
+    """solve_ivp of the 3-state axis model over one sample with the inputs held (ZOH)."""
+    pc, f = u
+
+    def rhs(_t: float, s: np.ndarray) -> np.ndarray:
+        return np.array([s[1], w * w * (s[0] - s[2]) + f / m, (pc - s[2]) / lag])
+
+    sol = solve_ivp(rhs, (0.0, h), state, **IVP)
+    assert sol.success
+    return sol.y[:, -1]
+
+
+@pytest.mark.parametrize("lag", [0.005, 0.05, 0.3])
+def test_discretization_with_lag_vs_solve_ivp(lag: float, rng: np.random.Generator) -> None:
+    w, m, h, n = math.sqrt(9.81 / 0.8), 50.0, 0.01, 40
+    ad, bd = lip_discretization(w, lag, h, m)
+    for _ in range(2):
+        s_disc = _random_state(rng)[:, 0]
+        s_ivp = s_disc.copy()
+        u = np.column_stack([rng.uniform(-0.3, 0.3, n), rng.uniform(-100.0, 100.0, n)])
+        for k in range(n):
+            s_disc = ad @ s_disc + bd @ u[k]
+            s_ivp = _integrate_lagged(s_ivp, u[k], w, lag, m, h)
+        # rtol 1e-12 per sample over 40 samples, growth e^{omega 0.4} ~ 4: |error| ~ 1e-11 on
+        # states of ~1 (m, m/s); 1e-9 leaves room for the stiff lag (h/T = 2 at T = 5 ms)
+        np.testing.assert_allclose(s_disc, s_ivp, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("lag", [0.005, 0.05, 0.3])
+def test_lag_state_is_first_order_closed_form(lag: float, rng: np.random.Generator) -> None:
+    w, m, h = 3.5, 50.0, 0.001
+    ad, bd = lip_discretization(w, lag, h, m)
+    for _ in range(20):
+        s = _random_state(rng)[:, 0]
+        pc, f = float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-100.0, 100.0))
+        nxt = ad @ s + bd @ [pc, f]
+        # p is independent of x, v and F (24): p+ = pc + e^{-h/T}(p - pc)
+        assert nxt[2] == pytest.approx(pc + math.exp(-h / lag) * (s[2] - pc), abs=1e-15)
+
+
+def test_small_lag_approaches_the_ideal_plant(rng: np.random.Generator) -> None:
+    """T -> 0+: the lagged model converges to the T = 0 model (ZMP follows within ~T).
+
+    Over a sample the COM sees the old ZMP p for about T instead of the command pc: the
+    velocity differs by ~omega^2 T |p - pc| and the position by ~omega^2 T h |p - pc|
+    (first order in T; checked with 2 % slack at T = 1e-7 s, h = 1 ms).
+    """
+    w, m, h, lag = 3.5, 50.0, 0.001, 1e-7
+    ad0, bd0 = lip_discretization(w, 0.0, h, m)
+    ad1, bd1 = lip_discretization(w, lag, h, m)
+    for _ in range(20):
+        s = _random_state(rng)[:, 0]
+        u = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-100.0, 100.0)])
+        diff = np.abs((ad1 @ s + bd1 @ u) - (ad0 @ s + bd0 @ u))
+        gap = abs(s[2] - u[0])
+        assert diff[0] <= 1.02 * w * w * lag * h * gap + 1e-15
+        assert diff[1] <= 1.02 * w * w * lag * gap + 1e-15
+        assert diff[2] <= 1e-15  # e^{-h/T} = e^{-10000}: the ZMP has reached the command
+
+
+@pytest.mark.parametrize("lag", [0.0, 0.05])
+def test_lip_plant_step_matches_solve_ivp_2d(lag: float, rng: np.random.Generator) -> None:
+    params = LipPlantParameters(zmp_lag=lag, Ts=0.005, mass=60.0)
+    w, h, m = params.omega, params.Ts, params.mass
+    com0, vel0 = np.array([0.02, -0.01]), np.array([0.1, 0.05])
+    plant = LipPlant(params, com0, vel0)
+    s_ref = np.vstack([com0, vel0, com0])  # (3, 2), rows x, v, p
+    for _ in range(30):
+        pc, f = rng.uniform(-0.2, 0.2, 2), rng.uniform(-80.0, 80.0, 2)
+        plant.step(pc, f)
+        for axis in range(2):
+            if lag > 0:
+                s_ref[:, axis] = _integrate_lagged(s_ref[:, axis], (pc[axis], f[axis]), w,
+                                                   lag, m, h)  # fmt: skip
+            else:
+                # ideal ZMP: eq. (4) with the push as a ZMP shift -F/(m omega^2)
+                c, v = lip_solution(
+                    [s_ref[0, axis], 0.0], [s_ref[1, axis], 0.0],
+                    [pc[axis] - f[axis] / (m * w * w), 0.0], w, h,
+                )  # fmt: skip
+                s_ref[:, axis] = [c[0], v[0], pc[axis]]
+        # 30 samples, rtol 1e-12 per sample: ~1e-12 accumulated; 1e-10 as bound
+        np.testing.assert_allclose(plant.state, s_ref, rtol=0, atol=1e-10)
+    assert plant.time == pytest.approx(30 * h, abs=1e-15)
+
+
+def test_lip_plant_outputs_and_zmp_semantics() -> None:
+    params = LipPlantParameters(com_bias=(0.01, -0.02))
+    w = params.omega
+    com0, vel0 = np.array([0.05, 0.01]), np.array([0.2, -0.1])
+    plant = LipPlant(params, com0, vel0)
+    out = plant.outputs()
+    np.testing.assert_array_equal(out["com"], com0 + np.array([0.01, -0.02]))  # eq. (16) bias
+    np.testing.assert_array_equal(out["com_vel"], vel0)  # eq. (17): velocity unbiased
+    np.testing.assert_array_equal(out["zmp"], com0)  # zmp0 defaults to the true COM
+    np.testing.assert_allclose(out["cp"], out["com"] + vel0 / w, rtol=0, atol=1e-16)
+    # T = 0: after a step the ZMP output is exactly the command applied over that step
+    for cmd in ([0.1, 0.0], [-0.05, 0.07]):
+        plant.step(np.array(cmd))
+        np.testing.assert_array_equal(plant.outputs()["zmp"], cmd)
+    # the outputs are copies: mutating them does not touch the state
+    out = plant.outputs()
+    out["com"][:] = 99.0
+    out["zmp"][:] = 99.0
+    assert np.all(plant.state < 10.0)
+    # zmp0 given explicitly
+    p2 = LipPlant(params, com0, vel0, zmp0=(0.3, 0.3))
+    np.testing.assert_array_equal(p2.outputs()["zmp"], [0.3, 0.3])
+
+
+def test_rest_is_an_equilibrium() -> None:
+    """COM at rest over the commanded ZMP, no push: the state does not move."""
+    plant = LipPlant(LipPlantParameters(zmp_lag=0.02), (0.1, -0.05), (0.0, 0.0))
+    for _ in range(100):
+        plant.step(np.array([0.1, -0.05]))
+    np.testing.assert_allclose(plant.state, [[0.1, -0.05], [0, 0], [0.1, -0.05]], atol=1e-15)
+
+
+@pytest.mark.parametrize("lag", [0.0, 0.05])
+def test_symbolic_step_and_output_equal_numeric_plant(
+    lag: float, rng: np.random.Generator
+) -> None:
+    params = LipPlantParameters(zmp_lag=lag, com_bias=(0.02, 0.01))
+    plant = LipPlant(params, rng.uniform(-0.1, 0.1, 2), rng.uniform(-0.3, 0.3, 2))
+    step, output = build_lip_plant_step(), build_lip_plant_output()
+    assert step.name() == "lip_plant_step" and output.name() == "lip_plant_output"
+    assert step.name_in() == ["state", "zmp_cmd", "push_force", "Ad", "Bd"]
+    assert output.name_out() == ["com", "com_vel", "zmp", "cp"]
+    for _ in range(20):
+        pc, f = rng.uniform(-0.2, 0.2, 2), rng.uniform(-50.0, 50.0, 2)
+        before = plant.state.copy()
+        sym = np.asarray(
+            step(state=before, zmp_cmd=pc, push_force=f, Ad=plant.Ad, Bd=plant.Bd)["state_next"]
+        )
+        plant.step(pc, f)
+        # same products in another summation order: round-off of values <= 1
+        np.testing.assert_allclose(sym, plant.state, rtol=0, atol=1e-15)
+        res = output(state=plant.state, com_bias=plant.bias, omega=plant.omega)
+        for key in ("com", "com_vel", "zmp", "cp"):
+            np.testing.assert_allclose(
+                np.asarray(res[key]).ravel(), plant.outputs()[key], rtol=0, atol=1e-16
+            )
+
+
+# --------------------------------------------------------------------------------------------
+# bad input
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        pytest.param("zmp_lag", -0.01, id="lag-negative"),
+        pytest.param("zmp_lag", 1.5, id="lag-above-1"),
+        pytest.param("zmp_lag", float("nan"), id="lag-nan"),
+        pytest.param("com_bias", (0.6, 0.0), id="bias-x-large"),
+        pytest.param("com_bias", (0.0, -0.51), id="bias-y-large"),
+        pytest.param("com_bias", (0.1,), id="bias-short"),
+        pytest.param("com_bias", (0.1, 0.2, 0.3), id="bias-long"),
+        pytest.param("com_bias", (float("nan"), 0.0), id="bias-nan"),
+        pytest.param("mass", 0.0, id="mass-zero"),
+        pytest.param("mass", -50.0, id="mass-negative"),
+        pytest.param("Ts", 0.0, id="Ts-zero"),
+        pytest.param("Ts", -0.001, id="Ts-negative"),
+        pytest.param("Ts", float("inf"), id="Ts-inf"),
+        pytest.param("com_height", 0.0, id="height-zero"),
+        pytest.param("com_height", float("nan"), id="height-nan"),
+        pytest.param("gravity", -9.81, id="gravity-negative"),
+    ],
+)
+def test_plant_parameters_bad_input(name: str, value: object) -> None:
+    with pytest.raises(InvalidParameterError, match=f"`{name}`") as info:
+        LipPlantParameters(**{name: value})
+    assert isinstance(info.value, ValueError)
+    assert info.value.name == name
+
+
+def test_plant_parameters_accept_the_limits() -> None:
+    p = LipPlantParameters(zmp_lag=1.0, com_bias=(0.5, -0.5))
+    assert p.zmp_lag == 1.0 and p.com_bias == (0.5, -0.5)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        pytest.param({"omega": 0.0}, "omega", id="omega"),
+        pytest.param({"zmp_lag": -1.0}, "zmp_lag", id="lag"),
+        pytest.param({"Ts": 0.0}, "Ts", id="Ts"),
+        pytest.param({"mass": float("nan")}, "mass", id="mass"),
+    ],
+)
+def test_lip_discretization_bad_input(kwargs: dict, name: str) -> None:
+    args = {"omega": 3.5, "zmp_lag": 0.0, "Ts": 0.001, "mass": 50.0} | kwargs
+    with pytest.raises(InvalidParameterError, match=f"`{name}`"):
+        lip_discretization(**args)
+
+
+@pytest.mark.parametrize(
+    ("zmp_cmd", "push"),
+    [
+        pytest.param([float("nan"), 0.0], None, id="zmp-nan"),
+        pytest.param([0.0, float("inf")], None, id="zmp-inf"),
+        pytest.param([0.0, 0.0], [float("nan"), 0.0], id="push-nan"),
+    ],
+)
+def test_plant_step_non_finite_input(zmp_cmd: list, push: list | None) -> None:
+    plant = LipPlant()
+    before = plant.state.copy()
+    with pytest.raises(SimulationError, match="non-finite"):
+        plant.step(np.array(zmp_cmd), None if push is None else np.array(push))
+    np.testing.assert_array_equal(plant.state, before)  # the state is left untouched
+    assert plant.time == 0.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        pytest.param({"com0": (0.0, 0.0, 0.0)}, "com0", id="com0-shape"),
+        pytest.param({"com_vel0": (float("nan"), 0.0)}, "com_vel0", id="vel-nan"),
+        pytest.param({"zmp0": (0.0,)}, "zmp0", id="zmp0-shape"),
+    ],
+)
+def test_plant_bad_initial_state(kwargs: dict, name: str) -> None:
+    with pytest.raises(InvalidParameterError, match=f"`{name}`"):
+        LipPlant(LipPlantParameters(), **kwargs)
