@@ -12,6 +12,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Polygon as MplPolygon
 
+from cpmodel.gait import Support
+from cpmodel.polygon import rectangle
 from cpmodel.simulation import SimulationResult
 
 if TYPE_CHECKING:
@@ -57,15 +59,19 @@ def plot_fig13(runs: dict[str, SimulationResult], title: str, path: Path) -> Pat
 def plot_top_view(runs: dict[str, SimulationResult], title: str, path: Path) -> Path:
     """Footprints, support polygons, ZMP, CP and COM paths seen from above."""
     names = list(runs)
-    fig, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 4.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(names), figsize=(5.2 * len(names), 3.4), squeeze=False)
     for j, name in enumerate(names):
         r = runs[name]
         ax = axes[0, j]
         plan = r.plan
-        for ph in plan.phases:
-            double = ph.support == 0
-            ax.add_patch(MplPolygon(ph.polygon, closed=True, fc="none" if double else "C7",
-                                    alpha=0.15, ec="0.4", lw=0.8, ls="--" if double else "-"))
+        pr = plan.params
+        for side, centre in plan.footholds:
+            rect = rectangle(centre, pr.foot_length, pr.foot_width)
+            color = "C0" if side == Support.LEFT else "C3"
+            ax.add_patch(MplPolygon(rect, closed=True, fc=color, alpha=0.08, ec=color, lw=0.8))
+        for ph in (plan.phases[0], plan.phases[-1]):
+            ax.add_patch(MplPolygon(ph.polygon, closed=True, fc="none", ec="0.5", lw=0.7,
+                                    ls="--"))  # fmt: skip
         ax.plot(r["zmp_cmd_x"], r["zmp_cmd_y"], color="C2", lw=0.8, label="ZMP (cmd)")
         ax.plot(r["cp_x"], r["cp_y"], color="C3", lw=1.2, label="CP")
         ax.plot(r["com_x"], r["com_y"], color="C0", lw=1.2, label="COM")
