@@ -624,6 +624,7 @@ def test_feet_stance_fixed_swing_smooth(name: str, plans) -> None:
 
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason="BUG: feet() decides 'swinging' from start != end, so with step_length = 0 "
     "(stepping in place) the swing foot never lifts although the phase is single support",
 )
@@ -744,6 +745,7 @@ def test_default_gait_unknown_field() -> None:
 
 @pytest.mark.xfail(
     strict=True,
+    raises=TypeError,
     reason="BUG: a non-sequence cp_offset makes len() raise TypeError (and default_gait "
     "then blames `overrides`) instead of InvalidParameterError naming `cp_offset`",
 )

@@ -10,6 +10,11 @@ Subcommands
     figures, ``report.md``.
 ``cpwalk bench-speed``
     Speed of the in-process simulations (simulated seconds per wall second).
+``cpwalk build [--out DIR]``
+    Build and validate the FMUs (default ``build/fmus/``) and an ``.ssp`` per
+    (controller, plant) system.
+``cpwalk cosim --controller cpt|cps|preview --plant lip [options]``
+    The benchmark through the FMUs with the fmpy master: CSV, ``metrics.json``, figures.
 
 Errors in the arguments (unknown names, values out of range, impossible plans) are reported
 before anything runs, with exit code 2.
@@ -61,6 +66,24 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("bench-speed", help="speed of the in-process simulations")
     s.add_argument("--repeat", type=int, default=5, help="timed repetitions per controller")
+
+    bu = sub.add_parser("build", help="build and validate the FMUs and SSP files")
+    bu.add_argument("--out", type=Path, default=Path("build/fmus"), help="output directory")
+
+    c = sub.add_parser("cosim", help="benchmark through the FMUs (fmpy master)")
+    c.add_argument("--controller", required=True, choices=("cpt", "cps", "preview"))
+    c.add_argument("--plant", default="lip", choices=("lip",))
+    c.add_argument("--scenario", default="nominal", help="benchmark scenario (default nominal)")
+    c.add_argument("--zmp-lag", type=float, metavar="T", help="override the ZMP lag [s]")
+    c.add_argument("--com-bias", type=float, nargs=2, metavar=("X", "Y"),
+                   help="override the COM bias [m]")  # fmt: skip
+    c.add_argument("--push", type=float, nargs=4, metavar=("FX", "FY", "T0", "DURATION"),
+                   help="push force [N] from T0 for DURATION [s]")  # fmt: skip
+    c.add_argument("--ordering", default="gauss-seidel", choices=("gauss-seidel", "jacobi"))
+    c.add_argument("--fmu-dir", type=Path, default=Path("build/fmus"),
+                   help="where the FMUs are (built there if missing)")  # fmt: skip
+    c.add_argument("--out", type=Path, default=Path("build/cosim"), help="output directory")
+    c.add_argument("--quiet", action="store_true", help="no progress display")
     return p
 
 
@@ -131,10 +154,67 @@ def _cmd_bench_speed(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_build(args: argparse.Namespace) -> int:
+    from fmu.build import build_fmus
+    from fmu.systems import write_system_ssps
+
+    fmus = build_fmus(args.out)
+    for model, path in fmus.items():
+        print(f"  {model}: {path} (validated)")
+    for path in write_system_ssps(args.out, fmus):
+        print(f"  SSP: {path}")
+    print(f"cpwalk build: {len(fmus)} FMUs in {args.out}")
+    return 0
+
+
+def _cmd_cosim(args: argparse.Namespace) -> int:
+    import json
+    from dataclasses import replace
+
+    from fmu.build import build_fmus
+
+    from cpmodel.gait import default_gait
+    from cpmodel.simulation import PushProfile
+    from fmu.cosim import run_cosim
+    from verification.bench_figures import plot_fig13, plot_top_view
+    from verification.metrics import compute_metrics
+    from verification.scenarios import get_scenario
+
+    plan = default_gait()
+    sc = get_scenario(args.scenario)
+    if args.zmp_lag is not None:
+        sc = replace(sc, zmp_lag=args.zmp_lag)
+    if args.com_bias is not None:
+        sc = replace(sc, com_bias=tuple(args.com_bias))
+    if args.push is not None:
+        fx, fy, t0, dur = args.push
+        sc = replace(sc, push=PushProfile((fx, fy), t0, dur))
+    plant = sc.plant(plan.params.com_height, plan.params.gravity)  # validates T and bias
+    needed = ("CapturePointController" if args.controller != "preview" else "PreviewController",
+              "LipPlant")  # fmt: skip
+    if not all((args.fmu_dir / f"{m}.fmu").is_file() for m in needed):
+        print(f"building the FMUs into {args.fmu_dir}")
+        build_fmus(args.fmu_dir)
+    res = run_cosim(args.controller, args.fmu_dir, plan=plan, plant=plant, push=sc.push,
+                    ordering=args.ordering, progress=not args.quiet)  # fmt: skip
+    out = args.out
+    tag = f"{args.controller}_{args.plant}_{sc.name}"
+    csv_path = res.to_csv(out / f"{tag}.csv")
+    m = compute_metrics(res)
+    (out / "metrics.json").write_text(json.dumps({tag: m.to_dict()}, indent=2))
+    plot_fig13({args.controller: res}, f"co-simulation {tag} ({args.ordering})",
+               out / f"fig13_{tag}.png")  # fmt: skip
+    plot_top_view({args.controller: res}, f"top view {tag}", out / f"top_{tag}.png")
+    print(f"cpwalk cosim: {csv_path}; max CP error {1e3 * m.max_cp_error:.2f} mm, final COM "
+          f"error {1e3 * m.final_com_error:.2f} mm")  # fmt: skip
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``cpwalk`` console script."""
     args = _parser().parse_args(argv)
-    handlers = {"verify": _cmd_verify, "bench": _cmd_bench, "bench-speed": _cmd_bench_speed}
+    handlers = {"verify": _cmd_verify, "bench": _cmd_bench, "bench-speed": _cmd_bench_speed,
+                "build": _cmd_build, "cosim": _cmd_cosim}  # fmt: skip
     try:
         return handlers[args.command](args)
     except CPWalkError as exc:
