@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -100,8 +101,7 @@ def test_cpt_extrapolate_is_the_ideal_plan(plan: GaitPlan, nominal: dict) -> Non
     np.testing.assert_allclose(_zmp_departure(r), 0.0, atol=1e-12)
     # ... piecewise constant: constant over every phase, a jump at every phase change
     for ph in plan.phases:
-        rows = _window(t, ph.t_start, ph.t_end + TS)
-        rows = rows[rows < len(t)]
+        rows = _window(t, ph.t_start, ph.t_end if ph.index < plan.n_phases - 1 else t[-1] + TS)
         assert np.ptp(r.xy("zmp_cmd")[rows], axis=0).max() < 1e-12
     jumps = np.abs(np.diff(plan.zmp_ideal, axis=0)).max(axis=1)
     assert np.all(jumps > 0.04)
@@ -402,25 +402,27 @@ def test_preview_tracking_bounds(plan: GaitPlan, nominal: dict) -> None:
 
 
 def test_preview_zmp_step_overshoot(plan: GaitPlan, nominal: dict) -> None:
-    """Lateral ZMP steps (alternating) and the last step to the rest point: the ZMP overshoots
-    the new reference by a few per cent (Kajita's ~3 % for the pattern)."""
+    """Every step of the footstep ZMP reference: the ZMP overshoots the new value by a few per
+    cent (Kajita's ~3 % for the pattern), peaking 25 ms after the step."""
     r = nominal["preview"]
     pat = r.meta["pattern"]
     t = r.time
     ref = plan.footstep_zmp
     cmd = r.xy("zmp_cmd")
     for i in range(1, plan.n_phases):
-        rows = _window(t, plan.phases[i].t_start, plan.phases[i].t_end)
-        # forward steps follow each other in the same direction, so the ZMP runs ahead into
-        # the next one: only the lateral steps and the final step are isolated steps
-        axes = (0, 1) if i == plan.n_phases - 1 else (1,)
-        for axis in axes:
+        # the first half of the phase: later the ZMP already anticipates the next step
+        # (forward steps follow each other, lateral ones dip first: non-minimum phase)
+        rows = _window(t, plan.phases[i].t_start, plan.phases[i].t_start + 0.4)
+        for axis in (0, 1):
             d = ref[i, axis] - ref[i - 1, axis]
+            if abs(d) < 1e-9:
+                continue
             ov_cmd = np.max(np.sign(d) * (cmd[rows, axis] - ref[i, axis])) / abs(d)
             ov_pat = np.max(np.sign(d) * (pat.zmp[rows, axis] - ref[i, axis])) / abs(d)
-            # measured 3.1-3.2 % (pattern) and 3.7-4.7 % (command, clamp transients added)
-            assert 0.0 < ov_pat < 0.04, (i, axis)
-            assert 0.0 < ov_cmd < 0.06, (i, axis)
+            # measured 1.1-3.2 % (pattern) and 1.6-4.7 % (command: the clamp transients at the
+            # support switch add to it); the bound of the command is the issue's 5 %
+            assert 0.0 < ov_pat < 0.035, (i, axis)
+            assert 0.0 < ov_cmd < 0.05, (i, axis)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -525,7 +527,7 @@ def test_csv_round_trip(plan: GaitPlan, nominal: dict, tmp_path: Path) -> None:
          "preview_extra_time", "huge_force", "force_shape", "negative_duration", "inf_t_start"],
 )  # fmt: skip
 def test_bad_input(plan: GaitPlan, call, match: str) -> None:  # type: ignore[no-untyped-def]
-    with pytest.raises(InvalidParameterError, match=match):
+    with pytest.raises(InvalidParameterError, match=re.escape(f"`{match}`")):
         call(plan)
 
 

@@ -12,7 +12,12 @@ from cpmodel.simulation import SimulationResult
 if TYPE_CHECKING:
     from verification.benchmark import BenchmarkResult
 
-__all__ = ["decay_time_constants", "paper_findings", "write_benchmark_report"]
+__all__ = [
+    "decay_time_constants",
+    "paper_findings",
+    "sweep_limits",
+    "write_benchmark_report",
+]
 
 
 def _mm(x: float | None) -> str:
@@ -93,6 +98,26 @@ def paper_findings(res: BenchmarkResult) -> list[dict[str, object]]:
         "confirmed": all(amp["cpt"][s] > amp["cps"][s] for s in scen),
     })
     return findings
+
+
+def sweep_limits(sweeps: list) -> dict[tuple[str, str, float], tuple[str, str]]:  # type: ignore[type-arg]
+    """Per (controller, parameter, lag): last stable and first failing sweep value."""
+    groups: dict[tuple[str, str, float], list] = {}  # type: ignore[type-arg]
+    for sp in sweeps:
+        key = (sp.controller, sp.parameter, sp.zmp_lag if sp.parameter == "dT" else -1.0)
+        groups.setdefault(key, []).append(sp)
+    out = {}
+    for (c, par, lag), pts in groups.items():
+        pts = sorted(pts, key=lambda p: p.value)
+        ok = [p.value for p in pts if p.stable]
+        bad = [p.value for p in pts if not p.stable]
+        first_bad = min(bad) if bad else None
+        last_ok = max((v for v in ok if first_bad is None or v < first_bad), default=None)
+        out[(c, par, lag)] = (
+            "–" if last_ok is None else f"{last_ok:g} s",
+            "(none in the sweep)" if first_bad is None else f"{first_bad:g} s",
+        )
+    return out
 
 
 def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
@@ -198,8 +223,23 @@ def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
                 f"{_mm(sp.max_cp_error) if sp.max_cp_error < 1.0 else '> 1000 (diverged)'} | "
                 f"{_mm(sp.min_zmp_margin)} | {100 * sp.projection_active_fraction:.1f} |"
             )
-        lines += ["", f"1/ω = {1 / plan.omega:.4f} s: the analysis (Sec. IV-C) predicts "
-                  "divergence of the CP loop for T > 1/ω whatever dT.", ""]  # fmt: skip
+        lines += ["", f"1/ω = {1 / plan.omega:.4f} s: the linear analysis (Sec. IV-C) predicts "
+                  "divergence of the CP loop for T > 1/ω whatever dT. Where the walk fails "
+                  "(last stable value / first failing value of the sweep):", ""]  # fmt: skip
+        for (c, par, lag), (ok, bad) in sweep_limits(res.sweeps).items():
+            where = f"T = {lag:g} s, " if par == "dT" else ""
+            lines.append(f"- {c}, {where}{par}: stable up to {ok}, fails from {bad}")
+        lines += [
+            "",
+            "With the support polygon the walk fails far below the linear limit: the lagging "
+            "ZMP overshoots, the tilting avoidance saturates the command at the foot edge, "
+            "and once the CP has left the region the saturated ZMP can still push it back "
+            "from, nothing brings it back (the real, lagged ZMP even leaves the foot, which "
+            "a real robot cannot do: the 'min real-ZMP margin' column). Large dT fails on the "
+            "ideal LIP too: CPT then aims at a reference point a whole step ahead, "
+            "so the command leaves the current foot and stays clipped.",
+            "",
+        ]
     lines += ["## Speed", ""]
     for c in sorted({k[0] for k in res.timings}):
         lines.append(f"- {c}: {res.realtime_factor(c):.0f}x real time (median over its runs, "

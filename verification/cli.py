@@ -156,6 +156,7 @@ def _cmd_bench_speed(args: argparse.Namespace) -> int:
 
 def _cmd_build(args: argparse.Namespace) -> int:
     from fmu.build import build_fmus
+
     from fmu.systems import write_system_ssps
 
     fmus = build_fmus(args.out)
