@@ -23,7 +23,14 @@ import casadi as ca
 import numpy as np
 
 from cpmodel._validation import check_positive
-from cpmodel.cp_control import ControlMode, CptReference, build_cp_control_law, build_cps_dT
+from cpmodel.cp_control import (
+    ControlMode,
+    CptReference,
+    build_cp_control_law,
+    build_cps_dT,
+    control_mode,
+    cpt_reference_option,
+)
 from cpmodel.errors import InvalidParameterError
 from cpmodel.fast import BufferedFunction
 from cpmodel.gait import TIME_EPS, GaitPlan
@@ -108,16 +115,8 @@ class CapturePointController:
         dT_min: float | None = None,
         cpt_reference: CptReference | int = CptReference.NEXT_PHASE,
     ) -> None:
-        try:
-            self.mode = ControlMode(int(mode))
-        except ValueError:
-            raise InvalidParameterError("mode", mode, "0 (CPT) or 1 (CPS)") from None
-        try:
-            self.cpt_reference = CptReference(int(cpt_reference))
-        except ValueError:
-            raise InvalidParameterError(
-                "cpt_reference", cpt_reference, "0 (next phase) or 1 (extrapolate)"
-            ) from None
+        self.mode = control_mode(mode)
+        self.cpt_reference = cpt_reference_option(cpt_reference)
         self.plan = plan
         self.dT = check_positive(plan.params.dT if dT is None else dT, "dT", "s")
         self.dT_min = check_positive(

@@ -39,8 +39,10 @@ __all__ = [
     "build_cp_control_law",
     "build_cps_dT",
     "build_ideal_zmp",
+    "control_mode",
     "cp_control_law",
     "cp_gain",
+    "cpt_reference_option",
     "ideal_zmp",
 ]
 
@@ -65,6 +67,31 @@ class CptReference(IntEnum):
 
     NEXT_PHASE = 0
     EXTRAPOLATE = 1
+
+
+def _enum_option(value: object, enum: type[IntEnum], name: str, allowed: str) -> int:
+    """``value`` as an ``enum`` value: a member, an int or an integral float, else raise."""
+    if isinstance(value, enum):
+        return int(value)
+    integral = isinstance(value, int | np.integer) or (
+        isinstance(value, float | np.floating) and float(value).is_integer()
+    )
+    if isinstance(value, bool) or not integral:
+        raise InvalidParameterError(name, value, allowed)
+    if int(value) not in {int(m) for m in enum}:
+        raise InvalidParameterError(name, value, allowed)
+    return int(value)
+
+
+def control_mode(value: object) -> ControlMode:
+    """Validate the ``mode`` option: a :class:`ControlMode`, 0 (CPT) or 1 (CPS)."""
+    return ControlMode(_enum_option(value, ControlMode, "mode", "0 (CPT) or 1 (CPS)"))
+
+
+def cpt_reference_option(value: object) -> CptReference:
+    """Validate the ``cpt_reference`` option: a :class:`CptReference`, 0 or 1."""
+    allowed = "0 (next phase) or 1 (extrapolate)"
+    return CptReference(_enum_option(value, CptReference, "cpt_reference", allowed))
 
 
 def _sym(name: str, n: int = 1) -> ca.SX:

@@ -144,8 +144,13 @@ class ChunkedMap:
         accumulate: bool = False,
         evaluator: str = "auto",
     ) -> None:
+        from cpmodel._validation import check_positive_int
         from cpmodel.codegen import CompilerUnavailableError, compile_function, have_compiler
+        from cpmodel.errors import InvalidParameterError
 
+        check_positive_int(chunk, "chunk")
+        if evaluator not in ("auto", "compiled", "vm"):
+            raise InvalidParameterError("evaluator", evaluator, "'auto', 'compiled' or 'vm'")
         self.function = function
         self.chunk = chunk
         self.accumulate = accumulate
@@ -187,7 +192,8 @@ class ChunkedMap:
             if per_sample:
                 arr = arr.reshape(n, k)
             else:
-                buf.inputs[i].reshape(-1, k)[:] = arr.reshape(k)
+                # a matrix given with its shape: CasADi stores it column-major
+                buf.inputs[i].reshape(-1, k)[:] = arr.ravel(order="F")
             arrs.append(arr if per_sample else None)
         for start in range(0, n, c):
             stop = min(start + c, n)

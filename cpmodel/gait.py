@@ -62,7 +62,14 @@ from typing import Literal
 import numpy as np
 
 from cpmodel._validation import check_finite, check_positive, check_positive_int
-from cpmodel.cp_control import ControlMode, CptReference, build_cps_dT, build_ideal_zmp
+from cpmodel.cp_control import (
+    ControlMode,
+    CptReference,
+    build_cps_dT,
+    build_ideal_zmp,
+    control_mode,
+    cpt_reference_option,
+)
 from cpmodel.errors import InvalidParameterError, InvalidPlanError
 from cpmodel.fast import chunked
 from cpmodel.lip import GRAVITY, build_cp_solution
@@ -175,7 +182,7 @@ class GaitParameters:
             )
         for name in ("cp_offset", "zmp_anchor_offset"):
             value = getattr(self, name)
-            if len(value) != 2:
+            if not isinstance(value, tuple | list | np.ndarray) or len(value) != 2:
                 raise InvalidParameterError(name, value, "a pair (forward, inward) in m")
             for v in value:
                 check_finite(v, name)
@@ -460,11 +467,11 @@ class GaitPlan:
         """Footprints in order: the two initial feet, then each landing (side, centre)."""
         out = [(Support.LEFT, self.phases[0].foot_left_start),
                (Support.RIGHT, self.phases[0].foot_right_start)]
-        for ph in self.phases[1:-1]:
-            if not np.allclose(ph.foot_left_start, ph.foot_left_end):
-                out.append((Support.LEFT, ph.foot_left_end))
-            if not np.allclose(ph.foot_right_start, ph.foot_right_end):
+        for ph in self.phases[1:-1]:  # the foot not in support swings and lands
+            if ph.support == Support.LEFT:
                 out.append((Support.RIGHT, ph.foot_right_end))
+            else:
+                out.append((Support.LEFT, ph.foot_left_end))
         return out
 
     # ------------------------------------------------------------------ time functions
@@ -524,8 +531,8 @@ class GaitPlan:
         cp_ref : ndarray, optional
             :meth:`cp_reference` of ``t`` if the caller already has it (saves its evaluation).
         """
-        mode = ControlMode(int(mode))
-        cpt_reference = CptReference(int(cpt_reference))
+        mode = control_mode(mode)
+        cpt_reference = cpt_reference_option(cpt_reference)
         d_T = check_positive(self.params.dT if dT is None else dT, "dT", "s")
         d_min = check_positive(self.params.dT_min if dT_min is None else dT_min, "dT_min", "s")
         tt = np.atleast_1d(np.asarray(t, dtype=float))
@@ -560,13 +567,14 @@ class GaitPlan:
         k = self.phase_index(tt)
         t0 = self._t_starts[k]
         dur = np.array([ph.duration for ph in self.phases])[k]
+        support = np.array([int(ph.support) for ph in self.phases])[k]
         s = np.clip((tt - t0) / dur, 0.0, 1.0)
         h = _blend(s)
         out = []
-        for side in ("left", "right"):
+        for side, other in (("left", Support.RIGHT), ("right", Support.LEFT)):
             start = np.array([getattr(ph, f"foot_{side}_start") for ph in self.phases])[k]
             end = np.array([getattr(ph, f"foot_{side}_end") for ph in self.phases])[k]
-            moving = np.any(np.abs(end - start) > 0.0, axis=1)
+            moving = support == int(other)  # standing on the other foot: this one swings
             xy = start + h[:, None] * (end - start)
             z = np.where(moving, self.params.swing_height * 64.0 * s**3 * (1.0 - s) ** 3, 0.0)
             out.append(np.column_stack([xy, z]))
@@ -583,9 +591,10 @@ class GaitPlan:
         h = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
         lift = self.params.swing_height * 64.0 * s**3 * (1.0 - s) ** 3
         out = []
-        for a, b in ((ph.foot_left_start, ph.foot_left_end),
-                     (ph.foot_right_start, ph.foot_right_end)):  # fmt: skip
-            moving = a[0] != b[0] or a[1] != b[1]
+        sides = ((ph.foot_left_start, ph.foot_left_end, Support.RIGHT),
+                 (ph.foot_right_start, ph.foot_right_end, Support.LEFT))  # fmt: skip
+        for a, b, swing_when in sides:
+            moving = ph.support == swing_when
             out.append(np.array([a[0] + h * (b[0] - a[0]), a[1] + h * (b[1] - a[1]),
                                  lift if moving else 0.0]))  # fmt: skip
         return out[0], out[1]

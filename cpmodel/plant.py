@@ -143,7 +143,7 @@ class LipPlantParameters:
         lag = check_nonnegative(self.zmp_lag, "zmp_lag", "s")
         if lag > MAX_ZMP_LAG:
             raise InvalidParameterError("zmp_lag", self.zmp_lag, f"in [0, {MAX_ZMP_LAG:g}] s")
-        if len(self.com_bias) != 2:
+        if not isinstance(self.com_bias, tuple | list | np.ndarray) or len(self.com_bias) != 2:
             raise InvalidParameterError("com_bias", self.com_bias, "a pair (x, y) in m")
         for v in self.com_bias:
             if abs(check_finite(v, "com_bias")) > 0.5:

@@ -31,7 +31,7 @@ import numpy as np
 
 from cpmodel._validation import check_finite, check_nonnegative, check_points
 from cpmodel.controllers import CapturePointController, build_cp_controller_step
-from cpmodel.cp_control import ControlMode, CptReference
+from cpmodel.cp_control import ControlMode, CptReference, control_mode, cpt_reference_option
 from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.fast import chunked
 from cpmodel.gait import GaitPlan
@@ -243,7 +243,7 @@ def simulate_cp(
     -------
     SimulationResult
     """
-    mode = ControlMode(int(mode))
+    mode = control_mode(mode)
     pp = plant if plant is not None else LipPlantParameters(
         com_height=plan.params.com_height, gravity=plan.params.gravity
     )
@@ -298,7 +298,7 @@ def simulate_cp(
         plan=plan,
         Ts=pp.Ts,
         meta={"evaluator": used, "final_state": final, "plant": pp,
-              "cpt_reference": CptReference(int(cpt_reference)).name},
+              "cpt_reference": cpt_reference_option(cpt_reference).name},
     )  # fmt: skip
 
 
@@ -377,7 +377,7 @@ def simulate_stepwise(
                     buf["zc"].T, buf["cpd"], buf["cpr"], dts, samples, forces)  # fmt: skip
     cols["projection_case"] = case
     return SimulationResult(
-        controller=ControlMode(int(mode)).name, columns=cols, plan=plan, Ts=pp.Ts,
+        controller=control_mode(mode).name, columns=cols, plan=plan, Ts=pp.Ts,
         meta={"evaluator": "stepwise", "final_state": lip.state, "plant": pp},
     )  # fmt: skip
 

@@ -248,12 +248,6 @@ def test_chunked_accumulate_equals_plant_loop(
             np.testing.assert_allclose(got, plant.state, rtol=0, atol=1e-14)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="BUG: a 2-D (3, 2) initial accumulator is silently flattened row-major "
-    "(arr.reshape(k)) although CasADi reads it column-major",
-)
 def test_chunked_accumulate_matrix_initial_state(plant_maps: dict) -> None:
     cm = plant_maps["vm"]
     plant = LipPlant(LipPlantParameters(), (0.1, 0.2), (0.3, 0.4))
@@ -267,11 +261,6 @@ def test_chunked_accumulate_matrix_initial_state(plant_maps: dict) -> None:
     np.testing.assert_array_equal(matrix, flat)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: ChunkedMap does not validate its options: an unknown evaluator silently "
-    "means 'vm'; chunk <= 0 or non-int fails inside CasADi",
-)
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [

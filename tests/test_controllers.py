@@ -171,11 +171,6 @@ def test_controller_bad_input(plan: GaitPlan, kwargs: dict, name: str) -> None:
     assert info.value.name == name
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: int(mode) truncates, so mode=1.5 silently selects CPS (and mode=None "
-    "raises a bare TypeError) instead of InvalidParameterError naming `mode`",
-)
 @pytest.mark.parametrize("value", [1.5, 0.7, None], ids=["1.5", "0.7", "None"])
 def test_controller_rejects_non_integer_mode(plan: GaitPlan, value: object) -> None:
     with pytest.raises(InvalidParameterError, match="`mode`"):

@@ -553,12 +553,6 @@ def test_controller_targets_bad_overrides(kwargs: dict, name: str) -> None:
         default_gait().controller_targets(1.0, **kwargs)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="BUG: controller_targets(mode=5) raises a bare ValueError from ControlMode(5), "
-    "not InvalidParameterError naming `mode` (CapturePointController does wrap it)",
-)
 def test_controller_targets_bad_mode_names_the_parameter() -> None:
     try:
         default_gait().controller_targets(1.0, mode=5)
@@ -622,12 +616,6 @@ def test_feet_stance_fixed_swing_smooth(name: str, plans) -> None:
             np.testing.assert_allclose(b, a, rtol=0, atol=1e-9)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="BUG: feet() decides 'swinging' from start != end, so with step_length = 0 "
-    "(stepping in place) the swing foot never lifts although the phase is single support",
-)
 def test_stepping_in_place_lifts_the_swing_foot() -> None:
     plan = default_gait(step_length=0.0)
     ph = plan.phases[1]  # left stance, right foot swings
@@ -743,12 +731,6 @@ def test_default_gait_unknown_field() -> None:
     assert info.value.name == "overrides"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=TypeError,
-    reason="BUG: a non-sequence cp_offset makes len() raise TypeError (and default_gait "
-    "then blames `overrides`) instead of InvalidParameterError naming `cp_offset`",
-)
 def test_scalar_cp_offset_names_the_field() -> None:
     with pytest.raises(InvalidParameterError, match="`cp_offset`"):
         GaitParameters(cp_offset=0.01)  # type: ignore[arg-type]

@@ -294,12 +294,6 @@ def test_plant_bad_initial_state(kwargs: dict, name: str) -> None:
         LipPlant(LipPlantParameters(), **kwargs)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=TypeError,
-    reason="BUG: a scalar com_bias makes len() raise TypeError instead of "
-    "InvalidParameterError naming `com_bias`",
-)
 def test_scalar_com_bias_names_the_field() -> None:
     with pytest.raises(InvalidParameterError, match="`com_bias`"):
         LipPlantParameters(com_bias=0.1)  # type: ignore[arg-type]
