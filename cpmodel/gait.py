@@ -61,7 +61,7 @@ from typing import Literal
 
 import numpy as np
 
-from cpmodel._validation import check_finite, check_positive, check_positive_int
+from cpmodel._validation import check_finite, check_in_range, check_positive, check_positive_int
 from cpmodel.cp_control import (
     ControlMode,
     CptReference,
@@ -88,6 +88,9 @@ __all__ = [
 ]
 
 TIME_EPS = 1e-9  # [s] tolerance for phase membership at boundaries
+#: Upper limit of dT and dT_min [s]: beyond, eq. (12) has no gain left (K = 1 + 2e-15 at
+#: omega = 3.5 1/s) and exp(omega dT) soon overflows.
+MAX_DT = 10.0
 
 
 class Support(IntEnum):
@@ -172,6 +175,8 @@ class GaitParameters:
             ("dT_min", "s"),
         ):
             check_positive(getattr(self, name), name, unit)
+        for name in ("dT", "dT_min"):
+            check_in_range(getattr(self, name), name, 0.0, MAX_DT, "s", low_inclusive=False)
         if check_finite(self.swing_height, "swing_height") < 0:
             raise InvalidParameterError("swing_height", self.swing_height, ">= 0 m")
         if self.first_swing not in ("right", "left"):
@@ -533,8 +538,10 @@ class GaitPlan:
         """
         mode = control_mode(mode)
         cpt_reference = cpt_reference_option(cpt_reference)
-        d_T = check_positive(self.params.dT if dT is None else dT, "dT", "s")
-        d_min = check_positive(self.params.dT_min if dT_min is None else dT_min, "dT_min", "s")
+        d_T = check_in_range(self.params.dT if dT is None else dT, "dT", 0.0, MAX_DT, "s",
+                             low_inclusive=False)  # fmt: skip
+        d_min = check_in_range(self.params.dT_min if dT_min is None else dT_min, "dT_min", 0.0,
+                               MAX_DT, "s", low_inclusive=False)  # fmt: skip
         tt = np.atleast_1d(np.asarray(t, dtype=float))
         k = self.phase_index(tt)
         arr = self._phase_arrays()

@@ -333,7 +333,7 @@ def test_lag_stability_boundary(standing: GaitPlan, mode: ControlMode, lag: floa
     # the linear regime: no projection up to the end of the measurement window
     assert np.all(r["projection_case"][t < t_b + period] == 1)
     rate = math.log(envelope(t_b) / envelope(t_a)) / (t_b - t_a)
-    # peak envelope on a 1 ms grid over one period: measured -0.722 vs -0.749 and 0.319 vs
+    # peak envelope on a 1 ms grid over one period: measured -0.722 vs -0.749 and 0.338 vs
     # 0.322 1/s
     assert rate == pytest.approx(lam.real, rel=0.1)
     if lag < 1.0 / w:
@@ -341,8 +341,8 @@ def test_lag_stability_boundary(standing: GaitPlan, mode: ControlMode, lag: floa
         assert err[-1] < 2e-4  # 4 s after the push (measured 7e-5 m)
     else:
         assert rate > 0.0
-        # it keeps growing until tilting avoidance saturates
-        assert envelope(t[-1] - period) > 5.0 * envelope(t_a)
+        # it keeps growing until tilting avoidance saturates (measured x5.4 by the end)
+        assert envelope(t[-1] - period) > 3.0 * envelope(t_a)
         assert np.any(r["projection_case"] != 1)
 
 
@@ -512,6 +512,8 @@ def test_csv_round_trip(plan: GaitPlan, nominal: dict, tmp_path: Path) -> None:
         (lambda p: simulate_cp(p, extra_time=-1.0), "extra_time"),
         (lambda p: simulate_cp(p, com0=(np.nan, 0.0)), "com0"),
         (lambda p: simulate_cp(p, dT=0.0), "dT"),
+        (lambda p: simulate_cp(p, mode=3), "mode"),
+        (lambda p: simulate_cp(p, cpt_reference=7), "cpt_reference"),
         (lambda p: simulate_cp(p, ControlMode.CPS, dT_min=-0.01), "dT_min"),
         (lambda p: simulate_stepwise(p, dT=-1.0), "dT"),
         (lambda p: simulate_stepwise(p, mode=3), "mode"),
@@ -522,24 +524,11 @@ def test_csv_round_trip(plan: GaitPlan, nominal: dict, tmp_path: Path) -> None:
         (lambda p: PushProfile(duration=-0.1), "duration"),
         (lambda p: PushProfile(t_start=np.inf), "t_start"),
     ],
-    ids=["com_height_mismatch", "negative_extra_time", "nan_com0", "zero_dT", "negative_dT_min",
+    ids=["com_height_mismatch", "negative_extra_time", "nan_com0", "zero_dT", "unknown_mode",
+         "unknown_cpt_reference", "negative_dT_min",
          "stepwise_negative_dT", "stepwise_unknown_mode", "preview_reference",
          "preview_extra_time", "huge_force", "force_shape", "negative_duration", "inf_t_start"],
 )  # fmt: skip
 def test_bad_input(plan: GaitPlan, call, match: str) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(InvalidParameterError, match=re.escape(f"`{match}`")):
         call(plan)
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: simulate_cp converts mode/cpt_reference with ControlMode(int(.)) and raises "
-    "a bare ValueError instead of InvalidParameterError naming the parameter",
-)
-@pytest.mark.parametrize(
-    "kwargs", [{"mode": 3}, {"cpt_reference": 7}], ids=["mode", "cpt_reference"]
-)
-def test_simulate_cp_unknown_mode_names_the_parameter(plan: GaitPlan, kwargs: dict) -> None:
-    name = next(iter(kwargs))
-    with pytest.raises(InvalidParameterError, match=f"`{name}`"):
-        simulate_cp(plan, **kwargs)

@@ -24,6 +24,11 @@ def _mm(x: float | None) -> str:
     return "–" if x is None else f"{1e3 * x:.2f}"
 
 
+def _mean(values: list[float]) -> float | None:
+    """Mean of ``values``; ``None`` if empty (no step: ``n_steps = 0``)."""
+    return float(np.mean(values)) if values else None
+
+
 def decay_time_constants(run: SimulationResult, start_fraction: float = 0.0) -> list[float]:
     """Time for the CP error to fall to 1/e of its value at each single-support phase start.
 
@@ -48,7 +53,7 @@ def paper_findings(res: BenchmarkResult) -> list[dict[str, object]]:
     scen = sorted({s for (c, s) in m if c in ("cpt", "cps", "preview")})
     have = all((c, s) in m for c in ("cpt", "cps", "preview") for s in scen)
     findings: list[dict[str, object]] = []
-    if not have or not scen:
+    if not have or not scen or res.plan.params.n_steps == 0:
         return findings
     lags = {s: m[("preview", s)].com_lag for s in scen}
     lag_cps = {s: m[("cps", s)].com_lag for s in scen}
@@ -157,8 +162,8 @@ def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
             f"{_mm(mt.rms_zmp_tracking_error)} | {_mm(mt.max_zmp_tracking_error)} | "
             f"{_mm(mt.min_zmp_margin)} / {_mm(mt.min_zmp_cmd_margin)} | "
             f"{100 * mt.projection_active_fraction:.1f} | "
-            f"{_mm(float(np.mean(mt.cp_error_end_of_step)))} | "
-            f"{_mm(float(np.mean(mt.cp_error_mid_step)))} | {_mm(mt.max_zmp_excursion)} | "
+            f"{_mm(_mean(mt.cp_error_end_of_step))} | "
+            f"{_mm(_mean(mt.cp_error_mid_step))} | {_mm(mt.max_zmp_excursion)} | "
             f"{_mm(mt.final_com_error)} | {1e3 * mt.final_com_speed:.3f} | "
             f"{'–' if mt.com_lag is None else f'{1e3 * mt.com_lag:.0f}'} | {rtf} |"
         )
@@ -199,7 +204,11 @@ def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
         "",
     ]
     lines += ["## The paper's qualitative findings (Sec. V-A) against our numbers", ""]
-    for f in paper_findings(res):
+    found = paper_findings(res)
+    if not found:
+        lines.append("(Needs CPT, CPS and preview in every scenario and at least one step: "
+                     "run without `--controller` and with n_steps >= 1.)")  # fmt: skip
+    for f in found:
         verdict = "**confirmed**" if f["confirmed"] else "**not confirmed**"
         lines.append(f"- {f['claim']}: {verdict}. {f['numbers']}.")
         if f.get("detail"):

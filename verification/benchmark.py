@@ -174,7 +174,9 @@ class BenchmarkResult:
                 }
                 for (c, s) in self.metrics
             },
-            "realtime_factor": {c: self.realtime_factor(c) for c in {k[0] for k in self.runs}},
+            "realtime_factor": {
+                c: self.realtime_factor(c) for c in sorted({k[0] for k in self.timings})
+            },
             "sweeps": [p.to_dict() for p in self.sweeps],
             "extras": self.extras,
         }
@@ -280,7 +282,9 @@ def write_outputs(res: BenchmarkResult, out: Path, *, figures: bool = True) -> N
     for (c, s), run in res.runs.items():
         res.files.append(run.to_csv(out / "csv" / f"{c}_{s}.csv"))
     metrics_path = out / "metrics.json"
-    metrics_path.write_text(json.dumps(res.to_dict(), indent=2, default=_json_default))
+    metrics_path.write_text(
+        json.dumps(res.to_dict(), indent=2, default=_json_default, allow_nan=False)
+    )
     res.files.append(metrics_path)
     if figures:
         from verification.bench_figures import write_benchmark_figures

@@ -6,7 +6,7 @@
   the zero pose (legs straight down). Leg chain per side (S = l / r, y = +-0.10 m):
     torso (free joint, origin = hip centre line)
       -> S_hip_yaw (z) -> S_hip_roll (x) -> S_hip_pitch (y)   [all at (0, +-0.10, 0)]
-      -> thigh 0.42 m -> S_knee (y) -> shank 0.42 m
+      -> thigh 0.44 m -> S_knee (y) -> shank 0.44 m
       -> S_ankle_pitch (y) -> S_ankle_roll (x)                  [ankle centre]
       -> foot: sole 0.22 x 0.12 m, 0.08 m below the ankle, sole centre under the ankle.
   The 6-axis force-torque sensor sits at the ankle centre in the foot body (site S_ft), i.e.
@@ -53,10 +53,10 @@
 
     <body name="torso" pos="0 0 0.848">
       <freejoint name="root"/>
-      <inertial pos="0 0 0.12" mass="27.0" diaginertia="0.478 0.366 0.290"/>
-      <geom name="torso_box" type="box" size="0.10 0.15 0.16" pos="0 0 0.16" material="torso"/>
+      <inertial pos="0 0 0.20" mass="27.0" diaginertia="0.5625 0.45 0.2925"/>
+      <geom name="torso_box" type="box" size="0.10 0.15 0.20" pos="0 0 0.20" material="torso"/>
       <geom name="pelvis" type="capsule" fromto="0 -0.12 0 0 0.12 0" size="0.05" material="torso"/>
-      <site name="imu" pos="0 0 0.12"/>
+      <site name="imu" pos="0 0 0.20"/>
 
       <!-- ============================== left leg ============================== -->
       <body name="l_hip_yaw_link" pos="0 0.10 0">
@@ -68,13 +68,13 @@
           <geom type="sphere" size="0.055" material="left"/>
           <body name="l_thigh">
             <joint name="l_hip_pitch" axis="0 1 0" range="-1.6 0.7"/>
-            <inertial pos="0 0 -0.18" mass="5.0" diaginertia="0.0766 0.0766 0.00625"/>
-            <geom type="capsule" fromto="0 0 0 0 0 -0.42" size="0.045" material="left"/>
-            <body name="l_shank" pos="0 0 -0.42">
+            <inertial pos="0 0 -0.19" mass="5.0" diaginertia="0.0832 0.0832 0.00625"/>
+            <geom type="capsule" fromto="0 0 0 0 0 -0.44" size="0.045" material="left"/>
+            <body name="l_shank" pos="0 0 -0.44">
               <joint name="l_knee" axis="0 1 0" range="0.0 2.3"/>
-              <inertial pos="0 0 -0.17" mass="3.0" diaginertia="0.0453 0.0453 0.0024"/>
-              <geom type="capsule" fromto="0 0 0 0 0 -0.42" size="0.038" material="left"/>
-              <body name="l_ankle_link" pos="0 0 -0.42">
+              <inertial pos="0 0 -0.18" mass="3.0" diaginertia="0.0495 0.0495 0.0024"/>
+              <geom type="capsule" fromto="0 0 0 0 0 -0.44" size="0.038" material="left"/>
+              <body name="l_ankle_link" pos="0 0 -0.44">
                 <joint name="l_ankle_pitch" axis="0 1 0" range="-1.2 1.2"/>
                 <inertial pos="0 0 0" mass="0.5" diaginertia="0.0005 0.0005 0.0005"/>
                 <body name="l_foot">
@@ -101,13 +101,13 @@
           <geom type="sphere" size="0.055" material="right"/>
           <body name="r_thigh">
             <joint name="r_hip_pitch" axis="0 1 0" range="-1.6 0.7"/>
-            <inertial pos="0 0 -0.18" mass="5.0" diaginertia="0.0766 0.0766 0.00625"/>
-            <geom type="capsule" fromto="0 0 0 0 0 -0.42" size="0.045" material="right"/>
-            <body name="r_shank" pos="0 0 -0.42">
+            <inertial pos="0 0 -0.19" mass="5.0" diaginertia="0.0832 0.0832 0.00625"/>
+            <geom type="capsule" fromto="0 0 0 0 0 -0.44" size="0.045" material="right"/>
+            <body name="r_shank" pos="0 0 -0.44">
               <joint name="r_knee" axis="0 1 0" range="0.0 2.3"/>
-              <inertial pos="0 0 -0.17" mass="3.0" diaginertia="0.0453 0.0453 0.0024"/>
-              <geom type="capsule" fromto="0 0 0 0 0 -0.42" size="0.038" material="right"/>
-              <body name="r_ankle_link" pos="0 0 -0.42">
+              <inertial pos="0 0 -0.18" mass="3.0" diaginertia="0.0495 0.0495 0.0024"/>
+              <geom type="capsule" fromto="0 0 0 0 0 -0.44" size="0.038" material="right"/>
+              <body name="r_ankle_link" pos="0 0 -0.44">
                 <joint name="r_ankle_pitch" axis="0 1 0" range="-1.2 1.2"/>
                 <inertial pos="0 0 0" mass="0.5" diaginertia="0.0005 0.0005 0.0005"/>
                 <body name="r_foot">
