@@ -182,12 +182,12 @@ def test_metrics_of_known_errors(plan: GaitPlan) -> None:
 @pytest.mark.parametrize("shift", [37, 0, -25], ids=["later", "same", "earlier"])
 def test_com_lag_of_a_shifted_copy(plan: GaitPlan, runs: dict, shift: int) -> None:
     ref = runs[("cpt", "nominal")]
-    v = ref["com_vx"]
+    x = ref["com_x"]
     if shift >= 0:  # the copy moves `shift` samples later (it stands still before)
-        moved = np.concatenate([np.full(shift, v[0]), v[: len(v) - shift]])
+        moved = np.concatenate([np.full(shift, x[0]), x[: len(x) - shift]])
     else:
-        moved = np.concatenate([v[-shift:], np.full(-shift, v[-1])])
-    copy = _with(ref, com_vx=moved)
+        moved = np.concatenate([x[-shift:], np.full(-shift, x[-1])])
+    copy = _with(ref, com_x=moved)
     assert com_lag(copy, ref) == pytest.approx(shift * TS, abs=1e-12)
     assert com_lag(ref, copy) == pytest.approx(-shift * TS, abs=1e-12)
     assert compute_metrics(copy, ref).com_lag == pytest.approx(shift * TS, abs=1e-12)

@@ -33,11 +33,11 @@ Final state
     distance of the true COM (measured minus ``com_bias``) to the rest point and the COM
     speed at the last sample.
 COM lag
-    time shift :math:`\\tau` that minimises the RMS of
-    :math:`\\dot x_c(t) - \\dot x_{c,ref}(t - \\tau)` (forward COM velocity, insensitive to
-    constant position offsets such as those a COM bias causes) against a reference run (CPT
-    in the same scenario), found on a 1 ms grid of shifts in [-0.5, 0.5] s: > 0 means this
-    run's COM moves later.
+    how much later this run's COM moves forward than a reference run's (CPT in the same
+    scenario): the mean difference of the times at which the forward COM position crosses the
+    midpoints between consecutive stance ankles (x = 0.05, 0.15, ... m for the benchmark),
+    linearly interpolated between samples; > 0 means this run's COM moves later. ``None``
+    with fewer than two steps or when a crossing is missing.
 """
 
 from __future__ import annotations
@@ -98,25 +98,32 @@ def _margins(points: np.ndarray, result: SimulationResult, rows: slice) -> np.nd
     return out
 
 
-def com_lag(
-    result: SimulationResult, reference: SimulationResult, max_shift: float = 0.5
-) -> float:
-    """COM time lag of ``result`` behind ``reference`` [s] (see module docstring)."""
-    x = result["com_vx"]
-    xr = reference["com_vx"]
-    n = min(len(x), len(xr))
-    x, xr = x[:n], xr[:n]
-    steps = round(max_shift / result.Ts)
-    best, best_cost = 0, np.inf
-    for s in range(-steps, steps + 1):
-        if s >= 0:
-            d = x[s:] - xr[: n - s]
-        else:
-            d = x[: n + s] - xr[-s:]
-        cost = float(np.sqrt(np.mean(d * d)))
-        if cost < best_cost:
-            best, best_cost = s, cost
-    return best * result.Ts
+def _crossing_times(x: np.ndarray, t: np.ndarray, levels: np.ndarray) -> np.ndarray | None:
+    out = []
+    for lvl in levels:
+        above = np.nonzero(x >= lvl)[0]
+        if len(above) == 0 or above[0] == 0:
+            return None
+        i = above[0]
+        out.append(t[i - 1] + (lvl - x[i - 1]) / (x[i] - x[i - 1]) * (t[i] - t[i - 1]))
+    return np.array(out)
+
+
+def com_lag(result: SimulationResult, reference: SimulationResult) -> float | None:
+    """Forward COM time lag of ``result`` behind ``reference`` [s] (see module docstring)."""
+    plan = result.plan
+    direction = 1.0 if plan.params.step_length >= 0 else -1.0
+    xs = plan.footstep_zmp[1:-1, 0]  # stance ankles of the single-support phases
+    if len(xs) < 2 or plan.params.step_length == 0:
+        return None
+    levels = direction * (0.5 * (xs[1:] + xs[:-1]) - plan.com_start[0])
+    progress = [direction * (r["com_x"] - _bias(r)[0] - plan.com_start[0])
+                for r in (result, reference)]  # fmt: skip
+    a = _crossing_times(progress[0], result.time, levels)
+    b = _crossing_times(progress[1], reference.time, levels)
+    if a is None or b is None:
+        return None
+    return float(np.mean(a - b))
 
 
 def _bias(result: SimulationResult) -> np.ndarray:

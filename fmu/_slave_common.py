@@ -1,0 +1,439 @@
+r"""Shared machinery of the cpwalk pythonfmu slaves (FMI 2.0 co-simulation).
+
+Every slave registers the variables of its model from the interface table
+(:func:`fmu.interface.variables_of`) in table order; the value reference of a variable is its
+position in that list. Values live in one flat Python list ``self._v`` (index = value
+reference), so the getters and setters of the hot path are list look-ups: no per-variable
+Python objects, no conversions.
+
+Life cycle and FMI semantics (DESIGN.md):
+
+* ``__init__`` (``fmi2Instantiate``) only registers variables with the table's start values.
+  Parameters are read when initialization ends (``exit_initialization_mode``), so start values
+  set by the importer are honoured. Parameters are ``variability="fixed"``: setting one after
+  initialization is refused (fmi2Error).
+* ``exit_initialization_mode`` builds the cpmodel objects from the parameters (their
+  constructors validate and raise :class:`~cpmodel.errors.InvalidParameterError` naming the
+  parameter) and computes the outputs at the start time, so they are valid right after
+  initialization.
+* ``do_step(t_k, h)`` is implemented by each slave; on non-finite inputs it refuses the step
+  (no output changes, so no NaN is ever emitted).
+* ``fmi2GetFMUstate``/``fmi2SetFMUstate`` (and serialisation, JSON) save and restore the whole
+  internal state: all variable values (inputs, parameters, latest outputs), the current time,
+  the life-cycle flags and the model's internal state (:meth:`CPWalkSlave._save_model`).
+
+How errors reach the importer (pythonfmu 0.7.0, measured with fmpy 0.3.32)
+-------------------------------------------------------------------------
+pythonfmu's C++ wrapper maps a Python exception raised in any callback to **fmi2Fatal**
+("Fatal py exception encountered: ..." in the log; it also releases the Python instance, so
+the component must not be used any more), ``do_step`` returning ``False`` to
+**fmi2Discard**, and it has no way to return **fmi2Error**; ``self.log(msg,
+Fmi2Status.error)`` only logs (and only when the importer instantiated with
+``loggingOn=True``). The slaves therefore never raise: every callback catches its errors,
+logs them with status fmi2Error (category ``logStatusError``) and returns normally
+(``do_step`` returns ``False``). The FMU binary built by :mod:`fmu.build` is a small status
+shim around pythonfmu's library that turns any call during which an fmi2Error message was
+logged into the return value fmi2Error, always lets the real library log (it forwards
+warnings and errors to the importer whatever ``loggingOn`` says, other messages only when
+logging is on), and leaves every other status alone. Without the shim (``status_shim=False``
+or a platform without it) the same slaves give fmi2OK/fmi2Discard with the error in the log.
+Messages are sanitised (``%`` doubled), because the FMI logger treats them as printf formats.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import abstractmethod
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+from cpmodel._validation import check_finite, check_positive_int
+from cpmodel.errors import CPWalkError, InvalidParameterError
+from cpmodel.gait import GaitParameters
+from fmu.interface import Variable, variables_of
+
+__all__ = [
+    "CONTROLLER_OUTPUT_NAMES",
+    "TIME_TOLERANCE",
+    "CPWalkSlave",
+    "controller_output_values",
+    "gait_parameters",
+    "output_writer",
+    "value_references",
+]
+
+#: Relative tolerance on the communication time a slave expects [-] (times are compared as
+#: ``|t - t_expected| <= TIME_TOLERANCE * (1 + |t|)``).
+TIME_TOLERANCE = 1e-9
+
+#: Controller outputs in the order :func:`controller_output_values` produces them.
+CONTROLLER_OUTPUT_NAMES: tuple[str, ...] = (
+    "zmp_cmd_x", "zmp_cmd_y", "zmp_des_x", "zmp_des_y", "cp_x", "cp_y",
+    "cp_des_x", "cp_des_y", "cp_ref_x", "cp_ref_y", "dT_now",
+    "foot_left_x", "foot_left_y", "foot_left_z", "foot_right_x", "foot_right_y", "foot_right_z",
+    "support", "step_index", "walking_done", "projection_case",
+)  # fmt: skip
+
+_EOS_METHODS = ("offset", "recursion")
+
+
+def value_references(model: str) -> dict[str, int]:
+    """Variable name -> value reference of ``model`` (its position in the interface table)."""
+    return {var.name: vr for vr, (var, _) in enumerate(variables_of(model))}
+
+
+def output_writer(
+    vrs: dict[str, int], names: Sequence[str]
+) -> Callable[[list[Any], list[Any]], None]:
+    """A function ``write(values_list, outputs)`` storing ``outputs`` (ordered as ``names``).
+
+    A single slice assignment when the value references of ``names`` are contiguous and
+    increasing (the case for the interface table), else one assignment per variable.
+    """
+    idx = [vrs[n] for n in names]
+    if idx == list(range(idx[0], idx[0] + len(idx))):
+        lo, hi = idx[0], idx[0] + len(idx)
+
+        def write_slice(v: list[Any], out: list[Any]) -> None:
+            v[lo:hi] = out
+
+        return write_slice
+
+    pairs = tuple(enumerate(idx))
+
+    def write_scatter(v: list[Any], out: list[Any]) -> None:
+        for j, i in pairs:
+            v[i] = out[j]
+
+    return write_scatter
+
+
+def controller_output_values(o: Any) -> list[Any]:
+    """The values of a :class:`~cpmodel.controllers.ControllerOutput` as plain Python scalars,
+    ordered as :data:`CONTROLLER_OUTPUT_NAMES`."""
+    return (
+        o.zmp_cmd.tolist() + o.zmp_des.tolist() + o.cp.tolist() + o.cp_des.tolist()
+        + o.cp_ref.tolist() + [float(o.dT_now)] + o.foot_left.tolist() + o.foot_right.tolist()
+        + [int(o.support), int(o.step_index), bool(o.walking_done), int(o.projection_case)]
+    )  # fmt: skip
+
+
+def gait_parameters(value: Callable[[str], Any], **fixed: Any) -> GaitParameters:
+    """:class:`~cpmodel.gait.GaitParameters` from FMU parameters (``value(name)``).
+
+    ``eos_method`` is the FMU's Integer (0 = offset, 1 = recursion); ``fixed`` gives fields
+    the FMU does not have as parameters (e.g. ``dT`` of the preview controller).
+    """
+    eos = value("eos_method")
+    if isinstance(eos, bool) or eos not in (0, 1):
+        raise InvalidParameterError("eos_method", eos, "0 (offset) or 1 (recursion)")
+    names = (
+        "n_steps", "step_length", "step_width", "step_time", "foot_length", "foot_width",
+        "com_height", "gravity", "initial_ds_time", "final_ds_time", "swing_height",
+    )  # fmt: skip
+    kwargs: dict[str, Any] = {n: value(n) for n in names}
+    kwargs["n_steps"] = check_positive_int(kwargs["n_steps"], "n_steps", allow_zero=True)
+    for n in names[1:]:
+        kwargs[n] = check_finite(kwargs[n], n)
+    kwargs.update(fixed)
+    return GaitParameters(eos_method=_EOS_METHODS[eos], **kwargs)
+
+
+def _sanitize(message: str) -> str:
+    # the FMI logger callback treats the message as a printf format
+    return message.replace("%", "%%")
+
+
+def _typed_start(var: Variable) -> Any:
+    if var.type == "Real":
+        return float(var.start)
+    if var.type == "Integer":
+        return int(var.start)
+    return bool(var.start)
+
+
+class CPWalkSlave(Fmi2Slave):
+    """Base class of the cpwalk slaves: variables from the interface table, fast accessors,
+    errors as logged fmi2Error, full FMU-state handling.
+
+    Subclasses set :attr:`MODEL` (the interface model name, also the class name, i.e. the
+    FMU's ``modelName``/``modelIdentifier``) and implement :meth:`_build`,
+    :meth:`_publish_initial`, :meth:`_save_model`, :meth:`_restore_model` and ``do_step``.
+    """
+
+    #: Interface model name (fmu.interface.MODEL_NAMES).
+    MODEL: ClassVar[str]
+    #: Variability of the Real outputs: "discrete" (sampled-data controllers) or "continuous".
+    REAL_OUTPUT_VARIABILITY: ClassVar[Fmi2Variability] = Fmi2Variability.discrete
+
+    author = "cpwalk"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._v: list[Any] = []
+        self._vr: dict[str, int] = {}
+        kinds: dict[tuple[str, str], set[int]] = {}
+        for var, causality in variables_of(self.MODEL):
+            vr = len(self._v)
+            self._v.append(_typed_start(var))
+            self._vr[var.name] = vr
+            kinds.setdefault((var.type, causality), set()).add(vr)
+            self.register_variable(self._scalar_variable(var, causality, vr))
+            if self.vars[vr].name != var.name:  # pythonfmu numbers variables in order
+                raise RuntimeError(f"value reference of {var.name} is not {vr}")
+
+        def vrs(types: tuple[str, ...], causalities: tuple[str, ...]) -> frozenset[int]:
+            return frozenset().union(*(kinds.get((t, c), set())
+                                       for t in types for c in causalities))  # fmt: skip
+
+        self._readable = {t: vrs((t,), ("input", "output", "parameter"))
+                          for t in ("Real", "Integer", "Boolean")}  # fmt: skip
+        self._settable_init = {t: vrs((t,), ("input", "parameter"))
+                               for t in ("Real", "Integer", "Boolean")}  # fmt: skip
+        self._settable_run = {t: vrs((t,), ("input",)) for t in ("Real", "Integer", "Boolean")}
+        self._settable = self._settable_init
+        self._param_vrs = tuple(sorted(vrs(("Real", "Integer", "Boolean"), ("parameter",))))
+        self._names = {vr: name for name, vr in self._vr.items()}
+        self._initialized = False
+        self._failed: str | None = None
+        self._start_time = 0.0
+        self._time = 0.0
+        self._params_key: tuple[Any, ...] | None = None
+
+    # ---------------------------------------------------------------- registration
+    def _scalar_variable(self, var: Variable, causality: str, vr: int) -> Any:
+        values = self._v
+
+        def getter() -> Any:
+            return values[vr]
+
+        def setter(x: Any) -> None:
+            values[vr] = x
+
+        kind = {"Real": Real, "Integer": Integer, "Boolean": Boolean}[var.type]
+        kwargs: dict[str, Any] = {"description": var.description, "getter": getter,
+                                  "setter": setter}  # fmt: skip
+        if causality == "parameter":
+            kwargs.update(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
+        elif causality == "input":
+            kwargs.update(causality=Fmi2Causality.input,
+                          variability=Fmi2Variability.continuous if var.type == "Real"
+                          else Fmi2Variability.discrete)  # fmt: skip
+        else:
+            kwargs.update(causality=Fmi2Causality.output, initial=Fmi2Initial.calculated,
+                          variability=self.REAL_OUTPUT_VARIABILITY if var.type == "Real"
+                          else Fmi2Variability.discrete)  # fmt: skip
+        return kind(var.name, **kwargs)
+
+    # ---------------------------------------------------------------- logging / errors
+    def _log_error(self, message: str) -> None:
+        """Log ``message`` with status fmi2Error (the shim then returns fmi2Error)."""
+        self.log(_sanitize(message), Fmi2Status.error)
+
+    def _log_info(self, message: str) -> None:
+        self.log(_sanitize(message), Fmi2Status.ok)
+
+    def _fail(self, message: str) -> None:
+        """Initialization failed: log, and refuse every later step until reset."""
+        self._failed = message
+        self._initialized = False
+        self._log_error(message)
+
+    def _refuse_step(self, current_time: float) -> bool:
+        """Log why ``do_step`` cannot run (failed or not initialized); returns False."""
+        if self._failed is not None:
+            self._log_error(f"{self.MODEL}: doStep refused at t = {current_time!r} s, "
+                            f"initialization failed: {self._failed}")  # fmt: skip
+        else:
+            self._log_error(f"{self.MODEL}: doStep at t = {current_time!r} s before "
+                            "initialization ended")  # fmt: skip
+        return False
+
+    def _reject_nonfinite(self, current_time: float, vrs: Sequence[int]) -> bool:
+        """Log the non-finite inputs among ``vrs`` (after a cheap sum check fired).
+
+        Returns True if an input is really non-finite (the step must be refused), False if
+        the sum only overflowed.
+        """
+        bad = [f"{self._names[i]} = {self._v[i]!r}" for i in vrs
+               if not math.isfinite(self._v[i])]  # fmt: skip
+        if bad:
+            self._log_error(f"{self.MODEL}: non-finite input at t = {current_time!r} s: "
+                            + ", ".join(bad) + "; step refused, outputs kept")  # fmt: skip
+            return True
+        return False
+
+    def _reject_nonfinite_outputs(self, current_time: float) -> bool:
+        self._log_error(f"{self.MODEL}: the step at t = {current_time!r} s produced non-finite "
+                        "outputs; step refused, outputs kept")  # fmt: skip
+        return False
+
+    def _step_error(self, current_time: float, exc: BaseException) -> bool:
+        self._log_error(f"{self.MODEL}: doStep failed at t = {current_time!r} s: "
+                        f"{type(exc).__name__}: {exc}")  # fmt: skip
+        return False
+
+    # ---------------------------------------------------------------- parameters
+    def _par(self, name: str) -> Any:
+        """Current value of variable ``name``."""
+        return self._v[self._vr[name]]
+
+    def _current_params(self) -> tuple[Any, ...]:
+        v = self._v
+        return tuple(v[i] for i in self._param_vrs)
+
+    # ---------------------------------------------------------------- subclass interface
+    @abstractmethod
+    def _build(self) -> None:
+        """Build the cpmodel objects from the parameters (raises InvalidParameterError)."""
+
+    @abstractmethod
+    def _publish_initial(self) -> bool:
+        """Compute the outputs at ``self._start_time``; False (logged) if impossible."""
+
+    @abstractmethod
+    def _save_model(self) -> Any:
+        """JSON-serialisable internal state of the model (beyond the variable values)."""
+
+    @abstractmethod
+    def _restore_model(self, state: Any) -> None:
+        """Restore :meth:`_save_model`'s state."""
+
+    # ---------------------------------------------------------------- FMI life cycle
+    def setup_experiment(
+        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
+    ) -> None:
+        try:
+            self._start_time = check_finite(start_time, "startTime")
+        except CPWalkError as exc:
+            self._fail(f"{self.MODEL}: setupExperiment: {exc}")
+
+    def exit_initialization_mode(self) -> None:
+        if self._failed is not None:
+            self._log_error(f"{self.MODEL}: initialization failed earlier: {self._failed}")
+            return
+        try:
+            self._build()
+            self._params_key = self._current_params()
+            self._time = self._start_time
+            ok = self._publish_initial()
+        except CPWalkError as exc:
+            self._fail(f"{self.MODEL}: invalid parameter: {exc}")
+        except Exception as exc:  # the FMI boundary: never let pythonfmu turn it into Fatal
+            self._fail(f"{self.MODEL}: initialization failed: {type(exc).__name__}: {exc}")
+        else:
+            if ok:
+                self._initialized = True
+                self._settable = self._settable_run
+            else:
+                self._fail(f"{self.MODEL}: the outputs at the start time "
+                           f"{self._start_time!r} s could not be computed")  # fmt: skip
+
+    def terminate(self) -> None:
+        pass
+
+    # ---------------------------------------------------------------- accessors (hot path)
+    def _bad_get(self, kind: str, vrs: Sequence[int], fill: Any) -> list[Any]:
+        self._log_error(f"{self.MODEL}: get{kind}: value references {list(vrs)} are not all "
+                        f"{kind} variables")  # fmt: skip
+        return [fill] * len(vrs)
+
+    def _bad_set(self, kind: str, vrs: Sequence[int]) -> None:
+        wrong = [self._names.get(i, str(i)) for i in vrs if i not in self._settable[kind]]
+        phase = "after initialization (parameters are fixed)" if self._initialized else ""
+        self._log_error(f"{self.MODEL}: set{kind} refused for {wrong} {phase}".rstrip()
+                        + "; nothing was set")  # fmt: skip
+
+    def get_real(self, vrs: Sequence[int]) -> list[float]:
+        if self._readable["Real"].issuperset(vrs):
+            v = self._v
+            return [v[i] for i in vrs]
+        return self._bad_get("Real", vrs, 0.0)
+
+    def get_integer(self, vrs: Sequence[int]) -> list[int]:
+        if self._readable["Integer"].issuperset(vrs):
+            v = self._v
+            return [v[i] for i in vrs]
+        return self._bad_get("Integer", vrs, 0)
+
+    def get_boolean(self, vrs: Sequence[int]) -> list[bool]:
+        if self._readable["Boolean"].issuperset(vrs):
+            v = self._v
+            return [v[i] for i in vrs]
+        return self._bad_get("Boolean", vrs, False)
+
+    def get_string(self, vrs: Sequence[int]) -> list[str]:
+        self._log_error(f"{self.MODEL} has no String variables (getString {list(vrs)})")
+        return [""] * len(vrs)
+
+    def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
+        if self._settable["Real"].issuperset(vrs):
+            v = self._v
+            for i, x in zip(vrs, values, strict=True):
+                v[i] = x
+        else:
+            self._bad_set("Real", vrs)
+
+    def set_integer(self, vrs: Sequence[int], values: Sequence[int]) -> None:
+        if self._settable["Integer"].issuperset(vrs):
+            v = self._v
+            for i, x in zip(vrs, values, strict=True):
+                v[i] = int(x)
+        else:
+            self._bad_set("Integer", vrs)
+
+    def set_boolean(self, vrs: Sequence[int], values: Sequence[bool]) -> None:
+        if self._settable["Boolean"].issuperset(vrs):
+            v = self._v
+            for i, x in zip(vrs, values, strict=True):
+                v[i] = bool(x)
+        else:
+            self._bad_set("Boolean", vrs)
+
+    def set_string(self, vrs: Sequence[int], values: Sequence[str]) -> None:
+        self._log_error(f"{self.MODEL} has no String variables (setString {list(vrs)})")
+
+    # ---------------------------------------------------------------- FMU state
+    def _get_fmu_state(self) -> dict[str, Any]:
+        try:
+            model = self._save_model() if self._initialized else None
+        except Exception as exc:  # FMI boundary
+            self._log_error(f"{self.MODEL}: getFMUstate failed: {type(exc).__name__}: {exc}")
+            model = None
+        return {
+            "model_name": self.MODEL,
+            "values": list(self._v),
+            "time": self._time,
+            "start_time": self._start_time,
+            "initialized": self._initialized,
+            "failed": self._failed,
+            "model": model,
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        try:
+            if not isinstance(state, dict) or state.get("model_name") != self.MODEL:
+                raise InvalidParameterError(
+                    "FMUstate", type(state).__name__, f"a state saved by a {self.MODEL} instance"
+                )
+            values = list(state["values"])
+            if len(values) != len(self._v):
+                raise InvalidParameterError("FMUstate", len(values),
+                                            f"{len(self._v)} variable values")  # fmt: skip
+            self._v[:] = values
+            self._time = float(state["time"])
+            self._start_time = float(state["start_time"])
+            self._failed = state["failed"]
+            self._initialized = bool(state["initialized"])
+            self._settable = self._settable_run if self._initialized else self._settable_init
+            if self._initialized:
+                key = self._current_params()
+                if key != self._params_key:
+                    self._build()
+                    self._params_key = key
+                self._restore_model(state["model"])
+        except Exception as exc:  # FMI boundary
+            self._log_error(f"{self.MODEL}: setFMUstate failed: {type(exc).__name__}: {exc}")

@@ -1,0 +1,860 @@
+r"""Build, post-process and validate the cpwalk FMUs (FMI 2.0 co-simulation, pythonfmu 0.7.0).
+
+Pipeline of :func:`build_fmu` for one model (``CapturePointController``, ``PreviewController``,
+``LipPlant``):
+
+1. **pythonfmu** (``FmuBuilder.build_FMU``) packs the slave script ``fmu/slaves/<script>.py``
+   (one unique module name per model: two FMUs whose scripts share a module name cannot be
+   loaded in one process) with pythonfmu's C++ wrapper library. Only the script is copied
+   into the FMU (plus pythonfmu's own Python files); ``cpmodel`` and ``fmu`` are imported from
+   the **host's Python environment**, which must have cpwalk installed (the FMU binary does
+   not link libpython either: it runs inside a Python host such as fmpy or libcosimpy; a C
+   host needs ``LD_PRELOAD`` of libpython and a ``PYTHONPATH`` with cpwalk).
+2. **modelDescription.xml post-processing** from the interface table
+   (:data:`fmu.interface.VARIABLES`, :data:`fmu.interface.UNITS`, the single source):
+   ``<UnitDefinitions>`` with SI base-unit exponents (dimensionless ``"1"`` included),
+   ``unit=`` on every Real (FMI 2.0 Integer/Boolean variables carry no unit), the table's
+   description on every variable, ``<DefaultExperiment>`` (start 0 s, stop = the default
+   plan's duration + :data:`FINAL_REST_TIME`, step :data:`DEFAULT_STEP_SIZE`), and a
+   consistent ``<ModelStructure>``: outputs are ``initial="calculated"`` (computed when
+   initialization ends) and listed as ``<InitialUnknowns>``; in ``<Outputs>`` they declare no
+   direct dependency on the inputs (``dependencies=""``: an output changes only in
+   ``doStep``, so controller and plant form no algebraic loop).
+3. **Status shim** (Linux x86-64): pythonfmu 0.7.0 turns a Python exception into fmi2Fatal
+   and ``do_step() -> False`` into fmi2Discard and cannot return fmi2Error. The FMU's binary
+   ``binaries/linux64/<model>.so`` becomes a small C library (:data:`STATUS_SHIM_SOURCE`,
+   compiled once with the machine's C compiler and cached) that loads pythonfmu's library,
+   renamed ``<model>_pythonfmu.so``, forwards every FMI function and returns fmi2Error from a
+   call during which the slave logged an fmi2Error message (see :mod:`fmu._slave_common`).
+   The Windows binary is pythonfmu's, unchanged (errors there are fmi2Discard/fmi2OK + log).
+4. **Validation**: ``fmpy.validation.validate_fmu`` must report nothing, the cpwalk checks of
+   :func:`model_description_problems` (units, descriptions, names and causalities equal to
+   the table, default experiment, capabilities) must pass, and a smoke test instantiates the
+   FMU in this process (fmpy), initializes it, takes one step, and checks that an invalid
+   parameter gives fmi2Error with a message naming it. Any problem raises
+   :class:`FMUBuildError` listing them.
+
+:func:`build_fmus` builds all of them (``cpwalk build [--out DIR]``, default
+:data:`DEFAULT_OUT_DIR`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from collections.abc import Iterable, Sequence
+from functools import cache
+from pathlib import Path
+from typing import Any
+from xml.etree import ElementTree as ET
+
+from cpmodel.errors import CPWalkError, InvalidParameterError
+from fmu.interface import UNITS, variables_of
+from fmu.slaves import SLAVE_SCRIPTS
+
+__all__ = [
+    "BUILDABLE_MODELS",
+    "DEFAULT_OUT_DIR",
+    "DEFAULT_STEP_SIZE",
+    "FINAL_REST_TIME",
+    "STATUS_SHIM_SOURCE",
+    "FMUBuildError",
+    "build_fmu",
+    "build_fmus",
+    "compile_status_shim",
+    "default_experiment",
+    "model_description_problems",
+    "postprocess_model_description",
+    "validate_fmu",
+]
+
+#: Models :func:`build_fmus` builds by default (``BipedPlant`` comes later).
+BUILDABLE_MODELS: tuple[str, ...] = tuple(SLAVE_SCRIPTS)
+#: Default output folder of ``cpwalk build``.
+DEFAULT_OUT_DIR = Path("build/fmus")
+#: Standing time after the default plan in the default experiment [s].
+FINAL_REST_TIME = 1.2
+#: Communication step of the default experiment [s] (the control period Ts).
+DEFAULT_STEP_SIZE = 0.001
+
+_SCHEMA_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
+                 "LogCategories", "DefaultExperiment", "VendorAnnotations", "ModelVariables",
+                 "ModelStructure")  # fmt: skip
+_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+_CAPABILITIES = {
+    "needsExecutionTool": "true",  # a Python host with cpwalk installed
+    "canHandleVariableCommunicationStepSize": "true",
+    "canInterpolateInputs": "false",
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true",
+    "canNotUseMemoryManagementFunctions": "true",
+}
+_SHIM_PLATFORM = "linux64"
+_FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+_REAL_SUFFIX = "_pythonfmu"
+
+
+class FMUBuildError(CPWalkError, RuntimeError):
+    """Building, post-processing or validating an FMU failed.
+
+    Parameters
+    ----------
+    model : str
+        The FMU model.
+    problems : sequence of str
+        What went wrong (e.g. fmpy's validation problems), kept as ``.problems``.
+    """
+
+    def __init__(self, model: str, problems: Sequence[str]) -> None:
+        self.model = model
+        self.problems = list(problems)
+        super().__init__(f"FMU {model}: " + "; ".join(self.problems))
+
+
+@cache
+def default_experiment() -> tuple[float, float, float]:
+    """``(start, stop, step)`` [s] of the FMUs' default experiment: the default plan
+    (DESIGN.md benchmark) plus :data:`FINAL_REST_TIME` of standing, at the control period."""
+    from cpmodel.gait import default_gait
+
+    stop = round(default_gait().duration + FINAL_REST_TIME, 9)
+    return 0.0, stop, DEFAULT_STEP_SIZE
+
+
+def _check_model(model: str) -> str:
+    if model not in SLAVE_SCRIPTS:
+        raise InvalidParameterError("model", model, "one of " + ", ".join(SLAVE_SCRIPTS))
+    return model
+
+
+# ------------------------------------------------------------------------------ XML
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("cpwalk")
+    except Exception:  # not installed as a distribution (e.g. a source checkout)
+        return "unknown"
+
+
+def postprocess_model_description(xml: bytes, model: str) -> bytes:
+    """Add units, descriptions, default experiment and a consistent ModelStructure.
+
+    Parameters
+    ----------
+    xml : bytes
+        ``modelDescription.xml`` as written by pythonfmu.
+    model : str
+        Interface model name (:data:`fmu.interface.MODEL_NAMES`).
+
+    Returns
+    -------
+    bytes
+        The post-processed ``modelDescription.xml`` (UTF-8).
+    """
+    _check_model(model)
+    root = ET.fromstring(xml)
+    table = {var.name: (var, causality) for var, causality in variables_of(model)}
+    root.set("generationTool", root.get("generationTool", "PythonFMU") + " + cpwalk fmu.build")
+    root.set("version", _version())
+    cs = root.find("CoSimulation")
+    if cs is None:
+        raise FMUBuildError(model, ["modelDescription.xml has no <CoSimulation> element"])
+    for key, value in _CAPABILITIES.items():
+        cs.set(key, value)
+
+    units = ET.Element("UnitDefinitions")
+    for name, exponents in UNITS.items():
+        unit = ET.SubElement(units, "Unit", {"name": name})
+        ET.SubElement(unit, "BaseUnit", {k: str(exponents[k]) for k in _BASE_UNITS
+                                         if exponents.get(k, 0) != 0})  # fmt: skip
+    start, stop, step = default_experiment()
+    experiment = ET.Element("DefaultExperiment", {"startTime": repr(start),
+                                                  "stopTime": repr(stop),
+                                                  "stepSize": repr(step)})  # fmt: skip
+
+    variables = root.find("ModelVariables")
+    if variables is None:
+        raise FMUBuildError(model, ["modelDescription.xml has no <ModelVariables> element"])
+    outputs: list[int] = []
+    for index, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+        name = sv.get("name", "")
+        if name not in table:
+            raise FMUBuildError(model, [f"variable {name!r} is not in the interface table"])
+        var, causality = table[name]
+        sv.set("description", var.description)
+        typed = sv.find(var.type)
+        if typed is None:
+            raise FMUBuildError(model, [f"variable {name!r} is not of type {var.type}"])
+        if var.type == "Real":
+            typed.set("unit", var.unit)
+        if causality == "output":
+            outputs.append(index)
+            sv.set("initial", "calculated")
+            typed.attrib.pop("start", None)
+
+    structure = ET.Element("ModelStructure")
+    if outputs:
+        out_el = ET.SubElement(structure, "Outputs")
+        init_el = ET.SubElement(structure, "InitialUnknowns")
+        for index in outputs:
+            ET.SubElement(out_el, "Unknown", {"index": str(index), "dependencies": "",
+                                              "dependenciesKind": ""})  # fmt: skip
+            ET.SubElement(init_el, "Unknown", {"index": str(index)})
+
+    replaced = {"UnitDefinitions": units, "DefaultExperiment": experiment,
+                "ModelStructure": structure}  # fmt: skip
+    children = {child.tag: child for child in root}
+    children.update(replaced)
+    for child in list(root):
+        root.remove(child)
+    for tag in _SCHEMA_ORDER:
+        if tag in children:
+            root.append(children[tag])
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+def model_description_problems(xml: bytes, model: str) -> list[str]:
+    """cpwalk's checks of a ``modelDescription.xml`` against the interface table.
+
+    Every variable of ``model`` present, in table order, with the table's causality and a
+    description; every Real with a unit defined in ``<UnitDefinitions>`` with the table's
+    base-unit exponents; model name and identifier equal ``model``; the default experiment of
+    :func:`default_experiment`; FMU-state capability. Returns the problems (empty: clean).
+    """
+    _check_model(model)
+    problems: list[str] = []
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as exc:
+        return [f"modelDescription.xml is not well-formed XML: {exc}"]
+    if root.get("modelName") != model:
+        problems.append(f"modelName is {root.get('modelName')!r}, expected {model!r}")
+    cs = root.find("CoSimulation")
+    if cs is None or cs.get("modelIdentifier") != model:
+        problems.append(f"CoSimulation/modelIdentifier is not {model!r}")
+    elif cs.get("canGetAndSetFMUstate") != "true":
+        problems.append("CoSimulation does not declare canGetAndSetFMUstate")
+    defined: dict[str, dict[str, int]] = {}
+    for unit in root.iterfind("UnitDefinitions/Unit"):
+        base = unit.find("BaseUnit")
+        exps = {} if base is None else {k: int(v) for k, v in base.attrib.items()
+                                        if k in _BASE_UNITS}  # fmt: skip
+        defined[unit.get("name", "")] = exps
+    for name, exps in UNITS.items():
+        if name in defined and defined[name] != {k: e for k, e in exps.items() if e}:
+            problems.append(f"unit {name!r} has base units {defined[name]}, expected {exps}")
+    expected = [(var, causality) for var, causality in variables_of(model)]
+    found = root.findall("ModelVariables/ScalarVariable")
+    names = [sv.get("name") for sv in found]
+    if names != [var.name for var, _ in expected]:
+        problems.append(f"variables {names} differ from the interface table")
+    for sv, (var, causality) in zip(found, expected, strict=False):
+        name = sv.get("name")
+        if not sv.get("description"):
+            problems.append(f"variable {name!r} has no description")
+        if sv.get("causality", "local") != causality:
+            problems.append(f"variable {name!r} has causality {sv.get('causality')!r}, "
+                            f"expected {causality!r}")  # fmt: skip
+        real = sv.find("Real")
+        if real is not None:
+            unit = real.get("unit")
+            if unit is None:
+                problems.append(f"Real variable {name!r} has no unit")
+            elif unit not in defined:
+                problems.append(f"unit {unit!r} of {name!r} is not in <UnitDefinitions>")
+            elif unit != var.unit:
+                problems.append(f"variable {name!r} has unit {unit!r}, expected {var.unit!r}")
+    experiment = root.find("DefaultExperiment")
+    if experiment is None:
+        problems.append("no <DefaultExperiment>")
+    else:
+        for attr, value in zip(("startTime", "stopTime", "stepSize"), default_experiment(),
+                               strict=True):  # fmt: skip
+            got = experiment.get(attr)
+            if got is None or not math.isclose(float(got), value, rel_tol=1e-12, abs_tol=0.0):
+                problems.append(f"DefaultExperiment {attr} is {got!r}, expected {value!r}")
+    return problems
+
+
+# ------------------------------------------------------------------------------ status shim
+STATUS_SHIM_SOURCE = r"""
+/* cpwalk FMI 2.0 status shim around the pythonfmu 0.7.0 export library (see fmu/build.py).
+ *
+ * pythonfmu maps every Python exception to fmi2Fatal and do_step() -> False to fmi2Discard;
+ * it cannot return fmi2Error. This library is the FMU's binary (binaries/linux64/<id>.so);
+ * it loads the original pythonfmu library (<id>_pythonfmu.so in the same folder), forwards
+ * every FMI function and returns fmi2Error from any call during which the slave logged a
+ * message with status fmi2Error. The real library always gets loggingOn = fmi2True, so that
+ * error messages reach the shim; the shim forwards messages to the importer's logger when the
+ * importer enabled logging (and the category matches), and always warnings and errors.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#define EXPORT __attribute__((visibility("default")))
+
+typedef struct {
+    fmi2Component real;
+    fmi2CallbackFunctions host;  /* the importer's callbacks */
+    fmi2CallbackFunctions mine;  /* what the real library sees (outlives the instance) */
+    fmi2Boolean host_logging;
+    size_t n_categories;
+    char** categories;
+    int error_logged;
+} Shim;
+
+#define REAL_FUNCTIONS(X) \
+    X(GetTypesPlatform) X(GetVersion) X(SetDebugLogging) X(Instantiate) X(FreeInstance) \
+    X(SetupExperiment) X(EnterInitializationMode) X(ExitInitializationMode) X(Terminate) \
+    X(Reset) X(GetReal) X(GetInteger) X(GetBoolean) X(GetString) X(SetReal) X(SetInteger) \
+    X(SetBoolean) X(SetString) X(GetFMUstate) X(SetFMUstate) X(FreeFMUstate) \
+    X(SerializedFMUstateSize) X(SerializeFMUstate) X(DeSerializeFMUstate) \
+    X(GetDirectionalDerivative) X(SetRealInputDerivatives) X(GetRealOutputDerivatives) \
+    X(DoStep) X(CancelStep) X(GetStatus) X(GetRealStatus) X(GetIntegerStatus) \
+    X(GetBooleanStatus) X(GetStringStatus)
+
+static struct {
+#define DECLARE(name) fmi2##name##TYPE* name;
+    REAL_FUNCTIONS(DECLARE)
+#undef DECLARE
+} real;
+
+static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+static char load_error[1024] = "";
+
+static void load_real(void)
+{
+    Dl_info info;
+    char path[4096];
+    if (!dladdr((void*)&load_real, &info) || info.dli_fname == NULL) {
+        snprintf(load_error, sizeof load_error, "cpwalk shim: cannot locate its own library");
+        return;
+    }
+    size_t n = strlen(info.dli_fname);
+    if (n < 3 || n + 16 > sizeof path || strcmp(info.dli_fname + n - 3, ".so") != 0) {
+        snprintf(load_error, sizeof load_error, "cpwalk shim: unexpected library name %.900s",
+                 info.dli_fname);
+        return;
+    }
+    memcpy(path, info.dli_fname, n - 3);
+    strcpy(path + n - 3, "REAL_SUFFIX.so");
+    void* h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (h == NULL) {
+        snprintf(load_error, sizeof load_error, "cpwalk shim: %.900s", dlerror());
+        return;
+    }
+#define LOAD(name)                                                                \
+    real.name = (fmi2##name##TYPE*)dlsym(h, "fmi2" #name);                        \
+    if (real.name == NULL) {                                                      \
+        snprintf(load_error, sizeof load_error,                                   \
+                 "cpwalk shim: fmi2" #name " missing in %.900s", path);           \
+        return;                                                                   \
+    }
+    REAL_FUNCTIONS(LOAD)
+#undef LOAD
+}
+
+static int category_enabled(const Shim* s, fmi2String category)
+{
+    if (!s->host_logging) return 0;
+    if (s->n_categories == 0) return 1;
+    if (category == NULL) return 0;
+    for (size_t i = 0; i < s->n_categories; ++i)
+        if (strcmp(s->categories[i], category) == 0) return 1;
+    return 0;
+}
+
+static void shim_logger(fmi2ComponentEnvironment env, fmi2String instanceName,
+                        fmi2Status status, fmi2String category, fmi2String message, ...)
+{
+    Shim* s = (Shim*)env;
+    char small[1024];
+    char* buf = small;
+    va_list args;
+    int len;
+    if (status >= fmi2Error) s->error_logged = 1;
+    if (s->host.logger == NULL) return;
+    if (status < fmi2Warning && !category_enabled(s, category)) return;
+    if (message == NULL) message = "";
+    va_start(args, message);
+    len = vsnprintf(small, sizeof small, message, args);
+    va_end(args);
+    if (len >= (int)sizeof small) {
+        char* big = (char*)malloc((size_t)len + 1);
+        if (big != NULL) {
+            va_start(args, message);
+            vsnprintf(big, (size_t)len + 1, message, args);
+            va_end(args);
+            buf = big;
+        }
+    }
+    s->host.logger(s->host.componentEnvironment, instanceName, status, category, "%s", buf);
+    if (buf != small) free(buf);
+}
+
+static fmi2Status finish(Shim* s, fmi2Status status)
+{
+    if (s->error_logged && status < fmi2Error) status = fmi2Error;
+    s->error_logged = 0;
+    return status;
+}
+
+#define S ((Shim*)c)
+#define CALL(expr) (S->error_logged = 0, finish(S, (expr)))
+
+EXPORT const char* fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+EXPORT const char* fmi2GetVersion(void) { return fmi2Version; }
+
+EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
+                                     fmi2String fmuGUID, fmi2String fmuResourceLocation,
+                                     const fmi2CallbackFunctions* functions,
+                                     fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    Shim* s;
+    pthread_once(&load_once, load_real);
+    if (load_error[0] != '\0') {
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "",
+                              "%s", load_error);
+        return NULL;
+    }
+    s = (Shim*)calloc(1, sizeof(Shim));
+    if (s == NULL) return NULL;
+    if (functions) s->host = *functions;
+    s->mine = s->host;
+    s->mine.logger = shim_logger;
+    s->mine.componentEnvironment = s;
+    s->host_logging = loggingOn;
+    s->real = real.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->mine,
+                               visible, fmi2True);
+    if (s->real == NULL) {
+        free(s);
+        return NULL;
+    }
+    s->error_logged = 0;
+    return s;
+}
+
+static void free_categories(Shim* s)
+{
+    for (size_t i = 0; i < s->n_categories; ++i) free(s->categories[i]);
+    free(s->categories);
+    s->categories = NULL;
+    s->n_categories = 0;
+}
+
+EXPORT void fmi2FreeInstance(fmi2Component c)
+{
+    if (c == NULL) return;
+    real.FreeInstance(S->real);
+    free_categories(S);
+    free(S);
+}
+
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n,
+                                      const fmi2String categories[])
+{
+    free_categories(S);
+    S->host_logging = loggingOn;
+    if (n > 0) {
+        S->categories = (char**)calloc(n, sizeof(char*));
+        if (S->categories == NULL) return fmi2Error;
+        for (size_t i = 0; i < n; ++i) {
+            S->categories[i] = strdup(categories[i] ? categories[i] : "");
+            if (S->categories[i] == NULL) return fmi2Error;
+            S->n_categories = i + 1;
+        }
+    }
+    return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
+                                      fmi2Real tolerance, fmi2Real startTime,
+                                      fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    return CALL(real.SetupExperiment(S->real, toleranceDefined, tolerance, startTime,
+                                     stopTimeDefined, stopTime));
+}
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{ return CALL(real.EnterInitializationMode(S->real)); }
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{ return CALL(real.ExitInitializationMode(S->real)); }
+EXPORT fmi2Status fmi2Terminate(fmi2Component c) { return CALL(real.Terminate(S->real)); }
+EXPORT fmi2Status fmi2Reset(fmi2Component c) { return CALL(real.Reset(S->real)); }
+
+#define GETSET(Name, T)                                                                \
+    EXPORT fmi2Status fmi2Get##Name(fmi2Component c, const fmi2ValueReference vr[],    \
+                                    size_t nvr, T value[])                             \
+    { return CALL(real.Get##Name(S->real, vr, nvr, value)); }                          \
+    EXPORT fmi2Status fmi2Set##Name(fmi2Component c, const fmi2ValueReference vr[],    \
+                                    size_t nvr, const T value[])                       \
+    { return CALL(real.Set##Name(S->real, vr, nvr, value)); }
+GETSET(Real, fmi2Real)
+GETSET(Integer, fmi2Integer)
+GETSET(Boolean, fmi2Boolean)
+GETSET(String, fmi2String)
+
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* state)
+{ return CALL(real.GetFMUstate(S->real, state)); }
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{ return CALL(real.SetFMUstate(S->real, state)); }
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* state)
+{ return CALL(real.FreeFMUstate(S->real, state)); }
+EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t* size)
+{ return CALL(real.SerializedFMUstateSize(S->real, state, size)); }
+EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state,
+                                        fmi2Byte serializedState[], size_t size)
+{ return CALL(real.SerializeFMUstate(S->real, state, serializedState, size)); }
+EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
+                                          size_t size, fmi2FMUstate* state)
+{ return CALL(real.DeSerializeFMUstate(S->real, serializedState, size, state)); }
+
+EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
+                                               const fmi2ValueReference vUnknown_ref[],
+                                               size_t nUnknown,
+                                               const fmi2ValueReference vKnown_ref[],
+                                               size_t nKnown, const fmi2Real dvKnown[],
+                                               fmi2Real dvUnknown[])
+{
+    return CALL(real.GetDirectionalDerivative(S->real, vUnknown_ref, nUnknown, vKnown_ref,
+                                              nKnown, dvKnown, dvUnknown));
+}
+EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                              size_t nvr, const fmi2Integer order[],
+                                              const fmi2Real value[])
+{ return CALL(real.SetRealInputDerivatives(S->real, vr, nvr, order, value)); }
+EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                               size_t nvr, const fmi2Integer order[],
+                                               fmi2Real value[])
+{ return CALL(real.GetRealOutputDerivatives(S->real, vr, nvr, order, value)); }
+
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                             fmi2Real communicationStepSize,
+                             fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    return CALL(real.DoStep(S->real, currentCommunicationPoint, communicationStepSize,
+                            noSetFMUStatePriorToCurrentPoint));
+}
+EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { return CALL(real.CancelStep(S->real)); }
+
+EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status* value)
+{ return CALL(real.GetStatus(S->real, s, value)); }
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* value)
+{ return CALL(real.GetRealStatus(S->real, s, value)); }
+EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s,
+                                       fmi2Integer* value)
+{ return CALL(real.GetIntegerStatus(S->real, s, value)); }
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s,
+                                       fmi2Boolean* value)
+{ return CALL(real.GetBooleanStatus(S->real, s, value)); }
+EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s,
+                                      fmi2String* value)
+{ return CALL(real.GetStringStatus(S->real, s, value)); }
+""".replace("REAL_SUFFIX", _REAL_SUFFIX)
+
+
+def _fmi_headers() -> Path:
+    try:
+        import fmpy
+    except ImportError:
+        raise FMUBuildError("status shim", ["fmpy is not installed (it provides the FMI 2.0 "
+                                            "headers); install cpwalk[fmu]"]) from None  # fmt: skip
+    include = Path(fmpy.__file__).parent / "c-code"
+    if not (include / "fmi2Functions.h").is_file():
+        raise FMUBuildError("status shim", [f"no fmi2Functions.h in {include}"])
+    return include
+
+
+def compile_status_shim() -> Path:
+    """Compile :data:`STATUS_SHIM_SOURCE` (once; cached by source hash) and return the library.
+
+    Raises
+    ------
+    FMUBuildError
+        Not on Linux x86-64, no C compiler (``$CC``, ``cc``, ``gcc``), or compilation failed.
+    """
+    if not (sys.platform.startswith("linux") and sys.maxsize > 2**32):
+        raise FMUBuildError("status shim", [
+            f"the status shim is built for linux64 only, this is {sys.platform}; "
+            "pass status_shim=False"])  # fmt: skip
+    from cpmodel.codegen import cache_dir
+
+    cc = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    if cc is None:
+        raise FMUBuildError("status shim", ["no C compiler found (install gcc or set $CC), or "
+                                            "pass status_shim=False"])  # fmt: skip
+    include = _fmi_headers()
+    headers = b"".join((include / h).read_bytes() for h in _FMI2_HEADERS)
+    key = hashlib.sha256(STATUS_SHIM_SOURCE.encode() + headers + cc.encode()).hexdigest()[:16]
+    lib = cache_dir() / f"cpwalk_fmi2_status_shim_{key}.so"
+    if lib.is_file():
+        return lib
+    with tempfile.TemporaryDirectory(prefix="cpwalk_shim_") as tmp:
+        src = Path(tmp, "status_shim.c")
+        src.write_text(STATUS_SHIM_SOURCE)
+        out = Path(tmp, lib.name)
+        cmd = [cc, "-O2", "-Wall", "-shared", "-fPIC", "-fvisibility=hidden", "-I",
+               str(include), "-o", str(out), str(src), "-ldl", "-lpthread"]  # fmt: skip
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            raise FMUBuildError("status shim", [f"compilation failed: {' '.join(cmd)}",
+                                                proc.stderr.strip()])  # fmt: skip
+        shutil.move(out, lib)
+    return lib
+
+
+# ------------------------------------------------------------------------------ building
+def _slave_script(model: str) -> Path:
+    return Path(__file__).parent / "slaves" / SLAVE_SCRIPTS[model]
+
+
+def _run_pythonfmu(script: Path, dest: Path) -> Path:
+    """pythonfmu's builder, keeping ``sys.path``/``sys.modules`` of this process unchanged."""
+    from pythonfmu import FmuBuilder
+
+    saved_path = list(sys.path)
+    module = script.stem
+    had_module = module in sys.modules
+    sys.path.insert(0, str(script.parent))
+    try:
+        return Path(FmuBuilder.build_FMU(script, dest=dest,
+                                         canGetAndSetFMUstate=True,
+                                         canSerializeFMUstate=True))  # fmt: skip
+    finally:
+        sys.path[:] = saved_path
+        if not had_module:
+            sys.modules.pop(module, None)
+
+
+def _repack(raw: Path, target: Path, model: str, shim: Path | None) -> None:
+    """Write ``target``: ``raw`` with the post-processed XML and (optionally) the shim."""
+    binary = f"binaries/{_SHIM_PLATFORM}/{model}.so"
+    tmp = target.with_name(f".{target.name}.tmp")
+    with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        names = zin.namelist()
+        if "modelDescription.xml" not in names:
+            raise FMUBuildError(model, ["pythonfmu wrote no modelDescription.xml"])
+        for name in names:
+            data = zin.read(name)
+            if name == "modelDescription.xml":
+                data = postprocess_model_description(data, model)
+            elif name == binary and shim is not None:
+                zout.writestr(f"binaries/{_SHIM_PLATFORM}/{model}{_REAL_SUFFIX}.so", data)
+                data = shim.read_bytes()
+            zout.writestr(name, data)
+        if shim is not None and binary not in names:
+            raise FMUBuildError(model, [f"pythonfmu wrote no {binary}"])
+    os.replace(tmp, target)
+
+
+def build_fmu(
+    model: str,
+    out_dir: str | Path = DEFAULT_OUT_DIR,
+    *,
+    status_shim: bool = True,
+    smoke_test: bool = True,
+) -> Path:
+    """Build, post-process and validate the FMU of one model.
+
+    Parameters
+    ----------
+    model : str
+        ``"CapturePointController"``, ``"PreviewController"`` or ``"LipPlant"``.
+    out_dir : path
+        Output folder (created); the FMU is ``out_dir / f"{model}.fmu"``.
+    status_shim : bool
+        Replace the linux64 binary by the status shim (fmi2Error on logged errors; needs a C
+        compiler). ``False`` keeps pythonfmu's binary (errors: fmi2OK/fmi2Discard + log).
+    smoke_test : bool
+        Instantiate, initialize and step the FMU once in this process after building.
+
+    Returns
+    -------
+    Path
+        The validated FMU.
+
+    Raises
+    ------
+    InvalidParameterError
+        Unknown ``model``.
+    FMUBuildError
+        pythonfmu failed, or validation found problems (listed in ``.problems``).
+    """
+    _check_model(model)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    shim = compile_status_shim() if status_shim else None
+    target = out / f"{model}.fmu"
+    with tempfile.TemporaryDirectory(prefix=f"cpwalk_{model}_") as tmp:
+        try:
+            raw = _run_pythonfmu(_slave_script(model), Path(tmp))
+        except CPWalkError:
+            raise
+        except Exception as exc:  # pythonfmu raises bare exceptions
+            raise FMUBuildError(model, [f"pythonfmu failed: {type(exc).__name__}: {exc}"]) from exc
+        _repack(raw, target, model, shim)
+    problems = validate_fmu(target, model, smoke_test=smoke_test, status_shim=status_shim)
+    if problems:
+        raise FMUBuildError(model, problems)
+    return target
+
+
+def build_fmus(
+    out_dir: str | Path = DEFAULT_OUT_DIR,
+    models: Iterable[str] | None = None,
+    *,
+    status_shim: bool = True,
+    smoke_test: bool = True,
+) -> dict[str, Path]:
+    """Build, post-process and validate several FMUs (default: :data:`BUILDABLE_MODELS`).
+
+    Returns
+    -------
+    dict
+        Model name -> path of its FMU in ``out_dir``.
+
+    Raises
+    ------
+    InvalidParameterError
+        An unknown model name.
+    FMUBuildError
+        For the first model that fails (its problems listed).
+    """
+    names = list(BUILDABLE_MODELS if models is None else models)
+    for model in names:
+        _check_model(model)
+    return {m: build_fmu(m, out_dir, status_shim=status_shim, smoke_test=smoke_test)
+            for m in names}  # fmt: skip
+
+
+# ------------------------------------------------------------------------------ validation
+def validate_fmu(
+    path: str | Path,
+    model: str | None = None,
+    *,
+    smoke_test: bool = True,
+    status_shim: bool = True,
+) -> list[str]:
+    """All problems of a built FMU (empty list: valid).
+
+    fmpy's ``validate_fmu``, :func:`model_description_problems`, the presence of the slave
+    script and binaries, and (``smoke_test``) one initialization and step in this process plus
+    an invalid parameter that must give fmi2Error (``status_shim``) with a message naming it.
+
+    Parameters
+    ----------
+    path : path
+        The ``.fmu`` file.
+    model : str, optional
+        Expected model (default: the file's stem).
+    """
+    from fmpy.validation import validate_fmu as fmpy_validate
+
+    fmu_path = Path(path)
+    model = _check_model(model if model is not None else fmu_path.stem)
+    problems = [f"fmpy: {p}" for p in fmpy_validate(str(fmu_path))]
+    with zipfile.ZipFile(fmu_path) as zf:
+        names = set(zf.namelist())
+        problems += model_description_problems(zf.read("modelDescription.xml"), model)
+    required = [f"resources/{SLAVE_SCRIPTS[model]}", f"binaries/{_SHIM_PLATFORM}/{model}.so"]
+    if status_shim:
+        required.append(f"binaries/{_SHIM_PLATFORM}/{model}{_REAL_SUFFIX}.so")
+    problems += [f"missing {name} in the FMU" for name in required if name not in names]
+    if smoke_test and not problems:
+        problems += _smoke_test(fmu_path, model, status_shim)
+    return problems
+
+
+def _smoke_test(path: Path, model: str, status_shim: bool) -> list[str]:
+    """Instantiate, initialize and step once; an invalid com_height must give fmi2Error."""
+    from ctypes import byref
+
+    from fmpy import calloc, extract, free, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import (
+        FMU2Slave,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
+    from fmpy.logging import addLoggerProxy
+
+    messages: list[tuple[int, str]] = []
+
+    def logger(env: Any, name: Any, status: int, category: Any, message: bytes) -> None:
+        messages.append((status, message.decode("utf-8", "replace")))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))
+    problems: list[str] = []
+    saved_path = list(sys.path)
+    module = Path(SLAVE_SCRIPTS[model]).stem
+    had_module = module in sys.modules
+    with tempfile.TemporaryDirectory(prefix=f"cpwalk_smoke_{model}_") as tmp:
+        unzipped = extract(str(path), unzipdir=tmp)
+        md = read_model_description(unzipped)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        outputs = [v.valueReference for v in md.modelVariables
+                   if v.causality == "output" and v.type == "Real"]  # fmt: skip
+        start, _, step = default_experiment()
+        try:
+            for bad in (False, True):
+                messages.clear()
+                fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=model,
+                                instanceName=f"smoke_{model}")  # fmt: skip
+                fmu.instantiate(callbacks=callbacks, loggingOn=True)
+                try:
+                    fmu.setupExperiment(startTime=start)
+                    fmu.enterInitializationMode()
+                    if bad:
+                        fmu.setReal([vr["com_height"]], [-1.0])
+                    try:
+                        fmu.exitInitializationMode()
+                        status = 0
+                    except FMICallException as exc:
+                        status = exc.status
+                    log = " | ".join(m for _, m in messages)
+                    if bad:
+                        if status != (3 if status_shim else 0) or "com_height" not in log:
+                            problems.append(f"smoke test: com_height = -1 gave status {status}"
+                                            f" and log {log!r}; expected fmi2Error naming "
+                                            "com_height")  # fmt: skip
+                        continue
+                    if status != 0:
+                        problems.append(f"smoke test: initialization returned {status}: {log}")
+                        continue
+                    fmu.doStep(currentCommunicationPoint=start, communicationStepSize=step)
+                    values = fmu.getReal(outputs)
+                    if not all(math.isfinite(x) for x in values):
+                        problems.append(f"smoke test: non-finite outputs {values}")
+                    fmu.terminate()
+                except FMICallException as exc:
+                    log = " | ".join(m for _, m in messages)
+                    problems.append(f"smoke test: {exc}; log: {log}")
+                finally:
+                    fmu.freeInstance()
+        finally:
+            sys.path[:] = saved_path
+            if not had_module:
+                sys.modules.pop(module, None)
+    return problems

@@ -1,0 +1,172 @@
+r"""FMI 2.0 co-simulation slave ``LipPlant``: LIP + first-order ZMP lag + COM bias + push force.
+
+The plant is :class:`cpmodel.plant.LipPlant`; per horizontal axis, with COM position
+:math:`x`, velocity :math:`v`, real ZMP :math:`p`, commanded ZMP :math:`p_c` (input
+``zmp_cmd``) and push force :math:`F` (input ``push_force``):
+
+.. math::
+
+    \dot x = v, \qquad \dot v = \omega^2 (x - p) + F/m \quad (2), \qquad
+    \dot p = (p_c - p)/T \quad (24)
+
+with :math:`\omega = \sqrt{g/z_c}` and :math:`T` = ``zmp_lag`` (0 = ideal: :math:`p = p_c`).
+Outputs (eqs. 16-18): ``com = x + com_bias``, ``com_v = v``, ``zmp = p``,
+``cp = com + com_v/omega`` (the CP of the measured state).
+
+FMI semantics: the outputs at :math:`t_k` are the plant's outputs in its state at
+:math:`t_k` (right after initialization: the initial state ``com0``, ``com_v0``, at rest
+ZMP ``p = com0``). ``doStep(t_k, h)`` advances the state by :math:`h` with both inputs held
+constant (zero-order hold) using the exact discretisation for that :math:`h`,
+:math:`s_{k+1} = A_d(h) s_k + B_d(h) u_k` (:func:`cpmodel.plant.lip_discretization`; the
+matrices are cached per distinct step size, so any positive :math:`h` is exact, variable
+steps included). ``doStep`` must be called at the current time of the plant (the end of the
+previous step, or the time of a restored FMU state), else it returns fmi2Error. The internal
+state (the 3x2 state matrix and the time) is saved and restored by
+``fmi2GetFMUstate``/``fmi2SetFMUstate``. Invalid parameters give fmi2Error at the end of
+initialization, non-finite inputs fmi2Error at ``doStep``, each with a logged message naming
+the variable (see :mod:`fmu._slave_common`).
+
+This script is copied into the FMU by pythonfmu; ``cpmodel`` and ``fmu`` are imported from the
+host's Python environment (cpwalk installed), not bundled.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from pythonfmu import Fmi2Variability
+
+from cpmodel import plant as _plant
+from cpmodel._validation import check_finite, check_in_range
+from cpmodel.errors import InvalidParameterError
+from fmu._slave_common import TIME_TOLERANCE, CPWalkSlave, value_references
+
+__all__ = ["LipPlant"]
+
+_VR = value_references("LipPlant")
+_COM_X, _COM_Y = _VR["com_x"], _VR["com_y"]
+_COM_VX, _COM_VY = _VR["com_vx"], _VR["com_vy"]
+_ZMP_X, _ZMP_Y = _VR["zmp_x"], _VR["zmp_y"]
+_CP_X, _CP_Y = _VR["cp_x"], _VR["cp_y"]
+_ZMP_CMD_X, _ZMP_CMD_Y = _VR["zmp_cmd_x"], _VR["zmp_cmd_y"]
+_PUSH_X, _PUSH_Y = _VR["push_force_x"], _VR["push_force_y"]
+_INPUTS = (_ZMP_CMD_X, _ZMP_CMD_Y, _PUSH_X, _PUSH_Y)
+_BIAS_NAMES = ("com_bias_x", "com_bias_y")
+
+#: Control period the plant parameters are built with [s] (the default experiment's step).
+NOMINAL_STEP = 0.001
+#: Number of distinct step sizes whose discretisation is cached.
+MAX_CACHED_STEPS = 64
+
+
+class LipPlant(CPWalkSlave):
+    """Linear inverted pendulum plant with ZMP lag, COM measurement bias and push force."""
+
+    MODEL = "LipPlant"
+    REAL_OUTPUT_VARIABILITY = Fmi2Variability.continuous
+    description = ("Linear inverted pendulum (eq. 2) with first-order ZMP lag (eq. 24), "
+                   "constant COM measurement bias (eq. 16) and push force; exact zero-order-"
+                   "hold steps of any size; cpwalk")  # fmt: skip
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._lip: _plant.LipPlant | None = None
+        self._u = np.zeros((2, 2))  # rows: zmp_cmd, push_force; columns: x, y
+        self._steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._h = NOMINAL_STEP
+        self._Ad = np.eye(3)
+        self._Bd = np.zeros((3, 2))
+        self._bias_x = 0.0
+        self._bias_y = 0.0
+        self._omega = 1.0
+
+    # ---------------------------------------------------------------- model
+    def _build(self) -> None:
+        par = self._par
+        bias = tuple(check_in_range(par(n), n, -0.5, 0.5, "m") for n in _BIAS_NAMES)
+        com0 = tuple(check_finite(par(n), n) for n in ("com0_x", "com0_y"))
+        vel0 = tuple(check_finite(par(n), n) for n in ("com_vx0", "com_vy0"))
+        params = _plant.LipPlantParameters(
+            com_height=par("com_height"), gravity=par("gravity"), zmp_lag=par("zmp_lag"),
+            com_bias=bias, mass=par("mass"), Ts=NOMINAL_STEP,
+        )  # fmt: skip
+        lip = _plant.LipPlant(params, com0, vel0)
+        self._lip = lip
+        self._steps = {NOMINAL_STEP: (lip.Ad, lip.Bd)}
+        self._h, self._Ad, self._Bd = NOMINAL_STEP, lip.Ad, lip.Bd
+        self._bias_x, self._bias_y = bias
+        self._omega = lip.omega
+
+    def _publish_initial(self) -> bool:
+        self._lip.time = self._start_time
+        self._write_outputs(self._lip.state.tolist())
+        return True
+
+    def _save_model(self) -> Any:
+        return {"state": self._lip.state.tolist(), "time": self._lip.time}
+
+    def _restore_model(self, state: Any) -> None:
+        arr = np.array(state["state"], dtype=float)
+        if arr.shape != (3, 2):
+            raise InvalidParameterError("FMUstate.state", arr.shape, "shape (3, 2)")
+        self._lip.state = arr
+        self._lip.time = float(state["time"])
+
+    # ---------------------------------------------------------------- stepping
+    def _write_outputs(self, st: list[list[float]]) -> None:
+        # LipPlant.outputs() in scalar arithmetic (the same IEEE operations)
+        v = self._v
+        (x, y), (vx, vy), (px, py) = st
+        cx, cy = x + self._bias_x, y + self._bias_y
+        v[_COM_X], v[_COM_Y], v[_COM_VX], v[_COM_VY] = cx, cy, vx, vy
+        v[_ZMP_X], v[_ZMP_Y] = px, py
+        v[_CP_X], v[_CP_Y] = cx + vx / self._omega, cy + vy / self._omega
+
+    def _set_step_size(self, h: float) -> bool:
+        if not (h > 0.0 and math.isfinite(h)):
+            self._log_error(f"LipPlant: communication step size must be finite and > 0 s, got "
+                            f"{h!r}; step refused")  # fmt: skip
+            return False
+        mats = self._steps.get(h)
+        if mats is None:
+            if len(self._steps) >= MAX_CACHED_STEPS:
+                self._steps = {NOMINAL_STEP: self._steps[NOMINAL_STEP]}
+            p = self._lip.params
+            mats = _plant.lip_discretization(self._omega, p.zmp_lag, h, p.mass)
+            self._steps[h] = mats
+        self._h = h
+        self._Ad, self._Bd = mats
+        return True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._failed is not None or not self._initialized:
+            return self._refuse_step(current_time)
+        try:
+            v = self._v
+            pcx, pcy, fx, fy = v[_ZMP_CMD_X], v[_ZMP_CMD_Y], v[_PUSH_X], v[_PUSH_Y]
+            s = pcx + pcy + fx + fy
+            if s - s != 0.0 and self._reject_nonfinite(current_time, _INPUTS):
+                return False
+            lip = self._lip
+            if abs(current_time - lip.time) > TIME_TOLERANCE * (1.0 + abs(current_time)):
+                self._log_error(f"LipPlant: doStep at t = {current_time!r} s but the plant is "
+                                f"at t = {lip.time!r} s; step refused")  # fmt: skip
+                return False
+            if step_size != self._h and not self._set_step_size(step_size):
+                return False
+            u = self._u
+            u[0, 0], u[0, 1], u[1, 0], u[1, 1] = pcx, pcy, fx, fy
+            state = self._Ad @ lip.state + self._Bd @ u  # LipPlant.step, any step size
+            st = state.tolist()
+            s = sum(st[0]) + sum(st[1]) + sum(st[2])
+            if s - s != 0.0:
+                return self._reject_nonfinite_outputs(current_time)
+            lip.state = state
+            lip.time = current_time + step_size
+            self._time = lip.time
+            self._write_outputs(st)
+            return True
+        except Exception as exc:  # the FMI boundary: log as fmi2Error, never raise
+            return self._step_error(current_time, exc)
