@@ -47,6 +47,15 @@ def decay_time_constants(run: SimulationResult, start_fraction: float = 0.0) -> 
     return out
 
 
+def _errors_before_end(run: SimulationResult) -> list[float]:
+    """CP error at ``t_end - dT_min`` of every single-support phase (before CPS saturates)."""
+    err = np.linalg.norm(run.xy("cp") - run.xy("cp_ref"), axis=1)
+    d_min = run.plan.params.dT_min
+    idx = [int(np.searchsorted(run.time, ph.t_end - d_min - 1e-9))
+           for ph in run.plan.phases[1:-1]]  # fmt: skip
+    return [float(err[i]) for i in idx if i < len(err)]
+
+
 def paper_findings(res: BenchmarkResult) -> list[dict[str, object]]:
     """The qualitative findings of Sec. V-A, each with our numbers and a verdict."""
     m = res.metrics
@@ -90,7 +99,11 @@ def paper_findings(res: BenchmarkResult) -> list[dict[str, object]]:
         "numbers": "; ".join(f"{s}: CPS end-of-step {_mm(eos['cps'][s])} vs mid-step "
                              f"{_mm(mid['cps'][s])} mm" for s in scen),
         "confirmed": all(eos["cps"][s] < mid["cps"][s] for s in scen),
-        "detail": "with dT saturated at dT_min = 50 ms the CP cannot reach ξ_eos in the last "
+        "detail": "just before dT saturates (dT_min before the end of each step) the CPS error "
+        "is " + ", ".join(f"{s} {_mm(_mean(_errors_before_end(res.runs[('cps', s)])))} mm"
+                          for s in scen)
+        + ", so CPS does steer the CP back to the reference; then, "
+        "with dT saturated at dT_min = 50 ms the CP cannot reach ξ_eos in the last "
         "50 ms: in the saturated window the CP error to ξ_eos decays only as "
         "exp(-ω t / (e^{ω dT_min} - 1)), i.e. to ~40 % over 50 ms",
     })
