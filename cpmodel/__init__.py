@@ -3,6 +3,15 @@
 Englsberger et al., "Bipedal walking control based on Capture Point dynamics", IROS 2011.
 """
 
+import os as _os
+
+# One OpenBLAS thread, set before NumPy loads: cpwalk's matrices are tiny, and OpenBLAS worker
+# threads corrupt glibc's heap at process exit once pythonfmu FMU binaries (which use
+# thread-local storage) have been loaded into the process ("corrupted double-linked list" in
+# blas_thread_shutdown_, reproduced with fmpy.simulate_fmu of a cpwalk FMU three times in one
+# process; gone with a single thread). An explicit user setting is respected.
+_os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from cpmodel.codegen import CompilerUnavailableError, compile_function, have_compiler
 from cpmodel.controllers import (
     CapturePointController,

@@ -114,11 +114,11 @@ def output_writer(
 def controller_output_values(o: Any) -> list[Any]:
     """The values of a :class:`~cpmodel.controllers.ControllerOutput` as plain Python scalars,
     ordered as :data:`CONTROLLER_OUTPUT_NAMES`."""
-    return (
-        o.zmp_cmd.tolist() + o.zmp_des.tolist() + o.cp.tolist() + o.cp_des.tolist()
-        + o.cp_ref.tolist() + [float(o.dT_now)] + o.foot_left.tolist() + o.foot_right.tolist()
-        + [int(o.support), int(o.step_index), bool(o.walking_done), int(o.projection_case)]
-    )  # fmt: skip
+    return [
+        *o.zmp_cmd.tolist(), *o.zmp_des.tolist(), *o.cp.tolist(), *o.cp_des.tolist(),
+        *o.cp_ref.tolist(), float(o.dT_now), *o.foot_left.tolist(), *o.foot_right.tolist(),
+        int(o.support), int(o.step_index), bool(o.walking_done), int(o.projection_case),
+    ]  # fmt: skip
 
 
 def gait_parameters(value: Callable[[str], Any], **fixed: Any) -> GaitParameters:

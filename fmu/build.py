@@ -296,6 +296,13 @@ STATUS_SHIM_SOURCE = r"""
  * message with status fmi2Error. The real library always gets loggingOn = fmi2True, so that
  * error messages reach the shim; the shim forwards messages to the importer's logger when the
  * importer enabled logging (and the category matches), and always warnings and errors.
+ *
+ * It also works around a use-after-free of pythonfmu 0.7.0 at process exit: the static
+ * `std::shared_ptr<PyState> pyState` is destroyed by the exit handlers, then the library's
+ * destructor `onLibraryUnload` assigns to it again (finalizePythonInterpreter), corrupting
+ * the heap ("corrupted double-linked list" aborts at exit). The shim pins itself and
+ * registers an exit handler, run before that static destructor, that calls
+ * finalizePythonInterpreter, so the shared_ptr is already empty when it is destroyed.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -335,8 +342,14 @@ static struct {
 #undef DECLARE
 } real;
 
+static void (*real_finalize)(void) = NULL;
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
 static char load_error[1024] = "";
+
+static void release_python_state(void)
+{
+    if (real_finalize != NULL) real_finalize();
+}
 
 static void load_real(void)
 {
@@ -368,6 +381,10 @@ static void load_real(void)
     }
     REAL_FUNCTIONS(LOAD)
 #undef LOAD
+    /* pin the shim: the exit handler below must stay valid until the process exits */
+    dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+    real_finalize = (void (*)(void))dlsym(h, "finalizePythonInterpreter");
+    if (real_finalize != NULL) atexit(release_python_state);
 }
 
 static int category_enabled(const Shim* s, fmi2String category)

@@ -31,6 +31,7 @@ Roles are taken from the FMU's model name (``fmu.interface.CONTROLLER_MODELS``),
 from __future__ import annotations
 
 import csv
+import ctypes
 import shutil
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from ctypes import byref
@@ -224,7 +225,12 @@ class FmuInstance:
             self._slave.terminate()
         except FMICallException:
             pass
-        self._slave.freeInstance()
+        # fmi2FreeInstance, but keep the shared library loaded: unloading (dlclose) a
+        # pythonfmu binary whose thread-local storage other threads (OpenBLAS workers) have
+        # touched corrupts glibc's heap at process exit ("corrupted double-linked list",
+        # reproduced with two co-simulations in one process). The mapping is released at
+        # exit instead.
+        self._slave.fmi2FreeInstance(self._slave.component)
         self._slave = None
 
     def close(self) -> None:
@@ -417,24 +423,28 @@ class CoSimulation:
         try:
             self.initialize()
             plan = _SteppingPlan(self)
+            everyone = plan.controllers + plan.plants
+            plan.read_outputs(everyone)
             data = np.empty((n, len(self.recorded)))
             from tqdm import tqdm
 
             for k in tqdm(range(n), disable=not progress, desc="co-simulation", unit="step",
                           mininterval=0.5):  # fmt: skip
                 t = k * h
-                for iname, var, fn in self.drivers:
-                    self.instances[iname].set({var: fn(t)})
+                plan.drive(t)
                 if self.ordering == "gauss-seidel":
-                    plan.exchange(plan.controllers)
+                    plan.write_inputs(plan.controllers)
                     plan.step(plan.controllers, t, h)
-                    data[k] = plan.sample()
-                    plan.exchange(plan.plants)
+                    plan.read_outputs(plan.controllers)
+                    plan.sample(data[k])
+                    plan.write_inputs(plan.plants)
                     plan.step(plan.plants, t, h)
+                    plan.read_outputs(plan.plants)
                 else:
-                    plan.exchange(plan.controllers + plan.plants)
-                    data[k] = plan.sample()
-                    plan.step(plan.controllers + plan.plants, t, h)
+                    plan.write_inputs(everyone)
+                    plan.sample(data[k])
+                    plan.step(everyone, t, h)
+                    plan.read_outputs(everyone)
         finally:
             for inst in self.instances.values():
                 inst.terminate()
@@ -449,86 +459,150 @@ class CoSimulation:
             inst.close()
 
 
-class _SteppingPlan:
-    """Precomputed, batched value-reference lists for the stepping loop.
+_CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+_STATUS = ("OK", "warning", "discard", "error", "fatal", "pending")
 
-    Per target instance, the connected outputs are read with one ``fmi2Get*`` call per
-    (source, type) and written with one ``fmi2Set*`` call per type; recording reads one
-    batch per (instance, type). No name lookups happen per step.
+
+class _Raw:
+    """Direct ctypes entry points of one instance (no per-call argument conversion).
+
+    The status of every call is checked in :meth:`check`, which raises the same
+    :class:`~cpmodel.errors.FMUCallError` as :meth:`FmuInstance._call`.
+    """
+
+    def __init__(self, inst: FmuInstance) -> None:
+        slave = inst._require()
+        self.inst = inst
+        self.component = slave.component
+        dll = slave.dll
+        vr_p = ctypes.POINTER(ctypes.c_uint)
+        self.fn: dict[str, object] = {}
+        for name, val_t in (("Real", ctypes.c_double), ("Integer", ctypes.c_int),
+                            ("Boolean", ctypes.c_int)):  # fmt: skip
+            for op in ("Get", "Set"):
+                f = dll[f"fmi2{op}{name}"]
+                f.argtypes = [ctypes.c_void_p, vr_p, ctypes.c_size_t, ctypes.POINTER(val_t)]
+                f.restype = ctypes.c_int
+                self.fn[f"{op}{name}"] = f
+        f = dll["fmi2DoStep"]
+        f.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+        f.restype = ctypes.c_int
+        self.do_step_fn = f
+
+    def check(self, status: int, call: str) -> None:
+        if status > 1:
+            inst = self.inst
+            raise FMUCallError(inst.name, call, inst.time, status, " | ".join(inst.log[-5:]))
+
+    def do_step(self, t: float, h: float) -> None:
+        self.inst.time = t
+        self.check(self.do_step_fn(self.component, t, h, 1), "fmi2DoStep")
+        self.inst.time = t + h
+
+
+class _Batch:
+    """A fixed list of value references of one type of one instance, with its buffer."""
+
+    def __init__(self, raw: _Raw, typ: str, vrs: list[int]) -> None:
+        self.raw = raw
+        self.typ = typ
+        self.n = len(vrs)
+        self.vr = (ctypes.c_uint * self.n)(*vrs)
+        self.buf = (_CTYPE[typ] * self.n)()
+        self._get = raw.fn[f"Get{typ}"]
+        self._set = raw.fn[f"Set{typ}"]
+        self._get_name = f"fmi2Get{typ}"
+        self._set_name = f"fmi2Set{typ}"
+
+    def read(self) -> None:
+        self.raw.check(self._get(self.raw.component, self.vr, self.n, self.buf), self._get_name)
+
+    def write(self) -> None:
+        self.raw.check(self._set(self.raw.component, self.vr, self.n, self.buf), self._set_name)
+
+
+class _SteppingPlan:
+    """The stepping loop's data: output caches, input batches, recording map.
+
+    After each ``doStep`` all outputs of the instance are read once (one ``fmi2Get*`` call
+    per type) into a cache; inputs are written from the caches of their sources (one
+    ``fmi2Set*`` call per type); the recording copies from the caches (and reads recorded
+    inputs directly). No name lookups and no fmpy wrappers per step.
     """
 
     def __init__(self, sim: CoSimulation) -> None:
         insts = list(sim.instances.values())
         self.controllers = [i for i in insts if i.role == "controller"]
         self.plants = [i for i in insts if i.role == "plant"]
-        self._links: dict[str, tuple[list, dict[str, tuple[list[int], list[int]]]]] = {}
-        for target in insts:
-            conns = [c for c in sim.connections if c.target == target.name]
-            if not conns:
-                continue
-            reads: dict[tuple[str, str], tuple[FmuInstance, str, list[int], list[int]]] = {}
-            writes: dict[str, tuple[list[int], list[int]]] = {}
-            for j, c in enumerate(conns):
-                src = sim.instances[c.source]
-                sv, dv = src._variable(c.output), target._variable(c.input)
-                key = (c.source, sv.type)
-                if key not in reads:
-                    reads[key] = (src, sv.type, [], [])
-                reads[key][2].append(sv.valueReference)
-                reads[key][3].append(j)
-                wv, wp = writes.setdefault(dv.type, ([], []))
-                wv.append(dv.valueReference)
-                wp.append(j)
-            self._links[target.name] = (list(reads.values()), writes)
-        rec: dict[tuple[str, str], tuple[FmuInstance, str, list[int], list[int]]] = {}
-        for j, (_col, iname, var) in enumerate(sim.recorded):
-            inst = sim.instances[iname]
-            v = inst._variable(var)
-            key = (iname, v.type)
-            if key not in rec:
-                rec[key] = (inst, v.type, [], [])
-            rec[key][2].append(v.valueReference)
-            rec[key][3].append(j)
-        self._rec = list(rec.values())
-        self._n_rec = len(sim.recorded)
+        self.raw = {i.name: _Raw(i) for i in insts}
+        # output caches: per instance and type, all outputs
+        self.out: dict[str, list[_Batch]] = {}
+        where: dict[tuple[str, str], tuple[_Batch, int]] = {}
+        for inst in insts:
+            batches = []
+            for typ in ("Real", "Integer", "Boolean"):
+                names = [v.name for v in inst.variables.values()
+                         if v.causality == "output" and v.type == typ]  # fmt: skip
+                if names:
+                    b = _Batch(self.raw[inst.name], typ,
+                               [inst.variables[n].valueReference for n in names])  # fmt: skip
+                    batches.append(b)
+                    for j, n in enumerate(names):
+                        where[(inst.name, n)] = (b, j)
+            self.out[inst.name] = batches
+        # input batches with their sources
+        self.inputs: dict[str, list[tuple[_Batch, list[tuple[_Batch, int]]]]] = {}
+        for inst in insts:
+            conns = [c for c in sim.connections if c.target == inst.name]
+            entries = []
+            for typ in ("Real", "Integer", "Boolean"):
+                sel = [c for c in conns if inst.variables[c.input].type == typ]
+                if sel:
+                    b = _Batch(self.raw[inst.name], typ,
+                               [inst.variables[c.input].valueReference for c in sel])  # fmt: skip
+                    entries.append((b, [where[(c.source, c.output)] for c in sel]))
+            self.inputs[inst.name] = entries
+        # drivers write one Real input each
+        self.drivers = []
+        for iname, var, fn in sim.drivers:
+            v = sim.instances[iname].variables[var]
+            self.drivers.append((_Batch(self.raw[iname], v.type, [v.valueReference]), fn))
+        # recording
+        self.rec: list[tuple[_Batch, int]] = []
+        for _col, iname, var in sim.recorded:
+            key = (iname, var)
+            if key in where:
+                self.rec.append(where[key])
+            else:  # an input or parameter: read it on its own
+                v = sim.instances[iname].variables[var]
+                b = _Batch(self.raw[iname], v.type, [v.valueReference])
+                self.rec.append((b, -1))
 
-    @staticmethod
-    def _read(inst: FmuInstance, typ: str, vrs: list[int]) -> list:
-        s = inst._require()
-        if typ == "Real":
-            return inst._call("fmi2GetReal", s.getReal, vrs)
-        if typ == "Integer":
-            return inst._call("fmi2GetInteger", s.getInteger, vrs)
-        return inst._call("fmi2GetBoolean", s.getBoolean, vrs)
-
-    def exchange(self, targets: Sequence[FmuInstance]) -> None:
-        for t in targets:
-            entry = self._links.get(t.name)
-            if entry is None:
-                continue
-            reads, writes = entry
-            n = sum(len(r[2]) for r in reads)
-            vals: list = [0.0] * n
-            for src, typ, vrs, pos in reads:
-                for p, v in zip(pos, self._read(src, typ, vrs), strict=True):
-                    vals[p] = v
-            s = t._require()
-            for typ, (vrs, pos) in writes.items():
-                if typ == "Real":
-                    t._call("fmi2SetReal", s.setReal, vrs, [float(vals[p]) for p in pos])
-                elif typ == "Integer":
-                    t._call("fmi2SetInteger", s.setInteger, vrs, [int(vals[p]) for p in pos])
-                else:
-                    t._call("fmi2SetBoolean", s.setBoolean, vrs, [bool(vals[p]) for p in pos])
-
-    @staticmethod
-    def step(insts: Sequence[FmuInstance], t: float, h: float) -> None:
+    def read_outputs(self, insts: Sequence[FmuInstance]) -> None:
         for i in insts:
-            i.do_step(t, h)
+            for b in self.out[i.name]:
+                b.read()
 
-    def sample(self) -> list[float]:
-        row = [0.0] * self._n_rec
-        for inst, typ, vrs, pos in self._rec:
-            for p, v in zip(pos, self._read(inst, typ, vrs), strict=True):
-                row[p] = float(v)
-        return row
+    def write_inputs(self, insts: Sequence[FmuInstance]) -> None:
+        for i in insts:
+            for b, sources in self.inputs[i.name]:
+                buf = b.buf
+                for j, (src, pos) in enumerate(sources):
+                    buf[j] = src.buf[pos]
+                b.write()
+
+    def drive(self, t: float) -> None:
+        for b, fn in self.drivers:
+            b.buf[0] = fn(t)
+            b.write()
+
+    def step(self, insts: Sequence[FmuInstance], t: float, h: float) -> None:
+        for i in insts:
+            self.raw[i.name].do_step(t, h)
+
+    def sample(self, row: np.ndarray) -> None:
+        for j, (b, pos) in enumerate(self.rec):
+            if pos < 0:
+                b.read()
+                pos = 0
+            row[j] = b.buf[pos]

@@ -9,6 +9,12 @@ control horizon.
 
 from __future__ import annotations
 
+import os
+
+# before NumPy loads (see cpmodel/__init__.py): OpenBLAS worker threads crash the process at
+# exit once pythonfmu binaries have been loaded
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from collections.abc import Callable
 
 import casadi as ca

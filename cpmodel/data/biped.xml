@@ -15,13 +15,13 @@
 -->
 <mujoco model="cpwalk_biped">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.0005" integrator="implicitfast" gravity="0 0 -9.81" cone="pyramidal">
+  <option timestep="0.0005" integrator="Euler" gravity="0 0 -9.81" cone="pyramidal">
     <flag energy="disable"/>
   </option>
   <size memory="2M"/>
 
   <default>
-    <joint damping="0.5" armature="0.1" limited="true"/>
+    <joint damping="0.5" armature="0.5" limited="true"/>
     <geom contype="0" conaffinity="0" density="0" rgba="0.7 0.7 0.75 1"/>
     <site size="0.01" rgba="1 0.2 0.2 1"/>
     <default class="sole">
@@ -130,18 +130,18 @@
        cpmodel.biped sends ctrl = q_des + (kv / kp) qdot_des, so that
        tau = kp (q_des - q) + kv (qdot_des - qdot). -->
   <actuator>
-    <position name="l_hip_yaw" joint="l_hip_yaw" kp="3000" kv="60" forcerange="-120 120" ctrllimited="false"/>
-    <position name="l_hip_roll" joint="l_hip_roll" kp="8000" kv="160" forcerange="-250 250" ctrllimited="false"/>
-    <position name="l_hip_pitch" joint="l_hip_pitch" kp="8000" kv="160" forcerange="-250 250" ctrllimited="false"/>
-    <position name="l_knee" joint="l_knee" kp="8000" kv="160" forcerange="-300 300" ctrllimited="false"/>
-    <position name="l_ankle_pitch" joint="l_ankle_pitch" kp="6000" kv="120" forcerange="-200 200" ctrllimited="false"/>
-    <position name="l_ankle_roll" joint="l_ankle_roll" kp="6000" kv="120" forcerange="-150 150" ctrllimited="false"/>
-    <position name="r_hip_yaw" joint="r_hip_yaw" kp="3000" kv="60" forcerange="-120 120" ctrllimited="false"/>
-    <position name="r_hip_roll" joint="r_hip_roll" kp="8000" kv="160" forcerange="-250 250" ctrllimited="false"/>
-    <position name="r_hip_pitch" joint="r_hip_pitch" kp="8000" kv="160" forcerange="-250 250" ctrllimited="false"/>
-    <position name="r_knee" joint="r_knee" kp="8000" kv="160" forcerange="-300 300" ctrllimited="false"/>
-    <position name="r_ankle_pitch" joint="r_ankle_pitch" kp="6000" kv="120" forcerange="-200 200" ctrllimited="false"/>
-    <position name="r_ankle_roll" joint="r_ankle_roll" kp="6000" kv="120" forcerange="-150 150" ctrllimited="false"/>
+    <position name="l_hip_yaw" joint="l_hip_yaw" kp="33333.3" kv="333.333" forcerange="-120 120" ctrllimited="false"/>
+    <position name="l_hip_roll" joint="l_hip_roll" kp="100000" kv="1000" forcerange="-250 250" ctrllimited="false"/>
+    <position name="l_hip_pitch" joint="l_hip_pitch" kp="100000" kv="1000" forcerange="-250 250" ctrllimited="false"/>
+    <position name="l_knee" joint="l_knee" kp="100000" kv="1000" forcerange="-300 300" ctrllimited="false"/>
+    <position name="l_ankle_pitch" joint="l_ankle_pitch" kp="100000" kv="1000" forcerange="-200 200" ctrllimited="false"/>
+    <position name="l_ankle_roll" joint="l_ankle_roll" kp="100000" kv="1000" forcerange="-150 150" ctrllimited="false"/>
+    <position name="r_hip_yaw" joint="r_hip_yaw" kp="33333.3" kv="333.333" forcerange="-120 120" ctrllimited="false"/>
+    <position name="r_hip_roll" joint="r_hip_roll" kp="100000" kv="1000" forcerange="-250 250" ctrllimited="false"/>
+    <position name="r_hip_pitch" joint="r_hip_pitch" kp="100000" kv="1000" forcerange="-250 250" ctrllimited="false"/>
+    <position name="r_knee" joint="r_knee" kp="100000" kv="1000" forcerange="-300 300" ctrllimited="false"/>
+    <position name="r_ankle_pitch" joint="r_ankle_pitch" kp="100000" kv="1000" forcerange="-200 200" ctrllimited="false"/>
+    <position name="r_ankle_roll" joint="r_ankle_roll" kp="100000" kv="1000" forcerange="-150 150" ctrllimited="false"/>
   </actuator>
 
   <sensor>
@@ -149,7 +149,5 @@
     <torque name="l_ft_torque" site="l_ft"/>
     <force name="r_ft_force" site="r_ft"/>
     <torque name="r_ft_torque" site="r_ft"/>
-    <framequat name="imu_quat" objtype="site" objname="imu"/>
-    <gyro name="imu_gyro" site="imu"/>
   </sensor>
 </mujoco>
