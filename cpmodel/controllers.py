@@ -49,6 +49,7 @@ __all__ = [
     "CapturePointController",
     "ControllerOutput",
     "PreviewController",
+    "build_cp_controller_sample",
     "build_cp_controller_step",
 ]
 
@@ -69,6 +70,47 @@ def build_cp_controller_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
         [cp, p_d, p_p, case],
         ["com", "com_vel", "cp_desired", "dT", "omega", "vertices", "n_vertices"],
         ["cp", "zmp_desired", "zmp_cmd", "projection_case"],
+    )
+
+
+@cache
+def build_cp_controller_sample(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    r"""The whole state- and phase-dependent part of one CPT/CPS control period.
+
+    ``cp_controller_sample`` composes :func:`build_cp_controller_step` with the reference
+    (eq. 13, :func:`~cpmodel.lip.build_cp_solution`) and the mode logic: the ideal CP
+    :math:`\xi_{ref}(t)` from ``(ref_cp0, ref_zmp, ref_tau)``; for CPT (``mode = 0``) the
+    target :math:`\xi_d` from ``(des_cp0, des_zmp, des_tau)`` (the phase and time the plan
+    reaches at :math:`t + dT`, or the current phase extrapolated) and ``dT = dT_const``; for
+    CPS (``mode = 1``) :math:`\xi_d` = ``eos`` and :math:`dT = \max(T - \tau, dT_{min})`
+    (:func:`~cpmodel.cp_control.build_cps_dT`), or ``dT_min`` in the final phase
+    (``is_final = 1``). A final (rest) phase has ``cp0 == zmp``, so (13) is constant there.
+    One evaluation per control period: the step-wise controllers (FMU slaves, native C)
+    only look up the phase and write scalars.
+    """
+    com, vel, w = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2), ca.SX.sym("omega")
+    r0, rz, rt = ca.SX.sym("ref_cp0", 2), ca.SX.sym("ref_zmp", 2), ca.SX.sym("ref_tau")
+    d0, dz, dt = ca.SX.sym("des_cp0", 2), ca.SX.sym("des_zmp", 2), ca.SX.sym("des_tau")
+    eos, T, tau = ca.SX.sym("eos", 2), ca.SX.sym("phase_duration"), ca.SX.sym("time_in_phase")
+    dT_c, dT_min = ca.SX.sym("dT_const"), ca.SX.sym("dT_min")
+    mode, final = ca.SX.sym("mode"), ca.SX.sym("is_final")
+    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
+    sol = build_cp_solution()
+    cp_ref = sol(r0, rz, w, rt)
+    cps = mode > 0.5
+    cp_des = ca.if_else(cps, eos, sol(d0, dz, w, dt))
+    dT = ca.if_else(cps, ca.if_else(final > 0.5, dT_min, build_cps_dT()(tau, T, dT_min)), dT_c)
+    cp, p_d, p_p, case = build_cp_controller_step(max_vertices)(com, vel, cp_des, dT, w, verts,
+                                                               nv)  # fmt: skip
+    names_in = ["com", "com_vel", "omega", "ref_cp0", "ref_zmp", "ref_tau", "des_cp0",
+                "des_zmp", "des_tau", "eos", "phase_duration", "time_in_phase", "dT_const",
+                "dT_min", "mode", "is_final", "vertices", "n_vertices"]  # fmt: skip
+    return ca.Function(
+        "cp_controller_sample",
+        [com, vel, w, r0, rz, rt, d0, dz, dt, eos, T, tau, dT_c, dT_min, mode, final, verts, nv],
+        [cp, p_d, p_p, case, cp_des, cp_ref, dT],
+        names_in,
+        ["cp", "zmp_desired", "zmp_cmd", "projection_case", "cp_desired", "cp_ref", "dT"],
     )
 
 
@@ -141,6 +183,15 @@ class CapturePointController:
         self._step.inputs[4][0] = self.omega
         self._cpsdT.inputs[2][0] = self.dT_min
         self._step_phase = -1
+        self._sample = BufferedFunction(build_cp_controller_sample())
+        si = self._sample.inputs
+        si[2][0] = self.omega
+        si[12][0] = self.dT
+        si[13][0] = self.dT_min
+        si[14][0] = float(self.mode == ControlMode.CPS)
+        self._sample_phase = -1
+        self._sample_des_phase = -1
+        self._last = len(self._t0) - 1
 
     def _phase(self, t: float) -> int:
         k = bisect.bisect_right(self._t0, t + TIME_EPS) - 1
@@ -181,33 +232,58 @@ class CapturePointController:
         return self._eos[k].copy(), float(f.outputs[0][0]), cp_ref, k
 
     def step(self, t: float, com: np.ndarray, com_vel: np.ndarray) -> ControllerOutput:
-        """One control period at time ``t`` [s] from the measured COM state."""
-        cp_des, dT, cp_ref, k = self.targets(t)
-        f = self._step
+        """One control period at time ``t`` [s] from the measured COM state.
+
+        Looks up the phases of ``t`` (and of ``t + dT`` for CPT) and evaluates
+        :func:`build_cp_controller_sample` once through its buffer.
+        """
+        k = self._phase(t)
+        f = self._sample
         ins = f.inputs
+        t0 = self._t0[k]
+        tau = t - t0 if t > t0 else 0.0
+        if k != self._sample_phase:
+            ins[3][:] = self._cp0[k]
+            ins[4][:] = self._zmp[k]
+            ins[9][:] = self._eos[k]
+            ins[10][0] = self._dur[k]
+            ins[15][0] = float(k == self._last)
+            ins[16][:] = self._verts[k].ravel(order="F")
+            ins[17][0] = self._nv[k]
+            self._sample_phase = k
+        dur = self._dur[k]
+        ins[5][0] = tau if tau < dur else dur
+        ins[11][0] = tau
+        if self.mode == ControlMode.CPT:
+            if self.cpt_reference == CptReference.NEXT_PHASE:
+                td = t + self.dT
+                kd = self._phase(td)
+                taud = min(max(td - self._t0[kd], 0.0), self._dur[kd])
+            else:
+                kd, taud = k, tau + self.dT
+            if kd != self._sample_des_phase:
+                ins[6][:] = self._cp0[kd]
+                ins[7][:] = self._zmp[kd]
+                self._sample_des_phase = kd
+            ins[8][0] = taud
         ins[0][:] = com
         ins[1][:] = com_vel
-        ins[2][:] = cp_des
-        ins[3][0] = dT
-        if k != self._step_phase:
-            ins[5][:] = self._verts[k].ravel(order="F")
-            ins[6][0] = self._nv[k]
-            self._step_phase = k
         f.evaluate()
+        out = f.outputs
         fl, fr = self.plan.feet_at(t)
         return ControllerOutput(
-            cp=f.outputs[0].copy(),
-            zmp_des=f.outputs[1].copy(),
-            zmp_cmd=f.outputs[2].copy(),
-            cp_des=cp_des,
-            cp_ref=cp_ref,
-            dT_now=dT,
+            cp=out[0].copy(),
+            zmp_des=out[1].copy(),
+            zmp_cmd=out[2].copy(),
+            cp_des=out[4].copy(),
+            cp_ref=out[5].copy(),
+            dT_now=float(out[6][0]),
             foot_left=fl,
             foot_right=fr,
             support=self._support[k],
             step_index=k,
-            walking_done=k == len(self._t0) - 1,
-            projection_case=round(float(f.outputs[3][0])),
+            walking_done=k == self._last,
+            projection_case=round(float(out[3][0])),
         )
 
 

@@ -593,18 +593,29 @@ class GaitPlan:
         Returns the left and right foot positions (x, y, z), each shape (3,).
         """
         k = _bisect_phase(self._t_starts_list, t)
-        ph = self.phases[k]
-        s = min(max((t - ph.t_start) / ph.duration, 0.0), 1.0)
+        t0, dur, lift_h, lx0, ly0, lx1, ly1, lm, rx0, ry0, rx1, ry1, rm = self._feet_table[k]
+        s = (t - t0) / dur
+        s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
         h = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
-        lift = self.params.swing_height * 64.0 * s**3 * (1.0 - s) ** 3
-        out = []
-        sides = ((ph.foot_left_start, ph.foot_left_end, Support.RIGHT),
-                 (ph.foot_right_start, ph.foot_right_end, Support.LEFT))  # fmt: skip
-        for a, b, swing_when in sides:
-            moving = ph.support == swing_when
-            out.append(np.array([a[0] + h * (b[0] - a[0]), a[1] + h * (b[1] - a[1]),
-                                 lift if moving else 0.0]))  # fmt: skip
-        return out[0], out[1]
+        lift = lift_h * 64.0 * (s * (1.0 - s)) ** 3
+        return (
+            np.array([lx0 + h * (lx1 - lx0), ly0 + h * (ly1 - ly0), lift if lm else 0.0]),
+            np.array([rx0 + h * (rx1 - rx0), ry0 + h * (ry1 - ry0), lift if rm else 0.0]),
+        )
+
+    @cached_property
+    def _feet_table(self) -> list[tuple]:  # type: ignore[type-arg]
+        """Per phase: start, duration, lift, left/right start/end x, y and 'swinging' flags."""
+        rows = []
+        for ph in self.phases:
+            a, b = ph.foot_left_start, ph.foot_left_end
+            c, d = ph.foot_right_start, ph.foot_right_end
+            rows.append((ph.t_start, ph.duration, self.params.swing_height,
+                         float(a[0]), float(a[1]), float(b[0]), float(b[1]),
+                         ph.support == Support.RIGHT,
+                         float(c[0]), float(c[1]), float(d[0]), float(d[1]),
+                         ph.support == Support.LEFT))  # fmt: skip
+        return rows
 
     @cached_property
     def _t_starts_list(self) -> list[float]:
