@@ -509,6 +509,7 @@ class _Batch:
         self.n = len(vrs)
         self.vr = (ctypes.c_uint * self.n)(*vrs)
         self.buf = (_CTYPE[typ] * self.n)()
+        self.view = np.frombuffer(self.buf, dtype=np.float64 if typ == "Real" else np.intc)
         self._get = raw.fn[f"Get{typ}"]
         self._set = raw.fn[f"Set{typ}"]
         self._get_name = f"fmi2Get{typ}"
@@ -526,8 +527,9 @@ class _SteppingPlan:
 
     After each ``doStep`` all outputs of the instance are read once (one ``fmi2Get*`` call
     per type) into a cache; inputs are written from the caches of their sources (one
-    ``fmi2Set*`` call per type); the recording copies from the caches (and reads recorded
-    inputs directly). No name lookups and no fmpy wrappers per step.
+    ``fmi2Set*`` call per type, values gathered with NumPy views of the ctypes buffers);
+    the recording copies from the caches, and recorded inputs come from what the master
+    wrote (connected or driven) without an FMI call. No name lookups per step.
     """
 
     def __init__(self, sim: CoSimulation) -> None:
@@ -535,7 +537,6 @@ class _SteppingPlan:
         self.controllers = [i for i in insts if i.role == "controller"]
         self.plants = [i for i in insts if i.role == "plant"]
         self.raw = {i.name: _Raw(i) for i in insts}
-        # output caches: per instance and type, all outputs
         self.out: dict[str, list[_Batch]] = {}
         where: dict[tuple[str, str], tuple[_Batch, int]] = {}
         for inst in insts:
@@ -550,33 +551,54 @@ class _SteppingPlan:
                     for j, n in enumerate(names):
                         where[(inst.name, n)] = (b, j)
             self.out[inst.name] = batches
-        # input batches with their sources
-        self.inputs: dict[str, list[tuple[_Batch, list[tuple[_Batch, int]]]]] = {}
+        # input batches: per target and type, gathered per source batch
+        self.inputs: dict[str, list[tuple[_Batch, list[tuple[np.ndarray, np.ndarray,
+                                                             np.ndarray]]]]] = {}  # fmt: skip
+        written: dict[tuple[str, str], tuple[_Batch, int]] = {}
         for inst in insts:
             conns = [c for c in sim.connections if c.target == inst.name]
             entries = []
             for typ in ("Real", "Integer", "Boolean"):
                 sel = [c for c in conns if inst.variables[c.input].type == typ]
-                if sel:
-                    b = _Batch(self.raw[inst.name], typ,
-                               [inst.variables[c.input].valueReference for c in sel])  # fmt: skip
-                    entries.append((b, [where[(c.source, c.output)] for c in sel]))
+                if not sel:
+                    continue
+                b = _Batch(self.raw[inst.name], typ,
+                           [inst.variables[c.input].valueReference for c in sel])  # fmt: skip
+                for j, c in enumerate(sel):
+                    written[(inst.name, c.input)] = (b, j)
+                groups: dict[int, tuple[_Batch, list[int], list[int]]] = {}
+                for j, c in enumerate(sel):
+                    src, pos = where[(c.source, c.output)]
+                    g = groups.setdefault(id(src), (src, [], []))
+                    g[1].append(j)
+                    g[2].append(pos)
+                gathers = [(b.view, np.array(dst), np.array(pos), src.view)
+                           for src, dst, pos in groups.values()]  # fmt: skip
+                entries.append((b, gathers))
             self.inputs[inst.name] = entries
-        # drivers write one Real input each
         self.drivers = []
         for iname, var, fn in sim.drivers:
             v = sim.instances[iname].variables[var]
-            self.drivers.append((_Batch(self.raw[iname], v.type, [v.valueReference]), fn))
-        # recording
-        self.rec: list[tuple[_Batch, int]] = []
-        for _col, iname, var in sim.recorded:
+            b = _Batch(self.raw[iname], v.type, [v.valueReference])
+            written[(iname, var)] = (b, 0)
+            self.drivers.append((b, fn))
+        # recording: (source view, positions in it, columns in the row)
+        rec: dict[int, tuple[_Batch, list[int], list[int]]] = {}
+        self.extra: list[tuple[_Batch, int]] = []
+        for col, (_c, iname, var) in enumerate(sim.recorded):
             key = (iname, var)
             if key in where:
-                self.rec.append(where[key])
-            else:  # an input or parameter: read it on its own
+                b, pos = where[key]
+            elif key in written:
+                b, pos = written[key]
+            else:  # an unconnected input or a parameter: read it each step
                 v = sim.instances[iname].variables[var]
-                b = _Batch(self.raw[iname], v.type, [v.valueReference])
-                self.rec.append((b, -1))
+                b, pos = _Batch(self.raw[iname], v.type, [v.valueReference]), 0
+                self.extra.append((b, 0))
+            g = rec.setdefault(id(b), (b, [], []))
+            g[1].append(pos)
+            g[2].append(col)
+        self.rec = [(b.view, np.array(pos), np.array(cols)) for b, pos, cols in rec.values()]
 
     def read_outputs(self, insts: Sequence[FmuInstance]) -> None:
         for i in insts:
@@ -585,10 +607,9 @@ class _SteppingPlan:
 
     def write_inputs(self, insts: Sequence[FmuInstance]) -> None:
         for i in insts:
-            for b, sources in self.inputs[i.name]:
-                buf = b.buf
-                for j, (src, pos) in enumerate(sources):
-                    buf[j] = src.buf[pos]
+            for b, gathers in self.inputs[i.name]:
+                for dst_view, dst, pos, src_view in gathers:
+                    dst_view[dst] = src_view[pos]
                 b.write()
 
     def drive(self, t: float) -> None:
@@ -601,8 +622,7 @@ class _SteppingPlan:
             self.raw[i.name].do_step(t, h)
 
     def sample(self, row: np.ndarray) -> None:
-        for j, (b, pos) in enumerate(self.rec):
-            if pos < 0:
-                b.read()
-                pos = 0
-            row[j] = b.buf[pos]
+        for b, _ in self.extra:
+            b.read()
+        for view, pos, cols in self.rec:
+            row[cols] = view[pos]

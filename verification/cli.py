@@ -69,6 +69,9 @@ def _parser() -> argparse.ArgumentParser:
 
     bu = sub.add_parser("build", help="build and validate the FMUs and SSP files")
     bu.add_argument("--out", type=Path, default=Path("build/fmus"), help="output directory")
+    bu.add_argument("--native", action="store_true",
+                    help="also build the Python-free native FMUs (CasADi-generated C) into "
+                    "OUT/native")  # fmt: skip
 
     c = sub.add_parser("cosim", help="benchmark through the FMUs (fmpy master)")
     c.add_argument("--controller", required=True, choices=("cpt", "cps", "preview"))
@@ -156,7 +159,6 @@ def _cmd_bench_speed(args: argparse.Namespace) -> int:
 
 def _cmd_build(args: argparse.Namespace) -> int:
     from fmu.build import build_fmus
-
     from fmu.systems import write_system_ssps
 
     fmus = build_fmus(args.out)
@@ -164,7 +166,14 @@ def _cmd_build(args: argparse.Namespace) -> int:
         print(f"  {model}: {path} (validated)")
     for path in write_system_ssps(args.out, fmus):
         print(f"  SSP: {path}")
-    print(f"cpwalk build: {len(fmus)} FMUs in {args.out}")
+    n = len(fmus)
+    if args.native:
+        from fmu.native_build import build_native_fmus
+
+        for model, path in build_native_fmus(args.out).items():
+            print(f"  native {model}: {path} (validated)")
+            n += 1
+    print(f"cpwalk build: {n} FMUs in {args.out}")
     return 0
 
 
@@ -172,10 +181,9 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
     import json
     from dataclasses import replace
 
-    from fmu.build import build_fmus
-
     from cpmodel.gait import default_gait
     from cpmodel.simulation import PushProfile
+    from fmu.build import build_fmus
     from fmu.cosim import run_cosim
     from verification.bench_figures import plot_fig13, plot_top_view
     from verification.metrics import compute_metrics

@@ -13,7 +13,14 @@ from pathlib import Path
 
 __all__ = ["api_markdown", "fmu_interface_markdown", "write_docs"]
 
-_PACKAGES = ("cpmodel", "fmu.interface", "fmu.master", "fmu.cosim", "verification")
+_PACKAGES = (
+    "cpmodel",
+    "fmu.interface",
+    "fmu.master",
+    "fmu.cosim",
+    "fmu.native_build",
+    "verification",
+)
 
 
 def _first_line(obj: object) -> str:

@@ -305,6 +305,32 @@ static int validate(const cpw_instance *c, char *err, size_t n) {
     return 0;
 }
 
+/* repr() of the GaitParameters of the FMU's parameters, shortened as cpmodel.errors._short
+ * does (77 characters + "...") */
+static void gait_repr(const cpw_instance *c, char *out, size_t n) {
+    static const int VRS[] = {VR_step_length, VR_step_width, VR_step_time, VR_foot_length,
+                              VR_foot_width, VR_com_height, VR_gravity, VR_initial_ds_time,
+                              VR_final_ds_time, VR_dT, VR_dT_min, VR_swing_height};
+    static const char *const NAMES[] = {"step_length", "step_width", "step_time",
+                                        "foot_length", "foot_width", "com_height", "gravity",
+                                        "initial_ds_time", "final_ds_time", "dT", "dT_min",
+                                        "swing_height"};
+    char text[1024], v[48];
+    size_t k, len;
+    snprintf(text, sizeof text, "GaitParameters(n_steps=%d", c->i[VR_n_steps]);
+    for (k = 0; k < sizeof VRS / sizeof VRS[0]; ++k) {
+        len = strlen(text);
+        snprintf(text + len, sizeof text - len, ", %s=%s", NAMES[k],
+                 cpw_repr(c->r[VRS[k]], v, sizeof v));
+    }
+    len = strlen(text);
+    snprintf(text + len, sizeof text - len,
+             ", first_swing='right', eos_method='%s', cp_offset=(0.01, 0.01), "
+             "zmp_anchor_offset=(0.0, 0.0))", c->i[VR_eos_method] ? "recursion" : "offset");
+    if (strlen(text) > 80) strcpy(text + 77, "...");
+    snprintf(out, n, "%s", text);
+}
+
 int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
     ctrl_t *m = (ctrl_t *)c->model;
     const double *r = c->r;
@@ -473,11 +499,12 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
         }
     }
     if (worst_margin < 0.0) { /* require_feasible */
-        char zx[48], zy[48];
+        char zx[48], zy[48], params[96];
+        gait_repr(c, params, sizeof params);
         snprintf(err, nerr,
-                 "`params` must be a plan whose ideal ZMP stays inside the support polygons "
-                 "(phase %d ideal ZMP [%s, %s] is %.4f m outside)",
-                 worst, cpw_repr(m->zmp[2 * worst], zx, sizeof zx),
+                 "`params` must be a plan whose ideal ZMP stays inside the support polygons, "
+                 "got %s (phase %d ideal ZMP [%s, %s] is %.4f m outside)",
+                 params, worst, cpw_repr(m->zmp[2 * worst], zx, sizeof zx),
                  cpw_repr(m->zmp[2 * worst + 1], zy, sizeof zy), -worst_margin);
         release_plan(c);
         return 1;

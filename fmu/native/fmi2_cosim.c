@@ -196,6 +196,9 @@ int cpw_reject_nonfinite(cpw_instance *c, double t, const int *vrs, int n) {
     char msg[CPW_MSG_LEN], v[48];
     size_t len;
     int k, bad = 0;
+    for (k = 0; k < n; ++k) bad |= !isfinite(c->r[vrs[k]]);
+    if (!bad) return 0; /* the hot path: no formatting */
+    bad = 0;
     snprintf(msg, sizeof msg, "%s: non-finite input at t = %s s: ", CPW_MODEL_NAME,
              cpw_repr(t, v, sizeof v));
     for (k = 0; k < n; ++k) {
@@ -349,7 +352,7 @@ void fmi2FreeInstance(fmi2Component comp) {
 fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
                                fmi2Real tolerance, fmi2Real startTime,
                                fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
-    char err[CPW_MSG_LEN];
+    char err[CPW_MSG_LEN / 2];
     BEGIN(comp);
     (void)toleranceDefined;
     (void)tolerance;
@@ -369,7 +372,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
-    char err[CPW_MSG_LEN];
+    char err[CPW_MSG_LEN / 2];
     BEGIN(comp);
     if (c->failed) {
         cpw_log_error(c, "%s: initialization failed earlier: %s", CPW_MODEL_NAME, c->failed_msg);
@@ -615,7 +618,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate) {
     const cpw_snapshot *s = (const cpw_snapshot *)FMUstate;
-    char err[CPW_MSG_LEN];
+    char err[CPW_MSG_LEN / 2];
     BEGIN(comp);
     if (!valid_snapshot(s)) {
         cpw_log_error(c, "%s: setFMUstate failed: not a state saved by a %s instance",
