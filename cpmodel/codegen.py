@@ -21,7 +21,13 @@ import casadi as ca
 
 from cpmodel.errors import CPWalkError
 
-__all__ = ["CompilerUnavailableError", "cache_dir", "compile_function", "have_compiler"]
+__all__ = [
+    "CompilerUnavailableError",
+    "cache_dir",
+    "compile_function",
+    "compile_source",
+    "have_compiler",
+]
 
 
 class CompilerUnavailableError(CPWalkError, RuntimeError):
@@ -54,6 +60,34 @@ def generate_source(function: ca.Function) -> str:
         gen.add(function)
         gen.generate(tmp + os.sep)
         return Path(tmp, name).read_text()
+
+
+def compile_source(source: str, name: str, *, opt: str = "-O2") -> Path:
+    """Compile C ``source`` into a shared library in the cache (keyed by its SHA-256).
+
+    Returns the path of the library (load it with ``ctypes.CDLL``).
+
+    Raises
+    ------
+    CompilerUnavailableError
+        If no C compiler is found or compilation fails.
+    """
+    cc = _compiler()
+    if cc is None:
+        raise CompilerUnavailableError("no C compiler found (install gcc or set $CC)")
+    key = hashlib.sha256((source + opt).encode()).hexdigest()[:16]
+    lib = cache_dir() / f"{name}_{key}.so"
+    if not lib.exists():
+        with tempfile.TemporaryDirectory() as tmp:
+            c_file = Path(tmp, f"{name}.c")
+            c_file.write_text(source)
+            tmp_lib = Path(tmp, lib.name)
+            cmd = [cc, opt, "-std=c99", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_file)]
+            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            if proc.returncode != 0:
+                raise CompilerUnavailableError(f"compiling {name} failed: {proc.stderr[-2000:]}")
+            os.replace(tmp_lib, lib)
+    return lib
 
 
 def compile_function(function: ca.Function, *, opt: str = "-O2") -> ca.Function:

@@ -52,12 +52,14 @@ from fmpy.fmi2 import (
 from fmpy.fmi2 import calloc as _calloc
 from fmpy.fmi2 import free as _free
 
+from cpmodel.codegen import compile_source, have_compiler
 from cpmodel.errors import FMUCallError, InvalidParameterError
 from fmu.interface import CONTROLLER_MODELS
 
 __all__ = ["CoSimResult", "CoSimulation", "Connection", "FmuInstance"]
 
 Role = Literal["controller", "plant"]
+Loop = Literal["auto", "python", "compiled"]
 Ordering = Literal["gauss-seidel", "jacobi"]
 
 
@@ -411,18 +413,39 @@ class CoSimulation:
             self._exchange([inst])
             inst.exit_initialization()
 
-    def run(self, stop_time: float, *, progress: bool = False) -> CoSimResult:
+    def run(
+        self, stop_time: float, *, progress: bool = False, loop: Loop = "auto"
+    ) -> CoSimResult:
         """Initialise, step to ``stop_time`` and return the recording (then free the FMUs).
 
         Rows are the communication points ``k * step_size``, k = 0 .. round(stop/step).
+
+        Parameters
+        ----------
+        stop_time : float
+            [s], > 0.
+        progress : bool
+            Show a progress bar (Python loop only; the compiled loop runs in one call).
+        loop : {"auto", "python", "compiled"}
+            ``"python"`` steps in Python through ctypes; ``"compiled"`` runs the same macro
+            steps in a small compiled C loop (``fmu/csrc/cosim_loop.c``) calling the FMUs'
+            function pointers directly, with driven inputs sampled beforehand (they are
+            functions of time only); ``"auto"`` takes the compiled loop when a C compiler is
+            available. Both give identical results (tested).
         """
+        if loop not in ("auto", "python", "compiled"):
+            raise InvalidParameterError("loop", loop, "'auto', 'python' or 'compiled'")
         if not (np.isfinite(stop_time) and stop_time > 0):
             raise InvalidParameterError("stop_time", stop_time, "> 0 s")
         n = round(stop_time / self.step_size) + 1
         h = self.step_size
+        use_c = loop == "compiled" or (loop == "auto" and have_compiler())
         try:
             self.initialize()
             plan = _SteppingPlan(self)
+            if use_c:
+                data = _CompiledLoop(self, plan).run(n, h)
+                return self._result(data, n, h, "compiled")
             everyone = plan.controllers + plan.plants
             plan.read_outputs(everyone)
             data = np.empty((n, len(self.recorded)))
@@ -448,10 +471,14 @@ class CoSimulation:
         finally:
             for inst in self.instances.values():
                 inst.terminate()
+        return self._result(data, n, h, "python")
+
+    def _result(self, data: np.ndarray, n: int, h: float, loop: str) -> CoSimResult:
         cols = {"time": np.arange(n) * h}
         for j, (col, _inst, _var) in enumerate(self.recorded):
             cols[col] = data[:, j]
-        return CoSimResult(columns=cols, step_size=h, ordering=self.ordering)
+        return CoSimResult(columns=cols, step_size=h, ordering=self.ordering,
+                           meta={"loop": loop})  # fmt: skip
 
     def close(self) -> None:
         """Free all instances and their extracted files."""
@@ -626,3 +653,160 @@ class _SteppingPlan:
             b.read()
         for view, pos, cols in self.rec:
             row[cols] = view[pos]
+
+
+_TYPES = ("Real", "Integer", "Boolean")
+_CALLS = ("fmi2DoStep", "fmi2Get*", "fmi2Set*")
+
+
+class _CsInst(ctypes.Structure):
+    """Mirror of ``cs_inst`` in ``fmu/csrc/cosim_loop.c``."""
+
+    _fields_ = [
+        ("component", ctypes.c_void_p),
+        ("fn", ctypes.c_void_p * 7),
+        ("role", ctypes.c_int),
+        ("n_out", ctypes.c_int * 3),
+        ("out_vr", ctypes.POINTER(ctypes.c_uint) * 3),
+        ("out_val", ctypes.c_void_p * 3),
+        ("n_in", ctypes.c_int * 3),
+        ("in_vr", ctypes.POINTER(ctypes.c_uint) * 3),
+        ("in_val", ctypes.c_void_p * 3),
+        ("in_src", ctypes.POINTER(ctypes.c_int) * 3),
+        ("in_pos", ctypes.POINTER(ctypes.c_int) * 3),
+    ]
+
+
+_LOOP_LIB: ctypes.CDLL | None = None
+
+
+def _loop_library() -> ctypes.CDLL:
+    global _LOOP_LIB
+    if _LOOP_LIB is None:
+        src = (Path(__file__).parent / "csrc" / "cosim_loop.c").read_text()
+        lib = ctypes.CDLL(str(compile_source(src, "cpwalk_cosim_loop")))
+        lib.cosim_run.restype = ctypes.c_int
+        _LOOP_LIB = lib
+    return _LOOP_LIB
+
+
+class _CompiledLoop:
+    """Marshal a :class:`CoSimulation` into ``cosim_run`` of ``fmu/csrc/cosim_loop.c``."""
+
+    def __init__(self, sim: CoSimulation, plan: _SteppingPlan) -> None:
+        self.sim = sim
+        insts = list(sim.instances.values())
+        index = {inst.name: i for i, inst in enumerate(insts)}
+        self._keep: list[object] = []  # arrays referenced by pointers
+        self.structs = (_CsInst * len(insts))()
+        out_pos: dict[tuple[str, str], tuple[int, int]] = {}  # -> (type, pos)
+        drivers = {(iname, var): j for j, (iname, var, _fn) in enumerate(sim.drivers)}
+        in_pos: dict[tuple[str, str], tuple[int, int]] = {}
+        for i, inst in enumerate(insts):
+            st = self.structs[i]
+            raw = plan.raw[inst.name]
+            st.component = raw.component
+            for j, name in enumerate(("DoStep", "GetReal", "SetReal", "GetInteger", "SetInteger",
+                                      "GetBoolean", "SetBoolean")):  # fmt: skip
+                f = raw.do_step_fn if name == "DoStep" else raw.fn[name]
+                st.fn[j] = ctypes.cast(f, ctypes.c_void_p).value
+            st.role = 0 if inst.role == "controller" else 1
+            for t, typ in enumerate(_TYPES):
+                outs = [v for v in inst.variables.values()
+                        if v.causality == "output" and v.type == typ]  # fmt: skip
+                for p, v in enumerate(outs):
+                    out_pos[(inst.name, v.name)] = (t, p)
+                st.n_out[t] = len(outs)
+                st.out_vr[t] = self._uints([v.valueReference for v in outs])
+                st.out_val[t] = self._buffer(t, len(outs))
+        for i, inst in enumerate(insts):
+            st = self.structs[i]
+            conns = {c.input: c for c in sim.connections if c.target == inst.name}
+            for t, typ in enumerate(_TYPES):
+                names = [n for n in conns if inst.variables[n].type == typ]
+                names += [var for (iname, var) in drivers if iname == inst.name
+                          and inst.variables[var].type == typ]  # fmt: skip
+                src, pos = [], []
+                for p, n in enumerate(names):
+                    in_pos[(inst.name, n)] = (t, p)
+                    if n in conns:
+                        c = conns[n]
+                        st_t, st_p = out_pos[(c.source, c.output)]
+                        if st_t != t:
+                            raise InvalidParameterError(
+                                f"{c.target}.{c.input}", typ,
+                                f"the type of {c.source}.{c.output} for the compiled loop",
+                            )  # fmt: skip
+                        src.append(index[c.source])
+                        pos.append(st_p)
+                    else:
+                        src.append(-1)
+                        pos.append(drivers[(inst.name, n)])
+                st.n_in[t] = len(names)
+                st.in_vr[t] = self._uints([inst.variables[n].valueReference for n in names])
+                st.in_val[t] = self._buffer(t, len(names))
+                st.in_src[t] = self._ints(src)
+                st.in_pos[t] = self._ints(pos)
+        ri, rt, rk, rp = [], [], [], []
+        self.constants: list[float] = []  # recorded unconnected inputs/parameters
+        for _col, iname, var in sim.recorded:
+            key = (iname, var)
+            if key in drivers:
+                kind, (t, p) = 2, (0, drivers[key])
+            elif key in out_pos:
+                kind, (t, p) = 0, out_pos[key]
+            elif key in in_pos:
+                kind, (t, p) = 1, in_pos[key]
+            else:  # nobody writes it during the run: its value now holds throughout
+                kind, (t, p) = 2, (0, len(sim.drivers) + len(self.constants))
+                self.constants.append(sim.instances[iname].get([var])[0])
+            ri.append(index[iname])
+            rt.append(t)
+            rk.append(kind)
+            rp.append(p)
+        self.rec = [np.array(a, dtype=np.intc) for a in (ri, rt, rk, rp)]
+        self.insts = insts
+
+    def _uints(self, values: list[int]) -> ctypes.Array:  # type: ignore[type-arg]
+        arr = (ctypes.c_uint * max(1, len(values)))(*values)
+        self._keep.append(arr)
+        return ctypes.cast(arr, ctypes.POINTER(ctypes.c_uint))
+
+    def _ints(self, values: list[int]) -> ctypes.Array:  # type: ignore[type-arg]
+        arr = (ctypes.c_int * max(1, len(values)))(*values)
+        self._keep.append(arr)
+        return ctypes.cast(arr, ctypes.POINTER(ctypes.c_int))
+
+    def _buffer(self, t: int, n: int) -> int:
+        arr = (ctypes.c_double if t == 0 else ctypes.c_int) * max(1, n)
+        buf = arr()
+        self._keep.append(buf)
+        return ctypes.cast(buf, ctypes.c_void_p).value  # type: ignore[return-value]
+
+    def run(self, n: int, h: float) -> np.ndarray:
+        sim = self.sim
+        times = np.arange(n) * h
+        n_drv = len(sim.drivers) + len(self.constants)
+        drv = np.zeros((n, max(1, n_drv)))
+        for j, (_iname, _var, fn) in enumerate(sim.drivers):
+            drv[:, j] = [fn(float(t)) for t in times]
+        drv[:, len(sim.drivers) : n_drv] = self.constants
+        data = np.zeros((n, max(1, len(sim.recorded))))
+        err = np.zeros(4, dtype=np.intc)
+        lib = _loop_library()
+        p_d = ctypes.POINTER(ctypes.c_double)
+        p_i = ctypes.POINTER(ctypes.c_int)
+        rc = lib.cosim_run(
+            self.structs, ctypes.c_int(len(self.insts)), ctypes.c_int(n), ctypes.c_double(h),
+            ctypes.c_int(1 if sim.ordering == "jacobi" else 0),
+            drv.ctypes.data_as(p_d), ctypes.c_int(n_drv),
+            ctypes.c_int(len(sim.recorded)),
+            *(a.ctypes.data_as(p_i) for a in self.rec),
+            data.ctypes.data_as(p_d), err.ctypes.data_as(p_i),
+        )  # fmt: skip
+        if rc != 0:
+            step, i, call, status = (int(x) for x in err)
+            inst = self.insts[i]
+            t = max(step, 0) * h
+            raise FMUCallError(inst.name, _CALLS[call], t, status, " | ".join(inst.log[-5:]))
+        return data[:, : len(sim.recorded)]

@@ -1,0 +1,121 @@
+/* Compiled stepping loop of cpwalk's co-simulation master (fmu/master.py).
+ *
+ * The FMUs are loaded, instantiated and initialised by fmpy (FMU2Slave); this loop only
+ * performs the macro steps through the FMUs' own fmi2 function pointers, with the same
+ * ordering, connections, drivers and recording as the Python loop of the master:
+ *   gauss-seidel: controllers (set inputs, doStep, get outputs), record, plants (same);
+ *   jacobi:       all set inputs, record, all doStep, all get outputs.
+ * All outputs of an instance are read once after its doStep into its cache; inputs are
+ * gathered from the caches of their sources or from the driver table (time-only inputs
+ * sampled by the master beforehand). The first FMI status > fmi2Warning stops the loop and
+ * is reported in err[] = {step, instance, call, status}.
+ */
+#include <stddef.h>
+
+typedef int (*do_step_t)(void *, double, double, int);
+typedef int (*get_real_t)(void *, const unsigned *, size_t, double *);
+typedef int (*set_real_t)(void *, const unsigned *, size_t, const double *);
+typedef int (*get_int_t)(void *, const unsigned *, size_t, int *);
+typedef int (*set_int_t)(void *, const unsigned *, size_t, const int *);
+
+enum { T_REAL = 0, T_INT = 1, T_BOOL = 2 };
+enum { C_DOSTEP = 0, C_GET = 1, C_SET = 2 };
+
+typedef struct {
+    void *component;
+    void *fn[7];          /* doStep, getReal, setReal, getInteger, setInteger, getBoolean, setBoolean */
+    int role;             /* 0 controller, 1 plant */
+    int n_out[3];
+    unsigned *out_vr[3];
+    void *out_val[3];     /* double* (Real), int* (Integer, Boolean) */
+    int n_in[3];
+    unsigned *in_vr[3];
+    void *in_val[3];
+    int *in_src[3];       /* source instance, or -1: driver column */
+    int *in_pos[3];       /* index in the source's out_val[t], or the driver column */
+} cs_inst;
+
+static int get_outputs(cs_inst *in) {
+    int s = 0;
+    if (in->n_out[T_REAL]) s = ((get_real_t)in->fn[1])(in->component, in->out_vr[T_REAL], (size_t)in->n_out[T_REAL], (double *)in->out_val[T_REAL]);
+    if (s > 1) return s;
+    if (in->n_out[T_INT]) s = ((get_int_t)in->fn[3])(in->component, in->out_vr[T_INT], (size_t)in->n_out[T_INT], (int *)in->out_val[T_INT]);
+    if (s > 1) return s;
+    if (in->n_out[T_BOOL]) s = ((get_int_t)in->fn[5])(in->component, in->out_vr[T_BOOL], (size_t)in->n_out[T_BOOL], (int *)in->out_val[T_BOOL]);
+    return s;
+}
+
+static int set_inputs(cs_inst *all, cs_inst *in, const double *drv) {
+    int s = 0;
+    for (int t = 0; t < 3; ++t) {
+        int n = in->n_in[t];
+        if (!n) continue;
+        for (int j = 0; j < n; ++j) {
+            int src = in->in_src[t][j], pos = in->in_pos[t][j];
+            if (t == T_REAL) {
+                double v = src < 0 ? drv[pos] : ((double *)all[src].out_val[T_REAL])[pos];
+                ((double *)in->in_val[T_REAL])[j] = v;
+            } else {
+                int v = src < 0 ? (int)drv[pos] : ((int *)all[src].out_val[t])[pos];
+                ((int *)in->in_val[t])[j] = v;
+            }
+        }
+        if (t == T_REAL)
+            s = ((set_real_t)in->fn[2])(in->component, in->in_vr[t], (size_t)n, (const double *)in->in_val[t]);
+        else
+            s = ((set_int_t)in->fn[t == T_INT ? 4 : 6])(in->component, in->in_vr[t], (size_t)n, (const int *)in->in_val[t]);
+        if (s > 1) return s;
+    }
+    return s;
+}
+
+/* rec_kind: 0 output cache, 1 input buffer (last value written), 2 driver column */
+static void record(cs_inst *all, int n_rec, const int *ri, const int *rt, const int *rk,
+                   const int *rp, const double *drv, double *row) {
+    for (int c = 0; c < n_rec; ++c) {
+        if (rk[c] == 2) {
+            row[c] = drv[rp[c]];
+            continue;
+        }
+        cs_inst *in = &all[ri[c]];
+        void *base = rk[c] ? in->in_val[rt[c]] : in->out_val[rt[c]];
+        row[c] = rt[c] == T_REAL ? ((double *)base)[rp[c]] : (double)((int *)base)[rp[c]];
+    }
+}
+
+#define FAIL(k, i, call, s) do { err[0] = (k); err[1] = (i); err[2] = (call); err[3] = (s); return 1; } while (0)
+
+int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
+              const double *drivers, int n_drv, int n_rec, const int *rec_inst,
+              const int *rec_type, const int *rec_kind, const int *rec_pos, double *data,
+              int *err) {
+    int s;
+    for (int i = 0; i < n_inst; ++i)
+        if ((s = get_outputs(&inst[i])) > 1) FAIL(-1, i, C_GET, s);
+    for (int k = 0; k < n_steps; ++k) {
+        double t = k * h;
+        const double *drv = drivers + (size_t)k * (size_t)(n_drv ? n_drv : 1);
+        double *row = data + (size_t)k * (size_t)n_rec;
+        if (!jacobi) {
+            for (int pass = 0; pass < 2; ++pass) {
+                for (int i = 0; i < n_inst; ++i) {
+                    cs_inst *in = &inst[i];
+                    if (in->role != pass) continue;
+                    if ((s = set_inputs(inst, in, drv)) > 1) FAIL(k, i, C_SET, s);
+                    if ((s = ((do_step_t)in->fn[0])(in->component, t, h, 1)) > 1) FAIL(k, i, C_DOSTEP, s);
+                    if ((s = get_outputs(in)) > 1) FAIL(k, i, C_GET, s);
+                }
+                if (pass == 0) record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row);
+            }
+        } else {
+            for (int i = 0; i < n_inst; ++i)
+                if ((s = set_inputs(inst, &inst[i], drv)) > 1) FAIL(k, i, C_SET, s);
+            record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row);
+            for (int i = 0; i < n_inst; ++i)
+                if ((s = ((do_step_t)inst[i].fn[0])(inst[i].component, t, h, 1)) > 1) FAIL(k, i, C_DOSTEP, s);
+            for (int i = 0; i < n_inst; ++i)
+                if ((s = get_outputs(&inst[i])) > 1) FAIL(k, i, C_GET, s);
+        }
+    }
+    return 0;
+}
