@@ -24,12 +24,14 @@ Life cycle and FMI semantics (DESIGN.md):
 
 How errors reach the importer (pythonfmu 0.7.0, measured with fmpy 0.3.32)
 -------------------------------------------------------------------------
-pythonfmu's C++ wrapper maps a Python exception raised in any callback to **fmi2Fatal**
-("Fatal py exception encountered: ..." in the log; it also releases the Python instance, so
-the component must not be used any more), ``do_step`` returning ``False`` to
-**fmi2Discard**, and it has no way to return **fmi2Error**; ``self.log(msg,
+pythonfmu's C++ wrapper maps a Python exception raised in any callback (also in
+``exit_initialization_mode``) to **fmi2Fatal** ("Fatal py exception encountered: ..." in the
+log; it also drops its references to the Python class and instance, so the component must
+not be used any more), ``do_step`` returning ``False`` to **fmi2Discard**, and it has no way
+to return **fmi2Error**: return values of the other callbacks are ignored, and ``self.log(msg,
 Fmi2Status.error)`` only logs (and only when the importer instantiated with
-``loggingOn=True``). The slaves therefore never raise: every callback catches its errors,
+``loggingOn=True``). After any of these, fmpy can still call ``fmi2FreeInstance`` and
+instantiate again. The slaves therefore never raise: every callback catches its errors,
 logs them with status fmi2Error (category ``logStatusError``) and returns normally
 (``do_step`` returns ``False``). The FMU binary built by :mod:`fmu.build` is a small status
 shim around pythonfmu's library that turns any call during which an fmi2Error message was

@@ -26,7 +26,10 @@ Pipeline of :func:`build_fmu` for one model (``CapturePointController``, ``Previ
    compiled once with the machine's C compiler and cached) that loads pythonfmu's library,
    renamed ``<model>_pythonfmu.so``, forwards every FMI function and returns fmi2Error from a
    call during which the slave logged an fmi2Error message (see :mod:`fmu._slave_common`).
-   The Windows binary is pythonfmu's, unchanged (errors there are fmi2Discard/fmi2OK + log).
+   It also defuses a use-after-free of pythonfmu 0.7.0 at process exit (its static
+   ``pyState`` is assigned after its destructor ran, which corrupts the heap and can abort
+   the host at exit: "corrupted double-linked list"). The Windows binary is pythonfmu's,
+   unchanged (errors there are fmi2Discard/fmi2OK + log).
 4. **Validation**: ``fmpy.validation.validate_fmu`` must report nothing, the cpwalk checks of
    :func:`model_description_problems` (units, descriptions, names and causalities equal to
    the table, default experiment, capabilities) must pass, and a smoke test instantiates the
@@ -48,7 +51,8 @@ import subprocess
 import sys
 import tempfile
 import zipfile
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -645,18 +649,30 @@ def _run_pythonfmu(script: Path, dest: Path) -> Path:
     """pythonfmu's builder, keeping ``sys.path``/``sys.modules`` of this process unchanged."""
     from pythonfmu import FmuBuilder
 
-    saved_path = list(sys.path)
-    module = script.stem
-    had_module = module in sys.modules
-    sys.path.insert(0, str(script.parent))
-    try:
+    with _isolated_import(script.stem):
+        sys.path.insert(0, str(script.parent))
         return Path(FmuBuilder.build_FMU(script, dest=dest,
                                          canGetAndSetFMUstate=True,
                                          canSerializeFMUstate=True))  # fmt: skip
+
+
+@contextmanager
+def _isolated_import(module: str) -> Iterator[None]:
+    """Import ``module`` afresh inside the block; restore ``sys.path`` and ``sys.modules``.
+
+    pythonfmu (its builder, and the FMU when instantiated) imports the slave script as a
+    top-level module by name and inserts folders into ``sys.path``; this keeps a stale module
+    (e.g. of an earlier build) from being reused and leaves the caller's import state as it was.
+    """
+    saved_path = list(sys.path)
+    saved_module = sys.modules.pop(module, None)
+    try:
+        yield
     finally:
         sys.path[:] = saved_path
-        if not had_module:
-            sys.modules.pop(module, None)
+        sys.modules.pop(module, None)
+        if saved_module is not None:
+            sys.modules[module] = saved_module
 
 
 def _repack(raw: Path, target: Path, model: str, shim: Path | None) -> None:
@@ -824,54 +840,48 @@ def _smoke_test(path: Path, model: str, status_shim: bool) -> list[str]:
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     addLoggerProxy(byref(callbacks))
     problems: list[str] = []
-    saved_path = list(sys.path)
     module = Path(SLAVE_SCRIPTS[model]).stem
-    had_module = module in sys.modules
-    with tempfile.TemporaryDirectory(prefix=f"cpwalk_smoke_{model}_") as tmp:
+    with (tempfile.TemporaryDirectory(prefix=f"cpwalk_smoke_{model}_") as tmp,
+          _isolated_import(module)):  # fmt: skip
         unzipped = extract(str(path), unzipdir=tmp)
         md = read_model_description(unzipped)
         vr = {v.name: v.valueReference for v in md.modelVariables}
         outputs = [v.valueReference for v in md.modelVariables
                    if v.causality == "output" and v.type == "Real"]  # fmt: skip
         start, _, step = default_experiment()
-        try:
-            for bad in (False, True):
-                messages.clear()
-                fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=model,
-                                instanceName=f"smoke_{model}")  # fmt: skip
-                fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        for bad in (False, True):
+            messages.clear()
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=model,
+                            instanceName=f"smoke_{model}")  # fmt: skip
+            fmu.instantiate(callbacks=callbacks, loggingOn=True)
+            try:
+                fmu.setupExperiment(startTime=start)
+                fmu.enterInitializationMode()
+                if bad:
+                    fmu.setReal([vr["com_height"]], [-1.0])
                 try:
-                    fmu.setupExperiment(startTime=start)
-                    fmu.enterInitializationMode()
-                    if bad:
-                        fmu.setReal([vr["com_height"]], [-1.0])
-                    try:
-                        fmu.exitInitializationMode()
-                        status = 0
-                    except FMICallException as exc:
-                        status = exc.status
-                    log = " | ".join(m for _, m in messages)
-                    if bad:
-                        if status != (3 if status_shim else 0) or "com_height" not in log:
-                            problems.append(f"smoke test: com_height = -1 gave status {status}"
-                                            f" and log {log!r}; expected fmi2Error naming "
-                                            "com_height")  # fmt: skip
-                        continue
-                    if status != 0:
-                        problems.append(f"smoke test: initialization returned {status}: {log}")
-                        continue
-                    fmu.doStep(currentCommunicationPoint=start, communicationStepSize=step)
-                    values = fmu.getReal(outputs)
-                    if not all(math.isfinite(x) for x in values):
-                        problems.append(f"smoke test: non-finite outputs {values}")
-                    fmu.terminate()
+                    fmu.exitInitializationMode()
+                    status = 0
                 except FMICallException as exc:
-                    log = " | ".join(m for _, m in messages)
-                    problems.append(f"smoke test: {exc}; log: {log}")
-                finally:
-                    fmu.freeInstance()
-        finally:
-            sys.path[:] = saved_path
-            if not had_module:
-                sys.modules.pop(module, None)
+                    status = exc.status
+                log = " | ".join(m for _, m in messages)
+                if bad:
+                    if status != (3 if status_shim else 0) or "com_height" not in log:
+                        problems.append(f"smoke test: com_height = -1 gave status {status}"
+                                        f" and log {log!r}; expected fmi2Error naming "
+                                        "com_height")  # fmt: skip
+                    continue
+                if status != 0:
+                    problems.append(f"smoke test: initialization returned {status}: {log}")
+                    continue
+                fmu.doStep(currentCommunicationPoint=start, communicationStepSize=step)
+                values = fmu.getReal(outputs)
+                if not all(math.isfinite(x) for x in values):
+                    problems.append(f"smoke test: non-finite outputs {values}")
+                fmu.terminate()
+            except FMICallException as exc:
+                log = " | ".join(m for _, m in messages)
+                problems.append(f"smoke test: {exc}; log: {log}")
+            finally:
+                fmu.freeInstance()
     return problems

@@ -63,10 +63,8 @@ class Variable:
         Model name -> causality ("input", "output", "parameter") for the models that have it.
     start : float
         Start value (inputs and parameters: the default; outputs: the value before
-        initialization ends).
-    tunable : bool
-        For parameters: may change between runs (all are fixed during a run, read when
-        initialization ends).
+        initialization ends). Parameters are fixed during a run and read when
+        initialization ends.
     """
 
     name: str

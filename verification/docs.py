@@ -18,6 +18,7 @@ _PACKAGES = (
     "fmu.interface",
     "fmu.master",
     "fmu.cosim",
+    "fmu.build",
     "fmu.native_build",
     "verification",
 )

@@ -6,6 +6,8 @@ loaded in one process). The scripts import ``cpmodel`` and ``fmu`` from the host
 environment.
 """
 
+from __future__ import annotations
+
 __all__ = ["SLAVE_SCRIPTS"]
 
 #: FMU model name -> slave script file name (in this folder).

@@ -19,9 +19,11 @@ ZMP ``p = com0``). ``doStep(t_k, h)`` advances the state by :math:`h` with both 
 constant (zero-order hold) using the exact discretisation for that :math:`h`,
 :math:`s_{k+1} = A_d(h) s_k + B_d(h) u_k` (:func:`cpmodel.plant.lip_discretization`; the
 matrices are cached per distinct step size, so any positive :math:`h` is exact, variable
-steps included). ``doStep`` must be called at the current time of the plant (the end of the
-previous step, or the time of a restored FMU state), else it returns fmi2Error. The internal
-state (the 3x2 state matrix and the time) is saved and restored by
+steps included). The update is the one of :meth:`cpmodel.plant.LipPlant.step` written out in
+scalar arithmetic (no BLAS call in the 1 ms loop: numpy's BLAS threads slow a loaded machine
+down). ``doStep`` must be called at the current time of the plant (the end of the previous
+step, or the time of a restored FMU state), else it returns fmi2Error. The internal state
+(COM position, velocity and real ZMP per axis, and the time) is saved and restored by
 ``fmi2GetFMUstate``/``fmi2SetFMUstate``. Invalid parameters give fmi2Error at the end of
 initialization, non-finite inputs fmi2Error at ``doStep``, each with a logged message naming
 the variable (see :mod:`fmu._slave_common`).
@@ -73,11 +75,11 @@ class LipPlant(CPWalkSlave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._lip: _plant.LipPlant | None = None
-        self._u = np.zeros((2, 2))  # rows: zmp_cmd, push_force; columns: x, y
-        self._steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._steps: dict[float, tuple[float, ...]] = {}
         self._h = NOMINAL_STEP
-        self._Ad = np.eye(3)
-        self._Bd = np.zeros((3, 2))
+        self._coef: tuple[float, ...] = ()
+        # state [x, y, vx, vy, px, py]: COM, COM velocity, real ZMP (true, without bias)
+        self._st: list[float] = [0.0] * 6
         self._bias_x = 0.0
         self._bias_y = 0.0
         self._omega = 1.0
@@ -94,31 +96,31 @@ class LipPlant(CPWalkSlave):
         )  # fmt: skip
         lip = _plant.LipPlant(params, com0, vel0)
         self._lip = lip
-        self._steps = {NOMINAL_STEP: (lip.Ad, lip.Bd)}
-        self._h, self._Ad, self._Bd = NOMINAL_STEP, lip.Ad, lip.Bd
+        self._steps = {NOMINAL_STEP: _coefficients(lip.Ad, lip.Bd)}
+        self._h, self._coef = NOMINAL_STEP, self._steps[NOMINAL_STEP]
         self._bias_x, self._bias_y = bias
         self._omega = lip.omega
 
     def _publish_initial(self) -> bool:
-        self._lip.time = self._start_time
-        self._write_outputs(self._lip.state.tolist())
+        self._st = self._lip.state.ravel().tolist()
+        self._time = self._start_time
+        self._write_outputs()
         return True
 
     def _save_model(self) -> Any:
-        return {"state": self._lip.state.tolist(), "time": self._lip.time}
+        return {"state": list(self._st)}
 
     def _restore_model(self, state: Any) -> None:
-        arr = np.array(state["state"], dtype=float)
-        if arr.shape != (3, 2):
-            raise InvalidParameterError("FMUstate.state", arr.shape, "shape (3, 2)")
-        self._lip.state = arr
-        self._lip.time = float(state["time"])
+        st = [float(x) for x in state["state"]]
+        if len(st) != 6:
+            raise InvalidParameterError("FMUstate.state", len(st), "6 values")
+        self._st = st
 
     # ---------------------------------------------------------------- stepping
-    def _write_outputs(self, st: list[list[float]]) -> None:
+    def _write_outputs(self) -> None:
         # LipPlant.outputs() in scalar arithmetic (the same IEEE operations)
         v = self._v
-        (x, y), (vx, vy), (px, py) = st
+        x, y, vx, vy, px, py = self._st
         cx, cy = x + self._bias_x, y + self._bias_y
         v[_COM_X], v[_COM_Y], v[_COM_VX], v[_COM_VY] = cx, cy, vx, vy
         v[_ZMP_X], v[_ZMP_Y] = px, py
@@ -129,15 +131,14 @@ class LipPlant(CPWalkSlave):
             self._log_error(f"LipPlant: communication step size must be finite and > 0 s, got "
                             f"{h!r}; step refused")  # fmt: skip
             return False
-        mats = self._steps.get(h)
-        if mats is None:
+        coef = self._steps.get(h)
+        if coef is None:
             if len(self._steps) >= MAX_CACHED_STEPS:
                 self._steps = {NOMINAL_STEP: self._steps[NOMINAL_STEP]}
             p = self._lip.params
-            mats = _plant.lip_discretization(self._omega, p.zmp_lag, h, p.mass)
-            self._steps[h] = mats
-        self._h = h
-        self._Ad, self._Bd = mats
+            coef = _coefficients(*_plant.lip_discretization(self._omega, p.zmp_lag, h, p.mass))
+            self._steps[h] = coef
+        self._h, self._coef = h, coef
         return True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
@@ -149,24 +150,35 @@ class LipPlant(CPWalkSlave):
             s = pcx + pcy + fx + fy
             if s - s != 0.0 and self._reject_nonfinite(current_time, _INPUTS):
                 return False
-            lip = self._lip
-            if abs(current_time - lip.time) > TIME_TOLERANCE * (1.0 + abs(current_time)):
+            if abs(current_time - self._time) > TIME_TOLERANCE * (1.0 + abs(current_time)):
                 self._log_error(f"LipPlant: doStep at t = {current_time!r} s but the plant is "
-                                f"at t = {lip.time!r} s; step refused")  # fmt: skip
+                                f"at t = {self._time!r} s; step refused")  # fmt: skip
                 return False
             if step_size != self._h and not self._set_step_size(step_size):
                 return False
-            u = self._u
-            u[0, 0], u[0, 1], u[1, 0], u[1, 1] = pcx, pcy, fx, fy
-            state = self._Ad @ lip.state + self._Bd @ u  # LipPlant.step, any step size
-            st = state.tolist()
-            s = sum(st[0]) + sum(st[1]) + sum(st[2])
+            # s_next = Ad s + Bd u per axis (LipPlant.step for this step size), in scalars:
+            # no BLAS call in the 1 ms loop
+            a00, a01, a02, a10, a11, a12, a20, a21, a22, b00, b01, b10, b11, b20, b21 = self._coef
+            x, y, vx, vy, px, py = self._st
+            st = [
+                (a00 * x + a01 * vx + a02 * px) + (b00 * pcx + b01 * fx),
+                (a00 * y + a01 * vy + a02 * py) + (b00 * pcy + b01 * fy),
+                (a10 * x + a11 * vx + a12 * px) + (b10 * pcx + b11 * fx),
+                (a10 * y + a11 * vy + a12 * py) + (b10 * pcy + b11 * fy),
+                (a20 * x + a21 * vx + a22 * px) + (b20 * pcx + b21 * fx),
+                (a20 * y + a21 * vy + a22 * py) + (b20 * pcy + b21 * fy),
+            ]
+            s = st[0] + st[1] + st[2] + st[3] + st[4] + st[5]
             if s - s != 0.0:
                 return self._reject_nonfinite_outputs(current_time)
-            lip.state = state
-            lip.time = current_time + step_size
-            self._time = lip.time
-            self._write_outputs(st)
+            self._st = st
+            self._time = current_time + step_size
+            self._write_outputs()
             return True
         except Exception as exc:  # the FMI boundary: log as fmi2Error, never raise
             return self._step_error(current_time, exc)
+
+
+def _coefficients(ad: np.ndarray, bd: np.ndarray) -> tuple[float, ...]:
+    """``(Ad (3, 3), Bd (3, 2))`` as 15 Python floats, row-major: a00..a22, b00..b21."""
+    return (*ad.ravel().tolist(), *bd.ravel().tolist())
