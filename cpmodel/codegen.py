@@ -23,6 +23,7 @@ from cpmodel.errors import CPWalkError
 
 __all__ = [
     "CompilerUnavailableError",
+    "CtypesFunction",
     "cache_dir",
     "compile_function",
     "compile_source",
@@ -118,3 +119,48 @@ def compile_function(function: ca.Function, *, opt: str = "-O2") -> ca.Function:
             # atomic publish: concurrent processes may compile the same function
             os.replace(tmp_lib, lib)
     return ca.external(function.name(), str(lib))
+
+
+class CtypesFunction:
+    """A CasADi Function generated as C, compiled, and called through ``ctypes``.
+
+    The generated entry point ``int name(const casadi_real** arg, casadi_real** res,
+    casadi_int* iw, casadi_real* w, int mem)`` is called with preallocated argument, result
+    and work arrays; inputs are written to :attr:`inputs`, outputs read from :attr:`outputs`
+    (NumPy arrays, column-major like :class:`~cpmodel.fast.BufferedFunction`). Used to
+    measure what a call of generated code costs from Python, and as a third evaluation of
+    the same Function in tests.
+    """
+
+    def __init__(self, function: ca.Function, *, opt: str = "-O2") -> None:
+        import ctypes
+
+        import numpy as np
+
+        name = function.name()
+        src = generate_source(function)
+        lib_path = compile_source(src, f"{name}_ctypes", opt=opt)
+        self._lib = ctypes.CDLL(str(lib_path))
+        self._fn = getattr(self._lib, name)
+        self._fn.restype = ctypes.c_int
+        int_t = ctypes.c_longlong  # casadi_int is long long in CasADi's generated code
+        self.inputs = [np.zeros(function.numel_in(i)) for i in range(function.n_in())]
+        self.outputs = [np.zeros(function.numel_out(i)) for i in range(function.n_out())]
+        p_double = ctypes.POINTER(ctypes.c_double)
+        self._arg = (p_double * max(1, function.sz_arg()))()
+        self._res = (p_double * max(1, function.sz_res()))()
+        for i, a in enumerate(self.inputs):
+            self._arg[i] = a.ctypes.data_as(p_double)
+        for i, r in enumerate(self.outputs):
+            self._res[i] = r.ctypes.data_as(p_double)
+        self._iw = (int_t * max(1, function.sz_iw()))()
+        self._w = (ctypes.c_double * max(1, function.sz_w()))()
+        self._fn.argtypes = [ctypes.POINTER(p_double), ctypes.POINTER(p_double),
+                             ctypes.POINTER(int_t), ctypes.POINTER(ctypes.c_double),
+                             ctypes.c_int]  # fmt: skip
+        self._args = (self._arg, self._res, self._iw, self._w, 0)
+
+    def evaluate(self) -> None:
+        """Evaluate with the current :attr:`inputs` into :attr:`outputs`."""
+        if self._fn(*self._args) != 0:
+            raise CompilerUnavailableError("the generated function returned an error")

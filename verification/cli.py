@@ -10,7 +10,10 @@ Subcommands
     figures, ``report.md``.
 ``cpwalk bench-speed``
     Speed of the in-process simulations (simulated seconds per wall second).
-``cpwalk build [--out DIR]``
+``cpwalk bench-perf [--out DIR] [--quick]``
+    The performance suite: controller evaluation paths, macro steps of every co-simulation
+    path, scaling; ``perf.md`` and ``perf.json``.
+``cpwalk build [--out DIR] [--native]``
     Build and validate the FMUs (default ``build/fmus/``) and an ``.ssp`` per
     (controller, plant) system.
 ``cpwalk cosim --controller cpt|cps|preview --plant lip [options]``
@@ -66,6 +69,10 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("bench-speed", help="speed of the in-process simulations")
     s.add_argument("--repeat", type=int, default=5, help="timed repetitions per controller")
+
+    pf = sub.add_parser("bench-perf", help="the performance suite (all evaluation paths)")
+    pf.add_argument("--out", type=Path, default=Path("build/perf"), help="output directory")
+    pf.add_argument("--quick", action="store_true", help="fewer repetitions, 1x/10x scaling")
 
     bu = sub.add_parser("build", help="build and validate the FMUs and SSP files")
     bu.add_argument("--out", type=Path, default=Path("build/fmus"), help="output directory")
@@ -157,6 +164,13 @@ def _cmd_bench_speed(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench_perf(args: argparse.Namespace) -> int:
+    from verification.perf import run_perf
+
+    run_perf(args.out, quick=args.quick)
+    return 0
+
+
 def _cmd_build(args: argparse.Namespace) -> int:
     from fmu.build import build_fmus
     from fmu.systems import write_system_ssps
@@ -223,7 +237,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``cpwalk`` console script."""
     args = _parser().parse_args(argv)
     handlers = {"verify": _cmd_verify, "bench": _cmd_bench, "bench-speed": _cmd_bench_speed,
-                "build": _cmd_build, "cosim": _cmd_cosim}  # fmt: skip
+                "bench-perf": _cmd_bench_perf, "build": _cmd_build,
+                "cosim": _cmd_cosim}  # fmt: skip
     try:
         return handlers[args.command](args)
     except CPWalkError as exc:

@@ -1,0 +1,228 @@
+"""The performance suite: every evaluation path measured in one run on this machine.
+
+``cpwalk bench-perf [--out DIR] [--quick]`` measures and writes ``perf.md`` (a table for the
+report) and ``perf.json``:
+
+1. one controller evaluation (``cp_controller_sample``, the whole CPT/CPS control period):
+   a plain CasADi ``Function`` call from Python, the same Function through its buffer
+   (:class:`~cpmodel.fast.BufferedFunction`), and the generated C through ctypes
+   (:class:`~cpmodel.codegen.CtypesFunction`);
+2. one co-simulation macro step and the real-time factor of the benchmark walk: the
+   in-process fast path (compiled chunked horizon), the pythonfmu pair and the native pair
+   through the fmpy master (compiled stepping loop and Python loop), and the native pair in
+   libcosim (libcosimpy) when its runner is available;
+3. scaling: wall time against simulated duration (1x, 10x, 100x the benchmark) for the
+   in-process fast path and the native pair, with the ratio wall/simulated, which is flat
+   for a linear cost.
+
+Only ratios measured in the same run mean anything: absolute times drift on a shared machine.
+There are no thresholds here; the targets of the issues are printed next to the numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from cpmodel.codegen import CtypesFunction
+from cpmodel.controllers import build_cp_controller_sample
+from cpmodel.cp_control import ControlMode
+from cpmodel.fast import BufferedFunction
+from cpmodel.gait import default_gait
+from cpmodel.plant import LipPlantParameters
+from cpmodel.simulation import simulate_cp
+
+__all__ = ["PerfRow", "run_perf"]
+
+
+@dataclass(frozen=True)
+class PerfRow:
+    """One measurement."""
+
+    group: str
+    name: str
+    us_per_call: float
+    realtime_factor: float | None = None
+    note: str = ""
+
+
+def _median(fn: Callable[[], object], repeat: int, number: int = 1) -> float:
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return float(np.median(times))
+
+
+def _controller_rows(repeat: int) -> list[PerfRow]:
+    f = build_cp_controller_sample()
+    plan = default_gait()
+    ph = plan.phases[2]
+    verts, counts = plan.padded_polygons
+    values = {
+        "com": [0.1, -0.02], "com_vel": [0.2, -0.1], "omega": [plan.omega],
+        "ref_cp0": ph.cp_start, "ref_zmp": ph.zmp, "ref_tau": [0.3], "des_cp0": ph.cp_start,
+        "des_zmp": ph.zmp, "des_tau": [0.35], "eos": ph.cp_end, "phase_duration": [0.8],
+        "time_in_phase": [0.3], "dT_const": [0.05], "dT_min": [0.05], "mode": [0.0],
+        "is_final": [0.0], "vertices": verts[2].T.ravel(order="F"), "n_vertices": [counts[2]],
+    }  # fmt: skip
+    args = [np.asarray(values[f.name_in(i)], dtype=float) for i in range(f.n_in())]
+    dm = [ca.DM(a).reshape((f.size1_in(i), f.size2_in(i))) for i, a in enumerate(args)]
+    buf = BufferedFunction(f)
+    cfn = CtypesFunction(f)
+    for i, a in enumerate(args):
+        buf.inputs[i][:] = a
+        cfn.inputs[i][:] = a
+    buf.evaluate()
+    cfn.evaluate()
+    same = all(np.array_equal(x, y) for x, y in zip(buf.outputs, cfn.outputs, strict=True))
+    n = 2000
+    return [
+        PerfRow("controller evaluation", "CasADi Function call (DM arguments)",
+                1e6 * _median(lambda: f(*dm), repeat, 200)),
+        PerfRow("controller evaluation", "Function.buffer()",
+                1e6 * _median(buf.evaluate, repeat, n)),
+        PerfRow("controller evaluation", "generated C through ctypes",
+                1e6 * _median(cfn.evaluate, repeat, n),
+                note="identical outputs to the buffer" if same else "OUTPUTS DIFFER"),
+    ]  # fmt: skip
+
+
+def _cosim_row(name: str, fmu_dir: Path, loop: str, repeat: int, extra: float = 0.0) -> PerfRow:
+    from fmu.cosim import build_system
+
+    plan = default_gait()
+    plant = LipPlantParameters()
+    steps = round((plan.duration + extra) / plant.Ts) + 1
+
+    walls = []
+    for _ in range(repeat + 1):  # the first run warms caches (compilation, imports)
+        sim = build_system("cpt", fmu_dir, plan=plan, plant=plant)  # extracts the FMUs
+        try:
+            t0 = time.perf_counter()
+            sim.run(plan.duration + extra, loop=loop)  # type: ignore[arg-type]
+            walls.append(time.perf_counter() - t0)
+        finally:
+            sim.close()
+    wall = float(np.median(walls[1:]))
+    return PerfRow("macro step (CPT + LIP, 1 ms)", name, 1e6 * wall / steps,
+                   (plan.duration + extra) / wall,
+                   note=f"{steps} steps, incl. instantiation and initialisation")  # fmt: skip
+
+
+def _libcosim_row(native_dir: Path, repeat: int) -> PerfRow | None:
+    try:
+        from fmu.libcosim import run_ssp_libcosim
+    except ImportError:
+        return None
+    from fmu.systems import write_system_ssps
+
+    fmus = {m: native_dir / f"{m}.fmu" for m in ("CapturePointController", "LipPlant")}
+    fmus["PreviewController"] = fmus["CapturePointController"]  # unused by the cpt system
+    ssp = [p for p in write_system_ssps(native_dir / "ssp", fmus) if p.name == "cpt_lip.ssp"][0]
+    plan = default_gait()
+    stop = plan.duration
+    steps = round(stop / 0.001)
+    wall = _median(lambda: run_ssp_libcosim(ssp, stop, 0.001, [("plant", "com_x")]), repeat)
+    return PerfRow("macro step (CPT + LIP, 1 ms)", "native pair in libcosim (SSP)",
+                   1e6 * wall / steps, stop / wall, note="Jacobi (libcosim's fixed step)")  # fmt: skip
+
+
+def _scaling_rows(native_dir: Path, factors: tuple[int, ...]) -> list[PerfRow]:
+    from fmu.cosim import build_system
+
+    plan = default_gait()
+    rows = []
+    for k in factors:
+        extra = (k - 1) * plan.duration
+        t0 = time.perf_counter()
+        simulate_cp(plan, ControlMode.CPT, extra_time=extra)
+        wall = time.perf_counter() - t0
+        sim_t = plan.duration + extra
+        rows.append(PerfRow("scaling", f"in-process fast path, {k}x", 1e6 * wall / (sim_t / 1e-3),
+                            sim_t / wall, note=f"wall {wall:.3f} s for {sim_t:.1f} s"))  # fmt: skip
+        sim = build_system("cpt", native_dir, plan=plan, plant=LipPlantParameters())
+        sim.recorded = sim.recorded[:1]  # scaling: one column keeps memory flat
+        t0 = time.perf_counter()
+        try:
+            sim.run(sim_t, loop="compiled")
+        finally:
+            sim.close()
+        wall = time.perf_counter() - t0
+        rows.append(PerfRow("scaling", f"native pair, compiled loop, {k}x",
+                            1e6 * wall / (sim_t / 1e-3), sim_t / wall,
+                            note=f"wall {wall:.3f} s for {sim_t:.1f} s"))  # fmt: skip
+    return rows
+
+
+def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) -> list[PerfRow]:
+    """Measure everything, write ``perf.md`` and ``perf.json`` into ``out_dir``."""
+    from fmu.build import build_fmus
+    from fmu.native_build import build_native_fmus
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    repeat = 3 if quick else 5
+    fmu_dir = out / "fmus"
+    build_fmus(fmu_dir, ["CapturePointController", "LipPlant"])
+    build_native_fmus(fmu_dir)
+    native = fmu_dir / "native"
+    rows = _controller_rows(repeat)
+    plan = default_gait()
+    wall = _median(lambda: simulate_cp(plan, ControlMode.CPT), repeat)
+    steps = round(plan.duration / 1e-3) + 1
+    rows.append(PerfRow("macro step (CPT + LIP, 1 ms)", "in-process fast path (compiled horizon)",
+                        1e6 * wall / steps, plan.duration / wall))  # fmt: skip
+    rows.append(_cosim_row("pythonfmu pair, fmpy master, compiled loop", fmu_dir, "compiled",
+                           repeat))  # fmt: skip
+    rows.append(_cosim_row("pythonfmu pair, fmpy master, Python loop", fmu_dir, "python",
+                           max(1, repeat - 2)))  # fmt: skip
+    rows.append(_cosim_row("native pair, fmpy master, compiled loop", native, "compiled", repeat))
+    rows.append(_cosim_row("native pair, fmpy master, Python loop", native, "python", repeat))
+    lc = _libcosim_row(native, repeat)
+    if lc is not None:
+        rows.append(lc)
+    rows += _scaling_rows(native, (1, 10) if quick else (1, 10, 100))
+    _write(out, rows)
+    if verbose:
+        print((out / "perf.md").read_text())
+    return rows
+
+
+def _write(out: Path, rows: list[PerfRow]) -> None:
+    by = {r.name: r for r in rows}
+    lines = ["# cpwalk performance (this machine, one run)", "",
+             "| group | configuration | µs per call / macro step | x real time | note |",
+             "|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        rtf = "–" if r.realtime_factor is None else f"{r.realtime_factor:.0f}"
+        lines.append(f"| {r.group} | {r.name} | {r.us_per_call:.3f} | {rtf} | {r.note} |")
+    py = by.get("pythonfmu pair, fmpy master, compiled loop")
+    nat = by.get("native pair, fmpy master, compiled loop")
+    lines += ["", "Targets of the issues, against this run:", ""]
+    if py:
+        lines.append(f"- pythonfmu pair >= 25x real time: {py.realtime_factor:.0f}x")
+    if nat:
+        lines.append(f"- native pair >= 200x real time and <= 5 µs per macro step: "
+                     f"{nat.realtime_factor:.0f}x, {nat.us_per_call:.2f} µs")  # fmt: skip
+    if py and nat:
+        lines.append(f"- native pair >= 4x faster than the pythonfmu pair: "
+                     f"{py.us_per_call / nat.us_per_call:.0f}x")  # fmt: skip
+    ip = by.get("in-process fast path (compiled horizon)")
+    if ip:
+        lines.append(f"- in-process CPT >= 500x real time: {ip.realtime_factor:.0f}x")
+    lines += ["", "What dominates: in the pythonfmu pair, the Python slaves (about 2 µs per FMI "
+              "call inside pythonfmu's wrapper plus the controller period itself); in the "
+              "native pair, the FMI calls themselves; in the Python loop of the master, the "
+              "ctypes calls and the Python bookkeeping per macro step.", ""]  # fmt: skip
+    (out / "perf.md").write_text("\n".join(lines))
+    (out / "perf.json").write_text(json.dumps([asdict(r) for r in rows], indent=2))
