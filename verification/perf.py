@@ -124,17 +124,20 @@ def _libcosim_row(native_dir: Path, repeat: int) -> PerfRow | None:
         from fmu.libcosim import run_ssp_libcosim
     except ImportError:
         return None
-    from fmu.systems import write_system_ssps
+    from fmu.ssp import write_ssp
+    from fmu.systems import connections_by_name, system_components
 
     fmus = {m: native_dir / f"{m}.fmu" for m in ("CapturePointController", "LipPlant")}
-    fmus["PreviewController"] = fmus["CapturePointController"]  # unused by the cpt system
-    ssp = [p for p in write_system_ssps(native_dir / "ssp", fmus) if p.name == "cpt_lip.ssp"][0]
+    comps = system_components("cpt", fmus)
+    ssp = write_ssp(native_dir / "ssp" / "cpt_lip.ssp", "cpt_lip", comps,
+                    connections_by_name({c.name: c.fmu for c in comps}), stop_time=8.0)  # fmt: skip
     plan = default_gait()
     stop = plan.duration
     steps = round(stop / 0.001)
     wall = _median(lambda: run_ssp_libcosim(ssp, stop, 0.001, [("plant", "com_x")]), repeat)
     return PerfRow("macro step (CPT + LIP, 1 ms)", "native pair in libcosim (SSP)",
-                   1e6 * wall / steps, stop / wall, note="Jacobi (libcosim's fixed step)")  # fmt: skip
+                   1e6 * wall / steps, stop / wall,
+                   note="Jacobi (libcosim's fixed step)")  # fmt: skip
 
 
 def _scaling_rows(native_dir: Path, factors: tuple[int, ...]) -> list[PerfRow]:
