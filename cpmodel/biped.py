@@ -1,4 +1,4 @@
-r"""The multibody biped plant (MuJoCo), FMI-free: robot, sensors, whole-body layer.
+r"""The multibody biped plant (MuJoCo), FMI-free: robot, sensors, estimator, whole-body layer.
 
 The robot (``cpmodel/data/biped.xml``, loaded with :func:`load_biped_model`)
 --------------------------------------------------------------------------------
@@ -16,101 +16,124 @@ foot                   1.5 kg    sole 0.22 x 0.12 m, 0.08 m below the ankle
 =====================  ========  ==============================================
 
 Hips at :math:`y = \pm 0.10` m. Per leg 6 joints (hip yaw z, hip roll x, hip pitch y, knee y,
-ankle pitch y, ankle roll x), with limits (rad) yaw ±0.6, roll ±0.5, pitch [-1.6, 0.7],
-knee [0, 2.3], ankle pitch ±1.2, ankle roll ±0.6, armature 0.1 kg m², damping 0.5 N m s.
-With straight legs the COM is 0.882 m above the soles; the nominal 0.80 m needs ~56° of knee
-bend, and ``com_height`` is accepted in [0.70, 0.86] m. Only the soles collide (box-plane
-contact, 4 corners per foot, friction 1, condim 3, ``solref = 0.01 1``).
+ankle pitch y, ankle roll x) with limits [rad] yaw ±0.6, roll ±0.5, pitch [-1.6, 0.7],
+knee [0, 2.3], ankle pitch ±1.2, ankle roll ±0.6; armature 0.5 kg m² (reflected motor
+inertia), viscous damping 0.5 N m s/rad. With straight legs the COM is 0.882 m above the soles;
+the nominal 0.80 m needs 56° of knee flexion; ``com_height`` is accepted in [0.70, 0.86] m.
+Only the soles collide: box-plane contact (4 corners per foot), friction 1, condim 3,
+``solref = 0.01 1``; the soles sink 0.2 mm into the floor under the robot's weight.
 
 Actuation: stiff position servos with torque limits (MuJoCo ``position`` actuators,
-:math:`\tau = \mathrm{clamp}(k_p(u - q) - k_v \dot q, \pm\tau_{max})`):
+:math:`\tau = \mathrm{clamp}(k_p(u - q) - k_v \dot q, \pm\tau_{max})`, damping integrated
+implicitly by MuJoCo's ``implicitfast`` integrator):
 
 =============  ===========  =============  ===========
 joint          kp [Nm/rad]  kv [Nm s/rad]  limit [Nm]
 =============  ===========  =============  ===========
-hip yaw        3000         60             120
-hip roll       8000         160            250
-hip pitch      8000         160            250
-knee           8000         160            300
-ankle pitch    6000         120            200
-ankle roll     6000         120            150
+hip yaw        3e4          1200           120
+hip roll       1e5          4000           250
+hip pitch      1e5          4000           250
+knee           1e5          4000           300
+ankle pitch    1e5          4000           200
+ankle roll     1e5          4000           150
 =============  ===========  =============  ===========
 
-The plant sends :math:`u = q_d + (k_v/k_p)\,\dot q_d`, so the servo is the PD law
-:math:`k_p(q_d - q) + k_v(\dot q_d - \dot q)`, with :math:`\dot q_d` the finite difference of
-successive IK solutions.
+(the whole robot rocking on its stance ankle, ~30 kg m², then has a 9 Hz mode with damping
+ratio ~1). The plant sends :math:`u = q_d(t) + (k_v/k_p)\,\dot q_d(t)`, i.e. the PD law
+:math:`k_p(q_d - q) + k_v(\dot q_d - \dot q)`. Within each control period both the set point
+and the velocity feedforward are interpolated linearly at the physics rate, from the previous
+to the new IK solution and from the previous to the new difference quotient
+:math:`\dot q_d = (q_{d,k} - q_{d,k-1})/T_s` (first-order hold, one control period of delay):
+held constant instead, every period's set-point step and change of :math:`\dot q_d` is a
+torque step :math:`k_p \Delta q_d` or :math:`k_v \Delta\dot q_d` (measured: a 1 kHz ripple of
+up to 60 N m at the swing knee); interpolated, the ripple is below 0.2 N m.
 
 Sensors (what the robot knows)
 ------------------------------
-6-axis force-torque sensors at the ankles, an IMU in the torso (orientation quaternion and
-angular velocity) and joint encoders (positions, velocities). Nothing else: the estimates below
-never read the simulator's COM, base position or contacts. ``fallen`` and :meth:`BipedPlant.
-truth` are simulation status / ground truth, not sensors.
+6-axis force-torque sensors at the ankles (MuJoCo ``force``/``torque`` at sites ``l_ft``,
+``r_ft``; the reading of a control period is the mean over its physics steps, i.e. a
+box-car anti-aliasing filter), an IMU in the torso (its orientation quaternion and body-frame
+angular rate) and joint encoders (positions, velocities), all sampled at the end of every
+control period. The estimates below never read the simulator's COM, base position or
+contacts; ``fallen`` and :meth:`BipedPlant.truth` are simulation status / ground truth.
 
-* ZMP: :mod:`cpmodel.biped_zmp` (per-foot centre of pressure from the wrench, combined by normal
-  force).
+* ZMP: :mod:`cpmodel.biped_zmp` (per-foot centre of pressure from the wrench, foot mass below
+  the sensor compensated, combined by normal force).
 * COM position: forward kinematics of a private copy of the model with the base orientation
   from the IMU and the joint angles from the encoders, base at the origin, giving the COM
-  :math:`c_k` and the sole centres :math:`s_{L,k}, s_{R,k}`. The base position is unknown; the
-  stance sole is assumed flat on the ground at its planned position :math:`a` (the controller's
-  ``foot_*`` input): :math:`c = c_k + (a_S - s_{S,k})` for the stance foot :math:`S`; in
-  double support the mean of both feet's estimates.
-* COM velocity: the stance sole does not move, so with :math:`J_c, J_S` the COM and sole
-  Jacobians (MuJoCo ``mj_jacSubtreeCom``, ``mj_jacSite``) and
-  :math:`\dot q = (v_b, \omega_b, \dot q_j)`,
-  :math:`\dot c = (J_c - J_S)\,\dot q`, in which the unknown base velocity :math:`v_b` cancels
-  (both Jacobians have the identity in its columns); :math:`\omega_b` is the gyro reading.
-  Double support: mean of both.
+  :math:`c_k` and the sole centres :math:`s_{L,k}, s_{R,k}`. The base position is unknown;
+  the stance sole :math:`S` is assumed to lie at its planned position :math:`a_S` (the
+  ``foot_*`` input): :math:`c = c_k + (a_S - s_{S,k})`; in double support the mean over both
+  feet.
+* COM velocity: the stance sole does not move, so with the COM and sole Jacobians
+  :math:`J_c, J_S` (``mj_jacSubtreeCom``, ``mj_jacSite``) and
+  :math:`\dot q = (v_b, \omega_b, \dot q_j)`, :math:`\dot c = (J_c - J_S)\,\dot q`; the
+  unknown base velocity :math:`v_b` cancels (both Jacobians have the identity in its columns)
+  and :math:`\omega_b` is the gyro reading. Double support: mean over both feet.
 
 Outputs (DESIGN.md names): ``com_x/y`` = estimate + ``com_bias``, ``com_vx/vy``, ``zmp_x/y``
-(measured), ``cp_x/y`` = com + com_v / ω with ω = sqrt(g / com_height), ``fallen``.
+(measured), ``cp_x/y`` = com + com_v / ω with ω = sqrt(g / ``com_height``), ``fallen``.
+Like in :class:`~cpmodel.plant.LipPlant`, ``com_bias`` is a pure output error: the
+whole-body layer uses the unbiased estimate.
 
-Whole-body layer (paper Fig. 10, after the CP controller), every control period :math:`T_s`
-------------------------------------------------------------------------------------------
-1. ZMP controller (:class:`~cpmodel.biped_zmp.ZmpController`): from the commanded ZMP
-   :math:`p_p`, the measured COM and ZMP, the desired COM :math:`(x_d, \dot x_d)`.
+Whole-body layer (paper Fig. 10, after the CP controller), every control period
+--------------------------------------------------------------------------------
+1. Position-based ZMP controller (:class:`~cpmodel.biped_zmp.ZmpController`): from the
+   commanded ZMP :math:`p_p`, the measured COM :math:`c_m` and the measured ZMP :math:`p_m`,
+
+   .. math::
+
+       \ddot x_d = \omega^2 (c_m - p_p) + k_z\,\omega^2 (\bar p_m - p_p)
+
+   integrated to the desired COM :math:`(x_d, \dot x_d)`; :math:`k_z` = ``zmp_feedback``
+   (default 3), :math:`\bar p_m` the measured ZMP low-passed with 5 ms.
 2. Inverse kinematics (:class:`~cpmodel.biped_ik.WholeBodyIK`): COM at
-   :math:`(x_d, z_c)` with :math:`z_c` = ``com_height``, soles at the planned ``foot_*``
-   positions (flat, zero yaw), torso upright; two warm-started Newton iterations.
-3. Servo set points :math:`u = q_d + (k_v/k_p)\dot q_d`; physics steps with the push force
-   ``push_force_x/y`` applied at the torso COM (MuJoCo ``xfrc_applied``), all held over the
-   period.
+   :math:`(x_d, z_c)`, soles at the planned ``foot_*`` positions (flat, zero yaw), torso
+   upright; one Newton step per period, warm-started (the targets move < 1 mm per period).
+   :math:`z_c` is ``com_height`` plus the static correction found at initialisation (servo
+   deflection), so that the *estimated* COM height is ``com_height``.
+3. Servo set points (above); physics steps with ``push_force_x/y`` applied at the torso COM
+   (MuJoCo ``xfrc_applied``), all inputs held over the period.
 
-Foot inputs (``foot_left_x/y/z``, ``foot_right_x/y/z``): the planned **sole centre** (the point
+Foot inputs ``foot_left_x/y/z``, ``foot_right_x/y/z``: the planned **sole centre** (the point
 of the sole under the ankle) in the world frame; standing, it lies on the ground,
-:math:`z = 0`. The swing trajectory is the controller's (the gait plan's quintic blend and lift
-:math:`h\,64 s^3(1-s)^3`, ``swing_height`` = 0.05 m by default); the plant follows it.
+:math:`z = 0`. The swing trajectory is the controller's (the gait plan's quintic blend with
+lift :math:`h\,64 s^3 (1-s)^3`, ``swing_height`` :math:`h` = 0.05 m by default); the plant
+tracks it open loop, like the DLR Biped. ``support`` only selects the feet the estimator
+anchors to.
 
 Rates
 -----
-Physics step 0.5 ms (``physics_timestep``, MuJoCo ``implicitfast`` integrator: stable with the
-stiff servos and contacts; 1 ms works too, see the report), control period 1 ms
-(``control_period``: ZMP controller, IK, servo set points, sensor sampling). Sensors are
-sampled at the end of every control period, from the state at that instant (one extra
-``mj_forward``); the servos run at the physics rate.
+Physics step 0.5 ms (``physics_timestep``; 1 ms also walks, slightly less accurately),
+control period 1 ms (``control_period``: ZMP controller, IK, servo set points, sensor
+samples); a communication step ``h`` of :meth:`BipedPlant.step` may be any multiple of the
+control period.
 
 Initial state
 -------------
-Standing at rest, soles centred at :math:`(0, \pm` ``stance_width``/2, 0), the estimated COM at
-:math:`(0, 0,` ``com_height``): the IK pose is released on the ground and the servos settle for
-``settle_time``; the IK COM target is corrected by the remaining error (servo deflection under
-gravity) and settled again, three times. Simulation time then restarts at 0.
+Standing at rest, soles centred at :math:`(0, \pm` ``stance_width``/2, 0), the estimated COM
+at :math:`(0, 0,` ``com_height``), velocity zero: the IK pose is released on the ground, the
+servos settle for ``settle_time``, the IK COM target is corrected by the remaining error
+(servo deflection under gravity), three times, then settled once more; the simulation time
+restarts at 0.
 
 Falls: ``fallen`` latches when the torso tilt exceeds ``fall_tilt`` (default 30°) or the true
 COM drops below ``fall_height_ratio`` × ``com_height`` (default 0.5); the servo set points are
-then frozen and the simulation continues without NaN. A numerically unstable physics step
+then frozen and the simulation goes on without NaN. A numerically unstable physics step
 (MuJoCo's bad-acceleration warning, non-finite state) raises :class:`SimulationError`.
 
 State (:meth:`BipedPlant.get_state`): MuJoCo's full integration state (``mjSTATE_INTEGRATION``:
 time, qpos, qvel, act, warm start, ctrl, applied forces, ...), the IK warm start, the ZMP
-controller state, the previous IK joint angles, the last measurement (outputs) and the fall
-flag: restoring it continues bitwise identically.
+controller state, the current and previous IK joint angles, the last sensor sample and
+estimate, the COM-height correction and the fall flag: restoring it continues bitwise
+identically.
 """
 
 from __future__ import annotations
 
 import importlib.resources
 import math
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Literal
@@ -217,7 +240,7 @@ class BipedParameters:
     physics_timestep : float
         MuJoCo step [s]; ``control_period`` must be an integer multiple of it.
     zmp_feedback : float
-        ZMP-error gain :math:`k_z` of the ZMP controller [-], in [0, 1).
+        ZMP-error gain :math:`k_z` of the ZMP controller [-], in [0, 10].
     zmp_filter_time : float
         Low-pass time constant of the measured ZMP in the ZMP controller [s].
     ik_iterations : int
@@ -240,9 +263,9 @@ class BipedParameters:
     stance_width: float = 0.20
     control_period: float = 0.001
     physics_timestep: float = 0.0005
-    zmp_feedback: float = 0.0
+    zmp_feedback: float = 3.0
     zmp_filter_time: float = 0.005
-    ik_iterations: int = 2
+    ik_iterations: int = 1
     settle_time: float = 1.0
     fall_tilt: float = math.radians(30.0)
     fall_height_ratio: float = 0.5
@@ -328,13 +351,17 @@ class BipedInputs:
 
     def to_array(self) -> np.ndarray:
         """The 11 values in :data:`BIPED_INPUT_NAMES` order."""
-        return np.concatenate([
-            np.asarray(self.zmp_cmd, dtype=float).reshape(2),
-            np.asarray(self.foot_left, dtype=float).reshape(3),
-            np.asarray(self.foot_right, dtype=float).reshape(3),
-            [float(self.support)],
-            np.asarray(self.push_force, dtype=float).reshape(2),
-        ])  # fmt: skip
+        parts = []
+        for name, value, size in (("zmp_cmd", self.zmp_cmd, 2), ("foot_left", self.foot_left, 3),
+                                  ("foot_right", self.foot_right, 3),
+                                  ("support", [self.support], 1),
+                                  ("push_force", self.push_force, 2)):  # fmt: skip
+            try:
+                arr = np.asarray(value, dtype=float).reshape(size)
+            except (TypeError, ValueError):
+                raise InvalidParameterError(name, value, f"{size} real number(s)") from None
+            parts.append(arr)
+        return np.concatenate(parts)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, float]) -> BipedInputs:
@@ -346,8 +373,9 @@ class BipedInputs:
         return cls(
             zmp_cmd=np.array([g("zmp_cmd_x"), g("zmp_cmd_y")], dtype=float),
             foot_left=np.array([g("foot_left_x"), g("foot_left_y"), g("foot_left_z")], float),
-            foot_right=np.array([g("foot_right_x"), g("foot_right_y"), g("foot_right_z")],
-                                float),  # fmt: skip
+            foot_right=np.array(
+                [g("foot_right_x"), g("foot_right_y"), g("foot_right_z")], dtype=float
+            ),
             support=values["support"],  # type: ignore[arg-type]
             push_force=np.array([g("push_force_x", 0.0), g("push_force_y", 0.0)], float),
         )
@@ -400,9 +428,10 @@ class _Estimator:
         self.fts = (model.site("l_ft").id, model.site("r_ft").id)
         foot = model.body("l_foot").id
         self.foot_mass = float(model.body_mass[foot])
-        self.foot_com = model.body_ipos[foot].copy()  # in the foot (= sensor) frame
+        self.foot_com = tuple(float(x) for x in model.body_ipos[foot])  # foot (= sensor) frame
         self.jac_com = np.zeros((3, model.nv))
         self.jac_sole = np.zeros((3, model.nv))
+        self.jac_sole2 = np.zeros((3, model.nv))
         self.qvel = np.zeros(model.nv)
         self.out = np.zeros(10)  # com (3), com_vel (3), zmp (2), fz_left, fz_right
 
@@ -431,27 +460,29 @@ class _Estimator:
         mujoco.mj_jacSubtreeCom(m, d, self.jac_com, self.torso)
         c_kin = d.subtree_com[self.torso]
         v_com = self.jac_com @ self.qvel
-        feet = (0, 1) if support == Support.DOUBLE else ((0,) if support == Support.LEFT else (1,))
-        com = np.zeros(3)
-        vel = np.zeros(3)
-        offsets = []
-        for i in (0, 1):
-            offsets.append(anchors[i] - d.site_xpos[self.soles[i]])
-        for i in feet:
-            com += c_kin + offsets[i]
-            mujoco.mj_jacSite(m, d, self.jac_sole, None, self.soles[i])
-            vel += v_com - self.jac_sole @ self.qvel
-        com /= len(feet)
-        vel /= len(feet)
-        # ZMP: the feet positions follow from the same kinematics and anchoring
-        shift = sum(offsets[i] for i in feet) / len(feet)
+        xpos = d.site_xpos
+        jac = self.jac_sole
+        if support == Support.DOUBLE:
+            shift = 0.5 * (anchors[0] + anchors[1] - xpos[self.soles[0]] - xpos[self.soles[1]])
+            mujoco.mj_jacSite(m, d, jac, None, self.soles[0])
+            mujoco.mj_jacSite(m, d, self.jac_sole2, None, self.soles[1])
+            jac += self.jac_sole2
+            jac *= 0.5
+        else:
+            i = 0 if support == Support.LEFT else 1
+            shift = anchors[i] - xpos[self.soles[i]]
+            mujoco.mj_jacSite(m, d, jac, None, self.soles[i])
+        o = self.out
+        o[0:3] = c_kin + shift
+        o[3:6] = v_com - jac @ self.qvel
+        # ZMP: the feet poses follow from the same kinematics and anchoring
         cops, fzs = [], []
         for i in (0, 1):
             cop, fz = foot_cop(
                 wrenches[6 * i : 6 * i + 3],
                 wrenches[6 * i + 3 : 6 * i + 6],
                 d.site_xmat[self.fts[i]],
-                d.site_xpos[self.fts[i]] + shift,
+                xpos[self.fts[i]] + shift,
                 sensor_height=SENSOR_HEIGHT,
                 foot_mass=self.foot_mass,
                 foot_com=self.foot_com,
@@ -460,8 +491,7 @@ class _Estimator:
             cops.append(cop)
             fzs.append(fz)
         zmp, _valid = combine_cops((cops[0], cops[1]), (fzs[0], fzs[1]), p.min_normal_force)
-        o = self.out
-        o[0:3], o[3:6], o[6:8], o[8], o[9] = com, vel, zmp, fzs[0], fzs[1]
+        o[6:8], o[8], o[9] = zmp, fzs[0], fzs[1]
         return o
 
 
@@ -502,6 +532,7 @@ class BipedPlant:
         self._mj_state_size = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION)
         self._q_des = np.zeros(m.nu)
         self._q_des_prev = np.zeros(m.nu)
+        self._ff_prev = np.zeros(m.nu)  # velocity feedforward (kv/kp) qdot_d of the last period
         self._meas = np.zeros(10)
         self._wrench = np.zeros(12)
         adr = [int(m.sensor_adr[m.sensor(name).id]) for name in
@@ -536,13 +567,14 @@ class BipedPlant:
         d.ctrl[:] = d.qpos[7:]
         self._q_des[:] = d.ctrl
         self._q_des_prev[:] = d.ctrl
+        self._ff_prev[:] = 0.0
         target = np.array([0.0, 0.0, p.com_height])
         ik_target = target.copy()
         n = max(1, round(p.settle_time / p.control_period))
-        hold = np.zeros(m.nu)
+        no_push = np.zeros(2)
         for rnd in range(4):
             for _ in range(n):
-                self._physics_period(hold)
+                self._physics_period(no_push)
             self._check_physics()
             self._measure(Support.DOUBLE, self._anchors0)
             if rnd == 3:
@@ -559,22 +591,27 @@ class BipedPlant:
 
     # ------------------------------------------------------------------ measurement
     def _physics_period(self, push: np.ndarray) -> None:
-        """One control period of physics: set points interpolated linearly from the previous
-        to the new IK solution at the physics rate (first-order hold, velocity feedforward
-        through ``kv/kp``), push force held, FT wrenches averaged over the substeps."""
+        """One control period of physics: set points interpolated linearly at the physics
+        rate from the previous to the new IK solution (first-order hold), the velocity
+        feedforward ``(kv/kp) qdot_d`` likewise from the previous to the new difference
+        quotient (else each change of qdot_d is a torque step of kv * delta qdot_d), push force
+        held, FT wrenches averaged over the substeps."""
         m, d = self.model, self.data
         n = self._substeps
         q0, q1 = self._q_des_prev, self._q_des
-        ff = self._kv_over_kp * (q1 - q0) / self.params.control_period
+        ff0 = self._ff_prev
+        ff1 = self._kv_over_kp * (q1 - q0) / self.params.control_period
         d.xfrc_applied[self._torso, 0:2] = push[0:2]
         acc = self._wrench
         acc[:] = 0.0
         sd = d.sensordata
         for j in range(n):
-            d.ctrl[:] = q0 + ((j + 1) / n) * (q1 - q0) + ff
+            s = (j + 1) / n
+            d.ctrl[:] = q0 + s * (q1 - q0) + ff0 + s * (ff1 - ff0)
             mujoco.mj_step(m, d)
             acc += sd[self._wrench_index]
         acc /= n
+        ff0[:] = ff1
         # kinematics of the current state (sensors read now; also for truth() and falls)
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
@@ -589,8 +626,8 @@ class BipedPlant:
 
     def _check_physics(self) -> None:
         d = self.data
-        n_bad = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
-        if n_bad != self._bad_qacc or not np.all(np.isfinite(d.qpos)):
+        n_bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        if n_bad != self._bad_qacc or not math.isfinite(float(d.qpos.sum())):
             self._bad_qacc = n_bad
             raise SimulationError(
                 f"the MuJoCo simulation became unstable at t = {d.time:.6g} s "
@@ -671,13 +708,16 @@ class BipedPlant:
 
     def _check_inputs(self, h: float, u: np.ndarray) -> int:
         ts = self.params.control_period
-        if not (isinstance(h, float | int) and math.isfinite(h) and h > 0):
-            raise InvalidParameterError("h", h, f"a positive multiple of {ts:g} s")
-        n = round(h / ts)
-        if n < 1 or abs(h - n * ts) > 1e-9 * max(1.0, h):
-            raise InvalidParameterError(
-                "h", h, f"a positive multiple of control_period = {ts:g} s"
-            )
+        allowed = f"a positive multiple of control_period = {ts:g} s"
+        try:
+            hv = float(h)
+        except (TypeError, ValueError):
+            raise InvalidParameterError("h", h, allowed) from None
+        if isinstance(h, bool) or not (math.isfinite(hv) and hv > 0.0):
+            raise InvalidParameterError("h", h, allowed)
+        n = round(hv / ts)
+        if n < 1 or abs(hv - n * ts) > 1e-9 * max(1.0, hv):
+            raise InvalidParameterError("h", h, allowed)
         if u.shape != (len(BIPED_INPUT_NAMES),):
             raise InvalidParameterError("inputs", u, f"{len(BIPED_INPUT_NAMES)} values")
         if not np.all(np.isfinite(u)):
@@ -728,9 +768,8 @@ class BipedPlant:
             if not self._fallen:
                 x_d, _v_d = self._zmp_ctrl.update(zmp_cmd, self._meas[0:2], self._meas[6:8])
                 target[0:2] = x_d
-                res = self._ik.solve_unchecked(target, anchors[0], anchors[1],
-                                               p.ik_iterations)  # fmt: skip
-                self._q_des[:] = res.qpos[7:]
+                self._q_des[:] = self._ik.track(target, anchors[0], anchors[1],
+                                                p.ik_iterations)  # fmt: skip
             self._physics_period(u[9:11])
             self._check_physics()
             self._measure(support, anchors)
@@ -742,7 +781,7 @@ class BipedPlant:
     def state_size(self) -> int:
         """Length of :meth:`get_state`."""
         m = self.model
-        return self._mj_state_size + m.nq + ZmpController.STATE_SIZE + 2 * m.nu + 12 + 10 + 2
+        return self._mj_state_size + m.nq + ZmpController.STATE_SIZE + 3 * m.nu + 12 + 10 + 2
 
     def get_state(self) -> np.ndarray:
         """The full plant state as a flat float64 array (see module docstring)."""
@@ -751,7 +790,7 @@ class BipedPlant:
         mujoco.mj_getState(m, d, mj, mujoco.mjtState.mjSTATE_INTEGRATION)
         return np.concatenate([
             mj, self._ik.data.qpos, self._zmp_ctrl.get_state(), self._q_des, self._q_des_prev,
-            self._wrench, self._meas, [self._com_z, 1.0 if self._fallen else 0.0],
+            self._ff_prev, self._wrench, self._meas, [self._com_z, 1.0 if self._fallen else 0.0],
         ])  # fmt: skip
 
     def set_state(self, state: np.ndarray) -> None:
@@ -774,6 +813,8 @@ class BipedPlant:
         k += m.nu
         self._q_des_prev[:] = s[k : k + m.nu]
         k += m.nu
+        self._ff_prev[:] = s[k : k + m.nu]
+        k += m.nu
         self._wrench[:] = s[k : k + 12]
         k += 12
         self._meas[:] = s[k : k + 10]
@@ -793,7 +834,7 @@ ControllerName = Literal["cpt", "cps", "preview"]
 def _make_controller(
     plan: GaitPlan, controller: str
 ) -> CapturePointController | PreviewController:
-    name = controller.lower()
+    name = controller.lower() if isinstance(controller, str) else ""
     if name == "cpt":
         return CapturePointController(plan, ControlMode.CPT)
     if name == "cps":
@@ -841,10 +882,9 @@ def simulate_biped(
     -------
     SimulationResult
         ``controller`` is ``"CPT"``, ``"CPS"`` or ``"PREVIEW"``; ``meta`` holds ``plant``
-        (the parameters), ``fallen``, ``fall_time``, ``qpos`` and ``wall_time`` [s].
+        (the parameters), ``fallen``, ``fall_time``, ``qpos``, ``wall_time`` [s] and
+        ``real_time_factor`` (simulated / wall time).
     """
-    import time as _time
-
     ctrl = _make_controller(plan, controller)
     pp = params if params is not None else BipedParameters.for_plan(plan)
     if abs(pp.com_height - plan.params.com_height) > 1e-12:
@@ -867,7 +907,7 @@ def simulate_biped(
     u = np.zeros(len(BIPED_INPUT_NAMES))
     fall_row = None
     last = n
-    wall = _time.perf_counter()
+    wall = time.perf_counter()
     for k in range(n):
         y = plant.outputs()
         o = ctrl.step(float(t[k]), y.com, y.com_vel)
@@ -876,7 +916,7 @@ def simulate_biped(
         cpd[k], cpr[k], dts[k], case[k] = o.cp_des, o.cp_ref, o.dT_now, o.projection_case
         extra[k, 0] = y.fallen
         extra[k, 1:4] = d.subtree_com[plant._torso]
-        extra[k, 4] = math.acos(min(1.0, float(d.xmat[plant._torso][8])))
+        extra[k, 4] = math.acos(min(1.0, max(-1.0, float(d.xmat[plant._torso][8]))))
         extra[k, 5:8] = d.site_xpos[plant._soles[0]]
         extra[k, 8:11] = d.site_xpos[plant._soles[1]]
         if qpos is not None:
@@ -892,7 +932,7 @@ def simulate_biped(
         if not np.all(np.isfinite(u)):
             raise SimulationError(f"the controller produced non-finite commands at t = {t[k]:g}")
         plant.step_array(1, u)
-    wall = _time.perf_counter() - wall
+    wall = time.perf_counter() - wall
     sl = slice(0, last)
     t, rec, forces = t[sl], rec[sl], forces[sl]
     samples = plan.sample(t)
@@ -942,55 +982,71 @@ def landing_errors(result: SimulationResult) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ZmpLagFit:
-    """First-order fit :math:`T\\dot p = p_{cmd} - p` of a run (eq. 24)."""
+    """First-order fit :math:`T\\dot p = p_{cmd} - p` (eq. 24) of a run's ZMP.
 
-    T: float  # [s] fitted lag (x and y jointly)
+    ``T`` is fitted on both axes jointly, ``T_x``/``T_y`` per axis [s]; ``r_squared`` is the
+    coefficient of determination of the simulated first-order response against the measured
+    ZMP (both axes pooled), ``rms_residual`` [m] its RMS error, ``n_samples`` per axis.
+    """
+
+    T: float
     T_x: float
     T_y: float
-    r_squared: float  # of the one-step prediction of p over the fitted window
-    rms_residual: float  # [m]
+    r_squared: float
+    rms_residual: float
+    n_samples: int
 
 
-def identify_zmp_lag(result: SimulationResult, t_min: float = 0.1) -> ZmpLagFit:
-    """Identify the ZMP lag :math:`T` of eq. (24) from a run (commanded -> measured ZMP).
+def _lag_response(cmd: np.ndarray, p0: float, T: float, Ts: float) -> np.ndarray:
+    """ZOH response of eq. (24): ``p[k+1] = a p[k] + (1 - a) cmd[k]``, ``p[0] = p0``."""
+    from scipy.signal import lfilter
 
-    The discrete model :math:`p_{k+1} = a\\,p_k + (1 - a)\\,p_{cmd,k}` (ZOH of eq. 24,
-    :math:`a = e^{-T_s/T}`) is fitted by least squares on :math:`p_{k+1} - p_{cmd,k} =
-    a (p_k - p_{cmd,k})` over rows with :math:`t \\ge` ``t_min``; ``r_squared`` is the
-    coefficient of determination of the predicted :math:`p_{k+1}` (per axis, pooled).
+    if T <= 0.0:
+        out = np.empty_like(cmd)
+        out[0] = p0
+        out[1:] = cmd[:-1]
+        return out
+    a = math.exp(-Ts / T)
+    return p0 + lfilter([0.0, 1.0 - a], [1.0, -a], cmd - p0)
+
+
+def identify_zmp_lag(
+    result: SimulationResult, *, t_min: float = 0.0, t_max: float | None = None,
+    max_lag: float = 0.5,
+) -> ZmpLagFit:  # fmt: skip
+    """Identify the ZMP lag :math:`T` of eq. (24) from a run: commanded -> measured ZMP.
+
+    Output-error fit: the first-order ZOH model :math:`p_{k+1} = a p_k + (1 - a) p_{cmd,k}`,
+    :math:`a = e^{-T_s/T}`, started at the measured :math:`p` at ``t_min``, is simulated
+    from the recorded command and :math:`T \\in [0, \\text{max\\_lag}]` minimises the
+    sum of squared errors to the measured ZMP over ``[t_min, t_max]`` (bounded scalar search).
     """
+    from scipy.optimize import minimize_scalar
+
     t = result.time
-    sel = t[:-1] >= t_min
+    hi = t[-1] if t_max is None else t_max
+    sel = (t >= t_min) & (t <= hi)
+    if int(np.sum(sel)) < 10:
+        raise InvalidParameterError("t_min/t_max", (t_min, t_max), "a window of >= 10 samples")
     ts = result.Ts
-    fits = []
-    num = den = 0.0
-    for ax in "xy":
-        p = result[f"zmp_{ax}"]
-        c = result[f"zmp_cmd_{ax}"]
-        y = (p[1:] - c[:-1])[sel]
-        x = (p[:-1] - c[:-1])[sel]
-        a = float(x @ y / (x @ x)) if x @ x > 0 else 0.0
-        fits.append(a)
-        num += float(x @ y)
-        den += float(x @ x)
-    a_all = num / den if den > 0 else 0.0
+    data = [(result[f"zmp_cmd_{ax}"][sel], result[f"zmp_{ax}"][sel]) for ax in "xy"]
 
-    def lag(a: float) -> float:
-        return float(-ts / math.log(a)) if 0.0 < a < 1.0 else (0.0 if a <= 0 else math.inf)
+    def sse(T: float, axes: list[tuple[np.ndarray, np.ndarray]]) -> float:
+        return float(sum(np.sum((_lag_response(c, p[0], T, ts) - p) ** 2) for c, p in axes))
 
-    ss_res = ss_tot = 0.0
-    for ax in "xy":
-        p = result[f"zmp_{ax}"]
-        c = result[f"zmp_cmd_{ax}"]
-        pred = (a_all * p[:-1] + (1 - a_all) * c[:-1])[sel]
-        obs = p[1:][sel]
-        ss_res += float(np.sum((obs - pred) ** 2))
-        ss_tot += float(np.sum((obs - obs.mean()) ** 2))
-    n = 2 * int(np.sum(sel))
+    def fit(axes: list[tuple[np.ndarray, np.ndarray]]) -> float:
+        r = minimize_scalar(lambda T: sse(T, axes), bounds=(0.0, max_lag), method="bounded",
+                            options={"xatol": 1e-5})  # fmt: skip
+        return float(r.x)
+
+    T = fit(data)
+    ss_res = sse(T, data)
+    ss_tot = float(sum(np.sum((p - p.mean()) ** 2) for _c, p in data))
+    n = len(data[0][1])
     return ZmpLagFit(
-        T=lag(a_all), T_x=lag(fits[0]), T_y=lag(fits[1]),
+        T=T, T_x=fit(data[:1]), T_y=fit(data[1:]),
         r_squared=1.0 - ss_res / ss_tot if ss_tot > 0 else float("nan"),
-        rms_residual=math.sqrt(ss_res / n) if n else float("nan"),
+        rms_residual=math.sqrt(ss_res / (2 * n)), n_samples=n,
     )  # fmt: skip
 
 

@@ -15,17 +15,20 @@ Tasks (15 equations for 15 unknowns, a square system):
 
 with :math:`c` the whole-robot COM (MuJoCo subtree COM of the torso), :math:`s_{L/R}` the
 sole centres (sites ``l_sole``/``r_sole``) and :math:`R_{L/R}` the sole orientations (target:
-flat, zero yaw; the rotation error is the small-angle :math:`-\log R`). Newton's method with
-Levenberg damping on MuJoCo's analytic Jacobians (``mj_jacSubtreeCom``, ``mj_jacSite``; the
-base angular columns are dropped because the torso orientation is fixed):
+flat, zero yaw; the rotation error is the small-angle :math:`-\log R`). Newton's method on
+MuJoCo's analytic Jacobians (``mj_jacSubtreeCom``, ``mj_jacSite``; the base angular columns
+are dropped because the torso orientation is fixed), :math:`J \in \mathbb{R}^{15 \times 15}`:
 
 .. math::
 
-    \Delta q = (J^T J + \lambda^2 I)^{-1} J^T e, \qquad q \leftarrow q + \Delta q
+    \Delta q = J^{-1} e, \qquad q \leftarrow \mathrm{clamp}(q + \Delta q)
 
-followed by clamping to the joint ranges. The solver runs on its own ``MjData`` (kinematics
-only, never stepped) and is warm-started from its last solution, so during walking one or two
-iterations per 1 ms control period reach the tolerance.
+(clamped to the joint ranges). Near a singularity (stretched knee), when :math:`J` is singular
+or a component of :math:`\Delta q` exceeds ``MAX_STEP`` = 0.2, the step is the Levenberg one,
+:math:`\Delta q = (J^T J + \lambda^2 I)^{-1} J^T e` with :math:`\lambda` = 1e-3, bounded to
+±0.2. The solver runs on its own ``MjData`` (kinematics only, never stepped) and is
+warm-started from its last solution: during the benchmark walk one Newton step per 1 ms
+control period (:meth:`WholeBodyIK.track`) leaves a residual below 2e-7 m.
 """
 
 from __future__ import annotations
@@ -38,10 +41,12 @@ import numpy as np
 from cpmodel._validation import check_finite, check_positive, check_positive_int
 from cpmodel.errors import InvalidParameterError
 
-__all__ = ["IKResult", "WholeBodyIK"]
+__all__ = ["IK_DAMPING", "MAX_STEP", "IKResult", "WholeBodyIK"]
 
-#: Default Levenberg damping :math:`\lambda` (small: the system is square and well-posed).
-IK_DAMPING = 1e-6
+#: Default Levenberg damping :math:`\lambda` of the fallback step near singularities.
+IK_DAMPING = 1e-3
+#: Largest joint/base change accepted from one Newton step [rad or m].
+MAX_STEP = 0.2
 
 
 @dataclass(frozen=True)
@@ -66,7 +71,7 @@ class WholeBodyIK:
     model : mujoco.MjModel
         The biped model (:func:`cpmodel.biped.load_biped_model`).
     damping : float
-        Levenberg damping :math:`\\lambda` (> 0).
+        Levenberg damping :math:`\\lambda` of the fallback step (> 0).
     """
 
     def __init__(self, model: mujoco.MjModel, damping: float = IK_DAMPING) -> None:
@@ -157,21 +162,42 @@ class WholeBodyIK:
         max_iterations: int = 2,
         tolerance: float = 1e-7,
     ) -> IKResult:
-        """:meth:`solve` without input validation (the 1 ms hot path)."""
-        d = self.data
+        """:meth:`solve` without input validation."""
         feet = (foot_left, foot_right)
         res = self._residual(com, feet)
         it = 0
         while res > tolerance and it < max_iterations:
-            a = self._jac[:, self._cols]
-            # square, well-conditioned system: the Levenberg term only guards singularities
-            dq = np.linalg.solve(a.T @ a + self._eye, a.T @ self._err)
-            d.qpos[0:3] += dq[0:3]
-            q = d.qpos[7:] + dq[3:]
-            np.clip(q, self._jnt_lo, self._jnt_hi, out=q)
-            d.qpos[7:] = q
+            self._newton_step()
             it += 1
             res = self._residual(com, feet)
         return IKResult(
-            qpos=d.qpos.copy(), residual=res, iterations=it, converged=res <= tolerance
+            qpos=self.data.qpos.copy(), residual=res, iterations=it, converged=res <= tolerance
         )
+
+    def track(
+        self, com: np.ndarray, foot_left: np.ndarray, foot_right: np.ndarray, iterations: int
+    ) -> np.ndarray:
+        """The 1 ms hot path: ``iterations`` Newton steps from the warm start towards the
+        targets, no convergence check; returns the joint angles (12,) (a view of the
+        solver's configuration)."""
+        feet = (foot_left, foot_right)
+        for _ in range(iterations):
+            self._residual(com, feet)
+            self._newton_step()
+        return self.data.qpos[7:]
+
+    def _newton_step(self) -> None:
+        d = self.data
+        a = self._jac[:, self._cols]
+        try:  # square and well-conditioned away from singularities: plain Newton step
+            dq = np.linalg.solve(a, self._err)
+            ok = bool(np.max(np.abs(dq)) < MAX_STEP)
+        except np.linalg.LinAlgError:
+            ok = False
+        if not ok:  # near a singularity (e.g. straight knee): damped, bounded step
+            dq = np.linalg.solve(a.T @ a + self._eye, a.T @ self._err)
+            np.clip(dq, -MAX_STEP, MAX_STEP, out=dq)
+        d.qpos[0:3] += dq[0:3]
+        q = d.qpos[7:] + dq[3:]
+        np.clip(q, self._jnt_lo, self._jnt_hi, out=q)
+        d.qpos[7:] = q

@@ -48,15 +48,24 @@ velocity :math:`(x_d, \dot x_d)` for the inverse kinematics, per horizontal axis
 integrated exactly over each control period :math:`T_s` (constant acceleration:
 :math:`x_d \mathrel{+}= \dot x_d T_s + \ddot x_d T_s^2/2`, :math:`\dot x_d \mathrel{+}=
 \ddot x_d T_s`). The first term is the LIP (eq. 2) evaluated at the *measured* COM: a robot
-whose COM follows :math:`x_d` exactly has the COM acceleration of a LIP with ZMP
-:math:`p_p`, so its real ZMP :math:`c - \ddot c / \omega^2` equals :math:`p_p` (the
-position-controlled robot realises the commanded ZMP kinematically; using :math:`c_m` rather
-than :math:`x_d` makes static servo deflections cancel). The second term is ZMP error feedback
-(gain :math:`k_z \ge 0`, dimensionless; :math:`\bar p_m` the measured ZMP low-passed with
+whose COM follows :math:`x_d` has the COM acceleration of a LIP with ZMP :math:`p_p`, so its
+real ZMP :math:`c - \ddot c / \omega^2` is :math:`p_p` (the position-controlled robot
+realises the commanded ZMP kinematically; using :math:`c_m` rather than :math:`x_d` makes
+static servo deflections cancel). The second term is ZMP error feedback (gain
+:math:`k_z \ge 0`, dimensionless; :math:`\bar p_m` the measured ZMP low-passed with
 :math:`T_f`): if the real ZMP is ahead of the command, the COM is accelerated forward, which
-moves the ZMP back (with a one-period delay the loop :math:`e_{k+1} \approx -k_z e_k` needs
-:math:`k_z < 1`). Like [5] it trades ZMP error against COM motion; unlike [5] it needs no
+moves the ZMP back. If the real ZMP follows :math:`p_{eff} = p_p + k_z (p_p - \bar p_m)` with a
+first-order lag :math:`T` (eq. 24), the closed inner loop is a first-order lag
+:math:`T/(1 + k_z)` with unit DC gain (for :math:`T_f \ll T`): the feedback divides the
+biped's ZMP lag and its multibody ZMP errors (swing leg, servo deflection) by
+:math:`1 + k_z`. Like [5] it weighs ZMP error against COM motion; unlike [5] it needs no
 reference COM trajectory, since the outer CP loop closes on the measured COM.
+
+Measured on the reference biped (:mod:`cpmodel.biped`, default gait): with :math:`k_z = 0`
+the multibody ZMP error drives the CP controllers' ZMP into the foot edges, the stance foot
+rolls and CPT and preview control fall in the fourth step (CPS in the final double
+support); with :math:`k_z = 1` only CPS walks; all three walk the benchmark for
+:math:`k_z \in [1.5, 8]` (tested). Default :math:`k_z = 3`, :math:`T_f` = 5 ms.
 """
 
 from __future__ import annotations
@@ -66,8 +75,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpmodel._validation import check_nonnegative, check_positive
+from cpmodel.errors import InvalidParameterError
 
-__all__ = ["ZmpController", "ZmpControllerGains", "combine_cops", "foot_cop"]
+__all__ = ["MAX_ZMP_FEEDBACK", "ZmpController", "ZmpControllerGains", "combine_cops", "foot_cop"]
+
+#: Largest accepted ZMP feedback gain :math:`k_z`.
+MAX_ZMP_FEEDBACK = 10.0
 
 
 def foot_cop(
@@ -108,18 +121,18 @@ def foot_cop(
         Normal force of the ground on the foot, sole-normal component [N].
     """
     rot = np.reshape(rotation, (3, 3))
-    g_s = rot[2] * (-gravity)  # R^T (0, 0, -g): third row of R
-    w = foot_mass * g_s
-    f = -np.asarray(force_sensor) - w
-    tau = -np.asarray(torque_sensor) - np.cross(foot_com, w)
-    fz = float(f[2])
+    # scalar arithmetic: this runs twice per 1 ms control period
+    wx, wy, wz = (-gravity * foot_mass) * rot[2]  # m_f R^T (0, 0, -g)
+    fs, ts = force_sensor, torque_sensor
+    rx, ry, rz = foot_com
+    fx, fy, fz = -fs[0] - wx, -fs[1] - wy, -fs[2] - wz
+    tx = -ts[0] - (ry * wz - rz * wy)
+    ty = -ts[1] - (rz * wx - rx * wz)
     d = sensor_height
     if abs(fz) < 1e-9:
-        return np.asarray(sensor_position, dtype=float) - rot[:, 2] * d, fz
-    px = (-tau[1] - f[0] * d) / fz
-    py = (tau[0] - f[1] * d) / fz
-    local = np.array([px, py, -d])
-    return sensor_position + rot @ local, fz
+        return np.asarray(sensor_position, dtype=float) - rot[:, 2] * d, float(fz)
+    local = np.array([(-ty - fx * d) / fz, (tx - fy * d) / fz, -d])
+    return sensor_position + rot @ local, float(fz)
 
 
 def combine_cops(
@@ -148,20 +161,20 @@ class ZmpControllerGains:
     Parameters
     ----------
     zmp_feedback : float
-        :math:`k_z` [-], in [0, 1).
+        :math:`k_z` [-], in [0, 10].
     filter_time : float
         :math:`T_f`, time constant of the measured-ZMP low-pass [s], > 0.
     """
 
-    zmp_feedback: float = 0.0
+    zmp_feedback: float = 3.0
     filter_time: float = 0.005
 
     def __post_init__(self) -> None:
         kz = check_nonnegative(self.zmp_feedback, "zmp_feedback")
-        if kz >= 1.0:
-            from cpmodel.errors import InvalidParameterError
-
-            raise InvalidParameterError("zmp_feedback", self.zmp_feedback, "in [0, 1)")
+        if kz > MAX_ZMP_FEEDBACK:
+            raise InvalidParameterError(
+                "zmp_feedback", self.zmp_feedback, f"in [0, {MAX_ZMP_FEEDBACK:g}]"
+            )
         check_positive(self.filter_time, "filter_time", "s")
 
 

@@ -9,24 +9,25 @@
       -> thigh 0.44 m -> S_knee (y) -> shank 0.44 m
       -> S_ankle_pitch (y) -> S_ankle_roll (x)                  [ankle centre]
       -> foot: sole 0.22 x 0.12 m, 0.08 m below the ankle, sole centre under the ankle.
+  Joints: armature 0.5 kg m^2 (reflected motor inertia), damping 0.5 N m s/rad.
   The 6-axis force-torque sensor sits at the ankle centre in the foot body (site S_ft), i.e.
   between the ankle roll joint and the foot; the site S_sole marks the sole centre.
   Only the feet collide (with the floor); the rest of the robot has contype = conaffinity = 0.
 -->
 <mujoco model="cpwalk_biped">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.0005" integrator="Euler" gravity="0 0 -9.81" cone="pyramidal">
+  <option timestep="0.0005" integrator="implicitfast" gravity="0 0 -9.81" cone="pyramidal">
     <flag energy="disable"/>
   </option>
   <size memory="2M"/>
 
   <default>
     <joint damping="0.5" armature="0.5" limited="true"/>
-    <geom contype="0" conaffinity="0" density="0" rgba="0.7 0.7 0.75 1"/>
+    <geom contype="0" conaffinity="0" density="0" material="link"/>
     <site size="0.01" rgba="1 0.2 0.2 1"/>
     <default class="sole">
       <geom type="box" contype="1" conaffinity="1" condim="3" friction="1.0 0.005 0.0001"
-            solref="0.01 1" solimp="0.95 0.99 0.001" rgba="0.2 0.2 0.25 1"/>
+            solref="0.01 1" solimp="0.95 0.99 0.001" material="sole"/>
     </default>
   </default>
 
@@ -36,10 +37,14 @@
   </visual>
 
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.7 0.9" rgb2="0.95 0.97 1"
+             width="256" height="256"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.84 0.86" rgb2="0.7 0.72 0.74"
              width="512" height="512"/>
     <material name="grid" texture="grid" texrepeat="10 10" texuniform="true"/>
     <material name="torso" rgba="0.25 0.45 0.75 1"/>
+    <material name="link" rgba="0.7 0.7 0.75 1"/>
+    <material name="sole" rgba="0.2 0.2 0.25 1"/>
     <material name="left" rgba="0.85 0.55 0.25 1"/>
     <material name="right" rgba="0.35 0.7 0.4 1"/>
   </asset>
@@ -48,8 +53,8 @@
     <light name="sun" pos="0 -2 4" dir="0 0.4 -1" directional="true"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1"
           condim="3" friction="1.0 0.005 0.0001"/>
-    <camera name="side" mode="trackcom" pos="0.3 -2.6 0.9" xyaxes="1 0 0 0 0.3 1"/>
-    <camera name="front_oblique" mode="trackcom" pos="2.0 -1.6 1.1" xyaxes="0.62 0.78 0 -0.2 0.16 1"/>
+    <camera name="side" mode="fixed" pos="0.25 -2.8 0.75" xyaxes="1 0 0 0 0 1"/>
+    <camera name="front_oblique" mode="fixed" pos="2.2 -1.8 1.2" xyaxes="0.678 0.735 0 -0.162 0.150 0.976"/>
 
     <body name="torso" pos="0 0 0.848">
       <freejoint name="root"/>
@@ -130,18 +135,18 @@
        cpmodel.biped sends ctrl = q_des + (kv / kp) qdot_des, so that
        tau = kp (q_des - q) + kv (qdot_des - qdot). -->
   <actuator>
-    <position name="l_hip_yaw" joint="l_hip_yaw" kp="33333.3" kv="333.333" forcerange="-120 120" ctrllimited="false"/>
-    <position name="l_hip_roll" joint="l_hip_roll" kp="100000" kv="1000" forcerange="-250 250" ctrllimited="false"/>
-    <position name="l_hip_pitch" joint="l_hip_pitch" kp="100000" kv="1000" forcerange="-250 250" ctrllimited="false"/>
-    <position name="l_knee" joint="l_knee" kp="100000" kv="1000" forcerange="-300 300" ctrllimited="false"/>
-    <position name="l_ankle_pitch" joint="l_ankle_pitch" kp="100000" kv="1000" forcerange="-200 200" ctrllimited="false"/>
-    <position name="l_ankle_roll" joint="l_ankle_roll" kp="100000" kv="1000" forcerange="-150 150" ctrllimited="false"/>
-    <position name="r_hip_yaw" joint="r_hip_yaw" kp="33333.3" kv="333.333" forcerange="-120 120" ctrllimited="false"/>
-    <position name="r_hip_roll" joint="r_hip_roll" kp="100000" kv="1000" forcerange="-250 250" ctrllimited="false"/>
-    <position name="r_hip_pitch" joint="r_hip_pitch" kp="100000" kv="1000" forcerange="-250 250" ctrllimited="false"/>
-    <position name="r_knee" joint="r_knee" kp="100000" kv="1000" forcerange="-300 300" ctrllimited="false"/>
-    <position name="r_ankle_pitch" joint="r_ankle_pitch" kp="100000" kv="1000" forcerange="-200 200" ctrllimited="false"/>
-    <position name="r_ankle_roll" joint="r_ankle_roll" kp="100000" kv="1000" forcerange="-150 150" ctrllimited="false"/>
+    <position name="l_hip_yaw" joint="l_hip_yaw" kp="30000" kv="1200" forcerange="-120 120" ctrllimited="false"/>
+    <position name="l_hip_roll" joint="l_hip_roll" kp="100000" kv="4000" forcerange="-250 250" ctrllimited="false"/>
+    <position name="l_hip_pitch" joint="l_hip_pitch" kp="100000" kv="4000" forcerange="-250 250" ctrllimited="false"/>
+    <position name="l_knee" joint="l_knee" kp="100000" kv="4000" forcerange="-300 300" ctrllimited="false"/>
+    <position name="l_ankle_pitch" joint="l_ankle_pitch" kp="100000" kv="4000" forcerange="-200 200" ctrllimited="false"/>
+    <position name="l_ankle_roll" joint="l_ankle_roll" kp="100000" kv="4000" forcerange="-150 150" ctrllimited="false"/>
+    <position name="r_hip_yaw" joint="r_hip_yaw" kp="30000" kv="1200" forcerange="-120 120" ctrllimited="false"/>
+    <position name="r_hip_roll" joint="r_hip_roll" kp="100000" kv="4000" forcerange="-250 250" ctrllimited="false"/>
+    <position name="r_hip_pitch" joint="r_hip_pitch" kp="100000" kv="4000" forcerange="-250 250" ctrllimited="false"/>
+    <position name="r_knee" joint="r_knee" kp="100000" kv="4000" forcerange="-300 300" ctrllimited="false"/>
+    <position name="r_ankle_pitch" joint="r_ankle_pitch" kp="100000" kv="4000" forcerange="-200 200" ctrllimited="false"/>
+    <position name="r_ankle_roll" joint="r_ankle_roll" kp="100000" kv="4000" forcerange="-150 150" ctrllimited="false"/>
   </actuator>
 
   <sensor>
