@@ -119,6 +119,44 @@ def _cosim_row(name: str, fmu_dir: Path, loop: str, repeat: int, extra: float = 
                    note=f"{steps} steps, incl. instantiation and initialisation")  # fmt: skip
 
 
+def _breakdown_rows(fmu_dir: Path, label: str, repeat: int) -> list[PerfRow]:
+    """Cost of the single FMI calls of a macro step (controller and plant instances)."""
+    from fmu.master import FmuInstance, _Batch, _Raw
+
+    rows = []
+    for model in ("CapturePointController", "LipPlant"):
+        inst = FmuInstance(model, fmu_dir / f"{model}.fmu")
+        inst.instantiate()
+        inst.enter_initialization()
+        inst.exit_initialization()
+        try:
+            raw = _Raw(inst)
+            outs = [v.valueReference for v in inst.variables.values()
+                    if v.causality == "output" and v.type == "Real"]  # fmt: skip
+            ins = [v.valueReference for v in inst.variables.values()
+                   if v.causality == "input" and v.type == "Real"]  # fmt: skip
+            get_b, set_b = _Batch(raw, "Real", outs), _Batch(raw, "Real", ins)
+            get_b.read()
+            state = {"t": 0.0}
+
+            def step(raw: _Raw = raw, state: dict = state) -> None:  # type: ignore[type-arg]
+                raw.do_step(state["t"], 1e-3)
+                state["t"] += 1e-3
+
+            n = 1000
+            rows += [
+                PerfRow(f"FMI call cost ({label})", f"{model}: fmi2DoStep",
+                        1e6 * _median(step, repeat, n)),
+                PerfRow(f"FMI call cost ({label})", f"{model}: fmi2GetReal of {len(outs)} outputs",
+                        1e6 * _median(get_b.read, repeat, n)),
+                PerfRow(f"FMI call cost ({label})", f"{model}: fmi2SetReal of {len(ins)} inputs",
+                        1e6 * _median(set_b.write, repeat, n)),
+            ]  # fmt: skip
+        finally:
+            inst.close()
+    return rows
+
+
 def _libcosim_row(native_dir: Path, repeat: int) -> PerfRow | None:
     try:
         from fmu.libcosim import run_ssp_libcosim
@@ -191,6 +229,8 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
                            max(1, repeat - 2)))  # fmt: skip
     rows.append(_cosim_row("native pair, fmpy master, compiled loop", native, "compiled", repeat))
     rows.append(_cosim_row("native pair, fmpy master, Python loop", native, "python", repeat))
+    rows += _breakdown_rows(fmu_dir, "pythonfmu", repeat)
+    rows += _breakdown_rows(native, "native", repeat)
     lc = _libcosim_row(native, repeat)
     if lc is not None:
         rows.append(lc)
