@@ -83,10 +83,12 @@ def compile_source(source: str, name: str, *, opt: str = "-O2") -> Path:
             c_file = Path(tmp, f"{name}.c")
             c_file.write_text(source)
             tmp_lib = Path(tmp, lib.name)
-            cmd = [cc, opt, "-std=c99", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_file)]
+            cmd = [cc, opt, "-std=c99", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_file),
+                   "-lm"]  # fmt: skip
             proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
             if proc.returncode != 0:
                 raise CompilerUnavailableError(f"compiling {name} failed: {proc.stderr[-2000:]}")
+            # atomic publish: concurrent processes may compile the same source
             os.replace(tmp_lib, lib)
     return lib
 
@@ -99,25 +101,7 @@ def compile_function(function: ca.Function, *, opt: str = "-O2") -> ca.Function:
     CompilerUnavailableError
         If no C compiler is found or compilation fails.
     """
-    cc = _compiler()
-    if cc is None:
-        raise CompilerUnavailableError("no C compiler found (install gcc or set $CC)")
-    src = generate_source(function)
-    key = hashlib.sha256((src + opt + ca.__version__).encode()).hexdigest()[:16]
-    lib = cache_dir() / f"{function.name()}_{key}.so"
-    if not lib.exists():
-        with tempfile.TemporaryDirectory() as tmp:
-            c_file = Path(tmp, f"{function.name()}.c")
-            c_file.write_text(src)
-            tmp_lib = Path(tmp, lib.name)
-            cmd = [cc, opt, "-shared", "-fPIC", "-o", str(tmp_lib), str(c_file), "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            if proc.returncode != 0:
-                raise CompilerUnavailableError(
-                    f"compiling {function.name()} failed: {proc.stderr[-2000:]}"
-                )
-            # atomic publish: concurrent processes may compile the same function
-            os.replace(tmp_lib, lib)
+    lib = compile_source(generate_source(function), function.name(), opt=opt)
     return ca.external(function.name(), str(lib))
 
 
