@@ -198,6 +198,10 @@ class CPWalkSlave(Fmi2Slave):
         self._settable_run = {t: vrs((t,), ("input",)) for t in ("Real", "Integer", "Boolean")}
         self._settable = self._settable_init
         self._param_vrs = tuple(sorted(vrs(("Real", "Integer", "Boolean"), ("parameter",))))
+        self._known_vrs = tuple(sorted(vrs(("Real", "Integer", "Boolean"),
+                                           ("input", "parameter"))))  # fmt: skip
+        self._in_init = False
+        self._init_key: tuple[Any, ...] | None = None
         self._names = {vr: name for name, vr in self._vr.items()}
         self._initialized = False
         self._failed: str | None = None
@@ -313,7 +317,30 @@ class CPWalkSlave(Fmi2Slave):
         except CPWalkError as exc:
             self._fail(f"{self.MODEL}: setupExperiment: {exc}")
 
+    def enter_initialization_mode(self) -> None:
+        self._in_init = True
+        self._init_key = None
+
+    def _initial_unknowns(self) -> None:
+        """Outputs in Initialization Mode (FMI 2.0 ``InitialUnknowns``): the values at the
+        start time computed from the current parameters and inputs, as after
+        ``exitInitializationMode``. Importers read them to propagate initial values between
+        FMUs before initialization ends (libcosim does). Errors are left to
+        ``exitInitializationMode``, which reports them."""
+        v = self._v
+        key = tuple(v[i] for i in self._known_vrs)
+        if key == self._init_key or self._failed is not None:
+            return
+        self._init_key = key
+        try:
+            self._build()
+            self._time = self._start_time
+            self._publish_initial()
+        except Exception:  # the FMI boundary; reported by exitInitializationMode
+            pass
+
     def exit_initialization_mode(self) -> None:
+        self._in_init = False
         if self._failed is not None:
             self._log_error(f"{self.MODEL}: initialization failed earlier: {self._failed}")
             return
@@ -350,18 +377,24 @@ class CPWalkSlave(Fmi2Slave):
                         + "; nothing was set")  # fmt: skip
 
     def get_real(self, vrs: Sequence[int]) -> list[float]:
+        if self._in_init:
+            self._initial_unknowns()
         if self._readable["Real"].issuperset(vrs):
             v = self._v
             return [v[i] for i in vrs]
         return self._bad_get("Real", vrs, 0.0)
 
     def get_integer(self, vrs: Sequence[int]) -> list[int]:
+        if self._in_init:
+            self._initial_unknowns()
         if self._readable["Integer"].issuperset(vrs):
             v = self._v
             return [v[i] for i in vrs]
         return self._bad_get("Integer", vrs, 0)
 
     def get_boolean(self, vrs: Sequence[int]) -> list[bool]:
+        if self._in_init:
+            self._initial_unknowns()
         if self._readable["Boolean"].issuperset(vrs):
             v = self._v
             return [v[i] for i in vrs]

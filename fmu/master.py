@@ -13,10 +13,13 @@ Macro step at :math:`t_k` (communication step :math:`h`), DESIGN.md semantics
 1. every *controller* instance gets its inputs from the current outputs of their sources
    (the plants' :math:`y(t_k)`) and steps ``doStep(t_k, h)``; a sampled-data controller's
    outputs are then :math:`u(t_k)`, computed from its inputs at :math:`t_k`;
-2. the row of :math:`t_k` is recorded (plant outputs :math:`y(t_k)`, controller outputs
-   :math:`u(t_k)`);
-3. every *plant* instance gets its inputs (:math:`u(t_k)`) and steps ``doStep(t_k, h)``,
-   which makes its outputs :math:`y(t_{k+1})`.
+2. every *plant* instance gets its inputs (:math:`u(t_k)`), and the row of :math:`t_k` is
+   recorded (plant outputs :math:`y(t_k)`, controller outputs :math:`u(t_k)`, recorded
+   inputs: the values of this step);
+3. every plant steps ``doStep(t_k, h)``, which makes its outputs :math:`y(t_{k+1})`.
+
+Within a role all instances get their inputs before any of them steps (so a connection
+between two plants, or two controllers, has one step of delay), in both stepping loops.
 
 ``"jacobi"`` (what libcosim does): all inputs are set from the outputs available at
 :math:`t_k`, the row is recorded, then all instances step. The plant then sees the controller
@@ -63,6 +66,18 @@ Loop = Literal["auto", "python", "compiled"]
 Ordering = Literal["gauss-seidel", "jacobi"]
 
 
+def _route_log(env, instance_name, status, category, message):  # type: ignore[no-untyped-def]
+    """The one FMI logger of the process: hands the message to the instance in ``env``."""
+    inst = _LOG_ROUTES.get(env or 0)
+    if inst is not None:
+        inst._logger(env, instance_name, status, category, message)
+
+
+#: componentEnvironment (``id`` of the instance) -> instance, for :func:`_route_log`.
+_LOG_ROUTES: dict[int, FmuInstance] = {}
+_ROUTE_LOG = fmi2CallbackLoggerTYPE(_route_log)
+
+
 class FmuInstance:
     """One instance of an FMU (FMI 2.0 co-simulation) with name-based access.
 
@@ -104,8 +119,14 @@ class FmuInstance:
         )
         self.variables = {v.name: v for v in md.modelVariables}
         self.start_values = dict(start_values or {})
+        settable = sorted(n for n, v in self.variables.items()
+                          if v.causality in ("parameter", "input"))  # fmt: skip
         for key in self.start_values:
-            self._variable(key)
+            if self._variable(key).causality not in ("parameter", "input"):
+                raise InvalidParameterError(
+                    f"{name}.{key}", key, f"a parameter or input of {self.model_name}: "
+                    + ", ".join(settable), "start values are for parameters and inputs",
+                )  # fmt: skip
         self.log: list[str] = []
         self._logging = logging
         self._unzipdir = extract(str(self.path))
@@ -150,7 +171,12 @@ class FmuInstance:
             instanceName=self.name,
         )
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+        # fmpy's addLoggerProxy keeps ONE logger per process (a static in fmpy's logging
+        # library, replaced by every instantiation): all instances register the same router,
+        # which dispatches on the componentEnvironment the FMU passes back
+        _LOG_ROUTES[id(self)] = self
+        cb.logger = _ROUTE_LOG
+        cb.componentEnvironment = id(self)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
         try:
@@ -238,6 +264,7 @@ class FmuInstance:
     def close(self) -> None:
         """:meth:`terminate` and remove the extracted files."""
         self.terminate()
+        _LOG_ROUTES.pop(id(self), None)
         shutil.rmtree(self._unzipdir, ignore_errors=True)
 
     def _require(self) -> FMU2Slave:
@@ -353,9 +380,21 @@ class CoSimulation:
                 f"{target}.{input}", input, "an input of " + target + ": "
                 + ", ".join(dst.names("input")),
             )  # fmt: skip
-        if any(c.target == target and c.input == input for c in self.connections):
-            raise InvalidParameterError(f"{target}.{input}", input, "an unconnected input")
+        self._check_unconnected(target, input)
         self.connections.append(Connection(source, output, target, input))
+
+    def _check_unconnected(self, target: str, input: str) -> None:
+        """Raise if ``target.input`` is already connected or driven (listing the free ones)."""
+        taken = {c.input: f"connected from {c.source}.{c.output}"
+                 for c in self.connections if c.target == target}  # fmt: skip
+        taken.update({var: "driven" for iname, var, _fn in self.drivers if iname == target})
+        if input in taken:
+            free = [n for n in self._inst(target).names("input") if n not in taken]
+            raise InvalidParameterError(
+                f"{target}.{input}", input,
+                f"an unconnected input of {target}: " + (", ".join(free) or "(none left)"),
+                f"it is already {taken[input]}",
+            )  # fmt: skip
 
     def connect_by_name(self, source: str, target: str) -> list[Connection]:
         """Connect every output of ``source`` to the input of ``target`` with the same name."""
@@ -371,9 +410,9 @@ class CoSimulation:
         """Drive an unconnected input with a function of time, set before each macro step."""
         inst = self._inst(instance)
         if inst._variable(input).causality != "input":
-            raise InvalidParameterError(f"{instance}.{input}", input, "an input of " + instance)
-        if any(c.target == instance and c.input == input for c in self.connections):
-            raise InvalidParameterError(f"{instance}.{input}", input, "an unconnected input")
+            raise InvalidParameterError(f"{instance}.{input}", input, "an input of " + instance
+                                        + ": " + ", ".join(inst.names("input")))  # fmt: skip
+        self._check_unconnected(instance, input)
         self.drivers.append((instance, input, fn))
 
     def record(self, spec: Iterable[str | tuple[str, str, str]]) -> None:
@@ -459,8 +498,8 @@ class CoSimulation:
                     plan.write_inputs(plan.controllers)
                     plan.step(plan.controllers, t, h)
                     plan.read_outputs(plan.controllers)
+                    plan.write_inputs(plan.plants)  # recorded plant inputs: those of this step
                     plan.sample(data[k])
-                    plan.write_inputs(plan.plants)
                     plan.step(plan.plants, t, h)
                     plan.read_outputs(plan.plants)
                 else:

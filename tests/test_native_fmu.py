@@ -837,3 +837,39 @@ def test_build_is_reproducible(native_dir: Path, tmp_path: Path) -> None:
     assert {n: a.read(n) for n in a.namelist() if n.startswith("sources/")} == {
         n: b.read(n) for n in b.namelist() if n.startswith("sources/")}
     assert os.path.getsize(again) > 0
+
+
+@pytest.mark.parametrize("model", ["LipPlant", "CapturePointController"])
+def test_outputs_in_initialization_mode_are_computed(native_dir: Path, model: str) -> None:
+    """FMI 2.0 ``InitialUnknowns`` read in Initialization Mode are computed from the
+    parameters and inputs set so far, and equal the outputs after initialization (as for
+    the pythonfmu FMUs, tests/test_ssp.py); libcosim relies on it."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    path = native_dir / f"{model}.fmu"
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=model,
+                      instanceName="x")  # fmt: skip
+    slave.instantiate()
+    try:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        if model == "LipPlant":
+            slave.setReal([vr["com0_x"], vr["com_bias_x"]], [0.02, 0.01])
+            names = ["com_x", "zmp_x", "cp_x"]
+        else:
+            slave.setReal([vr["com_x"], vr["com_vx"]], [0.01, 0.02])
+            names = ["cp_x", "zmp_cmd_x", "cp_ref_y"]
+        in_init = slave.getReal([vr[n] for n in names])
+        slave.exitInitializationMode()
+        after = slave.getReal([vr[n] for n in names])
+        assert in_init == after
+        if model == "LipPlant":
+            assert after[:2] == [0.03, 0.02]  # measured COM = true + bias; ZMP under it
+        else:
+            assert after[0] == pytest.approx(0.01 + 0.02 / np.sqrt(9.81 / 0.8), abs=1e-15)
+    finally:
+        slave.terminate()
+        slave.freeInstance()

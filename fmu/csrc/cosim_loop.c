@@ -3,7 +3,8 @@
  * The FMUs are loaded, instantiated and initialised by fmpy (FMU2Slave); this loop only
  * performs the macro steps through the FMUs' own fmi2 function pointers, with the same
  * ordering, connections, drivers and recording as the Python loop of the master:
- *   gauss-seidel: controllers (set inputs, doStep, get outputs), record, plants (same);
+ *   gauss-seidel: controllers (all set inputs, all doStep, all get outputs), then plants
+ *                 (all set inputs, record, all doStep, all get outputs);
  *   jacobi:       all set inputs, record, all doStep, all get outputs.
  * All outputs of an instance are read once after its doStep into its cache; inputs are
  * gathered from the caches of their sources or from the driver table (time-only inputs
@@ -97,15 +98,20 @@ int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
         const double *drv = drivers + (size_t)k * (size_t)(n_drv ? n_drv : 1);
         double *row = data + (size_t)k * (size_t)n_rec;
         if (!jacobi) {
+            /* controllers (pass 0), then plants (pass 1); within a pass, as in the Python loop:
+               all inputs from the caches, (record), all doStep, all outputs */
             for (int pass = 0; pass < 2; ++pass) {
-                for (int i = 0; i < n_inst; ++i) {
-                    cs_inst *in = &inst[i];
-                    if (in->role != pass) continue;
-                    if ((s = set_inputs(inst, in, drv)) > 1) FAIL(k, i, C_SET, s);
-                    if ((s = ((do_step_t)in->fn[0])(in->component, t, h, 1)) > 1) FAIL(k, i, C_DOSTEP, s);
-                    if ((s = get_outputs(in)) > 1) FAIL(k, i, C_GET, s);
-                }
-                if (pass == 0) record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row);
+                for (int i = 0; i < n_inst; ++i)
+                    if (inst[i].role == pass && (s = set_inputs(inst, &inst[i], drv)) > 1)
+                        FAIL(k, i, C_SET, s);
+                if (pass == 1) record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row);
+                for (int i = 0; i < n_inst; ++i)
+                    if (inst[i].role == pass &&
+                        (s = ((do_step_t)inst[i].fn[0])(inst[i].component, t, h, 1)) > 1)
+                        FAIL(k, i, C_DOSTEP, s);
+                for (int i = 0; i < n_inst; ++i)
+                    if (inst[i].role == pass && (s = get_outputs(&inst[i])) > 1)
+                        FAIL(k, i, C_GET, s);
             }
         } else {
             for (int i = 0; i < n_inst; ++i)

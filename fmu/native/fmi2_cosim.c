@@ -267,6 +267,19 @@ static void release(cpw_instance *c) {
     c->built = 0;
 }
 
+/* Outputs in Initialization Mode (FMI 2.0 InitialUnknowns): the values at the start time from
+ * the current parameters and inputs, as after fmi2ExitInitializationMode (same as the
+ * pythonfmu slaves, fmu/_slave_common.py). Importers such as libcosim read them to propagate
+ * initial values before initialization ends. Errors are left to fmi2ExitInitializationMode,
+ * which reports them; nothing is logged here. */
+static void initial_unknowns(cpw_instance *c) {
+    char err[CPW_MSG_LEN / 2];
+    if (c->phase != CPW_INIT_MODE || c->failed) return;
+    if (params_changed(c) && build(c, err, sizeof err)) return;
+    c->time = c->start_time;
+    (void)cpw_model_publish_initial(c);
+}
+
 #define BEGIN(comp)                                          \
     cpw_instance *c = (cpw_instance *)(comp);                \
     if (c == NULL) return fmi2Error;                         \
@@ -480,6 +493,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     size_t k;
     BEGIN(comp);
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
+    if (c->phase == CPW_INIT_MODE) initial_unknowns(c);
     if (!readable(vr, nvr, CPW_REAL)) {
         for (k = 0; k < nvr; ++k) value[k] = 0.0;
         bad_get(c, CPW_REAL, vr, nvr);
@@ -494,6 +508,7 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     size_t k;
     BEGIN(comp);
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
+    if (c->phase == CPW_INIT_MODE) initial_unknowns(c);
     if (!readable(vr, nvr, CPW_INTEGER)) {
         for (k = 0; k < nvr; ++k) value[k] = 0;
         bad_get(c, CPW_INTEGER, vr, nvr);
@@ -508,6 +523,7 @@ fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
     size_t k;
     BEGIN(comp);
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
+    if (c->phase == CPW_INIT_MODE) initial_unknowns(c);
     if (!readable(vr, nvr, CPW_BOOLEAN)) {
         for (k = 0; k < nvr; ++k) value[k] = fmi2False;
         bad_get(c, CPW_BOOLEAN, vr, nvr);
