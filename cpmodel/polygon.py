@@ -10,6 +10,8 @@ a fixed number of vertices (:func:`pad_polygon`).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cpmodel._validation import check_finite, check_points, check_positive
@@ -234,10 +236,23 @@ def closest_point_unchecked(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
     ``p`` must be a finite (2,) array and ``poly`` a normalised CCW polygon
     (:func:`normalize_polygon`, e.g. a :class:`~cpmodel.gait.Phase` polygon).
     """
-    if _margin(p.reshape(1, 2), poly)[0] >= 0.0:
-        return p.copy()
-    a = poly
-    e = np.roll(poly, -1, axis=0) - a
-    t = np.clip(np.einsum("kj,kj->k", p - a, e) / np.einsum("kj,kj->k", e, e), 0.0, 1.0)
-    cand = a + t[:, None] * e
-    return cand[int(np.argmin(np.linalg.norm(cand - p, axis=1)))].copy()
+    # scalar arithmetic: one point against <= 8 edges runs once per 1 ms control period, where
+    # the vectorised margin (numpy roll/einsum/norm) costs ~40-60 us and this ~3 us
+    px, py = float(p[0]), float(p[1])
+    pts = poly.tolist()
+    k = len(pts)
+    inside = True
+    best_x, best_y, best_d = px, py, math.inf
+    for i in range(k):
+        ax, ay = pts[i]
+        bx, by = pts[(i + 1) % k]
+        ex, ey = bx - ax, by - ay
+        dx, dy = px - ax, py - ay
+        if ex * dy - ey * dx < 0.0:  # right of a CCW edge: outside
+            inside = False
+        t = min(1.0, max(0.0, (dx * ex + dy * ey) / (ex * ex + ey * ey)))
+        cx, cy = ax + t * ex, ay + t * ey
+        d = (cx - px) * (cx - px) + (cy - py) * (cy - py)
+        if d < best_d:
+            best_x, best_y, best_d = cx, cy, d
+    return np.array([px, py]) if inside else np.array([best_x, best_y])

@@ -1,7 +1,7 @@
 r"""Build, post-process and validate the cpwalk FMUs (FMI 2.0 co-simulation, pythonfmu 0.7.0).
 
 Pipeline of :func:`build_fmu` for one model (``CapturePointController``, ``PreviewController``,
-``LipPlant``):
+``LipPlant``, ``BipedPlant``):
 
 1. **pythonfmu** (``FmuBuilder.build_FMU``) packs the slave script ``fmu/slaves/<script>.py``
    (one unique module name per model: two FMUs whose scripts share a module name cannot be
@@ -78,7 +78,7 @@ __all__ = [
     "validate_fmu",
 ]
 
-#: Models :func:`build_fmus` builds by default (``BipedPlant`` comes later).
+#: Models :func:`build_fmus` builds by default (every slave script of :mod:`fmu.slaves`).
 BUILDABLE_MODELS: tuple[str, ...] = tuple(SLAVE_SCRIPTS)
 #: Default output folder of ``cpwalk build``.
 DEFAULT_OUT_DIR = Path("build/fmus")
@@ -708,7 +708,8 @@ def build_fmu(
     Parameters
     ----------
     model : str
-        ``"CapturePointController"``, ``"PreviewController"`` or ``"LipPlant"``.
+        ``"CapturePointController"``, ``"PreviewController"``, ``"LipPlant"`` or
+        ``"BipedPlant"``.
     out_dir : path
         Output folder (created); the FMU is ``out_dir / f"{model}.fmu"``.
     status_shim : bool

@@ -1,17 +1,27 @@
 """The benchmark through the FMUs: (controller, plant) systems, run by the fmpy master.
 
 :func:`build_system` wires a controller FMU (``CapturePointController`` for ``cpt``/``cps``,
-``PreviewController`` for ``preview``) to a plant FMU (``LipPlant``) by the DESIGN.md names,
-sets the parameters of the gait plan and of the scenario, drives the push-force inputs, and
-records the DESIGN.md time-series columns. :func:`run_cosim` runs it and returns a
-:class:`~cpmodel.simulation.SimulationResult`, so the metrics, figures and CSV of the
-in-process benchmark apply unchanged.
+``PreviewController`` for ``preview``) to a plant FMU (``LipPlant`` for ``lip``,
+``BipedPlant`` for ``biped``) by the DESIGN.md names, sets the parameters of the gait plan and
+of the scenario, drives the push-force inputs, and records the DESIGN.md time-series columns
+(for the biped also ``fallen`` and ``torso_tilt``). The biped's inputs ``foot_*`` and
+``support`` come from the controller's outputs of the same names. :func:`run_cosim` runs it
+and returns a :class:`~cpmodel.simulation.SimulationResult`, so the metrics, figures and CSV
+of the in-process benchmark apply unchanged.
+
+Plant parameters: a :class:`~cpmodel.plant.LipPlantParameters` for ``lip``, a
+:class:`~cpmodel.biped.BipedParameters` for ``biped`` (its FMU parameters are ``com_height``,
+``gravity``, ``com_bias``, ``foot_length``/``foot_width`` and ``stance_width`` as
+``step_width``; the other fields must keep their defaults, which the FMU uses). The
+communication step is the plant's control period (``Ts`` resp. ``control_period``).
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import fields
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,6 +30,9 @@ from cpmodel.gait import GaitParameters, GaitPlan
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import CSV_COLUMNS, PushProfile, SimulationResult
 from fmu.master import CoSimulation, Ordering
+
+if TYPE_CHECKING:
+    from cpmodel.biped import BipedParameters
 
 __all__ = [
     "CONTROLLER_FMU",
@@ -37,11 +50,16 @@ CONTROLLER_FMU: dict[str, tuple[str, dict[str, int]]] = {
     "preview": ("PreviewController", {}),
 }
 #: Plant name -> FMU model.
-PLANT_FMU: dict[str, str] = {"lip": "LipPlant"}
+PLANT_FMU: dict[str, str] = {"lip": "LipPlant", "biped": "BipedPlant"}
 
 _PLANT_OUT = ("com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y")
 _EXTRAS = ("walking_done", "projection_case")
 _CP_ONLY = ("mode", "cpt_reference", "dT", "dT_min")
+_BIPED_EXTRAS = ("fallen", "torso_tilt")
+#: BipedParameters fields -> BipedPlant FMU parameters (the other fields keep their defaults).
+_BIPED_FMU_PARAMETERS = {"com_height": "com_height", "gravity": "gravity",
+                         "foot_length": "foot_length", "foot_width": "foot_width",
+                         "stance_width": "step_width"}  # fmt: skip
 
 
 def controller_parameters(controller: str, params: GaitParameters) -> dict[str, float | int]:
@@ -64,8 +82,17 @@ def controller_parameters(controller: str, params: GaitParameters) -> dict[str, 
     return out
 
 
-def plant_parameters(plant: LipPlantParameters) -> dict[str, float]:
-    """FMU parameters of the LIP plant."""
+def plant_parameters(plant: LipPlantParameters | BipedParameters) -> dict[str, float]:
+    """FMU parameters of the LIP plant or of the biped plant.
+
+    Raises
+    ------
+    InvalidParameterError
+        A :class:`~cpmodel.biped.BipedParameters` field that is no FMU parameter of
+        ``BipedPlant`` differs from its default (the FMU would silently use the default).
+    """
+    if not isinstance(plant, LipPlantParameters):
+        return _biped_parameters(plant)
     return {
         "com_height": plant.com_height,
         "gravity": plant.gravity,
@@ -76,20 +103,65 @@ def plant_parameters(plant: LipPlantParameters) -> dict[str, float]:
     }
 
 
+def _biped_parameters(plant: BipedParameters) -> dict[str, float]:
+    from cpmodel.biped import BipedParameters
+
+    if not isinstance(plant, BipedParameters):
+        raise InvalidParameterError("plant", type(plant).__name__,
+                                    "LipPlantParameters or BipedParameters")  # fmt: skip
+    default = BipedParameters()
+    fixed = [f.name for f in fields(BipedParameters)
+             if f.name not in _BIPED_FMU_PARAMETERS and f.name != "com_bias"
+             and getattr(plant, f.name) != getattr(default, f.name)]  # fmt: skip
+    if fixed:
+        name = fixed[0]
+        raise InvalidParameterError(
+            f"plant.{name}", getattr(plant, name), f"the default {getattr(default, name)!r}",
+            "the BipedPlant FMU has no such parameter",
+        )
+    out: dict[str, float] = {fmu: float(getattr(plant, f))
+                             for f, fmu in _BIPED_FMU_PARAMETERS.items()}  # fmt: skip
+    out["com_bias_x"], out["com_bias_y"] = (float(b) for b in plant.com_bias)
+    return out
+
+
+def _check_plant(plant: Any, plant_name: str, plan: GaitPlan) -> float:
+    """Validate the plant parameters against ``plant_name`` and ``plan``; its control period."""
+    if plant_name not in PLANT_FMU:
+        raise InvalidParameterError("plant", plant_name, "one of " + ", ".join(PLANT_FMU))
+    if plant_name == "lip":
+        if not isinstance(plant, LipPlantParameters):
+            raise InvalidParameterError("plant", type(plant).__name__,
+                                        "LipPlantParameters for the plant 'lip'")  # fmt: skip
+        return plant.Ts
+    from cpmodel.biped import BipedParameters
+
+    if not isinstance(plant, BipedParameters):
+        raise InvalidParameterError("plant", type(plant).__name__,
+                                    "BipedParameters for the plant 'biped'")  # fmt: skip
+    if abs(plant.com_height - plan.params.com_height) > 1e-12:
+        raise InvalidParameterError("plant.com_height", plant.com_height,
+                                    f"equal to the plan's {plan.params.com_height} m")  # fmt: skip
+    return plant.control_period
+
+
 def build_system(
     controller: str,
     fmu_dir: str | Path,
     *,
     plan: GaitPlan,
-    plant: LipPlantParameters,
+    plant: LipPlantParameters | BipedParameters,
     push: PushProfile | None = None,
     plant_name: str = "lip",
     ordering: Ordering = "gauss-seidel",
     step_size: float = 0.001,
 ) -> CoSimulation:
-    """The (controller, plant) co-simulation of the benchmark, ready to run."""
-    if plant_name not in PLANT_FMU:
-        raise InvalidParameterError("plant", plant_name, "one of " + ", ".join(PLANT_FMU))
+    """The (controller, plant) co-simulation of the benchmark, ready to run.
+
+    ``plant`` is a :class:`~cpmodel.plant.LipPlantParameters` for ``plant_name="lip"`` and a
+    :class:`~cpmodel.biped.BipedParameters` (with the plan's ``com_height``) for ``"biped"``.
+    """
+    _check_plant(plant, plant_name, plan)
     fmu_dir = Path(fmu_dir)
     model, _ = CONTROLLER_FMU.get(controller, (None, None))
     cparams = controller_parameters(controller, plan.params)  # validates the name
@@ -118,6 +190,8 @@ def build_system(
     rec += [(c, "controller", c) for c in CSV_COLUMNS[7:]]
     rec += [(c, "controller", c) for c in _EXTRAS]
     rec += [(c, "plant", c) for c in ("push_force_x", "push_force_y")]
+    if plant_name == "biped":
+        rec += [(c, "plant", c) for c in _BIPED_EXTRAS]
     sim.record(rec)
     return sim
 
@@ -127,27 +201,44 @@ def run_cosim(
     fmu_dir: str | Path,
     *,
     plan: GaitPlan,
-    plant: LipPlantParameters,
+    plant: LipPlantParameters | BipedParameters,
     push: PushProfile | None = None,
     plant_name: str = "lip",
     ordering: Ordering = "gauss-seidel",
     extra_time: float = 0.0,
     progress: bool = False,
 ) -> SimulationResult:
-    """Run the benchmark through the FMUs; the result has the in-process columns."""
+    """Run the benchmark through the FMUs; the result has the in-process columns.
+
+    For the biped the result also has the columns ``fallen`` (0/1) and ``torso_tilt`` [rad],
+    and ``meta`` holds ``fallen``, ``fall_time`` [s] (None without a fall), ``wall_time``
+    [s] (instantiation, initialization and stepping) and ``real_time_factor`` (simulated /
+    wall time), like :func:`cpmodel.biped.simulate_biped`.
+    """
+    ts = _check_plant(plant, plant_name, plan)
     sim = build_system(controller, fmu_dir, plan=plan, plant=plant, push=push,
-                       plant_name=plant_name, ordering=ordering, step_size=plant.Ts)  # fmt: skip
+                       plant_name=plant_name, ordering=ordering, step_size=ts)  # fmt: skip
+    wall = time.perf_counter()
     try:
         res = sim.run(plan.duration + extra_time, progress=progress)
     finally:
         sim.close()
+    wall = time.perf_counter() - wall
     cols = dict(res.columns)
     for c in ("support", "step_index", "walking_done", "projection_case"):
         cols[c] = np.round(cols[c]).astype(int)
+    meta: dict[str, object] = {"evaluator": f"fmu/{ordering}", "plant": plant}
+    if plant_name == "biped":
+        cols["fallen"] = np.round(cols["fallen"]).astype(int)
+        fall = np.flatnonzero(cols["fallen"])
+        t = cols["time"]
+        meta.update(fallen=bool(fall.size), fall_time=float(t[fall[0]]) if fall.size else None,
+                    wall_time=wall, loop=res.meta.get("loop"),
+                    real_time_factor=float(t[-1]) / wall if wall > 0 else float("inf"))  # fmt: skip
     return SimulationResult(
         controller=controller.upper(),
         columns=cols,
         plan=plan,
-        Ts=plant.Ts,
-        meta={"evaluator": f"fmu/{ordering}", "plant": plant},
+        Ts=ts,
+        meta=meta,
     )

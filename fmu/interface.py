@@ -152,6 +152,8 @@ VARIABLES: tuple[Variable, ...] = (
              _both(None, "input")),
     Variable("fallen", "Boolean", "1", "the robot fell (torso tilt or height limit)",
              {"BipedPlant": "output"}),
+    Variable("torso_tilt", "Real", "rad", "true torso tilt: angle of the torso z axis to the "
+             "vertical (simulation ground truth, not a sensor)", {"BipedPlant": "output"}),
     # --- parameters -----------------------------------------------------------------------
     Variable("com_height", "Real", "m", "constant COM height z_c", _par(_ALL), 0.8),
     Variable("gravity", "Real", "m/s2", "gravitational acceleration", _par(_ALL), 9.81),
@@ -164,10 +166,10 @@ VARIABLES: tuple[Variable, ...] = (
              0.05),
     Variable("dT_min", "Real", "s", "CPS: lower saturation of dT", _par(_CP),
              0.05),
-    Variable("step_length", "Real", "m", "forward advance per step", _par(_WALK), 0.10),
+    Variable("step_length", "Real", "m", "forward advance per step", _par(_C), 0.10),
     Variable("step_width", "Real", "m", "lateral distance of the feet centres", _par(_WALK), 0.20),
-    Variable("step_time", "Real", "s", "duration of a single-support step", _par(_WALK), 0.8),
-    Variable("n_steps", "Integer", "1", "number of steps", _par(_WALK), 5),
+    Variable("step_time", "Real", "s", "duration of a single-support step", _par(_C), 0.8),
+    Variable("n_steps", "Integer", "1", "number of steps", _par(_C), 5),
     Variable("foot_length", "Real", "m", "sole length (x)", _par(_WALK), 0.22),
     Variable("foot_width", "Real", "m", "sole width (y)", _par(_WALK), 0.12),
     Variable("initial_ds_time", "Real", "s", "initial double-support duration", _par(_C), 0.8),

@@ -52,7 +52,8 @@ def _xml(path: Path) -> bytes:
 
 
 def test_build_fmus_builds_every_model(fmus: dict[str, Path]) -> None:
-    assert set(fmus) == {"CapturePointController", "PreviewController", "LipPlant"}
+    assert set(fmus) == {"CapturePointController", "PreviewController", "LipPlant",
+                         "BipedPlant"}
     for model, path in fmus.items():
         assert path.name == f"{model}.fmu" and path.is_file()
 
@@ -188,7 +189,7 @@ def test_validate_fmu_reports_fmpy_problems(fmus: dict[str, Path], tmp_path: Pat
     assert err.problems == problems and "LipPlant" in str(err)
 
 
-@pytest.mark.parametrize("model", ["BipedPlant", "Nope"])
+@pytest.mark.parametrize("model", ["Nope", "bipedplant"])
 def test_build_rejects_unknown_models(model: str, tmp_path: Path) -> None:
     with pytest.raises(InvalidParameterError, match="`model` must be one of"):
         build_fmu(model, tmp_path)

@@ -16,7 +16,14 @@ Subcommands
 ``cpwalk build [--out DIR] [--native]``
     Build and validate the FMUs (default ``build/fmus/``) and an ``.ssp`` per
     (controller, plant) system.
-``cpwalk cosim --controller cpt|cps|preview --plant lip [options]``
+``cpwalk biped [--out DIR] [--quick] [--no-push] [--no-render]``
+    The benchmark on the multibody biped next to the LIP (Fig. 14 vs. Fig. 13): metrics,
+    swing-leg impact, identified ZMP lag -> analysis -> LipPlant prediction, push recovery,
+    GIF; ``report.md``, ``metrics.json``, figures, CSVs. Exits 1 if the biped falls with a
+    controller at the default ZMP feedback.
+``cpwalk render [--out DIR] [--controller cpt|cps|preview] [--camera NAME]``
+    GIF and key-frame PNGs of the walking biped, rendered offscreen (EGL or OSMesa).
+``cpwalk cosim --controller cpt|cps|preview --plant lip|biped [options]``
     The benchmark through the FMUs with the fmpy master: CSV, ``metrics.json``, figures.
 
 Errors in the arguments (unknown names, values out of range, impossible plans) are reported
@@ -80,9 +87,21 @@ def _parser() -> argparse.ArgumentParser:
                     help="also build the Python-free native FMUs (CasADi-generated C) into "
                     "OUT/native")  # fmt: skip
 
+    bp = sub.add_parser("biped", help="multibody biped benchmark (Sec. V, Fig. 14 vs. 13)")
+    bp.add_argument("--out", type=Path, default=Path("build/biped"), help="output directory")
+    bp.add_argument("--quick", action="store_true", help="smoke-test size")
+    bp.add_argument("--no-push", action="store_true", help="skip the push-recovery search")
+    bp.add_argument("--no-render", action="store_true", help="skip the GIF and key frames")
+    bp.add_argument("--quiet", action="store_true", help="no progress display")
+
+    rd = sub.add_parser("render", help="GIF and key frames of the walking biped (offscreen)")
+    rd.add_argument("--out", type=Path, default=Path("build/render"), help="output directory")
+    rd.add_argument("--controller", default="cpt", choices=("cpt", "cps", "preview"))
+    rd.add_argument("--camera", default="front_oblique", choices=("front_oblique", "side"))
+
     c = sub.add_parser("cosim", help="benchmark through the FMUs (fmpy master)")
     c.add_argument("--controller", required=True, choices=("cpt", "cps", "preview"))
-    c.add_argument("--plant", default="lip", choices=("lip",))
+    c.add_argument("--plant", default="lip", choices=("lip", "biped"))
     c.add_argument("--scenario", default="nominal", help="benchmark scenario (default nominal)")
     c.add_argument("--zmp-lag", type=float, metavar="T", help="override the ZMP lag [s]")
     c.add_argument("--com-bias", type=float, nargs=2, metavar=("X", "Y"),
@@ -213,13 +232,24 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
         fx, fy, t0, dur = args.push
         sc = replace(sc, push=PushProfile((fx, fy), t0, dur))
     plant = sc.plant(plan.params.com_height, plan.params.gravity)  # validates T and bias
+    plant_fmu = "LipPlant"
+    if args.plant == "biped":
+        from cpmodel.biped import BipedParameters
+        from cpmodel.errors import InvalidParameterError
+
+        if sc.zmp_lag != 0.0:
+            raise InvalidParameterError("zmp_lag", sc.zmp_lag, "0 with --plant biped",
+                                        "the biped's ZMP lag is its own dynamics")  # fmt: skip
+        plant = BipedParameters.for_plan(plan, com_bias=sc.com_bias)
+        plant_fmu = "BipedPlant"
     needed = ("CapturePointController" if args.controller != "preview" else "PreviewController",
-              "LipPlant")  # fmt: skip
+              plant_fmu)  # fmt: skip
     if not all((args.fmu_dir / f"{m}.fmu").is_file() for m in needed):
         print(f"building the FMUs into {args.fmu_dir}")
         build_fmus(args.fmu_dir)
     res = run_cosim(args.controller, args.fmu_dir, plan=plan, plant=plant, push=sc.push,
-                    ordering=args.ordering, progress=not args.quiet)  # fmt: skip
+                    plant_name=args.plant, ordering=args.ordering,
+                    progress=not args.quiet)  # fmt: skip
     out = args.out
     tag = f"{args.controller}_{args.plant}_{sc.name}"
     csv_path = res.to_csv(out / f"{tag}.csv")
@@ -233,12 +263,47 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_biped(args: argparse.Namespace) -> int:
+    import time
+
+    from verification.biped_bench import run_biped_bench
+
+    t0 = time.perf_counter()
+    res = run_biped_bench(args.out, quick=args.quick, push=not args.no_push,
+                          render=not args.no_render, progress=not args.quiet)  # fmt: skip
+    print(f"cpwalk biped: report in {args.out / 'report.md'} ({time.perf_counter() - t0:.0f} s)")
+    for x in res.lags:
+        print(f"  {x.controller} k_z={x.zmp_feedback:g}: ZMP lag T = {1e3 * x.fit.T:.3f} ms, "
+              f"r2 = {x.fit.r_squared:.4f}, dT_crit = {1e3 * x.dT_crit:.2f} ms")  # fmt: skip
+    for p in res.pushes:
+        print(f"  push {p.controller}/{p.case}: survives {p.force:.1f} N for {p.duration:g} s")
+    if res.render is not None:
+        print(f"  render: {res.render.gif}")
+    fell = [c for c, ex in res.biped_extras.items() if ex["fallen"]]
+    for c in fell:
+        print(f"  FAIL: the biped fell with {c} at the default ZMP feedback")
+    return 1 if fell else 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from cpmodel.biped import simulate_biped
+    from cpmodel.gait import default_gait
+    from verification.biped_bench import render_biped
+
+    run = simulate_biped(default_gait(), args.controller, extra_time=1.0)
+    out = render_biped(run, args.out, camera=args.camera)
+    print(f"cpwalk render: {out.gif} ({out.n_frames} frames, {out.backend}); key frames:")
+    for p in out.key_frames:
+        print(f"  {p}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``cpwalk`` console script."""
     args = _parser().parse_args(argv)
     handlers = {"verify": _cmd_verify, "bench": _cmd_bench, "bench-speed": _cmd_bench_speed,
                 "bench-perf": _cmd_bench_perf, "build": _cmd_build,
-                "cosim": _cmd_cosim}  # fmt: skip
+                "cosim": _cmd_cosim, "biped": _cmd_biped, "render": _cmd_render}  # fmt: skip
     try:
         return handlers[args.command](args)
     except CPWalkError as exc:

@@ -15,4 +15,5 @@ SLAVE_SCRIPTS: dict[str, str] = {
     "CapturePointController": "cpwalk_cp_controller.py",
     "PreviewController": "cpwalk_preview_controller.py",
     "LipPlant": "cpwalk_lip_plant.py",
+    "BipedPlant": "cpwalk_biped_plant.py",
 }
