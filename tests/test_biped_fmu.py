@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import shutil
 from ctypes import byref
 from pathlib import Path
 from typing import Any
@@ -634,3 +635,32 @@ def test_cli_cosim_runs_the_biped(fmu_dir: Path, tmp_path: Path) -> None:
     # a ZMP lag is a LIP parameter: refused before anything runs
     assert main(["cosim", "--controller", "cpt", "--plant", "biped", "--scenario", "lag",
                  "--fmu-dir", str(fmu_dir), "--out", str(out), "--quiet"]) == 2  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["cpt", "cps"])
+def test_native_controller_walks_the_biped(
+    fmu_dir: Path, tmp_path: Path, controller: str
+) -> None:
+    """The Python-free native CapturePointController (CasADi-generated C) against the
+    BipedPlant FMU walks the benchmark too, and equals the pythonfmu controller on the same
+    plant. The native FMU reproduces the Python controller to round-off (~1e-15 m per
+    period on the LIP); the multibody closed loop amplifies that to 6.8e-13 m over the walk
+    (measured), so 1e-9 m leaves three orders of magnitude."""
+    from fmu.native_build import build_native_fmus
+
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    native = build_native_fmus(tmp_path / "native_build", ["CapturePointController"])
+    shutil.copy(native["CapturePointController"], mixed / "CapturePointController.fmu")
+    shutil.copy(fmu_dir / "BipedPlant.fmu", mixed / "BipedPlant.fmu")
+    plan = default_gait()
+    bp = BipedParameters.for_plan(plan)
+    res = run_cosim(controller, mixed, plan=plan, plant=bp, plant_name="biped")
+    ref = run_cosim(controller, fmu_dir, plan=plan, plant=bp, plant_name="biped")
+    assert not res.meta["fallen"] and not np.any(res["fallen"])
+    assert float(np.max(res["torso_tilt"])) < math.radians(10.0)
+    m = compute_metrics(res)
+    assert m.final_com_error < 0.03 and m.final_com_speed < 1e-2
+    for name in ("com_x", "com_y", "zmp_cmd_x", "zmp_cmd_y", "cp_x", "cp_y"):
+        np.testing.assert_allclose(res[name], ref[name], rtol=0, atol=1e-9, err_msg=name)
