@@ -11,7 +11,9 @@ report) and ``perf.json``:
    in-process fast path (compiled chunked horizon), the pythonfmu pair and the native pair
    through the fmpy master (compiled stepping loop and Python loop), and the native pair in
    libcosim (libcosimpy) when its runner is available;
-3. scaling: wall time against simulated duration (1x, 10x, 100x the benchmark) for the
+3. the biped co-simulation (controller FMU + ``BipedPlant``), pythonfmu and native
+   controller;
+4. scaling: wall time against simulated duration (1x, 10x, 100x the benchmark) for the
    in-process fast path and the native pair, with the ratio wall/simulated, which is flat
    for a linear cost.
 
@@ -157,6 +159,35 @@ def _breakdown_rows(fmu_dir: Path, label: str, repeat: int) -> list[PerfRow]:
     return rows
 
 
+def _biped_rows(fmu_dir: Path, native_dir: Path) -> list[PerfRow]:
+    """Controller FMU + BipedPlant FMU through the master (compiled loop), one walk each."""
+    import shutil
+
+    from cpmodel.biped import BipedParameters
+    from fmu.cosim import run_cosim
+
+    plan = default_gait()
+    bp = BipedParameters.for_plan(plan)
+    mixed = native_dir / "with_biped"
+    mixed.mkdir(exist_ok=True)
+    shutil.copy(native_dir / "CapturePointController.fmu", mixed / "CapturePointController.fmu")
+    shutil.copy(fmu_dir / "BipedPlant.fmu", mixed / "BipedPlant.fmu")
+    rows = []
+    for name, controller, where in (
+        ("CPT (pythonfmu) + BipedPlant", "cpt", fmu_dir),
+        ("preview (pythonfmu) + BipedPlant", "preview", fmu_dir),
+        ("CPT (native) + BipedPlant", "cpt", mixed),
+    ):
+        t0 = time.perf_counter()
+        res = run_cosim(controller, where, plan=plan, plant=bp, plant_name="biped")
+        wall = time.perf_counter() - t0
+        steps = len(res.time)
+        rows.append(PerfRow("macro step (controller + MuJoCo biped, 1 ms)", name,
+                            1e6 * wall / steps, plan.duration / wall,
+                            note="incl. instantiation, settling and initialisation"))  # fmt: skip
+    return rows
+
+
 def _libcosim_row(native_dir: Path, repeat: int) -> PerfRow | None:
     try:
         from fmu.libcosim import run_ssp_libcosim
@@ -214,7 +245,8 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
     out.mkdir(parents=True, exist_ok=True)
     repeat = 3 if quick else 5
     fmu_dir = out / "fmus"
-    build_fmus(fmu_dir, ["CapturePointController", "LipPlant"])
+    build_fmus(fmu_dir, ["CapturePointController", "PreviewController", "LipPlant",
+                         "BipedPlant"])  # fmt: skip
     build_native_fmus(fmu_dir)
     native = fmu_dir / "native"
     rows = _controller_rows(repeat)
@@ -234,6 +266,7 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
     lc = _libcosim_row(native, repeat)
     if lc is not None:
         rows.append(lc)
+    rows += _biped_rows(fmu_dir, native)
     rows += _scaling_rows(native, (1, 10) if quick else (1, 10, 100))
     _write(out, rows)
     if verbose:
@@ -260,12 +293,19 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
     if py and nat:
         lines.append(f"- native pair >= 4x faster than the pythonfmu pair: "
                      f"{py.us_per_call / nat.us_per_call:.0f}x")  # fmt: skip
+    bip = by.get("CPT (pythonfmu) + BipedPlant")
+    if bip:
+        lines.append(f"- controller FMU + BipedPlant >= 3x real time: {bip.realtime_factor:.1f}x "
+                     "(CPT)")  # fmt: skip
     ip = by.get("in-process fast path (compiled horizon)")
     if ip:
         lines.append(f"- in-process CPT >= 500x real time: {ip.realtime_factor:.0f}x")
     lines += ["", "What dominates: in the pythonfmu pair, the Python slaves (about 2 µs per FMI "
-              "call inside pythonfmu's wrapper plus the controller period itself); in the "
-              "native pair, the FMI calls themselves; in the Python loop of the master, the "
-              "ctypes calls and the Python bookkeeping per macro step.", ""]  # fmt: skip
+              "call inside pythonfmu's wrapper plus the controller period itself, see the FMI "
+              "call costs); in the native pair, the FMI calls themselves; in the Python loop "
+              "of the master, the ctypes calls and the Python bookkeeping per macro step; in "
+              "the biped co-simulation, the plant's whole-body layer (IK Newton step ~43 µs, "
+              "state estimation ~39 µs, two MuJoCo steps of 0.5 ms ~25 µs, Python bookkeeping "
+              "~25 µs per 1 ms period: a separate cProfile of BipedPlant.step, not remeasured here).", ""]  # fmt: skip
     (out / "perf.md").write_text("\n".join(lines))
     (out / "perf.json").write_text(json.dumps([asdict(r) for r in rows], indent=2))
