@@ -216,20 +216,22 @@ def _scaling_rows(native_dir: Path, factors: tuple[int, ...]) -> list[PerfRow]:
     rows = []
     for k in factors:
         extra = (k - 1) * plan.duration
-        t0 = time.perf_counter()
-        simulate_cp(plan, ControlMode.CPT, extra_time=extra)
-        wall = time.perf_counter() - t0
+        # median of 3 warm runs: the first run of a size pays the page faults of its arrays
+        wall = _median(lambda e=extra: simulate_cp(plan, ControlMode.CPT, extra_time=e), 3)
         sim_t = plan.duration + extra
         rows.append(PerfRow("scaling", f"in-process fast path, {k}x", 1e6 * wall / (sim_t / 1e-3),
                             sim_t / wall, note=f"wall {wall:.3f} s for {sim_t:.1f} s"))  # fmt: skip
-        sim = build_system("cpt", native_dir, plan=plan, plant=LipPlantParameters())
-        sim.recorded = sim.recorded[:1]  # scaling: one column keeps memory flat
-        t0 = time.perf_counter()
-        try:
-            sim.run(sim_t, loop="compiled")
-        finally:
-            sim.close()
-        wall = time.perf_counter() - t0
+        walls = []
+        for _ in range(3):
+            sim = build_system("cpt", native_dir, plan=plan, plant=LipPlantParameters())
+            sim.recorded = sim.recorded[:1]  # scaling: one column keeps memory flat
+            t0 = time.perf_counter()
+            try:
+                sim.run(sim_t, loop="compiled")
+            finally:
+                sim.close()
+            walls.append(time.perf_counter() - t0)
+        wall = float(np.median(walls))
         rows.append(PerfRow("scaling", f"native pair, compiled loop, {k}x",
                             1e6 * wall / (sim_t / 1e-3), sim_t / wall,
                             note=f"wall {wall:.3f} s for {sim_t:.1f} s"))  # fmt: skip
