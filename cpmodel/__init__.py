@@ -5,11 +5,11 @@ Englsberger et al., "Bipedal walking control based on Capture Point dynamics", I
 
 import os as _os
 
-# One OpenBLAS thread, set before NumPy loads: cpwalk's matrices are tiny, and OpenBLAS worker
-# threads corrupt glibc's heap at process exit once pythonfmu FMU binaries (which use
-# thread-local storage) have been loaded into the process ("corrupted double-linked list" in
-# blas_thread_shutdown_, reproduced with fmpy.simulate_fmu of a cpwalk FMU three times in one
-# process; gone with a single thread). An explicit user setting is respected.
+# One OpenBLAS thread, set before NumPy loads: cpwalk's matrices are tiny, and idle OpenBLAS
+# worker threads only cost time (they doubled the LIP plant's step on a loaded 2-core
+# machine). (The exit-time heap corruption first blamed on them is pythonfmu 0.7.0's
+# use-after-free of its static Python state; the FMUs' status shim fixes it, fmu/build.py.)
+# An explicit user setting is respected.
 _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from cpmodel.codegen import CompilerUnavailableError, compile_function, have_compiler

@@ -253,11 +253,10 @@ class FmuInstance:
             self._slave.terminate()
         except FMICallException:
             pass
-        # fmi2FreeInstance, but keep the shared library loaded: unloading (dlclose) a
-        # pythonfmu binary whose thread-local storage other threads (OpenBLAS workers) have
-        # touched corrupts glibc's heap at process exit ("corrupted double-linked list",
-        # reproduced with two co-simulations in one process). The mapping is released at
-        # exit instead.
+        # fmi2FreeInstance, but keep the shared library loaded (no dlclose): pythonfmu 0.7.0's
+        # binary holds static Python state that must outlive the instance (its exit-time
+        # use-after-free is handled by the status shim, fmu/build.py); the mapping is
+        # released at process exit.
         self._slave.fmi2FreeInstance(self._slave.component)
         self._slave = None
 

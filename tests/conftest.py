@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import os
 
-# before NumPy loads (see cpmodel/__init__.py): OpenBLAS worker threads crash the process at
-# exit once pythonfmu binaries have been loaded
+# before NumPy loads, as cpmodel/__init__.py does (one OpenBLAS thread: tiny matrices)
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from collections.abc import Callable
