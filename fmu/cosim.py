@@ -178,11 +178,9 @@ def build_system(
     sim.connect_by_name("plant", "controller")
     sim.connect_by_name("controller", "plant")
     if push is not None:
-        f = np.asarray(push.force, dtype=float)
-        t0, t1 = push.t_start, push.t_start + push.duration
-
+        # the same window rule as the in-process simulation (PushProfile.sample)
         def force(axis: int):  # type: ignore[no-untyped-def]
-            return lambda t: float(f[axis]) if (t0 - 1e-12 <= t < t1 - 1e-12) else 0.0
+            return lambda t: float(push.sample(np.array([t]))[0, axis])
 
         sim.drive("plant", "push_force_x", force(0))
         sim.drive("plant", "push_force_y", force(1))
