@@ -437,7 +437,7 @@ def test_valgrind_closed_loop_clean(c_host: Path, unzipped: dict[str, Path]) -> 
 
 
 # ---------------------------------------------------------------------------------- equivalence
-_PUSH_SCENARIOS = ("nominal", "lag", "bias_pos", "push_forward", "push_lateral")
+_PUSH_SCENARIOS = tuple(SCENARIOS)  # every benchmark scenario
 
 
 def _max_diff(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> tuple[float, str]:
