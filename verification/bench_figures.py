@@ -96,10 +96,13 @@ def plot_sweeps(res: BenchmarkResult, path: Path) -> Path:
     ax = axes[0]
     for lag in sorted({p.zmp_lag for p in res.sweeps if p.parameter == "dT"}):
         pts = [p for p in res.sweeps if p.parameter == "dT" and p.zmp_lag == lag]
-        ax.semilogy([p.value for p in pts], [p.max_cp_error for p in pts], "o-",
-                    label=f"CPT, T = {lag:g} s")  # fmt: skip
+        (line,) = ax.semilogy([p.value for p in pts], [min(p.max_cp_error, 10.0) for p in pts],
+                              "o-", label=f"CPT, T = {lag:g} s")  # fmt: skip
+        bad = [p for p in pts if not p.stable]
+        ax.semilogy([p.value for p in bad], [min(p.max_cp_error, 10.0) for p in bad], "x",
+                    color=line.get_color(), ms=10, mew=2)  # fmt: skip
     ax.set_xlabel("dT [s]")
-    ax.set_ylabel("max CP error [m]")
+    ax.set_ylabel("max CP error [m] (x = failed, capped at 10 m)")
     ax.set_title("dT sweep (CPT)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
@@ -116,7 +119,7 @@ def plot_sweeps(res: BenchmarkResult, path: Path) -> Path:
     w = res.plan.omega
     ax.axvline(1.0 / w, color="k", ls=":", label=r"$T = 1/\omega$")
     ax.set_xlabel("ZMP lag T [s]")
-    ax.set_ylabel("max CP error [m] (x = failed)")
+    ax.set_ylabel("max CP error [m] (x = failed, capped at 10 m)")
     ax.set_title("ZMP lag sweep")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
