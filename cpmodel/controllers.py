@@ -8,9 +8,10 @@ state-dependent part is one named CasADi Function, ``cp_controller_step``
 :mod:`cpmodel.lip`, :mod:`cpmodel.cp_control` and :mod:`cpmodel.projection`; the
 time-only part (targets, polygons, feet) comes from the :class:`~cpmodel.gait.GaitPlan`.
 
-:class:`CapturePointController` evaluates it step by step through a buffer (for FMU slaves
-and other step-wise hosts); :mod:`cpmodel.simulation` evaluates the same Function mapped over
-the whole horizon.
+:class:`CapturePointController` evaluates it step by step, wrapped with the reference and
+mode logic in ``cp_controller_sample`` (:func:`build_cp_controller_sample`), through a buffer
+(for FMU slaves and other step-wise hosts); :mod:`cpmodel.simulation` evaluates
+``cp_controller_step`` mapped over the whole horizon.
 """
 
 from __future__ import annotations
@@ -175,14 +176,11 @@ class CapturePointController:
         verts, counts = plan.padded_polygons
         self._verts = [np.ascontiguousarray(v.T) for v in verts]
         self._nv = [float(c) for c in counts]
-        self._step = BufferedFunction(build_cp_controller_step())
         self._cpsol = BufferedFunction(build_cp_solution())
         self._cpsdT = BufferedFunction(build_cps_dT())
         # hot path: write straight into the buffers (no per-call conversions)
         self._cpsol.inputs[2][0] = self.omega
-        self._step.inputs[4][0] = self.omega
         self._cpsdT.inputs[2][0] = self.dT_min
-        self._step_phase = -1
         self._sample = BufferedFunction(build_cp_controller_sample())
         si = self._sample.inputs
         si[2][0] = self.omega

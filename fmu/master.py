@@ -271,17 +271,6 @@ class FmuInstance:
             raise FMUCallError(self.name, "(not instantiated)", self.time, 4)
         return self._slave
 
-    # fast vectorised access for the stepping loop --------------------------------------
-    def _vr_groups(self, names: Sequence[str]) -> dict[str, tuple[list[int], list[int]]]:
-        """Value references by type, with the positions in ``names``."""
-        groups: dict[str, tuple[list[int], list[int]]] = {}
-        for i, n in enumerate(names):
-            v = self._variable(n)
-            vrs, pos = groups.setdefault(v.type, ([], []))
-            vrs.append(v.valueReference)
-            pos.append(i)
-        return groups
-
 
 @dataclass(frozen=True)
 class Connection:
