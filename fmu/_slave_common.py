@@ -49,6 +49,7 @@ from abc import abstractmethod
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 
+import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
@@ -61,6 +62,7 @@ __all__ = [
     "CONTROLLER_OUTPUT_NAMES",
     "TIME_TOLERANCE",
     "CPWalkSlave",
+    "ControllerSlave",
     "controller_output_values",
     "gait_parameters",
     "output_writer",
@@ -472,3 +474,49 @@ class CPWalkSlave(Fmi2Slave):
                 self._restore_model(state["model"])
         except Exception as exc:  # FMI boundary
             self._log_error(f"{self.MODEL}: setFMUstate failed: {type(exc).__name__}: {exc}")
+
+
+class ControllerSlave(CPWalkSlave):
+    """Shared stepping of the controller slaves (CapturePointController, PreviewController).
+
+    Subclasses set ``MODEL`` and build ``self._ctrl`` (an object with
+    ``step(t, com, com_vel) -> ControllerOutput``) in ``_build``. Each period: reject
+    non-finite inputs (``com_*``, and the logged ``zmp_*``), run the controller at the
+    communication time with the inputs of that time, reject non-finite outputs, publish.
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._ctrl: Any = None
+        self._com = np.zeros(2)
+        self._vel = np.zeros(2)
+        vr = value_references(self.MODEL)
+        self._in_com = (vr["com_x"], vr["com_y"], vr["com_vx"], vr["com_vy"])
+        self._in_all = (*self._in_com, vr["zmp_x"], vr["zmp_y"])
+        self._write_outputs = output_writer(vr, CONTROLLER_OUTPUT_NAMES)
+
+    def _compute(self, t: float) -> bool:
+        """Outputs at ``t`` from the current inputs; False (logged) if refused."""
+        v = self._v
+        i_cx, i_cy, i_vx, i_vy = self._in_com
+        cx, cy, vx, vy = v[i_cx], v[i_cy], v[i_vx], v[i_vy]
+        s = cx + cy + vx + vy + v[self._in_all[4]] + v[self._in_all[5]]
+        if s - s != 0.0 and self._reject_nonfinite(t, self._in_all):
+            return False
+        com, vel = self._com, self._vel
+        com[0], com[1], vel[0], vel[1] = cx, cy, vx, vy
+        out = controller_output_values(self._ctrl.step(t, com, vel))
+        s = sum(out)
+        if s - s != 0.0:
+            return self._reject_nonfinite_outputs(t)
+        self._write_outputs(v, out)
+        self._time = t
+        return True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._failed is not None or not self._initialized:
+            return self._refuse_step(current_time)
+        try:
+            return self._compute(current_time)
+        except Exception as exc:  # the FMI boundary: log as fmi2Error, never raise
+            return self._step_error(current_time, exc)

@@ -32,42 +32,21 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from cpmodel import controllers as _controllers
 from cpmodel.gait import GaitPlan
-from fmu._slave_common import (
-    CONTROLLER_OUTPUT_NAMES,
-    CPWalkSlave,
-    controller_output_values,
-    gait_parameters,
-    output_writer,
-    value_references,
-)
+from fmu._slave_common import ControllerSlave, gait_parameters
 
 __all__ = ["CapturePointController"]
 
-_VR = value_references("CapturePointController")
-_COM_X, _COM_Y = _VR["com_x"], _VR["com_y"]
-_COM_VX, _COM_VY = _VR["com_vx"], _VR["com_vy"]
-_ZMP_X, _ZMP_Y = _VR["zmp_x"], _VR["zmp_y"]
-_INPUTS = (_COM_X, _COM_Y, _COM_VX, _COM_VY, _ZMP_X, _ZMP_Y)
-_write_outputs = output_writer(_VR, CONTROLLER_OUTPUT_NAMES)
 
 
-class CapturePointController(CPWalkSlave):
+class CapturePointController(ControllerSlave):
     """CP controller (CPT or CPS, parameter ``mode``) on the gait plan of its parameters."""
 
     MODEL = "CapturePointController"
     description = ("Capture Point walking controller (Englsberger et al. IROS 2011): CP "
                    "tracking (mode 0, CPT) or end-of-step (mode 1, CPS) control, eq. 12, with "
                    "tilting avoidance; cpwalk")  # fmt: skip
-
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self._ctrl: _controllers.CapturePointController | None = None
-        self._com = np.zeros(2)
-        self._vel = np.zeros(2)
 
     # ---------------------------------------------------------------- model
     def _build(self) -> None:
@@ -88,29 +67,3 @@ class CapturePointController(CPWalkSlave):
 
     def _restore_model(self, state: Any) -> None:
         pass
-
-    # ---------------------------------------------------------------- stepping
-    def _compute(self, t: float) -> bool:
-        """Outputs at ``t`` from the current inputs; False (logged) if refused."""
-        v = self._v
-        cx, cy, vx, vy = v[_COM_X], v[_COM_Y], v[_COM_VX], v[_COM_VY]
-        s = cx + cy + vx + vy + v[_ZMP_X] + v[_ZMP_Y]
-        if s - s != 0.0 and self._reject_nonfinite(t, _INPUTS):
-            return False
-        com, vel = self._com, self._vel
-        com[0], com[1], vel[0], vel[1] = cx, cy, vx, vy
-        out = controller_output_values(self._ctrl.step(t, com, vel))
-        s = sum(out)
-        if s - s != 0.0:
-            return self._reject_nonfinite_outputs(t)
-        _write_outputs(v, out)
-        self._time = t
-        return True
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._failed is not None or not self._initialized:
-            return self._refuse_step(current_time)
-        try:
-            return self._compute(current_time)
-        except Exception as exc:  # the FMI boundary: log as fmi2Error, never raise
-            return self._step_error(current_time, exc)
