@@ -53,10 +53,9 @@ Phase membership: phase :math:`k` holds on :math:`[t_k, t_{k+1})`; a time within
 
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass, field
 from enum import IntEnum
-from functools import cached_property
+from functools import cache, cached_property
 from typing import Literal
 
 import numpy as np
@@ -65,16 +64,27 @@ from cpmodel._validation import check_finite, check_in_range, check_positive, ch
 from cpmodel.cp_control import (
     ControlMode,
     CptReference,
-    build_cps_dT,
-    build_ideal_zmp,
     control_mode,
     cpt_reference_option,
 )
+from cpmodel.cp_system import (
+    DERIVED_FIELDS,
+    OUTPUT_NAMES,
+    PARAMETER_NAMES,
+    RECORD_FIELDS,
+    TIME_EPS,
+    StateLayout,
+    build_cp_control_output,
+    build_cp_plan_advance,
+    build_cp_plan_init,
+    build_footstep_zmp,
+    layout,
+)
 from cpmodel.errors import InvalidParameterError, InvalidPlanError
-from cpmodel.fast import chunked
-from cpmodel.lip import GRAVITY, build_cp_solution
+from cpmodel.fast import BufferedFunction, chunked
+from cpmodel.lip import GRAVITY
 from cpmodel.lip import omega as lip_omega
-from cpmodel.polygon import MAX_VERTICES, convex_hull, pad_polygon, polygon_margin, rectangle
+from cpmodel.polygon import MAX_VERTICES
 
 __all__ = [
     "TIME_EPS",
@@ -84,10 +94,11 @@ __all__ = [
     "Phase",
     "PlanSamples",
     "Support",
+    "controller_parameter_values",
     "default_gait",
+    "parameter_vector",
 ]
 
-TIME_EPS = 1e-9  # [s] tolerance for phase membership at boundaries
 #: Upper limit of dT and dT_min [s]: beyond, eq. (12) has no gain left (K = 1 + 2e-15 at
 #: omega = 3.5 1/s) and exp(omega dT) soon overflows.
 MAX_DT = 10.0
@@ -231,6 +242,7 @@ class Phase:
     foot_left_end: np.ndarray  # (2,)
     foot_right_start: np.ndarray  # (2,)
     foot_right_end: np.ndarray  # (2,)
+    margin: float = float("nan")  # [m] ideal ZMP to polygon edge (cp_system's polygon_margin)
 
     @property
     def t_end(self) -> float:
@@ -240,7 +252,7 @@ class Phase:
     @property
     def zmp_margin(self) -> float:
         """Distance of the ideal ZMP to the nearest polygon edge [m] (> 0 inside)."""
-        return float(polygon_margin(self.zmp, self.polygon))
+        return self.margin
 
 
 @dataclass(frozen=True)
@@ -270,13 +282,65 @@ class PlanSamples:
     foot_right: np.ndarray  # (N, 3)
 
 
-def _blend(s: np.ndarray) -> np.ndarray:
-    return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+_EOS_CODES = {"offset": 0, "recursion": 1}
+_SWING_CODES = {"right": 0, "left": 1}
+
+
+def controller_parameter_values(
+    params: GaitParameters,
+    *,
+    mode: ControlMode | int = ControlMode.CPT,
+    cpt_reference: CptReference | int = CptReference.NEXT_PHASE,
+    dT: float | None = None,
+    dT_min: float | None = None,
+) -> dict[str, float]:
+    """The controller parameters (FMU names, :data:`cpmodel.cp_system.PARAMETER_NAMES`) of a
+    plan, with the mode and optional overrides of ``dT`` / ``dT_min`` [s].
+
+    Parameters
+    ----------
+    params : GaitParameters
+    mode : ControlMode
+        CPT (0) or CPS (1).
+    cpt_reference : CptReference
+    dT, dT_min : float, optional
+        Override the plan's values [s].
+    """
+    d_T = check_in_range(params.dT if dT is None else dT, "dT", 0.0, MAX_DT, "s",
+                         low_inclusive=False)  # fmt: skip
+    d_min = check_in_range(params.dT_min if dT_min is None else dT_min, "dT_min", 0.0, MAX_DT,
+                           "s", low_inclusive=False)  # fmt: skip
+    return {
+        "com_height": params.com_height, "gravity": params.gravity,
+        "mode": float(control_mode(mode)), "cpt_reference": float(cpt_reference_option(
+            cpt_reference)), "dT": d_T, "dT_min": d_min, "step_length": params.step_length,
+        "step_width": params.step_width, "step_time": params.step_time,
+        "n_steps": float(params.n_steps), "foot_length": params.foot_length,
+        "foot_width": params.foot_width, "initial_ds_time": params.initial_ds_time,
+        "final_ds_time": params.final_ds_time, "swing_height": params.swing_height,
+        "eos_method": float(_EOS_CODES[params.eos_method]),
+        "first_swing": float(_SWING_CODES[params.first_swing]),
+        "cp_offset_forward": float(params.cp_offset[0]),
+        "cp_offset_inward": float(params.cp_offset[1]),
+        "zmp_anchor_forward": float(params.zmp_anchor_offset[0]),
+        "zmp_anchor_inward": float(params.zmp_anchor_offset[1]),
+    }  # fmt: skip
+
+
+def parameter_vector(values: dict[str, float]) -> np.ndarray:
+    """The vector ``p`` of :func:`cpmodel.cp_system.build_cp_controller` from named values."""
+    return np.array([float(values[name]) for name in PARAMETER_NAMES])
 
 
 @dataclass(frozen=True)
 class GaitPlan:
     """The walking plan: phases, references and support polygons.
+
+    The plan is what the CP controller's own plan state holds (:mod:`cpmodel.cp_system`):
+    the controller state at the start of each phase is computed by the same CasADi Functions
+    the controller runs (``cp_plan_init``, then ``cp_plan_advance`` per phase), and every
+    time function of the plan (references, targets, feet, polygons) evaluates
+    ``cp_control_output`` on those states.
 
     Build it with :func:`default_gait` or ``GaitPlan.from_parameters(GaitParameters(...))``.
     """
@@ -286,6 +350,7 @@ class GaitPlan:
     com_start: np.ndarray  # (2,)
     rest_point: np.ndarray  # (2,)
     _t_starts: np.ndarray = field(repr=False)
+    _states: np.ndarray = field(repr=False)  # (n_phases, STATE_SIZE) controller state per phase
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -300,101 +365,31 @@ class GaitPlan:
             If ``require_feasible`` and an ideal ZMP leaves its support polygon.
         """
         p = params if params is not None else GaitParameters()
-        w = p.omega
-        half = 0.5 * p.step_width
-        left = np.array([0.0, half])
-        right = np.array([0.0, -half])
-        com0 = 0.5 * (left + right)
-        # footholds: feet positions before each phase
-        feet = [(left.copy(), right.copy())]
-        stance_side: list[str] = []
-        swing_right = p.first_swing == "right"
-        for i in range(1, p.n_steps + 1):
-            lf, rf = feet[-1]
-            if swing_right:
-                rf = np.array([i * p.step_length, -half])
-                stance_side.append("left")
-            else:
-                lf = np.array([i * p.step_length, half])
-                stance_side.append("right")
-            feet.append((lf, rf))
-            swing_right = not swing_right
-        lf_end, rf_end = feet[-1]
-        rest = 0.5 * (lf_end + rf_end)
-
-        def stance_pos(i: int) -> np.ndarray:  # stance ankle of step i (1-based)
-            lf, rf = feet[i - 1]
-            return lf if stance_side[i - 1] == "left" else rf
-
-        def inward(i: int) -> float:  # unit of the inward direction (y) of stance foot i
-            return -1.0 if stance_side[i - 1] == "left" else 1.0
-
-        n = p.n_steps
-        eos = [np.zeros(2) for _ in range(n + 1)]  # eos[i]: CP at end of phase i
-        zmps = [np.zeros(2) for _ in range(n + 2)]
-        ideal = build_ideal_zmp()
-        if n == 0:
-            eos[0] = rest.copy()
-        elif p.eos_method == "offset":
-            fwd, inw = p.cp_offset
-            for i in range(n):
-                eos[i] = stance_pos(i + 1) + np.array([fwd, inward(i + 1) * inw])
-            eos[n] = rest.copy()
-        else:  # recursion
-            fwd, inw = p.zmp_anchor_offset
-            eos[n] = rest.copy()
-            decay = np.exp(-w * p.step_time)
-            for i in range(n, 0, -1):
-                anchor = stance_pos(i) + np.array([fwd, inward(i) * inw])
-                eos[i - 1] = anchor + decay * (eos[i] - anchor)
-        starts = [com0, *eos[:n]]  # cp_start of phases 0..n
-        for i in range(n + 1):
-            duration = p.initial_ds_time if i == 0 else p.step_time
-            zmps[i] = np.array(ideal(starts[i], eos[i], w, duration)).ravel()
-        zmps[n + 1] = rest.copy()
-
-        phases: list[Phase] = []
-        t = 0.0
-        for i in range(n + 2):
-            if i == 0:
-                support, duration = Support.DOUBLE, p.initial_ds_time
-                fs, fe = feet[0], feet[0]
-                poly = _double_hull(fs, p)
-                cp0, cp1 = com0, eos[0]
-            elif i <= n:
-                support = Support.LEFT if stance_side[i - 1] == "left" else Support.RIGHT
-                duration = p.step_time
-                fs, fe = feet[i - 1], feet[i]
-                poly = rectangle(stance_pos(i), p.foot_length, p.foot_width)
-                cp0, cp1 = eos[i - 1], eos[i]
-            else:
-                support, duration = Support.DOUBLE, p.final_ds_time
-                fs, fe = feet[n], feet[n]
-                poly = _double_hull(fs, p)
-                cp0, cp1 = rest, rest
-            phases.append(
-                Phase(
-                    index=i,
-                    support=support,
-                    t_start=t,
-                    duration=duration,
-                    cp_start=np.array(cp0, dtype=float),
-                    cp_end=np.array(cp1, dtype=float),
-                    zmp=np.array(zmps[i], dtype=float),
-                    polygon=poly,
-                    foot_left_start=fs[0].copy(),
-                    foot_left_end=fe[0].copy(),
-                    foot_right_start=fs[1].copy(),
-                    foot_right_end=fe[1].copy(),
-                )
-            )
-            t += duration
+        pvec = parameter_vector(controller_parameter_values(p))
+        lay = layout()
+        init, advance = _plan_functions()
+        init.inputs[0][:] = pvec
+        init.evaluate()
+        x = init.outputs[0].copy()
+        advance.inputs[1][:] = pvec
+        n_phases = p.n_steps + 2
+        states = np.empty((n_phases, lay.size))
+        for k in range(n_phases):
+            states[k] = x
+            if k + 1 < n_phases:
+                advance.inputs[0][:] = x
+                advance.evaluate()
+                x = advance.outputs[0].copy()
+        phases = tuple(_phase_of_state(k, states[k], states[k + 1] if k + 1 < n_phases else None,
+                                       lay) for k in range(n_phases))  # fmt: skip
+        last = phases[-1]
         plan = cls(
             params=p,
-            phases=tuple(phases),
-            com_start=com0,
-            rest_point=rest,
+            phases=phases,
+            com_start=phases[0].cp_start.copy(),
+            rest_point=last.cp_end.copy(),
             _t_starts=np.array([ph.t_start for ph in phases]),
+            _states=states,
         )
         if require_feasible and plan.zmp_margin < 0.0:
             worst = min(plan.phases, key=lambda ph: ph.zmp_margin)
@@ -449,23 +444,26 @@ class GaitPlan:
         The stance ankle (plus ``zmp_anchor_offset``) in single support, the midpoint of both
         feet in double support: the reference a ZMP-based pattern generator is usually
         given (used by the preview controller; the CP plan's own ideal ZMP is
-        :attr:`zmp_ideal`).
+        :attr:`zmp_ideal`). The anchor rule is the controller's
+        (:func:`cpmodel.cp_system.build_footstep_zmp`).
         """
-        fwd, inw = self.params.zmp_anchor_offset
-        out = np.empty((self.n_phases, 2))
-        for i, ph in enumerate(self.phases):
-            if ph.support == Support.DOUBLE:
-                out[i] = 0.5 * (ph.foot_left_start + ph.foot_right_start)
-            elif ph.support == Support.LEFT:
-                out[i] = ph.foot_left_start + np.array([fwd, -inw])
-            else:
-                out[i] = ph.foot_right_start + np.array([fwd, inw])
+        n = self.n_phases
+        supports = np.array([float(ph.support) for ph in self.phases]).reshape(n, 1)
+        feet = np.array([np.r_[ph.foot_left_start, 0.0, ph.foot_right_start, 0.0]
+                         for ph in self.phases])  # fmt: skip
+        pvec = parameter_vector(controller_parameter_values(self.params))
+        (out,) = chunked(build_footstep_zmp())(n, supports, feet, pvec)
         return out
 
     @property
     def phase_starts(self) -> np.ndarray:
         """Start time of every phase [s], shape (n_phases,)."""
         return self._t_starts.copy()
+
+    @property
+    def phase_states(self) -> np.ndarray:
+        """The CP controller's state at the start of every phase, (n_phases, STATE_SIZE)."""
+        return self._states.copy()
 
     @property
     def footholds(self) -> list[tuple[Support, np.ndarray]]:
@@ -481,30 +479,53 @@ class GaitPlan:
 
     # ------------------------------------------------------------------ time functions
     def phase_index(self, t: np.ndarray | float) -> np.ndarray:
-        """Index of the phase active at ``t`` (times before 0 -> 0, after the end -> last)."""
+        """Index of the phase active at ``t`` (times before 0 -> 0, after the end -> last).
+
+        The controller's rule (``cp_advance_due``): phase :math:`k + 1` starts once
+        :math:`t + \\epsilon \\ge t_{start,k+1}`, :math:`\\epsilon` =
+        :data:`~cpmodel.cp_system.TIME_EPS`.
+        """
         tt = np.asarray(t, dtype=float)
         k = np.searchsorted(self._t_starts, tt + TIME_EPS, side="right") - 1
         return np.clip(k, 0, self.n_phases - 1)
 
-    def _phase_arrays(self) -> dict[str, np.ndarray]:
-        return {
-            "t0": self._t_starts,
-            "T": np.array([ph.duration for ph in self.phases]),
-            "cp0": np.array([ph.cp_start for ph in self.phases]),
-            "zmp": self.zmp_ideal,
-            "eos": self.cp_eos,
-        }
+    def evaluate(
+        self,
+        t: np.ndarray | float,
+        mode: ControlMode | int = ControlMode.CPT,
+        *,
+        dT: float | None = None,
+        dT_min: float | None = None,
+        cpt_reference: CptReference | int = CptReference.NEXT_PHASE,
+    ) -> dict[str, np.ndarray]:
+        """The controller's plan-dependent outputs at times ``t`` (``cp_control_output``).
+
+        Returns the outputs of :func:`cpmodel.cp_system.build_cp_control_output` evaluated
+        on the state of the phase of each ``t`` (with the COM at rest on the reference CP),
+        each an array with one row per time: ``cp_desired`` (N, 2), ``cp_ref`` (N, 2),
+        ``dT`` (N,), ``foot_left`` / ``foot_right`` (N, 4: x, y, z, yaw), ``support`` (N,).
+        """
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        n = len(tt)
+        k = self.phase_index(tt)
+        values = controller_parameter_values(self.params, mode=mode, dT=dT, dT_min=dT_min,
+                                             cpt_reference=cpt_reference)  # fmt: skip
+        pvec = parameter_vector(values)
+        zeros = np.zeros((n, 2))
+        outs = chunked(build_cp_control_output())(n, self._states[k], tt.reshape(n, 1), zeros,
+                                                   zeros, pvec)  # fmt: skip
+        names = OUTPUT_NAMES
+        res = {name: outs[i] for i, name in enumerate(names)}
+        for name in ("dT", "support", "step_index", "walking_done", "projection_case"):
+            res[name] = res[name].ravel()
+        return res
 
     def cp_reference(self, t: np.ndarray | float) -> np.ndarray:
         """Ideal CP :math:`\\xi_{ref}(t)` (eq. 13 per phase); constant past the end.
 
         Returns shape (2,) for scalar ``t``, (N, 2) otherwise.
         """
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
-        k = self.phase_index(tt)
-        arr = self._phase_arrays()
-        tau = np.clip(tt - arr["t0"][k], 0.0, arr["T"][k])
-        out = _eval_cp_solution(arr["cp0"][k], arr["zmp"][k], self.omega, tau)
+        out = self.evaluate(t)["cp_ref"]
         return out[0] if np.ndim(t) == 0 else out
 
     def controller_targets(
@@ -534,121 +555,51 @@ class GaitPlan:
         dT, dT_min : float, optional
             Override the plan's parameters [s].
         cp_ref : ndarray, optional
-            :meth:`cp_reference` of ``t`` if the caller already has it (saves its evaluation).
+            Ignored (kept for compatibility: the reference comes with the targets).
         """
-        mode = control_mode(mode)
-        cpt_reference = cpt_reference_option(cpt_reference)
-        d_T = check_in_range(self.params.dT if dT is None else dT, "dT", 0.0, MAX_DT, "s",
-                             low_inclusive=False)  # fmt: skip
-        d_min = check_in_range(self.params.dT_min if dT_min is None else dT_min, "dT_min", 0.0,
-                               MAX_DT, "s", low_inclusive=False)  # fmt: skip
+        del cp_ref
         tt = np.atleast_1d(np.asarray(t, dtype=float))
-        k = self.phase_index(tt)
-        arr = self._phase_arrays()
-        cp_ref = self.cp_reference(tt) if cp_ref is None else cp_ref
-        if mode == ControlMode.CPT:
-            dts = np.full(tt.shape, d_T)
-            if cpt_reference == CptReference.NEXT_PHASE:
-                cp_des = self.cp_reference(tt + d_T)
-            else:
-                last = k == self.n_phases - 1
-                tau = np.clip(tt - arr["t0"][k], 0.0, None) + d_T
-                cp_des = _eval_cp_solution(arr["cp0"][k], arr["zmp"][k], self.omega, tau)
-                # the final phase is a rest point: its reference is constant (zmp == cp)
-                cp_des[last] = arr["cp0"][k[last]]
-        else:
-            tau = np.clip(tt - arr["t0"][k], 0.0, None)
-            n = len(tt)
-            (dts,) = chunked(build_cps_dT())(
-                n, tau.reshape(n, 1), arr["T"][k].reshape(n, 1), d_min
-            )
-            dts = dts.ravel()
-            # the final phase is standing with no deadline: keep the saturated dT_min
-            dts[k == self.n_phases - 1] = d_min
-            cp_des = arr["eos"][k]
-        return ControllerTargets(time=tt, cp_desired=cp_des, dT=dts, cp_ref=cp_ref)
+        res = self.evaluate(tt, mode, dT=dT, dT_min=dT_min, cpt_reference=cpt_reference)
+        return ControllerTargets(time=tt, cp_desired=res["cp_desired"], dT=res["dT"],
+                                 cp_ref=res["cp_ref"])  # fmt: skip
 
     def feet(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """Planned left and right foot positions (x, y, z) incl. swing, shapes (N, 3)."""
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
-        k = self.phase_index(tt)
-        t0 = self._t_starts[k]
-        dur = np.array([ph.duration for ph in self.phases])[k]
-        support = np.array([int(ph.support) for ph in self.phases])[k]
-        s = np.clip((tt - t0) / dur, 0.0, 1.0)
-        h = _blend(s)
-        out = []
-        for side, other in (("left", Support.RIGHT), ("right", Support.LEFT)):
-            start = np.array([getattr(ph, f"foot_{side}_start") for ph in self.phases])[k]
-            end = np.array([getattr(ph, f"foot_{side}_end") for ph in self.phases])[k]
-            moving = support == int(other)  # standing on the other foot: this one swings
-            xy = start + h[:, None] * (end - start)
-            z = np.where(moving, self.params.swing_height * 64.0 * s**3 * (1.0 - s) ** 3, 0.0)
-            out.append(np.column_stack([xy, z]))
-        return out[0], out[1]
+        res = self.evaluate(t)
+        return res["foot_left"][:, :3].copy(), res["foot_right"][:, :3].copy()
 
     def feet_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`feet` for one instant, in scalar arithmetic (fast path for step-wise hosts).
-
-        Returns the left and right foot positions (x, y, z), each shape (3,).
-        """
-        k = _bisect_phase(self._t_starts_list, t)
-        t0, dur, lift_h, lx0, ly0, lx1, ly1, lm, rx0, ry0, rx1, ry1, rm = self._feet_table[k]
-        s = (t - t0) / dur
-        s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
-        h = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
-        lift = lift_h * 64.0 * (s * (1.0 - s)) ** 3
-        return (
-            np.array([lx0 + h * (lx1 - lx0), ly0 + h * (ly1 - ly0), lift if lm else 0.0]),
-            np.array([rx0 + h * (rx1 - rx0), ry0 + h * (ry1 - ry0), lift if rm else 0.0]),
-        )
-
-    @cached_property
-    def _feet_table(self) -> list[tuple]:  # type: ignore[type-arg]
-        """Per phase: start, duration, lift, left/right start/end x, y and 'swinging' flags."""
-        rows = []
-        for ph in self.phases:
-            a, b = ph.foot_left_start, ph.foot_left_end
-            c, d = ph.foot_right_start, ph.foot_right_end
-            rows.append((ph.t_start, ph.duration, self.params.swing_height,
-                         float(a[0]), float(a[1]), float(b[0]), float(b[1]),
-                         ph.support == Support.RIGHT,
-                         float(c[0]), float(c[1]), float(d[0]), float(d[1]),
-                         ph.support == Support.LEFT))  # fmt: skip
-        return rows
-
-    @cached_property
-    def _t_starts_list(self) -> list[float]:
-        return [float(x) for x in self._t_starts]
+        """:meth:`feet` for one instant: the left and right foot (x, y, z), each shape (3,)."""
+        fl, fr = self.feet(float(t))
+        return fl[0], fr[0]
 
     @cached_property
     def padded_polygons(self) -> tuple[np.ndarray, np.ndarray]:
         """Support polygons padded to ``MAX_VERTICES``: (n_phases, MAX_VERTICES, 2), (n,)."""
-        verts = np.empty((self.n_phases, MAX_VERTICES, 2))
-        counts = np.empty(self.n_phases, dtype=int)
-        for i, ph in enumerate(self.phases):
-            verts[i], counts[i] = pad_polygon(ph.polygon)
-        return verts, counts
+        lay = layout()
+        verts = self._states[:, lay.vertices].reshape(self.n_phases, 2, MAX_VERTICES,
+                                                      order="F").transpose(0, 2, 1)
+        counts = np.round(self._states[:, lay.n_vertices]).astype(int)
+        return np.ascontiguousarray(verts), counts
 
     def sample(self, t: np.ndarray) -> PlanSamples:
         """Sample everything time-dependent of the plan on the grid ``t``."""
         tt = np.atleast_1d(np.asarray(t, dtype=float))
         k = self.phase_index(tt)
         verts, counts = self.padded_polygons
-        supports = np.array([int(ph.support) for ph in self.phases])
-        fl, fr = self.feet(tt)
+        res = self.evaluate(tt)
         return PlanSamples(
             time=tt,
             phase=k,
-            support=supports[k],
+            support=np.round(res["support"]).astype(int),
             step_index=k.copy(),
             walking_done=k == self.n_phases - 1,
             zmp_ideal=self.zmp_ideal[k],
-            cp_ref=self.cp_reference(tt),
+            cp_ref=res["cp_ref"],
             polygon_vertices=verts[k],
             polygon_n=counts[k],
-            foot_left=fl,
-            foot_right=fr,
+            foot_left=res["foot_left"][:, :3].copy(),
+            foot_right=res["foot_right"][:, :3].copy(),
         )
 
     def time_grid(self, Ts: float = 0.001, extra_time: float = 0.0) -> np.ndarray:
@@ -658,27 +609,35 @@ class GaitPlan:
         return np.arange(n + 1) * dt
 
 
-def _bisect_phase(starts: list[float], t: float) -> int:
-    k = bisect.bisect_right(starts, t + TIME_EPS) - 1
-    return min(max(k, 0), len(starts) - 1)
+@cache
+def _plan_functions() -> tuple[BufferedFunction, BufferedFunction]:
+    """Buffered ``cp_plan_init`` and ``cp_plan_advance`` (plan construction, not thread-safe)."""
+    return BufferedFunction(build_cp_plan_init()), BufferedFunction(build_cp_plan_advance())
 
 
-def _double_hull(feet: tuple[np.ndarray, np.ndarray], p: GaitParameters) -> np.ndarray:
-    pts = np.vstack(
-        [rectangle(f, p.foot_length, p.foot_width) for f in feet]
+def _phase_of_state(k: int, x: np.ndarray, x_next: np.ndarray | None,
+                    lay: StateLayout) -> Phase:  # fmt: skip
+    """The :class:`Phase` view of the controller state at the start of phase ``k``."""
+    rec = x[lay.records][: len(RECORD_FIELDS)]
+    der = x[lay.derived][: len(DERIVED_FIELDS)]
+    fs = x[lay.feet_start]
+    nv = round(float(x[lay.n_vertices]))
+    poly = x[lay.vertices].reshape(2, MAX_VERTICES, order="F").T[:nv].copy()
+    return Phase(
+        index=k,
+        support=Support(round(float(rec[0]))),
+        t_start=float(der[0]),
+        duration=float(rec[1]),
+        cp_start=der[1:3].copy(),
+        cp_end=der[3:5].copy(),
+        zmp=der[5:7].copy(),
+        polygon=poly,
+        foot_left_start=fs[0:2].copy(),
+        foot_left_end=rec[2:4].copy(),
+        foot_right_start=fs[3:5].copy(),
+        foot_right_end=rec[5:7].copy(),
+        margin=float(x[lay.zmp_margin]),
     )
-    return convex_hull(pts)
-
-
-def _eval_cp_solution(
-    cp0: np.ndarray, zmp: np.ndarray, omega: float, tau: np.ndarray
-) -> np.ndarray:
-    """Evaluate eq. (13) row-wise through the symbolic Function (chunked, compiled map)."""
-    n = len(tau)
-    if n == 0:
-        return np.zeros((0, 2))
-    (out,) = chunked(build_cp_solution())(n, cp0, zmp, omega, np.reshape(tau, (n, 1)))
-    return out
 
 
 def default_gait(**overrides: object) -> GaitPlan:

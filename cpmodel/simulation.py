@@ -30,11 +30,21 @@ import casadi as ca
 import numpy as np
 
 from cpmodel._validation import check_finite, check_nonnegative, check_points
-from cpmodel.controllers import CapturePointController, build_cp_controller_step
+from cpmodel.controllers import CapturePointController
+from cpmodel.cp_system import (
+    PARAMETER_NAMES,
+    WINDOW,
+    build_cp_advance_due,
+    build_cp_control_output,
+    build_cp_controller_step,
+    build_cp_plan_advance,
+    build_cp_plan_init,
+    layout,
+)
 from cpmodel.cp_control import ControlMode, CptReference, control_mode, cpt_reference_option
 from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.fast import chunked
-from cpmodel.gait import GaitPlan
+from cpmodel.gait import GaitPlan, controller_parameter_values, parameter_vector
 from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
 from cpmodel.polygon import MAX_VERTICES, closest_point_unchecked
 from cpmodel.preview import (
@@ -48,6 +58,8 @@ __all__ = [
     "CSV_COLUMNS",
     "PushProfile",
     "SimulationResult",
+    "CLOSED_LOOP_RECORD",
+    "build_cp_closed_loop",
     "build_cp_closed_loop_step",
     "simulate_cp",
     "simulate_preview",
@@ -185,6 +197,74 @@ def build_cp_closed_loop_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
     )  # fmt: skip
 
 
+@cache
+def _build_cp_closed_loop_body(window: int) -> ca.Function:
+    """The closed-loop macro step for a controller state already advanced to ``t``'s phase
+    (one SX Function: plant outputs, ``cp_control_output``, plant step)."""
+    nx = layout(window).size
+    state = ca.SX.sym("state", 6 + nx)
+    t, push = ca.SX.sym("t"), ca.SX.sym("push_force", 2)
+    bias, w = ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
+    ad, bd = ca.SX.sym("Ad", 3, 3), ca.SX.sym("Bd", 3, 2)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    plant = ca.reshape(state[:6], 3, 2)
+    com, vel, zmp, _cp_meas = build_lip_plant_output()(plant, bias, w)
+    y = build_cp_control_output(window)(state[6:], t, com, vel, p)
+    cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done = y
+    nxt = build_lip_plant_step()(plant, p_p, push, ad, bd)
+    record = ca.vertcat(com, vel, zmp, cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k,
+                        done)  # fmt: skip
+    return ca.Function(
+        "cp_closed_loop_body",
+        [state, t, push, bias, w, ad, bd, p],
+        [ca.vertcat(ca.vec(nxt), state[6:]), record],
+        ["state", "t", "push_force", "com_bias", "omega", "Ad", "Bd", "p"],
+        ["state_next", "record"],
+        {"cse": True},
+    )
+
+
+@cache
+def build_cp_closed_loop(window: int = WINDOW) -> ca.Function:
+    """One macro step of the CP controller system ``cp_controller`` and the LIP plant.
+
+    ``(state, t, push_force, com_bias, omega, Ad, Bd, p) -> (state_next, record)``; ``state``
+    is the plant state (3x2, column-major) followed by the controller state, ``record`` the
+    :data:`CLOSED_LOOP_RECORD` rows at the start of the step (DESIGN.md ordering: plant
+    outputs, controller on them, plant step with the command held). The controller part is
+    ``cp_controller`` (:func:`cpmodel.cp_system.build_cp_controller`): the plan window
+    advances in a short-circuit branch, then one SX body evaluates
+    ``cp_control_output`` between the plant's output and step Functions.
+    """
+    nx = layout(window).size
+    state = ca.MX.sym("state", 6 + nx)
+    t, push = ca.MX.sym("t"), ca.MX.sym("push_force", 2)
+    bias, w = ca.MX.sym("com_bias", 2), ca.MX.sym("omega")
+    ad, bd = ca.MX.sym("Ad", 3, 3), ca.MX.sym("Bd", 3, 2)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    x = state[6:]
+    due = build_cp_advance_due(window)(x, t)
+    x1 = ca.if_else(due, build_cp_plan_advance(window)(x, p), x, True)
+    nxt, record = _build_cp_closed_loop_body(window)(ca.vertcat(state[:6], x1), t, push, bias,
+                                                     w, ad, bd, p)  # fmt: skip
+    return ca.Function(
+        "cp_closed_loop",
+        [state, t, push, bias, w, ad, bd, p],
+        [nxt, record],
+        ["state", "t", "push_force", "com_bias", "omega", "Ad", "Bd", "p"],
+        ["state_next", "record"],
+    )
+
+
+#: Rows of the ``record`` output of :func:`build_cp_closed_loop`: (name, first row, size).
+CLOSED_LOOP_RECORD: tuple[tuple[str, int, int], ...] = (
+    ("com", 0, 2), ("com_vel", 2, 2), ("zmp", 4, 2), ("cp", 6, 2), ("zmp_des", 8, 2),
+    ("zmp_cmd", 10, 2), ("projection_case", 12, 1), ("cp_des", 13, 2), ("cp_ref", 15, 2),
+    ("dT_now", 17, 1), ("foot_left", 18, 4), ("foot_right", 22, 4), ("support", 26, 1),
+    ("step_index", 27, 1), ("walking_done", 28, 1),
+)  # fmt: skip
+
+
 Evaluator = Literal["auto", "compiled", "vm"]
 
 #: Samples per call of the compiled closed-loop horizon.
@@ -252,17 +332,83 @@ def simulate_cp(
             "plant.com_height", pp.com_height, f"equal to the plan's {plan.params.com_height} m"
         )
     check_nonnegative(extra_time, "extra_time", "s")
+    if targets is not None:
+        return _simulate_cp_targets(plan, mode, pp, push, extra_time, targets, com0, com_vel0,
+                                    evaluator)  # fmt: skip
+    t = plan.time_grid(pp.Ts, extra_time)
+    n = len(t)
+    values = controller_parameter_values(plan.params, mode=mode, dT=dT, dT_min=dT_min,
+                                         cpt_reference=cpt_reference)  # fmt: skip
+    pvec = parameter_vector(values)
+    forces = push.sample(t) if push is not None else np.zeros((n, 2))
+    c0, v0 = _initial_state(plan, com0, com_vel0)
+    lip = LipPlant(pp, c0, v0)
+    x0 = np.asarray(build_cp_plan_init()(pvec)).ravel()
+    horizon = chunked(build_cp_closed_loop(), HORIZON_CHUNK, accumulate=True, evaluator=evaluator)
+    states, records = horizon(
+        n,
+        np.concatenate([lip.state.ravel(order="F"), x0]),
+        t.reshape(n, 1),
+        forces,
+        np.asarray(pp.com_bias, dtype=float),
+        pp.omega,
+        lip.Ad.ravel(order="F"),
+        lip.Bd.ravel(order="F"),
+        pvec,
+    )
+    rec = records.T.copy()
+    if not np.all(np.isfinite(rec)):
+        raise SimulationError("the closed loop produced non-finite values")
+    cols = _record_columns(t, rec, forces)
+    final = states[-1][:6].reshape(3, 2, order="F")
+    return SimulationResult(
+        controller=mode.name,
+        columns=cols,
+        plan=plan,
+        Ts=pp.Ts,
+        meta={"evaluator": horizon.evaluator, "final_state": final, "plant": pp,
+              "cpt_reference": cpt_reference_option(cpt_reference).name,
+              "controller_state": states[-1][6:].copy()},
+    )  # fmt: skip
+
+
+def _record_columns(t: np.ndarray, rec: np.ndarray, forces: np.ndarray) -> dict[str, np.ndarray]:
+    """Schema columns from the rows of :func:`build_cp_closed_loop`'s record (rows x N)."""
+    rows = {name: rec[start : start + size] for name, start, size in CLOSED_LOOP_RECORD}
+    cols: dict[str, np.ndarray] = {"time": t}
+    for name in ("com", "zmp", "zmp_cmd", "zmp_des", "cp", "cp_des", "cp_ref"):
+        cols[f"{name}_x"], cols[f"{name}_y"] = rows[name][0].copy(), rows[name][1].copy()
+    cols["com_vx"], cols["com_vy"] = rows["com_vel"][0].copy(), rows["com_vel"][1].copy()
+    cols["dT_now"] = rows["dT_now"][0].copy()
+    for side in ("left", "right"):
+        f = rows[f"foot_{side}"]
+        for i, ax in enumerate(("x", "y", "z", "yaw")):
+            cols[f"foot_{side}_{ax}"] = f[i].copy()
+    for name in ("support", "step_index", "walking_done", "projection_case"):
+        cols[name] = np.round(rows[name][0]).astype(int)
+    cols["push_force_x"], cols["push_force_y"] = forces[:, 0].copy(), forces[:, 1].copy()
+    return cols
+
+
+def _simulate_cp_targets(
+    plan: GaitPlan,
+    mode: ControlMode,
+    pp: LipPlantParameters,
+    push: PushProfile | None,
+    extra_time: float,
+    targets: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    com0: Sequence[float] | None,
+    com_vel0: Sequence[float] | None,
+    evaluator: Evaluator,
+) -> SimulationResult:
+    """:func:`simulate_cp` with externally given targets ``(cp_desired, dT)`` (the plan only
+    supplies the support polygons): the law (12) and the projection without the plan."""
     t = plan.time_grid(pp.Ts, extra_time)
     n = len(t)
     samples = plan.sample(t)
-    tg = plan.controller_targets(
-        t, mode, dT=dT, dT_min=dT_min, cpt_reference=cpt_reference, cp_ref=samples.cp_ref
-    )
-    cp_des, dts = tg.cp_desired, tg.dT
-    if targets is not None:
-        cp_des, dts = targets(t)
-        cp_des = np.broadcast_to(np.asarray(cp_des, dtype=float), (n, 2))
-        dts = np.broadcast_to(np.asarray(dts, dtype=float), (n,))
+    cp_des, dts = targets(t)
+    cp_des = np.broadcast_to(np.asarray(cp_des, dtype=float), (n, 2))
+    dts = np.broadcast_to(np.asarray(dts, dtype=float), (n,))
     forces = push.sample(t) if push is not None else np.zeros((n, 2))
     c0, v0 = _initial_state(plan, com0, com_vel0)
     lip = LipPlant(pp, c0, v0)
@@ -283,22 +429,17 @@ def simulate_cp(
         lip.Ad.ravel(order="F"),
         lip.Bd.ravel(order="F"),
     )
-    records = records.T
-    used = horizon.evaluator
-    rec = records.copy()
+    rec = records.T.copy()
     if not np.all(np.isfinite(rec)):
         raise SimulationError("the closed loop produced non-finite values")
     cols = _columns(t, rec[0:2], rec[2:4], rec[4:6], rec[6:8], rec[8:10], rec[10:12],
-                    cp_des, tg.cp_ref, dts, samples, forces)  # fmt: skip
+                    cp_des, samples.cp_ref, dts, samples, forces)  # fmt: skip
     cols["projection_case"] = np.round(rec[12]).astype(int)
     final = states[-1].reshape(3, 2, order="F")
     return SimulationResult(
-        controller=mode.name,
-        columns=cols,
-        plan=plan,
-        Ts=pp.Ts,
-        meta={"evaluator": used, "final_state": final, "plant": pp,
-              "cpt_reference": cpt_reference_option(cpt_reference).name},
+        controller=mode.name, columns=cols, plan=plan, Ts=pp.Ts,
+        meta={"evaluator": horizon.evaluator, "final_state": final, "plant": pp,
+              "cpt_reference": "external targets"},
     )  # fmt: skip
 
 

@@ -1,0 +1,684 @@
+r"""The CP controller (CPT and CPS) as one discrete-time system :math:`(x^+, y) = F(x, u, p)`.
+
+Everything the controller computes in a control period, and everything it derives from the
+gait plan, is one named CasADi ``Function``, ``cp_controller`` (:func:`build_cp_controller`).
+The in-process simulation (:mod:`cpmodel.simulation`), the step-wise controller
+(:class:`cpmodel.controllers.CapturePointController`, used by the pythonfmu FMU) and the
+native FMU (C generated from the same Function) evaluate it, so there is one definition of the
+plan, the targets, the control law (12) and the projection (Sec. III-D).
+
+Signals
+-------
+``u``: the time :math:`t_k` [s] and the measured COM state (``com``, ``com_vel``) [m, m/s].
+``p``: the parameter vector, in the order of :data:`PARAMETER_NAMES` (the controller
+parameters of the FMU interface; Integer choices as doubles). ``y``: the DESIGN.md outputs.
+
+The state :math:`x` (:data:`STATE_SIZE` numbers, layout :class:`StateLayout`) holds the whole
+plan state, so that footholds can be changed online:
+
+* the phase index :math:`k` and the feet at the start of the current phase
+  (``x, y, yaw`` of each foot);
+* a **window** of the :data:`WINDOW` phases :math:`k, \dots, k + W - 1`, each a *phase
+  record* (support, duration, feet at the end of the phase, swing height, final flag;
+  :data:`RECORD_FIELDS`) and its *derived* quantities (start time, CP at the start, end-of-step
+  CP :math:`\xi_{eos}`, ideal ZMP; :data:`DERIVED_FIELDS`);
+* the support polygon of phase :math:`k` (padded to ``MAX_VERTICES``) and the margin of the
+  phase's ideal ZMP to it.
+
+Phase records come from a *plan source*; the straight plan of the paper's benchmark
+(:func:`build_straight_plan_phase`) is a closed-form function of the phase index and the
+parameters. When :math:`t_k + \epsilon \ge t_{start,k+1}` (``TIME_EPS``) the window shifts
+by one phase (at most one phase change per control period, so the control period must not
+exceed the shortest phase): the next record enters at the end, the derived quantities and the
+polygon are recomputed (:func:`build_cp_plan_advance`). This part is a short-circuit branch of
+the generated code: it runs only at phase changes.
+
+End-of-step CPs (Sec. III-B) per window slot :math:`j` (the phase after it is :math:`j + 1`):
+the final (standing) phase ends at its rest point, the midpoint of the feet; a phase followed
+by a double support ends at that phase's midpoint of the feet; otherwise, for ``eos_method``
+0 ("offset"), at the stance ankle of the next phase plus ``cp_offset`` (forward, inward) in
+that foot's frame; for 1 ("recursion"), by the backward recursion
+:math:`\xi_{eos,j} = a_{j+1} + e^{-\omega t_{j+1}}(\xi_{eos,j+1} - a_{j+1})` (eq. 13 run
+backwards, anchor :math:`a` the stance ankle plus ``zmp_anchor_offset``). The last slot's
+successor is not in the window: it is taken to be a single-support phase on the foot that
+has just landed, whose end-of-step CP is its anchor (recursion) — exact whenever the window
+reaches the final phase, i.e. for plans of at most ``WINDOW - 2`` steps, and otherwise a
+relative truncation error of order :math:`e^{-\omega\, t_{step} (W - 1)}` (about
+:math:`3\cdot10^{-9}` for the benchmark's :math:`\omega t_{step} = 2.8`; measured in the tests).
+
+Per control period (:func:`build_cp_control_output`): :math:`\tau = \max(t - t_{start}, 0)`;
+the reference CP (13) :math:`\xi_{ref} = p + e^{\omega \min(\tau, t_{phase})}(\xi_{start} - p)`;
+CPT (``mode`` 0): :math:`dT` = ``dT`` and :math:`\xi_d = \xi_{ref}(t + dT)` in the window
+phase that contains :math:`t + dT` (``cpt_reference`` 0), or the current phase's (13)
+extrapolated (1); CPS (``mode`` 1): :math:`\xi_d = \xi_{eos}` and
+:math:`dT = \max(t_{phase} - \tau, dT_{min})`, :math:`dT_{min}` in the final phase; then eq.
+(7), the law (12) and the projection (:func:`cpmodel.controllers.build_cp_controller_step`);
+the swing feet follow the quintic blend :math:`h(s) = 10s^3 - 15s^4 + 6s^5` of
+:math:`s = \tau / t_{phase}` in position and yaw, lifted by
+:math:`z = h_{swing}\,64\,(s(1-s))^3` (:func:`build_swing_feet`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+
+from cpmodel.cp_control import build_cp_control_law, build_cps_dT, build_ideal_zmp
+from cpmodel.lip import build_capture_point, build_cp_solution
+from cpmodel.polygon import MAX_VERTICES
+from cpmodel.projection import build_projection
+
+__all__ = [
+    "DERIVED_FIELDS",
+    "OUTPUT_NAMES",
+    "PARAMETER_NAMES",
+    "RECORD_FIELDS",
+    "STATE_SIZE",
+    "TIME_EPS",
+    "WINDOW",
+    "StateLayout",
+    "build_cp_advance_due",
+    "build_cp_controller",
+    "build_cp_controller_step",
+    "build_cp_control_output",
+    "build_cp_plan_advance",
+    "build_cp_plan_init",
+    "build_footstep_zmp",
+    "build_straight_plan_phase",
+    "build_support_polygon",
+    "build_swing_feet",
+    "build_polygon_margin",
+    "layout",
+]
+
+TIME_EPS = 1e-9  # [s] a time within this of a phase start belongs to the new phase
+#: Number of phases held in the controller state (the current one and W - 1 upcoming).
+WINDOW = 8
+#: Relative tolerance of repeated / collinear hull vertices (as cpmodel.polygon).
+_POLY_EPS = 1e-12
+
+#: Controller parameters, the order of the vector ``p`` (FMU names; choices as doubles).
+PARAMETER_NAMES: tuple[str, ...] = (
+    "com_height", "gravity", "mode", "cpt_reference", "dT", "dT_min", "step_length",
+    "step_width", "step_time", "n_steps", "foot_length", "foot_width", "initial_ds_time",
+    "final_ds_time", "swing_height", "eos_method", "first_swing", "cp_offset_forward",
+    "cp_offset_inward", "zmp_anchor_forward", "zmp_anchor_inward",
+)  # fmt: skip
+
+#: Fields of a phase record (what a plan source provides per phase).
+RECORD_FIELDS: tuple[str, ...] = (
+    "support", "duration", "left_x", "left_y", "left_yaw", "right_x", "right_y", "right_yaw",
+    "swing_height", "final",
+)  # fmt: skip
+#: Fields derived from the records of the window (recomputed when it shifts).
+DERIVED_FIELDS: tuple[str, ...] = (
+    "t_start", "cp_start_x", "cp_start_y", "eos_x", "eos_y", "zmp_x", "zmp_y",
+)  # fmt: skip
+
+#: Outputs of ``cp_controller`` after ``x_next``, in order.
+OUTPUT_NAMES: tuple[str, ...] = (
+    "cp", "zmp_desired", "zmp_cmd", "projection_case", "cp_desired", "cp_ref", "dT",
+    "foot_left", "foot_right", "support", "step_index", "walking_done",
+)  # fmt: skip
+
+_NR, _ND = len(RECORD_FIELDS), len(DERIVED_FIELDS)
+_R = {name: i for i, name in enumerate(RECORD_FIELDS)}
+_D = {name: i for i, name in enumerate(DERIVED_FIELDS)}
+_P = {name: i for i, name in enumerate(PARAMETER_NAMES)}
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Offsets of the parts of the controller state ``x`` (one flat vector)."""
+
+    window: int
+    max_vertices: int
+
+    @property
+    def phase(self) -> int:
+        """Phase index :math:`k`."""
+        return 0
+
+    @property
+    def feet_start(self) -> slice:
+        """Feet at the start of phase :math:`k`: left x, y, yaw, right x, y, yaw."""
+        return slice(1, 7)
+
+    @property
+    def records(self) -> slice:
+        """Window records, ``window`` rows of :data:`RECORD_FIELDS` (row-major)."""
+        return slice(7, 7 + self.window * _NR)
+
+    @property
+    def derived(self) -> slice:
+        """Window derived quantities, ``window`` rows of :data:`DERIVED_FIELDS`."""
+        start = self.records.stop
+        return slice(start, start + self.window * _ND)
+
+    @property
+    def vertices(self) -> slice:
+        """Support polygon of phase :math:`k`, 2 x max_vertices, column-major."""
+        start = self.derived.stop
+        return slice(start, start + 2 * self.max_vertices)
+
+    @property
+    def n_vertices(self) -> int:
+        """Number of real polygon vertices."""
+        return self.vertices.stop
+
+    @property
+    def zmp_margin(self) -> int:
+        """Margin of phase k's ideal ZMP to its polygon [m] (> 0 inside)."""
+        return self.vertices.stop + 1
+
+    @property
+    def size(self) -> int:
+        """Length of ``x``."""
+        return self.vertices.stop + 2
+
+
+def layout(window: int = WINDOW, max_vertices: int = MAX_VERTICES) -> StateLayout:
+    """The state layout of a window of ``window`` phases."""
+    return StateLayout(window, max_vertices)
+
+
+STATE_SIZE = layout().size
+
+
+# ----------------------------------------------------------------------------------- helpers
+def _sel(cond: ca.SX, a: ca.SX, b: ca.SX) -> ca.SX:
+    """Exact ``cond ? a : b`` for finite values."""
+    return ca.if_else(cond, a, b)
+
+
+def _pick(index: ca.SX, values: list[ca.SX]) -> ca.SX:
+    """``values[index]`` for a symbolic integer-valued index (exact: one term is non-zero)."""
+    out = values[0]
+    for j in range(1, len(values)):
+        out = ca.if_else(index == j, values[j], out)
+    return out
+
+
+def _rot(yaw: ca.SX, v: ca.SX) -> ca.SX:
+    """Rotate the 2-vector ``v`` by ``yaw`` (exact for yaw = 0)."""
+    c, s = ca.cos(yaw), ca.sin(yaw)
+    return ca.vertcat(v[0] * c - v[1] * s, v[0] * s + v[1] * c)
+
+
+def _rectangle(center: ca.SX, yaw: ca.SX, length: ca.SX, width: ca.SX) -> list[ca.SX]:
+    """CCW corners from the rear right one (as :func:`cpmodel.polygon.rectangle`)."""
+    hx, hy = 0.5 * length, 0.5 * width
+    c, s = ca.cos(yaw), ca.sin(yaw)
+    out = []
+    for lx, ly in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)):
+        out.append(ca.vertcat(lx * c + ly * (-s) + center[0], lx * s + ly * c + center[1]))
+    return out
+
+
+def _cross(o: ca.SX, a: ca.SX, b: ca.SX) -> ca.SX:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+# ------------------------------------------------------------------------------ the law
+@cache
+def build_cp_controller_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    """``(com, com_vel, cp_desired, dT, omega, vertices, n_vertices) ->
+    (cp, zmp_desired, zmp_cmd, projection_case)``: eqs. (7), (12) and Sec. III-D."""
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    cpd, dT, w = ca.SX.sym("cp_desired", 2), ca.SX.sym("dT"), ca.SX.sym("omega")
+    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
+    cp = build_capture_point()(com, vel, w)
+    p_d = build_cp_control_law()(cp, cpd, w, dT)
+    p_p, case = build_projection(max_vertices)(p_d, cp, cpd, verts, nv)
+    return ca.Function(
+        "cp_controller_step",
+        [com, vel, cpd, dT, w, verts, nv],
+        [cp, p_d, p_p, case],
+        ["com", "com_vel", "cp_desired", "dT", "omega", "vertices", "n_vertices"],
+        ["cp", "zmp_desired", "zmp_cmd", "projection_case"],
+    )
+
+
+# ------------------------------------------------------------------------------- geometry
+@cache
+def build_support_polygon(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    r"""Support polygon: the stance sole, or the convex hull of both soles in double support.
+
+    ``(support, left, right, foot_length, foot_width) -> (vertices, n_vertices)``; ``left``
+    and ``right`` are the feet ``(x, y, yaw)``. The polygon is CCW, padded to
+    ``max_vertices`` columns by repeating its last vertex (:func:`cpmodel.polygon.pad_polygon`).
+    Single support: the stance sole's corners from its rear right one. Double support: the
+    hull of the 8 corners without repeated or collinear vertices (tolerance
+    :math:`10^{-12} s^2` on cross products, :math:`s = \max(1, \max |coordinate|)`, as
+    :func:`cpmodel.polygon.normalize_polygon`), from the lexicographically smallest vertex,
+    as Andrew's monotone chain (:func:`cpmodel.polygon.convex_hull`). Edge :math:`i \to j`
+    of the hull: every other corner lies strictly left of it, or on it strictly between
+    :math:`i` and :math:`j` (a duplicate counts once, by its lowest index).
+    """
+    m = max_vertices
+    support = ca.SX.sym("support")
+    left, right = ca.SX.sym("left", 3), ca.SX.sym("right", 3)
+    length, width = ca.SX.sym("foot_length"), ca.SX.sym("foot_width")
+    pts = _rectangle(left[:2], left[2], length, width) + _rectangle(
+        right[:2], right[2], length, width
+    )
+    npts = len(pts)
+    X = ca.horzcat(*[q[0] for q in pts])  # (1, 8) corner coordinates
+    Y = ca.horzcat(*[q[1] for q in pts])
+    scale = ca.fmax(1.0, ca.mmax(ca.fmax(ca.fabs(X), ca.fabs(Y))))
+    tol = _POLY_EPS * scale * scale
+    dup_tol = _POLY_EPS * scale
+    ones = ca.DM.ones(npts, 1)
+    Dx = ca.repmat(X, npts, 1) - ca.repmat(X.T, 1, npts)  # Dx[i, j] = X[j] - X[i]
+    Dy = ca.repmat(Y, npts, 1) - ca.repmat(Y.T, 1, npts)
+    DD = Dx * Dx + Dy * Dy
+    same = ca.sqrt(DD) <= dup_tol  # corners i and j coincide
+    index = ca.DM(range(npts))
+    row_index = ca.repmat(index, 1, npts)  # [i, j] -> i
+    col_index = ca.repmat(index.T, npts, 1)  # [i, j] -> j
+    edge = ca.logic_not(same)  # candidate hull edges i -> j
+    for k in range(npts):
+        dkx = ca.repmat(Dx[:, k], 1, npts)  # X[k] - X[i]
+        dky = ca.repmat(Dy[:, k], 1, npts)
+        c = Dx * dky - Dy * dkx  # > 0: corner k strictly left of i -> j
+        e = dkx * Dx + dky * Dy  # position of k along i -> j (times |j - i|)
+        same_ik = ca.repmat(same[:, k], 1, npts)
+        same_jk = ca.repmat(same[:, k].T, npts, 1)
+        between = ca.logic_and(ca.logic_and(e > 0.0, e < DD),
+                               ca.logic_not(ca.logic_or(same_ik, same_jk)))  # fmt: skip
+        # a duplicate of i or j counts once, by its lowest index
+        duplicate = ca.logic_or(ca.logic_and(same_ik, row_index < k),
+                                ca.logic_and(same_jk, col_index < k))  # fmt: skip
+        allowed = ca.logic_or(c > tol, ca.logic_and(ca.fabs(c) <= tol,
+                                                    ca.logic_or(between, duplicate)))
+        involved = ca.logic_or(row_index == k, col_index == k)  # k is i or j: no test
+        edge = ca.logic_and(edge, ca.logic_or(allowed, involved))
+    edge = ca.logic_and(edge, row_index != col_index)
+    edge = ca.if_else(edge, 1.0, 0.0)
+    is_vertex = ca.mtimes(edge, ones) > 0.5  # (8, 1)
+    nxt = ca.mtimes(edge, index)  # the one successor of each vertex
+    count = ca.sum1(ca.if_else(is_vertex, 1.0, 0.0))
+    # start: the lexicographically smallest vertex
+    less = ca.logic_or(ca.repmat(X.T, 1, npts) < ca.repmat(X, npts, 1),
+                       ca.logic_and(ca.repmat(X.T, 1, npts) == ca.repmat(X, npts, 1),
+                                    ca.repmat(Y.T, 1, npts) < ca.repmat(Y, npts, 1)))  # fmt: skip
+    beaten = ca.logic_and(ca.repmat(is_vertex.T, npts, 1), ca.logic_not(less))
+    beaten = ca.logic_and(beaten, row_index != col_index)
+    smallest = ca.logic_and(is_vertex, ca.mtimes(ca.if_else(beaten, 1.0, 0.0), ones) < 0.5)
+    idx = ca.dot(ca.if_else(smallest, 1.0, 0.0), index)
+    hull = []
+    for step in range(m):
+        onehot = ca.if_else(index.T == idx, 1.0, 0.0)  # (1, 8)
+        hull.append(ca.vertcat(ca.dot(onehot, X), ca.dot(onehot, Y)))
+        if step + 1 < m:
+            idx = ca.if_else(step + 1 < count, ca.dot(onehot.T, nxt), idx)
+    double = ca.horzcat(*hull)
+    rect_l, rect_r = pts[:4], pts[4:]
+
+    def padded(rect: list[ca.SX]) -> ca.SX:
+        return ca.horzcat(*rect, *([rect[-1]] * (m - 4)))
+
+    single = _sel(support == 1, padded(rect_l), padded(rect_r))
+    is_double = support == 0
+    vertices = ca.if_else(is_double, double, single)
+    n_vertices = ca.if_else(is_double, count, 4.0)
+    return ca.Function(
+        "support_polygon",
+        [support, left, right, length, width],
+        [vertices, n_vertices],
+        ["support", "left", "right", "foot_length", "foot_width"],
+        ["vertices", "n_vertices"],
+        {"cse": True},
+    )
+
+
+@cache
+def build_polygon_margin(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    """``(point, vertices, n_vertices) -> (margin)``: signed distance to a padded CCW polygon.
+
+    Inside: the distance to the nearest edge line (> 0); outside: minus the Euclidean
+    distance to the polygon (as :func:`cpmodel.polygon.polygon_margin`).
+    """
+    m = max_vertices
+    point = ca.SX.sym("point", 2)
+    verts, nv = ca.SX.sym("vertices", 2, m), ca.SX.sym("n_vertices")
+    d_line = ca.SX(-1e30)  # max over edges of the outward distance to the edge line
+    d_seg = ca.SX(1e30)  # min over edges of the distance to the segment
+    for i in range(m):
+        valid = (i + 0.5) < nv
+        a = verts[:, i]
+        b = ca.if_else((i + 1.5) < nv, verts[:, i + 1], verts[:, 0]) if i + 1 < m else verts[:, 0]
+        e = b - a
+        length2 = e[0] * e[0] + e[1] * e[1]
+        length = ca.sqrt(length2)
+        pa = point - a
+        outward = (e[1] * pa[0] - e[0] * pa[1]) / ca.fmax(length, 1e-300)
+        t = ca.fmin(ca.fmax((pa[0] * e[0] + pa[1] * e[1]) / ca.fmax(length2, 1e-300), 0.0), 1.0)
+        q = pa - t * e
+        dist = ca.sqrt(q[0] * q[0] + q[1] * q[1])
+        d_line = ca.if_else(valid, ca.fmax(d_line, outward), d_line)
+        d_seg = ca.if_else(valid, ca.fmin(d_seg, dist), d_seg)
+    margin = ca.if_else(d_line <= 0.0, -d_line, -d_seg)
+    return ca.Function(
+        "polygon_margin", [point, verts, nv], [margin], ["point", "vertices", "n_vertices"],
+        ["margin"],
+    )  # fmt: skip
+
+
+@cache
+def build_swing_feet() -> ca.Function:
+    r"""Planned feet during a phase: ``(support, time_in_phase, duration, start, end,
+    swing_height) -> (foot_left, foot_right)``.
+
+    ``start`` and ``end`` are the feet (left x, y, yaw, right x, y, yaw) at the phase's start
+    and end; outputs are (x, y, z, yaw). Position and yaw follow the quintic blend
+    :math:`h(s) = s^3 (10 - 15 s + 6 s^2)` of :math:`s = \mathrm{clip}(\tau / t_{phase}, 0, 1)`
+    (zero velocity and acceleration at lift-off and touch-down); the swinging foot (the one not
+    in support) is lifted by :math:`z = h_{swing}\, 64\, (s (1 - s))^3`.
+    """
+    support, tau, T = ca.SX.sym("support"), ca.SX.sym("time_in_phase"), ca.SX.sym("duration")
+    start, end, lift = ca.SX.sym("start", 6), ca.SX.sym("end", 6), ca.SX.sym("swing_height")
+    s = ca.fmin(ca.fmax(tau / T, 0.0), 1.0)
+    h = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+    u = s * (1.0 - s)
+    z = lift * 64.0 * (u * u * u)
+    feet = []
+    for side, swinging in ((0, support == 2), (3, support == 1)):
+        a, b = start[side : side + 3], end[side : side + 3]
+        xy = a[:2] + h * (b[:2] - a[:2])
+        yaw = a[2] + h * (b[2] - a[2])
+        feet.append(ca.vertcat(xy, ca.if_else(swinging, z, 0.0), yaw))
+    return ca.Function(
+        "swing_feet",
+        [support, tau, T, start, end, lift],
+        feet,
+        ["support", "time_in_phase", "duration", "start", "end", "swing_height"],
+        ["foot_left", "foot_right"],
+    )
+
+
+# ----------------------------------------------------------------------------------- plan
+def _omega(p: ca.SX) -> ca.SX:
+    return ca.sqrt(p[_P["gravity"]] / p[_P["com_height"]])
+
+
+@cache
+def build_straight_plan_phase() -> ca.Function:
+    r"""The paper's benchmark plan as a plan source: ``(phase, p) -> (record)``.
+
+    Phase 0 is the initial double support (``initial_ds_time``), phases
+    :math:`1 \dots n` the steps (``step_time``), phase :math:`n + 1` the final standing
+    phase (``final_ds_time``, flag ``final``); later indices repeat the final phase. The feet
+    start at :math:`y = \pm w/2`, :math:`x = 0`; step :math:`i` puts the swing foot
+    (``first_swing`` 0: right first, 1: left first; then alternating) at
+    :math:`x = i L` on its own side.
+    """
+    i, p = ca.SX.sym("phase"), ca.SX.sym("p", len(PARAMETER_NAMES))
+    n = p[_P["n_steps"]]
+    length = p[_P["step_length"]]
+    half = 0.5 * p[_P["step_width"]]
+    right_first = p[_P["first_swing"]] < 0.5
+    m = ca.fmin(i, n)  # steps done by the end of phase i
+    even = 2.0 * ca.floor(m / 2.0)  # last even step <= m (0 if none)
+    odd = ca.fmax(2.0 * ca.floor((m + 1.0) / 2.0) - 1.0, 0.0)  # last odd step <= m
+    left_step = _sel(right_first, even, odd)
+    right_step = _sel(right_first, odd, even)
+    step_no = ca.fmin(i, n + 1.0)
+    is_initial = step_no < 0.5
+    is_final = step_no > n + 0.5
+    # in step i the right foot swings if (i odd) == right_first
+    i_odd = ca.fmod(step_no, 2.0) > 0.5
+    right_swings = i_odd == right_first
+    support = _sel(ca.logic_or(is_initial, is_final), 0.0, _sel(right_swings, 1.0, 2.0))
+    duration = _sel(
+        is_initial, p[_P["initial_ds_time"]], _sel(is_final, p[_P["final_ds_time"]],
+                                                   p[_P["step_time"]])
+    )  # fmt: skip
+    record = ca.vertcat(
+        support, duration, left_step * length, half, 0.0, right_step * length, -half, 0.0,
+        p[_P["swing_height"]], _sel(is_final, 1.0, 0.0),
+    )  # fmt: skip
+    return ca.Function("straight_plan_phase", [i, p], [record], ["phase", "p"], ["record"])
+
+
+def _offset_point(foot: ca.SX, side_left: ca.SX, forward: ca.SX, inward: ca.SX) -> ca.SX:
+    """The point (forward, inward) in the frame of ``foot`` (x, y, yaw); inward = -y on the
+    left foot."""
+    sign = _sel(side_left, -1.0, 1.0)
+    return foot[:2] + _rot(foot[2], ca.vertcat(forward, sign * inward))
+
+
+@cache
+def build_footstep_zmp() -> ca.Function:
+    """``(support, feet, p) -> (zmp)``: the conventional footstep ZMP reference of a phase.
+
+    The stance ankle plus ``zmp_anchor_offset`` (forward, inward, in the foot's frame) in
+    single support (the anchor of the end-of-step recursion), the midpoint of the feet in
+    double support; ``feet`` = left x, y, yaw, right x, y, yaw.
+    """
+    support, feet = ca.SX.sym("support"), ca.SX.sym("feet", 6)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    is_left = support < 1.5
+    foot = _sel(is_left, feet[0:3], feet[3:6])
+    anchor = _offset_point(foot, is_left, p[_P["zmp_anchor_forward"]], p[_P["zmp_anchor_inward"]])
+    zmp = _sel(support < 0.5, 0.5 * (feet[0:2] + feet[3:5]), anchor)
+    return ca.Function("footstep_zmp", [support, feet, p], [zmp], ["support", "feet", "p"],
+                       ["zmp"])  # fmt: skip
+
+
+def _derive(
+    records: list[ca.SX], feet_start: ca.SX, t_start0: ca.SX, cp_start0: ca.SX, p: ca.SX
+) -> list[ca.SX]:
+    """Derived rows (t_start, cp_start, eos, zmp) of a window of records."""
+    w = _omega(p)
+    n = len(records)
+    recursion = p[_P["eos_method"]] > 0.5
+    feet_end = [r[2:8] for r in records]
+    feet_begin = [feet_start, *feet_end[:-1]]
+    cp_solution, ideal = build_cp_solution(), build_ideal_zmp()
+
+    def midpoint(feet: ca.SX) -> ca.SX:
+        return 0.5 * (feet[0:2] + feet[3:5])
+
+    def stance(feet: ca.SX, support: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """The stance foot (x, y, yaw) of a single-support phase and 'is left'."""
+        is_left = support < 1.5
+        return _sel(is_left, feet[0:3], feet[3:6]), is_left
+
+    eos: list[ca.SX] = [ca.SX.zeros(2)] * n
+    nxt_eos = None
+    for j in range(n - 1, -1, -1):
+        rec = records[j]
+        final = rec[_R["final"]] > 0.5
+        rest = midpoint(feet_end[j])
+        if j + 1 < n:
+            nrec = records[j + 1]
+            next_double = nrec[_R["support"]] < 0.5
+            foot, is_left = stance(feet_begin[j + 1], nrec[_R["support"]])
+            next_T = nrec[_R["duration"]]
+            next_mid = midpoint(feet_end[j + 1])
+        else:
+            # successor outside the window: a single support on the foot that just landed
+            # (the one not in support during phase j), its end-of-step CP at its anchor
+            lands_left = rec[_R["support"]] > 1.5
+            foot = _sel(lands_left, feet_end[j][0:3], feet_end[j][3:6])
+            is_left = lands_left
+            next_double = ca.SX(0.0)
+            next_T = ca.SX(0.0)
+            next_mid = rest
+        offset_pt = _offset_point(foot, is_left, p[_P["cp_offset_forward"]],
+                                  p[_P["cp_offset_inward"]])  # fmt: skip
+        anchor = _offset_point(foot, is_left, p[_P["zmp_anchor_forward"]],
+                               p[_P["zmp_anchor_inward"]])  # fmt: skip
+        if nxt_eos is None:
+            backward = anchor
+        else:
+            backward = cp_solution(nxt_eos, anchor, w, -next_T)
+        e_j = _sel(recursion, backward, offset_pt)
+        e_j = _sel(next_double, next_mid, e_j)
+        e_j = _sel(final, rest, e_j)
+        eos[j] = e_j
+        nxt_eos = e_j
+    rows = []
+    t = t_start0
+    for j in range(n):
+        rec = records[j]
+        final = rec[_R["final"]] > 0.5
+        c0 = cp_start0 if j == 0 else eos[j - 1]
+        c0 = _sel(final, midpoint(feet_end[j]), c0)
+        zmp = _sel(final, midpoint(feet_end[j]), ideal(c0, eos[j], w, rec[_R["duration"]]))
+        rows.append(ca.vertcat(t, c0, eos[j], zmp))
+        t = t + rec[_R["duration"]]
+    return rows
+
+
+def _pack(
+    lay: StateLayout, k: ca.SX, feet_start: ca.SX, records: list[ca.SX], p: ca.SX,
+    t_start0: ca.SX, cp_start0: ca.SX,
+) -> ca.SX:  # fmt: skip
+    rows = _derive(records, feet_start, t_start0, cp_start0, p)
+    rec0 = records[0]
+    verts, nv = build_support_polygon(lay.max_vertices)(
+        rec0[_R["support"]], feet_start[0:3], feet_start[3:6], p[_P["foot_length"]],
+        p[_P["foot_width"]],
+    )  # fmt: skip
+    zmp0 = rows[0][5:7]
+    margin = build_polygon_margin(lay.max_vertices)(zmp0, verts, nv)
+    return ca.vertcat(k, feet_start, *records, *rows, ca.vec(verts), nv, margin)
+
+
+def _unpack_records(lay: StateLayout, x: ca.SX) -> list[ca.SX]:
+    rec = x[lay.records]
+    return [rec[j * _NR : (j + 1) * _NR] for j in range(lay.window)]
+
+
+def _unpack_derived(lay: StateLayout, x: ca.SX) -> list[ca.SX]:
+    der = x[lay.derived]
+    return [der[j * _ND : (j + 1) * _ND] for j in range(lay.window)]
+
+
+@cache
+def build_cp_plan_init(window: int = WINDOW) -> ca.Function:
+    """``(p) -> (x0)``: the controller state at the start of the straight plan (phase 0)."""
+    lay = layout(window)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    source = build_straight_plan_phase()
+    records = [source(float(j), p) for j in range(window)]
+    feet_start = records[0][2:8]
+    cp0 = 0.5 * (feet_start[0:2] + feet_start[3:5])
+    x0 = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0)
+    return ca.Function("cp_plan_init", [p], [x0], ["p"], ["x0"], {"cse": True})
+
+
+@cache
+def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
+    """``(x, p) -> (x_next)``: shift the window to the next phase of the straight plan.
+
+    The next record enters at the end; the start time of the new phase is the old one plus
+    its duration, its start CP the old end-of-step CP; the derived rows, the polygon and the
+    ZMP margin are recomputed.
+    """
+    lay = layout(window)
+    x, p = ca.SX.sym("x", lay.size), ca.SX.sym("p", len(PARAMETER_NAMES))
+    k = x[lay.phase]
+    records = _unpack_records(lay, x)
+    rows = _unpack_derived(lay, x)
+    incoming = build_straight_plan_phase()(k + window, p)
+    new_records = [*records[1:], incoming]
+    feet_start = records[0][2:8]
+    t_next = rows[0][_D["t_start"]] + records[0][_R["duration"]]
+    cp_next = rows[0][3:5]
+    x_next = _pack(lay, k + 1.0, feet_start, new_records, p, t_next, cp_next)
+    return ca.Function("cp_plan_advance", [x, p], [x_next], ["x", "p"], ["x_next"],
+                       {"cse": True})  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- one period
+@cache
+def build_cp_control_output(window: int = WINDOW) -> ca.Function:
+    """``(x, t, com, com_vel, p) -> outputs``: targets, law (12), projection, feet of one
+    period for the state ``x`` of the current phase (:data:`OUTPUT_NAMES`)."""
+    lay = layout(window)
+    m = lay.max_vertices
+    x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    w = _omega(p)
+    records = _unpack_records(lay, x)
+    rows = _unpack_derived(lay, x)
+    rec0, row0 = records[0], rows[0]
+    t0, T0 = row0[_D["t_start"]], rec0[_R["duration"]]
+    final0 = rec0[_R["final"]] > 0.5
+    tau = ca.fmax(t - t0, 0.0)
+    sol = build_cp_solution()
+    cp_ref = sol(row0[1:3], row0[5:7], w, ca.fmin(tau, T0))
+    # CPT target: the window phase containing t + dT (no phase past the final one)
+    dT_c = p[_P["dT"]]
+    td = t + dT_c
+    j_d = ca.SX(0.0)
+    open_ = ca.logic_not(final0)  # no final phase before slot j
+    for j in range(1, window):
+        reached = ca.logic_and(open_, rows[j][_D["t_start"]] <= td + TIME_EPS)
+        j_d = j_d + ca.if_else(reached, 1.0, 0.0)
+        open_ = ca.logic_and(open_, records[j][_R["final"]] < 0.5)
+    d_t0 = _pick(j_d, [r[_D["t_start"]] for r in rows])
+    d_T = _pick(j_d, [r[_R["duration"]] for r in records])
+    d_c0 = ca.vertcat(_pick(j_d, [r[1] for r in rows]), _pick(j_d, [r[2] for r in rows]))
+    d_z = ca.vertcat(_pick(j_d, [r[5] for r in rows]), _pick(j_d, [r[6] for r in rows]))
+    next_phase = sol(d_c0, d_z, w, ca.fmin(ca.fmax(td - d_t0, 0.0), d_T))
+    extrapolate = sol(row0[1:3], row0[5:7], w, tau + dT_c)
+    cpt_des = _sel(p[_P["cpt_reference"]] > 0.5, extrapolate, next_phase)
+    cps = p[_P["mode"]] > 0.5
+    dT_min = p[_P["dT_min"]]
+    cps_dT = _sel(final0, dT_min, build_cps_dT()(tau, T0, dT_min))
+    cp_des = _sel(cps, row0[3:5], cpt_des)
+    dT = _sel(cps, cps_dT, dT_c)
+    verts = ca.reshape(x[lay.vertices], 2, m)
+    cp, p_d, p_p, case = build_cp_controller_step(m)(com, vel, cp_des, dT, w, verts,
+                                                     x[lay.n_vertices])  # fmt: skip
+    feet_start = x[lay.feet_start]
+    fl, fr = build_swing_feet()(rec0[_R["support"]], tau, T0, feet_start, rec0[2:8],
+                                rec0[_R["swing_height"]])  # fmt: skip
+    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, rec0[_R["support"]], x[lay.phase],
+            _sel(final0, 1.0, 0.0)]  # fmt: skip
+    return ca.Function(
+        "cp_control_output", [x, t, com, vel, p], outs, ["x", "t", "com", "com_vel", "p"],
+        list(OUTPUT_NAMES), {"cse": True},
+    )  # fmt: skip
+
+
+@cache
+def build_cp_advance_due(window: int = WINDOW) -> ca.Function:
+    """``(x, t) -> (due)``: 1 if ``t`` has reached the next phase (never in the final one)."""
+    lay = layout(window)
+    x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
+    rec0 = _unpack_records(lay, x)[0]
+    row1 = _unpack_derived(lay, x)[1]
+    due = ca.logic_and(rec0[_R["final"]] < 0.5, t + TIME_EPS >= row1[_D["t_start"]])
+    return ca.Function("cp_advance_due", [x, t], [due], ["x", "t"], ["due"])
+
+
+@cache
+def build_cp_controller(window: int = WINDOW) -> ca.Function:
+    r"""The CP controller's control period, :math:`(x^+, y) = F(x, u, p)`.
+
+    ``cp_controller(x, t, com, com_vel, p) -> (x_next, cp, zmp_desired, zmp_cmd,
+    projection_case, cp_desired, cp_ref, dT, foot_left, foot_right, support, step_index,
+    walking_done)``. If :math:`t` has reached the next phase the plan window advances first
+    (a short-circuit branch: :func:`build_cp_plan_advance` runs only then); the outputs are
+    those of :func:`build_cp_control_output` for the (advanced) state, which is ``x_next``.
+    ``foot_left``/``foot_right`` are (x, y, z, yaw).
+    """
+    lay = layout(window)
+    x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
+    com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    due = build_cp_advance_due(window)(x, t)
+    x1 = ca.if_else(due, build_cp_plan_advance(window)(x, p), x, True)
+    outs = build_cp_control_output(window)(x1, t, com, vel, p)
+    return ca.Function(
+        "cp_controller", [x, t, com, vel, p], [x1, *outs], ["x", "t", "com", "com_vel", "p"],
+        ["x_next", *OUTPUT_NAMES],
+    )  # fmt: skip
