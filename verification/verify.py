@@ -4,7 +4,10 @@ Every claim compares an analytic value (the paper's closed form, or an own deriv
 "beyond the paper") with a value computed by python-control on the state-space model derived
 from the CasADi expressions (:mod:`verification.analysis`), or by bisection on its poles. The
 run writes ``report.md``, ``report.json`` and the figures ``fig11_eigenvalues.png``,
-``fig12_dTcrit.png``, ``fig_discrete_limits.png`` to the output directory.
+``fig12_dTcrit.png``, ``fig_discrete_limits.png`` to the output directory, and the CPS
+Floquet analysis (:mod:`verification.cps_stability`, beyond the paper: CPS as a linear
+periodic system) adds its claims (``cps.*``), a report section and ``fig_cps_lag_maps.png``,
+``fig_cps_multipliers.png``, ``fig_cps_walk.png``.
 
 Grid (full run; ``quick=True`` uses the subset in brackets)
 ----------------------------------------------------------
@@ -38,7 +41,7 @@ from typing import Any
 
 import control
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.optimize import brentq, minimize_scalar
 
 from verification.analysis import (
     build_closed_loop_linearization,
@@ -57,6 +60,33 @@ from verification.analysis import (
     steady_state_com,
 )
 from verification.claims import VerificationClaim, VerifyResult, json_safe
+from verification.cps_figures import (
+    cps_lag_map_data,
+    cps_multiplier_data,
+    plot_cps_lag_maps,
+    plot_cps_multipliers,
+    plot_cps_walk,
+)
+from verification.cps_stability import (
+    closed_form_cps_block_det,
+    closed_form_cps_det,
+    closed_form_cps_sampled_xi_multiplier,
+    closed_form_cps_step_map,
+    closed_form_cps_xi_multiplier,
+    cps_floquet,
+    cps_multipliers,
+    cps_stable_lags,
+    cps_step_map,
+)
+from verification.cps_walk import (
+    cps_benchmark_sweep,
+    cps_periodic_walk,
+    explain_benchmark_gap,
+    explain_step_time_dependence,
+    explain_walk,
+    simulate_cps_step,
+    step_time_dependence,
+)
 from verification.figures import (
     discrete_limits_data,
     fig11_data,
@@ -67,7 +97,17 @@ from verification.figures import (
     plot_fig12,
 )
 
-__all__ = ["BENCHMARK", "SEED", "VerifyGrid", "build_claims", "main", "run_verify", "write_report"]
+__all__ = [
+    "BENCHMARK",
+    "CPS_BENCHMARK",
+    "SEED",
+    "CpsSection",
+    "VerifyGrid",
+    "build_claims",
+    "main",
+    "run_verify",
+    "write_report",
+]
 
 SEED = 20110925
 #: Benchmark point of the margins and the sampled-data numbers: (omega [1/s], dT [s], T [s]).
@@ -770,6 +810,320 @@ def _claims_margins(grid: VerifyGrid) -> list[VerificationClaim]:
     return out
 
 
+# --------------------------------------------------------------------------------------------
+# CPS as a periodic system (Floquet; beyond the paper, issue 14)
+# --------------------------------------------------------------------------------------------
+
+#: The benchmark plan of the CPS analysis: omega [1/s], step_time [s], dT_min [s], Ts [s].
+CPS_BENCHMARK = (math.sqrt(9.81 / 0.8), 0.8, 0.05, 1e-3)
+
+
+@dataclass(frozen=True)
+class CpsSection:
+    """Claims, figures, computed sentences and numbers of the CPS Floquet analysis."""
+
+    claims: tuple[VerificationClaim, ...]
+    figures: tuple[str, ...]
+    notes: tuple[str, ...]
+    numbers: dict[str, Any]
+
+
+#: Sections computed by :func:`build_claims`, by output directory, for :func:`run_verify`'s
+#: report (build_claims keeps its three-value signature).
+_CPS_SECTIONS: dict[str, CpsSection] = {}
+
+
+def _cps_no_lag_claims(grid: VerifyGrid) -> tuple[list[VerificationClaim], float]:
+    out = []
+    ts_vals, dm_vals = (0.3, 0.8, 1.5), (1e-4, 0.005, 0.05, 0.2, 0.29)
+    pts = [(w, ts, dm) for w in grid.omegas for ts in ts_vals for dm in dm_vals if dm < ts]
+    a_xi, c_xi, a_c, c_c, stab, mu_max = [], [], [], [], [], 0.0
+    a_s, c_s = [], []
+    h = CPS_BENCHMARK[3]
+    for w, ts, dm in pts:
+        M = cps_step_map(w, ts, dm)
+        mu = closed_form_cps_xi_multiplier(w, ts, dm)
+        mu_max = max(mu_max, mu)
+        a_xi.append(mu)
+        c_xi.append(M[1, 1])
+        Ms = cps_step_map(w, ts, dm, 0.0, h)
+        a_c.append([math.exp(-w * ts)] * 2)
+        c_c.append([M[0, 0], Ms[0, 0]])
+        a_s.append(closed_form_cps_sampled_xi_multiplier(w, ts, dm, h))
+        c_s.append(Ms[1, 1])
+        stab.append([cps_floquet(w, ts, dm).is_stable(), cps_floquet(w, ts, dm, 0.0, h).is_stable(),
+                     cps_floquet(w, ts, dm, 0.0, h, delay=True).is_stable()])
+    n = len(pts)
+    out.append(_claim(
+        "cps.no_lag.xi_multiplier", "own derivation (Floquet, closed form)",
+        "CPS without lag: CP multiplier of the continuous step map = exp ∫ ω/(1−e^{ω dT(τ)}) dτ "
+        "= (1−e^{−ω dT_min})/(1−e^{−ω t_step})·exp(−ω dT_min/(e^{ω dT_min}−1))",
+        np.array(a_xi), np.array(c_xi), 1e-12, rtol=1e-10,
+        detail=f"{n} points ω ∈ {list(grid.omegas)}, t_step ∈ {list(ts_vals)} s, dT_min ∈ "
+        f"{list(dm_vals)} s (< t_step); map: sixth-order Magnus on the CasADi A(τ) (Richardson "
+        "estimate ≤ 1e-12) + exact LTI segment",
+    ))
+    out.append(_claim(
+        "cps.no_lag.com_multiplier", "own derivation (Floquet)",
+        "the COM multiplier is e^{−ω t_step} (A(τ) block-triangular), continuous and sampled",
+        np.array(a_c), np.array(c_c), 1e-13, rtol=1e-10,
+        detail=f"{n} points; columns [continuous, sampled Ts = {h * 1e3:g} ms]",
+    ))
+    out.append(_claim(
+        "cps.no_lag.sampled_xi_multiplier", "own derivation (ZOH)",
+        "sampled CPS without lag: CP multiplier = Π_k (b_k − e^{ωTs})/(b_k − 1), "
+        "b_k = e^{ω dT_k} (0 when dT_min ≤ Ts: dead-beat in the last sample)",
+        np.array(a_s), np.array(c_s), 1e-14, rtol=1e-10,
+        detail=f"{n} points, Ts = {h * 1e3:g} ms; ordered product of the per-sample CasADi/ZOH "
+        "matrices vs the scalar product",
+    ))
+    out.append(_claim(
+        "cps.no_lag.stable_every_dT_min", "own derivation (Floquet)",
+        "without lag CPS is stable for every 0 < dT_min < t_step: continuous, sampled, and "
+        "sampled with one sample of delay",
+        np.ones((n, 3), dtype=bool), np.array(stab), 0.0,
+        detail=f"{n} points incl. dT_min = 0.1 ms; both factors of the closed form lie in (0, 1) "
+        f"(largest μ_ξ here {mu_max:.4f}); sampled: dT_k ≥ Ts makes every factor lie in [0, 1)",
+    ))
+    return out, mu_max
+
+
+def _cps_lag_claims(grid: VerifyGrid, quick: bool) -> list[VerificationClaim]:
+    out = []
+    omegas = grid.omegas
+    lags = (0.01, 0.05, 0.14, 0.25) if quick else (0.005, 0.01, 0.05, 0.1, 0.14, 0.2, 0.25, 0.3)
+    ts_vals = (0.4, 0.8) if quick else (0.3, 0.6, 0.8, 1.2)
+    pts = [(w, ts, 0.05, t) for w in omegas for ts in ts_vals for t in lags]
+    err, a_det, c_det, a_b, c_b, est = [], [], [], [], [], 0.0
+    for w, ts, dm, t in pts:
+        f = cps_floquet(w, ts, dm, t)
+        est = max(est, f.error_estimate)
+        err.append(float(np.max(np.abs(f.matrix - closed_form_cps_step_map(w, ts, dm, t)))))
+        a_det.append(closed_form_cps_det(w, ts, t))
+        c_det.append(float(np.linalg.det(f.matrix)))
+        a_b.append(closed_form_cps_block_det(w, ts, t))
+        c_b.append(float(np.linalg.det(f.matrix[1:, 1:])))
+    n = len(pts)
+    out.append(_claim(
+        "cps.map_vs_exact", "own derivation (hypergeometric saw-tooth solution)",
+        "continuous CPS step map with lag (Magnus on CasADi A(τ)) = exact solution (ξ₁ = 1−u, "
+        "ξ₂ by reduction of order, quadrature; eq. 26 expm on the saturated segment)",
+        np.zeros(n), np.array(err), 1e-10,
+        detail=f"{n} points ω ∈ {list(omegas)}, t_step ∈ {list(ts_vals)} s, dT_min = 0.05 s, "
+        f"T ∈ {list(lags)} s; max |ΔM| [-]; Magnus Richardson estimate ≤ {est:.1e}, quad 2e-14",
+    ))
+    out.append(_claim(
+        "cps.liouville", "own derivation (Liouville)",
+        "det M = e^{−t_step/T} (tr A = −1/T) for the continuous map with lag",
+        np.array(a_det), np.array(c_det), 1e-14, rtol=1e-9,
+        detail=f"{n} points; det spans many decades: relative 1e-9, plus 1e-14 absolute "
+        "(round-off of the determinant of a matrix with entries of order 1)",
+    ))
+    out.append(_claim(
+        "cps.liouville_block", "own derivation (Liouville)",
+        "det of the (ξ, p) block = e^{(ω − 1/T) t_step} (the issue's 'det M'): > 1, i.e. "
+        "unstable, for every T > 1/ω",
+        np.array(a_b), np.array(c_b), 1e-14, rtol=1e-9,
+        detail=f"{n} points; block-triangular A(τ): M_ξp is the map of the (ξ, p) subsystem; "
+        "tolerances as cps.liouville",
+    ))
+    above = [(w, ts, 0.05, t / w) for w in omegas for ts in ts_vals for t in (1.05, 1.5, 2.0)]
+    out.append(_claim(
+        "cps.unstable_above_1_over_omega", "own derivation (Liouville)",
+        "CPS (continuous) is unstable for T > 1/ω",
+        np.ones(len(above), dtype=bool),
+        np.array([not cps_floquet(*p).is_stable() for p in above]), 0.0,
+        detail=f"{len(above)} points with ωT ∈ {{1.05, 1.5, 2}}",
+    ))
+    w, ts, dm, _ = CPS_BENCHMARK
+    errs = []
+    for t in (0.05, 0.14):
+        Mc = cps_step_map(w, ts, dm, t)
+        e = [float(np.max(np.abs(cps_step_map(w, ts, dm, t, h) - Mc))) for h in (1e-2, 1e-3)]
+        errs.append(math.log10(e[0] / e[1]))
+    out.append(_claim(
+        "cps.sampled_to_continuous", "own derivation (ZOH)",
+        "the sampled step map converges to the continuous one at first order in Ts "
+        "(log10 of the error ratio for Ts = 10 → 1 ms)",
+        np.array([1.0, 1.0]), np.array(errs), 0.1,
+        detail=f"benchmark ω, t_step = {ts} s, dT_min = {dm} s, T ∈ {{0.05, 0.14}} s; the gain "
+        "schedule is sampled at the start of each period and held (first order); second-order "
+        "terms shift the ratio by ~ω·10 ms = 0.035 (measured up to 0.047)",
+    ))
+    # sampled map vs one step of the in-process LIP, column by column
+    cols_a, cols_c = [], []
+    for t, delay in ((0.0, False), (0.05, False), (0.14, False), (0.14, True)):
+        M = cps_step_map(w, ts, dm, t, 1e-3, delay=delay)
+        k = M.shape[0]
+        S = np.column_stack([simulate_cps_step(w, ts, dm, t, 1e-3, np.eye(k)[i], delay=delay)
+                             for i in range(k)])
+        cols_a.append(M.ravel())
+        cols_c.append(S.ravel())
+    out.append(_claim(
+        "cps.map_vs_simulation", "own derivation (ZOH)",
+        "one step of the in-process LIP (cpmodel.LipPlant, CasADi law and schedule) from each "
+        "basis state reproduces the sampled step map column by column",
+        np.concatenate(cols_a), np.concatenate(cols_c), 1e-9,
+        detail="benchmark plan at Ts = 1 ms, T ∈ {0, 0.05, 0.14, 0.14 + delay} s; [m per m]; "
+        "two discretisations (control.c2d-style expm of the analysis model vs the plant's "
+        "lip_discretization)",
+    ))
+    return out
+
+
+def _cps_section(grid: VerifyGrid, out_dir: Path, quick: bool) -> CpsSection:
+    claims, mu_max = _cps_no_lag_claims(grid)
+    claims += _cps_lag_claims(grid, quick)
+    w, ts, dm, h = CPS_BENCHMARK
+    n_grid = 100 if quick else 400
+    sets = {
+        "continuous": cps_stable_lags(w, ts, dm, n_grid=n_grid),
+        "sampled": cps_stable_lags(w, ts, dm, h, n_grid=n_grid),
+        "delay": cps_stable_lags(w, ts, dm, h, delay=True, n_grid=n_grid),
+    }
+    lim = {k: s.first_limit for k, s in sets.items()}
+    cpt = {"cpt": 1.0 / w, "cpt_sampled": discrete_lag_limit(w, dm, h),
+           "cpt_delay": discrete_lag_limit(w, dm, h, delay=True)}
+    # the continuous limit once more, from the exact (quadrature) map
+    def rho_exact(t: float) -> float:
+        return float(np.max(np.abs(np.linalg.eigvals(closed_form_cps_step_map(w, ts, dm, t)))))
+
+    L = lim["continuous"]
+    exact = brentq(lambda t: rho_exact(t) - 1.0, L - 1e-3, L + 1e-3, xtol=1e-13)
+    claims.append(_claim(
+        "cps.lag_limit_exact", "own derivation (Floquet)",
+        f"CPS lag limit on the benchmark plan (ω = {w:.4f} 1/s, t_step = {ts} s, dT_min = {dm} "
+        "s), continuous: scan + bisection on the Magnus map vs root of ρ − 1 on the exact map",
+        exact, L, 1e-9, detail="[s]; brentq on the quadrature map (xtol 1e-13)",
+    ))
+    first = [sets[k].first_crossing for k in sets]
+    claims.append(_claim(
+        "cps.lag_limit_below_cpt", "own derivation (Floquet)",
+        "the CPS lag limit lies below CPT's (continuous vs 1/ω, sampled at 1 ms vs CPT sampled "
+        "with dT = dT_min, and with one sample of delay)",
+        np.ones(3, dtype=bool),
+        np.array([lim["continuous"] < cpt["cpt"], lim["sampled"] < cpt["cpt_sampled"],
+                  lim["delay"] < cpt["cpt_delay"]]), 0.0,
+        detail="CPS [continuous, sampled, delay] = "
+        + ", ".join(f"{lim[k]:.6f}" for k in sets) + " s; CPT = "
+        + ", ".join(f"{cpt[k]:.6f}" for k in cpt) + " s; first crossings at "
+        + ", ".join(f"{c.kind} ({c.multiplier.real:+.6f})" for c in first if c is not None),
+    ))
+    claims.append(_claim(
+        "cps.lag_limit_unit_circle", "own derivation (Floquet)",
+        "at each boundary of the stable sets one multiplier has |μ| = 1",
+        np.ones(sum(len(s.crossings) for s in sets.values())),
+        np.array([abs(c.multiplier) for s in sets.values() for c in s.crossings]), 1e-8,
+        detail="benchmark plan, continuous / sampled / delay; bisection to 1e-12 s",
+    ))
+    # dependence on the step time and on dT_min (figure rows)
+    st = (np.array([0.3, 0.4, 0.5, 0.6, 0.8, 1.2]) if quick else
+          np.round(np.arange(0.2, 1.51, 0.05), 4))  # fmt: skip
+    dms = np.array([0.01, 0.05, 0.2, 0.4] if quick else
+                   [0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6])
+    grid_n = 50 if quick else 120
+    by_ts = cps_lag_map_data(w, "step_time", st, dT_min=dm, T_max=1.2 / w, n_grid=grid_n)
+    by_dm = cps_lag_map_data(w, "dT_min", dms, step_time=ts, T_max=1.2 / w, n_grid=grid_n)
+    dep = step_time_dependence(by_ts.sets)
+    dep_sentences = explain_step_time_dependence(dep)
+    cx = np.concatenate([dep.complex_crossings,
+                         [c.zmp_lag for s in by_dm.sets for c in s.crossings
+                          if c.kind == "complex"]])
+    claims.append(_claim(
+        "cps.complex_crossing_at_1_over_omega", "own derivation (Liouville)",
+        "every complex-pair crossing lies at T = 1/ω (|μ|² = det M_ξp = e^{(ω−1/T)t_step})",
+        np.full(cx.size, 1.0 / w), cx, 1e-9,
+        detail=f"{cx.size} crossings over step times {st[0]:g}–{st[-1]:g} s and dT_min ∈ "
+        f"{[float(x) for x in dms]} s; [s]",
+    ))
+    figs = [str(plot_cps_lag_maps(by_ts, by_dm, out_dir / "fig_cps_lag_maps.png"))]
+    lag_pts = np.linspace(0.004, 1.1 / w, 20 if quick else 110)
+    md = cps_multiplier_data(w, ts, dm, lag_pts, h, {**lim, "cpt": cpt["cpt"],
+                                                     "cpt_sampled": cpt["cpt_sampled"]})
+    figs.append(str(plot_cps_multipliers(md, out_dir / "fig_cps_multipliers.png")))
+    # the long walk and the benchmark sweep
+    L_s = lim["sampled"]
+    t_in, t_out = round(0.7 * L_s, 3), round(L_s + 0.02, 3)
+    inside, outside = cps_periodic_walk(t_in), cps_periodic_walk(t_out)
+    claims.append(_claim(
+        "cps.walk.map_prediction", "own derivation (Floquet)",
+        "30-step CPS walk on the LIP without the support polygon: the deviation of a perturbed "
+        "run at every step start equals M^j d₀ of the sampled map (relative)",
+        np.zeros(2), np.array([inside.prediction_error(), outside.prediction_error()]), 1e-9,
+        detail=f"T = {t_in} s (inside) and {t_out} s (outside), 1 cm initial COM offset; "
+        "cpmodel Functions + plan.controller_targets, compiled horizon",
+    ))
+    claims.append(_claim(
+        "cps.walk.rate", "own derivation (Floquet)",
+        "the deviation shrinks / grows per step at the rate of the dominant multiplier",
+        np.array([inside.spectral_radius, outside.spectral_radius]),
+        np.array([inside.growth_rate(), outside.growth_rate()]), 0.0, rtol=1e-4,
+        detail="geometric mean over the last half of the steps above round-off; "
+        f"multipliers inside {np.round(inside.multipliers, 4).tolist()}, outside "
+        f"{np.round(outside.multipliers, 4).tolist()}; rtol: round-off of a difference of "
+        "two runs ≤ 1e-6 relative",
+    ))
+    sweep = (0.0, 0.08, 0.13, 0.15) if quick else (
+        0.0, 0.02, 0.05, 0.06, 0.07, 0.08, 0.1, 0.12, 0.13, 0.14, 0.15, 0.2)
+    gap = cps_benchmark_sweep(sweep, L_s, 1.0 / w)
+    fp, fn = gap.first_failure(True), gap.first_failure(False)
+    ok_n = gap.last_stable_before_failure(False)
+    claims.append(_claim(
+        "cps.benchmark_gap", "own derivation (Floquet) vs Sec. V-A benchmark",
+        "the benchmark's CPS lag sweep fails below the Floquet limit with the support polygon, "
+        "and without the polygon its failure brackets the limit",
+        np.ones(2, dtype=bool), np.array([fp < L_s, ok_n <= L_s <= fn]), 0.0,
+        detail=f"sweep T ∈ {list(sweep)} s; first failure with polygon {fp:g} s, without "
+        f"{fn:g} s (last stable {ok_n:g} s); limit {L_s:.4f} s; benchmark rule (max CP error "
+        "< 0.5 m, final COM error < 1 cm)",
+    ))
+    figs.append(str(plot_cps_walk(inside, outside, gap, out_dir / "fig_cps_walk.png")))
+    notes = (
+        f"**CPS without lag (Floquet).** The step map is upper triangular: multipliers "
+        f"e^(−ω t_step) and μ_ξ = (1−e^(−ω dT_min))/(1−e^(−ω t_step))·exp(−ω dT_min/"
+        f"(e^(ω dT_min)−1)); both factors lie in (0, 1) for 0 < dT_min < t_step, so CPS "
+        f"without lag is stable for every dT_min > 0 (largest μ_ξ on the grid {mu_max:.4f}), "
+        "sampled too (every factor (b_k − e^(ωTs))/(b_k − 1) ∈ [0, 1) because dT_k ≥ Ts).",
+        f"**CPS with ZMP lag (Floquet).** On the benchmark plan the first loss of stability is "
+        f"at T = {lim['continuous']:.6f} s (continuous), {lim['sampled']:.6f} s (1 ms), "
+        f"{lim['delay']:.6f} s (1 ms + one sample delay), vs CPT's 1/ω = {cpt['cpt']:.6f} s "
+        f"({cpt['cpt_sampled']:.6f} s and {cpt['cpt_delay']:.6f} s sampled with dT = dT_min): "
+        f"{100.0 * lim['continuous'] * w:.1f} % of CPT's limit. The crossing multiplier is "
+        + "; ".join(f"{k}: {c.kind} (μ = {c.multiplier.real:+.6f}{c.multiplier.imag:+.1e}j)"
+                    for k, c in zip(sets, first, strict=True) if c is not None)
+        + ". Liouville: det M = e^(−t_step/T), det M_ξp = e^((ω−1/T) t_step) (the issue's "
+        "formula is the block's determinant).",
+        " ".join(dep_sentences),
+        explain_walk(inside, outside),
+        explain_benchmark_gap(gap),
+    )
+    numbers = {
+        "omega_per_s": w, "step_time_s": ts, "dT_min_s": dm, "Ts_s": h,
+        "lag_limit_s": lim, "cpt_limit_s": cpt, "lag_limit_exact_s": exact,
+        "stable_sets": {k: s.to_dict() for k, s in sets.items()},
+        "multipliers_T0.05": {
+            "continuous": cps_multipliers(w, ts, dm, 0.05),
+            "sampled": cps_multipliers(w, ts, dm, 0.05, h),
+            "delay": cps_multipliers(w, ts, dm, 0.05, h, delay=True),
+        },
+        "xi_multiplier_no_lag": closed_form_cps_xi_multiplier(w, ts, dm),
+        "step_time_dependence": {"step_time_s": dep.step_times, "limit_s": dep.limits,
+                                 "kind": list(dep.kinds), "regain_s": dep.regain},
+        "walk": {"inside": {"zmp_lag_s": t_in, "rate": inside.growth_rate(),
+                            "spectral_radius": inside.spectral_radius},
+                 "outside": {"zmp_lag_s": t_out, "rate": outside.growth_rate(),
+                             "spectral_radius": outside.spectral_radius}},
+        "benchmark_sweep": {"zmp_lag_s": list(sweep),
+                            "stable_with_polygon": [p.stable for p in gap.with_polygon],
+                            "stable_without_polygon": [p.stable for p in gap.without_polygon],
+                            "max_cp_error_with_polygon_m":
+                                [p.max_cp_error for p in gap.with_polygon],
+                            "max_cp_error_without_polygon_m":
+                                [p.max_cp_error for p in gap.without_polygon]},
+    }  # fmt: skip
+    return CpsSection(tuple(claims), tuple(figs), notes, numbers)
+
+
 def build_claims(
     out_dir: Path, *, quick: bool = False, grid: VerifyGrid | None = None
 ) -> tuple[list[VerificationClaim], list[str], VerifyGrid]:
@@ -792,6 +1146,10 @@ def build_claims(
         claims.extend(step())
     fig_claims, figs = _claims_figures(g, out_dir, quick)
     claims.extend(fig_claims)
+    cps = _cps_section(g, out_dir, quick)
+    claims.extend(cps.claims)
+    figs.extend(cps.figures)
+    _CPS_SECTIONS[str(Path(out_dir).resolve())] = cps
     return claims, figs, g
 
 
@@ -816,11 +1174,49 @@ def _benchmark_numbers() -> dict[str, Any]:
     }
 
 
-def write_report(result: VerifyResult, out_dir: Path, benchmark: dict[str, Any]) -> None:
+def _cps_report_lines(cps: CpsSection) -> list[str]:
+    n = cps.numbers
+    lim, cpt = n["lag_limit_s"], n["cpt_limit_s"]
+    lines = [
+        "", "## CPS as a periodic system (Floquet multipliers; beyond the paper)", "",
+        "dT(τ) = max(t_step − τ, dT_min) makes the CPS loop linear periodic; it is stable iff "
+        "every eigenvalue (Floquet multiplier) of its step map M lies inside the unit circle. "
+        "M is computed from the CasADi A(τ) (sixth-order Magnus on the saw tooth, exact "
+        "matrix exponential on the saturated segment) and, sampled, as the ordered product of "
+        "the per-sample ZOH matrices (`verification.cps_stability`). Closed forms:", "",
+        "- no lag: μ_xc = e^(−ω t_step), μ_ξ = exp ∫ ω/(1 − e^(ω dT(τ))) dτ = "
+        "(1 − e^(−ω dT_min))/(1 − e^(−ω t_step)) · exp(−ω dT_min/(e^(ω dT_min) − 1)) = "
+        f"{n['xi_multiplier_no_lag']:.6f} on the benchmark plan;",
+        "- sampled, no lag: μ_ξ = Π_k (b_k − e^(ωTs))/(b_k − 1), b_k = e^(ω dT_k);",
+        "- with lag (Liouville): det M = e^(−t_step/T), det M_ξp = e^((ω − 1/T) t_step);",
+        "- exact saw tooth with lag: with u = e^(−ω s), c = 1/(ωT): u(1−u)ξ'' + c(1−u)ξ' + cξ "
+        "= 0 (hypergeometric, (α, β, γ) = (c, −1, c)): ξ₁ = 1 − u, p₁ = 1; "
+        "ξ₂ = (1−u)∫(v/u₀)^(−c)(1−v)^(−2)dv.", "",
+        "| loop | CPS lag limit [s] | first crossing | CPT limit [s] |",
+        "|---|---|---|---|",
+    ]
+    cpt_of = {"continuous": cpt["cpt"], "sampled": cpt["cpt_sampled"], "delay": cpt["cpt_delay"]}
+    for k in ("continuous", "sampled", "delay"):
+        c = n["stable_sets"][k]["crossings"]
+        first = next((x for x in c if x["loses_stability"]), None)
+        kind = (f"{first['kind']} (μ = {complex(first['multiplier']).real:+.6f})" if first
+                else "–")  # fmt: skip
+        ivs = ", ".join(f"[{a:.4f}, {b:.4f})" for a, b in n["stable_sets"][k]["intervals_s"])
+        lines.append(f"| {k} | {lim[k]:.6f} (stable set {ivs}) | {kind} | {cpt_of[k]:.6f} |")
+    lines += ["", *[f"- {x}" for x in cps.notes[2:]]]
+    return lines
+
+
+def write_report(
+    result: VerifyResult, out_dir: Path, benchmark: dict[str, Any],
+    cps: CpsSection | None = None,
+) -> None:
     """Write ``report.md`` and ``report.json`` for ``result`` into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     data = result.to_dict()
     data["benchmark"] = json_safe(benchmark)
+    if cps is not None:
+        data["cps_floquet"] = json_safe(cps.numbers)
     (out_dir / "report.json").write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
     lines = [
         "# cpwalk verify: Sec. IV of Englsberger et al. (IROS 2011) on the CasADi model",
@@ -844,6 +1240,8 @@ def write_report(result: VerifyResult, out_dir: Path, benchmark: dict[str, Any])
         lines.append(f"- `{k}`: {v}")
     lines += ["", "## Notes (findings)", ""]
     lines += [f"{i + 1}. {n}" for i, n in enumerate(result.notes)]
+    if cps is not None:
+        lines += _cps_report_lines(cps)
     lines += [
         "",
         "## Claims",
@@ -884,15 +1282,16 @@ def run_verify(out_dir: Path, *, quick: bool = False) -> VerifyResult:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     claims, figs, g = build_claims(out, quick=quick)
+    cps = _CPS_SECTIONS.pop(str(out.resolve()), None)
     bench = _benchmark_numbers()
     result = VerifyResult(
         claims=tuple(claims),
         figures=tuple(figs),
-        notes=NOTES,
+        notes=NOTES + (cps.notes if cps is not None else ()),
         grid=g.to_dict() | {"quick": quick},
         elapsed=time.perf_counter() - t0,
     )
-    write_report(result, out, bench)
+    write_report(result, out, bench, cps)
     return result
 
 
