@@ -101,8 +101,8 @@ def plot_cps_multipliers(data: CpsMultiplierData, path: Path) -> Path:
         for j in range(arr.shape[1]):
             kw = {"label": lab} if j == 0 else {}
             if mk == "-":
-                ax_m.plot(data.lags, np.abs(arr[:, j]), ".", color=col, ms=2.5, **kw)
-                ax_a.plot(data.lags, np.angle(arr[:, j]) / math.pi, ".", color=col, ms=2.5)
+                ax_m.plot(data.lags, np.abs(arr[:, j]), ".", color=col, ms=4, **kw)
+                ax_a.plot(data.lags, np.angle(arr[:, j]) / math.pi, ".", color=col, ms=4)
             else:
                 every = max(1, data.lags.size // 30)
                 ax_m.plot(data.lags[::every], np.abs(arr[::every, j]), mk, color=col, ms=3.5,
@@ -121,6 +121,7 @@ def plot_cps_multipliers(data: CpsMultiplierData, path: Path) -> Path:
                 ax.axvline(lim[key], color=col, ls=ls, lw=1,
                            label=f"{lab}: {lim[key]:.4f} s" if ax is ax_m else None)
     ax_m.set_yscale("log")
+    ax_m.set_ylim(1e-4, 10.0)  # the held command's multiplier is ~0 (below the axis)
     ax_m.set_ylabel("|μ| of the step map")
     ax_a.set_ylabel("arg μ / π")
     ax_a.set_xlabel("ZMP lag T [s]")

@@ -547,9 +547,12 @@ def explain_step_time_dependence(d: StepTimeDependence) -> list[str]:
         return ["No step times were analysed."]
     inv = 1.0 / d.omega
     lim = d.limits
-    i_min, i_max = int(np.argmin(lim)), int(np.argmax(lim))
-    diffs = np.sign(np.diff(lim))
-    diffs = diffs[diffs != 0]
+    # first step time within the root finder's tolerance of the extreme (plateaus at 1/omega)
+    i_min = int(np.flatnonzero(lim <= np.min(lim) + 1e-9)[0])
+    i_max = int(np.flatnonzero(lim >= np.max(lim) - 1e-9)[0])
+    step = np.diff(lim)
+    # changes below 1e-9 s are the root finder's tolerance (e.g. the plateau at 1/omega)
+    diffs = np.sign(step[np.abs(step) > 1e-9])
     n_turns = int(np.sum(diffs[1:] != diffs[:-1])) if diffs.size > 1 else 0
     if n_turns == 0:
         trend = "rises" if diffs.size and diffs[0] > 0 else "falls"
