@@ -80,16 +80,16 @@ __all__ = [
     "WINDOW",
     "StateLayout",
     "build_cp_advance_due",
+    "build_cp_control_output",
     "build_cp_controller",
     "build_cp_controller_step",
-    "build_cp_control_output",
     "build_cp_plan_advance",
     "build_cp_plan_init",
     "build_footstep_zmp",
+    "build_polygon_margin",
     "build_straight_plan_phase",
     "build_support_polygon",
     "build_swing_feet",
-    "build_polygon_margin",
     "layout",
 ]
 

@@ -6,12 +6,15 @@ inputs at :math:`t_k`, held over the period) → plant step with the commanded Z
 force held constant (ZOH). Row :math:`k` of the result holds the plant outputs at
 :math:`t_k` and the controller outputs computed from them.
 
-Fast path: for the CP controllers the state-dependent part of one macro step, controller
-(``cp_controller_step``) and plant (``lip_plant_step``), is a single CasADi Function,
-``cp_closed_loop_step``; it is evaluated over the horizon as ``mapaccum`` chunks of
-``HORIZON_CHUNK`` steps (:class:`~cpmodel.fast.ChunkedMap`), by default generated and
-compiled C (:mod:`cpmodel.codegen`), else by CasADi's virtual machine. The time-only
-inputs (targets, polygons, pushes) are sampled from the plan beforehand.
+Fast path: for the CP controllers one macro step is the controller system ``cp_controller``
+(:mod:`cpmodel.cp_system`: the plan window in its state) between the plant's output and step
+Functions, the MX Function ``cp_closed_loop`` (:func:`build_cp_closed_loop`). By default its
+three generated parts (the phase-change test, the plan advance, the SX body of the period)
+run in one compiled C loop (:class:`~cpmodel.codegen.CompiledEventLoop`); without a compiler
+CasADi's virtual machine evaluates ``cp_closed_loop`` as ``mapaccum`` chunks of
+``HORIZON_CHUNK`` steps (:class:`~cpmodel.fast.ChunkedMap`). Only the push forces are sampled
+beforehand. With externally given targets (``targets=``) the law and the projection run on
+the plan's sampled support polygons (``cp_closed_loop_step``).
 :func:`simulate_stepwise` runs the same loop step by step with
 :class:`~cpmodel.controllers.CapturePointController` and :class:`~cpmodel.plant.LipPlant`:
 the second computation the tests compare with.
@@ -30,7 +33,9 @@ import casadi as ca
 import numpy as np
 
 from cpmodel._validation import check_finite, check_nonnegative, check_points
+from cpmodel.codegen import CompiledEventLoop, CompilerUnavailableError, have_compiler
 from cpmodel.controllers import CapturePointController
+from cpmodel.cp_control import ControlMode, CptReference, control_mode, cpt_reference_option
 from cpmodel.cp_system import (
     PARAMETER_NAMES,
     WINDOW,
@@ -41,7 +46,6 @@ from cpmodel.cp_system import (
     build_cp_plan_init,
     layout,
 )
-from cpmodel.cp_control import ControlMode, CptReference, control_mode, cpt_reference_option
 from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.fast import chunked
 from cpmodel.gait import GaitPlan, controller_parameter_values, parameter_vector
@@ -55,10 +59,10 @@ from cpmodel.preview import (
 )
 
 __all__ = [
+    "CLOSED_LOOP_RECORD",
     "CSV_COLUMNS",
     "PushProfile",
     "SimulationResult",
-    "CLOSED_LOOP_RECORD",
     "build_cp_closed_loop",
     "build_cp_closed_loop_step",
     "simulate_cp",
@@ -217,9 +221,9 @@ def _build_cp_closed_loop_body(window: int) -> ca.Function:
     return ca.Function(
         "cp_closed_loop_body",
         [state, t, push, bias, w, ad, bd, p],
-        [ca.vertcat(ca.vec(nxt), state[6:]), record],
+        [ca.vec(nxt), record],
         ["state", "t", "push_force", "com_bias", "omega", "Ad", "Bd", "p"],
-        ["state_next", "record"],
+        ["plant_next", "record"],
         {"cse": True},
     )
 
@@ -250,7 +254,7 @@ def build_cp_closed_loop(window: int = WINDOW) -> ca.Function:
     return ca.Function(
         "cp_closed_loop",
         [state, t, push, bias, w, ad, bd, p],
-        [nxt, record],
+        [ca.vertcat(nxt, x1), record],
         ["state", "t", "push_force", "com_bias", "omega", "Ad", "Bd", "p"],
         ["state_next", "record"],
     )
@@ -344,32 +348,49 @@ def simulate_cp(
     c0, v0 = _initial_state(plan, com0, com_vel0)
     lip = LipPlant(pp, c0, v0)
     x0 = np.asarray(build_cp_plan_init()(pvec)).ravel()
-    horizon = chunked(build_cp_closed_loop(), HORIZON_CHUNK, accumulate=True, evaluator=evaluator)
-    states, records = horizon(
-        n,
-        np.concatenate([lip.state.ravel(order="F"), x0]),
-        t.reshape(n, 1),
-        forces,
-        np.asarray(pp.com_bias, dtype=float),
-        pp.omega,
-        lip.Ad.ravel(order="F"),
-        lip.Bd.ravel(order="F"),
-        pvec,
-    )
+    state0 = np.concatenate([lip.state.ravel(order="F"), x0])
+    args = (t.reshape(n, 1), forces, np.asarray(pp.com_bias, dtype=float), pp.omega,
+            lip.Ad.ravel(order="F"), lip.Bd.ravel(order="F"), pvec)  # fmt: skip
+    loop = _event_loop() if evaluator != "vm" else None
+    if loop is not None:
+        final_state, records = loop(n, state0, *args)
+        used = "compiled"
+    elif evaluator == "compiled":
+        raise CompilerUnavailableError("evaluator='compiled' needs a C compiler")
+    else:
+        horizon = chunked(build_cp_closed_loop(), HORIZON_CHUNK, accumulate=True,
+                          evaluator="vm")  # fmt: skip
+        states, records = horizon(n, state0, *args)
+        final_state, used = states[-1], "vm"
     rec = records.T.copy()
     if not np.all(np.isfinite(rec)):
         raise SimulationError("the closed loop produced non-finite values")
     cols = _record_columns(t, rec, forces)
-    final = states[-1][:6].reshape(3, 2, order="F")
+    final = final_state[:6].reshape(3, 2, order="F")
     return SimulationResult(
         controller=mode.name,
         columns=cols,
         plan=plan,
         Ts=pp.Ts,
-        meta={"evaluator": horizon.evaluator, "final_state": final, "plant": pp,
+        meta={"evaluator": used, "final_state": final, "plant": pp,
               "cpt_reference": cpt_reference_option(cpt_reference).name,
-              "controller_state": states[-1][6:].copy()},
+              "controller_state": final_state[6:].copy()},
     )  # fmt: skip
+
+
+@cache
+def _event_loop() -> CompiledEventLoop | None:
+    """The compiled closed loop of :func:`simulate_cp` (None without a C compiler):
+    ``cp_advance_due`` / ``cp_plan_advance`` / the closed-loop body, stepped in C; the same
+    computation as the ``mapaccum`` of :func:`build_cp_closed_loop` (the VM path)."""
+    if not have_compiler():
+        return None
+    try:
+        return CompiledEventLoop(build_cp_advance_due(), build_cp_plan_advance(),
+                                 _build_cp_closed_loop_body(WINDOW), per_sample=(2,),
+                                 p_index=7)  # fmt: skip
+    except CompilerUnavailableError:
+        return None
 
 
 def _record_columns(t: np.ndarray, rec: np.ndarray, forces: np.ndarray) -> dict[str, np.ndarray]:
@@ -382,7 +403,7 @@ def _record_columns(t: np.ndarray, rec: np.ndarray, forces: np.ndarray) -> dict[
     cols["dT_now"] = rows["dT_now"][0].copy()
     for side in ("left", "right"):
         f = rows[f"foot_{side}"]
-        for i, ax in enumerate(("x", "y", "z", "yaw")):
+        for i, ax in enumerate("xyz"):  # (yaw: f[3], not a schema column yet)
             cols[f"foot_{side}_{ax}"] = f[i].copy()
     for name in ("support", "step_index", "walking_done", "projection_case"):
         cols[name] = np.round(rows[name][0]).astype(int)

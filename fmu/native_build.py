@@ -105,8 +105,8 @@ from cpmodel.cp_system import (
     build_cp_plan_init,
 )
 from cpmodel.cp_system import layout as cp_layout
-from cpmodel.gait import GaitParameters, controller_parameter_values
 from cpmodel.errors import InvalidParameterError
+from cpmodel.gait import GaitParameters, controller_parameter_values
 from cpmodel.plant import build_lip_plant_output, build_lip_plant_step
 from fmu.build import default_experiment
 from fmu.interface import UNITS, Variable, variables_of

@@ -5,18 +5,21 @@ r"""Tests of :mod:`cpmodel.controllers`: the composed controller step and the st
   :func:`~cpmodel.cp_control.cp_control_law` (12) and
   :func:`~cpmodel.projection.project_zmp` (Sec. III-D), on random inputs covering all three
   projection cases of Fig. 9;
-* :meth:`CapturePointController.targets` (scalar, buffered, bisect) against the vectorised
-  :meth:`GaitPlan.controller_targets` for CPT/CPS and both CPT reference options on a 1 ms
-  grid; :meth:`CapturePointController.step` against the plan's samples.
+* :class:`CapturePointController` (the system ``cp_controller`` of :mod:`cpmodel.cp_system`
+  through a buffer) against the independent NumPy plan of ``tests/reference_gait.py`` for
+  CPT/CPS, both CPT reference options and plans of other shapes, on a 1 ms grid; the plan
+  look-ahead's truncation error against the full recursion; state save/restore.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import reference_gait
 
 from cpmodel.controllers import CapturePointController, build_cp_controller_step
 from cpmodel.cp_control import ControlMode, CptReference, cp_control_law
+from cpmodel.cp_system import WINDOW
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitPlan, default_gait
 from cpmodel.lip import capture_point
@@ -75,56 +78,139 @@ OPTIONS = [
     pytest.param(ControlMode.CPS, CptReference.NEXT_PHASE, {}, id="CPS"),
     pytest.param(ControlMode.CPS, CptReference.EXTRAPOLATE, {}, id="CPS-ignores-cpt-ref"),
     pytest.param(ControlMode.CPT, CptReference.NEXT_PHASE, {"dT": 0.12}, id="CPT-dT-override"),
+    pytest.param(ControlMode.CPT, CptReference.NEXT_PHASE, {"dT": 1.7}, id="CPT-dT-2-phases"),
     pytest.param(ControlMode.CPS, CptReference.NEXT_PHASE, {"dT_min": 0.1}, id="CPS-dTmin"),
     pytest.param(1, 1, {}, id="int-options"),
 ]
 
+#: Plans of other shapes than the benchmark (first swing, end-of-step method, offsets, steps).
+PLANS = [
+    pytest.param({}, id="benchmark"),
+    pytest.param({"first_swing": "left"}, id="left-first"),
+    pytest.param({"eos_method": "recursion", "zmp_anchor_offset": (0.02, 0.01)}, id="recursion"),
+    pytest.param({"cp_offset": (0.03, -0.005)}, id="cp-offset"),
+    pytest.param({"n_steps": 1}, id="1-step"),
+    pytest.param({"n_steps": 12, "step_length": 0.15, "step_width": 0.24}, id="12-steps"),
+    pytest.param({"n_steps": 4, "step_length": -0.08, "step_time": 0.6,
+                  "initial_ds_time": 0.5, "final_ds_time": 1.0}, id="backward-fast"),
+]  # fmt: skip
 
-@pytest.mark.parametrize(("mode", "cpt_reference", "overrides"), OPTIONS)
-def test_targets_equal_plan_controller_targets(
-    plan: GaitPlan, mode: int, cpt_reference: int, overrides: dict
+
+CASES = [
+    *(pytest.param({}, *o.values, id=f"benchmark-{o.id}") for o in OPTIONS),
+    *(pytest.param(pk.values[0], *o.values, id=f"{pk.id}-{o.id}") for pk in PLANS[1:]
+      for o in OPTIONS[:3]),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("plan_kwargs", "mode", "cpt_reference", "overrides"), CASES)
+def test_step_targets_equal_the_reference_plan(
+    plan_kwargs: dict, mode: int, cpt_reference: int, overrides: dict
 ) -> None:
-    t = plan.time_grid(0.001, extra_time=0.3)
+    """cp_controller's targets, reference, phase and feet = the NumPy reference plan."""
+    plan = default_gait(**plan_kwargs)
+    ref = reference_gait.reference_plan(plan.params)
     ctrl = CapturePointController(plan, mode, cpt_reference=cpt_reference, **overrides)
-    want = plan.controller_targets(t, mode, cpt_reference=cpt_reference, **overrides)
-    got = [ctrl.targets(float(tt)) for tt in t]
-    cp_des = np.array([g[0] for g in got])
-    dts = np.array([g[1] for g in got])
-    cp_ref = np.array([g[2] for g in got])
-    phase = np.array([g[3] for g in got])
-    # buffered VM vs. compiled chunked map of the same expressions: round-off, <= 1e-14 m
-    np.testing.assert_allclose(cp_des, want.cp_desired, rtol=0, atol=1e-14)
-    np.testing.assert_allclose(dts, want.dT, rtol=0, atol=1e-14)
-    np.testing.assert_allclose(cp_ref, want.cp_ref, rtol=0, atol=1e-14)
-    np.testing.assert_array_equal(phase, plan.phase_index(t))
+    dT = overrides.get("dT", plan.params.dT)
+    dT_min = overrides.get("dT_min", plan.params.dT_min)
+    t = plan.time_grid(0.001, extra_time=0.3)
+    zero = np.zeros(2)
+    worst = {"cp_des": 0.0, "dT": 0.0, "cp_ref": 0.0, "feet": 0.0}
+    for tt in t:
+        out = ctrl.step(float(tt), zero, zero)
+        cp_des, d, cp_ref, k = reference_gait.targets(ref, float(tt), int(mode),
+                                                      int(cpt_reference), dT, dT_min)
+        fl, fr = reference_gait.feet(ref, float(tt))
+        assert out.step_index == k
+        assert out.support == ref.support[k]
+        assert out.walking_done == (k == ref.n - 1)
+        worst["cp_des"] = max(worst["cp_des"], float(np.max(np.abs(out.cp_des - cp_des))))
+        worst["dT"] = max(worst["dT"], abs(out.dT_now - d))
+        worst["cp_ref"] = max(worst["cp_ref"], float(np.max(np.abs(out.cp_ref - cp_ref))))
+        worst["feet"] = max(worst["feet"], float(np.max(np.abs(np.r_[out.foot_left - fl,
+                                                                     out.foot_right - fr]))))
+    # round-off relative to the size of the walk: measured <= 3.6e-15 m on the CP and
+    # 1.1e-15 m on the feet for the 12-step plan (1.8 m long), 0-2e-16 m on the benchmark
+    # (the same IEEE operations, but eq. 13 through CasADi's exp and the quintic in another
+    # form); the plans here fit the look-ahead window or use offsets: no truncation
+    scale = max(1.0, float(np.max(np.abs(ref.feet_end))))
+    assert worst["cp_des"] <= 4e-15 * scale, worst
+    assert worst["dT"] <= 1e-15, worst
+    assert worst["cp_ref"] <= 4e-15 * scale, worst
+    assert worst["feet"] <= 1e-15 * scale, worst
+
+
+def test_look_ahead_truncation_of_the_recursion() -> None:
+    """A recursion plan longer than the window: xi_eos from the bounded look-ahead vs. the
+    full recursion (the error the module docstring states, exp(-omega t_step (W - 1)))."""
+    plan = default_gait(n_steps=14, eos_method="recursion", zmp_anchor_offset=(0.02, 0.0))
+    ref = reference_gait.reference_plan(plan.params)
+    err = np.max(np.abs(plan.cp_eos - ref.eos))
+    bound = np.exp(-plan.omega * plan.params.step_time * (WINDOW - 1))
+    span = np.max(np.abs(ref.eos - ref.zmp))  # size of the CP excursions [m]
+    # measured 3.2e-10 m (12 steps); the estimate bound * span is ~1e-9 m
+    assert 1e-13 < err <= bound * span, (err, bound * span)
+    # plans that fit the window are exact
+    short = default_gait(n_steps=WINDOW - 2, eos_method="recursion")
+    ref_short = reference_gait.reference_plan(short.params)
+    np.testing.assert_allclose(short.cp_eos, ref_short.eos, rtol=0, atol=1e-16)
+
+
+def test_plan_phases_equal_the_reference_plan() -> None:
+    for kwargs in ({}, {"first_swing": "left", "n_steps": 3}, {"n_steps": 0},
+                   {"eos_method": "recursion"}):  # fmt: skip
+        plan = default_gait(**kwargs)
+        ref = reference_gait.reference_plan(plan.params)
+        assert plan.n_phases == ref.n
+        for k, ph in enumerate(plan.phases):
+            assert ph.support == ref.support[k]
+            assert ph.t_start == ref.t_start[k] and ph.duration == ref.duration[k]
+            np.testing.assert_allclose(ph.cp_start, ref.cp0[k], rtol=0, atol=1e-16)
+            np.testing.assert_allclose(ph.cp_end, ref.eos[k], rtol=0, atol=1e-16)
+            # eq. (12) as expm1 in CasADi vs. exp here: ~1e-16 m
+            np.testing.assert_allclose(ph.zmp, ref.zmp[k], rtol=0, atol=1e-15)
+            np.testing.assert_array_equal(ph.polygon, ref.polygons[k])
+            np.testing.assert_array_equal(ph.foot_left_start, ref.feet_start[k, 0])
+            np.testing.assert_array_equal(ph.foot_right_end, ref.feet_end[k, 1])
+
+
+def test_state_save_restore_and_reset(plan: GaitPlan) -> None:
+    ctrl = CapturePointController(plan, ControlMode.CPS)
+    zero = np.zeros(2)
+    for tt in np.arange(0, 1200) * 0.001:
+        ctrl.step(float(tt), zero, zero)
+    saved = ctrl.get_state()
+    a = [ctrl.step(1.2 + 0.001 * i, zero, zero) for i in range(900)]
+    ctrl.set_state(saved)
+    b = [ctrl.step(1.2 + 0.001 * i, zero, zero) for i in range(900)]
+    assert all(np.array_equal(x.zmp_cmd, y.zmp_cmd) and x.step_index == y.step_index
+               for x, y in zip(a, b, strict=True))  # fmt: skip
+    assert a[-1].step_index == 2  # the restored run crossed a phase change
+    ctrl.reset()
+    assert ctrl.step(0.0, zero, zero).step_index == 0
+    with pytest.raises(InvalidParameterError, match="`state`"):
+        ctrl.set_state(np.zeros(3))
 
 
 def test_step_outputs_match_plan_and_composition(plan: GaitPlan, rng: np.random.Generator):
     ctrl = CapturePointController(plan, ControlMode.CPS)
     w = plan.omega
+    ref = reference_gait.reference_plan(plan.params)
     t = np.sort(rng.uniform(0.0, plan.duration + 0.2, 60))
     t[:3] = [0.0, plan.phases[2].t_start, plan.duration]
-    s = plan.sample(t)
-    tg = plan.controller_targets(t, ControlMode.CPS)
-    for i, tt in enumerate(t):
+    t = np.sort(t)
+    for tt in t:
         com = plan.cp_reference(tt) + rng.uniform(-0.05, 0.05, 2)
         vel = rng.uniform(-0.3, 0.3, 2)
         out = ctrl.step(float(tt), com, vel)
+        cp_des, dT, _, k = reference_gait.targets(ref, float(tt), 1, 0, 0.05, 0.05)
         cp = capture_point(com, vel, w)
-        p_d = cp_control_law(cp, tg.cp_desired[i], w, float(tg.dT[i]))
-        p_p, case = project_zmp(p_d, cp, tg.cp_desired[i], plan.phases[s.phase[i]].polygon)
+        p_d = cp_control_law(cp, cp_des, w, dT)
+        p_p, case = project_zmp(p_d, cp, cp_des, ref.polygons[k])
         np.testing.assert_allclose(out.cp, cp, rtol=0, atol=1e-12)
         np.testing.assert_allclose(out.zmp_des, p_d, rtol=0, atol=1e-12)
         np.testing.assert_allclose(out.zmp_cmd, p_p, rtol=0, atol=1e-12)
         assert out.projection_case == int(case)
-        np.testing.assert_allclose(out.cp_des, tg.cp_desired[i], rtol=0, atol=1e-14)
-        assert out.dT_now == pytest.approx(tg.dT[i], abs=1e-14)
-        np.testing.assert_allclose(out.cp_ref, s.cp_ref[i], rtol=0, atol=1e-14)
-        np.testing.assert_allclose(out.foot_left, s.foot_left[i], rtol=0, atol=1e-15)
-        np.testing.assert_allclose(out.foot_right, s.foot_right[i], rtol=0, atol=1e-15)
-        assert out.support == s.support[i]
-        assert out.step_index == s.step_index[i]
-        assert out.walking_done == bool(s.walking_done[i])
 
 
 def test_ideal_state_gives_the_ideal_zmp_with_extrapolation(plan: GaitPlan) -> None:

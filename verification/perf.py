@@ -3,7 +3,7 @@
 ``cpwalk bench-perf [--out DIR] [--quick]`` measures and writes ``perf.md`` (a table for the
 report) and ``perf.json``:
 
-1. one controller evaluation (``cp_controller_sample``, the whole CPT/CPS control period):
+1. one controller evaluation (``cp_controller``, the whole CPT/CPS control period, plan included):
    a plain CasADi ``Function`` call from Python, the same Function through its buffer
    (:class:`~cpmodel.fast.BufferedFunction`), and the generated C through ctypes
    (:class:`~cpmodel.codegen.CtypesFunction`);
@@ -33,10 +33,10 @@ import casadi as ca
 import numpy as np
 
 from cpmodel.codegen import CtypesFunction
-from cpmodel.controllers import build_cp_controller_sample
 from cpmodel.cp_control import ControlMode
+from cpmodel.cp_system import build_cp_controller
 from cpmodel.fast import BufferedFunction
-from cpmodel.gait import default_gait
+from cpmodel.gait import controller_parameter_values, default_gait, parameter_vector
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import simulate_cp
 
@@ -66,19 +66,14 @@ def _median(fn: Callable[[], object], repeat: int, number: int = 1) -> float:
 
 
 def _controller_rows(repeat: int) -> list[PerfRow]:
-    f = build_cp_controller_sample()
+    f = build_cp_controller()
     plan = default_gait()
-    ph = plan.phases[2]
-    verts, counts = plan.padded_polygons
-    values = {
-        "com": [0.1, -0.02], "com_vel": [0.2, -0.1], "omega": [plan.omega],
-        "ref_cp0": ph.cp_start, "ref_zmp": ph.zmp, "ref_tau": [0.3], "des_cp0": ph.cp_start,
-        "des_zmp": ph.zmp, "des_tau": [0.35], "eos": ph.cp_end, "phase_duration": [0.8],
-        "time_in_phase": [0.3], "dT_const": [0.05], "dT_min": [0.05], "mode": [0.0],
-        "is_final": [0.0], "vertices": verts[2].T.ravel(order="F"), "n_vertices": [counts[2]],
-    }  # fmt: skip
+    x = plan.phase_states[2]
+    p = parameter_vector(controller_parameter_values(plan.params))
+    values = {"x": x, "t": [plan.phases[2].t_start + 0.3], "com": [0.1, -0.02],
+              "com_vel": [0.2, -0.1], "p": p}  # fmt: skip
     args = [np.asarray(values[f.name_in(i)], dtype=float) for i in range(f.n_in())]
-    dm = [ca.DM(a).reshape((f.size1_in(i), f.size2_in(i))) for i, a in enumerate(args)]
+    dm = [ca.DM(a) for a in args]
     buf = BufferedFunction(f)
     cfn = CtypesFunction(f)
     for i, a in enumerate(args):
@@ -89,14 +84,39 @@ def _controller_rows(repeat: int) -> list[PerfRow]:
     same = all(np.array_equal(x, y) for x, y in zip(buf.outputs, cfn.outputs, strict=True))
     n = 2000
     return [
-        PerfRow("controller evaluation", "CasADi Function call (DM arguments)",
-                1e6 * _median(lambda: f(*dm), repeat, 200)),
-        PerfRow("controller evaluation", "Function.buffer()",
+        PerfRow("controller evaluation (cp_controller, one period)",
+                "CasADi Function call (DM arguments)", 1e6 * _median(lambda: f(*dm), repeat, 200)),
+        PerfRow("controller evaluation (cp_controller, one period)", "Function.buffer()",
                 1e6 * _median(buf.evaluate, repeat, n)),
-        PerfRow("controller evaluation", "generated C through ctypes",
-                1e6 * _median(cfn.evaluate, repeat, n),
+        PerfRow("controller evaluation (cp_controller, one period)",
+                "generated C through ctypes", 1e6 * _median(cfn.evaluate, repeat, n),
                 note="identical outputs to the buffer" if same else "OUTPUTS DIFFER"),
     ]  # fmt: skip
+
+
+def _inprocess_rows(repeat: int) -> list[PerfRow]:
+    """The in-process CPT walk: the controller system F (plan state in the compiled horizon)
+    next to the law with the plan's targets sampled beforehand (the path before F)."""
+    plan = default_gait()
+    plant = LipPlantParameters()
+    steps = round(plan.duration / plant.Ts) + 1
+    t = plan.time_grid(plant.Ts)
+    tg = plan.controller_targets(t, ControlMode.CPT)
+
+    def targets(_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return tg.cp_desired, tg.dT
+
+    rows = []
+    for name, fn in (
+        ("in-process: cp_controller (F) + LIP, compiled horizon",
+         lambda: simulate_cp(plan, ControlMode.CPT, plant=plant)),
+        ("in-process: law + projection on pre-sampled plan targets (before F)",
+         lambda: simulate_cp(plan, ControlMode.CPT, plant=plant, targets=targets)),
+    ):  # fmt: skip
+        wall = _median(fn, repeat)
+        rows.append(PerfRow("macro step (CPT + LIP, 1 ms)", name, 1e6 * wall / steps,
+                            plan.duration / wall))  # fmt: skip
+    return rows
 
 
 def _cosim_row(name: str, fmu_dir: Path, loop: str, repeat: int, extra: float = 0.0) -> PerfRow:
@@ -252,11 +272,7 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
     build_native_fmus(fmu_dir)
     native = fmu_dir / "native"
     rows = _controller_rows(repeat)
-    plan = default_gait()
-    wall = _median(lambda: simulate_cp(plan, ControlMode.CPT), repeat)
-    steps = round(plan.duration / 1e-3) + 1
-    rows.append(PerfRow("macro step (CPT + LIP, 1 ms)", "in-process fast path (compiled horizon)",
-                        1e6 * wall / steps, plan.duration / wall))  # fmt: skip
+    rows += _inprocess_rows(repeat)
     rows.append(_cosim_row("pythonfmu pair, fmpy master, compiled loop", fmu_dir, "compiled",
                            repeat))  # fmt: skip
     rows.append(_cosim_row("pythonfmu pair, fmpy master, Python loop", fmu_dir, "python",
@@ -299,9 +315,14 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
     if bip:
         lines.append(f"- controller FMU + BipedPlant >= 3x real time: {bip.realtime_factor:.1f}x "
                      "(CPT)")  # fmt: skip
-    ip = by.get("in-process fast path (compiled horizon)")
+    ip = by.get("in-process: cp_controller (F) + LIP, compiled horizon")
+    before = by.get("in-process: law + projection on pre-sampled plan targets (before F)")
     if ip:
         lines.append(f"- in-process CPT >= 500x real time: {ip.realtime_factor:.0f}x")
+    if ip and before:
+        lines.append(f"- in-process CPT with the plan inside F vs. the pre-sampled plan "
+                     f"(the path before F), same run: {ip.us_per_call / before.us_per_call:.2f}"
+                     "x the time per macro step")  # fmt: skip
     lines += ["", "What dominates: in the pythonfmu pair, the Python slaves (about 2 µs per FMI "
               "call inside pythonfmu's wrapper plus the controller period itself, see the FMI "
               "call costs); in the native pair, the FMI calls themselves; in the Python loop "

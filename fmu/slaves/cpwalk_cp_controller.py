@@ -15,8 +15,9 @@ constant ``dT`` and :math:`\xi_d = \xi_{ref}(t_k + dT)`; ``mode`` 1 = CPS:
 (tilting avoidance, Sec. III-D) to the commanded ZMP ``zmp_cmd``.
 
 FMI semantics: ``doStep(t_k, h)`` computes all outputs from the inputs at :math:`t_k` (the
-values set before the call) and holds them over the step (a sampled-data controller); the plan
-phase is derived from :math:`t_k`, so the controller has no other internal state. Right after
+values set before the call) and holds them over the step (a sampled-data controller); its
+state is the plan window of :mod:`cpmodel.cp_system` (phase, footholds, end-of-step CPs,
+support polygon), saved and restored with the FMU state. Right after
 initialization the outputs are those of :math:`t` = start time and the current inputs.
 Parameters (``mode``, ``dT``, gait, ...) are read when initialization ends; invalid ones make
 ``fmi2ExitInitializationMode`` return fmi2Error with a logged message naming the parameter;
@@ -31,6 +32,8 @@ host's Python environment (cpwalk installed), not bundled.
 from __future__ import annotations
 
 from typing import Any
+
+import numpy as np
 
 from cpmodel import controllers as _controllers
 from cpmodel.gait import GaitPlan
@@ -63,7 +66,7 @@ class CapturePointController(ControllerSlave):
         return self._compute(self._start_time)
 
     def _save_model(self) -> Any:
-        return None  # stateless: the plan phase follows from the communication time
+        return self._ctrl.get_state().tolist()  # the plan window of cpmodel.cp_system
 
     def _restore_model(self, state: Any) -> None:
-        pass
+        self._ctrl.set_state(np.asarray(state, dtype=float))
