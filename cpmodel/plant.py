@@ -11,8 +11,10 @@ Per horizontal axis, with the COM position :math:`x`, velocity :math:`v`, the re
 
 Both inputs are held constant over a control period :math:`T_s` (zero-order hold), and the
 plant is advanced by the exact discretisation
-:math:`s_{k+1} = A_d s_k + B_d u_k`, :math:`[A_d\ B_d] =` the top rows of
-:math:`\exp\!\big(\begin{bmatrix}A & B\\ 0 & 0\end{bmatrix} T_s\big)`.
+:math:`s_{k+1} = A_d s_k + B_d u_k` (:func:`build_lip_plant_step`), with :math:`[A_d\ B_d]`
+in closed form (:func:`build_lip_discretization`, the exponential
+:math:`\exp\!\big(\begin{bmatrix}A & B\\ 0 & 0\end{bmatrix} T_s\big)` of
+:func:`build_lip_plant_dynamics` solved by hand; the tests compare it with ``expm``).
 With :math:`T = 0` the real ZMP equals the command (:math:`p_{k+1} = p_{c,k}`: the state keeps
 the ZMP applied over the last period, which is what the plant reports as ``zmp``).
 
@@ -27,16 +29,20 @@ from functools import cache
 
 import casadi as ca
 import numpy as np
-from scipy.linalg import expm
 
 from cpmodel._validation import check_finite, check_nonnegative, check_points, check_positive
 from cpmodel.errors import InvalidParameterError, SimulationError
+from cpmodel.fast import BufferedFunction
+from cpmodel.lip import build_capture_point, build_lip_dynamics
 
 __all__ = [
     "LipPlant",
     "LipPlantParameters",
+    "build_lip_discretization",
+    "build_lip_plant_dynamics",
     "build_lip_plant_output",
     "build_lip_plant_step",
+    "build_zmp_lag_dynamics",
     "lip_discretization",
 ]
 
@@ -44,34 +50,128 @@ __all__ = [
 MAX_ZMP_LAG = 1.0
 
 
+@cache
+def build_zmp_lag_dynamics() -> ca.Function:
+    r"""Eq. (24), 2-D: ``(zmp, zmp_cmd, zmp_lag) -> (zmp_dot)``, :math:`\dot p = (p_c - p)/T`.
+
+    The first-order ZMP response; ``zmp_lag`` :math:`T > 0` (the plant with :math:`T = 0`
+    has :math:`p = p_c`, see :func:`build_lip_discretization`).
+    """
+    p, pc, T = ca.SX.sym("zmp", 2), ca.SX.sym("zmp_cmd", 2), ca.SX.sym("zmp_lag")
+    return ca.Function(
+        "zmp_lag_dynamics", [p, pc, T], [(pc - p) / T], ["zmp", "zmp_cmd", "zmp_lag"],
+        ["zmp_dot"],
+    )  # fmt: skip
+
+
+@cache
+def build_lip_plant_dynamics() -> ca.Function:
+    r"""Continuous-time plant of one axis: eq. (2) plus the push, and eq. (24).
+
+    ``(state [x, v, p], input [p_cmd, F], omega, zmp_lag, mass) -> (state_dot)`` with
+    :math:`\dot x = v`, :math:`\dot v = \omega^2 (x - p) + F/m` (:func:`cpmodel.lip.
+    build_lip_dynamics`), :math:`\dot p = (p_c - p)/T` (:func:`build_zmp_lag_dynamics`),
+    ``zmp_lag > 0``. :func:`build_lip_discretization` is its exact ZOH discretisation in
+    closed form (the tests compare it with ``expm`` of this system's Jacobians).
+    """
+    s, u = ca.SX.sym("state", 3), ca.SX.sym("input", 2)
+    w, T, m = ca.SX.sym("omega"), ca.SX.sym("zmp_lag"), ca.SX.sym("mass")
+    zero = ca.SX(0.0)
+    vel_dot, acc = build_lip_dynamics()(ca.vertcat(s[0], zero), ca.vertcat(s[1], zero),
+                                        ca.vertcat(s[2], zero), w)  # fmt: skip
+    p_dot = build_zmp_lag_dynamics()(ca.vertcat(s[2], zero), ca.vertcat(u[0], zero), T)
+    rhs = ca.vertcat(vel_dot[0], acc[0] + u[1] / m, p_dot[0])
+    return ca.Function(
+        "lip_plant_dynamics", [s, u, w, T, m], [rhs],
+        ["state", "input", "omega", "zmp_lag", "mass"], ["state_dot"],
+    )  # fmt: skip
+
+
+@cache
+def build_lip_discretization() -> ca.Function:
+    r"""Exact ZOH discretisation of one LIP axis with ZMP lag, in closed form (CasADi SX).
+
+    ``(omega, zmp_lag, Ts, mass) -> (Ad (3x3), Bd (3x2))``: state ``[x, v, p]``, inputs
+    ``[p_cmd, F]`` held over ``Ts`` (:func:`build_lip_plant_dynamics`). The single source of
+    the plant's :math:`[A_d\ B_d]` (Python plant, FMU slave, generated C of the native FMU).
+    ``zmp_lag = 0`` gives the pendulum alone with ``p_{k+1} = p_cmd``. NaN-free for
+    ``omega, Ts, mass > 0`` and ``zmp_lag >= 0`` (the resonance ``zmp_lag = 1/omega``
+    included).
+
+    Notes
+    -----
+    Per axis with :math:`q = p_c - F/(m\omega^2)`, :math:`z = x - q`, :math:`d = p - p_c`,
+    :math:`a = 1/T` and the CP-like coordinates :math:`\xi = z + v/\omega`,
+    :math:`\eta = z - v/\omega`, the lagged ZMP :math:`p(t) = p_c + d\,e^{-at}` gives
+
+    .. math::
+
+        \xi(h) &= e^{\omega h}\xi_0 - \omega d\, A, \qquad
+            A = e^{\omega h}\,\frac{1 - e^{-(\omega + a) h}}{\omega + a} \\
+        \eta(h) &= e^{-\omega h}\eta_0 + \omega d\, B, \qquad
+            B = e^{-\omega h}\,\frac{e^{(\omega - a) h} - 1}{\omega - a}
+
+    (:math:`B` uses ``expm1`` and its limit :math:`h e^{-\omega h}` at the resonance
+    :math:`T = 1/\omega`). The matrices are the Jacobians of this SX expression with respect
+    to the state and the inputs (exact, as it is linear). They agree with ``expm`` of the
+    continuous system to round-off where ``expm`` is accurate (tests); for stiff lags
+    (:math:`T \ll h`) the closed form is the more accurate one.
+    """
+    w, T, h, m = (ca.SX.sym(n) for n in ("omega", "zmp_lag", "Ts", "mass"))
+    x0, v0, p0, pc, f = (ca.SX.sym(n) for n in ("x", "v", "p", "p_cmd", "F"))
+    wh = w * h
+    sh = ca.sinh(wh)
+    cm1 = 2.0 * ca.sinh(0.5 * wh) ** 2  # cosh(wh) - 1 without cancellation
+    z0 = x0 - (pc - f / (m * w * w))  # offset from the pendulum's equilibrium
+    lagged = T > 0.0
+    a = 1.0 / ca.if_else(lagged, T, 1.0)  # 1/T (unused, but finite, when T = 0)
+    d = ca.if_else(lagged, p0 - pc, 0.0)  # the lagged part of the real ZMP
+    big_a = ca.exp(wh) * -ca.expm1(-(w + a) * h) / (w + a)
+    c = w - a
+    y = c * h
+    near = ca.fabs(y) < 1e-8  # resonance T = 1/omega: (e^{ch} - 1)/c -> h (series)
+    g = ca.if_else(near, h * (1.0 + y / 2.0 + y * y / 6.0),
+                   ca.expm1(y) / ca.if_else(near, 1.0, c))  # fmt: skip
+    big_b = ca.exp(-wh) * g
+    x = x0 + cm1 * z0 + sh / w * v0 + 0.5 * w * d * (big_b - big_a)
+    v = v0 + w * sh * z0 + cm1 * v0 - 0.5 * w * w * d * (big_a + big_b)
+    p = pc + d * ca.exp(-a * h)
+    nxt = ca.vertcat(x, v, p)
+    ad = ca.densify(ca.jacobian(nxt, ca.vertcat(x0, v0, p0)))
+    bd = ca.densify(ca.jacobian(nxt, ca.vertcat(pc, f)))
+    return ca.Function(
+        "lip_discretization",
+        [w, T, h, m],
+        [ad, bd],
+        ["omega", "zmp_lag", "Ts", "mass"],
+        ["Ad", "Bd"],
+    )
+
+
 def lip_discretization(
     omega: float, zmp_lag: float, Ts: float, mass: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Exact ZOH discretisation ``(Ad (3, 3), Bd (3, 2))`` of one axis.
 
-    State ``[x, v, p]``, input ``[p_cmd, F]``.
+    State ``[x, v, p]``, input ``[p_cmd, F]``; evaluates :func:`build_lip_discretization`.
+
+    Parameters
+    ----------
+    omega : float
+        LIP natural frequency [1/s], > 0.
+    zmp_lag : float
+        ZMP lag T of eq. (24) [s], >= 0.
+    Ts : float
+        Step (hold) time [s], > 0.
+    mass : float
+        [kg], > 0.
     """
     w = check_positive(omega, "omega", "1/s")
     T = check_nonnegative(zmp_lag, "zmp_lag", "s")
     h = check_positive(Ts, "Ts", "s")
     m = check_positive(mass, "mass", "kg")
-    if T > 0.0:
-        a = np.array([[0.0, 1.0, 0.0], [w * w, 0.0, -w * w], [0.0, 0.0, -1.0 / T]])
-        b = np.array([[0.0, 0.0], [0.0, 1.0 / m], [1.0 / T, 0.0]])
-        big = np.zeros((5, 5))
-        big[:3, :3], big[:3, 3:] = a * h, b * h
-        e = expm(big)
-        return e[:3, :3], e[:3, 3:]
-    a = np.array([[0.0, 1.0], [w * w, 0.0]])
-    b = np.array([[0.0, 0.0], [-w * w, 1.0 / m]])
-    big = np.zeros((4, 4))
-    big[:2, :2], big[:2, 2:] = a * h, b * h
-    e = expm(big)
-    ad = np.zeros((3, 3))
-    bd = np.zeros((3, 2))
-    ad[:2, :2], bd[:2, :] = e[:2, :2], e[:2, 2:]
-    bd[2, 0] = 1.0
-    return ad, bd
+    ad, bd = build_lip_discretization()(w, T, h, m)
+    return np.array(ad), np.array(bd)
 
 
 @cache
@@ -96,15 +196,19 @@ def build_lip_plant_step() -> ca.Function:
 
 @cache
 def build_lip_plant_output() -> ca.Function:
-    """Symbolic plant outputs: ``(state, com_bias, omega) -> (com, com_vel, zmp, cp)``."""
+    """Symbolic plant outputs: ``(state, com_bias, omega) -> (com, com_vel, zmp, cp)``.
+
+    ``cp`` is eq. (7) of the measured state (:func:`cpmodel.lip.build_capture_point`).
+    """
     s = ca.SX.sym("state", 3, 2)
     bias, w = ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
     com = s[0, :].T + bias
     vel = s[1, :].T
+    cp = build_capture_point()(com, vel, w)
     return ca.Function(
         "lip_plant_output",
         [s, bias, w],
-        [com, vel, s[2, :].T, com + vel / w],
+        [com, vel, s[2, :].T, cp],
         ["state", "com_bias", "omega"],
         ["com", "com_vel", "zmp", "cp"],
     )
@@ -160,6 +264,10 @@ class LipPlantParameters:
 class LipPlant:
     """Numeric LIP plant (2-D) advanced by exact ZOH steps of ``Ts``.
 
+    The step and the outputs evaluate :func:`build_lip_plant_step` and
+    :func:`build_lip_plant_output` through buffers (:class:`~cpmodel.fast.BufferedFunction`),
+    with :math:`(A_d, B_d)` of :func:`build_lip_discretization`.
+
     Parameters
     ----------
     params : LipPlantParameters
@@ -185,27 +293,52 @@ class LipPlant:
         c = check_points(com0, "com0")[0][0]
         v = check_points(com_vel0, "com_vel0")[0][0]
         z = c if zmp0 is None else check_points(zmp0, "zmp0")[0][0]
-        self.state = np.vstack([c, v, z])  # (3, 2): rows x, v, p; columns axes
         self.bias = np.asarray(p.com_bias, dtype=float)
+        self._step = BufferedFunction(build_lip_plant_step())
+        self._step.set(3, self.Ad)
+        self._step.set(4, self.Bd)
+        self._out = BufferedFunction(build_lip_plant_output())
+        self._out.set(1, self.bias)
+        self._out.set(2, self.omega)
+        # the state (3 x 2, column-major: x, v, p of the x axis, then of the y axis) lives in
+        # the output Function's input buffer
+        self._s = self._out.inputs[0]
+        self.state = np.vstack([c, v, z])  # (3, 2): rows x, v, p; columns axes
         self.time = 0.0
+
+    @property
+    def state(self) -> np.ndarray:
+        """The state, shape (3, 2): rows COM position, velocity, real ZMP; columns x, y (a copy)."""
+        return self._s.reshape(2, 3).T.copy()
+
+    @state.setter
+    def state(self, value: np.ndarray) -> None:
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (3, 2):
+            raise InvalidParameterError("state", value, "an array of shape (3, 2)")
+        self._s[:] = arr.ravel(order="F")
 
     def outputs(self) -> dict[str, np.ndarray]:
         """Measured outputs at the current time: com, com_vel, zmp, cp (each (2,))."""
-        com = self.state[0] + self.bias
-        vel = self.state[1].copy()
-        return {
-            "com": com,
-            "com_vel": vel,
-            "zmp": self.state[2].copy(),
-            "cp": com + vel / self.omega,
-        }
+        out = self._out
+        out.evaluate()
+        com, vel, zmp, cp = out.outputs
+        return {"com": com.copy(), "com_vel": vel.copy(), "zmp": zmp.copy(), "cp": cp.copy()}
 
     def step(self, zmp_cmd: np.ndarray, push_force: np.ndarray | None = None) -> None:
         """Advance one period ``Ts`` with the inputs held constant."""
-        u = np.empty((2, 2))
-        u[0] = zmp_cmd
-        u[1] = 0.0 if push_force is None else push_force
-        if not np.all(np.isfinite(u)):
-            raise SimulationError(f"non-finite plant input at t = {self.time:.6g} s: {u}")
-        self.state = self.Ad @ self.state + self.Bd @ u
+        ins = self._step.inputs
+        ins[1][:] = zmp_cmd
+        if push_force is None:
+            ins[2][:] = 0.0
+        else:
+            ins[2][:] = push_force
+        if not (np.isfinite(ins[1]).all() and np.isfinite(ins[2]).all()):
+            raise SimulationError(
+                f"non-finite plant input at t = {self.time:.6g} s: zmp_cmd {ins[1]}, "
+                f"push_force {ins[2]}"
+            )
+        ins[0][:] = self._s
+        self._step.evaluate()
+        self._s[:] = self._step.outputs[0]
         self.time += self.params.Ts

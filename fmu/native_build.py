@@ -26,7 +26,7 @@ Function                    equations
                             (:func:`cpmodel.plant.build_lip_plant_step`)
 ``lip_plant_output``        eqs. (16)-(18), (7) (:func:`cpmodel.plant.build_lip_plant_output`)
 ``lip_discretization``      exact ZOH discretisation of eqs. (2) + (24), closed form
-                            (:func:`build_lip_discretization`)
+                            (:func:`cpmodel.plant.build_lip_discretization`)
 ==========================  ===================================================================
 
 Hand-written C (``fmu/native/``) is bookkeeping only: the generic FMI 2.0 co-simulation layer
@@ -40,23 +40,8 @@ allocates nothing.
 
 Discretisation of the plant
 ---------------------------
-The Python plant takes :math:`[A_d\ B_d]` from ``scipy.linalg.expm``. Here, per axis with
-:math:`q = p_c - F/(m\omega^2)`, :math:`z = x - q`, :math:`d = p - p_c`, :math:`a = 1/T`
-and the CP-like coordinates :math:`\xi = z + v/\omega`, :math:`\eta = z - v/\omega`, the
-lagged ZMP :math:`p(t) = p_c + d\,e^{-at}` gives
-
-.. math::
-
-    \xi(h) &= e^{\omega h}\xi_0 - \omega d\, A, \qquad
-        A = e^{\omega h}\,\frac{1 - e^{-(\omega + a) h}}{\omega + a} \\
-    \eta(h) &= e^{-\omega h}\eta_0 + \omega d\, B, \qquad
-        B = e^{-\omega h}\,\frac{e^{(\omega - a) h} - 1}{\omega - a}
-
-(:math:`B` uses ``expm1`` and its limit :math:`h e^{-\omega h}` at the resonance
-:math:`T = 1/\omega`); :math:`T = 0` is the pendulum alone with :math:`p_{k+1} = p_{c,k}`.
-The matrices are the Jacobians of this SX expression with respect to the state and the inputs
-(exact, as it is linear). They agree with ``expm`` to round-off where ``expm`` is accurate
-(tests); for stiff lags (:math:`T \ll h`) the closed form is the more accurate one.
+``lip_discretization`` is :func:`cpmodel.plant.build_lip_discretization`, the closed form
+the Python plant and the pythonfmu slave evaluate too (derivation in its docstring).
 
 Compiling the sources for another platform
 ------------------------------------------
@@ -90,9 +75,9 @@ import subprocess
 import sys
 import tempfile
 import uuid
+import warnings
 import zipfile
 from collections.abc import Iterable
-from functools import cache
 from pathlib import Path
 from xml.sax.saxutils import escape, quoteattr
 
@@ -103,6 +88,7 @@ from cpmodel.controllers import build_cp_controller_step
 from cpmodel.cp_control import build_cps_dT, build_ideal_zmp
 from cpmodel.errors import InvalidParameterError
 from cpmodel.lip import build_cp_solution
+from cpmodel.plant import build_lip_discretization as _build_lip_discretization
 from cpmodel.plant import build_lip_plant_output, build_lip_plant_step
 from fmu.build import default_experiment
 from fmu.interface import UNITS, Variable, variables_of
@@ -112,7 +98,6 @@ __all__ = [
     "MODEL_SOURCES",
     "NATIVE_MODELS",
     "NATIVE_SOURCE_DIR",
-    "build_lip_discretization",
     "build_native_fmu",
     "build_native_fmus",
     "compile_command",
@@ -157,45 +142,14 @@ _REAL_OUTPUT_VARIABILITY = {"CapturePointController": "discrete", "LipPlant": "c
 
 
 # ------------------------------------------------------------------------------ symbolic
-@cache
-def build_lip_discretization() -> ca.Function:
-    r"""Exact ZOH discretisation of one LIP axis with ZMP lag, in closed form (CasADi SX).
-
-    ``(omega, zmp_lag, Ts, mass) -> (Ad (3x3), Bd (3x2))``: state ``[x, v, p]``, inputs
-    ``[p_cmd, F]``, the same matrices as :func:`cpmodel.plant.lip_discretization` (which uses
-    ``scipy.linalg.expm``); see the module docstring for the derivation. ``zmp_lag = 0``
-    gives the pendulum alone with ``p_{k+1} = p_cmd``. NaN-free for ``omega, Ts, mass > 0``
-    and ``zmp_lag >= 0`` (the resonance ``zmp_lag = 1/omega`` included).
-    """
-    w, T, h, m = (ca.SX.sym(n) for n in ("omega", "zmp_lag", "Ts", "mass"))
-    x0, v0, p0, pc, f = (ca.SX.sym(n) for n in ("x", "v", "p", "p_cmd", "F"))
-    wh = w * h
-    sh = ca.sinh(wh)
-    cm1 = 2.0 * ca.sinh(0.5 * wh) ** 2  # cosh(wh) - 1 without cancellation
-    z0 = x0 - (pc - f / (m * w * w))  # offset from the pendulum's equilibrium
-    lagged = T > 0.0
-    a = 1.0 / ca.if_else(lagged, T, 1.0)  # 1/T (unused, but finite, when T = 0)
-    d = ca.if_else(lagged, p0 - pc, 0.0)  # the lagged part of the real ZMP
-    big_a = ca.exp(wh) * -ca.expm1(-(w + a) * h) / (w + a)
-    c = w - a
-    y = c * h
-    near = ca.fabs(y) < 1e-8  # resonance T = 1/omega: (e^{ch} - 1)/c -> h (series)
-    g = ca.if_else(near, h * (1.0 + y / 2.0 + y * y / 6.0),
-                   ca.expm1(y) / ca.if_else(near, 1.0, c))  # fmt: skip
-    big_b = ca.exp(-wh) * g
-    x = x0 + cm1 * z0 + sh / w * v0 + 0.5 * w * d * (big_b - big_a)
-    v = v0 + w * sh * z0 + cm1 * v0 - 0.5 * w * w * d * (big_a + big_b)
-    p = pc + d * ca.exp(-a * h)
-    nxt = ca.vertcat(x, v, p)
-    ad = ca.densify(ca.jacobian(nxt, ca.vertcat(x0, v0, p0)))
-    bd = ca.densify(ca.jacobian(nxt, ca.vertcat(pc, f)))
-    return ca.Function(
-        "lip_discretization",
-        [w, T, h, m],
-        [ad, bd],
-        ["omega", "zmp_lag", "Ts", "mass"],
-        ["Ad", "Bd"],
-    )
+def __getattr__(name: str) -> object:
+    # moved to cpmodel.plant: the alias warns for one release
+    if name == "build_lip_discretization":
+        warnings.warn("fmu.native_build.build_lip_discretization moved to "
+                      "cpmodel.plant.build_lip_discretization", DeprecationWarning,
+                      stacklevel=2)  # fmt: skip
+        return _build_lip_discretization
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def model_functions(model: str) -> tuple[ca.Function, ...]:
@@ -204,7 +158,7 @@ def model_functions(model: str) -> tuple[ca.Function, ...]:
     if model == "CapturePointController":
         return (build_ideal_zmp(), build_cp_solution(), build_cps_dT(),
                 build_cp_controller_step())  # fmt: skip
-    return (build_lip_discretization(), build_lip_plant_step(), build_lip_plant_output())
+    return (_build_lip_discretization(), build_lip_plant_step(), build_lip_plant_output())
 
 
 # ------------------------------------------------------------------------------ sources

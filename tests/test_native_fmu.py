@@ -46,13 +46,12 @@ from fmpy.validation import validate_fmu  # noqa: E402
 from cpmodel.codegen import CompilerUnavailableError, have_compiler  # noqa: E402
 from cpmodel.errors import FMUCallError, InvalidParameterError  # noqa: E402
 from cpmodel.gait import GaitParameters, GaitPlan, default_gait  # noqa: E402
-from cpmodel.plant import LipPlantParameters, lip_discretization  # noqa: E402
+from cpmodel.plant import LipPlantParameters  # noqa: E402
 from fmu.interface import UNITS, variables_of  # noqa: E402
 from fmu.master import FmuInstance  # noqa: E402
 from fmu.native_build import (  # noqa: E402
     NATIVE_MODELS,
     NATIVE_SOURCE_DIR,
-    build_lip_discretization,
     build_native_fmus,
     compile_command,
 )
@@ -768,57 +767,6 @@ def test_plant_exact_for_any_step_size(native_dir: Path, step: float) -> None:
     # grows with the state, so the comparison is relative
     np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-15)
     p.free()
-
-
-# ---------------------------------------------------------------------------------- discretisation
-#: (omega, T, h) where expm is accurate (h/T <= 10; stiffer lags: see the next test)
-_GRID = [(w, T, h) for w in (2.5, 3.5, 5.0) for T in (0.0, 0.001, 0.01, 0.05, 0.3, 1.0)
-         for h in (1e-4, 1e-3, 1e-2, 0.1) if T == 0.0 or h <= 10 * T]  # fmt: skip
-
-
-def test_discretization_matches_expm() -> None:
-    f = build_lip_discretization()
-    for w, T, h in _GRID:
-        Ad, Bd = lip_discretization(w, T, h, 50.0)
-        ad, bd = (np.array(x) for x in f(w, T, h, 50.0))
-        # expm (Pade, scaling and squaring) and the closed form agree to a few ulps of the
-        # matrix norm (<= ~e^{omega h})
-        tol = 1e-15 * np.exp(w * h)
-        np.testing.assert_allclose(ad, Ad, rtol=0, atol=tol, err_msg=str((w, T, h)))
-        np.testing.assert_allclose(bd, Bd, rtol=0, atol=tol, err_msg=str((w, T, h)))
-
-
-def test_discretization_semigroup_resonance_and_stiff_limit() -> None:
-    f = build_lip_discretization()
-
-    def mats(w: float, T: float, h: float) -> tuple[np.ndarray, np.ndarray]:
-        a, b = f(w, T, h, 50.0)
-        return np.array(a), np.array(b)
-
-    for w, T, h in [(3.5, 0.05, 0.001), (3.5, 1 / 3.5, 0.01), (2.0, 1e-7, 0.01)]:
-        a1, b1 = mats(w, T, h)
-        a2, b2 = mats(w, T, 2 * h)
-        # two steps of h = one step of 2h (exact ZOH with a held input)
-        np.testing.assert_allclose(a1 @ a1, a2, rtol=0, atol=1e-15)
-        np.testing.assert_allclose(a1 @ b1 + b1, b2, rtol=0, atol=1e-15)
-    # the resonance T = 1/omega and the switch to the series of (e^{ch} - 1)/c at |c h| = 1e-8
-    # (here at eps = 1e-8/(omega h) = 2.9e-7): smooth, second differences at round-off
-    # (the function's own are ~1e-17 on this scale), no jump between the branches
-    w = 3.5
-    for centre in (0.0, 2.9e-7, -2.9e-7):
-        eps = centre + 1e-7 * np.arange(-2, 3)
-        vals = [np.concatenate([m.ravel() for m in mats(w, (1 + e) / w, 0.01)]) for e in eps]
-        second = np.diff(np.array(vals), n=2, axis=0)
-        assert np.max(np.abs(second)) < 1e-14, (centre, second)
-    a0, b0 = mats(w, 0.0, 0.01)
-    ae, be = mats(w, 1e-14, 0.01)  # T -> 0 is the pendulum alone (the lag enters as ~omega^2 T)
-    np.testing.assert_allclose(ae[:2], a0[:2], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(be, b0, rtol=0, atol=1e-12)
-    for T in (1e-14, 1e-6, 0.001, 0.05):  # stiff or not: the pendulum block is cosh/sinh
-        a, _ = mats(w, T, 0.1)
-        np.testing.assert_allclose(a[:2, :2], [[np.cosh(0.35), np.sinh(0.35) / w],
-                                               [w * np.sinh(0.35), np.cosh(0.35)]],
-                                   rtol=4e-16, atol=0)  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------- build API

@@ -18,15 +18,19 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 
 from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.lip import lip_solution
 from cpmodel.plant import (
     LipPlant,
     LipPlantParameters,
+    build_lip_discretization,
+    build_lip_plant_dynamics,
     build_lip_plant_output,
     build_lip_plant_step,
     lip_discretization,
@@ -209,6 +213,89 @@ def test_symbolic_step_and_output_equal_numeric_plant(
             np.testing.assert_allclose(
                 np.asarray(res[key]).ravel(), plant.outputs()[key], rtol=0, atol=1e-16
             )
+
+
+# ---------------------------------------------------------------------------------- discretisation
+#: (omega, T, h) where expm is accurate (h/T <= 10; stiffer lags: see the next test)
+_GRID = [(w, T, h) for w in (2.5, 3.5, 5.0) for T in (0.0, 0.001, 0.01, 0.05, 0.3, 1.0)
+         for h in (1e-4, 1e-3, 1e-2, 0.1) if T == 0.0 or h <= 10 * T]  # fmt: skip
+
+
+def _expm_discretization(w: float, T: float, h: float, m: float) -> tuple[np.ndarray, ...]:
+    """Independent ZOH discretisation: top rows of ``expm([[A, B], [0, 0]] h)``.
+
+    ``A``, ``B`` are typed from eqs. (2) + push and (24) (and checked against the Jacobians
+    of :func:`build_lip_plant_dynamics`); ``T = 0``: the 2-state pendulum, ``p+ = p_cmd``.
+    """
+    if T > 0.0:
+        a = np.array([[0.0, 1.0, 0.0], [w * w, 0.0, -w * w], [0.0, 0.0, -1.0 / T]])
+        b = np.array([[0.0, 0.0], [0.0, 1.0 / m], [1.0 / T, 0.0]])
+        f = build_lip_plant_dynamics()
+        s, u = ca.SX.sym("s", 3), ca.SX.sym("u", 2)
+        rhs = f(s, u, w, T, m)
+        ja = np.array(ca.evalf(ca.jacobian(rhs, s)))
+        jb = np.array(ca.evalf(ca.jacobian(rhs, u)))
+        np.testing.assert_allclose(ja, a, rtol=1e-15, atol=0)
+        np.testing.assert_allclose(jb, b, rtol=1e-15, atol=0)
+        big = np.zeros((5, 5))
+        big[:3, :3], big[:3, 3:] = a * h, b * h
+        e = expm(big)
+        return e[:3, :3], e[:3, 3:]
+    a = np.array([[0.0, 1.0], [w * w, 0.0]])
+    b = np.array([[0.0, 0.0], [-w * w, 1.0 / m]])
+    big = np.zeros((4, 4))
+    big[:2, :2], big[:2, 2:] = a * h, b * h
+    e = expm(big)
+    ad, bd = np.zeros((3, 3)), np.zeros((3, 2))
+    ad[:2, :2], bd[:2, :] = e[:2, :2], e[:2, 2:]
+    bd[2, 0] = 1.0
+    return ad, bd
+
+
+def test_discretization_matches_expm() -> None:
+    for w, T, h in _GRID:
+        Ad, Bd = _expm_discretization(w, T, h, 50.0)
+        ad, bd = lip_discretization(w, T, h, 50.0)
+        # expm (Pade, scaling and squaring) and the closed form agree to a few ulps of the
+        # matrix norm (<= ~e^{omega h}); measured: max |diff| 8.9e-16, max |diff|/e^{omega h}
+        # 5.4e-16 over the grid (4.9e-17 at the benchmark's omega, T = 0.05 s, h = 1 ms)
+        tol = 1e-15 * np.exp(w * h)
+        np.testing.assert_allclose(ad, Ad, rtol=0, atol=tol, err_msg=str((w, T, h)))
+        np.testing.assert_allclose(bd, Bd, rtol=0, atol=tol, err_msg=str((w, T, h)))
+
+
+def test_discretization_semigroup_resonance_and_stiff_limit() -> None:
+    f = build_lip_discretization()
+
+    def mats(w: float, T: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+        a, b = f(w, T, h, 50.0)
+        return np.array(a), np.array(b)
+
+    for w, T, h in [(3.5, 0.05, 0.001), (3.5, 1 / 3.5, 0.01), (2.0, 1e-7, 0.01)]:
+        a1, b1 = mats(w, T, h)
+        a2, b2 = mats(w, T, 2 * h)
+        # two steps of h = one step of 2h (exact ZOH with a held input)
+        np.testing.assert_allclose(a1 @ a1, a2, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(a1 @ b1 + b1, b2, rtol=0, atol=1e-15)
+    # the resonance T = 1/omega and the switch to the series of (e^{ch} - 1)/c at |c h| = 1e-8
+    # (here at eps = 1e-8/(omega h) = 2.9e-7): smooth, second differences at round-off
+    # (the function's own are ~1e-17 on this scale), no jump between the branches
+    w = 3.5
+    for centre in (0.0, 2.9e-7, -2.9e-7):
+        eps = centre + 1e-7 * np.arange(-2, 3)
+        vals = [np.concatenate([m.ravel() for m in mats(w, (1 + e) / w, 0.01)]) for e in eps]
+        second = np.diff(np.array(vals), n=2, axis=0)
+        assert np.max(np.abs(second)) < 1e-14, (centre, second)
+    a0, b0 = mats(w, 0.0, 0.01)
+    ae, be = mats(w, 1e-14, 0.01)  # T -> 0 is the pendulum alone (the lag enters as ~omega^2 T)
+    np.testing.assert_allclose(ae[:2], a0[:2], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(be, b0, rtol=0, atol=1e-12)
+    for T in (1e-14, 1e-6, 0.001, 0.05):  # stiff or not: the pendulum block is cosh/sinh
+        a, _ = mats(w, T, 0.1)
+        np.testing.assert_allclose(a[:2, :2], [[np.cosh(0.35), np.sinh(0.35) / w],
+                                               [w * np.sinh(0.35), np.cosh(0.35)]],
+                                   rtol=4e-16, atol=0)  # fmt: skip
+
 
 
 # --------------------------------------------------------------------------------------------
