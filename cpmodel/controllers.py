@@ -329,6 +329,8 @@ class PreviewController:
         self._lookup = CapturePointController(plan, ControlMode.CPT)
         self._polys = [ph.polygon for ph in plan.phases]
         self._support = [int(ph.support) for ph in plan.phases]
+        # the stabiliser law and eq. (7), cpmodel.preview.build_preview_control, buffered
+        self._law = self.stabilizer.evaluator(self.omega)
 
     def reset(self) -> None:
         """Back to the initial state (pattern at rest at the plan's start)."""
@@ -345,18 +347,19 @@ class PreviewController:
     def step(self, t: float, com: np.ndarray, com_vel: np.ndarray) -> ControllerOutput:
         """One control period at ``t`` [s] (times must not decrease between calls)."""
         c_ref, v_ref, p_ref = self.generator.pattern(t)
-        com = np.asarray(com, dtype=float)
-        vel = np.asarray(com_vel, dtype=float)
-        s = self.stabilizer
-        p_d = p_ref + s.gain_position * (com - c_ref) + s.gain_velocity * (vel - v_ref)
+        law = self._law
+        ins = law.inputs
+        ins[0][:], ins[1][:], ins[2][:], ins[3][:], ins[4][:] = com, com_vel, c_ref, v_ref, p_ref
+        law.evaluate()
+        p_d, cp, cp_des = (out.copy() for out in law.outputs)
         k = self._lookup._phase(t)
         p_c = closest_point_unchecked(p_d, self._polys[k])
         fl, fr = self.plan.feet_at(t)
         return ControllerOutput(
-            cp=com + vel / self.omega,
+            cp=cp,
             zmp_des=p_d,
             zmp_cmd=p_c,
-            cp_des=c_ref + v_ref / self.omega,
+            cp_des=cp_des,
             cp_ref=self._lookup._cp_ref_at(t, k),
             dT_now=0.0,
             foot_left=fl,

@@ -145,7 +145,9 @@ from cpmodel._validation import (
     check_positive_int,
 )
 from cpmodel.errors import InvalidParameterError
-from cpmodel.lip import GRAVITY
+from cpmodel.fast import BufferedFunction
+from cpmodel.lip import GRAVITY, build_capture_point, build_lip_dynamics
+from cpmodel.plant import build_zmp_lag_dynamics
 
 __all__ = [
     "PatternResult",
@@ -153,6 +155,7 @@ __all__ = [
     "PreviewPatternGenerator",
     "PreviewState",
     "ZmpComStabilizer",
+    "build_preview_control",
     "build_preview_stabilizer",
     "cart_table_matrices",
     "compute_preview_gains",
@@ -829,6 +832,29 @@ def build_preview_stabilizer() -> ca.Function:
     )
 
 
+@cache
+def build_preview_control() -> ca.Function:
+    """One control period of the preview controller's law, 2-D, without the clamp.
+
+    ``(com, com_vel, com_ref, com_vel_ref, zmp_ref, gain_position, gain_velocity, omega) ->
+    (zmp_des, cp, cp_des)``: the stabiliser (:func:`build_preview_stabilizer`), the CP of the
+    measured COM state and the CP of the pattern (eq. 7, :func:`cpmodel.lip.
+    build_capture_point`).
+    """
+    names = ["com", "com_vel", "com_ref", "com_vel_ref", "zmp_ref"]
+    com, vel, com_ref, vel_ref, zmp_ref = (ca.SX.sym(n, 2) for n in names)
+    kx, kv, w = ca.SX.sym("gain_position"), ca.SX.sym("gain_velocity"), ca.SX.sym("omega")
+    law = build_preview_stabilizer()(com, vel, com_ref, vel_ref, zmp_ref, kx, kv)
+    cp_of = build_capture_point()
+    return ca.Function(
+        "preview_control",
+        [com, vel, com_ref, vel_ref, zmp_ref, kx, kv, w],
+        [law, cp_of(com, vel, w), cp_of(com_ref, vel_ref, w)],
+        [*names, "gain_position", "gain_velocity", "omega"],
+        ["zmp_des", "cp", "cp_des"],
+    )
+
+
 def _check_array2(value: Any, name: str) -> np.ndarray:
     try:
         arr = np.array(value, dtype=float)
@@ -954,12 +980,41 @@ class ZmpComStabilizer:
         (state :math:`[\tilde c, \dot{\tilde c}, \tilde p]`).
         """
         T = check_in_range(zmp_lag, "zmp_lag", 0.0, math.inf, "s")
-        w2, kx, kv = self.omega**2, self.gain_position, self.gain_velocity
+        # the Jacobian of the error dynamics, composed of the model's Functions: LIP (2) with
+        # the pattern subtracted, the stabiliser (its references 0) and, if T > 0, the lag (24)
+        err, zero = ca.SX.sym("error", 3), ca.SX(0.0)
+
+        def axis(e: ca.SX) -> ca.SX:
+            return ca.vertcat(e, zero)
+
+        cmd = build_preview_stabilizer()(axis(err[0]), axis(err[1]), 0.0, 0.0, 0.0,
+                                         self.gain_position, self.gain_velocity)  # fmt: skip
+        zmp = cmd if T == 0.0 else axis(err[2])
+        vel, acc = build_lip_dynamics()(axis(err[0]), axis(err[1]), zmp, self.omega)
         if T == 0.0:
-            return np.array([[0.0, 1.0], [w2 * (1.0 - kx), -w2 * kv]])
-        return np.array(
-            [[0.0, 1.0, 0.0], [w2, 0.0, -w2], [kx / T, kv / T, -1.0 / T]]
-        )
+            rhs, x = ca.vertcat(vel[0], acc[0]), err[:2]
+        else:
+            p_dot = build_zmp_lag_dynamics()(axis(err[2]), cmd, T)
+            rhs, x = ca.vertcat(vel[0], acc[0], p_dot[0]), err
+        return np.array(ca.evalf(ca.jacobian(rhs, x)))
+
+    def evaluator(self, omega: float) -> BufferedFunction:
+        """:func:`build_preview_control` through a buffer, with these gains and ``omega`` set.
+
+        For control loops: write inputs 0-4 (com, com_vel, com_ref, com_vel_ref, zmp_ref)
+        into ``inputs``, call ``evaluate()``, read ``outputs`` (zmp_des, cp, cp_des). Each
+        loop owns its own (not thread-safe).
+
+        Parameters
+        ----------
+        omega : float
+            LIP natural frequency of the CP outputs [1/s], > 0.
+        """
+        law = BufferedFunction(build_preview_control())
+        law.set(5, self.gain_position)
+        law.set(6, self.gain_velocity)
+        law.set(7, check_positive(omega, "omega", "1/s"))
+        return law
 
     def poles(self, zmp_lag: float = 0.0) -> np.ndarray:
         """Eigenvalues of :meth:`closed_loop_matrix` [1/s]."""
@@ -1012,4 +1067,13 @@ class ZmpComStabilizer:
                 ) from None
         else:
             c, v, cr, vr, pr = stack
-        return pr + self.gain_position * (c - cr) + self.gain_velocity * (v - vr)
+        c, v, cr, vr, pr = np.broadcast_arrays(c, v, cr, vr, pr)
+        rows = [a.reshape(-1, 2).T for a in (c, v, cr, vr, pr)]  # (2, N) columns
+        n = rows[0].shape[1]
+        if n == 0:
+            return np.empty(c.shape)
+        law = build_preview_stabilizer()
+        if n > 1:
+            law = law.map(n)
+        out = law(*rows, self.gain_position, self.gain_velocity)
+        return np.array(out).T.reshape(c.shape)

@@ -439,22 +439,25 @@ def simulate_preview(
     lip = LipPlant(pp, plan.com_start, np.zeros(2))
     k_phase = plan.phase_index(t)
     polys = [ph.polygon for ph in plan.phases]
-    kx, kv = stab.gain_position, stab.gain_velocity
-    com, vel, zmp = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
-    zd, zc = np.zeros((n, 2)), np.zeros((n, 2))
+    # the stabiliser law and eq. (7) of the pattern (cpmodel.preview.build_preview_control)
+    law = stab.evaluator(w)
+    ins, (law_zd, _, law_cp_des) = law.inputs, law.outputs
+    com, vel, zmp, cp = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
+    zd, zc, cp_des = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
     case = np.ones(n, dtype=int)
     for k in range(n):
         y = lip.outputs()
-        com[k], vel[k], zmp[k] = y["com"], y["com_vel"], y["zmp"]
-        # the stabiliser law of ZmpComStabilizer.command, inlined for the 1 ms loop
-        zd[k] = pat.zmp[k] + kx * (y["com"] - pat.com[k]) + kv * (y["com_vel"] - pat.com_vel[k])
+        com[k], vel[k], zmp[k], cp[k] = y["com"], y["com_vel"], y["zmp"], y["cp"]
+        ins[0][:], ins[1][:] = y["com"], y["com_vel"]
+        ins[2][:], ins[3][:], ins[4][:] = pat.com[k], pat.com_vel[k], pat.zmp[k]
+        law.evaluate()
+        zd[k], cp_des[k] = law_zd, law_cp_des
         zc[k] = closest_point_unchecked(zd[k], polys[k_phase[k]])
         if np.any(zc[k] != zd[k]):
             case[k] = 3
         lip.step(zc[k], forces[k])
-    cp = com + vel / w
     samples = plan.sample(t)
-    cols = _columns(t, com.T, vel.T, zmp.T, cp.T, zd.T, zc.T, pat.com + pat.com_vel / w,
+    cols = _columns(t, com.T, vel.T, zmp.T, cp.T, zd.T, zc.T, cp_des,
                     samples.cp_ref, np.zeros(n), samples, forces)  # fmt: skip
     cols["projection_case"] = case
     if not np.all(np.isfinite(zc)):

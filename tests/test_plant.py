@@ -33,6 +33,7 @@ from cpmodel.plant import (
     build_lip_plant_dynamics,
     build_lip_plant_output,
     build_lip_plant_step,
+    build_zmp_lag_dynamics,
     lip_discretization,
 )
 
@@ -190,29 +191,62 @@ def test_rest_is_an_equilibrium() -> None:
 
 
 @pytest.mark.parametrize("lag", [0.0, 0.05])
-def test_symbolic_step_and_output_equal_numeric_plant(
+def test_plant_step_and_outputs_equal_matrix_arithmetic(
     lag: float, rng: np.random.Generator
 ) -> None:
+    """LipPlant (the Functions through buffers) against NumPy: ``Ad s + Bd u`` and eqs.
+    (16)-(18), (7) typed here; and the symbolic Functions called directly."""
     params = LipPlantParameters(zmp_lag=lag, com_bias=(0.02, 0.01))
     plant = LipPlant(params, rng.uniform(-0.1, 0.1, 2), rng.uniform(-0.3, 0.3, 2))
     step, output = build_lip_plant_step(), build_lip_plant_output()
     assert step.name() == "lip_plant_step" and output.name() == "lip_plant_output"
     assert step.name_in() == ["state", "zmp_cmd", "push_force", "Ad", "Bd"]
     assert output.name_out() == ["com", "com_vel", "zmp", "cp"]
+    bias, w = np.array([0.02, 0.01]), params.omega
     for _ in range(20):
         pc, f = rng.uniform(-0.2, 0.2, 2), rng.uniform(-50.0, 50.0, 2)
         before = plant.state.copy()
+        ref = plant.Ad @ before + plant.Bd @ np.vstack([pc, f])
         sym = np.asarray(
             step(state=before, zmp_cmd=pc, push_force=f, Ad=plant.Ad, Bd=plant.Bd)["state_next"]
         )
         plant.step(pc, f)
         # same products in another summation order: round-off of values <= 1
+        np.testing.assert_allclose(plant.state, ref, rtol=0, atol=1e-15)
         np.testing.assert_allclose(sym, plant.state, rtol=0, atol=1e-15)
+        out = plant.outputs()
+        com = plant.state[0] + bias
+        expected = {"com": com, "com_vel": plant.state[1], "zmp": plant.state[2],
+                    "cp": com + plant.state[1] / w}  # fmt: skip
         res = output(state=plant.state, com_bias=plant.bias, omega=plant.omega)
-        for key in ("com", "com_vel", "zmp", "cp"):
-            np.testing.assert_allclose(
-                np.asarray(res[key]).ravel(), plant.outputs()[key], rtol=0, atol=1e-16
-            )
+        for key, value in expected.items():
+            np.testing.assert_allclose(out[key], value, rtol=0, atol=1e-16)
+            np.testing.assert_allclose(np.asarray(res[key]).ravel(), value, rtol=0, atol=1e-16)
+
+
+def test_zmp_lag_and_continuous_plant_functions(rng: np.random.Generator) -> None:
+    """Eq. (24) and the continuous plant (2) + push + (24) against values typed here."""
+    lag_f, plant_f = build_zmp_lag_dynamics(), build_lip_plant_dynamics()
+    assert lag_f.name_in() == ["zmp", "zmp_cmd", "zmp_lag"]
+    assert plant_f.name_in() == ["state", "input", "omega", "zmp_lag", "mass"]
+    for _ in range(20):
+        p, pc = rng.uniform(-0.3, 0.3, 2), rng.uniform(-0.3, 0.3, 2)
+        T, w, m = rng.uniform(0.01, 0.5), rng.uniform(2.5, 5.0), rng.uniform(20.0, 100.0)
+        got = np.asarray(lag_f(p, pc, T)).ravel()
+        np.testing.assert_allclose(got, (pc - p) / T, rtol=1e-15, atol=0)
+        s, u = _random_state(rng)[:, 0], np.array([pc[0], rng.uniform(-100.0, 100.0)])
+        rhs = np.asarray(plant_f(s, u, w, T, m)).ravel()
+        want = [s[1], w * w * (s[0] - s[2]) + u[1] / m, (u[0] - s[2]) / T]
+        np.testing.assert_allclose(rhs, want, rtol=1e-14, atol=1e-14)
+
+
+def test_state_setter_checks_the_shape() -> None:
+    plant = LipPlant()
+    plant.state = np.arange(6.0).reshape(3, 2)
+    np.testing.assert_array_equal(plant.state, np.arange(6.0).reshape(3, 2))
+    np.testing.assert_array_equal(plant.outputs()["com_vel"], [2.0, 3.0])
+    with pytest.raises(InvalidParameterError, match="`state`"):
+        plant.state = np.zeros(6)
 
 
 # ---------------------------------------------------------------------------------- discretisation

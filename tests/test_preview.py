@@ -17,6 +17,7 @@ from cpmodel.preview import (
     PreviewPatternGenerator,
     PreviewState,
     ZmpComStabilizer,
+    build_preview_control,
     build_preview_stabilizer,
     cart_table_matrices,
     compute_preview_gains,
@@ -477,25 +478,52 @@ def test_closed_loop_with_lip(gains: PreviewGains, zmp_lag: float) -> None:
 
 
 def test_casadi_law_matches_numpy() -> None:
-    st = ZmpComStabilizer.from_poles(lip_omega(Z_GAIT))
+    """The stabiliser Function, command() (one and many points, broadcast) and the buffered
+    control step against the law and eq. (7) typed here."""
+    w = lip_omega(Z_GAIT)
+    st = ZmpComStabilizer.from_poles(w)
+    kx, kv = st.gain_position, st.gain_velocity
     f = build_preview_stabilizer()
     assert f.name() == "preview_stabilizer"
+    ctrl = build_preview_control()
+    assert ctrl.name() == "preview_control"
+    assert ctrl.name_out() == ["zmp_des", "cp", "cp_des"]
+    buffered = st.evaluator(w)
     rng = np.random.default_rng(11)
     for _ in range(5):
         c, v, cr, vr, pr = rng.normal(size=(5, 2))
-        out = f(
-            com=c,
-            com_vel=v,
-            com_ref=cr,
-            com_vel_ref=vr,
-            zmp_ref=pr,
-            gain_position=st.gain_position,
-            gain_velocity=st.gain_velocity,
-        )["zmp_cmd"]
-        np.testing.assert_allclose(
-            np.array(out).ravel(), st.command(c, v, cr, vr, pr), rtol=0, atol=1e-14
-        )
+        want = pr + kx * (c - cr) + kv * (v - vr)
+        out = f(com=c, com_vel=v, com_ref=cr, com_vel_ref=vr, zmp_ref=pr, gain_position=kx,
+                gain_velocity=kv)["zmp_cmd"]  # fmt: skip
+        # the same IEEE operations in the same order: equal to round-off of values ~10
+        np.testing.assert_allclose(np.array(out).ravel(), want, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(st.command(c, v, cr, vr, pr), want, rtol=0, atol=1e-14)
+        for i, x in enumerate((c, v, cr, vr, pr)):
+            buffered.inputs[i][:] = x
+        buffered.evaluate()
+        zd, cp, cp_des = buffered.outputs
+        np.testing.assert_allclose(zd, want, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(cp, c + v / w, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(cp_des, cr + vr / w, rtol=0, atol=1e-15)
+    many = rng.normal(size=(4, 7, 2))
+    ref = np.array([0.1, -0.2])
+    got = st.command(many[0], many[1], many[2], many[3], ref)  # (7, 2) with a (2,) broadcast
+    want = ref + kx * (many[0] - many[2]) + kv * (many[1] - many[3])
+    assert got.shape == (7, 2)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-14)
 
+
+def test_closed_loop_matrix_is_the_error_dynamics() -> None:
+    """The Jacobian composed of the model's Functions equals the matrix of the docstring."""
+    st = ZmpComStabilizer.from_poles(lip_omega(Z_GAIT))
+    w2, kx, kv = st.omega**2, st.gain_position, st.gain_velocity
+    np.testing.assert_allclose(st.closed_loop_matrix(0.0),
+                               [[0.0, 1.0], [w2 * (1.0 - kx), -w2 * kv]], rtol=1e-15, atol=0)
+    for T in (0.01, 0.05, 0.2):
+        np.testing.assert_allclose(
+            st.closed_loop_matrix(T),
+            [[0.0, 1.0, 0.0], [w2, 0.0, -w2], [kx / T, kv / T, -1.0 / T]], rtol=1e-15, atol=0,
+        )  # fmt: skip
 
 # ---------------------------------------------------------------------------------------------
 # Bad input

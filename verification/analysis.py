@@ -68,10 +68,11 @@ import control
 import numpy as np
 
 from cpmodel._validation import check_nonnegative, check_positive
-from cpmodel.cp_control import build_cp_control_law
+from cpmodel.cp_control import build_cp_control_law, cp_gain
 from cpmodel.errors import InvalidParameterError
 from cpmodel.fast import BufferedFunction
 from cpmodel.lip import build_capture_point, build_com_dynamics, build_theta_dynamics
+from cpmodel.plant import build_zmp_lag_dynamics
 
 __all__ = [
     "INPUT_NAMES",
@@ -186,7 +187,7 @@ def _plant(x: ca.SX, p_d: ca.SX, w: ca.SX, T: ca.SX, with_lag: bool) -> tuple[ca
     """Eq. (10) with, if ``with_lag``, the first-order ZMP lag (24). Returns (x_dot, p)."""
     if with_lag:
         p = x[2]
-        p_dot = (p_d - p) / T
+        p_dot = build_zmp_lag_dynamics()(zmp=_axis(p), zmp_cmd=_axis(p_d), zmp_lag=T)["zmp_dot"][0]
         theta_dot = build_theta_dynamics()(theta=x[0:2], zmp=p, omega=w)["theta_dot"]
         return ca.vertcat(theta_dot, p_dot), p
     theta_dot = build_theta_dynamics()(theta=x[0:2], zmp=p_d, omega=w)["theta_dot"]
@@ -1086,7 +1087,7 @@ def closed_form_margins(omega: float, dT: float, zmp_lag: float = 0.0) -> LoopMa
     """
     w, d, t = _check_loop_params(omega, dT, zmp_lag)
     _check_lag_below_limit(w, t, zmp_lag, "the margins are undefined")
-    K = 1.0 / -math.expm1(-w * d)
+    K = cp_gain(w, d)
     if t == 0.0:
         wc2 = w * w * (K * K - 1.0)
         sm: float | None = min(1.0, K - 1.0)

@@ -18,7 +18,6 @@ canvas: no pyplot state, no display needed).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +27,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from scipy.optimize import linear_sum_assignment
 
+from cpmodel.cp_control import cp_gain
 from verification.analysis import (
     closed_form_discrete_dT_limit,
     closed_form_poles,
@@ -325,7 +325,7 @@ def plot_discrete_limits(data: DiscreteLimitsData, path: Path) -> Path:
     ax_t, ax_d = fig.subplots(1, 2)
     w, d = data.omega, data.dT
     ts_ms = data.Ts * 1e3
-    K = 1.0 / -math.expm1(-w * d)
+    K = cp_gain(w, d)
     ax_t.axhline(1.0 / w, color="k", lw=1, label=r"continuous: $T < 1/\omega$")
     ax_t.plot(ts_ms, data.T_limit, "o-", color="C0", label="ZOH, no delay")
     ax_t.plot(ts_ms, data.T_limit_delay, "s-", color="C1", label="ZOH + 1 sample delay")

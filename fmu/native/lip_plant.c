@@ -8,8 +8,8 @@
  * Split between generated and hand-written code:
  *  - CasADi-generated C (cpw_functions.c):
  *      lip_discretization  the exact ZOH discretisation (A_d(h), B_d(h)) of the system above,
- *                          in closed form (fmu.native_build.build_lip_discretization; the
- *                          Python plant gets the same matrices from scipy's expm)
+ *                          in closed form (cpmodel.plant.build_lip_discretization, the
+ *                          same Function the Python plant and the pythonfmu slave evaluate)
  *      lip_plant_step      s_{k+1} = A_d s_k + B_d u_k (cpmodel.plant.build_lip_plant_step)
  *      lip_plant_output    com = x + bias, com_v = v, zmp = p, cp = com + com_v / omega (eq. 7)
  *                          (cpmodel.plant.build_lip_plant_output)

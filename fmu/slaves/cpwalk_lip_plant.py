@@ -17,11 +17,13 @@ FMI semantics: the outputs at :math:`t_k` are the plant's outputs in its state a
 :math:`t_k` (right after initialization: the initial state ``com0``, ``com_v0``, at rest
 ZMP ``p = com0``). ``doStep(t_k, h)`` advances the state by :math:`h` with both inputs held
 constant (zero-order hold) using the exact discretisation for that :math:`h`,
-:math:`s_{k+1} = A_d(h) s_k + B_d(h) u_k` (:func:`cpmodel.plant.lip_discretization`; the
-matrices are cached per distinct step size, so any positive :math:`h` is exact, variable
-steps included). The update is the one of :meth:`cpmodel.plant.LipPlant.step` written out in
-scalar arithmetic (no BLAS call in the 1 ms loop: numpy's BLAS threads slow a loaded machine
-down). ``doStep`` must be called at the current time of the plant (the end of the previous
+:math:`s_{k+1} = A_d(h) s_k + B_d(h) u_k` (:func:`cpmodel.plant.build_lip_discretization`;
+the matrices are cached per distinct step size, so any positive :math:`h` is exact, variable
+steps included). The update and the outputs evaluate the Functions of
+:class:`cpmodel.plant.LipPlant` (:func:`~cpmodel.plant.build_lip_plant_step`,
+:func:`~cpmodel.plant.build_lip_plant_output`) through buffers
+(:class:`cpmodel.fast.BufferedFunction`: no per-step Function call).
+``doStep`` must be called at the current time of the plant (the end of the previous
 step, or the time of a restored FMU state), else it returns fmi2Error. The internal state
 (COM position, velocity and real ZMP per axis, and the time) is saved and restored by
 ``fmi2GetFMUstate``/``fmi2SetFMUstate``. Invalid parameters give fmi2Error at the end of
@@ -43,6 +45,7 @@ from pythonfmu import Fmi2Variability
 from cpmodel import plant as _plant
 from cpmodel._validation import check_finite, check_in_range
 from cpmodel.errors import InvalidParameterError
+from cpmodel.fast import BufferedFunction
 from fmu._slave_common import TIME_TOLERANCE, CPWalkSlave, value_references
 
 __all__ = ["LipPlant"]
@@ -75,13 +78,13 @@ class LipPlant(CPWalkSlave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._lip: _plant.LipPlant | None = None
-        self._steps: dict[float, tuple[float, ...]] = {}
+        self._steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._h = NOMINAL_STEP
-        self._coef: tuple[float, ...] = ()
-        # state [x, y, vx, vy, px, py]: COM, COM velocity, real ZMP (true, without bias)
-        self._st: list[float] = [0.0] * 6
-        self._bias_x = 0.0
-        self._bias_y = 0.0
+        self._stepper = BufferedFunction(_plant.build_lip_plant_step())
+        self._output = BufferedFunction(_plant.build_lip_plant_output())
+        # state (3 x 2 column-major: x, v, p of the x axis, then of the y axis; COM, COM
+        # velocity, real ZMP, true, without bias): the output Function's input buffer
+        self._st: np.ndarray = self._output.inputs[0]
         self._omega = 1.0
 
     # ---------------------------------------------------------------- model
@@ -96,35 +99,43 @@ class LipPlant(CPWalkSlave):
         )  # fmt: skip
         lip = _plant.LipPlant(params, com0, vel0)
         self._lip = lip
-        self._steps = {NOMINAL_STEP: _coefficients(lip.Ad, lip.Bd)}
-        self._h, self._coef = NOMINAL_STEP, self._steps[NOMINAL_STEP]
-        self._bias_x, self._bias_y = bias
+        self._steps = {NOMINAL_STEP: (lip.Ad, lip.Bd)}
+        self._use_step(NOMINAL_STEP, lip.Ad, lip.Bd)
+        self._output.set(1, bias)
+        self._output.set(2, lip.omega)
         self._omega = lip.omega
 
     def _publish_initial(self) -> bool:
-        self._st = self._lip.state.ravel().tolist()
+        self._st[:] = self._lip.state.ravel(order="F")
         self._time = self._start_time
         self._write_outputs()
         return True
 
     def _save_model(self) -> Any:
-        return {"state": list(self._st)}
+        return {"state": self._st.tolist()}
 
     def _restore_model(self, state: Any) -> None:
         st = [float(x) for x in state["state"]]
         if len(st) != 6:
             raise InvalidParameterError("FMUstate.state", len(st), "6 values")
-        self._st = st
+        self._st[:] = st
 
     # ---------------------------------------------------------------- stepping
     def _write_outputs(self) -> None:
-        # LipPlant.outputs() in scalar arithmetic (the same IEEE operations)
+        # lip_plant_output of the current state (LipPlant.outputs())
+        out = self._output
+        out.evaluate()
+        com, vel, zmp, cp = out.outputs
         v = self._v
-        x, y, vx, vy, px, py = self._st
-        cx, cy = x + self._bias_x, y + self._bias_y
-        v[_COM_X], v[_COM_Y], v[_COM_VX], v[_COM_VY] = cx, cy, vx, vy
-        v[_ZMP_X], v[_ZMP_Y] = px, py
-        v[_CP_X], v[_CP_Y] = cx + vx / self._omega, cy + vy / self._omega
+        v[_COM_X], v[_COM_Y] = com.tolist()
+        v[_COM_VX], v[_COM_VY] = vel.tolist()
+        v[_ZMP_X], v[_ZMP_Y] = zmp.tolist()
+        v[_CP_X], v[_CP_Y] = cp.tolist()
+
+    def _use_step(self, h: float, ad: np.ndarray, bd: np.ndarray) -> None:
+        self._stepper.set(3, ad)
+        self._stepper.set(4, bd)
+        self._h = h
 
     def _set_step_size(self, h: float) -> bool:
         if not (h > 0.0 and math.isfinite(h)):
@@ -136,9 +147,9 @@ class LipPlant(CPWalkSlave):
             if len(self._steps) >= MAX_CACHED_STEPS:
                 self._steps = {NOMINAL_STEP: self._steps[NOMINAL_STEP]}
             p = self._lip.params
-            coef = _coefficients(*_plant.lip_discretization(self._omega, p.zmp_lag, h, p.mass))
+            coef = _plant.lip_discretization(self._omega, p.zmp_lag, h, p.mass)
             self._steps[h] = coef
-        self._h, self._coef = h, coef
+        self._use_step(h, *coef)
         return True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
@@ -156,29 +167,20 @@ class LipPlant(CPWalkSlave):
                 return False
             if step_size != self._h and not self._set_step_size(step_size):
                 return False
-            # s_next = Ad s + Bd u per axis (LipPlant.step for this step size), in scalars:
-            # no BLAS call in the 1 ms loop
-            a00, a01, a02, a10, a11, a12, a20, a21, a22, b00, b01, b10, b11, b20, b21 = self._coef
-            x, y, vx, vy, px, py = self._st
-            st = [
-                (a00 * x + a01 * vx + a02 * px) + (b00 * pcx + b01 * fx),
-                (a00 * y + a01 * vy + a02 * py) + (b00 * pcy + b01 * fy),
-                (a10 * x + a11 * vx + a12 * px) + (b10 * pcx + b11 * fx),
-                (a10 * y + a11 * vy + a12 * py) + (b10 * pcy + b11 * fy),
-                (a20 * x + a21 * vx + a22 * px) + (b20 * pcx + b21 * fx),
-                (a20 * y + a21 * vy + a22 * py) + (b20 * pcy + b21 * fy),
-            ]
-            s = st[0] + st[1] + st[2] + st[3] + st[4] + st[5]
+            # s_next = Ad s + Bd u (lip_plant_step for this step size, LipPlant.step)
+            ins = self._stepper.inputs
+            ins[0][:] = self._st
+            pc, force = ins[1], ins[2]
+            pc[0], pc[1], force[0], force[1] = pcx, pcy, fx, fy
+            self._stepper.evaluate()
+            nxt = self._stepper.outputs[0]
+            s = sum(nxt.tolist())
             if s - s != 0.0:
                 return self._reject_nonfinite_outputs(current_time)
-            self._st = st
+            self._st[:] = nxt
             self._time = current_time + step_size
             self._write_outputs()
             return True
         except Exception as exc:  # the FMI boundary: log as fmi2Error, never raise
             return self._step_error(current_time, exc)
 
-
-def _coefficients(ad: np.ndarray, bd: np.ndarray) -> tuple[float, ...]:
-    """``(Ad (3, 3), Bd (3, 2))`` as 15 Python floats, row-major: a00..a22, b00..b21."""
-    return (*ad.ravel().tolist(), *bd.ravel().tolist())
