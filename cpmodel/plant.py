@@ -43,7 +43,9 @@ __all__ = [
     "build_lip_plant_output",
     "build_lip_plant_step",
     "build_zmp_lag_dynamics",
+    "build_zmp_lag_step",
     "lip_discretization",
+    "zmp_lag_response",
 ]
 
 #: Upper limit of the ZMP lag accepted by the plant [s] (beyond, nothing walks).
@@ -62,6 +64,58 @@ def build_zmp_lag_dynamics() -> ca.Function:
         "zmp_lag_dynamics", [p, pc, T], [(pc - p) / T], ["zmp", "zmp_cmd", "zmp_lag"],
         ["zmp_dot"],
     )  # fmt: skip
+
+
+@cache
+def build_zmp_lag_step() -> ca.Function:
+    r"""Exact ZOH step of eq. (24), 1-D: ``(zmp, zmp_cmd, zmp_lag, Ts) -> (zmp_next)``.
+
+    :math:`p_{k+1} = p_{c,k} + e^{-T_s/T}(p_k - p_{c,k})` for :math:`T > 0`,
+    :math:`p_{k+1} = p_{c,k}` for :math:`T = 0` (the ZMP row of
+    :func:`build_lip_discretization`, the solution of :func:`build_zmp_lag_dynamics` with the
+    command held).
+    """
+    p, pc, T, h = (ca.SX.sym(n) for n in ("zmp", "zmp_cmd", "zmp_lag", "Ts"))
+    lagged = T > 0.0
+    a = 1.0 / ca.if_else(lagged, T, 1.0)  # 1/T (unused, but finite, when T = 0)
+    d = ca.if_else(lagged, p - pc, 0.0)  # the lagged part of the real ZMP
+    return ca.Function(
+        "zmp_lag_step", [p, pc, T, h], [pc + d * ca.exp(-a * h)],
+        ["zmp", "zmp_cmd", "zmp_lag", "Ts"], ["zmp_next"],
+    )  # fmt: skip
+
+
+def zmp_lag_response(cmd: np.ndarray, zmp0: float, zmp_lag: float, Ts: float) -> np.ndarray:
+    """ZMP of eq. (24) under a held command sequence, by :func:`build_zmp_lag_step`.
+
+    Parameters
+    ----------
+    cmd : array_like, shape (N,)
+        Commanded ZMP of each period [m].
+    zmp0 : float
+        Real ZMP at the start [m].
+    zmp_lag : float
+        ZMP lag T [s], >= 0.
+    Ts : float
+        Period [s], > 0.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        ``out[k]`` is the real ZMP at the start of period ``k`` (``out[0] = zmp0``).
+    """
+    c = np.asarray(cmd, dtype=float).ravel()
+    T = check_nonnegative(zmp_lag, "zmp_lag", "s")
+    h = check_positive(Ts, "Ts", "s")
+    p0 = check_finite(zmp0, "zmp0")
+    out = np.empty_like(c)
+    if c.size == 0:
+        return out
+    out[0] = p0
+    if c.size > 1:
+        step = build_zmp_lag_step().mapaccum(c.size - 1)
+        out[1:] = np.array(step(p0, c[:-1].reshape(1, -1), T, h)).ravel()
+    return out
 
 
 @cache
@@ -135,7 +189,7 @@ def build_lip_discretization() -> ca.Function:
     big_b = ca.exp(-wh) * g
     x = x0 + cm1 * z0 + sh / w * v0 + 0.5 * w * d * (big_b - big_a)
     v = v0 + w * sh * z0 + cm1 * v0 - 0.5 * w * w * d * (big_a + big_b)
-    p = pc + d * ca.exp(-a * h)
+    p = build_zmp_lag_step()(p0, pc, T, h)
     nxt = ca.vertcat(x, v, p)
     ad = ca.densify(ca.jacobian(nxt, ca.vertcat(x0, v0, p0)))
     bd = ca.densify(ca.jacobian(nxt, ca.vertcat(pc, f)))

@@ -35,6 +35,7 @@ from cpmodel.plant import (
     build_lip_plant_step,
     build_zmp_lag_dynamics,
     lip_discretization,
+    zmp_lag_response,
 )
 
 IVP = {"method": "DOP853", "rtol": 1e-12, "atol": 1e-14}
@@ -418,3 +419,27 @@ def test_plant_bad_initial_state(kwargs: dict, name: str) -> None:
 def test_scalar_com_bias_names_the_field() -> None:
     with pytest.raises(InvalidParameterError, match="`com_bias`"):
         LipPlantParameters(com_bias=0.1)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("lag", [0.0, 0.03])
+def test_zmp_lag_response_is_the_zoh_recurrence(lag: float, rng: np.random.Generator) -> None:
+    """zmp_lag_response (build_zmp_lag_step accumulated) against the recurrence typed here,
+    and the ZMP row of the plant's discretisation."""
+    h, p0 = 0.001, 0.02
+    cmd = rng.uniform(-0.1, 0.1, 500)
+    a = math.exp(-h / lag) if lag > 0.0 else 0.0
+    want, p = np.empty_like(cmd), p0
+    for k, c in enumerate(cmd):
+        want[k] = p
+        p = a * p + (1.0 - a) * c
+    got = zmp_lag_response(cmd, p0, lag, h)
+    # a p + (1 - a) c versus c + a (p - c): round-off of values <= 0.1 (measured 5e-17)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-16)
+    ad, bd = lip_discretization(3.5, lag, h, 50.0)
+    s = np.array([0.0, 0.0, p0])
+    for k in range(1, 20):
+        s = ad @ s + bd @ [cmd[k - 1], 0.0]
+        assert s[2] == pytest.approx(got[k], abs=1e-16)
+    assert zmp_lag_response([], p0, lag, h).shape == (0,)
+    with pytest.raises(InvalidParameterError, match="`zmp_lag`"):
+        zmp_lag_response(cmd, p0, -0.01, h)
