@@ -39,6 +39,7 @@ __all__ = [
     "LipPlant",
     "LipPlantParameters",
     "build_lip_discretization",
+    "build_lip_plant_advance",
     "build_lip_plant_dynamics",
     "build_lip_plant_output",
     "build_lip_plant_step",
@@ -265,6 +266,29 @@ def build_lip_plant_output() -> ca.Function:
         [com, vel, s[2, :].T, cp],
         ["state", "com_bias", "omega"],
         ["com", "com_vel", "zmp", "cp"],
+    )
+
+
+@cache
+def build_lip_plant_advance() -> ca.Function:
+    """One plant period and the outputs after it, for loops that publish every step.
+
+    ``(state, zmp_cmd, push_force, Ad, Bd, com_bias, omega) -> (state_next, outputs)``:
+    :func:`build_lip_plant_step`, then :func:`build_lip_plant_output` of ``state_next``
+    stacked as ``outputs = [com (2), com_vel (2), zmp (2), cp (2)]`` (one vector: one read
+    per step).
+    """
+    s = ca.SX.sym("state", 3, 2)
+    pc, f = ca.SX.sym("zmp_cmd", 2), ca.SX.sym("push_force", 2)
+    ad, bd = ca.SX.sym("Ad", 3, 3), ca.SX.sym("Bd", 3, 2)
+    bias, w = ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
+    nxt = build_lip_plant_step()(s, pc, f, ad, bd)
+    return ca.Function(
+        "lip_plant_advance",
+        [s, pc, f, ad, bd, bias, w],
+        [nxt, ca.vertcat(*build_lip_plant_output()(nxt, bias, w))],
+        ["state", "zmp_cmd", "push_force", "Ad", "Bd", "com_bias", "omega"],
+        ["state_next", "outputs"],
     )
 
 

@@ -20,9 +20,10 @@ constant (zero-order hold) using the exact discretisation for that :math:`h`,
 :math:`s_{k+1} = A_d(h) s_k + B_d(h) u_k` (:func:`cpmodel.plant.build_lip_discretization`;
 the matrices are cached per distinct step size, so any positive :math:`h` is exact, variable
 steps included). The update and the outputs evaluate the Functions of
-:class:`cpmodel.plant.LipPlant` (:func:`~cpmodel.plant.build_lip_plant_step`,
-:func:`~cpmodel.plant.build_lip_plant_output`) through buffers
-(:class:`cpmodel.fast.BufferedFunction`: no per-step Function call).
+:class:`cpmodel.plant.LipPlant` (:func:`~cpmodel.plant.build_lip_plant_step` followed by
+:func:`~cpmodel.plant.build_lip_plant_output`, as :func:`~cpmodel.plant.
+build_lip_plant_advance`) through two CasADi buffers that swap the state arrays (no
+per-step Function call, no copy).
 ``doStep`` must be called at the current time of the plant (the end of the previous
 step, or the time of a restored FMU state), else it returns fmi2Error. The internal state
 (COM position, velocity and real ZMP per axis, and the time) is saved and restored by
@@ -45,7 +46,6 @@ from pythonfmu import Fmi2Variability
 from cpmodel import plant as _plant
 from cpmodel._validation import check_finite, check_in_range
 from cpmodel.errors import InvalidParameterError
-from cpmodel.fast import BufferedFunction
 from fmu._slave_common import TIME_TOLERANCE, CPWalkSlave, value_references
 
 __all__ = ["LipPlant"]
@@ -80,11 +80,10 @@ class LipPlant(CPWalkSlave):
         self._lip: _plant.LipPlant | None = None
         self._steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._h = NOMINAL_STEP
-        self._stepper = BufferedFunction(_plant.build_lip_plant_step())
-        self._output = BufferedFunction(_plant.build_lip_plant_output())
+        self._advance = _Advance()
         # state (3 x 2 column-major: x, v, p of the x axis, then of the y axis; COM, COM
-        # velocity, real ZMP, true, without bias): the output Function's input buffer
-        self._st: np.ndarray = self._output.inputs[0]
+        # velocity, real ZMP, true, without bias): the Function's current input buffer
+        self._st: np.ndarray = self._advance.state
         self._omega = 1.0
 
     # ---------------------------------------------------------------- model
@@ -101,14 +100,15 @@ class LipPlant(CPWalkSlave):
         self._lip = lip
         self._steps = {NOMINAL_STEP: (lip.Ad, lip.Bd)}
         self._use_step(NOMINAL_STEP, lip.Ad, lip.Bd)
-        self._output.set(1, bias)
-        self._output.set(2, lip.omega)
+        self._advance.bias[:] = bias
+        self._advance.omega[0] = lip.omega
         self._omega = lip.omega
 
     def _publish_initial(self) -> bool:
         self._st[:] = self._lip.state.ravel(order="F")
         self._time = self._start_time
-        self._write_outputs()
+        y = self._lip.outputs()
+        self._write_outputs([*y["com"], *y["com_vel"], *y["zmp"], *y["cp"]])
         return True
 
     def _save_model(self) -> Any:
@@ -121,20 +121,15 @@ class LipPlant(CPWalkSlave):
         self._st[:] = st
 
     # ---------------------------------------------------------------- stepping
-    def _write_outputs(self) -> None:
-        # lip_plant_output of the current state (LipPlant.outputs())
-        out = self._output
-        out.evaluate()
-        com, vel, zmp, cp = out.outputs
+    def _write_outputs(self, y: list[float]) -> None:
+        # y = [com, com_vel, zmp, cp] (x, y each), as lip_plant_advance's outputs
         v = self._v
-        v[_COM_X], v[_COM_Y] = com.tolist()
-        v[_COM_VX], v[_COM_VY] = vel.tolist()
-        v[_ZMP_X], v[_ZMP_Y] = zmp.tolist()
-        v[_CP_X], v[_CP_Y] = cp.tolist()
+        v[_COM_X], v[_COM_Y], v[_COM_VX], v[_COM_VY], v[_ZMP_X], v[_ZMP_Y], v[_CP_X], \
+            v[_CP_Y] = y
 
     def _use_step(self, h: float, ad: np.ndarray, bd: np.ndarray) -> None:
-        self._stepper.set(3, ad)
-        self._stepper.set(4, bd)
+        self._advance.ad[:] = ad.ravel(order="F")
+        self._advance.bd[:] = bd.ravel(order="F")
         self._h = h
 
     def _set_step_size(self, h: float) -> bool:
@@ -167,20 +162,60 @@ class LipPlant(CPWalkSlave):
                 return False
             if step_size != self._h and not self._set_step_size(step_size):
                 return False
-            # s_next = Ad s + Bd u (lip_plant_step for this step size, LipPlant.step)
-            ins = self._stepper.inputs
-            ins[0][:] = self._st
-            pc, force = ins[1], ins[2]
-            pc[0], pc[1], force[0], force[1] = pcx, pcy, fx, fy
-            self._stepper.evaluate()
-            nxt = self._stepper.outputs[0]
-            s = sum(nxt.tolist())
+            # s_next = Ad s + Bd u for this step size and the outputs of s_next
+            # (LipPlant.step, then LipPlant.outputs)
+            adv = self._advance
+            u = adv.u
+            u[0], u[1], u[2], u[3] = pcx, pcy, fx, fy
+            adv.evaluate()
+            y = adv.y.tolist()  # holds every state entry: finite iff the next state is
+            s = sum(y)
             if s - s != 0.0:
                 return self._reject_nonfinite_outputs(current_time)
-            self._st[:] = nxt
+            self._st = adv.commit()
             self._time = current_time + step_size
-            self._write_outputs()
+            self._write_outputs(y)
             return True
         except Exception as exc:  # the FMI boundary: log as fmi2Error, never raise
             return self._step_error(current_time, exc)
 
+
+class _Advance:
+    """:func:`cpmodel.plant.build_lip_plant_advance` through two buffers of the Function.
+
+    Buffer ``i`` reads ``states[i]`` and writes the next state into ``states[1 - i]``, so a
+    step costs one evaluation and no copy; :meth:`commit` makes the written state current
+    (a refused step leaves the current one untouched). ``u`` = ``[zmp_cmd (2), push_force
+    (2)]``, ``ad``/``bd`` column-major, ``y`` the outputs after the step.
+    """
+
+    def __init__(self) -> None:
+        f = _plant.build_lip_plant_advance()
+        self.states = (np.zeros(6), np.zeros(6))
+        self.u, self.ad, self.bd = np.zeros(4), np.zeros(9), np.zeros(6)
+        self.bias, self.omega, self.y = np.zeros(2), np.zeros(1), np.zeros(8)
+        self._current = 0
+        self._buffers = []
+        for i in (0, 1):
+            buf, trigger = f.buffer()
+            args = (self.states[i], self.u[:2], self.u[2:], self.ad, self.bd, self.bias,
+                    self.omega)  # fmt: skip
+            for k, arr in enumerate(args):
+                buf.set_arg(k, memoryview(arr))
+            buf.set_res(0, memoryview(self.states[1 - i]))
+            buf.set_res(1, memoryview(self.y))
+            self._buffers.append((buf, trigger))  # the buffer must outlive its trigger
+
+    @property
+    def state(self) -> np.ndarray:
+        """The current state array (3 x 2 column-major)."""
+        return self.states[self._current]
+
+    def evaluate(self) -> None:
+        """Step from the current state into the other array and ``y``."""
+        self._buffers[self._current][1]()
+
+    def commit(self) -> np.ndarray:
+        """Make the state just computed current; returns it."""
+        self._current = 1 - self._current
+        return self.states[self._current]
