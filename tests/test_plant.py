@@ -443,3 +443,40 @@ def test_zmp_lag_response_is_the_zoh_recurrence(lag: float, rng: np.random.Gener
     assert zmp_lag_response([], p0, lag, h).shape == (0,)
     with pytest.raises(InvalidParameterError, match="`zmp_lag`"):
         zmp_lag_response(cmd, p0, -0.01, h)
+
+
+def test_lip_plant_slave_equals_lip_plant_and_keeps_the_state_on_overflow() -> None:
+    """The pythonfmu slave's doStep (lip_plant_advance through two swapping buffers) against
+    LipPlant; a step that overflows is refused and leaves state and outputs untouched."""
+    from fmu.slaves.cpwalk_lip_plant import LipPlant as LipPlantSlave
+    from fmu.slaves.cpwalk_lip_plant import value_references
+
+    vr = value_references("LipPlant")
+    s = LipPlantSlave(instance_name="t", resources=None, visible=False, logger=None)
+    s.enter_initialization_mode()
+    s._v[vr["zmp_lag"]], s._v[vr["com_bias_x"]] = 0.03, 0.01
+    s.exit_initialization_mode()
+    ref = LipPlant(LipPlantParameters(zmp_lag=0.03, com_bias=(0.01, 0.0)))
+    names = ["com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y", "cp_x", "cp_y"]
+    rng = np.random.default_rng(3)
+    t = 0.0
+    for k in range(7):  # an odd number of steps: both buffers in use
+        u, f = rng.uniform(-0.05, 0.05, 2), rng.uniform(-20.0, 20.0, 2)
+        s._v[vr["zmp_cmd_x"]], s._v[vr["zmp_cmd_y"]] = u
+        s._v[vr["push_force_x"]], s._v[vr["push_force_y"]] = f
+        assert s.do_step(t, 0.001)
+        t += 0.001
+        ref.step(u, f)
+        y = ref.outputs()
+        want = [*y["com"], *y["com_vel"], *y["zmp"], *y["cp"]]
+        # the same Functions, evaluated by the same CasADi VM: equal
+        assert [s._v[vr[n]] for n in names] == want, k
+    before = [s._v[vr[n]] for n in names]
+    state = s._save_model()["state"]
+    assert not s.do_step(t, 300.0)  # e^{omega h} overflows: a non-finite next state
+    assert [s._v[vr[n]] for n in names] == before
+    assert s._save_model()["state"] == state
+    assert s.do_step(t, 0.001)  # the plant goes on from the kept state
+    ref.step(u, f)
+    y = ref.outputs()
+    assert [s._v[vr[n]] for n in names] == [*y["com"], *y["com_vel"], *y["zmp"], *y["cp"]]
