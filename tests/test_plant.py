@@ -480,3 +480,12 @@ def test_lip_plant_slave_equals_lip_plant_and_keeps_the_state_on_overflow() -> N
     ref.step(u, f)
     y = ref.outputs()
     assert [s._v[vr[n]] for n in names] == [*y["com"], *y["com_vel"], *y["zmp"], *y["cp"]]
+
+
+def test_old_home_of_the_discretisation_warns() -> None:
+    import fmu.native_build as native_build
+
+    with pytest.warns(DeprecationWarning, match="moved to cpmodel.plant"):
+        old = native_build.build_lip_discretization
+    assert old is build_lip_discretization
+    assert native_build.model_functions("LipPlant")[0] is build_lip_discretization()
