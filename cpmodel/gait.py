@@ -346,10 +346,6 @@ class GaitPlan:
     """
 
     params: GaitParameters
-    phases: tuple[Phase, ...]
-    com_start: np.ndarray  # (2,)
-    rest_point: np.ndarray  # (2,)
-    _t_starts: np.ndarray = field(repr=False)
     _states: np.ndarray = field(repr=False)  # (n_phases, STATE_SIZE) controller state per phase
 
     # ------------------------------------------------------------------ construction
@@ -367,32 +363,20 @@ class GaitPlan:
         p = params if params is not None else GaitParameters()
         pvec = parameter_vector(controller_parameter_values(p))
         lay = layout()
-        init, advance = _plan_functions()
+        init = _plan_init()
         init.inputs[0][:] = pvec
         init.evaluate()
-        x = init.outputs[0].copy()
-        advance.inputs[1][:] = pvec
         n_phases = p.n_steps + 2
         states = np.empty((n_phases, lay.size))
-        for k in range(n_phases):
-            states[k] = x
-            if k + 1 < n_phases:
-                advance.inputs[0][:] = x
-                advance.evaluate()
-                x = advance.outputs[0].copy()
-        phases = tuple(_phase_of_state(k, states[k], states[k + 1] if k + 1 < n_phases else None,
-                                       lay) for k in range(n_phases))  # fmt: skip
-        last = phases[-1]
-        plan = cls(
-            params=p,
-            phases=phases,
-            com_start=phases[0].cp_start.copy(),
-            rest_point=last.cp_end.copy(),
-            _t_starts=np.array([ph.t_start for ph in phases]),
-            _states=states,
-        )
+        states[0] = init.outputs[0]
+        if n_phases > 1:  # cp_plan_advance, phase after phase (compiled mapaccum)
+            (after,) = chunked(build_cp_plan_advance(), _PLAN_CHUNK, accumulate=True)(
+                n_phases - 1, states[0], pvec
+            )
+            states[1:] = after
+        plan = cls(params=p, _states=states)
         if require_feasible and plan.zmp_margin < 0.0:
-            worst = min(plan.phases, key=lambda ph: ph.zmp_margin)
+            worst = plan.phases[int(np.argmin(states[:, lay.zmp_margin]))]
             raise InvalidPlanError(
                 "params",
                 p,
@@ -402,6 +386,25 @@ class GaitPlan:
         return plan
 
     # ------------------------------------------------------------------ summary
+    @cached_property
+    def phases(self) -> tuple[Phase, ...]:
+        """The phases (views of the controller state at the start of each phase)."""
+        return _phases_of_states(self._states, layout())
+
+    @cached_property
+    def _t_starts(self) -> np.ndarray:
+        return self._states[:, layout().derived.start + DERIVED_FIELDS.index("t_start")].copy()
+
+    @property
+    def com_start(self) -> np.ndarray:
+        """COM (and CP) at the start, the midpoint of the initial feet [m], (2,)."""
+        return self.phases[0].cp_start.copy()
+
+    @property
+    def rest_point(self) -> np.ndarray:
+        """Where the walk ends at rest, the midpoint of the final feet [m], (2,)."""
+        return self.phases[-1].cp_end.copy()
+
     @property
     def omega(self) -> float:
         """LIP natural frequency [1/s]."""
@@ -410,22 +413,22 @@ class GaitPlan:
     @property
     def duration(self) -> float:
         """Total duration of the plan [s]."""
-        return self.phases[-1].t_end
+        return float(self._t_starts[-1]) + self.params.final_ds_time
 
     @property
     def walk_end(self) -> float:
         """Start of the final double support (all steps done) [s]."""
-        return self.phases[-1].t_start
+        return float(self._t_starts[-1])
 
     @property
     def n_phases(self) -> int:
         """Number of phases (n_steps + 2)."""
-        return len(self.phases)
+        return len(self._states)
 
     @cached_property
     def zmp_margin(self) -> float:
         """Smallest margin of the ideal ZMP to its support polygon edge over all phases [m]."""
-        return min(ph.zmp_margin for ph in self.phases)
+        return float(np.min(self._states[:, layout().zmp_margin]))
 
     @property
     def cp_eos(self) -> np.ndarray:
@@ -609,34 +612,43 @@ class GaitPlan:
         return np.arange(n + 1) * dt
 
 
+#: Phases per call of the compiled plan advance.
+_PLAN_CHUNK = 64
+
+
 @cache
-def _plan_functions() -> tuple[BufferedFunction, BufferedFunction]:
-    """Buffered ``cp_plan_init`` and ``cp_plan_advance`` (plan construction, not thread-safe)."""
-    return BufferedFunction(build_cp_plan_init()), BufferedFunction(build_cp_plan_advance())
+def _plan_init() -> BufferedFunction:
+    """Buffered ``cp_plan_init`` (plan construction, not thread-safe)."""
+    return BufferedFunction(build_cp_plan_init())
 
 
-def _phase_of_state(k: int, x: np.ndarray, x_next: np.ndarray | None,
-                    lay: StateLayout) -> Phase:  # fmt: skip
-    """The :class:`Phase` view of the controller state at the start of phase ``k``."""
-    rec = x[lay.records][: len(RECORD_FIELDS)]
-    der = x[lay.derived][: len(DERIVED_FIELDS)]
-    fs = x[lay.feet_start]
-    nv = round(float(x[lay.n_vertices]))
-    poly = x[lay.vertices].reshape(2, MAX_VERTICES, order="F").T[:nv].copy()
-    return Phase(
-        index=k,
-        support=Support(round(float(rec[0]))),
-        t_start=float(der[0]),
-        duration=float(rec[1]),
-        cp_start=der[1:3].copy(),
-        cp_end=der[3:5].copy(),
-        zmp=der[5:7].copy(),
-        polygon=poly,
-        foot_left_start=fs[0:2].copy(),
-        foot_left_end=rec[2:4].copy(),
-        foot_right_start=fs[3:5].copy(),
-        foot_right_end=rec[5:7].copy(),
-        margin=float(x[lay.zmp_margin]),
+def _phases_of_states(states: np.ndarray, lay: StateLayout) -> tuple[Phase, ...]:
+    """The :class:`Phase` views of the controller states at the start of every phase."""
+    n = len(states)
+    rec = states[:, lay.records][:, : len(RECORD_FIELDS)].copy()
+    der = states[:, lay.derived][:, : len(DERIVED_FIELDS)].copy()
+    fs = states[:, lay.feet_start].copy()
+    nv = np.round(states[:, lay.n_vertices]).astype(int)
+    verts = states[:, lay.vertices].reshape(n, 2, MAX_VERTICES, order="F").transpose(0, 2, 1)
+    margin = states[:, lay.zmp_margin]
+    supports = [Support(int(v)) for v in np.round(rec[:, 0])]
+    return tuple(
+        Phase(
+            index=k,
+            support=supports[k],
+            t_start=float(der[k, 0]),
+            duration=float(rec[k, 1]),
+            cp_start=der[k, 1:3],
+            cp_end=der[k, 3:5],
+            zmp=der[k, 5:7],
+            polygon=verts[k, : nv[k]].copy(),
+            foot_left_start=fs[k, 0:2],
+            foot_left_end=rec[k, 2:4],
+            foot_right_start=fs[k, 3:5],
+            foot_right_end=rec[k, 5:7],
+            margin=float(margin[k]),
+        )
+        for k in range(n)
     )
 
 
