@@ -23,19 +23,19 @@ from cpmodel.biped import (
     BipedParameters,
     BipedPlant,
     biped_xml,
-    identify_zmp_lag,
-    landing_errors,
     load_biped_model,
     simulate_biped,
 )
-from cpmodel.biped_ik import WholeBodyIK
-from cpmodel.biped_zmp import ZmpController, ZmpControllerGains, combine_cops, foot_cop
+from cpmodel.biped.ik import WholeBodyIK
+from cpmodel.biped.zmp import ZmpController, ZmpControllerGains, combine_cops, foot_cop
 from cpmodel.controllers import CapturePointController
 from cpmodel.cp_control import ControlMode
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import default_gait
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import CSV_COLUMNS, PushProfile, simulate_cp
+from verification.biped.identification import identify_zmp_lag
+from verification.biped.landing import landing_errors
 from verification.metrics import compute_metrics
 
 pytestmark = pytest.mark.mujoco
@@ -387,7 +387,7 @@ def test_identify_zmp_lag_on_a_known_lag() -> None:
 
 # ------------------------------------------------------------------------------ rendering
 def test_render_gif_and_key_frames(tmp_path: object) -> None:
-    from cpmodel.render import available_backend, render_frames, write_gif, write_key_frames
+    from cpmodel.biped.render import available_backend, render_frames, write_gif, write_key_frames
 
     if available_backend() is None:
         pytest.skip("no headless OpenGL (EGL/OSMesa); apt-get install libegl1 libgl1 libosmesa6")

@@ -1,4 +1,4 @@
-"""Tests of the multibody biped benchmark (``cpwalk biped``, :mod:`verification.biped_bench`).
+"""Tests of the multibody biped benchmark (``cpwalk biped``, :mod:`verification.biped`).
 
 One quick benchmark (``quick=True``: the three controllers on the biped, k_z = 0 for CPT, the
 LIP through the FMUs, one push search with a 20 N tolerance, a small GIF) is shared by the
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -20,17 +21,16 @@ import pytest
 from cpmodel.biped import simulate_biped
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import default_gait
+from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import CSV_COLUMNS, PushProfile, simulate_cp
-from verification.analysis import critical_dT
-from verification.biped_bench import (
-    BipedBenchResult,
-    first_order_zmp,
-    push_recovery,
-    push_response,
-    render_biped,
-    run_biped_bench,
-    run_lip,
-)
+from verification.analysis import closed_loop_poles
+from verification.biped.bench import run_biped_bench
+from verification.biped.identification import identify_lag
+from verification.biped.prediction import run_lip
+from verification.biped.push import push_recovery, push_response
+from verification.biped.render import render_biped
+from verification.biped.report import biped_findings
+from verification.biped.results import BipedBenchResult
 from verification.cli import main
 
 pytestmark = pytest.mark.mujoco
@@ -48,6 +48,35 @@ def _strict_json(text: str) -> object:
         raise ValueError(f"non-strict JSON constant {name}")
 
     return json.loads(text, parse_constant=refuse)
+
+
+def _bisect(pred: Callable[[float], bool], lo: float, hi: float, n: int = 80) -> float:
+    """Boundary of ``pred`` in [lo, hi] (``pred(lo)`` true, ``pred(hi)`` false), bisection."""
+    assert pred(lo) and not pred(hi)
+    for _ in range(n):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if pred(mid) else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _complex_poles(omega: float, dT: float, T: float) -> bool:
+    poles = closed_loop_poles(omega, dT, T)
+    return bool(np.max(np.abs(poles.imag)) > 1e-7 * np.max(np.abs(poles)))
+
+
+def _stable(omega: float, dT: float, T: float) -> bool:
+    return bool(np.max(closed_loop_poles(omega, dT, T).real) < 0.0)
+
+
+def _zoh_lag(cmd: np.ndarray, p0: float, T: float, Ts: float) -> np.ndarray:
+    """Own ZOH recurrence of eq. (24), p[k+1] = a p[k] + (1 - a) cmd[k] (the module filters)."""
+    a = math.exp(-Ts / T) if T > 0.0 else 0.0
+    out = np.empty(len(cmd))
+    p = float(p0)
+    for k, c in enumerate(cmd):
+        out[k] = p
+        p = a * p + (1.0 - a) * float(c)
+    return out
 
 
 # ------------------------------------------------------------------------------ outputs
@@ -72,7 +101,7 @@ def test_report_metrics_figures_and_csv(bench: tuple[BipedBenchResult, Path]) ->
     assert header[: len(CSV_COLUMNS)] == list(CSV_COLUMNS)  # DESIGN.md schema first
     assert {"com_true_x", "torso_tilt", "fallen"} <= set(header)
     # every finding is decided (True/False) or marked not applicable (None) per plant
-    assert len(res.to_dict()["findings"]) >= 8  # type: ignore[arg-type]
+    assert len(biped_findings(res)) >= 8  # type: ignore[arg-type]
     for f in data["findings"]:
         assert f["lip"] in (True, False, None) and f["biped"] in (True, False)
     # the biped walked the benchmark with all three controllers at the default k_z
@@ -89,19 +118,25 @@ def test_identified_lag_and_analysis_are_consistent(bench: tuple[BipedBenchResul
     for x in res.lags:
         assert x.fit.T >= 0.0 and 0.0 <= x.fit.r_squared <= 1.0
         w, T = x.omega, x.fit.T
-        # eq. (28) two ways: the analysis module and the closed form 4/w artanh(wT)
-        assert x.dT_crit == critical_dT(w, T)
-        assert x.dT_crit == pytest.approx(4.0 / w * math.atanh(w * T), rel=1e-12, abs=1e-15)
-        assert x.lag_margin == pytest.approx(1.0 / w - T, abs=1e-15)
-        # the paper's stability condition T < 1/w vs. the poles python-control computed
-        assert x.stable == (T < 1.0 / w) == all(re < 0.0 for re, _ in x.poles)
+        # eq. (28) (closed form in verification.analysis) vs. a bisection on the poles that
+        # python-control computes from the CasADi state-space model of (26): dT_crit is the
+        # dT at which the complex pair becomes real (measured agreement ~1e-14 relative)
+        d_bisect = _bisect(lambda d, w=w, T=T: _complex_poles(w, d, T), 1e-6, 0.5)
+        assert x.dT_crit == pytest.approx(d_bisect, rel=1e-9, abs=1e-12)
+        assert x.real_poles == (not _complex_poles(w, x.dT, T))
+        # the stability limit 1/w (lag_limit, lag_margin) vs. a bisection on T of the real
+        # part of the poles at the law's dT (measured agreement ~1e-16 relative)
+        t_limit = _bisect(lambda t, w=w, d=x.dT: _stable(w, d, t), 0.0, 2.0 / w)
+        assert x.lag_limit == pytest.approx(t_limit, rel=1e-9)
+        assert x.lag_margin == pytest.approx(t_limit - T, rel=1e-9, abs=1e-12)
+        assert x.stable == _stable(w, x.dT, T) == all(re < 0.0 for re, _ in x.poles)
         # r^2 recomputed with an own ZOH recurrence (identify_zmp_lag uses scipy's lfilter)
         run = res.sweep_runs[(x.controller, x.zmp_feedback)]
         sel = (run.time >= x.t_min) & (run.time <= x.t_max)
         ss_res = ss_tot = 0.0
         for ax in "xy":
             p = run[f"zmp_{ax}"][sel]
-            model = first_order_zmp(run[f"zmp_cmd_{ax}"][sel], p[0], T, run.Ts)
+            model = _zoh_lag(run[f"zmp_cmd_{ax}"][sel], p[0], T, run.Ts)
             ss_res += float(np.sum((model - p) ** 2))
             ss_tot += float(np.sum((p - p.mean()) ** 2))
         assert 1.0 - ss_res / ss_tot == pytest.approx(x.fit.r_squared, abs=1e-12)
@@ -166,7 +201,7 @@ def test_push_search_brackets_the_limit(bench: tuple[BipedBenchResult, Path]) ->
 @pytest.mark.slow
 @pytest.mark.fmu
 def test_render_gif_and_key_frames(bench: tuple[BipedBenchResult, Path]) -> None:
-    from cpmodel.render import available_backend
+    from cpmodel.biped.render import available_backend
 
     if available_backend() is None:
         pytest.skip("no headless OpenGL (EGL/OSMesa); apt-get install libegl1 libgl1 libosmesa6")
@@ -230,3 +265,20 @@ def test_cli_rejects_an_unknown_controller(capsys: pytest.CaptureFixture[str]) -
     with pytest.raises(SystemExit) as exc:
         main(["render", "--controller", "foo"])
     assert exc.value.code == 2 and "invalid choice" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("lag", [0.0005, 0.03, 0.1])
+def test_identify_lag_analysis_against_pole_bisection(lag: float) -> None:
+    """identify_lag on a LIP run with a known lag: the fitted T, and its dT_crit / stability
+    margin against bisections on the poles python-control computes (independent of eq. 28)."""
+    plan = default_gait(n_steps=2)
+    run = simulate_cp(plan, plant=LipPlantParameters(zmp_lag=lag))
+    x = identify_lag(run)
+    # the LIP plant's ZMP is the exact ZOH lag of the command: the fit is exact up to the
+    # bounded search's xatol = 1e-5 s
+    assert x.fit.T == pytest.approx(lag, abs=2e-5)
+    d_bisect = _bisect(lambda d: _complex_poles(x.omega, d, x.fit.T), 1e-6, 1.0)
+    assert x.dT_crit == pytest.approx(d_bisect, rel=1e-9)
+    t_limit = _bisect(lambda t: _stable(x.omega, x.dT, t), 0.0, 2.0 / x.omega)
+    assert x.lag_margin == pytest.approx(t_limit - x.fit.T, rel=1e-9)
+    assert x.real_poles == (x.dT > d_bisect)

@@ -41,7 +41,6 @@ from cpmodel.biped import (
     BipedInputs,
     BipedParameters,
     BipedPlant,
-    landing_errors,
     simulate_biped,
 )
 from cpmodel.controllers import CapturePointController
@@ -53,6 +52,7 @@ from cpmodel.simulation import CSV_COLUMNS
 from fmu.build import BUILDABLE_MODELS, build_fmus, validate_fmu
 from fmu.cosim import build_system, plant_parameters, run_cosim
 from fmu.interface import UNITS, variables_of
+from verification.biped.landing import landing_errors
 from verification.metrics import compute_metrics
 
 pytestmark = [pytest.mark.fmu, pytest.mark.mujoco]

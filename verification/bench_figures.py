@@ -2,32 +2,58 @@
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 from matplotlib.patches import Polygon as MplPolygon
 
-from cpmodel.gait import Support
+from cpmodel.gait import GaitPlan, Support
 from cpmodel.polygon import rectangle
+from cpmodel.preview import compute_preview_gains
 from cpmodel.simulation import SimulationResult
 
 if TYPE_CHECKING:
     from verification.benchmark import BenchmarkResult
 
-__all__ = ["plot_fig13", "plot_sweeps", "plot_top_view", "write_benchmark_figures"]
+__all__ = [
+    "PREVIEW_HORIZON",
+    "controller_label",
+    "plot_fig13",
+    "plot_sweeps",
+    "plot_top_view",
+    "write_benchmark_figures",
+]
 
-_LABEL = {"cpt": "CPT (dT = 50 ms)", "cps": "CPS (dT ≥ 50 ms)", "preview": "preview (1.6 s)"}
+#: Preview horizon of the benchmark's preview controller [s] (the default of the one
+#: definition, :func:`cpmodel.preview.compute_preview_gains`).
+PREVIEW_HORIZON: float = inspect.signature(compute_preview_gains).parameters["horizon"].default
+
+
+def controller_label(name: str, plan: GaitPlan | None = None) -> str:
+    """Legend label of a benchmark controller, with the plan's dT / dT_min [ms]."""
+    if plan is None:
+        return name.upper() if name != "preview" else "preview"
+    p = plan.params
+    labels = {"cpt": f"CPT (dT = {1e3 * p.dT:g} ms)", "cps": f"CPS (dT ≥ {1e3 * p.dT_min:g} ms)",
+              "preview": f"preview ({PREVIEW_HORIZON:g} s)"}
+    return labels.get(name, name)
+
+def _subplots(*grid: int, figsize: tuple[float, float], **kw: object) -> tuple[Figure, Any]:
+    """A figure with an Agg canvas (no pyplot, no global backend) and its axes."""
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(*grid, **kw)  # type: ignore[arg-type]
+
 
 
 def plot_fig13(runs: dict[str, SimulationResult], title: str, path: Path) -> Path:
     """x, ξ, p over time for x and y (rows), one column per controller (paper Fig. 13)."""
     names = list(runs)
-    fig, axes = plt.subplots(2, len(names), figsize=(4.2 * len(names), 6.0), sharex=True,
+    fig, axes = _subplots(2, len(names), figsize=(4.2 * len(names), 6.0), sharex=True,
                              squeeze=False)  # fmt: skip
     for j, name in enumerate(names):
         r = runs[name]
@@ -44,7 +70,7 @@ def plot_fig13(runs: dict[str, SimulationResult], title: str, path: Path) -> Pat
             if j == 0:
                 ax.set_ylabel(f"{ax_name} [m]")
             if i == 0:
-                ax.set_title(_LABEL.get(name, name))
+                ax.set_title(controller_label(name, runs[name].plan))
             if i == 1:
                 ax.set_xlabel("time [s]")
     axes[0, 0].legend(loc="upper left", fontsize=8)
@@ -52,14 +78,13 @@ def plot_fig13(runs: dict[str, SimulationResult], title: str, path: Path) -> Pat
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
 def plot_top_view(runs: dict[str, SimulationResult], title: str, path: Path) -> Path:
     """Footprints, support polygons, ZMP, CP and COM paths seen from above."""
     names = list(runs)
-    fig, axes = plt.subplots(1, len(names), figsize=(5.2 * len(names), 3.4), squeeze=False)
+    fig, axes = _subplots(1, len(names), figsize=(5.2 * len(names), 3.4), squeeze=False)
     for j, name in enumerate(names):
         r = runs[name]
         ax = axes[0, j]
@@ -77,7 +102,7 @@ def plot_top_view(runs: dict[str, SimulationResult], title: str, path: Path) -> 
         ax.plot(r["com_x"], r["com_y"], color="C0", lw=1.2, label="COM")
         ax.plot(plan.cp_eos[:, 0], plan.cp_eos[:, 1], "k+", ms=8, label=r"$\xi_{eos}$")
         ax.set_aspect("equal")
-        ax.set_title(_LABEL.get(name, name))
+        ax.set_title(controller_label(name, runs[name].plan))
         ax.set_xlabel("x [m]")
         ax.grid(alpha=0.3)
         if j == 0:
@@ -86,13 +111,12 @@ def plot_top_view(runs: dict[str, SimulationResult], title: str, path: Path) -> 
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
 def plot_sweeps(res: BenchmarkResult, path: Path) -> Path:
     """Max CP error and stability over the dT sweep (CPT) and the ZMP lag sweep."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    fig, axes = _subplots(1, 2, figsize=(11, 4))
     ax = axes[0]
     for lag in sorted({p.zmp_lag for p in res.sweeps if p.parameter == "dT"}):
         pts = [p for p in res.sweeps if p.parameter == "dT" and p.zmp_lag == lag]
@@ -112,7 +136,8 @@ def plot_sweeps(res: BenchmarkResult, path: Path) -> Path:
         if not pts:
             continue
         err = [min(p.max_cp_error, 10.0) for p in pts]
-        (line,) = ax.semilogy([p.value for p in pts], err, "o-", label=_LABEL[c])
+        (line,) = ax.semilogy([p.value for p in pts], err, "o-",
+                                label=controller_label(c, res.plan))  # fmt: skip
         bad = [p for p in pts if not p.stable]
         ax.semilogy([p.value for p in bad], [min(p.max_cp_error, 10.0) for p in bad], "x",
                     color=line.get_color(), ms=10, mew=2)  # fmt: skip
@@ -125,13 +150,12 @@ def plot_sweeps(res: BenchmarkResult, path: Path) -> Path:
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
 def plot_cpt_modes(default: SimulationResult, extrap: SimulationResult, path: Path) -> Path:
     """Commanded ZMP and CP error of CPT: reference taken in the next phase vs extrapolated."""
-    fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    fig, axes = _subplots(2, 1, figsize=(9, 5.5), sharex=True)
     plan = default.plan
     t = default.time
     ideal = plan.zmp_ideal[plan.phase_index(t)]
@@ -149,7 +173,6 @@ def plot_cpt_modes(default: SimulationResult, extrap: SimulationResult, path: Pa
     fig.suptitle("CPT on the ideal LIP: what happens in the last dT of a phase")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 

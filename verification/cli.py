@@ -266,7 +266,7 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
 def _cmd_biped(args: argparse.Namespace) -> int:
     import time
 
-    from verification.biped_bench import run_biped_bench
+    from verification.biped.bench import run_biped_bench
 
     t0 = time.perf_counter()
     res = run_biped_bench(args.out, quick=args.quick, push=not args.no_push,
@@ -288,7 +288,7 @@ def _cmd_biped(args: argparse.Namespace) -> int:
 def _cmd_render(args: argparse.Namespace) -> int:
     from cpmodel.biped import simulate_biped
     from cpmodel.gait import default_gait
-    from verification.biped_bench import render_biped
+    from verification.biped.render import render_biped
 
     run = simulate_biped(default_gait(), args.controller, extra_time=1.0)
     out = render_biped(run, args.out, camera=args.camera)

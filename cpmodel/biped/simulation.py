@@ -1,0 +1,148 @@
+r"""Closed loop of a step-wise controller and the multibody biped, in process."""
+
+from __future__ import annotations
+
+import time
+from typing import Literal
+
+import numpy as np
+
+from cpmodel._validation import check_nonnegative
+from cpmodel.biped.model import BIPED_INPUT_NAMES, BipedParameters
+from cpmodel.biped.plant import BipedPlant
+from cpmodel.controllers import CapturePointController, PreviewController
+from cpmodel.cp_control import ControlMode
+from cpmodel.errors import InvalidParameterError, SimulationError
+from cpmodel.gait import GaitPlan
+from cpmodel.simulation import PushProfile, SimulationResult, _columns
+
+__all__ = ["ControllerName", "simulate_biped"]
+
+ControllerName = Literal["cpt", "cps", "preview"]
+
+
+def _make_controller(
+    plan: GaitPlan, controller: str
+) -> CapturePointController | PreviewController:
+    name = controller.lower() if isinstance(controller, str) else ""
+    if name == "cpt":
+        return CapturePointController(plan, ControlMode.CPT)
+    if name == "cps":
+        return CapturePointController(plan, ControlMode.CPS)
+    if name == "preview":
+        return PreviewController(plan)
+    raise InvalidParameterError("controller", controller, "'cpt', 'cps' or 'preview'")
+
+
+def simulate_biped(
+    plan: GaitPlan,
+    controller: ControllerName = "cpt",
+    *,
+    params: BipedParameters | None = None,
+    push: PushProfile | None = None,
+    extra_time: float = 0.0,
+    stop_on_fall: bool = True,
+    record_qpos: bool = True,
+) -> SimulationResult:
+    """Closed loop of a step-wise controller and :class:`BipedPlant`, in process.
+
+    Per 1 ms macro step (DESIGN.md order): read the plant outputs, ``controller.step``, plant
+    step with the commands (and the push) held. Columns: the DESIGN.md schema of
+    :mod:`cpmodel.simulation` (built by its ``_columns``), plus ``projection_case``,
+    ``push_force_x/y``, ``walking_done``, ``fallen``, the true COM ``com_true_x/y/z``, the
+    true torso tilt ``torso_tilt`` [rad] and the true sole centres
+    ``sole_left_x/y/z``, ``sole_right_x/y/z``.
+
+    Parameters
+    ----------
+    plan : GaitPlan
+    controller : {"cpt", "cps", "preview"}
+    params : BipedParameters, optional
+        Default :meth:`BipedParameters.for_plan`.
+    push : PushProfile, optional
+        Force on the torso.
+    extra_time : float
+        Simulate this long past the plan's end [s].
+    stop_on_fall : bool
+        End the run 0.5 s after a fall (the remaining rows are cut).
+    record_qpos : bool
+        Keep the MuJoCo ``qpos`` of every row in ``meta["qpos"]`` (for rendering).
+
+    Returns
+    -------
+    SimulationResult
+        ``controller`` is ``"CPT"``, ``"CPS"`` or ``"PREVIEW"``; ``meta`` holds ``plant``
+        (the parameters), ``fallen``, ``fall_time``, ``qpos``, ``wall_time`` [s] and
+        ``real_time_factor`` (simulated / wall time).
+    """
+    ctrl = _make_controller(plan, controller)
+    pp = params if params is not None else BipedParameters.for_plan(plan)
+    if abs(pp.com_height - plan.params.com_height) > 1e-12:
+        raise InvalidParameterError(
+            "params.com_height", pp.com_height, f"equal to the plan's {plan.params.com_height} m"
+        )
+    check_nonnegative(extra_time, "extra_time", "s")
+    plant = BipedPlant(pp)
+    ts = pp.control_period
+    t = plan.time_grid(ts, extra_time)
+    n = len(t)
+    forces = push.sample(t) if push is not None else np.zeros((n, 2))
+    rec = np.zeros((n, 12))  # com, vel, zmp, cp, zmp_des, zmp_cmd
+    cpd, cpr = np.zeros((n, 2)), np.zeros((n, 2))
+    dts = np.zeros(n)
+    case = np.zeros(n, dtype=int)
+    extra = np.zeros((n, 11))  # fallen, com_true (3), tilt, sole_left (3), sole_right (3)
+    qpos = np.zeros((n, plant.model.nq)) if record_qpos else None
+    d = plant.data
+    torso, (sole_left, sole_right) = plant.torso_body, plant.sole_sites
+    u = np.zeros(len(BIPED_INPUT_NAMES))
+    fall_row = None
+    last = n
+    wall = time.perf_counter()
+    for k in range(n):
+        y = plant.outputs()
+        o = ctrl.step(float(t[k]), y.com, y.com_vel)
+        rec[k, 0:2], rec[k, 2:4], rec[k, 4:6], rec[k, 6:8] = y.com, y.com_vel, y.zmp, o.cp
+        rec[k, 8:10], rec[k, 10:12] = o.zmp_des, o.zmp_cmd
+        cpd[k], cpr[k], dts[k], case[k] = o.cp_des, o.cp_ref, o.dT_now, o.projection_case
+        extra[k, 0] = y.fallen
+        extra[k, 1:4] = d.subtree_com[torso]
+        extra[k, 4] = plant.torso_tilt()
+        extra[k, 5:8] = d.site_xpos[sole_left]
+        extra[k, 8:11] = d.site_xpos[sole_right]
+        if qpos is not None:
+            qpos[k] = d.qpos
+        if y.fallen and fall_row is None:
+            fall_row = k
+        if stop_on_fall and fall_row is not None and k - fall_row >= round(0.5 / ts):
+            last = k + 1
+            break
+        u[0:2], u[2:5], u[5:8] = o.zmp_cmd, o.foot_left, o.foot_right
+        u[8] = o.support
+        u[9:11] = forces[k]
+        if not np.all(np.isfinite(u)):
+            raise SimulationError(f"the controller produced non-finite commands at t = {t[k]:g}")
+        plant.step_array(1, u)
+    wall = time.perf_counter() - wall
+    sl = slice(0, last)
+    t, rec, forces = t[sl], rec[sl], forces[sl]
+    samples = plan.sample(t)
+    cols = _columns(t, rec[:, 0:2].T, rec[:, 2:4].T, rec[:, 4:6].T, rec[:, 6:8].T,
+                    rec[:, 8:10].T, rec[:, 10:12].T, cpd[sl], cpr[sl], dts[sl], samples,
+                    forces)  # fmt: skip
+    cols["projection_case"] = case[sl]
+    ex = extra[sl]
+    cols["fallen"] = ex[:, 0].astype(int)
+    for i, ax in enumerate("xyz"):
+        cols[f"com_true_{ax}"] = ex[:, 1 + i].copy()
+        cols[f"sole_left_{ax}"] = ex[:, 5 + i].copy()
+        cols[f"sole_right_{ax}"] = ex[:, 8 + i].copy()
+    cols["torso_tilt"] = ex[:, 4].copy()
+    name = {"cpt": "CPT", "cps": "CPS", "preview": "PREVIEW"}[controller.lower()]
+    return SimulationResult(
+        controller=name, columns=cols, plan=plan, Ts=ts,
+        meta={"evaluator": "biped", "plant": pp, "fallen": fall_row is not None,
+              "fall_time": None if fall_row is None else float(t[fall_row]),
+              "qpos": None if qpos is None else qpos[sl], "wall_time": wall,
+              "real_time_factor": float(t[-1]) / wall if wall > 0 else float("inf")},
+    )  # fmt: skip
