@@ -3,15 +3,6 @@
 Englsberger et al., "Bipedal walking control based on Capture Point dynamics", IROS 2011.
 """
 
-import os as _os
-
-# One OpenBLAS thread, set before NumPy loads: cpwalk's matrices are tiny, and idle OpenBLAS
-# worker threads only cost time (they doubled the LIP plant's step on a loaded 2-core
-# machine). (The exit-time heap corruption first blamed on them is pythonfmu 0.7.0's
-# use-after-free of its static Python state; the FMUs' status shim fixes it, fmu/build.py.)
-# An explicit user setting is respected.
-_os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 from cpmodel.codegen import CompilerUnavailableError, compile_function, have_compiler
 from cpmodel.controllers import (
     CapturePointController,

@@ -7,21 +7,51 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cpmodel.cp_control import cp_gain
 from cpmodel.simulation import SimulationResult
+from verification.bench_figures import PREVIEW_HORIZON
 
 if TYPE_CHECKING:
     from verification.benchmark import BenchmarkResult
 
 __all__ = [
+    "MISSING",
     "decay_time_constants",
     "paper_findings",
+    "saturated_decay",
     "sweep_limits",
     "write_benchmark_report",
 ]
 
 
+#: How a value that was not measured (or is undefined) is printed in a report.
+MISSING = "missing"
+
+
 def _mm(x: float | None) -> str:
-    return "–" if x is None else f"{1e3 * x:.2f}"
+    return MISSING if x is None or not np.isfinite(x) else f"{1e3 * x:.2f}"
+
+
+def _ms(x: float | None) -> str:
+    return MISSING if x is None or not np.isfinite(x) else f"{1e3 * x:.0f} ms"
+
+
+def saturated_decay(omega: float, dT_min: float) -> float:
+    r"""Factor by which CPS's CP error to :math:`\xi_{eos}` decays over the last ``dT_min``
+    of a step, where its dT is saturated at ``dT_min``.
+
+    With the law (12) written as :math:`p = \xi_d + K(\xi - \xi_d)`, :math:`K` =
+    :func:`cpmodel.cp_control.cp_gain`, the error obeys :math:`\dot e = \omega(1 - K) e`
+    (eq. 15), so over ``dT_min`` it shrinks by :math:`e^{\omega (1 - K)\,dT_{min}}`.
+
+    Parameters
+    ----------
+    omega : float
+        LIP natural frequency [1/s].
+    dT_min : float
+        CPS's lower bound of dT [s].
+    """
+    return float(np.exp(omega * (1.0 - cp_gain(omega, dT_min)) * dT_min))
 
 
 def _mean(values: list[float]) -> float | None:
@@ -66,12 +96,14 @@ def paper_findings(res: BenchmarkResult) -> list[dict[str, object]]:
         return findings
     lags = {s: m[("preview", s)].com_lag for s in scen}
     lag_cps = {s: m[("cps", s)].com_lag for s in scen}
+    have_lags = all(lags[s] is not None for s in scen)
     findings.append({
         "claim": "the preview controller's action is delayed with respect to the CP controllers",
         "numbers": "COM lag of preview behind CPT: "
-        + ", ".join(f"{s} {1e3 * (lags[s] or 0):.0f} ms" for s in scen)
-        + "; CPS behind CPT: " + ", ".join(f"{s} {1e3 * (lag_cps[s] or 0):.0f} ms" for s in scen),
-        "confirmed": all((lags[s] or 0) > 0 for s in scen),
+        + ", ".join(f"{s} {_ms(lags[s])}" for s in scen)
+        + "; CPS behind CPT: " + ", ".join(f"{s} {_ms(lag_cps[s])}" for s in scen),
+        # undecided (None) where a lag is missing: a missing value is no evidence either way
+        "confirmed": all(lags[s] > 0 for s in scen) if have_lags else None,  # type: ignore[operator]
     })
     best = {s: min(("cpt", "cps", "preview"), key=lambda c: m[(c, s)].rms_cp_error) for s in scen}
     findings.append({
@@ -83,29 +115,23 @@ def paper_findings(res: BenchmarkResult) -> list[dict[str, object]]:
         "confirmed": all(best[s] == "cpt" for s in scen),
         "detail": "best per scenario: " + ", ".join(f"{s}: {best[s]}" for s in scen),
     })
-    mid = {c: {s: float(np.mean(m[(c, s)].cp_error_mid_step)) for s in scen}
+    mid = {c: {s: _mean(m[(c, s)].cp_error_mid_step) for s in scen}
            for c in ("cpt", "cps")}  # fmt: skip
-    eos = {c: {s: float(np.mean(m[(c, s)].cp_error_end_of_step)) for s in scen}
+    eos = {c: {s: _mean(m[(c, s)].cp_error_end_of_step) for s in scen}
            for c in ("cpt", "cps")}  # fmt: skip
     findings.append({
         "claim": "CPS deviates more than CPT mid-step",
         "numbers": "; ".join(f"{s}: mean mid-step CP error CPS {_mm(mid['cps'][s])} vs CPT "
                              f"{_mm(mid['cpt'][s])} mm" for s in scen),
-        "confirmed": all(mid["cps"][s] > mid["cpt"][s] for s in scen),
+        "confirmed": all(mid["cps"][s] > mid["cpt"][s] for s in scen),  # type: ignore[operator]
     })
     findings.append({
         "claim": "CPS ends each step close to the reference (smaller error at the end of a "
         "step than mid-step)",
         "numbers": "; ".join(f"{s}: CPS end-of-step {_mm(eos['cps'][s])} vs mid-step "
                              f"{_mm(mid['cps'][s])} mm" for s in scen),
-        "confirmed": all(eos["cps"][s] < mid["cps"][s] for s in scen),
-        "detail": "just before dT saturates (dT_min before the end of each step) the CPS error "
-        "is " + ", ".join(f"{s} {_mm(_mean(_errors_before_end(res.runs[('cps', s)])))} mm"
-                          for s in scen)
-        + ", so CPS does steer the CP back to the reference; then, "
-        "with dT saturated at dT_min = 50 ms the CP cannot reach ξ_eos in the last "
-        "50 ms: in the saturated window the CP error to ξ_eos decays only as "
-        "exp(-ω t / (e^{ω dT_min} - 1)), i.e. to ~40 % over 50 ms",
+        "confirmed": all(eos["cps"][s] < mid["cps"][s] for s in scen),  # type: ignore[operator]
+        "detail": _saturation_detail(res, scen, mid["cps"]),
     })
     amp = {c: {s: m[(c, s)].zmp_cmd_peak_to_peak_x + m[(c, s)].zmp_cmd_peak_to_peak_y
                for s in scen} for c in ("cpt", "cps")}  # fmt: skip
@@ -116,6 +142,29 @@ def paper_findings(res: BenchmarkResult) -> list[dict[str, object]]:
         "confirmed": all(amp["cpt"][s] > amp["cps"][s] for s in scen),
     })
     return findings
+
+
+def _saturation_detail(
+    res: BenchmarkResult, scen: list[str], mid: dict[str, float | None]
+) -> str:
+    """What CPS's error does before and in the window where its dT is saturated (computed)."""
+    d_min = res.plan.params.dT_min
+    before = {s: _mean(_errors_before_end(res.runs[("cps", s)])) for s in scen}
+    steers = [s for s in scen if before[s] is not None and mid[s] is not None
+              and before[s] < mid[s]]  # type: ignore[operator]  # fmt: skip
+    verdict = ("so CPS steers the CP back towards the reference before the saturation"
+               if len(steers) == len(scen) else
+               "so CPS does not reduce its mid-step error before the saturation in "
+               + ", ".join(s for s in scen if s not in steers))  # fmt: skip
+    decay = saturated_decay(res.plan.omega, d_min)
+    return (
+        f"dT_min = {1e3 * d_min:g} ms before the end of each step the CPS error is "
+        + ", ".join(f"{s} {_mm(before[s])} mm" for s in scen)
+        + " (mid-step " + ", ".join(f"{s} {_mm(mid[s])} mm" for s in scen) + f"), {verdict}; "
+        f"with dT saturated at dT_min the error to ξ_eos decays as e^(ω(1 - K) t), "
+        f"K = {cp_gain(res.plan.omega, d_min):.2f}, i.e. to {100 * decay:.0f} % over the last "
+        f"{1e3 * d_min:g} ms"
+    )
 
 
 def sweep_limits(sweeps: list) -> dict[tuple[str, str, float], tuple[str, str]]:  # type: ignore[type-arg]
@@ -138,6 +187,74 @@ def sweep_limits(sweeps: list) -> dict[tuple[str, str, float], tuple[str, str]]:
     return out
 
 
+def _why_lines(res: BenchmarkResult) -> list[str]:
+    """Why CPT and CPS end a phase off ξ_eos on the ideal LIP, stated only as far as the
+    measured runs show it."""
+    plan, p = res.plan, res.plan.params
+    w, dT = plan.omega, p.dT
+    lam = w * (1.0 - cp_gain(w, dT))  # closed-loop eigenvalue of eq. (15)
+    out: list[str] = []
+    if ("cpt", "nominal") in res.metrics:
+        mt = res.metrics[("cpt", "nominal")]
+        eos = _mean(mt.cp_error_end_of_step)
+        if mt.projection_active_fraction > 0.0 and eos is not None and eos > 1e-9:
+            out.append(
+                "- CPT: in the last dT of a phase its target ξ_ref(t + dT) lies on the next "
+                "phase's path; eq. (12) then asks for a ZMP outside the current foot, the "
+                f"projection clipped it ({100 * mt.projection_active_fraction:.1f} % of the "
+                f"time) and the CP ended the phases {_mm(eos)} mm off ξ_eos on average."
+            )
+        else:
+            out.append(
+                f"- CPT: the projection was active {100 * mt.projection_active_fraction:.1f} % "
+                f"of the time and the mean end-of-step CP error is {_mm(eos)} mm: no clipping "
+                "error to explain."
+            )
+        out.append(
+            f"  After a phase switch the error decays with the closed-loop eigenvalue "
+            f"ω(1 - K) = {lam:.1f} 1/s (1/e time {-1e3 / lam:.0f} ms, eq. 15; measured 1/e "
+            "times after each step start: "
+            + ", ".join(_ms(v) for v in decay_time_constants(res.runs[("cpt", "nominal")]))
+            + ")."
+        )
+    if ("cps", "nominal") in res.metrics:
+        d_min = p.dT_min
+        out.append(
+            f"- CPS aims at ξ_eos with dT = the remaining step time, held at dT_min = "
+            f"{1e3 * d_min:g} ms at the end of a step, where its error decays only to "
+            f"{100 * saturated_decay(w, d_min):.0f} % (measured end-of-step error "
+            f"{_mm(_mean(res.metrics[('cps', 'nominal')].cp_error_end_of_step))} mm)."
+        )
+    return out
+
+
+def _sweep_lines(res: BenchmarkResult) -> list[str]:
+    """Where the sweeps failed relative to the linear limit T < 1/ω, with the measured
+    clipping and real-ZMP margin of the failing runs."""
+    limit = 1.0 / res.plan.omega
+    bad_lag = [sp for sp in res.sweeps if sp.parameter == "zmp_lag" and not sp.stable]
+    out: list[str] = []
+    if not bad_lag:
+        return ["No run of the ZMP-lag sweep failed."]
+    first = min(sp.value for sp in bad_lag)
+    where = ("below" if first < limit else "at or above")
+    out.append(
+        f"The first failing ZMP lag of the sweep, T = {first:g} s, is {where} the linear limit "
+        f"1/ω = {limit:.4f} s ({first / limit:.2f} × 1/ω)."
+    )
+    if first < limit:
+        clipped = float(np.mean([sp.projection_active_fraction for sp in bad_lag]))
+        margin = min(sp.min_zmp_margin for sp in bad_lag)
+        out.append(
+            f"In the failing runs the tilting avoidance clipped the command "
+            f"{100 * clipped:.0f} % of the time on average, and the real (lagged) ZMP "
+            + (f"left the foot by up to {_mm(-margin)} mm (min real-ZMP margin), which a real "
+               "robot cannot do: the support polygon, not the linear loop, ended these walks."
+               if margin < 0 else f"stayed inside the foot (min margin {_mm(margin)} mm).")
+        )
+    return out
+
+
 def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
     """Write ``report.md``."""
     plan = res.plan
@@ -148,7 +265,8 @@ def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
         f"{p.step_width} m, feet {p.foot_length} x {p.foot_width} m, z_c = {p.com_height} m "
         f"(ω = {plan.omega:.4f} 1/s), initial/final double support {p.initial_ds_time} / "
         f"{p.final_ds_time} s, ξ_eos method '{p.eos_method}'. CPT dT = {p.dT} s, CPS dT_min = "
-        f"{p.dT_min} s, preview 1.6 s at 5 ms. Control period 1 ms, loop ordering of DESIGN.md.",
+        f"{p.dT_min} s, preview {PREVIEW_HORIZON:g} s. Control period 1 ms, loop ordering of "
+        "DESIGN.md.",
         "",
         f"Ideal ZMP margin to the support polygon edges (plan): {_mm(plan.zmp_margin)} mm.",
         "",
@@ -204,25 +322,16 @@ def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
             f"{', '.join(_mm(v) for v in mt.cp_error_end_of_step)} mm; 1/e decay time of the "
             f"CP error after each step start {', '.join(f'{1e3 * v:.0f}' for v in tau)} ms."
         )
-    w, dT = plan.omega, p.dT
-    lines += [
-        f"- Why: in the last dT of a phase CPT's target ξ_ref(t + dT) lies on the next phase's "
-        "path, which leaves ξ_eos in a new direction; eq. (12) then asks for a ZMP that moves "
-        "towards the next foot before it has landed, the projection clips it to the current "
-        "foot, and the CP ends the phase off ξ_eos. After the switch the error decays with the "
-        f"closed-loop eigenvalue ω/(1 - e^(ω dT)) = {w / (1 - np.exp(w * dT)):.1f} 1/s "
-        f"(1/e time {1e3 * (np.exp(w * dT) - 1) / w:.0f} ms, eq. 15). CPS aims at ξ_eos but "
-        "with dT held at dT_min in the last 50 ms it arrives late; its error in the next step "
-        "is corrected only by the end of that step (dT = t_step at the start: low gain).",
-        "",
-    ]
+    lines += [*_why_lines(res), ""]
     lines += ["## The paper's qualitative findings (Sec. V-A) against our numbers", ""]
     found = paper_findings(res)
     if not found:
         lines.append("(Needs CPT, CPS and preview in every scenario and at least one step: "
                      "run without `--controller` and with n_steps >= 1.)")  # fmt: skip
     for f in found:
-        verdict = "**confirmed**" if f["confirmed"] else "**not confirmed**"
+        verdict = {True: "**confirmed**", False: "**not confirmed**"}.get(
+            f["confirmed"], f"**undecided** ({MISSING} values)"  # type: ignore[arg-type]
+        )
         lines.append(f"- {f['claim']}: {verdict}. {f['numbers']}.")
         if f.get("detail"):
             lines.append(f"  ({f['detail']})")
@@ -251,17 +360,7 @@ def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
         for (c, par, lag), (ok, bad) in sweep_limits(res.sweeps).items():
             where = f"T = {lag:g} s, " if par == "dT" else ""
             lines.append(f"- {c}, {where}{par}: stable up to {ok}, fails from {bad}")
-        lines += [
-            "",
-            "With the support polygon the walk fails far below the linear limit: the lagging "
-            "ZMP overshoots, the tilting avoidance saturates the command at the foot edge, "
-            "and once the CP has left the region the saturated ZMP can still push it back "
-            "from, nothing brings it back (the real, lagged ZMP even leaves the foot, which "
-            "a real robot cannot do: the 'min real-ZMP margin' column). Large dT fails on the "
-            "ideal LIP too: CPT then aims at a reference point a whole step ahead, "
-            "so the command leaves the current foot and stays clipped.",
-            "",
-        ]
+        lines += ["", *_sweep_lines(res), ""]
     lines += ["## Speed", ""]
     for c in sorted({k[0] for k in res.timings}):
         lines.append(f"- {c}: {res.realtime_factor(c):.0f}x real time (median over its runs, "

@@ -9,9 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
-from cpmodel.biped import BipedParameters
+from cpmodel.biped import BipedParameters, load_biped_model
+from cpmodel.cp_control import cp_gain
 from cpmodel.gait import Support
 from cpmodel.simulation import SimulationResult
+from verification.bench_figures import PREVIEW_HORIZON
+from verification.bench_report import MISSING, saturated_decay
 from verification.biped.common import CONTROLLERS, biped_mass, leg_mass
 from verification.biped.identification import FALL_GUARD, FALLEN_WINDOW
 from verification.biped.impact import IMPACT_CP_WINDOW, zmp_at_edge
@@ -23,7 +26,7 @@ __all__ = ["biped_findings", "write_biped_report"]
 
 
 def _mm(x: float | None, digits: int = 2) -> str:
-    return "–" if x is None or not math.isfinite(x) else f"{1e3 * x:.{digits}f}"
+    return MISSING if x is None or not math.isfinite(x) else f"{1e3 * x:.{digits}f}"
 
 
 def _mean(v: Sequence[float]) -> float | None:
@@ -32,6 +35,12 @@ def _mean(v: Sequence[float]) -> float | None:
 
 def _verdict(ok: bool | None) -> str:
     return "n/a" if ok is None else ("yes" if ok else "**no**")
+
+
+def command_roughness(run: SimulationResult) -> float:
+    """RMS of the sample-to-sample change of the commanded ZMP (both axes) [m]."""
+    d = np.diff(run.xy("zmp_cmd"), axis=0)
+    return float(np.sqrt(np.mean(np.sum(d * d, axis=1)))) if len(d) else float("nan")
 
 
 def _errors_before_saturation(run: SimulationResult) -> list[float]:
@@ -72,7 +81,7 @@ def biped_findings(res: BipedBenchResult) -> list[dict[str, object]]:
         if lp is None:
             return None, "COM lag undefined"
         return lp > 0, (f"COM lag behind CPT: preview {1e3 * lp:.0f} ms, CPS "
-                        f"{'–' if lc is None else f'{1e3 * lc:.0f}'} ms")  # fmt: skip
+                        f"{MISSING if lc is None else f'{1e3 * lc:.0f} ms'}")  # fmt: skip
 
     add("the preview controller's action is delayed with respect to the CP controllers", delayed)
 
@@ -185,10 +194,12 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
     L += [
         f"Plan: {p.n_steps} steps of {p.step_length} m, {p.step_time} s per step, step width "
         f"{p.step_width} m, z_c = {p.com_height} m (ω = {plan.omega:.4f} 1/s, 1/ω = "
-        f"{1 / plan.omega:.4f} s), CPT dT = {p.dT} s, CPS dT_min = {p.dT_min} s, preview 1.6 s. "
-        f"Biped: MuJoCo, {biped_mass():.1f} kg, 12 position-servoed joints, FT-sensor ZMP, "
+        f"{1 / plan.omega:.4f} s), CPT dT = {p.dT} s, CPS dT_min = {p.dT_min} s, "
+        f"preview {PREVIEW_HORIZON:g} s. "
+        f"Biped: MuJoCo, {biped_mass():.1f} kg, {load_biped_model().nu} position-servoed "
+        "joints, FT-sensor ZMP, "
         f"kinematic COM estimate, position-based ZMP controller with ZMP feedback k_z = {kz0:g} "
-        "(`cpmodel/biped.py`). LIP: the `LipPlant` FMU "
+        "(`cpmodel/biped/`). LIP: the `LipPlant` FMU "
         + ("through the fmpy master (`fmu.cosim.run_cosim`)" if res.lip_backend == "fmu"
            else "in process (`cpmodel.simulation`)")
         + f". Control period 1 ms; {'quick mode (smoke test); ' if res.quick else ''}"
@@ -214,6 +225,7 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
             true_err = ex.get("final_true_com_error")
             tilt = ex.get("max_torso_tilt_deg")
             land = ex.get("max_landing_error")
+            na = "n/a" if plant == "LIP" else MISSING  # the LIP has no torso, soles
             L.append(
                 f"| {c} | {plant} | {_mm(m.rms_cp_error)} | {_mm(m.max_cp_error)} | "
                 f"{_mm(m.rms_cp_error_x)} / {_mm(m.rms_cp_error_y)} | "
@@ -222,11 +234,11 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
                 f"{_mm(_mean(m.cp_error_end_of_step))} | {_mm(_mean(m.cp_error_mid_step))} | "
                 f"{_mm(m.zmp_cmd_peak_to_peak_x, 1)} / {_mm(m.zmp_cmd_peak_to_peak_y, 1)} | "
                 f"{_mm(m.final_com_error)} / "
-                f"{_mm(true_err) if isinstance(true_err, float) else '–'} | "  # type: ignore[arg-type]
+                f"{_mm(true_err) if isinstance(true_err, float) else na} | "  # type: ignore[arg-type]
                 f"{1e3 * m.final_com_speed:.3f} | "
-                f"{'–' if m.com_lag is None else f'{1e3 * m.com_lag:.0f}'} | "
-                f"{f'{tilt:.2f}' if isinstance(tilt, float) else '–'} | "
-                f"{_mm(land) if isinstance(land, float) else '–'} |"  # type: ignore[arg-type]
+                f"{MISSING if m.com_lag is None else f'{1e3 * m.com_lag:.0f}'} | "
+                f"{f'{tilt:.2f}' if isinstance(tilt, float) else na} | "
+                f"{_mm(land) if isinstance(land, float) else na} |"  # type: ignore[arg-type]
             )
     L.append("")
     for c in ctrls:
@@ -256,10 +268,13 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
     # ---------------------------------------------------------------- pushes
     L += ["## Push recovery", ""]
     if res.pushes:
+        bp = BipedParameters()
         L += [f"Largest force held for {1e3 * PUSH_DURATION:.0f} ms at the torso COM, centred "
               "in the middle of a single-support phase, that the walking robot survives "
-              "(the whole plan plus 1 s without a fall: torso tilt > 30° or COM below half "
-              "its height); bisection from 0 N (`cpmodel.biped.find_max_push`). The footholds "
+              "(the whole plan plus 1 s without a fall: torso tilt > "
+              f"{math.degrees(bp.fall_tilt):g}° or COM below {bp.fall_height_ratio:g} x "
+              "its height); bisection from 0 N (`verification.biped.push.find_max_push`). "
+              "The footholds "
               "are fixed (no step adjustment): the CP controllers can only use the ZMP "
               "inside the current foot.", "",
               "| controller | push | survives [N] | falls at [N] | impulse [N s] | "
@@ -268,7 +283,7 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
         for x in res.pushes:
             dv = x.impulse / mass
             L.append(f"| {x.controller} | {x.description} | {x.force:.1f} | "
-                     f"{'–' if x.first_failing is None else f'{x.first_failing:.1f}'} | "
+                     f"{'none fell' if x.first_failing is None else f'{x.first_failing:.1f}'} | "
                      f"{x.impulse:.2f} | {dv:.3f} | {1e3 * dv / plan.omega:.0f} | "
                      f"{len(x.trials)} |")  # fmt: skip
         L += ["", f"Bisection tolerance {res.pushes[0].tolerance:g} N. Δv = impulse / "
@@ -301,6 +316,7 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
 
 
 def _push_discussion(res: BipedBenchResult) -> list[str]:
+    """Ranking of the push searches and the common-push response, computed from them."""
     best = {}
     for k in dict.fromkeys(x.case for x in res.pushes):
         rows = [x for x in res.pushes if x.case == k]
@@ -308,26 +324,45 @@ def _push_discussion(res: BipedBenchResult) -> list[str]:
     L = ["- Most robust per push: " + ", ".join(f"{k.replace('_', ' ')}: {v.controller} "
                                                 f"({v.force:.1f} N)" for k, v in best.items())
          + "."]  # fmt: skip
+    cpt_most = all(v.controller == "cpt" for v in best.values())
+    L.append(
+        "- The paper found CPT the most robust (against the swing-leg impact and modelling "
+        "errors on the real robot); in these push searches CPT "
+        + ("survives the largest push in every case, in agreement with it."
+           if cpt_most else
+           "is not the most robust in "
+           + ", ".join(k.replace("_", " ") for k, v in best.items() if v.controller != "cpt")
+           + ", which contradicts it for pushes.")
+    )
     if res.push_responses:
         f = res.push_responses[0].force
+        resp = {x.controller: x for x in res.push_responses}
         L.append(
-            f"- Why, at a common forward push of {f:.1f} N (1.5 x CPT's limit), over the rest of "
+            f"- At a common forward push of {f:.1f} N (1.5 x CPT's limit), over the rest of "
             "the pushed step: " + "; ".join(
                 f"{x.controller} {'falls at ' + f'{x.fall_time:.2f} s' if x.fallen else 'survives'}"
                 f", commanded ZMP clipped to the foot edge {100 * x.cmd_at_edge:.0f} % and "
                 f"measured ZMP within 5 mm of the edge {100 * x.meas_at_edge:.0f} % of the time, "
                 f"CP error at the step end {_mm(x.cp_error_at_step_end, 1)} mm"
-                for x in res.push_responses)
-            + ". CPT's high constant gain (K = 1/(1 - e^(-ω dT)) = "
-            f"{1 / -math.expm1(-res.plan.omega * res.plan.params.dT):.1f}) asks to remove the CP "
-            "error within dT = 50 ms, so after a push its command saturates at the foot edge "
-            "and the foot rolls; CPS spreads the correction over the remaining step time "
-            "(low gain early in the step), keeps its command inside the foot and leaves the "
-            "measured ZMP at the edge less often. This is the "
-            "paper's argument for CPS in push recovery (Sec. VI), but it contradicts its "
-            "experimental finding that CPT is the most robust (there: against the swing-leg "
-            "impact and modelling errors, with the real robot's compliance)."
+                for x in res.push_responses) + "."
         )
+        if "cpt" in resp and "cps" in resp:
+            w, p = res.plan.omega, res.plan.params
+            c, s_ = resp["cpt"], resp["cps"]
+            more = c.cmd_at_edge > s_.cmd_at_edge
+            L.append(
+                f"- CPT's constant gain K = {cp_gain(w, p.dT):.1f} (dT = {1e3 * p.dT:g} ms) vs "
+                f"CPS's K = {cp_gain(w, p.step_time):.2f} early in a step (dT = t_step = "
+                f"{p.step_time:g} s): after the push CPT's command sat at the foot edge "
+                f"{'more' if more else 'not more'} often than CPS's "
+                f"({100 * c.cmd_at_edge:.0f} % vs {100 * s_.cmd_at_edge:.0f} %), and "
+                + ("CPS survived the common push while CPT fell: the high gain's saturation "
+                   "at the edge is where CPT loses (the paper's argument for CPS in push "
+                   "recovery, Sec. VI)." if (c.fallen and not s_.fallen) else
+                   f"CPT {'fell' if c.fallen else 'survived'}, CPS "
+                   f"{'fell' if s_.fallen else 'survived'}: the common push does not separate "
+                   "them by saturation alone.")
+            )
     L.append("")
     return L
 
@@ -339,29 +374,16 @@ def _discussion(res: BipedBenchResult) -> list[str]:
     out = [
         "Discussion:",
         "",
-        "- Multibody effects: the RMS CP error grows from the LIP to the biped by a factor "
+        "- Multibody effects: RMS CP error biped / ideal LIP "
         + ", ".join(f"{c} {ratio[c]:.1f}" for c in CONTROLLERS)
-        + ". On the LIP the errors come only from the phase transitions; on the biped the "
-        "swing leg's inertia and the impacts perturb the ZMP (measured vs. commanded RMS "
+        + (" (larger on the biped for every controller)" if min(ratio.values()) > 1.0
+           else " (not larger on the biped for "
+           + ", ".join(c for c in CONTROLLERS if ratio[c] <= 1.0) + ")")
+        + "; the ideal LIP realises its commanded ZMP exactly, the biped's measured ZMP "
+        "deviates from the command by (RMS) "
         + ", ".join(f"{c} {_mm(m[c].rms_zmp_tracking_error, 1)}" for c in CONTROLLERS)
-        + " mm), which the CP feedback has to compensate.",
-        f"- Swing-leg impact: the open-loop swing trajectory ends with a slow descent (lift "
-        "h·64 s³(1-s)³), so the stiff but not perfect servos put the sole on the floor "
-        f"{1e3 * float(np.mean([_mean(im[c].contact_lead) or 0 for c in CONTROLLERS])):.0f} ms "
-        "before the planned touchdown, as in the paper's experiment, where the premature "
-        "impact is caused by tracking errors and elastic deflections. The measured ZMP then "
-        "moves towards the new foot while the command stays on the stance foot, and jumps "
-        "at the touchdown by up to "
-        f"{_mm(max(max(im[c].zmp_peak_y or [0.0]) for c in CONTROLLERS), 0)} mm (y) / "
-        f"{_mm(max(max(im[c].zmp_peak_x or [0.0]) for c in CONTROLLERS), 0)} mm (x). "
-        "This is also why the measured ZMP's margin to the *planned* support polygon is "
-        "negative in the table above (min "
-        + " / ".join(_mm(m[c].min_zmp_margin, 0) for c in CONTROLLERS)
-        + " mm): in those ~40 ms the swing foot already carries load while the plan still "
-        "says single support. Outside the touchdown windows [t_e − 60 ms, t_e + 30 ms] "
-        "the measured ZMP stays inside the planned polygon by at least "
-        + " / ".join(_mm(im[c].zmp_margin_away, 1) for c in CONTROLLERS)
-        + " mm (CPT / CPS / preview).",
+        + " mm.",
+        *_impact_lines(res),
     ]
     f = {str(x["claim"]): x for x in biped_findings(res)}
     misses = [k for k, v in f.items() if v.get("biped") is False]
@@ -369,36 +391,94 @@ def _discussion(res: BipedBenchResult) -> list[str]:
         out.append("- Discrepancies with the paper on the biped: " + "; ".join(misses) + ".")
     tr = {c: m[c].rms_zmp_tracking_error for c in CONTROLLERS}
     if tr["preview"] <= max(tr["cpt"], tr["cps"]):
+        rough = {c: command_roughness(res.runs[c]) for c in CONTROLLERS}
+        smooth = min(CONTROLLERS, key=rough.__getitem__)
+        best_tr, worst_tr = min(tr, key=tr.__getitem__), max(tr, key=tr.__getitem__)
         out.append(
-            "- ZMP tracking: here the preview controller's command is the smoothest (its ZMP "
-            "follows the pattern generator's jerk-limited trajectory), so the biped's inner "
-            "ZMP loop tracks it best; CPT's high-gain command (the largest ZMP oscillations, "
-            "as in the paper's experiment) is tracked worst. The paper's larger preview ZMP "
-            "errors came from its ZMP/COM stabiliser of [5] on the real robot, whose "
-            "competing ZMP and COM goals are not modelled by our stabiliser on a stiff, "
-            "well-sensed plant."
+            "- ZMP tracking: the preview controller's ZMP is not tracked worse than the CP "
+            "controllers' (the paper's finding does not hold here). Sample-to-sample RMS "
+            "change of the commanded ZMP CPT / CPS / preview "
+            + " / ".join(f"{1e6 * rough[c]:.1f}" for c in CONTROLLERS) + " µm: the "
+            f"smoothest command is {smooth}'s; tracked best: {best_tr}, worst: {worst_tr}"
+            + (" — the smoother the command, the better the biped's inner ZMP loop follows "
+               "it." if (smooth == best_tr) else ".")
+            + " (The paper's preview errors came from the ZMP/COM stabiliser of its [5] on the "
+            "real robot, which this model does not reproduce.)"
         )
     cx, cy = m["cps"].rms_cp_error_x, m["cps"].rms_cp_error_y
+    lcx, lcy = lm["cps"].rms_cp_error_x, lm["cps"].rms_cp_error_y
     if cx <= cy:
         out.append(
             f"- CPS x vs. y: the paper's CPS errors were larger in x (swing legs accelerated "
-            f"in the sagittal plane); here x {_mm(cx)} mm < y {_mm(cy)} mm on the biped, as on "
-            f"the LIP (x {_mm(lm['cps'].rms_cp_error_x)} / y {_mm(lm['cps'].rms_cp_error_y)} "
-            "mm): the y error comes from the phase transitions (the lateral CP reverses at "
-            f"every step), and our swing legs ({leg_mass():.1f} kg of {biped_mass():.1f} kg "
-            "each) disturb x only by a "
-            f"factor {cx / max(lm['cps'].rms_cp_error_x, 1e-12):.2f} of the LIP error."
+            f"in the sagittal plane); here x {_mm(cx)} mm <= y {_mm(cy)} mm on the biped, "
+            + ("as" if lcx <= lcy else "unlike")
+            + f" on the ideal LIP (x {_mm(lcx)} / y {_mm(lcy)} mm); the swing legs "
+            f"({leg_mass():.1f} kg each of {biped_mass():.1f} kg) change the x error by a "
+            f"factor {cx / max(lcx, 1e-12):.2f} relative to the LIP."
         )
-    eos_b = _mean(m["cps"].cp_error_end_of_step) or 0.0
-    mid_b = _mean(m["cps"].cp_error_mid_step) or 0.0
-    if eos_b >= mid_b:
+    eos_b = _mean(m["cps"].cp_error_end_of_step)
+    mid_b = _mean(m["cps"].cp_error_mid_step)
+    if eos_b is not None and mid_b is not None and eos_b >= mid_b:
+        d_min = res.plan.params.dT_min
+        lead = _mean([v for c in CONTROLLERS for v in im[c].contact_lead])
+        before = _mean(_errors_before_saturation(res.runs["cps"]))
         out.append(
-            "- CPS end of step: as on the LIP, the CPS error at the very end of a step is not "
-            "smaller than mid-step: with dT saturated at dT_min = 50 ms the CP cannot reach "
-            "ξ_eos in the last 50 ms (the error to ξ_eos decays only to ~40 % there), and on "
-            "the biped the premature touchdown ~40 ms before the end adds its ZMP jump. Just "
-            "before the saturation the CPS error is "
-            f"{_mm(_mean(_errors_before_saturation(res.runs['cps'])))} mm on the biped."
+            "- CPS end of step: its error at the very end of a step "
+            f"({_mm(eos_b)} mm) is not smaller than mid-step ({_mm(mid_b)} mm): with dT "
+            f"saturated at dT_min = {1e3 * d_min:g} ms the error to ξ_eos decays only to "
+            f"{100 * saturated_decay(res.plan.omega, d_min):.0f} % in the last "
+            f"{1e3 * d_min:g} ms"
+            + (f", and the swing sole touches the floor {1e3 * lead:.0f} ms before the planned "
+               "touchdown on average" if lead is not None and lead > 0 else "")
+            + f". Just before the saturation the CPS error is {_mm(before)} mm on the biped."
+        )
+    return out
+
+
+def _impact_lines(res: BipedBenchResult) -> list[str]:
+    """The swing-leg impact as measured (contact lead, ZMP jump, margins), sentence by
+    sentence only where the numbers support it."""
+    m, im = res.metrics, res.impacts
+    lead = {c: _mean(im[c].contact_lead) for c in CONTROLLERS}
+    leads = [v for v in lead.values() if v is not None]
+    if not leads:
+        return [f"- Swing-leg impact: contact lead {MISSING} (no completed step)."]
+    mean_lead = float(np.mean(leads))
+    pk_y = max(max(im[c].zmp_peak_y or [float("nan")]) for c in CONTROLLERS)
+    pk_x = max(max(im[c].zmp_peak_x or [float("nan")]) for c in CONTROLLERS)
+    rms_y = max(im[c].zmp_rms_mid_y for c in CONTROLLERS)
+    text = ("- Swing-leg impact: the swing sole reaches the floor "
+            + (f"{1e3 * mean_lead:.0f} ms before" if mean_lead > 0
+               else f"{-1e3 * mean_lead:.0f} ms after")
+            + " the planned touchdown on average (CPT / CPS / preview "
+            + " / ".join(MISSING if lead[c] is None else f"{1e3 * lead[c]:.0f}"  # type: ignore[operator]
+                         for c in CONTROLLERS) + " ms)")  # fmt: skip
+    if mean_lead > 0:
+        text += (", as in the paper's experiment (premature impact). Around the touchdown the "
+                 f"measured ZMP deviates from the command by up to {_mm(pk_y, 0)} mm (y) / "
+                 f"{_mm(pk_x, 0)} mm (x), "
+                 + (f"{pk_y / rms_y:.0f} x" if rms_y > 0 else "against")
+                 + f" the mid-step RMS ({_mm(rms_y, 1)} mm, y).")  # fmt: skip
+    else:
+        text += "; no premature impact."
+    out = [text]
+    mins = {c: m[c].min_zmp_margin for c in CONTROLLERS}
+    away = {c: im[c].zmp_margin_away for c in CONTROLLERS}
+    if min(mins.values()) < 0 <= min(away.values()):
+        out.append(
+            "- The measured ZMP leaves the *planned* support polygon (min margin "
+            + " / ".join(_mm(mins[c], 0) for c in CONTROLLERS)
+            + " mm) only inside the touchdown windows [t_e − 60 ms, t_e + 30 ms], where the "
+            "swing foot already carries load while the plan still says single support; "
+            "outside them it stays inside by at least "
+            + " / ".join(_mm(away[c], 1) for c in CONTROLLERS) + " mm (CPT / CPS / preview)."
+        )
+    else:
+        out.append(
+            "- Min margin of the measured ZMP to the planned support polygon "
+            + " / ".join(_mm(mins[c], 1) for c in CONTROLLERS)
+            + " mm overall, " + " / ".join(_mm(away[c], 1) for c in CONTROLLERS)
+            + " mm outside the touchdown windows (CPT / CPS / preview)."
         )
     return out
 
@@ -409,7 +489,8 @@ def _mbd_section(res: BipedBenchResult) -> list[str]:
     L = ["## Model-based-design loop: identified ZMP lag → analysis → LIP prediction", ""]
     L += [
         "1. Identification: first-order lag T ṗ = p_cmd − p (eq. 24) from the commanded to "
-        "the measured ZMP, output-error fit of both axes (`cpmodel.biped.identify_zmp_lag`); "
+        "the measured ZMP, output-error fit of both axes "
+        "(`verification.biped.identification.identify_zmp_lag`); "
         "r² of the simulated first-order response against the measured ZMP.",
         f"2. Analysis (Sec. IV, `verification.analysis`): stable iff T < 1/ω = {1 / w:.4f} s "
         "(margin 1/ω − T), dT_crit of eq. (28) vs. the law's dT (real poles, no overshoot, "
@@ -463,22 +544,32 @@ def _mbd_section(res: BipedBenchResult) -> list[str]:
             except KeyError:
                 continue
             better.append((x.controller, a, b))
+        wt = w * max(Ts)
+        dtc = max(x.dT_crit for x in nominal)
+        real = all(x.real_poles for x in nominal)
         L.append(
-            f"- At the default k_z = {kz0:g} the biped's inner ZMP loop is nearly lag-free: "
-            f"T = {1e3 * min(Ts):.2f}–{1e3 * max(Ts):.2f} ms (r² {min(r2):.4f}–{max(r2):.4f}); "
-            f"ωT ≤ {w * max(Ts):.4f}, far inside the stability limit T < 1/ω, and dT_crit = "
-            f"{1e3 * max(x.dT_crit for x in nominal):.2f} ms ≈ 4T ≪ dT = 50 ms: real poles, "
-            "no CP overshoot from the lag. The residual (r² < 1) is not lag but the "
-            "multibody ZMP disturbance (impacts, swing leg) that a first-order lag cannot "
-            "describe."
+            f"- At the default k_z = {kz0:g}: identified T = {1e3 * min(Ts):.2f}–"
+            f"{1e3 * max(Ts):.2f} ms (r² {min(r2):.4f}–{max(r2):.4f}); ωT ≤ {wt:.4f}, "
+            + ("inside" if wt < 1.0 else "**outside**") + " the stability limit T < 1/ω "
+            f"({100 * wt:.1f} % of it); dT_crit = {1e3 * dtc:.2f} ms "
+            + (f"({dtc / max(Ts):.2f} T) " if max(Ts) > 0 else "")
+            + ("below" if real else "**not below**") + " the laws' dT = "
+            + ", ".join(f"{x.controller} {1e3 * x.dT:g} ms" for x in nominal) + ": "
+            + ("real poles, no CP overshoot from the lag." if real
+               else "complex poles: the lag makes the CP loop overshoot.")
+            + f" Share of the ZMP variance the first-order lag leaves unexplained: "
+            f"{100 * (1 - min(r2)):.2f} % at most."
         )
         if better:
+            worst = max(max(a, b) for _c, a, b in better)
+            change = max(abs(a - b) / b for _c, a, b in better if b > 0) if any(
+                b > 0 for _c, _a, b in better) else float("nan")
             L.append(
-                "- The LIP predicts the biped's COM and CP to within a few millimetres; the "
-                "identified lag changes the prediction only marginally (RMS CP error with T_id "
-                "vs. T = 0: " + ", ".join(f"{c} {_mm(a)} vs {_mm(b)} mm" for c, a, b in better)
-                + "): with a lag this small the remaining model error is the multibody "
-                "dynamics, not the lag."
+                f"- The LIP predicts the biped's CP to within {_mm(worst)} mm RMS (largest over "
+                "the controllers, with or without the lag); the identified lag changes the "
+                f"prediction by at most {100 * change:.0f} % (RMS CP error with T_id vs. "
+                "T = 0: " + ", ".join(f"{c} {_mm(a)} vs {_mm(b)} mm" for c, a, b in better)
+                + ")."
             )
     low = [x for x in res.lags if x.zmp_feedback != kz0]
     for x in low:
@@ -506,16 +597,19 @@ def _mbd_section(res: BipedBenchResult) -> list[str]:
             f"prediction RMS CP {_mm(a.rms_cp, 1)} mm with T_id vs {_mm(b.rms_cp, 1)} mm with "
             "T = 0."
         )
-    if low:
+    fell_stable = [x for x in low if x.fall_time is not None and x.stable]
+    if fell_stable and nominal:
+        r2_nom = min(x.fit.r_squared for x in nominal)
         L.append(
-            "- Without (or with weak) ZMP feedback the position-controlled robot's ZMP error "
-            "is large and only partly a lag (low r²): the multibody dynamics (legs' inertia, "
-            "impacts) make the real ZMP deviate from the LIP ZMP of the desired COM motion, "
-            "and the measured ZMP runs into the foot's edge, where the foot rolls. The LIP "
-            "with one lag parameter cannot represent that (its ZMP is unbounded and its "
-            "stability only needs T < 1/ω), so it does not predict the fall; the identified "
-            "lag is a design input only where r² is high, which is what the ZMP feedback "
-            "of the inner loop provides."
+            "- With weaker ZMP feedback the robot fell in "
+            + ", ".join(f"{x.controller} (k_z = {x.zmp_feedback:g})" for x in fell_stable)
+            + " although the linear loop (26) with the identified lag is stable: the LIP "
+            "with one lag parameter does not predict these falls. The fit explains "
+            + ", ".join(f"{100 * x.fit.r_squared:.1f} %" for x in fell_stable)
+            + f" of the ZMP variance there vs. {100 * r2_nom:.1f} % at k_z = {kz0:g}, so the "
+            "identified lag is a usable design input only "
+            + ("at the default gain." if all(x.fit.r_squared < r2_nom for x in fell_stable)
+               else "where its r² is high.")
         )
     L += ["", "![ZMP lag fit](figures/zmp_lag_fit.png)", "",
           "![LIP prediction of the biped](figures/lip_prediction.png)", ""]  # fmt: skip
