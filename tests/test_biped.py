@@ -353,23 +353,27 @@ def test_huge_push_is_reported_as_fall() -> None:
 def test_benchmark_walk(controller: str) -> None:
     """The paper's benchmark (5 steps of 10 cm, 0.8 s, rest) on the multibody biped.
 
-    Requirements of the issue: no fall, torso tilt < 10 deg, every foot within 2 cm of its
-    foothold, final COM within 3 cm of the rest point and at rest. Measured (kz = 3): tilt
-    < 0.3 deg, landing < 1 mm, final true COM within 1 mm, speed < 1e-5 m/s.
+    The issue's requirements (no fall, torso tilt < 10 deg, every foot within 2 cm of its
+    foothold, final COM within 3 cm of the rest point and at rest) with bounds a few times
+    the values measured at k_z = 3 (CPT / CPS / preview, 1 s after the plan): max tilt
+    0.28 / 0.21 / 0.09 deg, max landing error 0.91 / 0.89 / 0.79 mm, final true COM
+    0.61 / 0.70 / 0.55 mm from the rest point, final estimated COM error 1.0 / 1.0 / 1.3 um,
+    final speed 3.7 / 3.6 / 4.4 um/s, COM estimate within 1.10 / 1.18 / 1.03 mm of the true COM.
     """
     plan = default_gait()
     res = simulate_biped(plan, controller, extra_time=1.0, record_qpos=False)  # type: ignore[arg-type]
     assert set(CSV_COLUMNS) <= set(res.columns)
     assert not res.meta["fallen"]
-    assert np.max(res["torso_tilt"]) < math.radians(10.0)
+    assert np.max(res["torso_tilt"]) < math.radians(1.0)  # measured <= 0.28 deg
     errors = landing_errors(res)
-    assert len(errors) == plan.params.n_steps and np.max(errors) < 0.02
+    assert len(errors) == plan.params.n_steps and np.max(errors) < 3e-3  # measured <= 0.91 mm
     true_final = np.array([res["com_true_x"][-1], res["com_true_y"][-1]])
-    assert np.linalg.norm(true_final - plan.rest_point) < 0.03
+    assert np.linalg.norm(true_final - plan.rest_point) < 2e-3  # measured <= 0.70 mm
     metrics = compute_metrics(res)  # the LIP benchmark metrics work on biped runs
-    assert metrics.final_com_error < 0.03 and metrics.final_com_speed < 1e-2
+    # measured <= 1.3e-6 m and <= 4.4e-6 m/s (the estimate is anchored at the footholds)
+    assert metrics.final_com_error < 5e-6 and metrics.final_com_speed < 2e-5
     assert metrics.stable
-    # the kinematic COM estimate stays within 3 mm of the simulator's COM over the walk
+    # the kinematic COM estimate vs the simulator's COM over the walk: measured <= 1.18 mm
     err = np.hypot(res["com_x"] - res["com_true_x"], res["com_y"] - res["com_true_y"])
     assert np.max(err) < 3e-3
 

@@ -107,7 +107,8 @@ def test_report_metrics_figures_and_csv(bench: tuple[BipedBenchResult, Path]) ->
     # the biped walked the benchmark with all three controllers at the default k_z
     for c in ("cpt", "cps", "preview"):
         assert not res.biped_extras[c]["fallen"]
-        assert res.biped_extras[c]["max_landing_error"] < 0.02  # type: ignore[operator]
+        # measured <= 0.91 mm (tests/test_biped.py::test_benchmark_walk)
+        assert res.biped_extras[c]["max_landing_error"] < 3e-3  # type: ignore[operator]
 
 
 # ------------------------------------------------------------------------------ MBD loop
