@@ -51,8 +51,24 @@ def first_order_zmp(cmd: np.ndarray, p0: float, T: float, Ts: float) -> np.ndarr
 
     .. math:: p_{k+1} = a\,p_k + (1 - a)\,p_{cmd,k}, \quad a = e^{-T_s/T}, \quad p_0 = p0
 
-    (``T = 0``: :math:`p_{k+1} = p_{cmd,k}`), evaluated as a linear filter. ``cmd`` [m],
-    ``T`` and ``Ts`` [s]; the one definition used by the identification and the figures.
+    (``T = 0``: :math:`p_{k+1} = p_{cmd,k}`), evaluated as a linear filter; the one
+    definition used by the identification and the figures.
+
+    Parameters
+    ----------
+    cmd : ndarray, shape (N,)
+        Commanded ZMP, held over each sample [m].
+    p0 : float
+        ZMP at the first sample [m].
+    T : float
+        Lag of eq. (24) [s], >= 0.
+    Ts : float
+        Sample time [s].
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The ZMP at the samples [m].
     """
     c = np.asarray(cmd, dtype=float)
     if T <= 0.0:
