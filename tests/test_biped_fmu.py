@@ -611,13 +611,17 @@ def test_walks_the_benchmark_through_the_fmus(fmu_dir: Path, controller: str) ->
     for name in (*CSV_COLUMNS, "fallen", "torso_tilt", "projection_case"):
         np.testing.assert_allclose(np.asarray(res[name], float), np.asarray(ref[name], float),
                                    rtol=0, atol=1e-9, err_msg=name)  # fmt: skip
-    # the walking requirements
+    # the walking requirements (tilt < 10 deg, feet within 2 cm, final COM within
+    # 3 cm and at rest), bounded a few times the values measured in process (equal to the
+    # FMU run to 1e-9, above), CPT / CPS / preview: max tilt 0.28 / 0.21 / 0.09 deg, landing
+    # 0.91 / 0.89 / 0.79 mm, final COM error 38 / 37 / 42 um and speed 0.14 / 0.13 / 0.15
+    # mm/s at the plan's end (no extra time: the COM is still settling)
     assert not res.meta["fallen"] and not np.any(res["fallen"])
-    assert float(np.max(res["torso_tilt"])) < math.radians(10.0)
+    assert float(np.max(res["torso_tilt"])) < math.radians(1.0)
     land = landing_errors(ref)  # true soles of the (identical) in-process run
-    assert len(land) == plan.params.n_steps and float(np.max(land)) < 0.02
+    assert len(land) == plan.params.n_steps and float(np.max(land)) < 3e-3
     m = compute_metrics(res)
-    assert m.final_com_error < 0.03 and m.final_com_speed < 1e-2
+    assert m.final_com_error < 2e-4 and m.final_com_speed < 5e-4
     assert res.meta["real_time_factor"] > 0.0
 
 
@@ -659,8 +663,11 @@ def test_native_controller_walks_the_biped(
     res = run_cosim(controller, mixed, plan=plan, plant=bp, plant_name="biped")
     ref = run_cosim(controller, fmu_dir, plan=plan, plant=bp, plant_name="biped")
     assert not res.meta["fallen"] and not np.any(res["fallen"])
-    assert float(np.max(res["torso_tilt"])) < math.radians(10.0)
+    # bounds as in test_walks_the_benchmark_through_the_fmus (the native controller equals
+    # the pythonfmu one to 1e-9 m, below): measured tilt <= 0.28 deg, final COM error
+    # <= 38 um, speed <= 0.14 mm/s
+    assert float(np.max(res["torso_tilt"])) < math.radians(1.0)
     m = compute_metrics(res)
-    assert m.final_com_error < 0.03 and m.final_com_speed < 1e-2
+    assert m.final_com_error < 2e-4 and m.final_com_speed < 5e-4
     for name in ("com_x", "com_y", "zmp_cmd_x", "zmp_cmd_y", "cp_x", "cp_y"):
         np.testing.assert_allclose(res[name], ref[name], rtol=0, atol=1e-9, err_msg=name)
