@@ -23,19 +23,19 @@ from cpmodel.biped import (
     BipedParameters,
     BipedPlant,
     biped_xml,
-    identify_zmp_lag,
-    landing_errors,
     load_biped_model,
     simulate_biped,
 )
-from cpmodel.biped_ik import WholeBodyIK
-from cpmodel.biped_zmp import ZmpController, ZmpControllerGains, combine_cops, foot_cop
+from cpmodel.biped.ik import WholeBodyIK
+from cpmodel.biped.zmp import ZmpController, ZmpControllerGains, combine_cops, foot_cop
 from cpmodel.controllers import CapturePointController
 from cpmodel.cp_control import ControlMode
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import default_gait
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import CSV_COLUMNS, PushProfile, simulate_cp
+from verification.biped.identification import identify_zmp_lag
+from verification.biped.landing import landing_errors
 from verification.metrics import compute_metrics
 
 pytestmark = pytest.mark.mujoco
@@ -159,10 +159,11 @@ def test_ft_zmp_vs_contact_forces_after_walk() -> None:
         plant.step(0.001, _inputs_from(o))
     y, truth = plant.outputs(), plant.truth()
     assert not y.fallen
-    # residual sway < 1e-3 m/s and the soles' landing errors (< 1 mm) bound the difference
+    # residual sway < 1e-3 m/s and the soles' landing errors (< 1 mm) bound the difference;
+    # measured 0.61 mm
     assert np.linalg.norm(y.zmp - truth.cop) < 1e-3
     # estimated vs true COM: the estimate is anchored at the planned footholds, the true
-    # soles landed within 1 mm of them
+    # soles landed within 1 mm of them; measured 0.61 mm
     assert np.linalg.norm(plant.estimate()["com"][:2] - truth.com[:2]) < 2e-3
 
 
@@ -353,23 +354,27 @@ def test_huge_push_is_reported_as_fall() -> None:
 def test_benchmark_walk(controller: str) -> None:
     """The paper's benchmark (5 steps of 10 cm, 0.8 s, rest) on the multibody biped.
 
-    Requirements of the issue: no fall, torso tilt < 10 deg, every foot within 2 cm of its
-    foothold, final COM within 3 cm of the rest point and at rest. Measured (kz = 3): tilt
-    < 0.3 deg, landing < 1 mm, final true COM within 1 mm, speed < 1e-5 m/s.
+    The issue's requirements (no fall, torso tilt < 10 deg, every foot within 2 cm of its
+    foothold, final COM within 3 cm of the rest point and at rest) with bounds a few times
+    the values measured at k_z = 3 (CPT / CPS / preview, 1 s after the plan): max tilt
+    0.28 / 0.21 / 0.09 deg, max landing error 0.91 / 0.89 / 0.79 mm, final true COM
+    0.61 / 0.70 / 0.55 mm from the rest point, final estimated COM error 1.0 / 1.0 / 1.3 um,
+    final speed 3.7 / 3.6 / 4.4 um/s, COM estimate within 1.10 / 1.18 / 1.03 mm of the true COM.
     """
     plan = default_gait()
     res = simulate_biped(plan, controller, extra_time=1.0, record_qpos=False)  # type: ignore[arg-type]
     assert set(CSV_COLUMNS) <= set(res.columns)
     assert not res.meta["fallen"]
-    assert np.max(res["torso_tilt"]) < math.radians(10.0)
+    assert np.max(res["torso_tilt"]) < math.radians(1.0)  # measured <= 0.28 deg
     errors = landing_errors(res)
-    assert len(errors) == plan.params.n_steps and np.max(errors) < 0.02
+    assert len(errors) == plan.params.n_steps and np.max(errors) < 3e-3  # measured <= 0.91 mm
     true_final = np.array([res["com_true_x"][-1], res["com_true_y"][-1]])
-    assert np.linalg.norm(true_final - plan.rest_point) < 0.03
+    assert np.linalg.norm(true_final - plan.rest_point) < 2e-3  # measured <= 0.70 mm
     metrics = compute_metrics(res)  # the LIP benchmark metrics work on biped runs
-    assert metrics.final_com_error < 0.03 and metrics.final_com_speed < 1e-2
+    # measured <= 1.3e-6 m and <= 4.4e-6 m/s (the estimate is anchored at the footholds)
+    assert metrics.final_com_error < 5e-6 and metrics.final_com_speed < 2e-5
     assert metrics.stable
-    # the kinematic COM estimate stays within 3 mm of the simulator's COM over the walk
+    # the kinematic COM estimate vs the simulator's COM over the walk: measured <= 1.18 mm
     err = np.hypot(res["com_x"] - res["com_true_x"], res["com_y"] - res["com_true_y"])
     assert np.max(err) < 3e-3
 
@@ -387,7 +392,7 @@ def test_identify_zmp_lag_on_a_known_lag() -> None:
 
 # ------------------------------------------------------------------------------ rendering
 def test_render_gif_and_key_frames(tmp_path: object) -> None:
-    from cpmodel.render import available_backend, render_frames, write_gif, write_key_frames
+    from cpmodel.biped.render import available_backend, render_frames, write_gif, write_key_frames
 
     if available_backend() is None:
         pytest.skip("no headless OpenGL (EGL/OSMesa); apt-get install libegl1 libgl1 libosmesa6")
