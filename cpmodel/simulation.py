@@ -65,6 +65,7 @@ __all__ = [
     "SimulationResult",
     "build_cp_closed_loop",
     "build_cp_closed_loop_step",
+    "schema_columns",
     "simulate_cp",
     "simulate_preview",
     "simulate_stepwise",
@@ -453,7 +454,7 @@ def _simulate_cp_targets(
     rec = records.T.copy()
     if not np.all(np.isfinite(rec)):
         raise SimulationError("the closed loop produced non-finite values")
-    cols = _columns(t, rec[0:2], rec[2:4], rec[4:6], rec[6:8], rec[8:10], rec[10:12],
+    cols = schema_columns(t, rec[0:2], rec[2:4], rec[4:6], rec[6:8], rec[8:10], rec[10:12],
                     cp_des, samples.cp_ref, dts, samples, forces)  # fmt: skip
     cols["projection_case"] = np.round(rec[12]).astype(int)
     final = states[-1].reshape(3, 2, order="F")
@@ -464,7 +465,7 @@ def _simulate_cp_targets(
     )  # fmt: skip
 
 
-def _columns(
+def schema_columns(
     t: np.ndarray,
     com: np.ndarray,
     vel: np.ndarray,
@@ -478,7 +479,23 @@ def _columns(
     samples: object,
     forces: np.ndarray,
 ) -> dict[str, np.ndarray]:
-    """Assemble schema columns; 2-row arrays are (2, N), point arrays (N, 2)."""
+    """Assemble the DESIGN.md schema columns of a run.
+
+    Parameters
+    ----------
+    t : ndarray
+        Sample instants (N,) [s].
+    com, vel, zmp, cp, zmp_des, zmp_cmd : ndarray
+        Rows (2, N) [m, m/s].
+    cp_des, cp_ref : ndarray
+        Points (N, 2) [m].
+    dts : ndarray
+        dT per sample (N,) [s].
+    samples : PlanSamples
+        The plan sampled on ``t`` (feet, support, phase).
+    forces : ndarray
+        Push forces (N, 2) [N].
+    """
     cols: dict[str, np.ndarray] = {"time": t}
     for name, arr in (("com", com), ("zmp", zmp), ("zmp_cmd", zmp_cmd), ("zmp_des", zmp_des),
                       ("cp", cp)):  # fmt: skip
@@ -535,7 +552,7 @@ def simulate_stepwise(
         dts[k], case[k] = o.dT_now, o.projection_case
         lip.step(o.zmp_cmd, forces[k])
     samples = plan.sample(t)
-    cols = _columns(t, buf["com"].T, buf["vel"].T, buf["zmp"].T, buf["cp"].T, buf["zd"].T,
+    cols = schema_columns(t, buf["com"].T, buf["vel"].T, buf["zmp"].T, buf["cp"].T, buf["zd"].T,
                     buf["zc"].T, buf["cpd"], buf["cpr"], dts, samples, forces)  # fmt: skip
     cols["projection_case"] = case
     return SimulationResult(
@@ -619,7 +636,7 @@ def simulate_preview(
             case[k] = 3
         lip.step(zc[k], forces[k])
     samples = plan.sample(t)
-    cols = _columns(t, com.T, vel.T, zmp.T, cp.T, zd.T, zc.T, cp_des,
+    cols = schema_columns(t, com.T, vel.T, zmp.T, cp.T, zd.T, zc.T, cp_des,
                     samples.cp_ref, np.zeros(n), samples, forces)  # fmt: skip
     cols["projection_case"] = case
     if not np.all(np.isfinite(zc)):

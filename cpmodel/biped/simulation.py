@@ -14,7 +14,7 @@ from cpmodel.controllers import CapturePointController, PreviewController
 from cpmodel.cp_control import ControlMode
 from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.gait import GaitPlan
-from cpmodel.simulation import PushProfile, SimulationResult, _columns
+from cpmodel.simulation import PushProfile, SimulationResult, schema_columns
 
 __all__ = ["ControllerName", "simulate_biped"]
 
@@ -48,7 +48,7 @@ def simulate_biped(
 
     Per 1 ms macro step (DESIGN.md order): read the plant outputs, ``controller.step``, plant
     step with the commands (and the push) held. Columns: the DESIGN.md schema of
-    :mod:`cpmodel.simulation` (built by its ``_columns``), plus ``projection_case``,
+    :mod:`cpmodel.simulation` (built by its ``schema_columns``), plus ``projection_case``,
     ``push_force_x/y``, ``walking_done``, ``fallen``, the true COM ``com_true_x/y/z``, the
     true torso tilt ``torso_tilt`` [rad] and the true sole centres
     ``sole_left_x/y/z``, ``sole_right_x/y/z``.
@@ -127,7 +127,7 @@ def simulate_biped(
     sl = slice(0, last)
     t, rec, forces = t[sl], rec[sl], forces[sl]
     samples = plan.sample(t)
-    cols = _columns(t, rec[:, 0:2].T, rec[:, 2:4].T, rec[:, 4:6].T, rec[:, 6:8].T,
+    cols = schema_columns(t, rec[:, 0:2].T, rec[:, 2:4].T, rec[:, 4:6].T, rec[:, 6:8].T,
                     rec[:, 8:10].T, rec[:, 10:12].T, cpd[sl], cpr[sl], dts[sl], samples,
                     forces)  # fmt: skip
     cols["projection_case"] = case[sl]
