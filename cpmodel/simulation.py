@@ -406,9 +406,10 @@ def _record_columns(t: np.ndarray, rec: np.ndarray, forces: np.ndarray) -> dict[
         f = rows[f"foot_{side}"]
         for i, ax in enumerate("xyz"):  # (yaw: f[3], not a schema column yet)
             cols[f"foot_{side}_{ax}"] = f[i].copy()
-    for name in ("support", "step_index", "walking_done", "projection_case"):
+    for name in ("support", "step_index", "walking_done"):
         cols[name] = np.round(rows[name][0]).astype(int)
     cols["push_force_x"], cols["push_force_y"] = forces[:, 0].copy(), forces[:, 1].copy()
+    cols["projection_case"] = np.round(rows["projection_case"][0]).astype(int)
     return cols
 
 
