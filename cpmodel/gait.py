@@ -61,7 +61,7 @@ from typing import Literal
 
 import numpy as np
 
-from cpmodel._validation import check_finite, check_in_range, check_positive, check_positive_int
+from cpmodel._validation import check_in_range, check_positive
 from cpmodel.cp_control import (
     ControlMode,
     CptReference,
@@ -74,6 +74,7 @@ from cpmodel.errors import InvalidParameterError, InvalidPlanError
 from cpmodel.fast import chunked
 from cpmodel.lip import GRAVITY, build_cp_solution
 from cpmodel.lip import omega as lip_omega
+from cpmodel.parameters import check_parameters, dataclass_values
 from cpmodel.polygon import MAX_VERTICES, convex_hull, pad_polygon, polygon_margin, rectangle
 
 __all__ = [
@@ -160,54 +161,8 @@ class GaitParameters:
     zmp_anchor_offset: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
-        check_positive_int(self.n_steps, "n_steps", allow_zero=True)
-        check_finite(self.step_length, "step_length")
-        for name, unit in (
-            ("step_width", "m"),
-            ("step_time", "s"),
-            ("foot_length", "m"),
-            ("foot_width", "m"),
-            ("com_height", "m"),
-            ("gravity", "m/s^2"),
-            ("initial_ds_time", "s"),
-            ("final_ds_time", "s"),
-            ("dT", "s"),
-            ("dT_min", "s"),
-        ):
-            check_positive(getattr(self, name), name, unit)
-        for name in ("dT", "dT_min"):
-            check_in_range(getattr(self, name), name, 0.0, MAX_DT, "s", low_inclusive=False)
-        if check_finite(self.swing_height, "swing_height") < 0:
-            raise InvalidParameterError("swing_height", self.swing_height, ">= 0 m")
-        if self.first_swing not in ("right", "left"):
-            raise InvalidParameterError("first_swing", self.first_swing, "'right' or 'left'")
-        if self.eos_method not in ("offset", "recursion"):
-            raise InvalidParameterError(
-                "eos_method", self.eos_method, "'offset' or 'recursion'"
-            )
-        for name in ("cp_offset", "zmp_anchor_offset"):
-            value = getattr(self, name)
-            if not isinstance(value, tuple | list | np.ndarray) or len(value) != 2:
-                raise InvalidParameterError(name, value, "a pair (forward, inward) in m")
-            for v in value:
-                check_finite(v, name)
-        if self.step_width <= self.foot_width:
-            raise InvalidPlanError(
-                "step_width",
-                self.step_width,
-                f"> foot_width = {self.foot_width:g} m",
-                "the feet would overlap",
-            )
-        if abs(self.step_length) >= 1.5:
-            raise InvalidPlanError("step_length", self.step_length, "in (-1.5, 1.5) m")
-        for name in ("step_time", "initial_ds_time", "final_ds_time"):
-            if getattr(self, name) <= self.dT_min:
-                raise InvalidPlanError(
-                    name,
-                    getattr(self, name),
-                    f"> dT_min = {self.dT_min:g} s",
-                    "CPS needs time to saturate dT",
-                )
+        # every range and cross rule: the one parameter table (cpmodel.parameters)
+        check_parameters(dataclass_values(self), "GaitParameters")
 
     @property
     def omega(self) -> float:

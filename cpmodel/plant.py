@@ -29,8 +29,9 @@ import casadi as ca
 import numpy as np
 from scipy.linalg import expm
 
-from cpmodel._validation import check_finite, check_nonnegative, check_points, check_positive
-from cpmodel.errors import InvalidParameterError, SimulationError
+from cpmodel._validation import check_nonnegative, check_points, check_positive
+from cpmodel.errors import SimulationError
+from cpmodel.parameters import check_parameters, dataclass_values
 
 __all__ = [
     "LipPlant",
@@ -138,18 +139,8 @@ class LipPlantParameters:
     Ts: float = 0.001
 
     def __post_init__(self) -> None:
-        check_positive(self.com_height, "com_height", "m")
-        check_positive(self.gravity, "gravity", "m/s^2")
-        lag = check_nonnegative(self.zmp_lag, "zmp_lag", "s")
-        if lag > MAX_ZMP_LAG:
-            raise InvalidParameterError("zmp_lag", self.zmp_lag, f"in [0, {MAX_ZMP_LAG:g}] s")
-        if not isinstance(self.com_bias, tuple | list | np.ndarray) or len(self.com_bias) != 2:
-            raise InvalidParameterError("com_bias", self.com_bias, "a pair (x, y) in m")
-        for v in self.com_bias:
-            if abs(check_finite(v, "com_bias")) > 0.5:
-                raise InvalidParameterError("com_bias", self.com_bias, "in [-0.5, 0.5] m")
-        check_positive(self.mass, "mass", "kg")
-        check_positive(self.Ts, "Ts", "s")
+        # every range and cross rule: the one parameter table (cpmodel.parameters)
+        check_parameters(dataclass_values(self), "LipPlantParameters")
 
     @property
     def omega(self) -> float:

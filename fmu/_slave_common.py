@@ -53,10 +53,11 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-from cpmodel._validation import check_finite, check_positive_int
+from cpmodel._validation import check_finite
 from cpmodel.errors import CPWalkError, InvalidParameterError
 from cpmodel.gait import GaitParameters
-from fmu.interface import Variable, variables_of
+from cpmodel.parameters import dataclass_fields, parameters_of
+from fmu.interface import CONTROLLER_MODELS, Variable, variables_of
 
 __all__ = [
     "CONTROLLER_OUTPUT_NAMES",
@@ -80,8 +81,6 @@ CONTROLLER_OUTPUT_NAMES: tuple[str, ...] = (
     "foot_left_x", "foot_left_y", "foot_left_z", "foot_right_x", "foot_right_y", "foot_right_z",
     "support", "step_index", "walking_done", "projection_case",
 )  # fmt: skip
-
-_EOS_METHODS = ("offset", "recursion")
 
 
 def value_references(model: str) -> dict[str, int]:
@@ -128,22 +127,16 @@ def controller_output_values(o: Any) -> list[Any]:
 def gait_parameters(value: Callable[[str], Any], **fixed: Any) -> GaitParameters:
     """:class:`~cpmodel.gait.GaitParameters` from FMU parameters (``value(name)``).
 
-    ``eos_method`` is the FMU's Integer (0 = offset, 1 = recursion); ``fixed`` gives fields
-    the FMU does not have as parameters (e.g. ``dT`` of the preview controller).
+    Reads every plan parameter of the table (:mod:`cpmodel.parameters`) that both controller
+    FMUs have (choices such as ``eos_method``/``first_swing`` as their Integer codes, pairs
+    such as ``cp_offset`` as two scalars); ``fixed`` gives fields the FMU does not have as
+    parameters (e.g. ``dT`` of the preview controller) or that the caller reads itself.
     """
-    eos = value("eos_method")
-    if isinstance(eos, bool) or eos not in (0, 1):
-        raise InvalidParameterError("eos_method", eos, "0 (offset) or 1 (recursion)")
-    names = (
-        "n_steps", "step_length", "step_width", "step_time", "foot_length", "foot_width",
-        "com_height", "gravity", "initial_ds_time", "final_ds_time", "swing_height",
-    )  # fmt: skip
-    kwargs: dict[str, Any] = {n: value(n) for n in names}
-    kwargs["n_steps"] = check_positive_int(kwargs["n_steps"], "n_steps", allow_zero=True)
-    for n in names[1:]:
-        kwargs[n] = check_finite(kwargs[n], n)
+    names = [p.name for p in parameters_of("GaitParameters")
+             if p.field_name not in fixed and all(m in p.models for m in CONTROLLER_MODELS)]
+    kwargs = dataclass_fields("GaitParameters", {n: value(n) for n in names})
     kwargs.update(fixed)
-    return GaitParameters(eos_method=_EOS_METHODS[eos], **kwargs)
+    return GaitParameters(**kwargs)
 
 
 def _sanitize(message: str) -> str:

@@ -27,6 +27,7 @@ import numpy as np
 
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitParameters, GaitPlan
+from cpmodel.parameters import fmu_values, parameters_of
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import CSV_COLUMNS, PushProfile, SimulationResult
 from fmu.master import CoSimulation, Ordering
@@ -63,22 +64,31 @@ _BIPED_FMU_PARAMETERS = {"com_height": "com_height", "gravity": "gravity",
 
 
 def controller_parameters(controller: str, params: GaitParameters) -> dict[str, float | int]:
-    """FMU parameters of a benchmark controller on the plan ``params``."""
+    """FMU parameters of a benchmark controller on the plan ``params``: the whole plan.
+
+    Every :class:`~cpmodel.gait.GaitParameters` field is mapped through the parameter table
+    (:func:`cpmodel.parameters.fmu_values`: ``first_swing``/``eos_method`` as Integer codes,
+    ``cp_offset``/``zmp_anchor_offset`` as ``*_forward``/``*_inward``). ``dT`` and ``dT_min``
+    are CP-controller settings: the preview controller does not use them (neither does the
+    in-process :class:`~cpmodel.controllers.PreviewController`), so they are not passed to it.
+
+    Raises
+    ------
+    InvalidParameterError
+        A field the controller's FMU has no parameter for (other than ``dT``/``dT_min`` of the
+        preview controller): refused rather than silently dropped.
+    """
     if controller not in CONTROLLER_FMU:
         raise InvalidParameterError("controller", controller, "one of " + ", ".join(CONTROLLER_FMU))
     model, fixed = CONTROLLER_FMU[controller]
     out: dict[str, float | int] = dict(fixed)
-    for f in fields(GaitParameters):
-        value = getattr(params, f.name)
-        if f.name == "eos_method":
-            out["eos_method"] = 0 if value == "offset" else 1
-        elif isinstance(value, int | float) and not isinstance(value, bool):
-            out[f.name] = value
-    if model == "PreviewController":
-        for k in _CP_ONLY:
-            out.pop(k, None)
-    for k in ("cp_offset", "zmp_anchor_offset", "first_swing"):
-        out.pop(k, None)
+    accepted = {p.name for p in parameters_of(model)}
+    for name, value in fmu_values(params).items():
+        if name in accepted:
+            out[name] = value
+        elif not (model == "PreviewController" and name in _CP_ONLY):
+            raise InvalidParameterError(f"plan.{name}", value, f"a parameter of {model}",
+                                        "the FMU cannot take this plan field")  # fmt: skip
     return out
 
 

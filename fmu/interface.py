@@ -15,6 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from cpmodel.parameters import FMU_MODELS, PARAMETERS
+
 __all__ = [
     "CONTROLLER_MODELS",
     "MODEL_NAMES",
@@ -29,7 +31,7 @@ __all__ = [
 Causality = Literal["input", "output", "parameter"]
 VarType = Literal["Real", "Integer", "Boolean"]
 
-MODEL_NAMES = ("CapturePointController", "PreviewController", "LipPlant", "BipedPlant")
+MODEL_NAMES: tuple[str, ...] = FMU_MODELS
 CONTROLLER_MODELS = ("CapturePointController", "PreviewController")
 PLANT_MODELS = ("LipPlant", "BipedPlant")
 
@@ -91,14 +93,6 @@ def _both(ctrl: Causality | None, plant: Causality | None, plants: tuple[str, ..
     return out
 
 
-def _par(models: tuple[str, ...]) -> dict[str, Causality]:
-    return {m: "parameter" for m in models}
-
-
-_ALL = MODEL_NAMES
-_CP = ("CapturePointController",)
-_WALK = ("CapturePointController", "PreviewController", "BipedPlant")
-
 VARIABLES: tuple[Variable, ...] = (
     # --- signals ---------------------------------------------------------------------------
     Variable("com_x", "Real", "m", "measured COM position x (true + com_bias_x)",
@@ -154,41 +148,12 @@ VARIABLES: tuple[Variable, ...] = (
              {"BipedPlant": "output"}),
     Variable("torso_tilt", "Real", "rad", "true torso tilt: angle of the torso z axis to the "
              "vertical (simulation ground truth, not a sensor)", {"BipedPlant": "output"}),
-    # --- parameters -----------------------------------------------------------------------
-    Variable("com_height", "Real", "m", "constant COM height z_c", _par(_ALL), 0.8),
-    Variable("gravity", "Real", "m/s2", "gravitational acceleration", _par(_ALL), 9.81),
-    Variable("mode", "Integer", "1", "0 = CP tracking control (CPT), 1 = CP end-of-step (CPS)",
-             _par(_CP), 0),
-    Variable("cpt_reference", "Integer", "1", "CPT target past a phase end: 0 = ideal CP of "
-             "the next phase, 1 = extrapolate the current phase", _par(_CP),
-             0),
-    Variable("dT", "Real", "s", "CPT: constant time to reach xi_d", _par(_CP),
-             0.05),
-    Variable("dT_min", "Real", "s", "CPS: lower saturation of dT", _par(_CP),
-             0.05),
-    Variable("step_length", "Real", "m", "forward advance per step", _par(_C), 0.10),
-    Variable("step_width", "Real", "m", "lateral distance of the feet centres", _par(_WALK), 0.20),
-    Variable("step_time", "Real", "s", "duration of a single-support step", _par(_C), 0.8),
-    Variable("n_steps", "Integer", "1", "number of steps", _par(_C), 5),
-    Variable("foot_length", "Real", "m", "sole length (x)", _par(_WALK), 0.22),
-    Variable("foot_width", "Real", "m", "sole width (y)", _par(_WALK), 0.12),
-    Variable("initial_ds_time", "Real", "s", "initial double-support duration", _par(_C), 0.8),
-    Variable("final_ds_time", "Real", "s", "final double-support (standing) duration", _par(_C),
-             2.0),
-    Variable("swing_height", "Real", "m", "peak swing-foot lift", _par(_C), 0.05),
-    Variable("eos_method", "Integer", "1", "xi_eos placement: 0 = constant offset (paper), "
-             "1 = backward recursion to ZMP anchors", _par(_C), 0),
-    Variable("preview_horizon", "Real", "s", "preview time of the pattern generator",
-             _par(("PreviewController",)), 1.6),
-    Variable("zmp_lag", "Real", "s", "first-order ZMP lag T (eq. 24); 0 = ideal",
-             _par(("LipPlant",)), 0.0),
-    Variable("com_bias_x", "Real", "m", "COM measurement error x (eq. 16)", _par(PLANT_MODELS)),
-    Variable("com_bias_y", "Real", "m", "COM measurement error y (eq. 16)", _par(PLANT_MODELS)),
-    Variable("mass", "Real", "kg", "robot mass", _par(("LipPlant",)), 50.0),
-    Variable("com0_x", "Real", "m", "initial true COM position x", _par(("LipPlant",)), 0.0),
-    Variable("com0_y", "Real", "m", "initial true COM position y", _par(("LipPlant",)), 0.0),
-    Variable("com_vx0", "Real", "m/s", "initial COM velocity x", _par(("LipPlant",)), 0.0),
-    Variable("com_vy0", "Real", "m/s", "initial COM velocity y", _par(("LipPlant",)), 0.0),
+    # --- parameters: from the one parameter table (cpmodel.parameters, table order) -------
+    *(
+        Variable(p.name, p.type, p.unit, p.description,
+                 {m: "parameter" for m in MODEL_NAMES if m in p.models}, p.default)
+        for p in PARAMETERS if any(m in p.models for m in MODEL_NAMES)
+    ),
 )  # fmt: skip
 
 

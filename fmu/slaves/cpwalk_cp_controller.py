@@ -34,6 +34,7 @@ from typing import Any
 
 from cpmodel import controllers as _controllers
 from cpmodel.gait import GaitPlan
+from cpmodel.parameters import check_parameters, parameters_of
 from fmu._slave_common import ControllerSlave, gait_parameters
 
 __all__ = ["CapturePointController"]
@@ -51,6 +52,7 @@ class CapturePointController(ControllerSlave):
     # ---------------------------------------------------------------- model
     def _build(self) -> None:
         par = self._par
+        check_parameters({p.name: par(p.name) for p in parameters_of(self.MODEL)}, self.MODEL)
         plan = GaitPlan.from_parameters(
             gait_parameters(par, dT=par("dT"), dT_min=par("dT_min"))
         )

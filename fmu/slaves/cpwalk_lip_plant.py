@@ -41,8 +41,8 @@ import numpy as np
 from pythonfmu import Fmi2Variability
 
 from cpmodel import plant as _plant
-from cpmodel._validation import check_finite, check_in_range
 from cpmodel.errors import InvalidParameterError
+from cpmodel.parameters import check_parameters, parameters_of
 from fmu._slave_common import TIME_TOLERANCE, CPWalkSlave, value_references
 
 __all__ = ["LipPlant"]
@@ -87,9 +87,10 @@ class LipPlant(CPWalkSlave):
     # ---------------------------------------------------------------- model
     def _build(self) -> None:
         par = self._par
-        bias = tuple(check_in_range(par(n), n, -0.5, 0.5, "m") for n in _BIAS_NAMES)
-        com0 = tuple(check_finite(par(n), n) for n in ("com0_x", "com0_y"))
-        vel0 = tuple(check_finite(par(n), n) for n in ("com_vx0", "com_vy0"))
+        check_parameters({p.name: par(p.name) for p in parameters_of(self.MODEL)}, self.MODEL)
+        bias = tuple(par(n) for n in _BIAS_NAMES)
+        com0 = tuple(par(n) for n in ("com0_x", "com0_y"))
+        vel0 = tuple(par(n) for n in ("com_vx0", "com_vy0"))
         params = _plant.LipPlantParameters(
             com_height=par("com_height"), gravity=par("gravity"), zmp_lag=par("zmp_lag"),
             com_bias=bias, mass=par("mass"), Ts=NOMINAL_STEP,

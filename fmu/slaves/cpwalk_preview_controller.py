@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 
 from cpmodel import controllers as _controllers
-from cpmodel._validation import check_in_range
 from cpmodel.gait import GaitPlan
+from cpmodel.parameters import check_parameters, parameters_of
 from cpmodel.preview import compute_preview_gains
 from fmu._slave_common import ControllerSlave, gait_parameters
 
@@ -38,8 +38,6 @@ __all__ = ["PreviewController"]
 
 #: Sample time of the pattern generator's cart-table model [s] (Kajita 2003).
 PATTERN_DT = 0.005
-#: Longest accepted preview horizon [s] (the gains cost O(N^2) with N = horizon / dt).
-MAX_PREVIEW_HORIZON = 10.0
 
 
 class PreviewController(ControllerSlave):
@@ -52,8 +50,8 @@ class PreviewController(ControllerSlave):
     # ---------------------------------------------------------------- model
     def _build(self) -> None:
         par = self._par
-        horizon = check_in_range(par("preview_horizon"), "preview_horizon", PATTERN_DT,
-                                 MAX_PREVIEW_HORIZON, "s")  # fmt: skip
+        check_parameters({p.name: par(p.name) for p in parameters_of(self.MODEL)}, self.MODEL)
+        horizon = par("preview_horizon")
         gait = gait_parameters(par)
         plan = GaitPlan.from_parameters(gait)
         gains = compute_preview_gains(gait.com_height, gait.gravity, dt=PATTERN_DT,

@@ -1,0 +1,554 @@
+r"""The one parameter table of cpwalk: every parameter of every model, its range and its rules.
+
+Each :class:`Parameter` gives name, type, unit, default, allowed range (or, for Integer choice
+parameters, the choices), description, the models that have it and, where a model needs it, a
+narrower range for that model. The cross-parameter rules (:data:`RULES`) are written here once
+too. Everything that validates parameters uses this module:
+
+* the Python dataclasses :class:`cpmodel.gait.GaitParameters` and
+  :class:`cpmodel.plant.LipPlantParameters` (their ``__post_init__``),
+* the pythonfmu slaves (:mod:`fmu.slaves`), which check their FMU parameters with
+  :func:`check_parameters` when initialization ends,
+* the native FMUs, whose C validation ``cpw_validate_parameters`` is generated from this table
+  by :mod:`fmu.param_codegen` (messages byte-identical to :func:`check_parameters`),
+* ``fmu/interface.py`` (units, defaults, descriptions and causality of the FMU parameters),
+  ``modelDescription.xml`` (``min``/``max``) and ``docs/fmu_interface.md``.
+
+Models: the FMU models :data:`FMU_MODELS` and the dataclasses :data:`DATACLASS_MODELS`. In a
+dataclass a choice parameter holds its meaning (``first_swing="left"``), a pair field such as
+``cp_offset`` holds two table parameters (``cp_offset_forward``, ``cp_offset_inward``); in an
+FMU every parameter is a scalar and a choice is its Integer code.
+
+Physical bounds (issue 13): COM height in (0.1, 5] m, gravity in (0, 100] m/s², mass in
+(0, 10⁴] kg, durations at most 60 s (``dT``, ``dT_min``: (0, 10] s, see
+:data:`cpmodel.gait.MAX_DT`), at most 10⁴ steps, positions and lengths within ±10⁴ m (tighter
+rules kept where they exist: ``step_length`` in (-1.5, 1.5) m, ``com_bias`` within ±0.5 m,
+``zmp_lag`` in [0, 1] s). Pushes (inputs, ±10⁴ N) are checked by the plants.
+
+Cross rule on derived quantities: with :math:`\omega = \sqrt{g / z_c}`, every duration
+:math:`t` of the plan (and ``dT``, ``dT_min``, the plant's ``Ts``) must satisfy
+:math:`\omega t \le` :data:`OMEGA_TIME_MAX` = 600, so :math:`e^{\omega t} \le 3.8\cdot10^{260}`
+and its products with positions (≤ 10⁴ m) and with further factors of the same size stay
+far below the overflow at 1.8·10³⁰⁸ (eq. (12)/(13), the backward recursion, the ZOH step).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from dataclasses import fields as dataclass_fields_of
+from typing import Any, Literal
+
+import numpy as np
+
+from cpmodel.errors import InvalidParameterError, InvalidPlanError
+
+__all__ = [
+    "DATACLASS_MODELS",
+    "FMU_MODELS",
+    "MODELS",
+    "OMEGA_TIME_MAX",
+    "PARAMETERS",
+    "RULES",
+    "Parameter",
+    "Range",
+    "Rule",
+    "check_parameter",
+    "check_parameters",
+    "dataclass_fields",
+    "dataclass_values",
+    "default_values",
+    "fmu_values",
+    "parameter",
+    "parameters_of",
+    "rules_of",
+]
+
+ParamType = Literal["Real", "Integer", "Boolean"]
+
+#: FMU models (fmu.interface.MODEL_NAMES).
+FMU_MODELS: tuple[str, ...] = ("CapturePointController", "PreviewController", "LipPlant",
+                               "BipedPlant")  # fmt: skip
+#: Python dataclasses validated through the table.
+DATACLASS_MODELS: tuple[str, ...] = ("GaitParameters", "LipPlantParameters")
+#: Every model of the table.
+MODELS: tuple[str, ...] = FMU_MODELS + DATACLASS_MODELS
+
+#: Upper limit of omega * duration [-]: e^600 = 3.8e260 leaves a factor 1e47 before overflow.
+OMEGA_TIME_MAX = 600.0
+
+#: Units as written in messages (the table's unit keys are those of fmu.interface.UNITS).
+_UNIT_TEXT = {"m/s2": "m/s^2", "1": ""}
+
+
+@dataclass(frozen=True)
+class Range:
+    """An interval ``low .. high`` with inclusive/exclusive ends.
+
+    Parameters
+    ----------
+    low, high : float
+        Bounds (finite).
+    low_inclusive, high_inclusive : bool
+        Whether the bound itself is allowed.
+    """
+
+    low: float
+    high: float
+    low_inclusive: bool = True
+    high_inclusive: bool = True
+
+    def contains(self, x: float) -> bool:
+        """Whether ``x`` lies in the interval (False for NaN)."""
+        ok_low = x >= self.low if self.low_inclusive else x > self.low
+        ok_high = x <= self.high if self.high_inclusive else x < self.high
+        return bool(ok_low and ok_high)
+
+    def text(self, unit: str = "") -> str:
+        """``"in (0, 10] s"``: the allowed-range text of messages."""
+        lb = "[" if self.low_inclusive else "("
+        hb = "]" if self.high_inclusive else ")"
+        u = _UNIT_TEXT.get(unit, unit)
+        return f"in {lb}{self.low:g}, {self.high:g}{hb}" + (f" {u}" if u else "")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter of the table.
+
+    Parameters
+    ----------
+    name : str
+        Table (and FMU) name.
+    type : {"Real", "Integer", "Boolean"}
+    unit : str
+        A key of :data:`fmu.interface.UNITS` ("1": dimensionless).
+    default : float or int or bool
+        Default value (choices: the Integer code).
+    description : str
+    models : tuple of str
+        The models (:data:`MODELS`) that have it.
+    range : Range, optional
+        Allowed values (Real and non-choice Integer parameters).
+    choices : tuple of (int, str), optional
+        Integer code -> meaning (also the value of the dataclass field, e.g. ``"left"``).
+    model_ranges : tuple of (str, Range)
+        Narrower ranges of some models.
+    field : tuple of (str, int or None), optional
+        The dataclass field holding it and its index in a pair field (None: scalar field);
+        default: the field of the same name.
+    """
+
+    name: str
+    type: ParamType
+    unit: str
+    default: float | int | bool
+    description: str
+    models: tuple[str, ...]
+    range: Range | None = None
+    choices: tuple[tuple[int, str], ...] | None = None
+    model_ranges: tuple[tuple[str, Range], ...] = ()
+    field: tuple[str, int | None] | None = None
+
+    def range_of(self, model: str | None = None) -> Range | None:
+        """The range that applies in ``model`` (None: the table's general range)."""
+        for m, r in self.model_ranges:
+            if m == model:
+                return r
+        return self.range
+
+    @property
+    def field_name(self) -> str:
+        """Name of the dataclass field holding the parameter."""
+        return self.field[0] if self.field else self.name
+
+    @property
+    def field_index(self) -> int | None:
+        """Index in a pair field (None: scalar field)."""
+        return self.field[1] if self.field else None
+
+    def allowed(self, model: str | None = None) -> str:
+        """Allowed-values text of messages (choices as codes; see :func:`check_parameter`)."""
+        if self.choices is not None:
+            if model in DATACLASS_MODELS:
+                return " or ".join(repr(m) for _, m in self.choices)
+            return " or ".join(f"{c} ({m})" for c, m in self.choices)
+        r = self.range_of(model)
+        if r is None:
+            return {"Real": "a finite real number", "Integer": "an integer",
+                    "Boolean": "a boolean"}[self.type]  # fmt: skip
+        return r.text(self.unit if self.type == "Real" else "1")
+
+
+_CTRL = ("CapturePointController", "PreviewController")
+_CP = ("CapturePointController",)
+_GAIT = ("GaitParameters",)
+_PLAN = (*_CTRL, *_GAIT)
+_WALK = (*_PLAN, "BipedPlant")
+_ALL = MODELS
+_LIP = ("LipPlant", "LipPlantParameters")
+
+
+def _lo_open(low: float, high: float) -> Range:
+    return Range(low, high, low_inclusive=False)
+
+
+_LENGTH = _lo_open(0.0, 1e4)  # [m] a positive length
+_POSITION = Range(-1e4, 1e4)  # [m]
+_DURATION = _lo_open(0.0, 60.0)  # [s]
+_BIPED = "BipedPlant"
+
+#: The table, in FMU order (value references follow it through fmu/interface.py; new
+#: parameters are appended, never inserted).
+PARAMETERS: tuple[Parameter, ...] = (
+    Parameter("com_height", "Real", "m", 0.8, "constant COM height z_c",
+              (*_ALL,), _lo_open(0.1, 5.0),
+              # the MuJoCo biped's IK reaches these nominal heights (cpmodel.biped)
+              model_ranges=((_BIPED, Range(0.70, 0.86)),)),
+    Parameter("gravity", "Real", "m/s2", 9.81, "gravitational acceleration",
+              (*_ALL,), _lo_open(0.0, 100.0),
+              model_ranges=((_BIPED, _lo_open(0.0, 30.0)),)),  # cpmodel.biped.BipedParameters
+    Parameter("mode", "Integer", "1", 0, "0 = CP tracking control (CPT), 1 = CP end-of-step "
+              "(CPS)", _CP, choices=((0, "CPT"), (1, "CPS"))),
+    Parameter("cpt_reference", "Integer", "1", 0, "CPT target past a phase end: 0 = ideal CP "
+              "of the next phase, 1 = extrapolate the current phase", _CP,
+              choices=((0, "next phase"), (1, "extrapolate"))),
+    Parameter("dT", "Real", "s", 0.05, "CPT: constant time to reach xi_d", (*_CP, *_GAIT),
+              _lo_open(0.0, 10.0)),
+    Parameter("dT_min", "Real", "s", 0.05, "CPS: lower saturation of dT", (*_CP, *_GAIT),
+              _lo_open(0.0, 10.0)),
+    Parameter("step_length", "Real", "m", 0.10, "forward advance per step", _PLAN,
+              Range(-1.5, 1.5, low_inclusive=False, high_inclusive=False)),
+    Parameter("step_width", "Real", "m", 0.20, "lateral distance of the feet centres", _WALK,
+              _LENGTH,
+              # the biped's initial stance (cpmodel.biped.BipedParameters.stance_width)
+              model_ranges=((_BIPED, Range(0.14, 0.40)),)),
+    Parameter("step_time", "Real", "s", 0.8, "duration of a single-support step", _PLAN,
+              _DURATION),
+    Parameter("n_steps", "Integer", "1", 5, "number of steps", _PLAN, Range(0, 10000)),
+    Parameter("foot_length", "Real", "m", 0.22, "sole length (x)", _WALK, _LENGTH,
+              model_ranges=((_BIPED, Range(0.22, 0.22)),)),  # the MJCF sole is fixed
+    Parameter("foot_width", "Real", "m", 0.12, "sole width (y)", _WALK, _LENGTH,
+              model_ranges=((_BIPED, Range(0.12, 0.12)),)),
+    Parameter("initial_ds_time", "Real", "s", 0.8, "initial double-support duration", _PLAN,
+              _DURATION),
+    Parameter("final_ds_time", "Real", "s", 2.0, "final double-support (standing) duration",
+              _PLAN, _DURATION),
+    Parameter("swing_height", "Real", "m", 0.05, "peak swing-foot lift", _PLAN,
+              Range(0.0, 1e4)),
+    Parameter("eos_method", "Integer", "1", 0, "xi_eos placement: 0 = constant offset "
+              "(paper), 1 = backward recursion to ZMP anchors", _PLAN,
+              choices=((0, "offset"), (1, "recursion"))),
+    Parameter("preview_horizon", "Real", "s", 1.6, "preview time of the pattern generator",
+              ("PreviewController",), Range(0.005, 10.0)),  # 5 ms pattern grid .. O(N^2) gains
+    Parameter("zmp_lag", "Real", "s", 0.0, "first-order ZMP lag T (eq. 24); 0 = ideal", _LIP,
+              Range(0.0, 1.0)),  # cpmodel.plant.MAX_ZMP_LAG: beyond, nothing walks
+    Parameter("com_bias_x", "Real", "m", 0.0, "COM measurement error x (eq. 16)",
+              ("LipPlant", "BipedPlant", "LipPlantParameters"), Range(-0.5, 0.5),
+              field=("com_bias", 0)),
+    Parameter("com_bias_y", "Real", "m", 0.0, "COM measurement error y (eq. 16)",
+              ("LipPlant", "BipedPlant", "LipPlantParameters"), Range(-0.5, 0.5),
+              field=("com_bias", 1)),
+    Parameter("mass", "Real", "kg", 50.0, "robot mass", _LIP, _lo_open(0.0, 1e4)),
+    Parameter("com0_x", "Real", "m", 0.0, "initial true COM position x", ("LipPlant",),
+              _POSITION),
+    Parameter("com0_y", "Real", "m", 0.0, "initial true COM position y", ("LipPlant",),
+              _POSITION),
+    Parameter("com_vx0", "Real", "m/s", 0.0, "initial COM velocity x", ("LipPlant",),
+              Range(-100.0, 100.0)),
+    Parameter("com_vy0", "Real", "m/s", 0.0, "initial COM velocity y", ("LipPlant",),
+              Range(-100.0, 100.0)),
+    # --- appended (issue 9): the plan parameters the FMUs lacked ---------------------------
+    Parameter("first_swing", "Integer", "1", 0, "foot that swings first: 0 = right, 1 = left",
+              _PLAN, choices=((0, "right"), (1, "left"))),
+    Parameter("cp_offset_forward", "Real", "m", 0.01, "eos_method 0: offset of xi_eos from "
+              "the next stance ankle, forward", _PLAN, _POSITION, field=("cp_offset", 0)),
+    Parameter("cp_offset_inward", "Real", "m", 0.01, "eos_method 0: offset of xi_eos from the "
+              "next stance ankle, inward", _PLAN, _POSITION, field=("cp_offset", 1)),
+    Parameter("zmp_anchor_forward", "Real", "m", 0.0, "eos_method 1: offset of the anchored "
+              "ideal ZMP from the stance ankle, forward", _PLAN, _POSITION,
+              field=("zmp_anchor_offset", 0)),
+    Parameter("zmp_anchor_inward", "Real", "m", 0.0, "eos_method 1: offset of the anchored "
+              "ideal ZMP from the stance ankle, inward", _PLAN, _POSITION,
+              field=("zmp_anchor_offset", 1)),
+    # --- dataclass-only -------------------------------------------------------------------
+    Parameter("Ts", "Real", "s", 0.001, "control period of the in-process plant (the FMUs "
+              "take the communication step instead)", ("LipPlantParameters",), _DURATION),
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A cross-parameter rule.
+
+    Parameters
+    ----------
+    name : str
+        Rule name.
+    kind : {"greater", "omega_time"}
+        ``"greater"``: ``subject > other`` (message ``"> other = <value> <unit>"``);
+        ``"omega_time"``: ``sqrt(gravity / com_height) * subject <= OMEGA_TIME_MAX``.
+    subject : str
+        The parameter the message names.
+    other : str
+        ``"greater"``: the parameter it must exceed.
+    detail : str
+        Explanation appended to the message.
+    models : tuple of str
+        Models the rule applies to (values of parameters a model lacks: table defaults).
+    plan : bool
+        Raise :class:`~cpmodel.errors.InvalidPlanError` (else InvalidParameterError).
+    """
+
+    name: str
+    kind: Literal["greater", "omega_time"]
+    subject: str
+    other: str = ""
+    detail: str = ""
+    models: tuple[str, ...] = ()
+    plan: bool = True
+
+
+def _greater_rules() -> tuple[Rule, ...]:
+    feet = Rule("feet_apart", "greater", "step_width", "foot_width", "the feet would overlap",
+                _WALK)
+    # the preview controller's plan is a GaitParameters with the default dT_min
+    dts = tuple(Rule(f"{d}_after_dT_min", "greater", d, "dT_min",
+                     "CPS needs time to saturate dT", _PLAN)
+                for d in ("step_time", "initial_ds_time", "final_ds_time"))  # fmt: skip
+    return (feet, *dts)
+
+
+def _omega_rules() -> tuple[Rule, ...]:
+    plan = tuple(Rule(f"omega_{d}", "omega_time", d, detail="e^(omega t) must stay finite",
+                      models=_PLAN)
+                 for d in ("step_time", "initial_ds_time", "final_ds_time"))  # fmt: skip
+    ctrl = tuple(Rule(f"omega_{d}", "omega_time", d, detail="e^(omega t) must stay finite",
+                      models=(*_CP, *_GAIT)) for d in ("dT", "dT_min"))  # fmt: skip
+    ts = Rule("omega_Ts", "omega_time", "Ts", detail="e^(omega t) must stay finite",
+              models=("LipPlantParameters",), plan=False)
+    return (*plan, *ctrl, ts)
+
+
+#: The cross-parameter rules, checked in this order after every single check.
+RULES: tuple[Rule, ...] = (*_greater_rules(), *_omega_rules())
+
+_BY_NAME: dict[str, Parameter] = {p.name: p for p in PARAMETERS}
+
+
+def _check_model(model: str | None) -> None:
+    if model is not None and model not in MODELS:
+        raise InvalidParameterError("model", model, "one of " + ", ".join(MODELS))
+
+
+def parameter(name: str) -> Parameter:
+    """The table entry ``name`` (InvalidParameterError if there is none)."""
+    try:
+        return _BY_NAME[name]
+    except KeyError:
+        raise InvalidParameterError("name", name, "a parameter of cpmodel.parameters") from None
+
+
+def parameters_of(model: str) -> tuple[Parameter, ...]:
+    """The parameters of ``model``, in table order."""
+    _check_model(model)
+    return tuple(p for p in PARAMETERS if model in p.models)
+
+
+def rules_of(model: str) -> tuple[Rule, ...]:
+    """The cross rules that apply to ``model``, in order."""
+    _check_model(model)
+    return tuple(r for r in RULES if model in r.models)
+
+
+def default_values(model: str) -> dict[str, float | int | bool]:
+    """Parameter name -> default of ``model``."""
+    return {p.name: p.default for p in parameters_of(model)}
+
+
+def check_parameter(name: str, value: Any, model: str | None = None) -> Any:
+    """Validate one parameter value against the table (the range of ``model`` if it has one).
+
+    Parameters
+    ----------
+    name : str
+        Table name.
+    value : object
+        Real: a finite number; Integer: an int (not bool); choices: one of the codes (in a
+        dataclass model: one of the meanings, e.g. ``"left"``); Boolean: a bool.
+    model : str, optional
+        The model whose range applies (default: the table's general range).
+
+    Returns
+    -------
+    float or int or bool or str
+        The value as float (Real), int (Integer), bool (Boolean) or the meaning (a choice of
+        a dataclass model).
+
+    Raises
+    ------
+    InvalidParameterError
+        Named, with the allowed range, e.g. "`dT` must be in (0, 10] s, got 50".
+    """
+    _check_model(model)
+    p = parameter(name)
+    if p.choices is not None and model in DATACLASS_MODELS:
+        if not isinstance(value, str) or value not in {m for _, m in p.choices}:
+            raise InvalidParameterError(name, value, p.allowed(model))
+        return value
+    if p.type == "Boolean":
+        if not isinstance(value, bool | np.bool_):
+            raise InvalidParameterError(name, value, "a boolean")
+        return bool(value)
+    if p.type == "Integer":
+        if isinstance(value, bool) or not isinstance(value, int | np.integer):
+            raise InvalidParameterError(name, value, "an integer")
+        n = int(value)
+        if p.choices is not None:
+            if n not in {c for c, _ in p.choices}:
+                raise InvalidParameterError(name, value, p.allowed(model))
+            return n
+        r = p.range_of(model)
+        if r is not None and not r.contains(n):
+            raise InvalidParameterError(name, value, p.allowed(model))
+        return n
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(name, value, "a finite real number") from None
+    if isinstance(value, bool | np.bool_) or not math.isfinite(x):
+        raise InvalidParameterError(name, value, "a finite real number")
+    r = p.range_of(model)
+    if r is not None and not r.contains(x):
+        raise InvalidParameterError(name, value, p.allowed(model))
+    return x
+
+
+def _omega(values: Mapping[str, Any]) -> float:
+    return math.sqrt(float(values["gravity"]) / float(values["com_height"]))
+
+
+def _check_rule(rule: Rule, values: Mapping[str, Any]) -> None:
+    error = InvalidPlanError if rule.plan else InvalidParameterError
+    x = float(values[rule.subject])
+    unit = _UNIT_TEXT.get(parameter(rule.subject).unit, parameter(rule.subject).unit)
+    if rule.kind == "greater":
+        y = float(values[rule.other])
+        if not x > y:
+            raise error(rule.subject, values[rule.subject],
+                        f"> {rule.other} = {y:g} {unit}", rule.detail)  # fmt: skip
+        return
+    w = _omega(values)
+    if w * x > OMEGA_TIME_MAX:
+        raise error(rule.subject, values[rule.subject],
+                    f"<= {OMEGA_TIME_MAX:g} / omega = {OMEGA_TIME_MAX / w:g} {unit}",
+                    f"omega = sqrt(gravity / com_height) = {w:g} 1/s; {rule.detail}")  # fmt: skip
+
+
+def check_parameters(values: Mapping[str, object], model: str) -> None:
+    """Validate the parameters of ``model``: every single check in table order, then the rules.
+
+    Parameters
+    ----------
+    values : mapping
+        Table name -> value (dataclass models: choices as meanings). Parameters of ``model``
+        that are missing take their defaults.
+    model : str
+        A model of :data:`MODELS`.
+
+    Raises
+    ------
+    InvalidParameterError
+        The first failing single check (named), or a name that is no parameter of ``model``.
+    InvalidPlanError
+        The first failing plan rule (e.g. ``step_time <= dT_min``, overlapping feet).
+    """
+    params = parameters_of(model)
+    known = {p.name for p in params}
+    for name in values:
+        if name not in known:
+            raise InvalidParameterError(name, values[name], f"a parameter of {model}",
+                                        "unknown parameter")  # fmt: skip
+    checked: dict[str, Any] = {p.name: p.default for p in PARAMETERS}
+    for p in params:
+        if p.name in values:
+            v = check_parameter(p.name, values[p.name], model)
+            checked[p.name] = v
+    for rule in rules_of(model):
+        _check_rule(rule, checked)
+
+
+def dataclass_values(obj: Any) -> dict[str, Any]:
+    """Table name -> value of a dataclass of :data:`DATACLASS_MODELS` (pairs split).
+
+    Raises
+    ------
+    InvalidParameterError
+        A pair field is not a pair, e.g. "`cp_offset` must be a pair (forward, inward) in m".
+    """
+    model = type(obj).__name__
+    _check_model(model)
+    present = {f.name for f in dataclass_fields_of(obj)}
+    out: dict[str, Any] = {}
+    pairs_checked: set[str] = set()
+    for p in parameters_of(model):
+        if p.field_name not in present:
+            continue
+        value = getattr(obj, p.field_name)
+        if p.field_index is None:
+            out[p.name] = value
+            continue
+        if p.field_name not in pairs_checked:
+            if not isinstance(value, tuple | list | np.ndarray) or len(value) != 2:
+                raise InvalidParameterError(p.field_name, value, _pair_text(p.field_name))
+            pairs_checked.add(p.field_name)
+        out[p.name] = value[p.field_index]
+    return out
+
+
+def _pair_text(field_name: str) -> str:
+    members = [p for p in PARAMETERS if p.field_name == field_name]
+    labels = ", ".join(p.name.rsplit("_", 1)[1] for p in members)
+    unit = _UNIT_TEXT.get(members[0].unit, members[0].unit)
+    return f"a pair ({labels}) in {unit}"
+
+
+def dataclass_fields(model: str, values: Mapping[str, Any]) -> dict[str, Any]:
+    """Keyword arguments of the dataclass ``model`` from FMU values (table names).
+
+    Choice codes become their meanings (checked first: a bad code raises
+    InvalidParameterError naming the choices), pair members are joined into their field.
+    Only the names given are mapped.
+    """
+    if model not in DATACLASS_MODELS:
+        raise InvalidParameterError("model", model, "one of " + ", ".join(DATACLASS_MODELS))
+    out: dict[str, Any] = {}
+    pairs: dict[str, list[Any]] = {}
+    for name, value in values.items():
+        p = parameter(name)
+        if model not in p.models:
+            raise InvalidParameterError(name, value, f"a parameter of {model}")
+        if p.choices is not None:
+            code = check_parameter(name, value)
+            out[p.field_name] = dict(p.choices)[code]
+        elif p.field_index is None:
+            out[p.field_name] = value
+        else:
+            pairs.setdefault(p.field_name, [None, None])[p.field_index] = value
+    for name, pair in pairs.items():
+        out[name] = tuple(pair)
+    return out
+
+
+def _fmu_value(p: Parameter, value: Any) -> Any:
+    """The FMU value of a dataclass value (choices: the code)."""
+    if p.choices is not None:
+        return {m: c for c, m in p.choices}[value]
+    return value
+
+
+def fmu_values(obj: Any) -> dict[str, Any]:
+    """Table name -> FMU value of a validated dataclass (choices as Integer codes)."""
+    return {name: _fmu_value(parameter(name), v) for name, v in dataclass_values(obj).items()}
+
