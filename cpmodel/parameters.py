@@ -19,17 +19,19 @@ dataclass a choice parameter holds its meaning (``first_swing="left"``), a pair 
 ``cp_offset`` holds two table parameters (``cp_offset_forward``, ``cp_offset_inward``); in an
 FMU every parameter is a scalar and a choice is its Integer code.
 
-Physical bounds (issue 13): COM height in (0.1, 5] m, gravity in (0, 100] m/s², mass in
+Physical bounds (issue 13): COM height in (0.1, 5] m, gravity in [0.1, 100] m/s², mass in
 (0, 10⁴] kg, durations at most 60 s (``dT``, ``dT_min``: (0, 10] s, see
 :data:`cpmodel.gait.MAX_DT`), at most 10⁴ steps, positions and lengths within ±10⁴ m (tighter
 rules kept where they exist: ``step_length`` in (-1.5, 1.5) m, ``com_bias`` within ±0.5 m,
 ``zmp_lag`` in [0, 1] s). Pushes (inputs, ±10⁴ N) are checked by the plants.
 
 Cross rule on derived quantities: with :math:`\omega = \sqrt{g / z_c}`, every duration
-:math:`t` of the plan (and ``dT``, ``dT_min``, the plant's ``Ts``) must satisfy
+:math:`t` of the plan (and the plant's ``Ts``) must satisfy
 :math:`\omega t \le` :data:`OMEGA_TIME_MAX` = 600, so :math:`e^{\omega t} \le 3.8\cdot10^{260}`
 and its products with positions (≤ 10⁴ m) and with further factors of the same size stay
 far below the overflow at 1.8·10³⁰⁸ (eq. (12)/(13), the backward recursion, the ZOH step).
+``dT`` and ``dT_min`` need no rule: their range and those of ``gravity`` and ``com_height``
+bound :math:`\omega\,dT \le \sqrt{100/0.1}\cdot 10 = 316`.
 """
 
 from __future__ import annotations
@@ -195,6 +197,7 @@ def _lo_open(low: float, high: float) -> Range:
 
 
 _LENGTH = _lo_open(0.0, 1e4)  # [m] a positive length
+_SOLE = Range(1e-3, 1e4)  # [m] a sole below 1 mm gives degenerate support polygons
 _POSITION = Range(-1e4, 1e4)  # [m]
 _DURATION = _lo_open(0.0, 60.0)  # [s]
 _BIPED = "BipedPlant"
@@ -207,7 +210,8 @@ PARAMETERS: tuple[Parameter, ...] = (
               # the MuJoCo biped's IK reaches these nominal heights (cpmodel.biped)
               model_ranges=((_BIPED, Range(0.70, 0.86)),)),
     Parameter("gravity", "Real", "m/s2", 9.81, "gravitational acceleration",
-              (*_ALL,), _lo_open(0.0, 100.0),
+              # from a small moon to 10 g (g -> 0 makes the plan's ideal ZMPs overflow)
+              (*_ALL,), Range(0.1, 100.0),
               model_ranges=((_BIPED, _lo_open(0.0, 30.0)),)),  # cpmodel.biped.BipedParameters
     Parameter("mode", "Integer", "1", 0, "0 = CP tracking control (CPT), 1 = CP end-of-step "
               "(CPS)", _CP, choices=((0, "CPT"), (1, "CPS"))),
@@ -227,9 +231,9 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("step_time", "Real", "s", 0.8, "duration of a single-support step", _PLAN,
               _DURATION),
     Parameter("n_steps", "Integer", "1", 5, "number of steps", _PLAN, Range(0, 10000)),
-    Parameter("foot_length", "Real", "m", 0.22, "sole length (x)", _WALK, _LENGTH,
+    Parameter("foot_length", "Real", "m", 0.22, "sole length (x)", _WALK, _SOLE,
               model_ranges=((_BIPED, Range(0.22, 0.22)),)),  # the MJCF sole is fixed
-    Parameter("foot_width", "Real", "m", 0.12, "sole width (y)", _WALK, _LENGTH,
+    Parameter("foot_width", "Real", "m", 0.12, "sole width (y)", _WALK, _SOLE,
               model_ranges=((_BIPED, Range(0.12, 0.12)),)),
     Parameter("initial_ds_time", "Real", "s", 0.8, "initial double-support duration", _PLAN,
               _DURATION),
@@ -324,11 +328,11 @@ def _omega_rules() -> tuple[Rule, ...]:
     plan = tuple(Rule(f"omega_{d}", "omega_time", d, detail="e^(omega t) must stay finite",
                       models=_PLAN)
                  for d in ("step_time", "initial_ds_time", "final_ds_time"))  # fmt: skip
-    ctrl = tuple(Rule(f"omega_{d}", "omega_time", d, detail="e^(omega t) must stay finite",
-                      models=(*_CP, *_GAIT)) for d in ("dT", "dT_min"))  # fmt: skip
     ts = Rule("omega_Ts", "omega_time", "Ts", detail="e^(omega t) must stay finite",
               models=("LipPlantParameters",), plan=False)
-    return (*plan, *ctrl, ts)
+    # dT, dT_min need no rule: omega <= sqrt(100 / 0.1) = 31.6 1/s and dT <= 10 s give
+    # omega dT <= 316 from the single ranges
+    return (*plan, ts)
 
 
 #: The cross-parameter rules, checked in this order after every single check.

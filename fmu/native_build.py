@@ -68,11 +68,11 @@ fmpy's distribution) and lists the files in ``modelDescription.xml`` (``<SourceF
 
     cd sources
     cc -O2 -std=c99 -ffp-contract=off -fPIC -shared -fvisibility=hidden -I. \
-       -o ../binaries/linux64/<Model>.so fmi2_cosim.c <model>.c cpw_functions.c -lm
+       -o ../binaries/linux64/<Model>.so fmi2_cosim.c <model>.c cpw_functions.c cpw_params.c -lm
 
 macOS: the same with ``-o ../binaries/darwin64/<Model>.dylib``. Windows (MSVC)::
 
-    cl /O2 /fp:precise /LD /I. fmi2_cosim.c <model>.c cpw_functions.c ^
+    cl /O2 /fp:precise /LD /I. fmi2_cosim.c <model>.c cpw_functions.c cpw_params.c ^
        /Fe..\binaries\win64\<Model>.dll
 
 ``-ffp-contract=off`` (``/fp:precise``) keeps the compiler from fusing multiply-adds (the
@@ -106,6 +106,7 @@ from cpmodel.lip import build_cp_solution
 from cpmodel.plant import build_lip_plant_output, build_lip_plant_step
 from fmu.build import default_experiment
 from fmu.interface import UNITS, Variable, variables_of
+from fmu.param_codegen import HEADER_NAME, SOURCE_NAME, validation_sources
 
 __all__ = [
     "COMPILE_FLAGS",
@@ -137,7 +138,8 @@ COMPILE_FLAGS: tuple[str, ...] = (
 )  # fmt: skip
 
 _COMMON_SOURCES = ("fmi2_cosim.c", "fmi2_cosim.h")
-_GENERATED = ("cpw_functions.c", "cpw_functions.h", "cpw_model.h")
+_GENERATED = ("cpw_functions.c", "cpw_functions.h", "cpw_model.h", SOURCE_NAME,
+              HEADER_NAME)
 _FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 _DESCRIPTIONS = {
@@ -263,6 +265,13 @@ def _generate_functions(functions: Iterable[ca.Function], directory: Path) -> No
     gen.generate(str(directory) + os.sep)
 
 
+def _validation(model: str, out: Path) -> list[str]:
+    """Write the C parameter validation generated from the table; the C files to compile."""
+    for name, text in validation_sources(model).items():
+        (out / name).write_text(text)
+    return [SOURCE_NAME]
+
+
 def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]:
     """Write everything ``sources/`` of the FMU of ``model`` holds into ``directory``.
 
@@ -274,6 +283,7 @@ def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]
     out.mkdir(parents=True, exist_ok=True)
     fns = model_functions(model)
     _generate_functions(fns, out)
+    validation = _validation(model, out)
     for name in (*_COMMON_SOURCES, MODEL_SOURCES[model]):
         shutil.copyfile(NATIVE_SOURCE_DIR / name, out / name)
     headers = _fmi_header_dir()
@@ -285,7 +295,7 @@ def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]
     digest.update(_model_header(model, "", fns).encode())
     guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
     (out / "cpw_model.h").write_text(_model_header(model, guid, fns))
-    c_files = ["fmi2_cosim.c", MODEL_SOURCES[model], "cpw_functions.c"]
+    c_files = ["fmi2_cosim.c", MODEL_SOURCES[model], "cpw_functions.c", *validation]
     (out / "BUILD.txt").write_text(
         f"Native FMU {model} (cpwalk): compile the binary for your platform from here with\n\n"
         f"  {compile_command(model)}\n\n"
@@ -299,7 +309,7 @@ def compile_command(model: str, output: str | None = None) -> str:
     """The shell command that compiles ``model``'s sources (run in ``sources/``)."""
     _check_model(model)
     target = output or f"../binaries/linux64/{model}.so"
-    files = f"fmi2_cosim.c {MODEL_SOURCES[model]} cpw_functions.c"
+    files = f"fmi2_cosim.c {MODEL_SOURCES[model]} cpw_functions.c {SOURCE_NAME}"
     return f"cc {' '.join(COMPILE_FLAGS[:-1])} -I. -o {target} {files} -lm"
 
 

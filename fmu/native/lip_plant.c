@@ -13,8 +13,9 @@
  *      lip_plant_step      s_{k+1} = A_d s_k + B_d u_k (cpmodel.plant.build_lip_plant_step)
  *      lip_plant_output    com = x + bias, com_v = v, zmp = p, cp = com + com_v / omega (eq. 7)
  *                          (cpmodel.plant.build_lip_plant_output)
- *  - this file: parameter validation (the messages of fmu/slaves/cpwalk_lip_plant.py and
- *    cpmodel.plant.LipPlantParameters), the time check, the step-size cache.
+ *  - generated from the parameter table cpmodel/parameters.py (cpw_params.c, by
+ *    fmu/param_codegen.py): cpw_validate_parameters, the parameter validation
+ *  - this file: the time check, the step-size cache.
  *
  * FMI semantics as the pythonfmu LipPlant: outputs at t_k are those of the state at t_k;
  * doStep(t_k, h) must start at the plant's current time (else fmi2Error) and is exact for any
@@ -25,10 +26,10 @@
 #include <string.h>
 
 #include "cpw_functions.h"
+#include "cpw_params.h"
 #include "fmi2_cosim.h"
 
 #define NOMINAL_STEP 0.001 /* [s] fmu/slaves/cpwalk_lip_plant.py NOMINAL_STEP */
-#define MAX_ZMP_LAG 1.0    /* [s] cpmodel.plant.MAX_ZMP_LAG */
 #define TIME_TOLERANCE 1e-9 /* fmu._slave_common.TIME_TOLERANCE */
 
 typedef struct {
@@ -85,23 +86,8 @@ void cpw_model_release(cpw_instance *c) { (void)c; /* nothing allocated */ }
 int cpw_model_build(cpw_instance *c, char *err, size_t n) {
     plant_t *m = (plant_t *)c->model;
     const double *r = c->r;
-    char allowed[64];
-    /* fmu/slaves/cpwalk_lip_plant.py LipPlant._build, then LipPlantParameters, in order */
-    if (cpw_check_in_range(r[VR_com_bias_x], "com_bias_x", -0.5, 0.5, "m", err, n)) return 1;
-    if (cpw_check_in_range(r[VR_com_bias_y], "com_bias_y", -0.5, 0.5, "m", err, n)) return 1;
-    if (cpw_check_finite(r[VR_com0_x], "com0_x", err, n)) return 1;
-    if (cpw_check_finite(r[VR_com0_y], "com0_y", err, n)) return 1;
-    if (cpw_check_finite(r[VR_com_vx0], "com_vx0", err, n)) return 1;
-    if (cpw_check_finite(r[VR_com_vy0], "com_vy0", err, n)) return 1;
-    if (cpw_check_positive(r[VR_com_height], "com_height", "m", err, n)) return 1;
-    if (cpw_check_positive(r[VR_gravity], "gravity", "m/s^2", err, n)) return 1;
-    if (cpw_check_nonnegative(r[VR_zmp_lag], "zmp_lag", "s", err, n)) return 1;
-    if (r[VR_zmp_lag] > MAX_ZMP_LAG) {
-        snprintf(allowed, sizeof allowed, "in [0, %g] s", MAX_ZMP_LAG);
-        cpw_param_error(err, n, "zmp_lag", r[VR_zmp_lag], allowed, NULL);
-        return 1;
-    }
-    if (cpw_check_positive(r[VR_mass], "mass", "kg", err, n)) return 1;
+    /* every range and cross rule: generated from cpmodel/parameters.py (cpw_params.c) */
+    if (cpw_validate_parameters(c, err, n)) return 1;
     m->omega = sqrt(r[VR_gravity] / r[VR_com_height]);
     m->zmp_lag = r[VR_zmp_lag];
     m->mass = r[VR_mass];
