@@ -10,8 +10,10 @@ Pipeline of :func:`build_fmu` for one model (``CapturePointController``, ``Previ
    the **host's Python environment**, which must have cpwalk installed (the FMU binary does
    not link libpython either: it runs inside a Python host such as fmpy or libcosimpy; a C
    host needs ``LD_PRELOAD`` of libpython and a ``PYTHONPATH`` with cpwalk).
-2. **modelDescription.xml post-processing** from the interface table
-   (:data:`fmu.interface.VARIABLES`, :data:`fmu.interface.UNITS`, the single source):
+2. **modelDescription.xml rewritten** by the one writer of both kinds of FMU,
+   :func:`fmu.model_description.model_description`, from the interface and parameter tables
+   (:data:`fmu.interface.VARIABLES`, :data:`fmu.interface.UNITS`, :mod:`cpmodel.parameters`;
+   pythonfmu's header, capabilities and log categories are kept):
    ``<UnitDefinitions>`` with SI base-unit exponents (dimensionless ``"1"`` included),
    ``unit=`` on every Real (FMI 2.0 Integer/Boolean variables carry no unit), the table's
    description on every variable, ``<DefaultExperiment>`` (start 0 s, stop = the default
@@ -53,13 +55,19 @@ import tempfile
 import zipfile
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
-from functools import cache
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree as ET
 
 from cpmodel.errors import CPWalkError, InvalidParameterError
 from fmu.interface import UNITS, variables_of
+from fmu.model_description import BASE_UNITS as _BASE_UNITS
+from fmu.model_description import (
+    DEFAULT_STEP_SIZE,
+    FINAL_REST_TIME,
+    default_experiment,
+    model_description,
+)
 from fmu.slaves import SLAVE_SCRIPTS
 
 __all__ = [
@@ -82,15 +90,7 @@ __all__ = [
 BUILDABLE_MODELS: tuple[str, ...] = tuple(SLAVE_SCRIPTS)
 #: Default output folder of ``cpwalk build``.
 DEFAULT_OUT_DIR = Path("build/fmus")
-#: Standing time after the default plan in the default experiment [s].
-FINAL_REST_TIME = 1.2
-#: Communication step of the default experiment [s] (the control period Ts).
-DEFAULT_STEP_SIZE = 0.001
 
-_SCHEMA_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
-                 "LogCategories", "DefaultExperiment", "VendorAnnotations", "ModelVariables",
-                 "ModelStructure")  # fmt: skip
-_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 _CAPABILITIES = {
     "needsExecutionTool": "true",  # a Python host with cpwalk installed
     "canHandleVariableCommunicationStepSize": "true",
@@ -120,16 +120,6 @@ class FMUBuildError(CPWalkError, RuntimeError):
         self.model = model
         self.problems = list(problems)
         super().__init__(f"FMU {model}: " + "; ".join(self.problems))
-
-
-@cache
-def default_experiment() -> tuple[float, float, float]:
-    """``(start, stop, step)`` [s] of the FMUs' default experiment: the default plan
-    (DESIGN.md benchmark) plus :data:`FINAL_REST_TIME` of standing, at the control period."""
-    from cpmodel.gait import default_gait
-
-    stop = round(default_gait().duration + FINAL_REST_TIME, 9)
-    return 0.0, stop, DEFAULT_STEP_SIZE
 
 
 def _check_model(model: str) -> str:
@@ -165,65 +155,36 @@ def postprocess_model_description(xml: bytes, model: str) -> bytes:
     """
     _check_model(model)
     root = ET.fromstring(xml)
-    table = {var.name: (var, causality) for var, causality in variables_of(model)}
-    root.set("generationTool", root.get("generationTool", "PythonFMU") + " + cpwalk fmu.build")
-    root.set("version", _version())
     cs = root.find("CoSimulation")
     if cs is None:
         raise FMUBuildError(model, ["modelDescription.xml has no <CoSimulation> element"])
-    for key, value in _CAPABILITIES.items():
-        cs.set(key, value)
-
-    units = ET.Element("UnitDefinitions")
-    for name, exponents in UNITS.items():
-        unit = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(unit, "BaseUnit", {k: str(exponents[k]) for k in _BASE_UNITS
-                                         if exponents.get(k, 0) != 0})  # fmt: skip
-    start, stop, step = default_experiment()
-    experiment = ET.Element("DefaultExperiment", {"startTime": repr(start),
-                                                  "stopTime": repr(stop),
-                                                  "stepSize": repr(step)})  # fmt: skip
-
     variables = root.find("ModelVariables")
     if variables is None:
         raise FMUBuildError(model, ["modelDescription.xml has no <ModelVariables> element"])
-    outputs: list[int] = []
-    for index, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+    # pythonfmu numbers the variables in registration order: the interface table's
+    table = [var for var, _ in variables_of(model)]
+    found = variables.findall("ScalarVariable")
+    variability = "continuous"
+    for vr, sv in enumerate(found):
         name = sv.get("name", "")
-        if name not in table:
-            raise FMUBuildError(model, [f"variable {name!r} is not in the interface table"])
-        var, causality = table[name]
-        sv.set("description", var.description)
-        typed = sv.find(var.type)
-        if typed is None:
-            raise FMUBuildError(model, [f"variable {name!r} is not of type {var.type}"])
-        if var.type == "Real":
-            typed.set("unit", var.unit)
-        if causality == "output":
-            outputs.append(index)
-            sv.set("initial", "calculated")
-            typed.attrib.pop("start", None)
-
-    structure = ET.Element("ModelStructure")
-    if outputs:
-        out_el = ET.SubElement(structure, "Outputs")
-        init_el = ET.SubElement(structure, "InitialUnknowns")
-        for index in outputs:
-            ET.SubElement(out_el, "Unknown", {"index": str(index), "dependencies": "",
-                                              "dependenciesKind": ""})  # fmt: skip
-            ET.SubElement(init_el, "Unknown", {"index": str(index)})
-
-    replaced = {"UnitDefinitions": units, "DefaultExperiment": experiment,
-                "ModelStructure": structure}  # fmt: skip
-    children = {child.tag: child for child in root}
-    children.update(replaced)
-    for child in list(root):
-        root.remove(child)
-    for tag in _SCHEMA_ORDER:
-        if tag in children:
-            root.append(children[tag])
-    ET.indent(root, space="  ")
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+        if vr >= len(table) or name != table[vr].name:
+            raise FMUBuildError(model, [f"variable {name!r} (value reference {vr}) is not the "
+                                        "interface table's"])  # fmt: skip
+        if sv.find(table[vr].type) is None:
+            raise FMUBuildError(model, [f"variable {name!r} is not of type {table[vr].type}"])
+        if sv.get("causality") == "output" and table[vr].type == "Real":
+            variability = sv.get("variability", variability)  # the slave's REAL_OUTPUT_VARIABILITY
+    if len(found) != len(table):
+        raise FMUBuildError(model, [f"pythonfmu wrote {len(found)} variables, the interface "
+                                    f"table has {len(table)}"])  # fmt: skip
+    header = dict(root.attrib)
+    header.pop("fmiVersion", None)
+    header["generationTool"] = header.get("generationTool", "PythonFMU") + " + cpwalk fmu.build"
+    header["version"] = _version()
+    cats = [(c.get("name", ""), c.get("description", ""))
+            for c in root.iterfind("LogCategories/Category")]  # fmt: skip
+    return model_description(model, header=header, cosimulation={**cs.attrib, **_CAPABILITIES},
+                             log_categories=cats, real_output_variability=variability)
 
 
 def model_description_problems(xml: bytes, model: str) -> list[str]:

@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from cpmodel.parameters import FMU_MODELS, PARAMETERS
+from cpmodel.parameters import FMU_MODELS, OMEGA_TIME_MAX, PARAMETERS, RULES, Parameter
 
 __all__ = [
     "CONTROLLER_MODELS",
@@ -25,6 +25,7 @@ __all__ = [
     "VARIABLES",
     "Variable",
     "markdown_table",
+    "parameter_markdown",
     "variables_of",
 ]
 
@@ -174,4 +175,32 @@ def markdown_table() -> str:
         cells = [v.causality.get(m, "–") for m in MODEL_NAMES]
         lines.append(f"| `{v.name}` | {v.type} | {v.unit} | " + " | ".join(cells)
                      + f" | {v.description} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def _range_cell(p: Parameter) -> str:
+    if p.choices is not None:
+        return ", ".join(f"{c} = {m}" for c, m in p.choices)
+    text = p.allowed().removeprefix("in ")
+    for model, r in p.model_ranges:
+        text += f"; {model}: " + r.text(p.unit).removeprefix("in ")
+    return text
+
+
+def parameter_markdown() -> str:
+    """The parameter table (:mod:`cpmodel.parameters`) and its cross rules as Markdown."""
+    lines = ["| name | type | unit | default | range / choices | models | meaning |",
+             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for p in PARAMETERS:
+        lines.append(f"| `{p.name}` | {p.type} | {p.unit} | {p.default!r} | {_range_cell(p)} | "
+                     f"{', '.join(p.models)} | {p.description} |")  # fmt: skip
+    lines += ["", "Cross-parameter rules, checked in this order after the single ranges (a "
+              "parameter a model lacks takes its default):", ""]  # fmt: skip
+    for r in RULES:
+        if r.kind == "greater":
+            rule = f"`{r.subject}` > `{r.other}` ({r.detail})"
+        else:
+            rule = (f"sqrt(`gravity` / `com_height`) · `{r.subject}` <= {OMEGA_TIME_MAX:g} "
+                    f"({r.detail})")  # fmt: skip
+        lines.append(f"- `{r.name}`: {rule}; {', '.join(r.models)}")
     return "\n".join(lines)

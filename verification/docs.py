@@ -64,7 +64,7 @@ def api_markdown() -> str:
 
 def fmu_interface_markdown() -> str:
     """The FMU interface table (DESIGN.md contract) as Markdown."""
-    from fmu.interface import markdown_table
+    from fmu.interface import markdown_table, parameter_markdown
 
     return "\n".join([
         "# FMU interface",
@@ -75,6 +75,14 @@ def fmu_interface_markdown() -> str:
         "FMU's `<UnitDefinitions>`.",
         "",
         markdown_table(),
+        "",
+        "## Parameters",
+        "",
+        "Generated from `cpmodel/parameters.py`, the one parameter table: the Python",
+        "dataclasses, the pythonfmu slaves and the native FMUs' generated C validation",
+        "(`cpw_params.c`) check these ranges and rules, with the same messages.",
+        "",
+        parameter_markdown(),
         "",
     ])  # fmt: skip
 
