@@ -23,7 +23,10 @@ Physical bounds (issue 13): COM height in (0.1, 5] m, gravity in [0.1, 100] m/s�
 (0, 10⁴] kg, durations at most 60 s (``dT``, ``dT_min``: (0, 10] s, see
 :data:`cpmodel.gait.MAX_DT`), at most 10⁴ steps, positions and lengths within ±10⁴ m (tighter
 rules kept where they exist: ``step_length`` in (-1.5, 1.5) m, ``com_bias`` within ±0.5 m,
-``zmp_lag`` in [0, 1] s). Pushes (inputs, ±10⁴ N) are checked by the plants.
+``zmp_lag`` in [0, 1] s). Two lower bounds are physical rather than 0, because values near 0
+break the arithmetic: ``gravity`` >= 0.1 m/s² (g -> 0 makes the plan's ideal ZMPs overflow)
+and soles of at least 1 mm (thinner gives degenerate support polygons). Pushes (inputs,
+±10⁴ N) are checked by the plants.
 
 Cross rule on derived quantities: with :math:`\omega = \sqrt{g / z_c}`, every duration
 :math:`t` of the plan (and the plant's ``Ts``) must satisfy

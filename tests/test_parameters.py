@@ -17,6 +17,7 @@ from ctypes import byref
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
@@ -38,6 +39,7 @@ from fmpy.logging import addLoggerProxy  # noqa: E402
 
 from cpmodel import controllers as _controllers  # noqa: E402
 from cpmodel.codegen import have_compiler  # noqa: E402
+from cpmodel.cp_control import ControlMode  # noqa: E402
 from cpmodel.errors import CPWalkError, InvalidParameterError, InvalidPlanError  # noqa: E402
 from cpmodel.gait import MAX_DT, GaitParameters, GaitPlan  # noqa: E402
 from cpmodel.parameters import (  # noqa: E402
@@ -56,8 +58,10 @@ from cpmodel.parameters import (  # noqa: E402
 )
 from cpmodel.plant import MAX_ZMP_LAG, LipPlant, LipPlantParameters  # noqa: E402
 from cpmodel.preview import compute_preview_gains  # noqa: E402
-from fmu.cosim import controller_parameters  # noqa: E402
+from cpmodel.simulation import simulate_cp, simulate_preview  # noqa: E402
+from fmu.cosim import controller_parameters, run_cosim  # noqa: E402
 from fmu.interface import UNITS, variables_of  # noqa: E402
+from fmu.native_build import build_native_fmus  # noqa: E402
 from fmu.param_codegen import validation_sources  # noqa: E402
 
 CP, PV, LIP = "CapturePointController", "PreviewController", "LipPlant"
@@ -322,8 +326,6 @@ def parity_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str
     out = tmp_path_factory.mktemp("parity_fmus")
     paths = {("pythonfmu", m): p for m, p in build.build_fmus(out / "py", [CP, PV, LIP]).items()}
     if have_compiler():
-        from fmu.native_build import build_native_fmus
-
         paths.update({("native", m): p for m, p in build_native_fmus(out).items()})
     return paths
 
@@ -380,3 +382,72 @@ def test_parity_probes_cover_every_fmu_parameter() -> None:
         probed = {n for n, _ in _cases(model)}
         assert probed == {p.name for p in parameters_of(model)}
         assert isinstance(parameters_of(model)[0], Parameter)
+
+
+# ------------------------------------------------------------------------------ whole plan
+#: Non-default plans: every plan field the FMUs lacked before (first swing, CP offsets,
+#: anchor offsets) away from its default.
+_PLANS = {
+    "left_offset": GaitParameters(n_steps=2, first_swing="left", cp_offset=(0.02, 0.0)),
+    "left_recursion": GaitParameters(n_steps=3, first_swing="left", eos_method="recursion",
+                                     zmp_anchor_offset=(0.01, 0.005)),
+}
+#: FMU vs in-process: the same float64 equations (as tests/test_cosim_equivalence.py:
+#: observed differences there are <= 2e-15); 1e-9 is issue 9's bound for the LIP paths.
+_EQUIV_TOL = 1e-9
+
+
+@pytest.mark.parametrize("plan_name", list(_PLANS))
+@pytest.mark.parametrize(
+    ("kind", "controller"),
+    [
+        ("pythonfmu", "cpt"),
+        ("pythonfmu", "preview"),
+        pytest.param("native", "cps", marks=pytest.mark.xfail(
+            reason="native CapturePointController reads the new plan parameters after its "
+                   "rewrite", strict=False)),
+    ],
+)
+def test_run_cosim_walks_the_whole_plan(parity_fmus: dict[tuple[str, str], Path], kind: str,
+                                        controller: str, plan_name: str) -> None:  # fmt: skip
+    if (kind, CP) not in parity_fmus:
+        pytest.skip(f"no {kind} FMUs")
+    plan = GaitPlan.from_parameters(_PLANS[plan_name])
+    plant = LipPlantParameters()
+    fmu_dir = parity_fmus[(kind, CP if controller != "preview" else PV)].parent
+    fmu = run_cosim(controller, fmu_dir, plan=plan, plant=plant)
+    if controller == "preview":
+        ref = simulate_preview(plan, plant=plant)
+    else:
+        mode = ControlMode.CPT if controller == "cpt" else ControlMode.CPS
+        ref = simulate_cp(plan, mode, plant=plant)
+    for name in ("com_x", "com_y", "zmp_cmd_x", "zmp_cmd_y", "foot_left_x", "foot_left_y",
+                 "foot_right_x", "foot_right_y"):  # fmt: skip
+        np.testing.assert_allclose(fmu[name], ref[name], rtol=0, atol=_EQUIV_TOL, err_msg=name)
+    np.testing.assert_array_equal(fmu["support"], ref["support"])
+    # the left foot swings first: it leaves its start before the right one does
+    moved_l = np.flatnonzero(np.abs(fmu["foot_left_x"] - fmu["foot_left_x"][0]) > 1e-6)
+    moved_r = np.flatnonzero(np.abs(fmu["foot_right_x"] - fmu["foot_right_x"][0]) > 1e-6)
+    assert moved_l[0] < moved_r[0]
+
+
+# ------------------------------------------------------------------------------ XML
+def test_one_model_description_writer(parity_fmus: dict[tuple[str, str], Path]) -> None:
+    """Both kinds of FMU carry the same variables, units, bounds and structure."""
+    def part(path: Path, tag: str) -> list[tuple[str, dict[str, str]]]:
+        with zipfile.ZipFile(path) as zf:
+            root = ET.fromstring(zf.read("modelDescription.xml"))
+        return [(e.tag, dict(e.attrib)) for e in root.find(tag).iter()]
+
+    for model in (CP, LIP):
+        if ("native", model) not in parity_fmus:
+            pytest.skip("no native FMUs")
+        py, nat = parity_fmus[("pythonfmu", model)], parity_fmus[("native", model)]
+        for tag in ("ModelVariables", "ModelStructure", "UnitDefinitions"):
+            assert part(py, tag) == part(nat, tag), (model, tag)
+    bounds = {a["name"]: b for (_, a), (_, b) in
+              zip(part(parity_fmus[("pythonfmu", LIP)], "ModelVariables")[1::2],
+                  part(parity_fmus[("pythonfmu", LIP)], "ModelVariables")[2::2],
+                  strict=True)}  # fmt: skip
+    assert bounds["zmp_lag"] == {"unit": "s", "start": "0.0", "min": "0.0", "max": "1.0"}
+    assert bounds["com_height"] == {"unit": "m", "start": "0.8", "max": "5.0"}  # (0.1, 5]
