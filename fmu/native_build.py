@@ -35,12 +35,12 @@ byte-identical to the Python API's); ``modelDescription.xml`` is written by
 :mod:`fmu.model_description`, the writer of the pythonfmu FMUs too.
 
 Hand-written C (``fmu/native/``) is bookkeeping only: the generic FMI 2.0 co-simulation layer
-(``fmi2_cosim.c``: life cycle, get/set, FMU state, logging), and per model the plan (``cp_controller.c``: footholds, end-of-step CPs, support polygons
-and their convex hull, phase lookup, swing feet, which target and dT at time t; a line-by-line
-transcription of :class:`cpmodel.gait.GaitPlan` and
-:class:`cpmodel.controllers.CapturePointController`), the step-size cache and time check of
-the plant (``lip_plant.c``). The plan is built once when initialization ends; ``fmi2DoStep``
-allocates nothing.
+(``fmi2_cosim.c``: life cycle, get/set, FMU state, logging), and per model the plan
+(``cp_controller.c``: footholds, end-of-step CPs, support polygons and their convex hull,
+phase lookup, swing feet, which target and dT at time t; a line-by-line transcription of
+:class:`cpmodel.gait.GaitPlan` and :class:`cpmodel.controllers.CapturePointController`), the
+step-size cache and time check of the plant (``lip_plant.c``). The plan is built once when
+initialization ends; ``fmi2DoStep`` allocates nothing.
 
 Discretisation of the plant
 ---------------------------
