@@ -342,6 +342,9 @@ def _omega_rules() -> tuple[Rule, ...]:
 RULES: tuple[Rule, ...] = (*_greater_rules(), *_omega_rules())
 
 _BY_NAME: dict[str, Parameter] = {p.name: p for p in PARAMETERS}
+_PARAMETERS_OF = {m: tuple(p for p in PARAMETERS if m in p.models) for m in MODELS}
+_RULES_OF = {m: tuple(r for r in RULES if m in r.models) for m in MODELS}
+_DEFAULTS = {p.name: p.default for p in PARAMETERS}
 
 
 def _check_model(model: str | None) -> None:
@@ -360,13 +363,13 @@ def parameter(name: str) -> Parameter:
 def parameters_of(model: str) -> tuple[Parameter, ...]:
     """The parameters of ``model``, in table order."""
     _check_model(model)
-    return tuple(p for p in PARAMETERS if model in p.models)
+    return _PARAMETERS_OF[model]
 
 
 def rules_of(model: str) -> tuple[Rule, ...]:
     """The cross rules that apply to ``model``, in order."""
     _check_model(model)
-    return tuple(r for r in RULES if model in r.models)
+    return _RULES_OF[model]
 
 
 def default_values(model: str) -> dict[str, float | int | bool]:
@@ -460,7 +463,8 @@ def check_parameters(values: Mapping[str, object], model: str) -> None:
     ----------
     values : mapping
         Table name -> value (dataclass models: choices as meanings). Parameters of ``model``
-        that are missing take their defaults.
+        that are missing take their defaults. In a dataclass model an error of a pair member
+        names the pair field (``com_bias``, with the pair as value), as the user spelled it.
     model : str
         A model of :data:`MODELS`.
 
@@ -477,11 +481,17 @@ def check_parameters(values: Mapping[str, object], model: str) -> None:
         if name not in known:
             raise InvalidParameterError(name, values[name], f"a parameter of {model}",
                                         "unknown parameter")  # fmt: skip
-    checked: dict[str, Any] = {p.name: p.default for p in PARAMETERS}
+    checked: dict[str, Any] = dict(_DEFAULTS)
     for p in params:
         if p.name in values:
-            v = check_parameter(p.name, values[p.name], model)
-            checked[p.name] = v
+            try:
+                checked[p.name] = check_parameter(p.name, values[p.name], model)
+            except InvalidParameterError as exc:
+                if model in DATACLASS_MODELS and p.field_index is not None:
+                    # name what the user spelled: the pair field, with the pair
+                    pair = tuple(values.get(q.name) for q in params if q.field_name == p.field_name)
+                    raise InvalidParameterError(p.field_name, pair, exc.allowed) from None
+                raise
     for rule in rules_of(model):
         _check_rule(rule, checked)
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from cpmodel.errors import InvalidParameterError
 from cpmodel.parameters import FMU_MODELS, OMEGA_TIME_MAX, PARAMETERS, RULES, Parameter
 
 __all__ = [
@@ -161,8 +162,6 @@ VARIABLES: tuple[Variable, ...] = (
 def variables_of(model: str) -> list[tuple[Variable, Causality]]:
     """The variables of ``model`` with their causality, in table order."""
     if model not in MODEL_NAMES:
-        from cpmodel.errors import InvalidParameterError
-
         raise InvalidParameterError("model", model, "one of " + ", ".join(MODEL_NAMES))
     return [(v, v.causality[model]) for v in VARIABLES if model in v.causality]
 

@@ -177,7 +177,8 @@ def test_dataclasses_validate_through_the_table() -> None:
         GaitParameters(dT=50)
     with pytest.raises(InvalidParameterError, match=r"^`cp_offset` must be a pair \(forward, "):
         GaitParameters(cp_offset=(0.1,))
-    with pytest.raises(InvalidParameterError, match=r"^`com_bias_y` must be in \[-0.5, 0.5\] m"):
+    with pytest.raises(InvalidParameterError,
+                       match=r"^`com_bias` must be in \[-0.5, 0.5\] m, got \(0.0, 0.6\)$"):
         LipPlantParameters(com_bias=(0.0, 0.6))
     with pytest.raises(InvalidParameterError, match=r"^`com_bias` must be a pair \(x, y\) in m"):
         LipPlantParameters(com_bias=(0.0,))
