@@ -143,6 +143,10 @@ class Parameter:
     field : tuple of (str, int or None), optional
         The dataclass field holding it and its index in a pair field (None: scalar field);
         default: the field of the same name.
+    plan_range : bool
+        A value outside the range makes the plan unrealisable: raise
+        :class:`~cpmodel.errors.InvalidPlanError` (e.g. ``step_length``), else
+        InvalidParameterError.
     """
 
     name: str
@@ -155,6 +159,7 @@ class Parameter:
     choices: tuple[tuple[int, str], ...] | None = None
     model_ranges: tuple[tuple[str, Range], ...] = ()
     field: tuple[str, int | None] | None = None
+    plan_range: bool = False
 
     def range_of(self, model: str | None = None) -> Range | None:
         """The range that applies in ``model`` (None: the table's general range)."""
@@ -226,7 +231,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("dT_min", "Real", "s", 0.05, "CPS: lower saturation of dT", (*_CP, *_GAIT),
               _lo_open(0.0, 10.0)),
     Parameter("step_length", "Real", "m", 0.10, "forward advance per step", _PLAN,
-              Range(-1.5, 1.5, low_inclusive=False, high_inclusive=False)),
+              Range(-1.5, 1.5, low_inclusive=False, high_inclusive=False), plan_range=True),
     Parameter("step_width", "Real", "m", 0.20, "lateral distance of the feet centres", _WALK,
               _LENGTH,
               # the biped's initial stance (cpmodel.biped.BipedParameters.stance_width)
@@ -431,7 +436,8 @@ def check_parameter(name: str, value: Any, model: str | None = None) -> Any:
         raise InvalidParameterError(name, value, "a finite real number")
     r = p.range_of(model)
     if r is not None and not r.contains(x):
-        raise InvalidParameterError(name, value, p.allowed(model))
+        raise (InvalidPlanError if p.plan_range else InvalidParameterError)(
+            name, value, p.allowed(model))
     return x
 
 

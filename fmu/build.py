@@ -183,8 +183,16 @@ def postprocess_model_description(xml: bytes, model: str) -> bytes:
     header["version"] = _version()
     cats = [(c.get("name", ""), c.get("description", ""))
             for c in root.iterfind("LogCategories/Category")]  # fmt: skip
+    # start values a slave sets itself (e.g. the BipedPlant's foot inputs at its stance)
+    starts = {}
+    for sv, var in zip(found, table, strict=True):
+        start = sv.find(var.type).get("start")
+        if start is not None and sv.get("causality") != "output" and var.type == "Real" \
+                and float(start) != float(var.start):
+            starts[var.name] = repr(float(start))
     return model_description(model, header=header, cosimulation={**cs.attrib, **_CAPABILITIES},
-                             log_categories=cats, real_output_variability=variability)
+                             log_categories=cats, real_output_variability=variability,
+                             start_values=starts)
 
 
 def model_description_problems(xml: bytes, model: str) -> list[str]:

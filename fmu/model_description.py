@@ -83,6 +83,7 @@ def model_description(
     log_categories: Sequence[tuple[str, str]],
     real_output_variability: str,
     source_files: Iterable[str] = (),
+    start_values: Mapping[str, str] | None = None,
 ) -> bytes:
     """``modelDescription.xml`` (UTF-8) of ``model``.
 
@@ -101,6 +102,9 @@ def model_description(
         Variability of the Real outputs (sampled-data controllers: discrete).
     source_files : iterable of str
         ``<SourceFiles>`` of ``<CoSimulation>`` (native FMUs).
+    start_values : mapping, optional
+        Name -> ``start`` attribute of inputs whose start is not the table's (the slave sets
+        it, e.g. the BipedPlant's foot inputs at its initial stance).
     """
     root = ET.Element("fmiModelDescription", {"fmiVersion": "2.0", **header})
     cs = ET.SubElement(root, "CoSimulation", dict(cosimulation))
@@ -140,7 +144,7 @@ def model_description(
         if var.type == "Real":
             typed["unit"] = var.unit
         if causality != "output":
-            typed["start"] = _start(var)
+            typed["start"] = (start_values or {}).get(var.name, _start(var))
         ET.SubElement(sv, var.type, typed)
     structure = ET.SubElement(root, "ModelStructure")
     if outputs:

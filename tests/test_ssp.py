@@ -249,7 +249,7 @@ def test_libcosim_initialization_failure_is_reported_not_fatal(
                                   {**comps[1].parameters, "com_height": -1.0})]  # fmt: skip
     ssp = write_ssp(tmp_path / "bad.ssp", "bad", bad,
                     connections_by_name({c.name: c.fmu for c in bad}), stop_time=1.0)  # fmt: skip
-    with pytest.raises(SimulationError, match=r"`com_height` must be > 0 m, got -1.0"):
+    with pytest.raises(SimulationError, match=r"`com_height` must be in \(0.1, 5\] m, got -1.0"):
         run_ssp_libcosim(ssp, 0.1, H, [("plant", "com_x")], isolate=True)
 
 
