@@ -15,7 +15,10 @@ __all__ = ["api_markdown", "fmu_interface_markdown", "write_docs"]
 
 _PACKAGES = (
     "cpmodel",
+    "cpmodel.parameters",
     "fmu.interface",
+    "fmu.model_description",
+    "fmu.param_codegen",
     "fmu.master",
     "fmu.cosim",
     "fmu.build",
