@@ -34,6 +34,7 @@ from cpmodel._validation import check_finite, check_nonnegative, check_points, c
 from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.fast import BufferedFunction
 from cpmodel.lip import build_capture_point, build_lip_dynamics
+from cpmodel.parameters import check_parameters, dataclass_values
 
 __all__ = [
     "LipPlant",
@@ -320,18 +321,8 @@ class LipPlantParameters:
     Ts: float = 0.001
 
     def __post_init__(self) -> None:
-        check_positive(self.com_height, "com_height", "m")
-        check_positive(self.gravity, "gravity", "m/s^2")
-        lag = check_nonnegative(self.zmp_lag, "zmp_lag", "s")
-        if lag > MAX_ZMP_LAG:
-            raise InvalidParameterError("zmp_lag", self.zmp_lag, f"in [0, {MAX_ZMP_LAG:g}] s")
-        if not isinstance(self.com_bias, tuple | list | np.ndarray) or len(self.com_bias) != 2:
-            raise InvalidParameterError("com_bias", self.com_bias, "a pair (x, y) in m")
-        for v in self.com_bias:
-            if abs(check_finite(v, "com_bias")) > 0.5:
-                raise InvalidParameterError("com_bias", self.com_bias, "in [-0.5, 0.5] m")
-        check_positive(self.mass, "mass", "kg")
-        check_positive(self.Ts, "Ts", "s")
+        # every range and cross rule: the one parameter table (cpmodel.parameters)
+        check_parameters(dataclass_values(self), "LipPlantParameters")
 
     @property
     def omega(self) -> float:

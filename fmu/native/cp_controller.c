@@ -8,10 +8,11 @@
  *   cp_plan_advance  (x, p) -> x': the plan window shifted by one phase (used here only to
  *                    check the whole plan's feasibility when initialization ends)
  *   cp_controller    (x, t, com, com_vel, p) -> (x', outputs): one control period
- * This file is FMI bookkeeping only: it gathers the parameter vector p from the variables
+ * This file is FMI bookkeeping only: it validates the parameters with the code generated from
+ * the parameter table (cpw_params.c), gathers the parameter vector p from the variables
  * (generated index table CPW_P_*), keeps x (the FMU's dynamic state, saved and restored with
  * the FMU state), calls the generated Functions and writes their outputs to the variables.
- * No equation and no plan arithmetic is written here.
+ * No equation, no plan arithmetic and no validation rule is written here.
  *
  * fmi2DoStep(t, h) runs one control period at t (the outputs are computed from the inputs at
  * t and held over the step); the plan advances at most one phase per period.
@@ -21,9 +22,8 @@
 #include <string.h>
 
 #include "cpw_functions.h"
+#include "cpw_params.h"
 #include "fmi2_cosim.h"
-
-#define MAX_STEPS 100000 /* native limit on n_steps (initialization scans every phase) */
 
 typedef struct {
     double p[CPW_P_COUNT];     /* parameter vector of cp_controller */
@@ -41,95 +41,6 @@ const size_t cpw_model_state_bytes = sizeof(double) * CPW_STATE_SIZE;
 static const int INPUTS[6] = {VR_com_x, VR_com_y, VR_com_vx, VR_com_vy, VR_zmp_x, VR_zmp_y};
 
 void cpw_model_release(cpw_instance *c) { (void)c; }
-
-/* GaitParameters.__post_init__ + fmu._slave_common.gait_parameters + the controller's own
- * checks, in the same order and with the same messages */
-static int validate(const cpw_instance *c, char *err, size_t n) {
-    static const char *const FINITE[] = {"step_length", "step_width", "step_time",
-                                         "foot_length", "foot_width", "com_height",
-                                         "gravity", "initial_ds_time", "final_ds_time",
-                                         "swing_height"};
-    static const int FINITE_VR[] = {VR_step_length, VR_step_width, VR_step_time,
-                                    VR_foot_length, VR_foot_width, VR_com_height,
-                                    VR_gravity, VR_initial_ds_time, VR_final_ds_time,
-                                    VR_swing_height};
-    static const char *const POSITIVE[] = {"step_width", "step_time", "foot_length",
-                                           "foot_width", "com_height", "gravity",
-                                           "initial_ds_time", "final_ds_time", "dT", "dT_min"};
-    static const int POSITIVE_VR[] = {VR_step_width, VR_step_time, VR_foot_length,
-                                      VR_foot_width, VR_com_height, VR_gravity,
-                                      VR_initial_ds_time, VR_final_ds_time, VR_dT, VR_dT_min};
-    static const char *const POSITIVE_UNIT[] = {"m", "s", "m", "m", "m", "m/s^2",
-                                                "s", "s", "s", "s"};
-    static const char *const DURATIONS[] = {"step_time", "initial_ds_time", "final_ds_time"};
-    static const int DURATIONS_VR[] = {VR_step_time, VR_initial_ds_time, VR_final_ds_time};
-    const double *r = c->r;
-    char allowed[96];
-    size_t k;
-    if (c->i[VR_eos_method] != 0 && c->i[VR_eos_method] != 1) {
-        cpw_param_error_int(err, n, "eos_method", c->i[VR_eos_method],
-                            "0 (offset) or 1 (recursion)");
-        return 1;
-    }
-    if (c->i[VR_n_steps] < 0) {
-        cpw_param_error_int(err, n, "n_steps", c->i[VR_n_steps], ">= 0");
-        return 1;
-    }
-    if (c->i[VR_n_steps] > MAX_STEPS) {
-        cpw_param_error_int(err, n, "n_steps", c->i[VR_n_steps], "<= 100000 (native FMU limit)");
-        return 1;
-    }
-    for (k = 0; k < sizeof FINITE_VR / sizeof FINITE_VR[0]; ++k)
-        if (cpw_check_finite(r[FINITE_VR[k]], FINITE[k], err, n)) return 1;
-    for (k = 0; k < sizeof POSITIVE_VR / sizeof POSITIVE_VR[0]; ++k)
-        if (cpw_check_positive(r[POSITIVE_VR[k]], POSITIVE[k], POSITIVE_UNIT[k], err, n))
-            return 1;
-    if (!(r[VR_swing_height] >= 0.0)) {
-        cpw_param_error(err, n, "swing_height", r[VR_swing_height], ">= 0 m", NULL);
-        return 1;
-    }
-    if (r[VR_step_width] <= r[VR_foot_width]) {
-        snprintf(allowed, sizeof allowed, "> foot_width = %g m", r[VR_foot_width]);
-        cpw_param_error(err, n, "step_width", r[VR_step_width], allowed, "the feet would overlap");
-        return 1;
-    }
-    if (fabs(r[VR_step_length]) >= 1.5) {
-        cpw_param_error(err, n, "step_length", r[VR_step_length], "in (-1.5, 1.5) m", NULL);
-        return 1;
-    }
-    for (k = 0; k < 3; ++k)
-        if (r[DURATIONS_VR[k]] <= r[VR_dT_min]) {
-            snprintf(allowed, sizeof allowed, "> dT_min = %g s", r[VR_dT_min]);
-            cpw_param_error(err, n, DURATIONS[k], r[DURATIONS_VR[k]], allowed,
-                            "CPS needs time to saturate dT");
-            return 1;
-        }
-    return 0;
-}
-
-
-/* p from the variables, in the order of cpmodel.cp_system.PARAMETER_NAMES */
-static void gather_parameters(const cpw_instance *c, double *p) {
-    static const int KIND[CPW_P_COUNT] = CPW_P_KIND;
-    static const int VR[CPW_P_COUNT] = CPW_P_VR;
-    static const double DEFAULT[CPW_P_COUNT] = CPW_P_DEFAULT;
-    int k;
-    for (k = 0; k < CPW_P_COUNT; ++k)
-        p[k] = KIND[k] == 0 ? c->r[VR[k]] : (KIND[k] == 1 ? (double)c->i[VR[k]] : DEFAULT[k]);
-}
-
-static void plan_init(ctrl_t *m, double *x) {
-    m->arg[0] = m->p;
-    m->res[0] = x;
-    cp_plan_init(m->arg, m->res, m->iw, m->w, 0);
-}
-
-static void plan_advance(ctrl_t *m, const double *x, double *x_next) {
-    m->arg[0] = x;
-    m->arg[1] = m->p;
-    m->res[0] = x_next;
-    cp_plan_advance(m->arg, m->res, m->iw, m->w, 0);
-}
 
 /* repr() of the GaitParameters of the FMU's parameters, shortened as cpmodel.errors._short
  * does (77 characters + "...") */
@@ -160,16 +71,8 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
     ctrl_t *m = (ctrl_t *)c->model;
     int k, n_phases, worst = -1;
     double worst_margin = INFINITY, worst_zmp[2] = {0.0, 0.0};
-    if (validate(c, err, nerr)) return 1;
-    if (c->i[VR_mode] != 0 && c->i[VR_mode] != 1) {
-        cpw_param_error_int(err, nerr, "mode", c->i[VR_mode], "0 (CPT) or 1 (CPS)");
-        return 1;
-    }
-    if (c->i[VR_cpt_reference] != 0 && c->i[VR_cpt_reference] != 1) {
-        cpw_param_error_int(err, nerr, "cpt_reference", c->i[VR_cpt_reference],
-                            "0 (next phase) or 1 (extrapolate)");
-        return 1;
-    }
+    /* the parameter table's checks and rules (generated: cpw_params.c) */
+    if (cpw_validate_parameters(c, err, nerr)) return 1;
     gather_parameters(c, m->p);
     /* feasibility (GaitPlan.from_parameters(require_feasible=True)): the ideal ZMP of every
      * phase inside its support polygon, as the generated plan state reports it */

@@ -37,6 +37,7 @@ import numpy as np
 
 from cpmodel import controllers as _controllers
 from cpmodel.gait import GaitPlan
+from cpmodel.parameters import check_parameters, parameters_of
 from fmu._slave_common import ControllerSlave, gait_parameters
 
 __all__ = ["CapturePointController"]
@@ -54,6 +55,7 @@ class CapturePointController(ControllerSlave):
     # ---------------------------------------------------------------- model
     def _build(self) -> None:
         par = self._par
+        check_parameters({p.name: par(p.name) for p in parameters_of(self.MODEL)}, self.MODEL)
         plan = GaitPlan.from_parameters(
             gait_parameters(par, dT=par("dT"), dT_min=par("dT_min"))
         )
