@@ -25,7 +25,8 @@ from fmu.native_build import build_native_fmus
 pytestmark = pytest.mark.fmu
 
 PLANS = {
-    "recursion": GaitParameters(eos_method="recursion"),
+    "recursion": GaitParameters(eos_method="recursion", zmp_anchor_offset=(0.015, 0.01)),
+    "left-first-offset": GaitParameters(first_swing="left", cp_offset=(0.025, -0.005)),
     "1-step": GaitParameters(n_steps=1),
     "12-steps": GaitParameters(n_steps=12, step_length=0.14, step_width=0.22, step_time=0.7),
     "backward-slow": GaitParameters(n_steps=3, step_length=-0.06, step_time=1.1,
