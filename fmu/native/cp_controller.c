@@ -42,6 +42,29 @@ static const int INPUTS[6] = {VR_com_x, VR_com_y, VR_com_vx, VR_com_vy, VR_zmp_x
 
 void cpw_model_release(cpw_instance *c) { (void)c; }
 
+/* p from the variables, in the order of cpmodel.cp_system.PARAMETER_NAMES */
+static void gather_parameters(const cpw_instance *c, double *p) {
+    static const int KIND[CPW_P_COUNT] = CPW_P_KIND;
+    static const int VR[CPW_P_COUNT] = CPW_P_VR;
+    static const double DEFAULT[CPW_P_COUNT] = CPW_P_DEFAULT;
+    int k;
+    for (k = 0; k < CPW_P_COUNT; ++k)
+        p[k] = KIND[k] == 0 ? c->r[VR[k]] : (KIND[k] == 1 ? (double)c->i[VR[k]] : DEFAULT[k]);
+}
+
+static void plan_init(ctrl_t *m, double *x) {
+    m->arg[0] = m->p;
+    m->res[0] = x;
+    cp_plan_init(m->arg, m->res, m->iw, m->w, 0);
+}
+
+static void plan_advance(ctrl_t *m, const double *x, double *x_next) {
+    m->arg[0] = x;
+    m->arg[1] = m->p;
+    m->res[0] = x_next;
+    cp_plan_advance(m->arg, m->res, m->iw, m->w, 0);
+}
+
 /* repr() of the GaitParameters of the FMU's parameters, shortened as cpmodel.errors._short
  * does (77 characters + "...") */
 static void gait_repr(const cpw_instance *c, char *out, size_t n) {
