@@ -44,6 +44,7 @@ Messages are sanitised (``%`` doubled), because the FMI logger treats them as pr
 
 from __future__ import annotations
 
+import json
 import math
 from abc import abstractmethod
 from collections.abc import Callable, Sequence
@@ -434,6 +435,27 @@ class CPWalkSlave(Fmi2Slave):
         self._log_error(f"{self.MODEL} has no String variables (setString {list(vrs)})")
 
     # ---------------------------------------------------------------- FMU state
+    @staticmethod
+    def _fmu_state_to_bytes(state: Any) -> bytes:
+        """pythonfmu's serializer (JSON), which must never raise (an exception there is
+        pythonfmu's fmi2Fatal): a state that cannot be encoded becomes a marker that
+        :meth:`_set_fmu_state` refuses. The status shim wraps these bytes in its versioned,
+        checksummed header (``fmu/csrc/status_shim.c``)."""
+        try:
+            return json.dumps(state).encode("utf-8")
+        except Exception as exc:  # FMI boundary
+            return json.dumps({"invalid": f"{type(exc).__name__}: {exc}"}).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> Any:
+        """pythonfmu's deserializer, which must never raise: the status shim validates the
+        blob first, and without the shim a blob that is not JSON becomes a marker that
+        :meth:`_set_fmu_state` refuses with a logged fmi2Error (never fmi2Fatal)."""
+        try:
+            return json.loads(bytes(state).decode("utf-8"))
+        except Exception as exc:  # FMI boundary
+            return {"invalid": f"not a serialized FMU state: {type(exc).__name__}: {exc}"}
+
     def _get_fmu_state(self) -> dict[str, Any]:
         try:
             model = self._save_model() if self._initialized else None
@@ -453,18 +475,29 @@ class CPWalkSlave(Fmi2Slave):
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         try:
             if not isinstance(state, dict) or state.get("model_name") != self.MODEL:
+                got = state.get("invalid", "") if isinstance(state, dict) else ""
                 raise InvalidParameterError(
-                    "FMUstate", type(state).__name__, f"a state saved by a {self.MODEL} instance"
+                    "FMUstate", got or type(state).__name__,
+                    f"a state saved by a {self.MODEL} instance",
                 )
             values = list(state["values"])
             if len(values) != len(self._v):
                 raise InvalidParameterError("FMUstate", len(values),
                                             f"{len(self._v)} variable values")  # fmt: skip
+            if any(type(x) is not type(y) for x, y in zip(values, self._v, strict=True)):
+                raise InvalidParameterError("FMUstate", "values",
+                                            "values of this FMU's variable types")  # fmt: skip
+            time, start_time = float(state["time"]), float(state["start_time"])
+            failed, initialized = state["failed"], bool(state["initialized"])
+            if not (math.isfinite(time) and math.isfinite(start_time)):
+                raise InvalidParameterError("FMUstate", time, "a finite time")
+            if failed is not None and not isinstance(failed, str):
+                raise InvalidParameterError("FMUstate", failed, "a failure message or None")
             self._v[:] = values
-            self._time = float(state["time"])
-            self._start_time = float(state["start_time"])
-            self._failed = state["failed"]
-            self._initialized = bool(state["initialized"])
+            self._time = time
+            self._start_time = start_time
+            self._failed = failed
+            self._initialized = initialized
             self._settable = self._settable_run if self._initialized else self._settable_init
             if self._initialized:
                 key = self._current_params()

@@ -22,14 +22,19 @@ Pipeline of :func:`build_fmu` for one model (``CapturePointController``, ``Previ
    ``doStep``, so controller and plant form no algebraic loop).
 3. **Status shim** (Linux x86-64): pythonfmu 0.7.0 turns a Python exception into fmi2Fatal
    and ``do_step() -> False`` into fmi2Discard and cannot return fmi2Error. The FMU's binary
-   ``binaries/linux64/<model>.so`` becomes a small C library (:data:`STATUS_SHIM_SOURCE`,
-   compiled once with the machine's C compiler and cached) that loads pythonfmu's library,
-   renamed ``<model>_pythonfmu.so``, forwards every FMI function and returns fmi2Error from a
-   call during which the slave logged an fmi2Error message (see :mod:`fmu._slave_common`).
-   It also defuses a use-after-free of pythonfmu 0.7.0 at process exit (its static
-   ``pyState`` is assigned after its destructor ran, which corrupts the heap and can abort
-   the host at exit: "corrupted double-linked list"). The Windows binary is pythonfmu's,
-   unchanged (errors there are fmi2Discard/fmi2OK + log).
+   ``binaries/linux64/<model>.so`` becomes a small C library (``fmu/csrc/status_shim.c``,
+   :data:`STATUS_SHIM_SOURCE`, compiled once with the machine's C compiler and cached) that
+   loads pythonfmu's library, renamed ``<model>_pythonfmu.so``, forwards every FMI function
+   and returns fmi2Error from a call during which the slave logged an fmi2Error message (see
+   :mod:`fmu._slave_common`). It enforces the FMI 2.0 state machine and the doStep time and
+   step checks of ``fmu/native/fmi2_states.h`` (shared with the native FMUs), checks the
+   GUID, FMU type and instance name in ``fmi2Instantiate``, and wraps FMU states in a
+   versioned, checksummed blob that it validates before pythonfmu decodes it (so a malformed
+   blob gives fmi2Error, never pythonfmu's fmi2Fatal path). It also defuses a use-after-free
+   of pythonfmu 0.7.0 at process exit (its static ``pyState`` is assigned after its
+   destructor ran, which corrupts the heap and can abort the host at exit: "corrupted
+   double-linked list"). The Windows binary is pythonfmu's, unchanged (errors there are
+   fmi2Discard/fmi2OK + log).
 4. **Validation**: ``fmpy.validation.validate_fmu`` must report nothing, the cpwalk checks of
    :func:`model_description_problems` (units, descriptions, names and causalities equal to
    the table, default experiment, capabilities) must pass, and a smoke test instantiates the
@@ -290,313 +295,16 @@ def model_description_problems(xml: bytes, model: str) -> list[str]:
 
 
 # ------------------------------------------------------------------------------ status shim
-STATUS_SHIM_SOURCE = r"""
-/* cpwalk FMI 2.0 status shim around the pythonfmu 0.7.0 export library (see fmu/build.py).
- *
- * pythonfmu maps every Python exception to fmi2Fatal and do_step() -> False to fmi2Discard;
- * it cannot return fmi2Error. This library is the FMU's binary (binaries/linux64/<id>.so);
- * it loads the original pythonfmu library (<id>_pythonfmu.so in the same folder), forwards
- * every FMI function and returns fmi2Error from any call during which the slave logged a
- * message with status fmi2Error. The real library always gets loggingOn = fmi2True, so that
- * error messages reach the shim; the shim forwards messages to the importer's logger when the
- * importer enabled logging (and the category matches), and always warnings and errors.
- *
- * It also works around a use-after-free of pythonfmu 0.7.0 at process exit: the static
- * `std::shared_ptr<PyState> pyState` is destroyed by the exit handlers, then the library's
- * destructor `onLibraryUnload` assigns to it again (finalizePythonInterpreter), corrupting
- * the heap ("corrupted double-linked list" aborts at exit). The shim pins itself and
- * registers an exit handler, run before that static destructor, that calls
- * finalizePythonInterpreter, so the shared_ptr is already empty when it is destroyed.
- */
-#define _GNU_SOURCE
-#include <dlfcn.h>
-#include <pthread.h>
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-
-#include "fmi2Functions.h"
-
-#define EXPORT __attribute__((visibility("default")))
-
-typedef struct {
-    fmi2Component real;
-    fmi2CallbackFunctions host;  /* the importer's callbacks */
-    fmi2CallbackFunctions mine;  /* what the real library sees (outlives the instance) */
-    fmi2Boolean host_logging;
-    size_t n_categories;
-    char** categories;
-    int error_logged;
-} Shim;
-
-#define REAL_FUNCTIONS(X) \
-    X(GetTypesPlatform) X(GetVersion) X(SetDebugLogging) X(Instantiate) X(FreeInstance) \
-    X(SetupExperiment) X(EnterInitializationMode) X(ExitInitializationMode) X(Terminate) \
-    X(Reset) X(GetReal) X(GetInteger) X(GetBoolean) X(GetString) X(SetReal) X(SetInteger) \
-    X(SetBoolean) X(SetString) X(GetFMUstate) X(SetFMUstate) X(FreeFMUstate) \
-    X(SerializedFMUstateSize) X(SerializeFMUstate) X(DeSerializeFMUstate) \
-    X(GetDirectionalDerivative) X(SetRealInputDerivatives) X(GetRealOutputDerivatives) \
-    X(DoStep) X(CancelStep) X(GetStatus) X(GetRealStatus) X(GetIntegerStatus) \
-    X(GetBooleanStatus) X(GetStringStatus)
-
-static struct {
-#define DECLARE(name) fmi2##name##TYPE* name;
-    REAL_FUNCTIONS(DECLARE)
-#undef DECLARE
-} real;
-
-static void (*real_finalize)(void) = NULL;
-static pthread_once_t load_once = PTHREAD_ONCE_INIT;
-static char load_error[1024] = "";
-
-static void release_python_state(void)
-{
-    if (real_finalize != NULL) real_finalize();
-}
-
-static void load_real(void)
-{
-    Dl_info info;
-    char path[4096];
-    if (!dladdr((void*)&load_real, &info) || info.dli_fname == NULL) {
-        snprintf(load_error, sizeof load_error, "cpwalk shim: cannot locate its own library");
-        return;
-    }
-    size_t n = strlen(info.dli_fname);
-    if (n < 3 || n + 16 > sizeof path || strcmp(info.dli_fname + n - 3, ".so") != 0) {
-        snprintf(load_error, sizeof load_error, "cpwalk shim: unexpected library name %.900s",
-                 info.dli_fname);
-        return;
-    }
-    memcpy(path, info.dli_fname, n - 3);
-    strcpy(path + n - 3, "REAL_SUFFIX.so");
-    void* h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (h == NULL) {
-        snprintf(load_error, sizeof load_error, "cpwalk shim: %.900s", dlerror());
-        return;
-    }
-#define LOAD(name)                                                                \
-    real.name = (fmi2##name##TYPE*)dlsym(h, "fmi2" #name);                        \
-    if (real.name == NULL) {                                                      \
-        snprintf(load_error, sizeof load_error,                                   \
-                 "cpwalk shim: fmi2" #name " missing in %.900s", path);           \
-        return;                                                                   \
-    }
-    REAL_FUNCTIONS(LOAD)
-#undef LOAD
-    /* pin the shim: the exit handler below must stay valid until the process exits */
-    dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
-    real_finalize = (void (*)(void))dlsym(h, "finalizePythonInterpreter");
-    if (real_finalize != NULL) atexit(release_python_state);
-}
-
-static int category_enabled(const Shim* s, fmi2String category)
-{
-    if (!s->host_logging) return 0;
-    if (s->n_categories == 0) return 1;
-    if (category == NULL) return 0;
-    for (size_t i = 0; i < s->n_categories; ++i)
-        if (strcmp(s->categories[i], category) == 0) return 1;
-    return 0;
-}
-
-static void shim_logger(fmi2ComponentEnvironment env, fmi2String instanceName,
-                        fmi2Status status, fmi2String category, fmi2String message, ...)
-{
-    Shim* s = (Shim*)env;
-    char small[1024];
-    char* buf = small;
-    va_list args;
-    int len;
-    if (status >= fmi2Error) s->error_logged = 1;
-    if (s->host.logger == NULL) return;
-    if (status < fmi2Warning && !category_enabled(s, category)) return;
-    if (message == NULL) message = "";
-    va_start(args, message);
-    len = vsnprintf(small, sizeof small, message, args);
-    va_end(args);
-    if (len >= (int)sizeof small) {
-        char* big = (char*)malloc((size_t)len + 1);
-        if (big != NULL) {
-            va_start(args, message);
-            vsnprintf(big, (size_t)len + 1, message, args);
-            va_end(args);
-            buf = big;
-        }
-    }
-    s->host.logger(s->host.componentEnvironment, instanceName, status, category, "%s", buf);
-    if (buf != small) free(buf);
-}
-
-static fmi2Status finish(Shim* s, fmi2Status status)
-{
-    if (s->error_logged && status < fmi2Error) status = fmi2Error;
-    s->error_logged = 0;
-    return status;
-}
-
-#define S ((Shim*)c)
-#define CALL(expr) (S->error_logged = 0, finish(S, (expr)))
-
-EXPORT const char* fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-EXPORT const char* fmi2GetVersion(void) { return fmi2Version; }
-
-EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
-                                     fmi2String fmuGUID, fmi2String fmuResourceLocation,
-                                     const fmi2CallbackFunctions* functions,
-                                     fmi2Boolean visible, fmi2Boolean loggingOn)
-{
-    Shim* s;
-    pthread_once(&load_once, load_real);
-    if (load_error[0] != '\0') {
-        if (functions && functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "",
-                              "%s", load_error);
-        return NULL;
-    }
-    s = (Shim*)calloc(1, sizeof(Shim));
-    if (s == NULL) return NULL;
-    if (functions) s->host = *functions;
-    s->mine = s->host;
-    s->mine.logger = shim_logger;
-    s->mine.componentEnvironment = s;
-    s->host_logging = loggingOn;
-    s->real = real.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->mine,
-                               visible, fmi2True);
-    if (s->real == NULL) {
-        free(s);
-        return NULL;
-    }
-    s->error_logged = 0;
-    return s;
-}
-
-static void free_categories(Shim* s)
-{
-    for (size_t i = 0; i < s->n_categories; ++i) free(s->categories[i]);
-    free(s->categories);
-    s->categories = NULL;
-    s->n_categories = 0;
-}
-
-EXPORT void fmi2FreeInstance(fmi2Component c)
-{
-    if (c == NULL) return;
-    real.FreeInstance(S->real);
-    free_categories(S);
-    free(S);
-}
-
-EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n,
-                                      const fmi2String categories[])
-{
-    free_categories(S);
-    S->host_logging = loggingOn;
-    if (n > 0) {
-        S->categories = (char**)calloc(n, sizeof(char*));
-        if (S->categories == NULL) return fmi2Error;
-        for (size_t i = 0; i < n; ++i) {
-            S->categories[i] = strdup(categories[i] ? categories[i] : "");
-            if (S->categories[i] == NULL) return fmi2Error;
-            S->n_categories = i + 1;
-        }
-    }
-    return fmi2OK;
-}
-
-EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
-                                      fmi2Real tolerance, fmi2Real startTime,
-                                      fmi2Boolean stopTimeDefined, fmi2Real stopTime)
-{
-    return CALL(real.SetupExperiment(S->real, toleranceDefined, tolerance, startTime,
-                                     stopTimeDefined, stopTime));
-}
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
-{ return CALL(real.EnterInitializationMode(S->real)); }
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
-{ return CALL(real.ExitInitializationMode(S->real)); }
-EXPORT fmi2Status fmi2Terminate(fmi2Component c) { return CALL(real.Terminate(S->real)); }
-EXPORT fmi2Status fmi2Reset(fmi2Component c) { return CALL(real.Reset(S->real)); }
-
-#define GETSET(Name, T)                                                                \
-    EXPORT fmi2Status fmi2Get##Name(fmi2Component c, const fmi2ValueReference vr[],    \
-                                    size_t nvr, T value[])                             \
-    { return CALL(real.Get##Name(S->real, vr, nvr, value)); }                          \
-    EXPORT fmi2Status fmi2Set##Name(fmi2Component c, const fmi2ValueReference vr[],    \
-                                    size_t nvr, const T value[])                       \
-    { return CALL(real.Set##Name(S->real, vr, nvr, value)); }
-GETSET(Real, fmi2Real)
-GETSET(Integer, fmi2Integer)
-GETSET(Boolean, fmi2Boolean)
-GETSET(String, fmi2String)
-
-EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* state)
-{ return CALL(real.GetFMUstate(S->real, state)); }
-EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
-{ return CALL(real.SetFMUstate(S->real, state)); }
-EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* state)
-{ return CALL(real.FreeFMUstate(S->real, state)); }
-EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t* size)
-{ return CALL(real.SerializedFMUstateSize(S->real, state, size)); }
-EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state,
-                                        fmi2Byte serializedState[], size_t size)
-{ return CALL(real.SerializeFMUstate(S->real, state, serializedState, size)); }
-EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
-                                          size_t size, fmi2FMUstate* state)
-{ return CALL(real.DeSerializeFMUstate(S->real, serializedState, size, state)); }
-
-EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
-                                               const fmi2ValueReference vUnknown_ref[],
-                                               size_t nUnknown,
-                                               const fmi2ValueReference vKnown_ref[],
-                                               size_t nKnown, const fmi2Real dvKnown[],
-                                               fmi2Real dvUnknown[])
-{
-    return CALL(real.GetDirectionalDerivative(S->real, vUnknown_ref, nUnknown, vKnown_ref,
-                                              nKnown, dvKnown, dvUnknown));
-}
-EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                              size_t nvr, const fmi2Integer order[],
-                                              const fmi2Real value[])
-{ return CALL(real.SetRealInputDerivatives(S->real, vr, nvr, order, value)); }
-EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                               size_t nvr, const fmi2Integer order[],
-                                               fmi2Real value[])
-{ return CALL(real.GetRealOutputDerivatives(S->real, vr, nvr, order, value)); }
-
-EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
-                             fmi2Real communicationStepSize,
-                             fmi2Boolean noSetFMUStatePriorToCurrentPoint)
-{
-    return CALL(real.DoStep(S->real, currentCommunicationPoint, communicationStepSize,
-                            noSetFMUStatePriorToCurrentPoint));
-}
-EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { return CALL(real.CancelStep(S->real)); }
-
-EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status* value)
-{ return CALL(real.GetStatus(S->real, s, value)); }
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* value)
-{ return CALL(real.GetRealStatus(S->real, s, value)); }
-EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s,
-                                       fmi2Integer* value)
-{ return CALL(real.GetIntegerStatus(S->real, s, value)); }
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s,
-                                       fmi2Boolean* value)
-{ return CALL(real.GetBooleanStatus(S->real, s, value)); }
-EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s,
-                                      fmi2String* value)
-{ return CALL(real.GetStringStatus(S->real, s, value)); }
-""".replace("REAL_SUFFIX", _REAL_SUFFIX)
+#: The status shim's C source (package data ``fmu/csrc/status_shim.c``).
+STATUS_SHIM_SOURCE: str = (Path(__file__).parent / "csrc" / "status_shim.c").read_text()
+#: Folders of the headers the shim includes: the shared FMI 2.0 state machine
+#: (``fmu/native/fmi2_states.h``) and the vendored FMI 2.0 standard headers.
+_SHIM_INCLUDES = (Path(__file__).parent / "native", Path(__file__).parent / "native" / "fmi2")
 
 
 def _fmi_headers() -> Path:
-    try:
-        import fmpy
-    except ImportError:
-        raise FMUBuildError("status shim", ["fmpy is not installed (it provides the FMI 2.0 "
-                                            "headers); install cpwalk[fmu]"]) from None  # fmt: skip
-    include = Path(fmpy.__file__).parent / "c-code"
+    """Folder of the vendored FMI 2.0 standard headers (licence in its LICENSE.txt)."""
+    include = _SHIM_INCLUDES[1]
     if not (include / "fmi2Functions.h").is_file():
         raise FMUBuildError("status shim", [f"no fmi2Functions.h in {include}"])
     return include
@@ -622,7 +330,9 @@ def compile_status_shim() -> Path:
                                             "pass status_shim=False"])  # fmt: skip
     include = _fmi_headers()
     headers = b"".join((include / h).read_bytes() for h in _FMI2_HEADERS)
-    key = hashlib.sha256(STATUS_SHIM_SOURCE.encode() + headers + cc.encode()).hexdigest()[:16]
+    headers += (_SHIM_INCLUDES[0] / "fmi2_states.h").read_bytes()
+    key = hashlib.sha256(STATUS_SHIM_SOURCE.encode() + headers + cc.encode()
+                         + _REAL_SUFFIX.encode()).hexdigest()[:16]  # fmt: skip
     lib = cache_dir() / f"cpwalk_fmi2_status_shim_{key}.so"
     if lib.is_file():
         return lib
@@ -630,8 +340,9 @@ def compile_status_shim() -> Path:
         src = Path(tmp, "status_shim.c")
         src.write_text(STATUS_SHIM_SOURCE)
         out = Path(tmp, lib.name)
-        cmd = [cc, "-O2", "-Wall", "-shared", "-fPIC", "-fvisibility=hidden", "-I",
-               str(include), "-o", str(out), str(src), "-ldl", "-lpthread"]  # fmt: skip
+        cmd = [cc, "-O2", "-Wall", "-shared", "-fPIC", "-fvisibility=hidden",
+               f'-DCPW_REAL_SUFFIX="{_REAL_SUFFIX}"', "-I", str(_SHIM_INCLUDES[0]), "-I",
+               str(include), "-o", str(out), str(src), "-ldl", "-lpthread", "-lm"]  # fmt: skip
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode != 0:
             raise FMUBuildError("status shim", [f"compilation failed: {' '.join(cmd)}",

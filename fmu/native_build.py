@@ -60,8 +60,8 @@ The matrices are the Jacobians of this SX expression with respect to the state a
 
 Compiling the sources for another platform
 ------------------------------------------
-Each FMU carries ``sources/`` (the generated and hand-written C and the FMI 2.0 headers from
-fmpy's distribution) and lists the files in ``modelDescription.xml`` (``<SourceFiles>``), so
+Each FMU carries ``sources/`` (the generated and hand-written C and the FMI 2.0 headers vendored
+in ``fmu/native/fmi2/``) and lists the files in ``modelDescription.xml`` (``<SourceFiles>``), so
 ``fmpy``'s ``build_platform_binary`` (CMake) works too. By hand, in the unzipped FMU
 (``<Model>`` = ``CapturePointController`` or ``LipPlant``, ``<model>.c`` = ``cp_controller.c`` or
 ``lip_plant.c``)::
@@ -136,7 +136,7 @@ COMPILE_FLAGS: tuple[str, ...] = (
     "-Wall",
 )  # fmt: skip
 
-_COMMON_SOURCES = ("fmi2_cosim.c", "fmi2_cosim.h")
+_COMMON_SOURCES = ("fmi2_cosim.c", "fmi2_cosim.h", "fmi2_states.h")
 _GENERATED = ("cpw_functions.c", "cpw_functions.h", "cpw_model.h")
 _FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
@@ -214,9 +214,8 @@ def _check_model(model: str) -> None:
 
 
 def _fmi_header_dir() -> Path:
-    import fmpy  # the FMI 2.0 standard headers ship inside fmpy
-
-    return Path(fmpy.__file__).parent / "c-code"
+    # the FMI 2.0 standard headers, vendored as package data (licence: fmu/native/fmi2/LICENSE.txt)
+    return NATIVE_SOURCE_DIR / "fmi2"
 
 
 def _c_string(text: str) -> str:

@@ -1,5 +1,5 @@
-"""Shared fixtures: seeded random inputs for the named CasADi Functions and a finite-difference
-Jacobian check.
+"""Shared fixtures: seeded random inputs for the named CasADi Functions, a finite-difference
+Jacobian check, and the folder of built FMUs.
 
 The symbolic Functions of :mod:`cpmodel` name their inputs, so one table of input domains (by
 input name, SI units) serves every builder: positions within a foot-sized region around the
@@ -15,6 +15,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from collections.abc import Callable
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -126,3 +127,22 @@ def jacobian_pairs() -> JacobianPairs:
         return result
 
     return pairs
+
+
+# ------------------------------------------------------------------------------ FMU folders
+@pytest.fixture(scope="session")
+def fmu_build_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Every FMU ``cpwalk build --native`` writes: the pythonfmu FMUs in the folder, the
+    native ones in its ``native/`` subfolder (built once per session)."""
+    pytest.importorskip("fmpy")
+    pytest.importorskip("pythonfmu")
+    from cpmodel.codegen import have_compiler
+    from fmu.build import build_fmus
+    from fmu.native_build import build_native_fmus
+
+    if not have_compiler():
+        pytest.skip("needs a C compiler")
+    out = tmp_path_factory.mktemp("all_fmus")
+    build_fmus(out)
+    build_native_fmus(out)
+    return out

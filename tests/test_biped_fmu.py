@@ -504,7 +504,7 @@ def test_step_at_the_wrong_time_and_multiple_periods(slaves: Any) -> None:
     a.init()
     b.init()
     assert status_of(a.fmu.doStep, 0.5, H) == FMI_ERROR
-    assert "but the plant is at t = 0.0 s" in a.errors()
+    assert "currentCommunicationPoint = 0.5 s but the FMU is at t = 0 s" in a.errors()
     assert not b.errors()
     for s in (a, b):
         s.set(zmp_cmd_x=0.01)

@@ -312,7 +312,7 @@ def test_start_time_other_than_zero(slaves: Any) -> None:
     np.testing.assert_allclose(c.real("cp_ref_x", "cp_ref_y"), ref.cp_ref, rtol=0, atol=TOL)
     assert status_of(p.fmu.doStep, 2.0, H) == 0
     assert status_of(p.fmu.doStep, 0.0, H) == FMI_ERROR  # not the plant's time
-    assert "plant is at t = 2.001" in p.errors()
+    assert "the FMU is at t = 2.001 s" in p.errors()
 
 
 # ------------------------------------------------------------------------------ FMU state
@@ -529,7 +529,7 @@ def test_step_before_initialization_is_refused(slaves: Any) -> None:
     s = slaves("LipPlant")
     s.fmu.setupExperiment(startTime=0.0)
     assert status_of(s.fmu.doStep, 0.0, H) == FMI_ERROR
-    assert "before initialization ended" in s.errors()
+    assert "fmi2DoStep is not allowed in state Instantiated" in s.errors()
 
 
 # ------------------------------------------------------------------------------ plant steps

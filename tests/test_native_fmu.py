@@ -100,11 +100,11 @@ def unzipped(native_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict
 
 @pytest.fixture(scope="session")
 def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """fmu/native/cpw_host.c compiled (with debug info, for valgrind)."""
+    """tests/c_host/cpw_host.c (a test-only C importer) compiled with debug info, for valgrind."""
     out = tmp_path_factory.mktemp("c_host") / "cpw_host"
-    include = Path(fmpy.__file__).parent / "c-code"
+    include = NATIVE_SOURCE_DIR / "fmi2"  # the vendored FMI 2.0 headers
     cmd = ["cc", "-O1", "-g", "-std=c99", "-Wall", "-I", str(include), "-o", str(out),
-           str(NATIVE_SOURCE_DIR / "cpw_host.c"), "-ldl"]  # fmt: skip
+           str(Path(__file__).parent / "c_host" / "cpw_host.c"), "-ldl"]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     return out

@@ -3,6 +3,7 @@
  * See fmi2_cosim.h for the semantics; they follow fmu/_slave_common.py message for message.
  */
 #include "fmi2_cosim.h"
+#include "fmi2_states.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -13,11 +14,17 @@
 const cpw_variable cpw_variables[CPW_N_VARS] = CPW_VARIABLE_TABLE;
 
 #define CPW_SNAPSHOT_MAGIC 0x53575043u /* "CPWS" */
+#define CPW_SNAPSHOT_VERSION 2u       /* 2: version, CRC-32 and ERROR phase added */
 
-/* An FMU state (fmi2FMUstate): a flat, position-independent block (memcpy-serialisable). */
+/* An FMU state (fmi2FMUstate): a flat, position-independent block (memcpy-serialisable),
+ * followed by the model's blob (cpw_model_state_bytes). crc is the CRC-32 of the whole block
+ * computed with crc = 0. */
 typedef struct {
     unsigned int magic;
+    unsigned int version;
     unsigned int bytes; /* total size including the model blob that follows */
+    unsigned int crc;
+    char model[64];
     char guid[64];
     int phase;
     int initialized;
@@ -280,11 +287,25 @@ static void initial_unknowns(cpw_instance *c) {
     (void)cpw_model_publish_initial(c);
 }
 
-#define BEGIN(comp)                                          \
-    cpw_instance *c = (cpw_instance *)(comp);                \
-    if (c == NULL) return fmi2Error;                         \
-    c->error_logged = 0
+/* Start of every fmi2 function taking an instance: the state machine (fmi2_states.h). */
+#define BEGIN(comp, call)                                                                  \
+    cpw_instance *c = (cpw_instance *)(comp);                                              \
+    if (c == NULL) return fmi2Error;                                                       \
+    c->error_logged = 0;                                                                   \
+    if (!state_allows(c, CPW_CALL_##call)) return fmi2Error
 #define END() return c->error_logged ? fmi2Error : fmi2OK
+
+static int state_allows(cpw_instance *c, cpw_call call) {
+    char msg[CPW_MSG_LEN];
+    unsigned state = (c->phase >= CPW_INSTANTIATED && c->phase <= CPW_ERROR)
+                         ? 1u << (unsigned)c->phase : 0u;
+    if (cpw_call_allowed(call, state, CPW_MODEL_NAME, msg, sizeof msg)) return 1;
+    if (c->phase == CPW_ERROR && c->failed)
+        cpw_log_error(c, "%s: initialization failed: %s", msg, c->failed_msg);
+    else
+        cpw_log_error(c, "%s", msg);
+    return 0;
+}
 
 /* ====================================================================== FMI: common */
 
@@ -294,7 +315,7 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
-    BEGIN(comp);
+    BEGIN(comp, SetDebugLogging);
     (void)nCategories;
     (void)categories;
     c->logging_on = loggingOn != fmi2False;
@@ -366,7 +387,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
                                fmi2Real tolerance, fmi2Real startTime,
                                fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     char err[CPW_MSG_LEN / 2];
-    BEGIN(comp);
+    BEGIN(comp, SetupExperiment);
     (void)toleranceDefined;
     (void)tolerance;
     (void)stopTimeDefined;
@@ -379,20 +400,22 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
-    BEGIN(comp);
+    BEGIN(comp, EnterInitializationMode);
     c->phase = CPW_INIT_MODE;
     END();
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
     char err[CPW_MSG_LEN / 2];
-    BEGIN(comp);
+    BEGIN(comp, ExitInitializationMode);
     if (c->failed) {
         cpw_log_error(c, "%s: initialization failed earlier: %s", CPW_MODEL_NAME, c->failed_msg);
+        c->phase = CPW_ERROR;
         END();
     }
     if (build(c, err, sizeof err)) {
         fail(c, "%s: invalid parameter: %s", err);
+        c->phase = CPW_ERROR;
         END();
     }
     c->time = c->start_time;
@@ -400,6 +423,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
         char v[48], detail[128];
         snprintf(detail, sizeof detail, "%s", cpw_repr(c->start_time, v, sizeof v));
         fail(c, "%s: the outputs at the start time %s s could not be computed", detail);
+        c->phase = CPW_ERROR;
         END();
     }
     c->initialized = 1;
@@ -408,13 +432,13 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
 }
 
 fmi2Status fmi2Terminate(fmi2Component comp) {
-    BEGIN(comp);
+    BEGIN(comp, Terminate);
     c->phase = CPW_TERMINATED;
     END();
 }
 
 fmi2Status fmi2Reset(fmi2Component comp) {
-    BEGIN(comp);
+    BEGIN(comp, Reset);
     release(c);
     memset(c->model, 0, cpw_model_private_bytes);
     c->phase = CPW_INSTANTIATED;
@@ -491,7 +515,7 @@ static int check_set(cpw_instance *c, int type, const fmi2ValueReference vr[], s
 fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[]) {
     size_t k;
-    BEGIN(comp);
+    BEGIN(comp, GetReal);
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
     if (c->phase == CPW_INIT_MODE) initial_unknowns(c);
     if (!readable(vr, nvr, CPW_REAL)) {
@@ -506,7 +530,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[]) {
     size_t k;
-    BEGIN(comp);
+    BEGIN(comp, GetInteger);
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
     if (c->phase == CPW_INIT_MODE) initial_unknowns(c);
     if (!readable(vr, nvr, CPW_INTEGER)) {
@@ -521,7 +545,7 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
 fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Boolean value[]) {
     size_t k;
-    BEGIN(comp);
+    BEGIN(comp, GetBoolean);
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
     if (c->phase == CPW_INIT_MODE) initial_unknowns(c);
     if (!readable(vr, nvr, CPW_BOOLEAN)) {
@@ -537,7 +561,7 @@ fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size
                          fmi2String value[]) {
     char list[CPW_MSG_LEN / 2];
     size_t k;
-    BEGIN(comp);
+    BEGIN(comp, GetString);
     for (k = 0; value != NULL && k < nvr; ++k) value[k] = "";
     list_vrs(list, sizeof list, vr, vr != NULL ? nvr : 0);
     cpw_log_error(c, "%s has no String variables (getString %s)", CPW_MODEL_NAME, list);
@@ -547,7 +571,7 @@ fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size
 fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[]) {
     size_t k;
-    BEGIN(comp);
+    BEGIN(comp, SetReal);
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
     if (check_set(c, CPW_REAL, vr, nvr))
         for (k = 0; k < nvr; ++k) c->r[vr[k]] = value[k];
@@ -557,7 +581,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[]) {
     size_t k;
-    BEGIN(comp);
+    BEGIN(comp, SetInteger);
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
     if (check_set(c, CPW_INTEGER, vr, nvr))
         for (k = 0; k < nvr; ++k) c->i[vr[k]] = value[k];
@@ -567,7 +591,7 @@ fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
 fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[]) {
     size_t k;
-    BEGIN(comp);
+    BEGIN(comp, SetBoolean);
     if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
     if (check_set(c, CPW_BOOLEAN, vr, nvr))
         for (k = 0; k < nvr; ++k) c->i[vr[k]] = value[k] != fmi2False;
@@ -577,7 +601,7 @@ fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
 fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[]) {
     char list[CPW_MSG_LEN / 2];
-    BEGIN(comp);
+    BEGIN(comp, SetString);
     (void)value;
     list_vrs(list, sizeof list, vr, vr != NULL ? nvr : 0);
     cpw_log_error(c, "%s has no String variables (setString %s)", CPW_MODEL_NAME, list);
@@ -589,9 +613,11 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
 static size_t snapshot_bytes(void) { return sizeof(cpw_snapshot) + cpw_model_state_bytes; }
 
 static void save(const cpw_instance *c, cpw_snapshot *s) {
-    memset(s, 0, sizeof *s);
+    memset(s, 0, snapshot_bytes());
     s->magic = CPW_SNAPSHOT_MAGIC;
+    s->version = CPW_SNAPSHOT_VERSION;
     s->bytes = (unsigned int)snapshot_bytes();
+    snprintf(s->model, sizeof s->model, "%s", CPW_MODEL_NAME);
     snprintf(s->guid, sizeof s->guid, "%s", CPW_MODEL_GUID);
     s->phase = (int)c->phase;
     s->initialized = c->initialized;
@@ -602,22 +628,51 @@ static void save(const cpw_instance *c, cpw_snapshot *s) {
     memcpy(s->r, c->r, sizeof s->r);
     memcpy(s->i, c->i, sizeof s->i);
     if (c->initialized && cpw_model_state_bytes > 0) cpw_model_save(c, (char *)s + sizeof *s);
+    s->crc = (unsigned int)cpw_crc32(0, (const unsigned char *)s, snapshot_bytes());
+}
+
+/* NULL if `s` (a block of at least `size` readable bytes) is a complete, intact state of this
+ * model and build, else why not (for the message). */
+static const char *snapshot_problem(const cpw_snapshot *s, size_t size) {
+    cpw_snapshot head;
+    unsigned int crc, want;
+    if (s == NULL) return "no state given (NULL)";
+    if (size < sizeof head) return "too short for a cpwalk state (truncated or foreign)";
+    memcpy(&head, s, sizeof head);
+    if (head.magic != CPW_SNAPSHOT_MAGIC) return "not a cpwalk FMU state (bad magic number)";
+    if (head.version != CPW_SNAPSHOT_VERSION) return "a state of another cpwalk version";
+    if (memchr(head.model, '\0', sizeof head.model) == NULL ||
+        strcmp(head.model, CPW_MODEL_NAME) != 0)
+        return "a state of another model";
+    if (memchr(head.guid, '\0', sizeof head.guid) == NULL ||
+        strcmp(head.guid, CPW_MODEL_GUID) != 0)
+        return "a state of another build of this model (GUID differs)";
+    if (head.bytes != snapshot_bytes() || size != snapshot_bytes())
+        return "wrong size (truncated or padded)";
+    want = head.crc;
+    head.crc = 0;
+    crc = (unsigned int)cpw_crc32(0, (const unsigned char *)&head, sizeof head);
+    crc = (unsigned int)cpw_crc32(crc, (const unsigned char *)s + sizeof head,
+                                  snapshot_bytes() - sizeof head);
+    if (crc != want) return "checksum mismatch (corrupted)";
+    if (head.phase < CPW_INSTANTIATED || head.phase > CPW_ERROR) return "invalid phase";
+    if (!isfinite(head.time) || !isfinite(head.start_time)) return "non-finite time";
+    return NULL;
 }
 
 static int valid_snapshot(const cpw_snapshot *s) {
-    return s != NULL && s->magic == CPW_SNAPSHOT_MAGIC && s->bytes == snapshot_bytes() &&
-           strncmp(s->guid, CPW_MODEL_GUID, sizeof s->guid) == 0;
+    return snapshot_problem(s, snapshot_bytes()) == NULL;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {
     cpw_snapshot *s;
-    BEGIN(comp);
+    BEGIN(comp, GetFMUstate);
     if (FMUstate == NULL) {
         cpw_log_error(c, "%s: getFMUstate: FMUstate must not be NULL", CPW_MODEL_NAME);
         END();
     }
     s = (cpw_snapshot *)*FMUstate;
-    if (s != NULL && !valid_snapshot(s)) {
+    if (s != NULL && ((const cpw_snapshot *)s)->magic != CPW_SNAPSHOT_MAGIC) {
         cpw_log_error(c, "%s: getFMUstate: the given FMUstate was not made by this FMU",
                       CPW_MODEL_NAME);
         END();
@@ -635,10 +690,12 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate) {
     const cpw_snapshot *s = (const cpw_snapshot *)FMUstate;
     char err[CPW_MSG_LEN / 2];
-    BEGIN(comp);
-    if (!valid_snapshot(s)) {
-        cpw_log_error(c, "%s: setFMUstate failed: not a state saved by a %s instance",
-                      CPW_MODEL_NAME, CPW_MODEL_NAME);
+    const char *why;
+    BEGIN(comp, SetFMUstate);
+    why = snapshot_problem(s, snapshot_bytes());
+    if (why != NULL) {
+        cpw_log_error(c, "%s: setFMUstate failed: not a state saved by a %s instance: %s; "
+                      "instance unchanged", CPW_MODEL_NAME, CPW_MODEL_NAME, why);
         END();
     }
     memcpy(c->r, s->r, sizeof c->r);
@@ -661,7 +718,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate) {
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {
-    BEGIN(comp);
+    BEGIN(comp, FreeFMUstate);
     if (FMUstate != NULL && *FMUstate != NULL) {
         cpw_free(c, *FMUstate);
         *FMUstate = NULL;
@@ -670,7 +727,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate FMUstate, size_t *size) {
-    BEGIN(comp);
+    BEGIN(comp, SerializedFMUstateSize);
     if (size == NULL || !valid_snapshot((const cpw_snapshot *)FMUstate)) {
         cpw_log_error(c, "%s: serializedFMUstateSize: not a state of this FMU", CPW_MODEL_NAME);
         END();
@@ -681,7 +738,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate FMUstate,
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                  size_t size) {
-    BEGIN(comp);
+    BEGIN(comp, SerializeFMUstate);
     if (serializedState == NULL || !valid_snapshot((const cpw_snapshot *)FMUstate) ||
         size < snapshot_bytes()) {
         cpw_log_error(c, "%s: serializeFMUstate: need a state of this FMU and %u bytes",
@@ -694,18 +751,19 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate FMUstate, fmi2
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serializedState[],
                                    size_t size, fmi2FMUstate *FMUstate) {
-    cpw_snapshot header;
     void *s;
-    BEGIN(comp);
-    if (serializedState == NULL || FMUstate == NULL || size != snapshot_bytes()) {
-        cpw_log_error(c, "%s: deSerializeFMUstate: expected %u bytes of a state of this FMU",
-                      CPW_MODEL_NAME, (unsigned)snapshot_bytes());
+    const char *why;
+    BEGIN(comp, DeSerializeFMUstate);
+    if (serializedState == NULL || FMUstate == NULL) {
+        cpw_log_error(c, "%s: deSerializeFMUstate: serializedState and FMUstate must not be "
+                      "NULL", CPW_MODEL_NAME);
         END();
     }
-    memcpy(&header, serializedState, sizeof header);
-    if (!valid_snapshot(&header)) {
-        cpw_log_error(c, "%s: deSerializeFMUstate: not a state serialized by this FMU",
-                      CPW_MODEL_NAME);
+    why = snapshot_problem((const cpw_snapshot *)(const void *)serializedState, size);
+    if (why != NULL) {
+        cpw_log_error(c, "%s: deSerializeFMUstate: the %u bytes are not a state serialized by "
+                      "this FMU (%u bytes): %s; nothing changed", CPW_MODEL_NAME,
+                      (unsigned)size, (unsigned)snapshot_bytes(), why);
         END();
     }
     s = *FMUstate;
@@ -726,7 +784,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[],
                                         size_t nKnown, const fmi2Real dvKnown[],
                                         fmi2Real dvUnknown[]) {
-    BEGIN(comp);
+    BEGIN(comp, GetDirectionalDerivative);
     (void)vUnknown_ref, (void)nUnknown, (void)vKnown_ref, (void)nKnown, (void)dvKnown;
     (void)dvUnknown;
     cpw_log_error(c, "%s: directional derivatives are not provided", CPW_MODEL_NAME);
@@ -736,7 +794,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Integer order[],
                                        const fmi2Real value[]) {
-    BEGIN(comp);
+    BEGIN(comp, SetRealInputDerivatives);
     (void)vr, (void)nvr, (void)order, (void)value;
     cpw_log_error(c, "%s: input derivatives are not supported (canInterpolateInputs=false)",
                   CPW_MODEL_NAME);
@@ -746,7 +804,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueRefere
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueReference vr[],
                                         size_t nvr, const fmi2Integer order[],
                                         fmi2Real value[]) {
-    BEGIN(comp);
+    BEGIN(comp, GetRealOutputDerivatives);
     (void)vr, (void)nvr, (void)order, (void)value;
     cpw_log_error(c, "%s: output derivatives are not provided (maxOutputDerivativeOrder=0)",
                   CPW_MODEL_NAME);
@@ -757,9 +815,14 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueRefer
 
 fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
-    char v[48];
-    BEGIN(comp);
+    char v[48], msg[CPW_MSG_LEN];
+    BEGIN(comp, DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
+    if (cpw_check_step(CPW_MODEL_NAME, c->time, currentCommunicationPoint,
+                       communicationStepSize, INFINITY, msg, sizeof msg)) {
+        cpw_log_error(c, "%s", msg);
+        END();
+    }
     if (c->failed) {
         cpw_log_error(c, "%s: doStep refused at t = %s s, initialization failed: %s",
                       CPW_MODEL_NAME, cpw_repr(currentCommunicationPoint, v, sizeof v),
@@ -771,18 +834,22 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
                       cpw_repr(currentCommunicationPoint, v, sizeof v));
         END();
     }
-    cpw_model_step(c, currentCommunicationPoint, communicationStepSize);
+    /* the native models are exact for any step (LipPlant: closed-form discretisation) or
+     * sampled-data (controllers: outputs held over the step), so no maximum step: INFINITY */
+    if (cpw_model_step(c, currentCommunicationPoint, communicationStepSize) == 0 &&
+        !c->error_logged)
+        c->time = currentCommunicationPoint + communicationStepSize;
     END();
 }
 
 fmi2Status fmi2CancelStep(fmi2Component comp) {
-    BEGIN(comp);
+    BEGIN(comp, CancelStep);
     cpw_log_error(c, "%s: fmi2CancelStep: doStep always completes synchronously", CPW_MODEL_NAME);
     END();
 }
 
 fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *value) {
-    BEGIN(comp);
+    BEGIN(comp, GetStatus);
     (void)s;
     if (value != NULL) *value = fmi2OK;
     cpw_log_error(c, "%s: fmi2GetStatus: doStep is synchronous, no status to query",
@@ -791,7 +858,7 @@ fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status 
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value) {
-    BEGIN(comp);
+    BEGIN(comp, GetRealStatus);
     if (s == fmi2LastSuccessfulTime && value != NULL) {
         *value = c->time;
         END();
@@ -802,7 +869,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Rea
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *value) {
-    BEGIN(comp);
+    BEGIN(comp, GetIntegerStatus);
     (void)s;
     (void)value;
     cpw_log_error(c, "%s: fmi2GetIntegerStatus: no integer status", CPW_MODEL_NAME);
@@ -810,7 +877,7 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *value) {
-    BEGIN(comp);
+    BEGIN(comp, GetBooleanStatus);
     if (s == fmi2Terminated && value != NULL) {
         *value = fmi2False; /* the slave never asks to terminate */
         END();
@@ -821,7 +888,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *value) {
-    BEGIN(comp);
+    BEGIN(comp, GetStringStatus);
     (void)s;
     if (value != NULL) *value = "";
     cpw_log_error(c, "%s: fmi2GetStringStatus: no string status", CPW_MODEL_NAME);

@@ -15,9 +15,18 @@
  *  - Parameters are fixed: setting one after initialization is refused (fmi2Error).
  *  - Every call during which an error was logged returns fmi2Error; errors and warnings are
  *    always passed to the logger, other messages only when logging is on.
+ *  - The FMI 2.0 state machine and the communication-step checks are those of fmi2_states.h
+ *    (shared with the pythonfmu status shim): every call is checked against the instance's
+ *    state here, once, before any model code runs; doStep(t, h) needs a finite h > 0 and t
+ *    equal to the FMU's time (within 1e-6 h); the time is advanced to t + h by this layer
+ *    after a successful cpw_model_step. A refused call changes nothing.
+ *  - Controllers are sampled-data systems: one doStep computes the outputs from the inputs at
+ *    t (one control period) and holds them over the whole communication step, whatever h is.
  *  - fmi2GetFMUstate / fmi2SetFMUstate / serialization save the whole instance: all values,
  *    the time, the life-cycle flags and the model's dynamic state (cpw_model_save); the plan
- *    derived from the parameters is rebuilt on restore only if the parameters differ.
+ *    derived from the parameters is rebuilt on restore only if the parameters differ. A
+ *    state is a versioned block with the model's GUID and a CRC-32; a malformed, truncated,
+ *    foreign or corrupted one is refused with fmi2Error and leaves the instance unchanged.
  *
  * No allocation happens in fmi2DoStep: everything is allocated when the instance is created
  * and when initialization ends, through the importer's allocateMemory/freeMemory callbacks.
@@ -48,11 +57,13 @@ typedef struct {
 
 #define CPW_MSG_LEN 1024
 
+/* the FMI 2.0 state of an instance: bit k of fmi2_states.h's CPW_ST_* masks is phase k */
 typedef enum {
     CPW_INSTANTIATED = 0,
     CPW_INIT_MODE = 1,
-    CPW_STEP_MODE = 2,
-    CPW_TERMINATED = 3
+    CPW_STEP_MODE = 2, /* stepComplete */
+    CPW_TERMINATED = 3,
+    CPW_ERROR = 4 /* initialization failed: reset, setFMUstate, terminate, free, get only */
 } cpw_phase;
 
 typedef struct cpw_instance {

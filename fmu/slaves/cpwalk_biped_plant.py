@@ -35,9 +35,10 @@ stands.
 
 FMI semantics: the outputs at :math:`t_k` are those of the last sensor sample.
 ``doStep(t_k, h)`` advances the plant by :math:`h` (a positive multiple of the 1 ms control
-period; any other step size gives fmi2Error) with all inputs held (zero-order hold), i.e.
-:meth:`cpmodel.biped.BipedPlant.step_array` over :math:`h / T_s` periods, then publishes the
-new outputs. ``doStep`` must be called at the plant's current time (else fmi2Error).
+period of at most :data:`MAX_STEP` = 1 s; any other step size gives fmi2Error at once)
+with all inputs held (zero-order hold), i.e. :meth:`cpmodel.biped.BipedPlant.step_array`
+over :math:`h / T_s` periods, then publishes the new outputs. ``doStep`` must be called at
+the plant's current time (else fmi2Error).
 Non-finite inputs, ``support`` not in {0, 1, 2} and push forces above 1e4 N give fmi2Error
 with the step refused and the outputs kept; a numerically unstable physics step (MuJoCo's
 bad-acceleration check) gives fmi2Error and every later step is refused until an FMU state
@@ -83,6 +84,10 @@ _REAL_INPUTS = tuple(vr for i, vr in enumerate(_INPUTS) if i != _SUPPORT_INDEX)
 _BIAS_NAMES = ("com_bias_x", "com_bias_y")
 #: Largest push force per axis the plant accepts [N] (as cpmodel.biped.BipedPlant.step).
 MAX_PUSH = 1e4
+#: Largest communication step ``doStep`` accepts [s]: a larger step is refused at once
+#: (fmi2Error) instead of running for a very long time (1 s = 1000 control periods, about
+#: 0.1 s of wall time).
+MAX_STEP = 1.0
 #: Start values of the foot inputs: the default initial stance (step_width 0.20 m) [m].
 FOOT_INPUT_START = {"foot_left_y": 0.10, "foot_right_y": -0.10}
 
@@ -172,6 +177,10 @@ class BipedPlant(CPWalkSlave):
     def _periods(self, h: float) -> int:
         """Number of control periods in ``h``; 0 (logged) if ``h`` is not a multiple."""
         ts = self._ts
+        if h > MAX_STEP:
+            self._log_error(f"BipedPlant: communication step size must be <= {MAX_STEP!r} s "
+                            f"(the plant's maximum step), got {h!r}; step refused")  # fmt: skip
+            return 0
         n = round(h / ts) if (h > 0.0 and math.isfinite(h)) else 0
         if n < 1 or abs(h - n * ts) > 1e-9 * max(1.0, h):
             self._log_error(f"BipedPlant: communication step size must be a positive multiple "
@@ -204,7 +213,9 @@ class BipedPlant(CPWalkSlave):
                                     f" N, got {vals[i]!r} at t = {current_time!r} s; step "
                                     "refused, outputs kept")  # fmt: skip
                     return False
-            if abs(current_time - self._time) > TIME_TOLERANCE * (1.0 + abs(current_time)):
+            # "not <=": a NaN or infinite time is refused too (the status shim checks the time
+            # first, fmu/native/fmi2_states.h; this is the check without the shim)
+            if not abs(current_time - self._time) <= TIME_TOLERANCE * (1.0 + abs(current_time)):
                 self._log_error(f"BipedPlant: doStep at t = {current_time!r} s but the plant is "
                                 f"at t = {self._time!r} s; step refused")  # fmt: skip
                 return False

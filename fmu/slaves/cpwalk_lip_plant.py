@@ -150,7 +150,9 @@ class LipPlant(CPWalkSlave):
             s = pcx + pcy + fx + fy
             if s - s != 0.0 and self._reject_nonfinite(current_time, _INPUTS):
                 return False
-            if abs(current_time - self._time) > TIME_TOLERANCE * (1.0 + abs(current_time)):
+            # "not <=": a NaN or infinite time is refused too (the status shim checks the time
+            # first, fmu/native/fmi2_states.h; this is the check without the shim)
+            if not abs(current_time - self._time) <= TIME_TOLERANCE * (1.0 + abs(current_time)):
                 self._log_error(f"LipPlant: doStep at t = {current_time!r} s but the plant is "
                                 f"at t = {self._time!r} s; step refused")  # fmt: skip
                 return False

@@ -1,0 +1,1 @@
+"""Adversarial FMU fuzz suite (issue 13): see :mod:`tests.fuzz.runner`."""
