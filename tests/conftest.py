@@ -131,18 +131,33 @@ def jacobian_pairs() -> JacobianPairs:
 
 # ------------------------------------------------------------------------------ FMU folders
 @pytest.fixture(scope="session")
-def fmu_build_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Every FMU ``cpwalk build --native`` writes: the pythonfmu FMUs in the folder, the
-    native ones in its ``native/`` subfolder (built once per session)."""
+def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Every pythonfmu FMU (:data:`fmu.build.BUILDABLE_MODELS`), built once per session."""
     pytest.importorskip("fmpy")
     pytest.importorskip("pythonfmu")
+    from fmu.build import BUILDABLE_MODELS, build_fmus
+
+    root = tmp_path_factory.getbasetemp() / "cpwalk_fmus"
+    if not all((root / f"{m}.fmu").is_file() for m in BUILDABLE_MODELS):
+        build_fmus(root)
+    return root
+
+
+@pytest.fixture(scope="session")
+def native_fmu_dir(fmu_dir: Path) -> Path:
+    """Every native FMU, built once per session into ``fmu_dir/native``."""
     from cpmodel.codegen import have_compiler
-    from fmu.build import build_fmus
-    from fmu.native_build import build_native_fmus
+    from fmu.native_build import NATIVE_MODELS, build_native_fmus
 
     if not have_compiler():
         pytest.skip("needs a C compiler")
-    out = tmp_path_factory.mktemp("all_fmus")
-    build_fmus(out)
-    build_native_fmus(out)
-    return out
+    native = fmu_dir / "native"
+    if not all((native / f"{m}.fmu").is_file() for m in NATIVE_MODELS):
+        build_native_fmus(fmu_dir)
+    return native
+
+
+@pytest.fixture(scope="session")
+def fmu_build_dir(fmu_dir: Path, native_fmu_dir: Path) -> Path:
+    """The folder as ``cpwalk build --native`` writes it: pythonfmu FMUs, native in native/."""
+    return fmu_dir

@@ -50,7 +50,7 @@ from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.gait import default_gait
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import CSV_COLUMNS
-from fmu.build import BUILDABLE_MODELS, build_fmus, validate_fmu
+from fmu.build import validate_fmu
 from fmu.cosim import build_system, plant_parameters, run_cosim
 from fmu.interface import UNITS, variables_of
 from verification.metrics import compute_metrics
@@ -69,15 +69,6 @@ STANCE = {"foot_left_x": 0.0, "foot_left_y": 0.10, "foot_left_z": 0.0,
 
 
 # ------------------------------------------------------------------------------ fixtures
-@pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """All FMUs, built once per session (the folder test_fmu_build/test_fmu_quality share)."""
-    root = tmp_path_factory.getbasetemp() / "cpwalk_fmus"
-    if not all((root / f"{m}.fmu").is_file() for m in BUILDABLE_MODELS):
-        build_fmus(root)
-    return root
-
-
 @pytest.fixture(scope="session")
 def unzipped(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("unzipped_biped")
@@ -483,7 +474,7 @@ def test_nonfinite_input_is_refused(slaves: Any, name: str, value: float) -> Non
         ({"support": 3}, H, "`support` must be 0 (double), 1 (left) or 2 (right), got 3"),
         ({"push_force_x": 2e4}, H, "`push_force_x` must be within +-10000 N"),
         ({}, 0.0015, "positive multiple of the control period 0.001 s, got 0.0015"),
-        ({}, -H, "positive multiple of the control period"),
+        ({}, -H, "communicationStepSize must be finite and > 0 s, got -0.001"),
     ],
     ids=["support", "push", "h-fraction", "h-negative"],
 )

@@ -41,7 +41,6 @@ from cpmodel.codegen import have_compiler
 from cpmodel.cp_control import ControlMode
 from cpmodel.gait import default_gait
 from cpmodel.simulation import CSV_COLUMNS, SimulationResult, simulate_cp, simulate_preview
-from fmu.build import build_fmus
 from fmu.cosim import build_system, run_cosim
 from verification.scenarios import CONTROLLERS, SCENARIOS
 
@@ -56,15 +55,6 @@ _DISCRETE = ("support", "step_index", "walking_done", "projection_case")
 #: cpmodel code, the in-process fast path generated C / CasADi); 1e-9 (m, m/s, s) is the
 #: issue's bound, observed differences are <= 2e-15.
 EQUIV_TOL = 1e-9
-
-
-@pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The pythonfmu FMUs, built once per session (the folder test_fmu_build uses too)."""
-    root = tmp_path_factory.getbasetemp() / "cpwalk_fmus"
-    if not all((root / f"{m}.fmu").is_file() for m in LIP_MODELS):
-        build_fmus(root, LIP_MODELS)
-    return root
 
 
 CosimRun = Callable[..., SimulationResult]

@@ -37,13 +37,9 @@ BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
 @pytest.fixture(scope="session")
-def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """All FMUs, built once per session (shared with test_fmu_quality through the folder)."""
-    root = tmp_path_factory.getbasetemp() / "cpwalk_fmus"
-    paths = {m: root / f"{m}.fmu" for m in BUILDABLE_MODELS}
-    if not all(p.is_file() for p in paths.values()):
-        paths = build_fmus(root)
-    return paths
+def fmus(fmu_dir: Path) -> dict[str, Path]:
+    """All FMUs (the session's ``fmu_dir``, tests/conftest.py)."""
+    return {m: fmu_dir / f"{m}.fmu" for m in BUILDABLE_MODELS}
 
 
 def _xml(path: Path) -> bytes:

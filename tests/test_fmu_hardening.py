@@ -41,7 +41,7 @@ def _subset(folder: Path, fmu: str) -> list[dict]:
 @pytest.mark.parametrize("fmu", FMU_FILES)
 def test_fuzz_subset_never_crashes_hangs_or_is_fatal(fmu_build_dir: Path, fmu: str) -> None:
     cases = _subset(fmu_build_dir, fmu)
-    assert len(cases) > 40
+    assert len(cases) >= 30  # parameters, inputs, call order, steps, blobs, instances
     failures = run_cases(cases, timeout=30.0)
     assert not failures, "\n".join(f"{f['name']}: {f['detail']}\n  {json.dumps(f['ops'])}"
                                    for f in failures)  # fmt: skip

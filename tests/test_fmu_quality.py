@@ -36,7 +36,7 @@ from cpmodel.controllers import CapturePointController, PreviewController
 from cpmodel.gait import GaitPlan, default_gait
 from cpmodel.plant import LipPlant, LipPlantParameters
 from cpmodel.simulation import simulate_stepwise
-from fmu.build import BUILDABLE_MODELS, build_fmus
+from fmu.build import BUILDABLE_MODELS
 
 pytestmark = pytest.mark.fmu
 
@@ -59,12 +59,9 @@ CTRL_INT_OUT = ("support", "step_index", "projection_case")
 
 # ------------------------------------------------------------------------------ fixtures
 @pytest.fixture(scope="session")
-def unzipped(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """Every FMU built once per session (same folder as test_fmu_build) and extracted."""
-    root = tmp_path_factory.getbasetemp() / "cpwalk_fmus"
-    paths = {m: root / f"{m}.fmu" for m in BUILDABLE_MODELS}
-    if not all(p.is_file() for p in paths.values()):
-        paths = build_fmus(root)
+def unzipped(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Every FMU (the session's ``fmu_dir``, tests/conftest.py) extracted."""
+    paths = {m: fmu_dir / f"{m}.fmu" for m in BUILDABLE_MODELS}
     out = tmp_path_factory.mktemp("unzipped")
     return {m: Path(extract(str(p), unzipdir=str(out / m))) for m, p in paths.items()}
 

@@ -27,7 +27,6 @@ import pytest
 from cpmodel.codegen import have_compiler
 from cpmodel.errors import CPWalkError, FMUCallError, InvalidParameterError
 from cpmodel.gait import default_gait
-from fmu.build import build_fmus
 from fmu.master import Connection, CoSimResult, CoSimulation
 
 pytestmark = pytest.mark.fmu
@@ -44,15 +43,6 @@ _LOGS_BUG = ("master bug: fmpy's addLoggerProxy keeps one logger per process, so
              "messages land in the log of the instance instantiated last")  # fmt: skip
 _MESSAGE_BUG = ("master: the 'already connected/driven' and 'not an input' messages do not "
                 "list the valid names; connect() does not see drivers")  # fmt: skip
-
-
-@pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The pythonfmu FMUs, built once per session (the folder test_fmu_build uses too)."""
-    root = tmp_path_factory.getbasetemp() / "cpwalk_fmus"
-    if not all((root / f"{m}.fmu").is_file() for m in LIP_MODELS):
-        build_fmus(root, LIP_MODELS)
-    return root
 
 
 def _system(fmu_dir: Path, ordering: str = "gauss-seidel", **plant_start: float) -> CoSimulation:

@@ -80,11 +80,9 @@ def native_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def python_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    build = pytest.importorskip("fmu.build")
-    out = tmp_path_factory.mktemp("pythonfmu_build")
-    build.build_fmus(out, models=list(NATIVE_MODELS))
-    return out
+def python_dir(fmu_dir: Path) -> Path:
+    """The pythonfmu FMUs (the session's ``fmu_dir``, tests/conftest.py)."""
+    return fmu_dir
 
 
 @pytest.fixture(scope="session")

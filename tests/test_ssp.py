@@ -43,7 +43,6 @@ from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.gait import default_gait
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import CSV_COLUMNS
-from fmu.build import build_fmus
 from fmu.cosim import CONTROLLER_FMU, build_system, controller_parameters, plant_parameters
 from fmu.libcosim import run_ssp_libcosim
 from fmu.master import CoSimResult
@@ -74,13 +73,9 @@ _INIT_BUG = ("FMU bug: in Initialization Mode the pythonfmu slaves return their 
 
 
 @pytest.fixture(scope="session")
-def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """The pythonfmu FMUs, built once per session (the folder test_fmu_build uses too)."""
-    root = tmp_path_factory.getbasetemp() / "cpwalk_fmus"
-    paths = {m: root / f"{m}.fmu" for m in LIP_MODELS}
-    if not all(p.is_file() for p in paths.values()):
-        paths = build_fmus(root, LIP_MODELS)
-    return paths
+def fmus(fmu_dir: Path) -> dict[str, Path]:
+    """The LIP-system FMUs (the session's ``fmu_dir``, tests/conftest.py)."""
+    return {m: fmu_dir / f"{m}.fmu" for m in LIP_MODELS}
 
 
 @pytest.fixture(scope="session")

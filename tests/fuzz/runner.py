@@ -213,6 +213,7 @@ def run_cases(cases: list[dict[str, Any]], timeout: float = 30.0,
                     failures.append({"name": c["name"], "detail": msg["detail"], "ops": c["ops"]})
             rc = proc.wait()
             sel.close()
+            proc.stdout.close()
             if finished >= len(group):
                 if rc != 0:  # crashed at exit (after the last case)
                     failures.append({"name": group[-1]["name"], "ops": group[-1]["ops"],
