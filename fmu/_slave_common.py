@@ -516,6 +516,11 @@ class ControllerSlave(CPWalkSlave):
     ``step(t, com, com_vel) -> ControllerOutput``) in ``_build``. Each period: reject
     non-finite inputs (``com_*``, and the logged ``zmp_*``), run the controller at the
     communication time with the inputs of that time, reject non-finite outputs, publish.
+
+    A sampled-data controller: one ``doStep(t, h)`` is one control period, its outputs are
+    computed from the inputs at ``t`` and held over the whole communication step, whatever
+    ``h`` is (the status shim refuses a non-finite or non-positive ``h`` and a ``t`` that is
+    not the FMU's time, fmu/native/fmi2_states.h).
     """
 
     def __init__(self, **kwargs: Any) -> None:
