@@ -394,12 +394,17 @@ def _repack(raw: Path, target: Path, model: str, shim: Path | None) -> None:
         names = zin.namelist()
         if "modelDescription.xml" not in names:
             raise FMUBuildError(model, ["pythonfmu wrote no modelDescription.xml"])
+        xml = postprocess_model_description(zin.read("modelDescription.xml"), model)
         for name in names:
             data = zin.read(name)
             if name == "modelDescription.xml":
-                data = postprocess_model_description(data, model)
+                data = xml
             elif name == binary and shim is not None:
                 zout.writestr(f"binaries/{_SHIM_PLATFORM}/{model}{_REAL_SUFFIX}.so", data)
+                # the GUID the shim checks in fmi2Instantiate (importers such as fmpy's
+                # simulate_fmu extract only binaries/ and resources/)
+                guid = ET.fromstring(xml).get("guid", "")
+                zout.writestr(f"binaries/{_SHIM_PLATFORM}/{model}.guid", guid)
                 data = shim.read_bytes()
             zout.writestr(name, data)
         if shim is not None and binary not in names:

@@ -15,7 +15,8 @@
  *    non-finite or non-positive step size, or a communication point that is not the FMU's
  *    time is refused with fmi2Error and a logged message before pythonfmu sees it.
  *    fmi2Instantiate checks the instance name (non-empty), the FMU type (co-simulation) and
- *    the GUID (that of the FMU's modelDescription.xml, two folders above this library).
+ *    the GUID (from <id>.guid beside this library, written by fmu/build.py with the GUID of
+ *    modelDescription.xml; else from modelDescription.xml two folders up).
  * 3. FMU states. The shim's fmi2FMUstate wraps pythonfmu's (a Python object) with the FMI
  *    state and the time, so a restored state restores both. A serialized state is a header
  *    (magic "CPWP", format version, model identifier, GUID, state, time, payload size, CRC-32
@@ -123,6 +124,20 @@ static void release_python_state(void)
     if (real_finalize != NULL) real_finalize();
 }
 
+/* the GUID from <id>.guid beside this library (written by fmu/build.py); 0 if found */
+static int read_guid_file(const char *path)
+{
+    size_t n;
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) return 1;
+    n = fread(model_guid, 1, sizeof model_guid - 1, f);
+    fclose(f);
+    model_guid[n] = '\0';
+    while (n > 0 && (model_guid[n - 1] == '\n' || model_guid[n - 1] == '\r'))
+        model_guid[--n] = '\0';
+    return n == 0;
+}
+
 /* the guid attribute of modelDescription.xml (path given); 0 if found */
 static int read_guid(const char *xml_path)
 {
@@ -168,7 +183,10 @@ static void load_real(void)
     if (len >= sizeof model_id) len = sizeof model_id - 1;
     memcpy(model_id, base, len);
     model_id[len] = '\0';
-    /* <fmu>/binaries/<platform>/<id>.so -> <fmu>/modelDescription.xml */
+    /* <fmu>/binaries/<platform>/<id>.guid, else <fmu>/modelDescription.xml */
+    memcpy(path, info.dli_fname, n - 3);
+    strcpy(path + n - 3, ".guid");
+    if (read_guid_file(path) == 0) goto guid_found;
     memcpy(path, info.dli_fname, n + 1);
     for (k = 0; k < 3; ++k) {
         char *slash = strrchr(path, '/');
@@ -183,9 +201,10 @@ static void load_real(void)
     strcat(path, "/modelDescription.xml");
     if (read_guid(path) != 0) {
         snprintf(load_error, sizeof load_error,
-                 "cpwalk shim: cannot read the guid of %.900s", path);
+                 "cpwalk shim: cannot read the FMU's GUID (%.900s)", path);
         return;
     }
+guid_found:
     memcpy(path, info.dli_fname, n - 3);
     strcpy(path + n - 3, CPW_REAL_SUFFIX ".so");
     void* h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
