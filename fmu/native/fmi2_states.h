@@ -10,15 +10,17 @@
  *   Instantiated --enterInitializationMode--> InitializationMode
  *   InitializationMode --exitInitializationMode OK--> StepComplete
  *   InitializationMode --exitInitializationMode fmi2Error--> Error (parameters invalid)
- *   StepComplete --terminate--> Terminated          Error --terminate--> Terminated
+ *   any state but Terminated --terminate--> Terminated
  *   any state --reset--> Instantiated               any state --setFMUstate--> saved state
  *
  * Every call made in a state that does not allow it returns fmi2Error with a logged message
  * naming the call and the state, and changes nothing. A call refused for a bad argument also
  * changes nothing (never fmi2Fatal). The masks follow the standard's table (and the Modelica
- * Reference FMUs), with two leniencies that change nothing: fmi2Terminate is also accepted
- * in Error, and fmi2Get* in Instantiated (it returns the start values; the cpwalk master reads
- * the controller's start outputs while it initializes the plants).
+ * Reference FMUs), with two leniencies: fmi2Terminate is accepted in every state but
+ * Terminated (an importer may terminate every instance of a system after one failed, also
+ * those that never stepped; terminating twice is still refused), and fmi2Get* in
+ * Instantiated (it returns the start values; the cpwalk master reads the controller's start
+ * outputs while it initializes the plants).
  *
  * Communication step (cpw_check_step): the step size must be finite, > 0 and at most the
  * model's maximum step; the communication point must be finite and equal the FMU's time
@@ -51,7 +53,7 @@
     X(SetupExperiment, CPW_ST_INSTANTIATED)                                                 \
     X(EnterInitializationMode, CPW_ST_INSTANTIATED)                                         \
     X(ExitInitializationMode, CPW_ST_INIT_MODE)                                             \
-    X(Terminate, CPW_ST_STEP_COMPLETE | CPW_ST_ERROR)                                       \
+    X(Terminate, CPW_ST_ANY & ~CPW_ST_TERMINATED)                                           \
     X(Reset, CPW_ST_ANY)                                                                    \
     X(GetReal, CPW_ST_ANY) \
     X(GetInteger, CPW_ST_ANY) \
