@@ -1,5 +1,5 @@
-"""Shared fixtures: seeded random inputs for the named CasADi Functions and a finite-difference
-Jacobian check.
+"""Shared fixtures: seeded random inputs for the named CasADi Functions, a finite-difference
+Jacobian check, and the folder of built FMUs.
 
 The symbolic Functions of :mod:`cpmodel` name their inputs, so one table of input domains (by
 input name, SI units) serves every builder: positions within a foot-sized region around the
@@ -15,6 +15,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from collections.abc import Callable
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -126,3 +127,37 @@ def jacobian_pairs() -> JacobianPairs:
         return result
 
     return pairs
+
+
+# ------------------------------------------------------------------------------ FMU folders
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Every pythonfmu FMU (:data:`fmu.build.BUILDABLE_MODELS`), built once per session."""
+    pytest.importorskip("fmpy")
+    pytest.importorskip("pythonfmu")
+    from fmu.build import BUILDABLE_MODELS, build_fmus
+
+    root = tmp_path_factory.getbasetemp() / "cpwalk_fmus"
+    if not all((root / f"{m}.fmu").is_file() for m in BUILDABLE_MODELS):
+        build_fmus(root)
+    return root
+
+
+@pytest.fixture(scope="session")
+def native_fmu_dir(fmu_dir: Path) -> Path:
+    """Every native FMU, built once per session into ``fmu_dir/native``."""
+    from cpmodel.codegen import have_compiler
+    from fmu.native_build import NATIVE_MODELS, build_native_fmus
+
+    if not have_compiler():
+        pytest.skip("needs a C compiler")
+    native = fmu_dir / "native"
+    if not all((native / f"{m}.fmu").is_file() for m in NATIVE_MODELS):
+        build_native_fmus(fmu_dir)
+    return native
+
+
+@pytest.fixture(scope="session")
+def fmu_build_dir(fmu_dir: Path, native_fmu_dir: Path) -> Path:
+    """The folder as ``cpwalk build --native`` writes it: pythonfmu FMUs, native in native/."""
+    return fmu_dir

@@ -36,7 +36,7 @@ from cpmodel.controllers import CapturePointController, PreviewController
 from cpmodel.gait import GaitPlan, default_gait
 from cpmodel.plant import LipPlant, LipPlantParameters
 from cpmodel.simulation import simulate_stepwise
-from fmu.build import BUILDABLE_MODELS, build_fmus
+from fmu.build import BUILDABLE_MODELS
 
 pytestmark = pytest.mark.fmu
 
@@ -59,12 +59,9 @@ CTRL_INT_OUT = ("support", "step_index", "projection_case")
 
 # ------------------------------------------------------------------------------ fixtures
 @pytest.fixture(scope="session")
-def unzipped(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """Every FMU built once per session (same folder as test_fmu_build) and extracted."""
-    root = tmp_path_factory.getbasetemp() / "cpwalk_fmus"
-    paths = {m: root / f"{m}.fmu" for m in BUILDABLE_MODELS}
-    if not all(p.is_file() for p in paths.values()):
-        paths = build_fmus(root)
+def unzipped(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Every FMU (the session's ``fmu_dir``, tests/conftest.py) extracted."""
+    paths = {m: fmu_dir / f"{m}.fmu" for m in BUILDABLE_MODELS}
     out = tmp_path_factory.mktemp("unzipped")
     return {m: Path(extract(str(p), unzipdir=str(out / m))) for m, p in paths.items()}
 
@@ -312,7 +309,7 @@ def test_start_time_other_than_zero(slaves: Any) -> None:
     np.testing.assert_allclose(c.real("cp_ref_x", "cp_ref_y"), ref.cp_ref, rtol=0, atol=TOL)
     assert status_of(p.fmu.doStep, 2.0, H) == 0
     assert status_of(p.fmu.doStep, 0.0, H) == FMI_ERROR  # not the plant's time
-    assert "plant is at t = 2.001" in p.errors()
+    assert "the FMU is at t = 2.001 s" in p.errors()
 
 
 # ------------------------------------------------------------------------------ FMU state
@@ -529,7 +526,7 @@ def test_step_before_initialization_is_refused(slaves: Any) -> None:
     s = slaves("LipPlant")
     s.fmu.setupExperiment(startTime=0.0)
     assert status_of(s.fmu.doStep, 0.0, H) == FMI_ERROR
-    assert "before initialization ended" in s.errors()
+    assert "fmi2DoStep is not allowed in state Instantiated" in s.errors()
 
 
 # ------------------------------------------------------------------------------ plant steps
