@@ -59,7 +59,7 @@ from cpmodel.codegen import compile_source, have_compiler
 from cpmodel.errors import FMUCallError, InvalidParameterError
 from fmu.interface import CONTROLLER_MODELS
 
-__all__ = ["CoSimResult", "CoSimulation", "Connection", "FmuInstance"]
+__all__ = ["CoSimResult", "CoSimulation", "Connection", "FmuInstance", "RawFmi2Calls", "ValueBatch"]
 
 Role = Literal["controller", "plant"]
 Loop = Literal["auto", "python", "compiled"]
@@ -517,7 +517,7 @@ _CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_
 _STATUS = ("OK", "warning", "discard", "error", "fatal", "pending")
 
 
-class _Raw:
+class RawFmi2Calls:
     """Direct ctypes entry points of one instance (no per-call argument conversion).
 
     The status of every call is checked in :meth:`check`, which raises the same
@@ -554,10 +554,10 @@ class _Raw:
         self.inst.time = t + h
 
 
-class _Batch:
+class ValueBatch:
     """A fixed list of value references of one type of one instance, with its buffer."""
 
-    def __init__(self, raw: _Raw, typ: str, vrs: list[int]) -> None:
+    def __init__(self, raw: RawFmi2Calls, typ: str, vrs: list[int]) -> None:
         self.raw = raw
         self.typ = typ
         self.n = len(vrs)
@@ -590,25 +590,25 @@ class _SteppingPlan:
         insts = list(sim.instances.values())
         self.controllers = [i for i in insts if i.role == "controller"]
         self.plants = [i for i in insts if i.role == "plant"]
-        self.raw = {i.name: _Raw(i) for i in insts}
-        self.out: dict[str, list[_Batch]] = {}
-        where: dict[tuple[str, str], tuple[_Batch, int]] = {}
+        self.raw = {i.name: RawFmi2Calls(i) for i in insts}
+        self.out: dict[str, list[ValueBatch]] = {}
+        where: dict[tuple[str, str], tuple[ValueBatch, int]] = {}
         for inst in insts:
             batches = []
             for typ in ("Real", "Integer", "Boolean"):
                 names = [v.name for v in inst.variables.values()
                          if v.causality == "output" and v.type == typ]  # fmt: skip
                 if names:
-                    b = _Batch(self.raw[inst.name], typ,
+                    b = ValueBatch(self.raw[inst.name], typ,
                                [inst.variables[n].valueReference for n in names])  # fmt: skip
                     batches.append(b)
                     for j, n in enumerate(names):
                         where[(inst.name, n)] = (b, j)
             self.out[inst.name] = batches
         # input batches: per target and type, gathered per source batch
-        self.inputs: dict[str, list[tuple[_Batch, list[tuple[np.ndarray, np.ndarray,
+        self.inputs: dict[str, list[tuple[ValueBatch, list[tuple[np.ndarray, np.ndarray,
                                                              np.ndarray]]]]] = {}  # fmt: skip
-        written: dict[tuple[str, str], tuple[_Batch, int]] = {}
+        written: dict[tuple[str, str], tuple[ValueBatch, int]] = {}
         for inst in insts:
             conns = [c for c in sim.connections if c.target == inst.name]
             entries = []
@@ -616,11 +616,11 @@ class _SteppingPlan:
                 sel = [c for c in conns if inst.variables[c.input].type == typ]
                 if not sel:
                     continue
-                b = _Batch(self.raw[inst.name], typ,
+                b = ValueBatch(self.raw[inst.name], typ,
                            [inst.variables[c.input].valueReference for c in sel])  # fmt: skip
                 for j, c in enumerate(sel):
                     written[(inst.name, c.input)] = (b, j)
-                groups: dict[int, tuple[_Batch, list[int], list[int]]] = {}
+                groups: dict[int, tuple[ValueBatch, list[int], list[int]]] = {}
                 for j, c in enumerate(sel):
                     src, pos = where[(c.source, c.output)]
                     g = groups.setdefault(id(src), (src, [], []))
@@ -633,12 +633,12 @@ class _SteppingPlan:
         self.drivers = []
         for iname, var, fn in sim.drivers:
             v = sim.instances[iname].variables[var]
-            b = _Batch(self.raw[iname], v.type, [v.valueReference])
+            b = ValueBatch(self.raw[iname], v.type, [v.valueReference])
             written[(iname, var)] = (b, 0)
             self.drivers.append((b, fn))
         # recording: (source view, positions in it, columns in the row)
-        rec: dict[int, tuple[_Batch, list[int], list[int]]] = {}
-        self.extra: list[tuple[_Batch, int]] = []
+        rec: dict[int, tuple[ValueBatch, list[int], list[int]]] = {}
+        self.extra: list[tuple[ValueBatch, int]] = []
         for col, (_c, iname, var) in enumerate(sim.recorded):
             key = (iname, var)
             if key in where:
@@ -647,7 +647,7 @@ class _SteppingPlan:
                 b, pos = written[key]
             else:  # an unconnected input or a parameter: read it each step
                 v = sim.instances[iname].variables[var]
-                b, pos = _Batch(self.raw[iname], v.type, [v.valueReference]), 0
+                b, pos = ValueBatch(self.raw[iname], v.type, [v.valueReference]), 0
                 self.extra.append((b, 0))
             g = rec.setdefault(id(b), (b, [], []))
             g[1].append(pos)

@@ -32,6 +32,7 @@ __all__ = [
     "run_benchmark",
     "simulate_controller",
     "sweep_dT",
+    "sweep_point",
     "sweep_zmp_lag",
 ]
 
@@ -98,9 +99,25 @@ class SweepPoint:
         return self.__dict__.copy()
 
 
-def _sweep_point(
+def sweep_point(
     controller: str, parameter: str, value: float, res: SimulationResult, lag: float
 ) -> SweepPoint:
+    """One point of a sweep from its run: stable if the walk stays bounded and ends at rest
+    within 1 cm of the rest point.
+
+    Parameters
+    ----------
+    controller : str
+        "cpt", "cps" or "preview".
+    parameter : str
+        The swept parameter's name.
+    value : float
+        Its value.
+    res : SimulationResult
+        The run.
+    lag : float
+        The plant's ZMP lag [s].
+    """
     m = compute_metrics(res)
     return SweepPoint(
         controller=controller,
@@ -124,7 +141,7 @@ def sweep_dT(
         sc = Scenario(f"lag{lag}", f"lag {lag}", zmp_lag=lag)
         for v in values:
             res = simulate_controller("cpt", plan, sc, dT=v, extra_time=SWEEP_EXTRA_TIME)
-            out.append(_sweep_point("cpt", "dT", v, res, lag))
+            out.append(sweep_point("cpt", "dT", v, res, lag))
     return out
 
 
@@ -139,7 +156,7 @@ def sweep_zmp_lag(
         for v in values:
             sc = Scenario(f"lag{v}", f"lag {v}", zmp_lag=v)
             res = simulate_controller(c, plan, sc, extra_time=SWEEP_EXTRA_TIME)
-            out.append(_sweep_point(c, "zmp_lag", v, res, v))
+            out.append(sweep_point(c, "zmp_lag", v, res, v))
     return out
 
 

@@ -43,7 +43,7 @@ from cpmodel.plant import (
     build_lip_plant_step,
 )
 from cpmodel.simulation import SimulationResult
-from verification.benchmark import SWEEP_EXTRA_TIME, SweepPoint, _sweep_point, sweep_zmp_lag
+from verification.benchmark import SWEEP_EXTRA_TIME, SweepPoint, sweep_point, sweep_zmp_lag
 from verification.cps_stability import CpsStableLags, cps_floquet
 
 __all__ = [
@@ -415,7 +415,7 @@ def cps_benchmark_sweep(
         pp = LipPlantParameters(com_height=pl.params.com_height, gravity=pl.params.gravity,
                                 zmp_lag=v)  # fmt: skip
         res = simulate_cps_free(pl, pp, extra_time=SWEEP_EXTRA_TIME)
-        without.append(_sweep_point("cps", "zmp_lag", v, res, v))  # the benchmark's own rule
+        without.append(sweep_point("cps", "zmp_lag", v, res, v))  # the benchmark's own rule
     p = pl.params
     ts = LipPlantParameters().Ts
     dom = np.array([cps_floquet(pl.omega, p.step_time, p.dT_min, v, ts).dominant()

@@ -143,7 +143,7 @@ def _cosim_row(name: str, fmu_dir: Path, loop: str, repeat: int, extra: float = 
 
 def _breakdown_rows(fmu_dir: Path, label: str, repeat: int) -> list[PerfRow]:
     """Cost of the single FMI calls of a macro step (controller and plant instances)."""
-    from fmu.master import FmuInstance, _Batch, _Raw
+    from fmu.master import FmuInstance, RawFmi2Calls, ValueBatch
 
     rows = []
     for model in ("CapturePointController", "LipPlant"):
@@ -152,16 +152,16 @@ def _breakdown_rows(fmu_dir: Path, label: str, repeat: int) -> list[PerfRow]:
         inst.enter_initialization()
         inst.exit_initialization()
         try:
-            raw = _Raw(inst)
+            raw = RawFmi2Calls(inst)
             outs = [v.valueReference for v in inst.variables.values()
                     if v.causality == "output" and v.type == "Real"]  # fmt: skip
             ins = [v.valueReference for v in inst.variables.values()
                    if v.causality == "input" and v.type == "Real"]  # fmt: skip
-            get_b, set_b = _Batch(raw, "Real", outs), _Batch(raw, "Real", ins)
+            get_b, set_b = ValueBatch(raw, "Real", outs), ValueBatch(raw, "Real", ins)
             get_b.read()
             state = {"t": 0.0}
 
-            def step(raw: _Raw = raw, state: dict = state) -> None:  # type: ignore[type-arg]
+            def step(raw: RawFmi2Calls = raw, state: dict = state) -> None:  # type: ignore[type-arg]
                 raw.do_step(state["t"], 1e-3)
                 state["t"] += 1e-3
 
