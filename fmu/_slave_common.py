@@ -140,6 +140,17 @@ def gait_parameters(value: Callable[[str], Any], **fixed: Any) -> GaitParameters
     return GaitParameters(**kwargs)
 
 
+def _value_kind(value: Any) -> str:
+    """"Boolean", "Integer" or "Real" (NumPy scalars count as their Python kind), else "?"."""
+    if isinstance(value, bool | np.bool_):
+        return "Boolean"
+    if isinstance(value, int | np.integer):
+        return "Integer"
+    if isinstance(value, float | np.floating):
+        return "Real"
+    return "?"
+
+
 def _sanitize(message: str) -> str:
     # the FMI logger callback treats the message as a printf format
     return message.replace("%", "%%")
@@ -477,7 +488,8 @@ class CPWalkSlave(Fmi2Slave):
             if len(values) != len(self._v):
                 raise InvalidParameterError("FMUstate", len(values),
                                             f"{len(self._v)} variable values")  # fmt: skip
-            if any(type(x) is not type(y) for x, y in zip(values, self._v, strict=True)):
+            if any(_value_kind(x) != _value_kind(y) for x, y in zip(values, self._v,
+                                                                   strict=True)):
                 raise InvalidParameterError("FMUstate", "values",
                                             "values of this FMU's variable types")  # fmt: skip
             time, start_time = float(state["time"]), float(state["start_time"])
