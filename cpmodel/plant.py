@@ -29,6 +29,7 @@ from functools import cache
 
 import casadi as ca
 import numpy as np
+from scipy.signal import lfilter
 
 from cpmodel._validation import check_finite, check_nonnegative, check_points, check_positive
 from cpmodel.errors import InvalidParameterError, SimulationError
@@ -113,10 +114,15 @@ def zmp_lag_response(cmd: np.ndarray, zmp0: float, zmp_lag: float, Ts: float) ->
     out = np.empty_like(c)
     if c.size == 0:
         return out
+    # the step is linear, p+ = a p + b p_cmd: its coefficients from the Function itself, the
+    # recurrence evaluated as a linear filter (fast for the identification's many calls)
+    step = build_zmp_lag_step()
+    a = float(step(1.0, 0.0, T, h))
+    b = float(step(0.0, 1.0, T, h))
     out[0] = p0
     if c.size > 1:
-        step = build_zmp_lag_step().mapaccum(c.size - 1)
-        out[1:] = np.array(step(p0, c[:-1].reshape(1, -1), T, h)).ravel()
+        zi = np.array([a * p0])
+        out[1:] = lfilter([b], [1.0, -a], c[:-1], zi=zi)[0]
     return out
 
 

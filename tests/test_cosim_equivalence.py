@@ -51,10 +51,10 @@ LIP_MODELS = ("CapturePointController", "PreviewController", "LipPlant")
 
 #: Columns holding integers or booleans: compared exactly.
 _DISCRETE = ("support", "step_index", "walking_done", "projection_case")
-#: FMU vs in-process: both evaluate the same equations in float64 (the FMUs call the same
-#: cpmodel code, the in-process fast path generated C / CasADi); 1e-9 (m, m/s, s) is the
-#: issue's bound, observed differences are <= 2e-15.
-EQUIV_TOL = 1e-9
+#: FMU vs in-process: both evaluate the same generated Functions in float64 (the FMUs call
+#: the same cpmodel code or its generated C); the README states < 2e-15 m, measured
+#: <= 1.8e-15 (preview), <= 2.2e-16 m (CPT/CPS).
+EQUIV_TOL = 2e-15
 
 
 CosimRun = Callable[..., SimulationResult]

@@ -43,6 +43,7 @@ import control
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from cpmodel.cp_control import cp_gain
 from verification.analysis import (
     build_closed_loop_linearization,
     closed_form_discrete_dT_limit,
@@ -712,7 +713,7 @@ def _claims_discrete(grid: VerifyGrid) -> list[VerificationClaim]:
     a_t, c_t, low = [], [], []
     for w_ in grid.omegas:
         for d_ in grid.dTs:
-            K = 1.0 / -math.expm1(-w_ * d_)
+            K = cp_gain(w_, d_)
             tl = []
             for delay, tau in ((False, 0.5 * h0), (True, 1.5 * h0)):
                 T_lim = discrete_lag_limit(w_, d_, h0, delay=delay)
@@ -735,7 +736,7 @@ def _claims_discrete(grid: VerifyGrid) -> list[VerificationClaim]:
         detail=f"ω × dT grid at Ts = {h0 * 1e3:g} ms",
     ))
     w, d, t = BENCHMARK
-    K = 1.0 / -math.expm1(-w * d)
+    K = cp_gain(w, d)
     tl = [discrete_lag_limit(w, d, 1e-3, delay=x) for x in (False, True)]
     out.append(_claim(
         "discrete.T_limit_benchmark", "own derivation (ZOH)",
@@ -774,7 +775,7 @@ def _claims_margins(grid: VerifyGrid) -> list[VerificationClaim]:
         a1.append([cf.gain_margin_lower, cf.phase_margin, cf.gain_crossover or 0.0])
         c1.append([m.gain_margin_lower, m.phase_margin, m.gain_crossover or 0.0])
         up.append(math.isinf(m.gain_margin_upper))
-        K = 1.0 / -math.expm1(-w * d)
+        K = cp_gain(w, d)
 
         def dist(x: float, K: float = K, w: float = w, t: float = t) -> float:
             s = 1j * 10.0**x

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize_scalar
-from scipy.signal import lfilter
 
 from cpmodel._validation import check_positive
 from cpmodel.errors import InvalidParameterError
+from cpmodel.plant import zmp_lag_response
 from cpmodel.simulation import SimulationResult
 from verification.analysis import (
     LoopMargins,
@@ -51,8 +51,8 @@ def first_order_zmp(cmd: np.ndarray, p0: float, T: float, Ts: float) -> np.ndarr
 
     .. math:: p_{k+1} = a\,p_k + (1 - a)\,p_{cmd,k}, \quad a = e^{-T_s/T}, \quad p_0 = p0
 
-    (``T = 0``: :math:`p_{k+1} = p_{cmd,k}`), evaluated as a linear filter; the one
-    definition used by the identification and the figures.
+    (``T = 0``: :math:`p_{k+1} = p_{cmd,k}`): :func:`cpmodel.plant.zmp_lag_response`, the
+    plant's own ZMP-lag step (one definition), used by the identification and the figures.
 
     Parameters
     ----------
@@ -70,14 +70,7 @@ def first_order_zmp(cmd: np.ndarray, p0: float, T: float, Ts: float) -> np.ndarr
     ndarray, shape (N,)
         The ZMP at the samples [m].
     """
-    c = np.asarray(cmd, dtype=float)
-    if T <= 0.0:
-        out = np.empty_like(c)
-        out[0] = p0
-        out[1:] = c[:-1]
-        return out
-    a = math.exp(-Ts / T)
-    return p0 + lfilter([0.0, 1.0 - a], [1.0, -a], c - p0)
+    return zmp_lag_response(cmd, p0, T, Ts)
 
 
 @dataclass(frozen=True)
