@@ -85,23 +85,16 @@ def _golden(name: str) -> dict[str, np.ndarray]:
 
 # ------------------------------------------------------------------------------ fixtures
 @pytest.fixture(scope="session")
-def golden_fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The pythonfmu FMUs (``cpwalk build``) of the code under test, built once per session."""
-    from fmu.build import build_fmus
-
-    root = tmp_path_factory.mktemp("golden_fmus")
-    build_fmus(root)
-    return root
+def golden_fmu_dir(fmu_dir: Path) -> Path:
+    """The pythonfmu FMUs (``cpwalk build``) of the code under test (the session's shared
+    build, tests/conftest.py)."""
+    return fmu_dir
 
 
 @pytest.fixture(scope="session")
-def golden_native_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The native FMUs (``cpwalk build --native``), built once per session; their folder."""
-    from fmu.native_build import build_native_fmus
-
-    root = tmp_path_factory.mktemp("golden_native_fmus")
-    build_native_fmus(root)
-    return root / "native"
+def golden_native_dir(native_fmu_dir: Path) -> Path:
+    """The native FMUs (``cpwalk build --native``) of the code under test: their folder."""
+    return native_fmu_dir
 
 
 # ------------------------------------------------------------------------------ re-running

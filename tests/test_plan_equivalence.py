@@ -18,9 +18,7 @@ import numpy as np
 import pytest
 
 from cpmodel import ControlMode, GaitParameters, GaitPlan, LipPlantParameters, simulate_cp
-from fmu.build import build_fmus
 from fmu.cosim import run_cosim
-from fmu.native_build import build_native_fmus
 
 pytestmark = pytest.mark.fmu
 
@@ -41,11 +39,9 @@ COLUMNS = ("com_x", "com_y", "com_vx", "com_vy", "zmp_cmd_x", "zmp_cmd_y", "zmp_
 
 
 @pytest.fixture(scope="module")
-def fmu_dirs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("plan_equivalence")
-    build_fmus(root, ["CapturePointController", "LipPlant"])
-    build_native_fmus(root)
-    return {"pythonfmu": root, "native": root / "native"}
+def fmu_dirs(fmu_dir: Path, native_fmu_dir: Path) -> dict[str, Path]:
+    """The session's shared FMU builds (tests/conftest.py)."""
+    return {"pythonfmu": fmu_dir, "native": native_fmu_dir}
 
 
 @pytest.mark.parametrize("controller", ["cpt", "cps"])
