@@ -635,19 +635,16 @@ def test_cli_cosim_runs_the_biped(fmu_dir: Path, tmp_path: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["cpt", "cps"])
 def test_native_controller_walks_the_biped(
-    fmu_dir: Path, tmp_path: Path, controller: str
+    fmu_dir: Path, native_fmu_dir: Path, tmp_path: Path, controller: str
 ) -> None:
     """The Python-free native CapturePointController (CasADi-generated C) against the
     BipedPlant FMU walks the benchmark too, and equals the pythonfmu controller on the same
     plant. The native FMU reproduces the Python controller to round-off (~1e-15 m per
     period on the LIP); the multibody closed loop amplifies that to 6.8e-13 m over the walk
     (measured), so 1e-9 m leaves three orders of magnitude."""
-    from fmu.native_build import build_native_fmus
-
     mixed = tmp_path / "mixed"
     mixed.mkdir()
-    native = build_native_fmus(tmp_path / "native_build", ["CapturePointController"])
-    shutil.copy(native["CapturePointController"], mixed / "CapturePointController.fmu")
+    shutil.copy(native_fmu_dir / "CapturePointController.fmu", mixed / "CapturePointController.fmu")
     shutil.copy(fmu_dir / "BipedPlant.fmu", mixed / "BipedPlant.fmu")
     plan = default_gait()
     bp = BipedParameters.for_plan(plan)

@@ -61,7 +61,6 @@ from cpmodel.preview import compute_preview_gains  # noqa: E402
 from cpmodel.simulation import simulate_cp, simulate_preview  # noqa: E402
 from fmu.cosim import controller_parameters, run_cosim  # noqa: E402
 from fmu.interface import UNITS, variables_of  # noqa: E402
-from fmu.native_build import build_native_fmus  # noqa: E402
 from fmu.param_codegen import validation_sources  # noqa: E402
 
 CP, PV, LIP = "CapturePointController", "PreviewController", "LipPlant"
@@ -321,13 +320,13 @@ class _Instances:
 
 
 @pytest.fixture(scope="session")
-def parity_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], Path]:
-    """The FMUs of the parity test: (kind, model) -> path, built once per session."""
-    build = pytest.importorskip("fmu.build")
-    out = tmp_path_factory.mktemp("parity_fmus")
-    paths = {("pythonfmu", m): p for m, p in build.build_fmus(out / "py", [CP, PV, LIP]).items()}
+def parity_fmus(fmu_dir: Path, request: pytest.FixtureRequest) -> dict[tuple[str, str], Path]:
+    """The FMUs of the parity test: (kind, model) -> path (the session's shared builds,
+    tests/conftest.py; the native ones when a compiler is there)."""
+    paths = {("pythonfmu", m): fmu_dir / f"{m}.fmu" for m in (CP, PV, LIP)}
     if have_compiler():
-        paths.update({("native", m): p for m, p in build_native_fmus(out).items()})
+        native = request.getfixturevalue("native_fmu_dir")
+        paths.update({("native", m): native / f"{m}.fmu" for m in (CP, LIP)})
     return paths
 
 
