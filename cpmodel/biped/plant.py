@@ -76,8 +76,9 @@ from cpmodel.biped.model import (
 )
 from cpmodel.biped.zmp import ZmpController, ZmpControllerGains
 from cpmodel.errors import InvalidParameterError, SimulationError
+from cpmodel.fast import BufferedFunction
 from cpmodel.gait import Support
-from cpmodel.lip import capture_point
+from cpmodel.lip import build_capture_point
 
 __all__ = ["BipedPlant"]
 
@@ -104,6 +105,10 @@ class BipedPlant:
         self.data = mujoco.MjData(m)
         self._scratch = mujoco.MjData(m)
         self.omega = p.omega
+        # eq. (7), cpmodel.lip.build_capture_point, through a buffer (a plain Function call
+        # per period would cost ~30 us)
+        self._cp_fn = BufferedFunction(build_capture_point())
+        self._cp_fn.inputs[2][0] = self.omega
         self._bias = np.asarray(p.com_bias, dtype=float)
         self._torso = m.body("torso").id
         self._soles = (m.site("l_sole").id, m.site("r_sole").id)
@@ -254,13 +259,20 @@ class BipedPlant:
         """Latched fall flag (the ``fallen`` output)."""
         return self._fallen
 
+    def _capture_point(self, com: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        f = self._cp_fn
+        f.inputs[0][:] = com
+        f.inputs[1][:] = vel
+        f.evaluate()
+        return f.outputs[0].copy()
+
     def outputs(self) -> BipedOutputs:
         """Measured outputs at the current time (from the last sensor sample)."""
         com = self._meas[0:2] + self._bias
         vel = self._meas[3:5].copy()
         return BipedOutputs(
             com=com, com_vel=vel, zmp=self._meas[6:8].copy(),
-            cp=capture_point(com, vel, self.omega),
+            cp=self._capture_point(com, vel),
             fallen=self._fallen,
         )  # fmt: skip
 
