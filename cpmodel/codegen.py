@@ -20,7 +20,7 @@ from typing import Any
 
 import casadi as ca
 
-from cpmodel.errors import CPWalkError
+from cpmodel.errors import CPWalkError, InvalidParameterError
 
 __all__ = [
     "CompiledEventLoop",
@@ -262,14 +262,13 @@ CASADI_SYMBOL_EXPORT int event_loop(long long n, double *state, const double **i
         np = self._np
         state = np.array(state0, dtype=float).ravel().copy()
         if state.size != self.n_state:
-            raise CompilerUnavailableError(f"state0 has {state.size} entries, not {self.n_state}")
+            raise InvalidParameterError("state0", state.size, f"{self.n_state} values")
         arrays = [np.zeros(1)]
         for j, value in enumerate(inputs, start=1):
             arr = np.ascontiguousarray(np.asarray(value, dtype=float).ravel())
             want = n * self.sizes[j] if (j == 1 or j in self.per_sample) else self.sizes[j]
             if arr.size != want:
-                raise CompilerUnavailableError(
-                    f"input {j} has {arr.size} values, expected {want}")
+                raise InvalidParameterError(f"input {j}", arr.size, f"{want} values")
             arrays.append(arr)
         records = np.empty((n, self.n_record))
         ptrs = (self._p_double * len(arrays))(*[a.ctypes.data_as(self._p_double)

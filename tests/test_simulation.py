@@ -532,3 +532,15 @@ def test_csv_round_trip(plan: GaitPlan, nominal: dict, tmp_path: Path) -> None:
 def test_bad_input(plan: GaitPlan, call, match: str) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(InvalidParameterError, match=re.escape(f"`{match}`")):
         call(plan)
+
+
+def test_compiled_event_loop_refuses_wrong_sizes() -> None:
+    from cpmodel.simulation import _event_loop
+
+    loop = _event_loop()
+    if loop is None:
+        pytest.skip("needs a C compiler")
+    with pytest.raises(InvalidParameterError, match="`state0`"):
+        loop(3, np.zeros(5))
+    with pytest.raises(InvalidParameterError, match="`input 1`"):
+        loop(3, np.zeros(loop.n_state), np.zeros(2))
