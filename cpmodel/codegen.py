@@ -155,7 +155,10 @@ class CtypesFunction:
 class CompiledEventLoop:
     r"""A closed loop with an event-driven part, stepped in one compiled C loop.
 
-    Per sample :math:`i` (time ``t[i]``): if ``due(x, t_i)`` then ``x <- advance(x, p)``;
+    Per sample :math:`i` (time ``t[i]``): if ``due(x, t_i)`` then ``x <- advance(x, r, p)``
+    with ``r`` the row :math:`\min(x_0 + L, n_{rows} - 1)` of a table given per call
+    (``x_0`` the phase index, the first entry of ``x``; ``L`` = ``lookahead``; the plan table
+    of :mod:`cpmodel.cp_system`, :func:`~cpmodel.cp_system.plan_row_index`);
     then ``(y_next, record_i) = body([y; x], t_i, u_i, c...)`` and ``y <- y_next``. ``y`` is
     the first ``n_fast`` entries of the state (updated every sample, e.g. a plant), ``x`` the
     rest (changed only by ``advance``, e.g. a controller's plan window). The C driver is
@@ -167,7 +170,7 @@ class CompiledEventLoop:
     Parameters
     ----------
     due, advance, body : casadi.Function
-        ``due(x, t) -> (flag)``, ``advance(x, p) -> (x_next)``, ``body(state, t, *inputs)
+        ``due(x, t) -> (flag)``, ``advance(x, row, p) -> (x_next)``, ``body(state, t, *inputs)
         -> (y_next, record)``; ``body``'s inputs after ``t`` are per-sample (``per_sample``)
         or constant, ``p`` (the parameter vector of ``advance``) is one of the constant ones
         (index ``p_index`` among ``body``'s inputs).
@@ -175,6 +178,8 @@ class CompiledEventLoop:
         Indices of ``body``'s inputs (after ``state`` and ``t``) given per sample.
     p_index : int
         Index of the input of ``body`` that is ``advance``'s ``p``.
+    lookahead : int
+        ``L`` of the table row rule.
     """
 
     def __init__(
@@ -184,6 +189,7 @@ class CompiledEventLoop:
         body: ca.Function,
         per_sample: tuple[int, ...],
         p_index: int,
+        lookahead: int,
         *,
         opt: str = "-O2",
     ) -> None:
@@ -198,6 +204,7 @@ class CompiledEventLoop:
         self.n_in = body.n_in()
         self.sizes = [body.numel_in(i) for i in range(self.n_in)]
         self.per_sample = tuple(per_sample)
+        self.n_fields = advance.numel_in(1)
         names = (due.name(), advance.name(), body.name())
         gen = ca.CodeGenerator("event_loop.c", {"with_header": False, "casadi_real": "double"})
         for f in (due, advance, body):
@@ -217,21 +224,25 @@ class CompiledEventLoop:
 #include <string.h>
 static const long long EVL_STRIDE[{self.n_in}] = {{{stride}}};
 CASADI_SYMBOL_EXPORT int event_loop(long long n, double *state, const double **inputs,
-                                    double *records) {{
+                                    double *records, const double *table, long long n_rows) {{
   const casadi_real *arg[{n_arg + 1}];
   casadi_real *res[{n_res + 1}];
   casadi_int iw[{n_iw + 1}];
   casadi_real w[{n_w + 1}];
   double x_next[{nx}], y_next[{self.n_fast}], flag;
   double *x = state + {self.n_fast};
-  long long i;
+  long long i, row;
   int j;
   for (i = 0; i < n; ++i) {{
     const double *t = inputs[1] + i;
     arg[0] = x; arg[1] = t; res[0] = &flag;
     if ({names[0]}(arg, res, iw, w, 0)) return 1;
     if (flag != 0.0) {{
-      arg[0] = x; arg[1] = inputs[{p_index}]; res[0] = x_next;
+      row = (long long)x[0] + {int(lookahead)};
+      if (row > n_rows - 1) row = n_rows - 1;
+      if (row < 0) return 2;
+      arg[0] = x; arg[1] = table + {self.n_fields} * row; arg[2] = inputs[{p_index}];
+      res[0] = x_next;
       if ({names[1]}(arg, res, iw, w, 0)) return 1;
       memcpy(x, x_next, sizeof x_next);
     }}
@@ -250,12 +261,14 @@ CASADI_SYMBOL_EXPORT int event_loop(long long n, double *state, const double **i
         self._fn.restype = ctypes.c_int
         self._p_double = ctypes.POINTER(ctypes.c_double)
         self._fn.argtypes = [ctypes.c_longlong, self._p_double,
-                             ctypes.POINTER(self._p_double), self._p_double]  # fmt: skip
+                             ctypes.POINTER(self._p_double), self._p_double, self._p_double,
+                             ctypes.c_longlong]  # fmt: skip
         self._ctypes = ctypes
 
-    def __call__(self, n: int, state0: Any, *inputs: Any) -> tuple[Any, Any]:
+    def __call__(self, n: int, state0: Any, *inputs: Any, table: Any) -> tuple[Any, Any]:
         """Run ``n`` samples from ``state0``; ``inputs`` are ``body``'s after ``state``
-        (``t`` of shape (n,), per-sample ones (n, size), constant ones (size,)).
+        (``t`` of shape (n,), per-sample ones (n, size), constant ones (size,)); ``table``
+        the rows ``advance`` takes, shape (n_rows, n_fields).
 
         Returns the final state (n_state,) and the records (n, n_record).
         """
@@ -263,6 +276,12 @@ CASADI_SYMBOL_EXPORT int event_loop(long long n, double *state, const double **i
         state = np.array(state0, dtype=float).ravel().copy()
         if state.size != self.n_state:
             raise InvalidParameterError("state0", state.size, f"{self.n_state} values")
+        rows = np.ascontiguousarray(np.asarray(table, dtype=float))
+        if rows.ndim != 2 or rows.shape[1] != self.n_fields or len(rows) < 1:
+            raise InvalidParameterError("table", rows.shape, f"(n_rows >= 1, {self.n_fields})")
+        if not 0 <= state[self.n_fast] < len(rows):
+            raise InvalidParameterError("state0 phase index", state[self.n_fast],
+                                        f"in [0, {len(rows) - 1}]")  # fmt: skip
         arrays = [np.zeros(1)]
         for j, value in enumerate(inputs, start=1):
             arr = np.ascontiguousarray(np.asarray(value, dtype=float).ravel())
@@ -274,7 +293,8 @@ CASADI_SYMBOL_EXPORT int event_loop(long long n, double *state, const double **i
         ptrs = (self._p_double * len(arrays))(*[a.ctypes.data_as(self._p_double)
                                                 for a in arrays])  # fmt: skip
         status = self._fn(n, state.ctypes.data_as(self._p_double), ptrs,
-                          records.ctypes.data_as(self._p_double))  # fmt: skip
+                          records.ctypes.data_as(self._p_double),
+                          rows.ctypes.data_as(self._p_double), len(rows))  # fmt: skip
         if status != 0:
             raise CompilerUnavailableError("the generated closed loop returned an error")
         return state, records

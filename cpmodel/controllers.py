@@ -23,10 +23,11 @@ from cpmodel.cp_system import (
     build_cp_controller,
     build_cp_controller_step,
     build_cp_plan_init,
+    plan_row_index,
 )
 from cpmodel.errors import InvalidParameterError
 from cpmodel.fast import BufferedFunction
-from cpmodel.gait import GaitPlan, controller_parameter_values, parameter_vector
+from cpmodel.gait import GaitPlan, controller_parameter_values, initial_window, parameter_vector
 from cpmodel.polygon import closest_point_unchecked
 from cpmodel.preview import (
     PreviewGains,
@@ -116,14 +117,24 @@ class CapturePointController:
         self._com = self._f.inputs[2]
         self._vel = self._f.inputs[3]
         self._f.inputs[4][:] = self.parameters
+        self._next = self._f.inputs[5]  # the plan table's row that enters at a phase change
+        self._records = plan.records
+        self._window = initial_window(self._records)
         self.reset()
 
     def reset(self) -> None:
         """Back to the start of the plan (phase 0)."""
         init = _init_function()
-        init.inputs[0][:] = self.parameters
+        init.inputs[0][:] = self._window
+        init.inputs[1][:] = self.parameters
         init.evaluate()
         self._x[:] = init.outputs[0]
+        self._sync_next()
+
+    def _sync_next(self) -> None:
+        """Point ``next_record`` at the row of the current phase (:func:`plan_row_index`)."""
+        self._phase = int(self._x[0])
+        self._next[:] = self._records[plan_row_index(self._phase, len(self._records))]
 
     @property
     def state(self) -> np.ndarray:
@@ -139,7 +150,12 @@ class CapturePointController:
         arr = np.asarray(state, dtype=float).ravel()
         if arr.shape != (STATE_SIZE,) or not np.all(np.isfinite(arr)):
             raise InvalidParameterError("state", state, f"a finite array of {STATE_SIZE} values")
+        n = len(self._records)
+        if not (0.0 <= arr[0] < n and arr[0] == np.floor(arr[0])):
+            raise InvalidParameterError("state[0] (phase index)", arr[0],
+                                        f"an integer in [0, {n - 1}] (the plan's phases)")
         self._x[:] = arr
+        self._sync_next()
 
     def step(self, t: float, com: np.ndarray, com_vel: np.ndarray) -> ControllerOutput:
         """One control period at time ``t`` [s] from the measured COM state."""
@@ -150,6 +166,8 @@ class CapturePointController:
         f.evaluate()
         out = f.outputs
         self._x[:] = out[0]
+        if self._x[0] != self._phase:
+            self._sync_next()
         fl, fr = out[8], out[9]
         return ControllerOutput(
             cp=out[1].copy(),

@@ -25,13 +25,15 @@ plan state, so that footholds can be changed online:
 * the support polygon of phase :math:`k` (padded to ``MAX_VERTICES``) and the margin of the
   phase's ideal ZMP to it.
 
-Phase records come from a *plan source*; the straight plan of the paper's benchmark
-(:func:`build_straight_plan_phase`) is a closed-form function of the phase index and the
-parameters. When :math:`t_k + \epsilon \ge t_{start,k+1}` (``TIME_EPS``) the window shifts
-by one phase (at most one phase change per control period, so the control period must not
-exceed the shortest phase): the next record enters at the end, the derived quantities and the
-polygon are recomputed (:func:`build_cp_plan_advance`). This part is a short-circuit branch of
-the generated code: it runs only at phase changes.
+Phase records are the rows of a *plan table* held by the controller's host (the plan is
+data, not state: it does not change during a walk): the straight plan of the paper's
+benchmark (:func:`build_straight_plan_phase`, a closed-form function of the phase index and
+the parameters) or a footstep plan (:mod:`cpmodel.footsteps`). When
+:math:`t_k + \epsilon \ge t_{start,k+1}` (``TIME_EPS``) the window shifts by one phase (at
+most one phase change per control period, so the control period must not exceed the
+shortest phase): the host's next record (row :func:`plan_row_index`) enters at the end, the
+derived quantities and the polygon are recomputed (:func:`build_cp_plan_advance`). This part
+is a short-circuit branch of the generated code: it runs only at phase changes.
 
 End-of-step CPs (Sec. III-B) per window slot :math:`j` (the phase after it is :math:`j + 1`):
 the final (standing) phase ends at its rest point, the midpoint of the feet; a phase followed
@@ -91,6 +93,7 @@ __all__ = [
     "build_support_polygon",
     "build_swing_feet",
     "layout",
+    "plan_row_index",
 ]
 
 TIME_EPS = 1e-9  # [s] a time within this of a phase start belongs to the new phase
@@ -559,40 +562,57 @@ def _unpack_derived(lay: StateLayout, x: ca.SX) -> list[ca.SX]:
     return [der[j * _ND : (j + 1) * _ND] for j in range(lay.window)]
 
 
+def plan_row_index(k: int, n_rows: int, window: int = WINDOW) -> int:
+    """Row of the plan table that enters the window when phase ``k`` ends: ``k + window``,
+    the last row (the final phase) past the end of the table.
+
+    The host of the controller (a buffer, the compiled loop, the native FMU) supplies this
+    row as ``next_record`` (:func:`build_cp_plan_advance`, :func:`build_cp_controller`).
+    """
+    return min(int(k) + window, n_rows - 1)
+
+
 @cache
 def build_cp_plan_init(window: int = WINDOW) -> ca.Function:
-    """``(p) -> (x0)``: the controller state at the start of the straight plan (phase 0)."""
+    r"""``(records, p) -> (x0)``: the controller state at the start of a plan (phase 0).
+
+    ``records`` are the plan table's rows :math:`0 \dots W - 1` (:data:`RECORD_FIELDS`,
+    row-major; rows past the table's end repeat its last row, :func:`plan_row_index`). The
+    feet at the start are those of row 0 (a double support: the feet do not move in it), the
+    CP at the start their midpoint.
+    """
     lay = layout(window)
+    rec_in = ca.SX.sym("records", window * _NR)
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
-    source = build_straight_plan_phase()
-    records = [source(float(j), p) for j in range(window)]
+    records = [rec_in[j * _NR : (j + 1) * _NR] for j in range(window)]
     feet_start = records[0][2:8]
     cp0 = 0.5 * (feet_start[0:2] + feet_start[3:5])
     x0 = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0)
-    return ca.Function("cp_plan_init", [p], [x0], ["p"], ["x0"], {"cse": True})
+    return ca.Function("cp_plan_init", [rec_in, p], [x0], ["records", "p"], ["x0"],
+                       {"cse": True})  # fmt: skip
 
 
 @cache
 def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
-    """``(x, p) -> (x_next)``: shift the window to the next phase of the straight plan.
+    """``(x, next_record, p) -> (x_next)``: shift the window to the next phase.
 
-    The next record enters at the end; the start time of the new phase is the old one plus
-    its duration, its start CP the old end-of-step CP; the derived rows, the polygon and the
-    ZMP margin are recomputed.
+    ``next_record`` (row :func:`plan_row_index` of the plan table) enters at the end; the
+    start time of the new phase is the old one plus its duration, its start CP the old
+    end-of-step CP; the derived rows, the polygon and the ZMP margin are recomputed.
     """
     lay = layout(window)
     x, p = ca.SX.sym("x", lay.size), ca.SX.sym("p", len(PARAMETER_NAMES))
+    incoming = ca.SX.sym("next_record", _NR)
     k = x[lay.phase]
     records = _unpack_records(lay, x)
     rows = _unpack_derived(lay, x)
-    incoming = build_straight_plan_phase()(k + window, p)
     new_records = [*records[1:], incoming]
     feet_start = records[0][2:8]
     t_next = rows[0][_D["t_start"]] + records[0][_R["duration"]]
     cp_next = rows[0][3:5]
     x_next = _pack(lay, k + 1.0, feet_start, new_records, p, t_next, cp_next)
-    return ca.Function("cp_plan_advance", [x, p], [x_next], ["x", "p"], ["x_next"],
-                       {"cse": True})  # fmt: skip
+    return ca.Function("cp_plan_advance", [x, incoming, p], [x_next],
+                       ["x", "next_record", "p"], ["x_next"], {"cse": True})  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- one period
@@ -664,21 +684,23 @@ def build_cp_advance_due(window: int = WINDOW) -> ca.Function:
 def build_cp_controller(window: int = WINDOW) -> ca.Function:
     r"""The CP controller's control period, :math:`(x^+, y) = F(x, u, p)`.
 
-    ``cp_controller(x, t, com, com_vel, p) -> (x_next, cp, zmp_desired, zmp_cmd,
-    projection_case, cp_desired, cp_ref, dT, foot_left, foot_right, support, step_index,
-    walking_done)``. If :math:`t` has reached the next phase the plan window advances first
-    (a short-circuit branch: :func:`build_cp_plan_advance` runs only then); the outputs are
-    those of :func:`build_cp_control_output` for the (advanced) state, which is ``x_next``.
-    ``foot_left``/``foot_right`` are (x, y, z, yaw).
+    ``cp_controller(x, t, com, com_vel, p, next_record) -> (x_next, cp, zmp_desired,
+    zmp_cmd, projection_case, cp_desired, cp_ref, dT, foot_left, foot_right, support,
+    step_index, walking_done)``. If :math:`t` has reached the next phase the plan window
+    advances first (a short-circuit branch: :func:`build_cp_plan_advance` runs only then,
+    taking ``next_record``, the plan table's row :func:`plan_row_index` of the phase
+    :math:`k` in ``x``); the outputs are those of :func:`build_cp_control_output` for the
+    (advanced) state, which is ``x_next``. ``foot_left``/``foot_right`` are (x, y, z, yaw).
     """
     lay = layout(window)
     x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
     com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
     p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    incoming = ca.MX.sym("next_record", _NR)
     due = build_cp_advance_due(window)(x, t)
-    x1 = ca.if_else(due, build_cp_plan_advance(window)(x, p), x, True)
+    x1 = ca.if_else(due, build_cp_plan_advance(window)(x, incoming, p), x, True)
     outs = build_cp_control_output(window)(x1, t, com, vel, p)
     return ca.Function(
-        "cp_controller", [x, t, com, vel, p], [x1, *outs], ["x", "t", "com", "com_vel", "p"],
-        ["x_next", *OUTPUT_NAMES],
+        "cp_controller", [x, t, com, vel, p, incoming], [x1, *outs],
+        ["x", "t", "com", "com_vel", "p", "next_record"], ["x_next", *OUTPUT_NAMES],
     )  # fmt: skip

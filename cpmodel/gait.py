@@ -73,12 +73,15 @@ from cpmodel.cp_system import (
     PARAMETER_NAMES,
     RECORD_FIELDS,
     TIME_EPS,
+    WINDOW,
     StateLayout,
     build_cp_control_output,
     build_cp_plan_advance,
     build_cp_plan_init,
     build_footstep_zmp,
+    build_straight_plan_phase,
     layout,
+    plan_row_index,
 )
 from cpmodel.errors import InvalidParameterError, InvalidPlanError
 from cpmodel.fast import BufferedFunction, chunked
@@ -97,7 +100,9 @@ __all__ = [
     "Support",
     "controller_parameter_values",
     "default_gait",
+    "initial_window",
     "parameter_vector",
+    "straight_plan_records",
 ]
 
 #: Upper limit of dT and dT_min [s]: beyond, eq. (12) has no gain left (K = 1 + 2e-15 at
@@ -302,13 +307,14 @@ class GaitPlan:
 
     params: GaitParameters
     _states: np.ndarray = field(repr=False)  # (n_phases, STATE_SIZE) controller state per phase
+    _records: np.ndarray = field(repr=False)  # (n_phases, len(RECORD_FIELDS)) the plan table
 
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_parameters(
         cls, params: GaitParameters | None = None, *, require_feasible: bool = True
     ) -> GaitPlan:
-        """Build the plan of ``params`` (defaults: the paper's benchmark).
+        """Build the straight plan of ``params`` (defaults: the paper's benchmark).
 
         Raises
         ------
@@ -317,28 +323,70 @@ class GaitPlan:
         """
         p = params if params is not None else GaitParameters()
         pvec = parameter_vector(controller_parameter_values(p))
+        return cls.from_records(p, straight_plan_records(pvec), require_feasible=require_feasible)
+
+    @classmethod
+    def from_records(
+        cls, params: GaitParameters, records: np.ndarray, *, require_feasible: bool = True
+    ) -> GaitPlan:
+        """Build the plan of a plan table (one row per phase, :data:`RECORD_FIELDS`).
+
+        ``params`` supplies everything but the phases (COM height, feet, the end-of-step CP
+        placement, dT); the table's rows are the phases in order: a double support first,
+        the final (standing) phase last (flag ``final``), and none before it.
+
+        Parameters
+        ----------
+        params : GaitParameters
+        records : ndarray, shape (n_phases, len(RECORD_FIELDS))
+        require_feasible : bool
+            Refuse a plan whose ideal ZMP leaves a support polygon.
+
+        Raises
+        ------
+        InvalidPlanError
+            If the table is malformed, or ``require_feasible`` and an ideal ZMP leaves its
+            support polygon (the message names the phase).
+        """
+        table = _check_records(records)
+        pvec = parameter_vector(controller_parameter_values(params))
         lay = layout()
+        n_phases = len(table)
         init = _plan_init()
-        init.inputs[0][:] = pvec
+        init.inputs[0][:] = initial_window(table)
+        init.inputs[1][:] = pvec
         init.evaluate()
-        n_phases = p.n_steps + 2
         states = np.empty((n_phases, lay.size))
         states[0] = init.outputs[0]
         if n_phases > 1:  # cp_plan_advance, phase after phase (compiled mapaccum)
+            rows = [plan_row_index(k, n_phases, lay.window) for k in range(n_phases - 1)]
             (after,) = chunked(build_cp_plan_advance(), _PLAN_CHUNK, accumulate=True)(
-                n_phases - 1, states[0], pvec
+                n_phases - 1, states[0], table[rows], pvec
             )
             states[1:] = after
-        plan = cls(params=p, _states=states)
+        plan = cls(params=params, _states=states, _records=table)
         if require_feasible and plan.zmp_margin < 0.0:
             worst = plan.phases[int(np.argmin(states[:, lay.zmp_margin]))]
             raise InvalidPlanError(
                 "params",
-                p,
+                params,
                 "a plan whose ideal ZMP stays inside the support polygons",
                 f"phase {worst.index} ideal ZMP {worst.zmp} is {-worst.zmp_margin:.4f} m outside",
             )
         return plan
+
+    @property
+    def records(self) -> np.ndarray:
+        """The plan table: one row per phase (:data:`~cpmodel.cp_system.RECORD_FIELDS`), a copy.
+
+        The controller's host feeds its rows to the controller (``next_record``,
+        :func:`~cpmodel.cp_system.plan_row_index`).
+        """
+        return self._records.copy()
+
+    def next_record(self, k: int) -> np.ndarray:
+        """The row of the table that enters the controller's window when phase ``k`` ends."""
+        return self._records[plan_row_index(k, len(self._records))]
 
     # ------------------------------------------------------------------ summary
     @cached_property
@@ -368,7 +416,7 @@ class GaitPlan:
     @property
     def duration(self) -> float:
         """Total duration of the plan [s]."""
-        return float(self._t_starts[-1]) + self.params.final_ds_time
+        return float(self._t_starts[-1]) + float(self._records[-1, 1])
 
     @property
     def walk_end(self) -> float:
@@ -377,7 +425,7 @@ class GaitPlan:
 
     @property
     def n_phases(self) -> int:
-        """Number of phases (n_steps + 2)."""
+        """Number of phases (n_steps + 2 for the straight plan)."""
         return len(self._states)
 
     @cached_property
@@ -575,6 +623,59 @@ _PLAN_CHUNK = 64
 def _plan_init() -> BufferedFunction:
     """Buffered ``cp_plan_init`` (plan construction, not thread-safe)."""
     return BufferedFunction(build_cp_plan_init())
+
+
+def initial_window(records: np.ndarray, window: int = WINDOW) -> np.ndarray:
+    """Rows 0 … ``window`` - 1 of a plan table, flat (the ``records`` input of
+    ``cp_plan_init``); rows past the end repeat the last one (:func:`plan_row_index`)."""
+    n = len(records)
+    return np.concatenate([records[plan_row_index(j - window, n, window)]
+                           for j in range(window)])  # fmt: skip
+
+
+def straight_plan_records(p: np.ndarray) -> np.ndarray:
+    """The plan table of the straight plan (:func:`~cpmodel.cp_system.build_straight_plan_phase`)
+    of the controller parameter vector ``p``: rows 0 … n_steps + 1.
+
+    Parameters
+    ----------
+    p : ndarray
+        The vector ``p`` (:func:`parameter_vector`).
+    """
+    pvec = np.asarray(p, dtype=float).ravel()
+    n_rows = round(pvec[PARAMETER_NAMES.index("n_steps")]) + 2
+    phases = np.arange(n_rows, dtype=float).reshape(n_rows, 1)
+    (rows,) = chunked(build_straight_plan_phase(), _PLAN_CHUNK)(n_rows, phases, pvec)
+    return np.ascontiguousarray(rows)
+
+
+_FINAL, _SUPPORT = RECORD_FIELDS.index("final"), RECORD_FIELDS.index("support")
+
+
+def _check_records(records: np.ndarray) -> np.ndarray:
+    """A finite plan table of :data:`RECORD_FIELDS` rows: a double support first, the final
+    phase last and only there, supports in {0, 1, 2}, durations > 0."""
+    table = np.array(records, dtype=float, copy=True)
+    nf = len(RECORD_FIELDS)
+    if table.ndim != 2 or table.shape[1] != nf or len(table) < 2:
+        raise InvalidPlanError("records", table.shape, f"a table of at least 2 rows of {nf}")
+    if not np.all(np.isfinite(table)):
+        raise InvalidPlanError("records", "non-finite values", "finite values")
+    bad = np.flatnonzero(~np.isin(table[:, _SUPPORT], (0.0, 1.0, 2.0)))
+    if bad.size:
+        raise InvalidPlanError(f"records[{bad[0]}].support", table[bad[0], _SUPPORT],
+                               "0 (double), 1 (left) or 2 (right)")  # fmt: skip
+    bad = np.flatnonzero(table[:, 1] <= 0.0)
+    if bad.size:
+        raise InvalidPlanError(f"records[{bad[0]}].duration", table[bad[0], 1], "> 0 s")
+    if table[0, _SUPPORT] != 0.0:
+        raise InvalidPlanError("records[0].support", table[0, _SUPPORT], "0 (double support)")
+    final = table[:, _FINAL] > 0.5
+    if not final[-1] or final[:-1].any():
+        k = int(np.flatnonzero(final[:-1])[0]) if final[:-1].any() else len(table) - 1
+        raise InvalidPlanError(f"records[{k}].final", table[k, _FINAL],
+                               "1 in the last row only")  # fmt: skip
+    return table
 
 
 def _phases_of_states(states: np.ndarray, lay: StateLayout) -> tuple[Phase, ...]:

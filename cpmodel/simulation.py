@@ -38,6 +38,7 @@ from cpmodel.controllers import CapturePointController
 from cpmodel.cp_control import ControlMode, CptReference, control_mode, cpt_reference_option
 from cpmodel.cp_system import (
     PARAMETER_NAMES,
+    RECORD_FIELDS,
     WINDOW,
     build_cp_advance_due,
     build_cp_control_output,
@@ -48,7 +49,7 @@ from cpmodel.cp_system import (
 )
 from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.fast import chunked
-from cpmodel.gait import GaitPlan, controller_parameter_values, parameter_vector
+from cpmodel.gait import GaitPlan, controller_parameter_values, initial_window, parameter_vector
 from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
 from cpmodel.polygon import MAX_VERTICES, closest_point_unchecked
 from cpmodel.preview import (
@@ -230,33 +231,40 @@ def _build_cp_closed_loop_body(window: int) -> ca.Function:
 
 
 @cache
-def build_cp_closed_loop(window: int = WINDOW) -> ca.Function:
+def build_cp_closed_loop(n_rows: int, window: int = WINDOW) -> ca.Function:
     """One macro step of the CP controller system ``cp_controller`` and the LIP plant.
 
-    ``(state, t, push_force, com_bias, omega, Ad, Bd, p) -> (state_next, record)``; ``state``
-    is the plant state (3x2, column-major) followed by the controller state, ``record`` the
-    :data:`CLOSED_LOOP_RECORD` rows at the start of the step (DESIGN.md ordering: plant
-    outputs, controller on them, plant step with the command held). The controller part is
-    ``cp_controller`` (:func:`cpmodel.cp_system.build_cp_controller`): the plan window
-    advances in a short-circuit branch, then one SX body evaluates
-    ``cp_control_output`` between the plant's output and step Functions.
+    ``(state, t, push_force, com_bias, omega, Ad, Bd, p, plan) -> (state_next, record)``;
+    ``state`` is the plant state (3x2, column-major) followed by the controller state,
+    ``plan`` the plan table (``n_rows`` rows of :data:`~cpmodel.cp_system.RECORD_FIELDS`,
+    row-major), ``record`` the :data:`CLOSED_LOOP_RECORD` rows at the start of the step
+    (DESIGN.md ordering: plant outputs, controller on them, plant step with the command held).
+    The controller part is ``cp_controller`` (:func:`cpmodel.cp_system.build_cp_controller`)
+    with its ``next_record`` looked up in ``plan`` (row
+    :func:`~cpmodel.cp_system.plan_row_index`): the plan window advances in a short-circuit
+    branch, then one SX body evaluates ``cp_control_output`` between the plant's output and
+    step Functions.
     """
     nx = layout(window).size
+    nf = len(RECORD_FIELDS)
     state = ca.MX.sym("state", 6 + nx)
     t, push = ca.MX.sym("t"), ca.MX.sym("push_force", 2)
     bias, w = ca.MX.sym("com_bias", 2), ca.MX.sym("omega")
     ad, bd = ca.MX.sym("Ad", 3, 3), ca.MX.sym("Bd", 3, 2)
     p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    plan = ca.MX.sym("plan", n_rows * nf)
     x = state[6:]
+    row = ca.fmin(x[0] + window, n_rows - 1)  # plan_row_index
+    incoming = plan[ca.DM(range(nf)) + nf * row]
     due = build_cp_advance_due(window)(x, t)
-    x1 = ca.if_else(due, build_cp_plan_advance(window)(x, p), x, True)
+    x1 = ca.if_else(due, build_cp_plan_advance(window)(x, incoming, p), x, True)
     nxt, record = _build_cp_closed_loop_body(window)(ca.vertcat(state[:6], x1), t, push, bias,
                                                      w, ad, bd, p)  # fmt: skip
     return ca.Function(
         "cp_closed_loop",
-        [state, t, push, bias, w, ad, bd, p],
+        [state, t, push, bias, w, ad, bd, p, plan],
         [ca.vertcat(nxt, x1), record],
-        ["state", "t", "push_force", "com_bias", "omega", "Ad", "Bd", "p"],
+        ["state", "t", "push_force", "com_bias", "omega", "Ad", "Bd", "p", "plan"],
         ["state_next", "record"],
     )
 
@@ -348,20 +356,21 @@ def simulate_cp(
     forces = push.sample(t) if push is not None else np.zeros((n, 2))
     c0, v0 = _initial_state(plan, com0, com_vel0)
     lip = LipPlant(pp, c0, v0)
-    x0 = np.asarray(build_cp_plan_init()(pvec)).ravel()
+    table = plan.records
+    x0 = np.asarray(build_cp_plan_init()(initial_window(table), pvec)).ravel()
     state0 = np.concatenate([lip.state.ravel(order="F"), x0])
     args = (t.reshape(n, 1), forces, np.asarray(pp.com_bias, dtype=float), pp.omega,
             lip.Ad.ravel(order="F"), lip.Bd.ravel(order="F"), pvec)  # fmt: skip
     loop = _event_loop() if evaluator != "vm" else None
     if loop is not None:
-        final_state, records = loop(n, state0, *args)
+        final_state, records = loop(n, state0, *args, table=table)
         used = "compiled"
     elif evaluator == "compiled":
         raise CompilerUnavailableError("evaluator='compiled' needs a C compiler")
     else:
-        horizon = chunked(build_cp_closed_loop(), HORIZON_CHUNK, accumulate=True,
+        horizon = chunked(build_cp_closed_loop(len(table)), HORIZON_CHUNK, accumulate=True,
                           evaluator="vm")  # fmt: skip
-        states, records = horizon(n, state0, *args)
+        states, records = horizon(n, state0, *args, table.ravel())
         final_state, used = states[-1], "vm"
     rec = records.T.copy()
     if not np.all(np.isfinite(rec)):
@@ -389,7 +398,7 @@ def _event_loop() -> CompiledEventLoop | None:
     try:
         return CompiledEventLoop(build_cp_advance_due(), build_cp_plan_advance(),
                                  _build_cp_closed_loop_body(WINDOW), per_sample=(2,),
-                                 p_index=7)  # fmt: skip
+                                 p_index=7, lookahead=WINDOW)  # fmt: skip
     except CompilerUnavailableError:
         return None
 

@@ -15,6 +15,9 @@ the Python package evaluates (``sources/cpw_functions.c``):
 ==========================  ===================================================================
 Function                    what
 ==========================  ===================================================================
+``straight_plan_phase``     row j of the straight plan's table (the plan table is filled
+                            from it when initialization ends;
+                            :func:`cpmodel.cp_system.build_straight_plan_phase`)
 ``cp_plan_init``            the controller's plan state at the start
                             (:func:`cpmodel.cp_system.build_cp_plan_init`)
 ``cp_plan_advance``         the plan window shifted by one phase (feasibility scan at
@@ -89,9 +92,11 @@ from cpmodel.codegen import CompilerUnavailableError
 from cpmodel.cp_system import (
     DERIVED_FIELDS,
     PARAMETER_NAMES,
+    RECORD_FIELDS,
     build_cp_controller,
     build_cp_plan_advance,
     build_cp_plan_init,
+    build_straight_plan_phase,
 )
 from cpmodel.cp_system import layout as cp_layout
 from cpmodel.errors import InvalidParameterError
@@ -165,7 +170,8 @@ def model_functions(model: str) -> tuple[ca.Function, ...]:
     """The CasADi Functions whose generated C a native model uses."""
     _check_model(model)
     if model == "CapturePointController":
-        return (build_cp_plan_init(), build_cp_plan_advance(), build_cp_controller())
+        return (build_straight_plan_phase(), build_cp_plan_init(), build_cp_plan_advance(),
+                build_cp_controller())
     return (_build_lip_discretization(), build_lip_plant_step(), build_lip_plant_output())
 
 
@@ -239,6 +245,8 @@ def _controller_header_lines(variables: list[tuple[Variable, str]]) -> list[str]
         f"#define CPW_P_VR {{{', '.join(vr_list)}}}",
         f"#define CPW_P_DEFAULT {{{', '.join(dflt)}}}",
         f"#define CPW_STATE_SIZE {lay.size}",
+        f"#define CPW_WINDOW {lay.window}",
+        f"#define CPW_RECORD_SIZE {len(RECORD_FIELDS)}",
         f"#define CPW_X_ZMP_MARGIN {lay.zmp_margin}",
         f"#define CPW_X_ZMP {zmp_row}",
     ]

@@ -540,7 +540,14 @@ def test_compiled_event_loop_refuses_wrong_sizes() -> None:
     loop = _event_loop()
     if loop is None:
         pytest.skip("needs a C compiler")
+    table = default_gait().records
     with pytest.raises(InvalidParameterError, match="`state0`"):
-        loop(3, np.zeros(5))
+        loop(3, np.zeros(5), table=table)
     with pytest.raises(InvalidParameterError, match="`input 1`"):
-        loop(3, np.zeros(loop.n_state), np.zeros(2))
+        loop(3, np.zeros(loop.n_state), np.zeros(2), table=table)
+    with pytest.raises(InvalidParameterError, match="`table`"):
+        loop(3, np.zeros(loop.n_state), table=table[:, :4])
+    state = np.zeros(loop.n_state)
+    state[loop.n_fast] = len(table)  # a phase index past the plan
+    with pytest.raises(InvalidParameterError, match="`state0 phase index`"):
+        loop(3, state, table=table)

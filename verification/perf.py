@@ -71,7 +71,7 @@ def _controller_rows(repeat: int) -> list[PerfRow]:
     x = plan.phase_states[2]
     p = parameter_vector(controller_parameter_values(plan.params))
     values = {"x": x, "t": [plan.phases[2].t_start + 0.3], "com": [0.1, -0.02],
-              "com_vel": [0.2, -0.1], "p": p}  # fmt: skip
+              "com_vel": [0.2, -0.1], "p": p, "next_record": plan.next_record(2)}  # fmt: skip
     args = [np.asarray(values[f.name_in(i)], dtype=float) for i in range(f.n_in())]
     dm = [ca.DM(a) for a in args]
     buf = BufferedFunction(f)

@@ -3,16 +3,21 @@
  *
  * The controller is the discrete-time system (x+, y) = F(x, u, p) of cpmodel.cp_system,
  * generated as C by CasADi (cpw_functions.c):
- *   cp_plan_init     p -> x0: the plan state at the start (window of phases, end-of-step CPs,
- *                    ideal ZMPs, support polygon)
- *   cp_plan_advance  (x, p) -> x': the plan window shifted by one phase (used here only to
- *                    check the whole plan's feasibility when initialization ends)
- *   cp_controller    (x, t, com, com_vel, p) -> (x', outputs): one control period
+ *   straight_plan_phase  (j, p) -> record: row j of the straight plan's table
+ *   cp_plan_init     (records, p) -> x0: the plan state at the start (window of phases,
+ *                    end-of-step CPs, ideal ZMPs, support polygon)
+ *   cp_plan_advance  (x, next_record, p) -> x': the plan window shifted by one phase (used
+ *                    here only to check the whole plan's feasibility when initialization ends)
+ *   cp_controller    (x, t, com, com_vel, p, next_record) -> (x', outputs): one control
+ *                    period
  * This file is FMI bookkeeping only: it validates the parameters with the code generated from
  * the parameter table (cpw_params.c), gathers the parameter vector p from the variables
  * (generated index table CPW_P_*), keeps x (the FMU's dynamic state, saved and restored with
  * the FMU state), calls the generated Functions and writes their outputs to the variables.
- * No equation, no plan arithmetic and no validation rule is written here.
+ * The plan is a table of phase records (cpmodel.cp_system: the host feeds row
+ * min(k + CPW_WINDOW, n_rows - 1) as next_record), filled when initialization ends from the
+ * generated straight_plan_phase. No equation, no plan arithmetic and no validation rule is
+ * written here.
  *
  * fmi2DoStep(t, h) runs one control period at t (the outputs are computed from the inputs at
  * t and held over the step); the plan advances at most one phase per period.
@@ -29,6 +34,8 @@ typedef struct {
     double p[CPW_P_COUNT];     /* parameter vector of cp_controller */
     double x[CPW_STATE_SIZE];  /* controller state */
     double xn[CPW_STATE_SIZE]; /* next state (written by the generated code) */
+    double *rows;              /* the plan table: n_rows x CPW_RECORD_SIZE (cpw_calloc) */
+    int n_rows;
     const casadi_real *arg[CPW_SZ_ARG];
     casadi_real *res[CPW_SZ_RES];
     casadi_int iw[CPW_SZ_IW + 1];
@@ -40,7 +47,17 @@ const size_t cpw_model_state_bytes = sizeof(double) * CPW_STATE_SIZE;
 
 static const int INPUTS[6] = {VR_com_x, VR_com_y, VR_com_vx, VR_com_vy, VR_zmp_x, VR_zmp_y};
 
-void cpw_model_release(cpw_instance *c) { (void)c; }
+void cpw_model_release(cpw_instance *c) {
+    ctrl_t *m = (ctrl_t *)c->model;
+    if (m != NULL && m->rows != NULL) cpw_free(c, m->rows);
+    if (m != NULL) m->rows = NULL, m->n_rows = 0;
+}
+
+/* row min(k + CPW_WINDOW, n_rows - 1) of the table (cpmodel.cp_system.plan_row_index) */
+static const double *plan_row(const ctrl_t *m, double k) {
+    int r = (int)k + CPW_WINDOW;
+    return m->rows + (size_t)CPW_RECORD_SIZE * (size_t)(r < m->n_rows ? r : m->n_rows - 1);
+}
 
 /* p from the variables, in the order of cpmodel.cp_system.PARAMETER_NAMES */
 static void gather_parameters(const cpw_instance *c, double *p) {
@@ -53,16 +70,42 @@ static void gather_parameters(const cpw_instance *c, double *p) {
 }
 
 static void plan_init(ctrl_t *m, double *x) {
-    m->arg[0] = m->p;
+    double window[CPW_WINDOW * CPW_RECORD_SIZE];
+    int j, r;
+    for (j = 0; j < CPW_WINDOW; ++j) {
+        r = j < m->n_rows ? j : m->n_rows - 1;
+        memcpy(window + CPW_RECORD_SIZE * j, m->rows + (size_t)CPW_RECORD_SIZE * r,
+               sizeof(double) * CPW_RECORD_SIZE);
+    }
+    m->arg[0] = window;
+    m->arg[1] = m->p;
     m->res[0] = x;
     cp_plan_init(m->arg, m->res, m->iw, m->w, 0);
 }
 
 static void plan_advance(ctrl_t *m, const double *x, double *x_next) {
     m->arg[0] = x;
-    m->arg[1] = m->p;
+    m->arg[1] = plan_row(m, x[0]);
+    m->arg[2] = m->p;
     m->res[0] = x_next;
     cp_plan_advance(m->arg, m->res, m->iw, m->w, 0);
+}
+
+/* the straight plan's table, rows 0 .. n_steps + 1 (generated straight_plan_phase) */
+static int straight_table(cpw_instance *c, ctrl_t *m) {
+    int j;
+    double phase;
+    m->n_rows = c->i[VR_n_steps] + 2;
+    m->rows = (double *)cpw_calloc(c, (size_t)m->n_rows * CPW_RECORD_SIZE, sizeof(double));
+    if (m->rows == NULL) return 1;
+    for (j = 0; j < m->n_rows; ++j) {
+        phase = (double)j;
+        m->arg[0] = &phase;
+        m->arg[1] = m->p;
+        m->res[0] = m->rows + (size_t)CPW_RECORD_SIZE * j;
+        straight_plan_phase(m->arg, m->res, m->iw, m->w, 0);
+    }
+    return 0;
 }
 
 /* repr() of the GaitParameters of the FMU's parameters, shortened as cpmodel.errors._short
@@ -97,10 +140,15 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
     /* the parameter table's checks and rules (generated: cpw_params.c) */
     if (cpw_validate_parameters(c, err, nerr)) return 1;
     gather_parameters(c, m->p);
+    cpw_model_release(c); /* a rebuild: the table of an earlier build */
+    if (straight_table(c, m)) {
+        snprintf(err, nerr, "out of memory for the plan table (%d phases)", m->n_rows);
+        return 1;
+    }
     /* feasibility (GaitPlan.from_parameters(require_feasible=True)): the ideal ZMP of every
      * phase inside its support polygon, as the generated plan state reports it */
     plan_init(m, m->x);
-    n_phases = c->i[VR_n_steps] + 2;
+    n_phases = m->n_rows;
     for (k = 0; k < n_phases; ++k) {
         double margin = m->x[CPW_X_ZMP_MARGIN];
         if (margin < worst_margin) {
@@ -139,6 +187,12 @@ static int compute(cpw_instance *c, double t) {
         return 1;
     }
     if (cpw_reject_nonfinite(c, t, INPUTS, 6)) return 1;
+    if (!(m->x[0] >= 0.0 && m->x[0] < (double)m->n_rows)) {
+        cpw_log_error(c, "%s: the controller state's phase %s is not a phase of the plan "
+                      "(0 .. %d); step refused", CPW_MODEL_NAME, cpw_repr(m->x[0], v, sizeof v),
+                      m->n_rows - 1);
+        return 1;
+    }
     com[0] = c->r[VR_com_x], com[1] = c->r[VR_com_y];
     vel[0] = c->r[VR_com_vx], vel[1] = c->r[VR_com_vy];
     m->arg[0] = m->x;
@@ -146,6 +200,7 @@ static int compute(cpw_instance *c, double t) {
     m->arg[2] = com;
     m->arg[3] = vel;
     m->arg[4] = m->p;
+    m->arg[5] = plan_row(m, m->x[0]);
     m->res[0] = m->xn;
     outs[0] = cp, outs[1] = p_d, outs[2] = p_p, outs[3] = &pcase, outs[4] = cp_des;
     outs[5] = cp_ref, outs[6] = &dT, outs[7] = fl, outs[8] = fr, outs[9] = &support;
