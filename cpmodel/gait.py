@@ -240,6 +240,8 @@ class PlanSamples:
     polygon_n: np.ndarray  # (N,) int
     foot_left: np.ndarray  # (N, 3)
     foot_right: np.ndarray  # (N, 3)
+    foot_left_yaw: np.ndarray  # (N,) [rad]
+    foot_right_yaw: np.ndarray  # (N,) [rad]
 
 
 _EOS_CODES = {"offset": 0, "recursion": 1}
@@ -606,6 +608,8 @@ class GaitPlan:
             polygon_n=counts[k],
             foot_left=res["foot_left"][:, :3].copy(),
             foot_right=res["foot_right"][:, :3].copy(),
+            foot_left_yaw=res["foot_left"][:, 3].copy(),
+            foot_right_yaw=res["foot_right"][:, 3].copy(),
         )
 
     def time_grid(self, Ts: float = 0.001, extra_time: float = 0.0) -> np.ndarray:

@@ -53,6 +53,7 @@ __all__ = [
     "DATACLASS_MODELS",
     "FMU_MODELS",
     "MODELS",
+    "MAX_TEXT_LENGTH",
     "OMEGA_TIME_MAX",
     "PARAMETERS",
     "RULES",
@@ -70,7 +71,7 @@ __all__ = [
     "rules_of",
 ]
 
-ParamType = Literal["Real", "Integer", "Boolean"]
+ParamType = Literal["Real", "Integer", "Boolean", "String"]
 
 #: FMU models (fmu.interface.MODEL_NAMES).
 FMU_MODELS: tuple[str, ...] = ("CapturePointController", "PreviewController", "LipPlant",
@@ -82,6 +83,9 @@ MODELS: tuple[str, ...] = FMU_MODELS + DATACLASS_MODELS
 
 #: Upper limit of omega * duration [-]: e^600 = 3.8e260 leaves a factor 1e47 before overflow.
 OMEGA_TIME_MAX = 600.0
+#: Longest String parameter value [characters] (a footstep plan of 10^4 steps written with
+#: 17 significant digits per number needs about 1.6 MB).
+MAX_TEXT_LENGTH = 4_000_000
 
 #: Units as written in messages (the table's unit keys are those of fmu.interface.UNITS).
 _UNIT_TEXT = {"m/s2": "m/s^2", "1": ""}
@@ -126,10 +130,10 @@ class Parameter:
     ----------
     name : str
         Table (and FMU) name.
-    type : {"Real", "Integer", "Boolean"}
+    type : {"Real", "Integer", "Boolean", "String"}
     unit : str
         A key of :data:`fmu.interface.UNITS` ("1": dimensionless).
-    default : float or int or bool
+    default : float or int or bool or str
         Default value (choices: the Integer code).
     description : str
     models : tuple of str
@@ -152,7 +156,7 @@ class Parameter:
     name: str
     type: ParamType
     unit: str
-    default: float | int | bool
+    default: float | int | bool | str
     description: str
     models: tuple[str, ...]
     range: Range | None = None
@@ -187,7 +191,8 @@ class Parameter:
         r = self.range_of(model)
         if r is None:
             return {"Real": "a finite real number", "Integer": "an integer",
-                    "Boolean": "a boolean"}[self.type]  # fmt: skip
+                    "Boolean": "a boolean",
+                    "String": f"a text of at most {MAX_TEXT_LENGTH} characters"}[self.type]
         return r.text(self.unit if self.type == "Real" else "1")
 
 
@@ -284,6 +289,9 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("zmp_anchor_inward", "Real", "m", 0.0, "eos_method 1: offset of the anchored "
               "ideal ZMP from the stance ankle, inward", _PLAN, _POSITION,
               field=("zmp_anchor_offset", 1)),
+    # --- appended (issue 15): footstep plans ----------------------------------------------
+    Parameter("footsteps", "String", "1", "", "footstep plan as JSON text (docs/footsteps.md); "
+              "empty: the straight plan of n_steps, step_length, step_width, ...", _CTRL),
     # --- dataclass-only -------------------------------------------------------------------
     Parameter("Ts", "Real", "s", 0.001, "control period of the in-process plant (the FMUs "
               "take the communication step instead)", ("LipPlantParameters",), _DURATION),
@@ -411,6 +419,12 @@ def check_parameter(name: str, value: Any, model: str | None = None) -> Any:
     if p.choices is not None and model in DATACLASS_MODELS:
         if not isinstance(value, str) or value not in {m for _, m in p.choices}:
             raise InvalidParameterError(name, value, p.allowed(model))
+        return value
+    if p.type == "String":
+        if not isinstance(value, str) or len(value) > MAX_TEXT_LENGTH:
+            raise InvalidParameterError(name, value if not isinstance(value, str) else
+                                        f"a text of {len(value)} characters",
+                                        p.allowed(model))  # fmt: skip
         return value
     if p.type == "Boolean":
         if not isinstance(value, bool | np.bool_):

@@ -413,12 +413,14 @@ def _record_columns(t: np.ndarray, rec: np.ndarray, forces: np.ndarray) -> dict[
     cols["dT_now"] = rows["dT_now"][0].copy()
     for side in ("left", "right"):
         f = rows[f"foot_{side}"]
-        for i, ax in enumerate("xyz"):  # (yaw: f[3], not a schema column yet)
+        for i, ax in enumerate("xyz"):
             cols[f"foot_{side}_{ax}"] = f[i].copy()
     for name in ("support", "step_index", "walking_done"):
         cols[name] = np.round(rows[name][0]).astype(int)
     cols["push_force_x"], cols["push_force_y"] = forces[:, 0].copy(), forces[:, 1].copy()
     cols["projection_case"] = np.round(rows["projection_case"][0]).astype(int)
+    for side in ("left", "right"):  # extras after the schema columns
+        cols[f"foot_{side}_yaw"] = rows[f"foot_{side}"][3].copy()
     return cols
 
 
@@ -522,6 +524,9 @@ def schema_columns(
     cols["step_index"] = samples.step_index.astype(int)
     cols["walking_done"] = samples.walking_done.astype(int)
     cols["push_force_x"], cols["push_force_y"] = forces[:, 0].copy(), forces[:, 1].copy()
+    for side in ("left", "right"):  # extras after the schema columns
+        cols[f"foot_{side}_yaw"] = np.asarray(getattr(samples, f"foot_{side}_yaw"),
+                                              dtype=float).copy()  # fmt: skip
     return cols
 
 

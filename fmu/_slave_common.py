@@ -51,13 +51,22 @@ from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import (
+    Boolean,
+    Fmi2Causality,
+    Fmi2Initial,
+    Fmi2Slave,
+    Fmi2Variability,
+    Integer,
+    Real,
+    String,
+)
 from pythonfmu.enums import Fmi2Status
 
 from cpmodel._validation import check_finite
 from cpmodel.errors import CPWalkError, InvalidParameterError
-from cpmodel.gait import GaitParameters
-from cpmodel.parameters import dataclass_fields, parameters_of
+from cpmodel.gait import GaitParameters, GaitPlan
+from cpmodel.parameters import MAX_TEXT_LENGTH, dataclass_fields, parameters_of
 from fmu.interface import CONTROLLER_MODELS, Variable, variables_of
 
 __all__ = [
@@ -66,6 +75,7 @@ __all__ = [
     "CPWalkSlave",
     "ControllerSlave",
     "controller_output_values",
+    "controller_plan",
     "gait_parameters",
     "output_writer",
     "value_references",
@@ -80,7 +90,7 @@ CONTROLLER_OUTPUT_NAMES: tuple[str, ...] = (
     "zmp_cmd_x", "zmp_cmd_y", "zmp_des_x", "zmp_des_y", "cp_x", "cp_y",
     "cp_des_x", "cp_des_y", "cp_ref_x", "cp_ref_y", "dT_now",
     "foot_left_x", "foot_left_y", "foot_left_z", "foot_right_x", "foot_right_y", "foot_right_z",
-    "support", "step_index", "walking_done", "projection_case",
+    "support", "step_index", "walking_done", "projection_case", "foot_left_yaw", "foot_right_yaw",
 )  # fmt: skip
 
 
@@ -122,7 +132,20 @@ def controller_output_values(o: Any) -> list[Any]:
         *o.zmp_cmd.tolist(), *o.zmp_des.tolist(), *o.cp.tolist(), *o.cp_des.tolist(),
         *o.cp_ref.tolist(), float(o.dT_now), *o.foot_left.tolist(), *o.foot_right.tolist(),
         int(o.support), int(o.step_index), bool(o.walking_done), int(o.projection_case),
+        float(o.foot_left_yaw), float(o.foot_right_yaw),
     ]  # fmt: skip
+
+
+def controller_plan(value: Callable[[str], Any], **fixed: Any) -> GaitPlan:
+    """The gait plan of a controller FMU's parameters: the footstep plan of the String
+    parameter ``footsteps`` (JSON, :mod:`cpmodel.footsteps`) or, when it is empty, the straight
+    plan of ``n_steps``, ``step_length``, ... (``value`` and ``fixed`` as
+    :func:`gait_parameters`)."""
+    params = gait_parameters(value, **fixed)
+    text = value("footsteps")
+    if text:
+        return GaitPlan.from_footsteps(text, params)
+    return GaitPlan.from_parameters(params)
 
 
 def gait_parameters(value: Callable[[str], Any], **fixed: Any) -> GaitParameters:
@@ -141,7 +164,10 @@ def gait_parameters(value: Callable[[str], Any], **fixed: Any) -> GaitParameters
 
 
 def _value_kind(value: Any) -> str:
-    """"Boolean", "Integer" or "Real" (NumPy scalars count as their Python kind), else "?"."""
+    """"Boolean", "Integer", "Real" or "String" (NumPy scalars count as their Python kind),
+    else "?"."""
+    if isinstance(value, str):
+        return "String"
     if isinstance(value, bool | np.bool_):
         return "Boolean"
     if isinstance(value, int | np.integer):
@@ -157,6 +183,8 @@ def _sanitize(message: str) -> str:
 
 
 def _typed_start(var: Variable) -> Any:
+    if var.type == "String":
+        return str(var.start)
     if var.type == "Real":
         return float(var.start)
     if var.type == "Integer":
@@ -199,13 +227,13 @@ class CPWalkSlave(Fmi2Slave):
                                        for t in types for c in causalities))  # fmt: skip
 
         self._readable = {t: vrs((t,), ("input", "output", "parameter"))
-                          for t in ("Real", "Integer", "Boolean")}  # fmt: skip
+                          for t in ("Real", "Integer", "Boolean", "String")}  # fmt: skip
         self._settable_init = {t: vrs((t,), ("input", "parameter"))
-                               for t in ("Real", "Integer", "Boolean")}  # fmt: skip
-        self._settable_run = {t: vrs((t,), ("input",)) for t in ("Real", "Integer", "Boolean")}
+                               for t in ("Real", "Integer", "Boolean", "String")}  # fmt: skip
+        self._settable_run = {t: vrs((t,), ("input",)) for t in ("Real", "Integer", "Boolean", "String")}
         self._settable = self._settable_init
-        self._param_vrs = tuple(sorted(vrs(("Real", "Integer", "Boolean"), ("parameter",))))
-        self._known_vrs = tuple(sorted(vrs(("Real", "Integer", "Boolean"),
+        self._param_vrs = tuple(sorted(vrs(("Real", "Integer", "Boolean", "String"), ("parameter",))))
+        self._known_vrs = tuple(sorted(vrs(("Real", "Integer", "Boolean", "String"),
                                            ("input", "parameter"))))  # fmt: skip
         self._in_init = False
         self._init_key: tuple[Any, ...] | None = None
@@ -226,7 +254,7 @@ class CPWalkSlave(Fmi2Slave):
         def setter(x: Any) -> None:
             values[vr] = x
 
-        kind = {"Real": Real, "Integer": Integer, "Boolean": Boolean}[var.type]
+        kind = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}[var.type]
         kwargs: dict[str, Any] = {"description": var.description, "getter": getter,
                                   "setter": setter}  # fmt: skip
         if causality == "parameter":
@@ -408,8 +436,13 @@ class CPWalkSlave(Fmi2Slave):
         return self._bad_get("Boolean", vrs, False)
 
     def get_string(self, vrs: Sequence[int]) -> list[str]:
-        self._log_error(f"{self.MODEL} has no String variables (getString {list(vrs)})")
-        return [""] * len(vrs)
+        if not self._readable["String"]:
+            self._log_error(f"{self.MODEL} has no String variables (getString {list(vrs)})")
+            return [""] * len(vrs)
+        if self._readable["String"].issuperset(vrs):
+            v = self._v
+            return [v[i] for i in vrs]
+        return self._bad_get("String", vrs, "")
 
     def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
         if self._settable["Real"].issuperset(vrs):
@@ -436,7 +469,23 @@ class CPWalkSlave(Fmi2Slave):
             self._bad_set("Boolean", vrs)
 
     def set_string(self, vrs: Sequence[int], values: Sequence[str]) -> None:
-        self._log_error(f"{self.MODEL} has no String variables (setString {list(vrs)})")
+        if not self._readable["String"]:
+            self._log_error(f"{self.MODEL} has no String variables (setString {list(vrs)})")
+            return
+        if not self._settable["String"].issuperset(vrs):
+            self._bad_set("String", vrs)
+            return
+        texts = [x if isinstance(x, str) else None for x in values]
+        for i, x in zip(vrs, texts, strict=True):
+            if x is None or len(x) > MAX_TEXT_LENGTH:
+                got = f"a text of {len(x)} characters" if x is not None else "not a text"
+                self._log_error(f"{self.MODEL}: setString refused for {self._names[i]}: "
+                                f"{got}, at most {MAX_TEXT_LENGTH} characters allowed; "
+                                "nothing was set")  # fmt: skip
+                return
+        v = self._v
+        for i, x in zip(vrs, texts, strict=True):
+            v[i] = x
 
     # ---------------------------------------------------------------- FMU state
     @staticmethod

@@ -31,7 +31,7 @@ __all__ = [
 ]
 
 Causality = Literal["input", "output", "parameter"]
-VarType = Literal["Real", "Integer", "Boolean"]
+VarType = Literal["Real", "Integer", "Boolean", "String"]
 
 MODEL_NAMES: tuple[str, ...] = FMU_MODELS
 CONTROLLER_MODELS = ("CapturePointController", "PreviewController")
@@ -59,7 +59,7 @@ class Variable:
     ----------
     name : str
         FMI name (DESIGN.md).
-    type : {"Real", "Integer", "Boolean"}
+    type : {"Real", "Integer", "Boolean", "String"}
     unit : str
         A key of :data:`UNITS` ("1" for dimensionless).
     description : str
@@ -76,7 +76,7 @@ class Variable:
     unit: str
     description: str
     causality: dict[str, Causality] = field(default_factory=dict)
-    start: float = 0.0
+    start: float | str = 0.0
 
 
 _C = ("CapturePointController", "PreviewController")
@@ -155,6 +155,13 @@ VARIABLES: tuple[Variable, ...] = (
         Variable(p.name, p.type, p.unit, p.description,
                  {m: "parameter" for m in MODEL_NAMES if m in p.models}, p.default)
         for p in PARAMETERS if any(m in p.models for m in MODEL_NAMES)
+    ),
+    # --- signals appended after the parameters (issue 15; value references stay stable) ---
+    *(
+        Variable(f"foot_{side}_yaw", "Real", "rad",
+                 f"planned {side} foot yaw about the vertical incl. swing interpolation",
+                 _both("output", "input", plants=("BipedPlant",)))
+        for side in ("left", "right")
     ),
 )  # fmt: skip
 

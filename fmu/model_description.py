@@ -72,6 +72,8 @@ def _start(var: Variable) -> str:
         return repr(float(var.start))
     if var.type == "Integer":
         return str(int(var.start))
+    if var.type == "String":
+        return str(var.start)
     return "true" if var.start else "false"
 
 

@@ -36,9 +36,8 @@ from typing import Any
 import numpy as np
 
 from cpmodel import controllers as _controllers
-from cpmodel.gait import GaitPlan
 from cpmodel.parameters import check_parameters, parameters_of
-from fmu._slave_common import ControllerSlave, gait_parameters
+from fmu._slave_common import ControllerSlave, controller_plan
 
 __all__ = ["CapturePointController"]
 
@@ -56,9 +55,7 @@ class CapturePointController(ControllerSlave):
     def _build(self) -> None:
         par = self._par
         check_parameters({p.name: par(p.name) for p in parameters_of(self.MODEL)}, self.MODEL)
-        plan = GaitPlan.from_parameters(
-            gait_parameters(par, dT=par("dT"), dT_min=par("dT_min"))
-        )
+        plan = controller_plan(par, dT=par("dT"), dT_min=par("dT_min"))
         self._ctrl = _controllers.CapturePointController(
             plan, par("mode"), dT=par("dT"), dT_min=par("dT_min"),
             cpt_reference=par("cpt_reference"),

@@ -28,10 +28,9 @@ from typing import Any
 import numpy as np
 
 from cpmodel import controllers as _controllers
-from cpmodel.gait import GaitPlan
 from cpmodel.parameters import check_parameters, parameters_of
 from cpmodel.preview import compute_preview_gains
-from fmu._slave_common import ControllerSlave, gait_parameters
+from fmu._slave_common import ControllerSlave, controller_plan
 
 __all__ = ["PreviewController"]
 
@@ -52,8 +51,8 @@ class PreviewController(ControllerSlave):
         par = self._par
         check_parameters({p.name: par(p.name) for p in parameters_of(self.MODEL)}, self.MODEL)
         horizon = par("preview_horizon")
-        gait = gait_parameters(par)
-        plan = GaitPlan.from_parameters(gait)
+        plan = controller_plan(par)
+        gait = plan.params
         gains = compute_preview_gains(gait.com_height, gait.gravity, dt=PATTERN_DT,
                                       horizon=horizon)  # fmt: skip
         self._ctrl = _controllers.PreviewController(plan, gains=gains)
