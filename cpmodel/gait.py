@@ -310,6 +310,10 @@ class GaitPlan:
     params: GaitParameters
     _states: np.ndarray = field(repr=False)  # (n_phases, STATE_SIZE) controller state per phase
     _records: np.ndarray = field(repr=False)  # (n_phases, len(RECORD_FIELDS)) the plan table
+    #: Where the phases come from: "" the straight plan of ``params``; the JSON text of a
+    #: footstep plan (:meth:`from_footsteps`, what an FMU's ``footsteps`` parameter takes);
+    #: None a table given directly (:meth:`from_records`, no FMU can take it).
+    footsteps: str | None = field(default="", repr=False)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -325,7 +329,7 @@ class GaitPlan:
         """
         p = params if params is not None else GaitParameters()
         pvec = parameter_vector(controller_parameter_values(p))
-        return cls.from_records(p, straight_plan_records(pvec), require_feasible=require_feasible)
+        return cls._build(p, straight_plan_records(pvec), "", require_feasible)
 
     @classmethod
     def from_records(
@@ -350,7 +354,48 @@ class GaitPlan:
             If the table is malformed, or ``require_feasible`` and an ideal ZMP leaves its
             support polygon (the message names the phase).
         """
-        table = _check_records(records)
+        return cls._build(params, _check_records(records), None, require_feasible)
+
+    @classmethod
+    def from_footsteps(
+        cls,
+        footsteps: str | FootstepPlan,
+        params: GaitParameters | None = None,
+        *,
+        require_feasible: bool = True,
+    ) -> GaitPlan:
+        """Build the plan of a footstep plan (:mod:`cpmodel.footsteps`, docs/footsteps.md).
+
+        Parameters
+        ----------
+        footsteps : str or FootstepPlan
+            The plan, or its JSON text (what the controller FMUs' ``footsteps`` parameter
+            takes).
+        params : GaitParameters, optional
+            Everything but the steps (COM height, feet, end-of-step CP placement, dT) and the
+            defaults of the steps' optional keys (``step_time``, ``swing_height``,
+            ``initial_ds_time``, ``final_ds_time``, the start stance from ``step_width``);
+            ``n_steps``, ``step_length`` and ``first_swing`` are not used.
+        require_feasible : bool
+            Refuse a plan whose ideal ZMP leaves a support polygon.
+
+        Raises
+        ------
+        InvalidPlanError
+            A malformed or infeasible plan (the message names the step and the rule).
+        """
+        p = params if params is not None else GaitParameters()
+        fp = footsteps if isinstance(footsteps, FootstepPlan) else FootstepPlan.from_json(
+            footsteps)  # fmt: skip
+        text = footsteps if isinstance(footsteps, str) else fp.to_json()
+        check_plan(fp, p)
+        return cls._build(p, plan_records(fp, p), text, require_feasible)
+
+    @classmethod
+    def _build(
+        cls, params: GaitParameters, table: np.ndarray, footsteps: str | None,
+        require_feasible: bool,
+    ) -> GaitPlan:  # fmt: skip
         pvec = parameter_vector(controller_parameter_values(params))
         lay = layout()
         n_phases = len(table)
@@ -366,7 +411,7 @@ class GaitPlan:
                 n_phases - 1, states[0], table[rows], pvec
             )
             states[1:] = after
-        plan = cls(params=params, _states=states, _records=table)
+        plan = cls(params=params, _states=states, _records=table, footsteps=footsteps)
         if require_feasible and plan.zmp_margin < 0.0:
             worst = plan.phases[int(np.argmin(states[:, lay.zmp_margin]))]
             raise InvalidPlanError(

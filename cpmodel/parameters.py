@@ -52,8 +52,8 @@ from cpmodel.errors import InvalidParameterError, InvalidPlanError
 __all__ = [
     "DATACLASS_MODELS",
     "FMU_MODELS",
-    "MODELS",
     "MAX_TEXT_LENGTH",
+    "MODELS",
     "OMEGA_TIME_MAX",
     "PARAMETERS",
     "RULES",

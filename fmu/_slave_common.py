@@ -230,10 +230,11 @@ class CPWalkSlave(Fmi2Slave):
                           for t in ("Real", "Integer", "Boolean", "String")}  # fmt: skip
         self._settable_init = {t: vrs((t,), ("input", "parameter"))
                                for t in ("Real", "Integer", "Boolean", "String")}  # fmt: skip
-        self._settable_run = {t: vrs((t,), ("input",)) for t in ("Real", "Integer", "Boolean", "String")}
+        types = ("Real", "Integer", "Boolean", "String")
+        self._settable_run = {t: vrs((t,), ("input",)) for t in types}
         self._settable = self._settable_init
-        self._param_vrs = tuple(sorted(vrs(("Real", "Integer", "Boolean", "String"), ("parameter",))))
-        self._known_vrs = tuple(sorted(vrs(("Real", "Integer", "Boolean", "String"),
+        self._param_vrs = tuple(sorted(vrs(types, ("parameter",))))
+        self._known_vrs = tuple(sorted(vrs(types,
                                            ("input", "parameter"))))  # fmt: skip
         self._in_init = False
         self._init_key: tuple[Any, ...] | None = None

@@ -203,7 +203,7 @@ class FmuInstance:
         """Leave initialization mode (parameters are read here)."""
         self._call("fmi2ExitInitializationMode", self._require().exitInitializationMode)
 
-    def set(self, values: Mapping[str, float | int | bool]) -> None:
+    def set(self, values: Mapping[str, float | int | bool | str]) -> None:
         """Set variables by name (any type)."""
         s = self._require()
         groups: dict[str, tuple[list[int], list]] = {}
@@ -219,8 +219,10 @@ class FmuInstance:
                 self._call("fmi2SetInteger", s.setInteger, vrs, [int(x) for x in vals])
             elif typ == "Boolean":
                 self._call("fmi2SetBoolean", s.setBoolean, vrs, [bool(x) for x in vals])
+            elif typ == "String":
+                self._call("fmi2SetString", s.setString, vrs, [str(x) for x in vals])
             else:
-                raise InvalidParameterError("type", typ, "Real, Integer or Boolean")
+                raise InvalidParameterError("type", typ, "Real, Integer, Boolean or String")
 
     def get(self, names: Sequence[str]) -> list[float]:
         """Get variables by name (returned as floats)."""

@@ -101,6 +101,7 @@ from cpmodel.cp_system import (
 from cpmodel.cp_system import layout as cp_layout
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitParameters, controller_parameter_values
+from cpmodel.parameters import MAX_TEXT_LENGTH
 from cpmodel.plant import build_lip_discretization as _build_lip_discretization
 from cpmodel.plant import build_lip_plant_output, build_lip_plant_step
 from fmu.interface import Variable, variables_of
@@ -201,13 +202,16 @@ def _model_header(model: str, guid: str, functions: Iterable[ca.Function]) -> st
         f"#define CPW_MODEL_NAME {_c_string(model)}",
         f"#define CPW_MODEL_GUID {_c_string(guid)}",
         f"#define CPW_N_VARS {len(variables)}",
+        f"#define CPW_MAX_TEXT_LENGTH {MAX_TEXT_LENGTH}",
     ]
     for vr, (var, _) in enumerate(variables):
         lines.append(f"#define VR_{var.name} {vr}")
-    types = {"Real": "CPW_REAL", "Integer": "CPW_INTEGER", "Boolean": "CPW_BOOLEAN"}
+    types = {"Real": "CPW_REAL", "Integer": "CPW_INTEGER", "Boolean": "CPW_BOOLEAN",
+             "String": "CPW_STRING"}  # (a String starts as "": its start field is unused)
     causes = {"input": "CPW_INPUT", "output": "CPW_OUTPUT", "parameter": "CPW_PARAMETER"}
     rows = [
-        f"    {{{_c_string(v.name)}, {types[v.type]}, {causes[cz]}, {float(v.start)!r}}}"
+        f"    {{{_c_string(v.name)}, {types[v.type]}, {causes[cz]}, "
+        f"{float(v.start) if v.type != 'String' else 0.0!r}}}"
         for v, cz in variables
     ]
     lines.append("#define CPW_VARIABLE_TABLE { \\")

@@ -89,6 +89,9 @@ def _single_check(p: Parameter, model: str) -> list[str]:
             "        return 1;",
             "    }",
         ]
+    if p.type == "String":
+        return [f"    /* {p.name}: String, length bounded by fmi2SetString; its content is "
+                "checked where the model reads it */"]
     return [f"    /* {p.name}: Boolean, 0 or 1 by the FMI layer */"]
 
 

@@ -36,7 +36,7 @@ typedef struct {
     int i[CPW_N_VARS];
 } cpw_snapshot;
 
-static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean"};
+static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean", "String"};
 
 /* ====================================================================== logging */
 
@@ -224,8 +224,22 @@ int cpw_reject_nonfinite(cpw_instance *c, double t, const int *vrs, int n) {
 
 /* ====================================================================== instance helpers */
 
+const char *cpw_string(const cpw_instance *c, int vr) {
+    return (vr >= 0 && vr < CPW_N_VARS && c->s[vr] != NULL) ? c->s[vr] : "";
+}
+
+static void free_strings(cpw_instance *c) {
+    int k;
+    for (k = 0; k < CPW_N_VARS; ++k) {
+        if (c->s[k] != NULL) cpw_free(c, c->s[k]);
+        c->s[k] = NULL;
+    }
+    c->s_changed = 1;
+}
+
 static void set_start_values(cpw_instance *c) {
     int k;
+    free_strings(c); /* every String variable starts as "" */
     for (k = 0; k < CPW_N_VARS; ++k) {
         c->r[k] = 0.0;
         c->i[k] = 0;
@@ -233,7 +247,7 @@ static void set_start_values(cpw_instance *c) {
             c->r[k] = cpw_variables[k].start;
         else if (cpw_variables[k].type == CPW_INTEGER)
             c->i[k] = (int)cpw_variables[k].start;
-        else
+        else if (cpw_variables[k].type == CPW_BOOLEAN)
             c->i[k] = cpw_variables[k].start != 0.0;
     }
 }
@@ -247,7 +261,7 @@ static void fail(cpw_instance *c, const char *fmt, const char *detail) {
 
 static int params_changed(const cpw_instance *c) {
     int k;
-    if (!c->built) return 1;
+    if (!c->built || c->s_changed) return 1;
     for (k = 0; k < CPW_N_VARS; ++k) {
         if (cpw_variables[k].causality != CPW_PARAMETER) continue;
         if (cpw_variables[k].type == CPW_REAL) {
@@ -263,6 +277,7 @@ static int params_changed(const cpw_instance *c) {
 static int build(cpw_instance *c, char *err, size_t n) {
     c->built = 0;
     if (cpw_model_build(c, err, n)) return 1;
+    c->s_changed = 0;
     memcpy(c->built_r, c->r, sizeof c->r);
     memcpy(c->built_i, c->i, sizeof c->i);
     c->built = 1;
@@ -377,6 +392,7 @@ void fmi2FreeInstance(fmi2Component comp) {
     fmi2CallbackFreeMemory free_memory;
     if (c == NULL) return;
     release(c);
+    free_strings(c);
     free_memory = c->cb.freeMemory;
     free_memory(c->model);
     free_memory(c->name);
@@ -559,12 +575,15 @@ fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
 
 fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                          fmi2String value[]) {
-    char list[CPW_MSG_LEN / 2];
     size_t k;
     BEGIN(comp, GetString);
-    for (k = 0; value != NULL && k < nvr; ++k) value[k] = "";
-    list_vrs(list, sizeof list, vr, vr != NULL ? nvr : 0);
-    cpw_log_error(c, "%s has no String variables (getString %s)", CPW_MODEL_NAME, list);
+    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
+    if (!readable(vr, nvr, CPW_STRING)) {
+        for (k = 0; k < nvr; ++k) value[k] = "";
+        bad_get(c, CPW_STRING, vr, nvr);
+        END();
+    }
+    for (k = 0; k < nvr; ++k) value[k] = cpw_string(c, (int)vr[k]);
     END();
 }
 
@@ -600,11 +619,47 @@ fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
 
 fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[]) {
-    char list[CPW_MSG_LEN / 2];
+    size_t k, len;
+    char *copy[16];
     BEGIN(comp, SetString);
-    (void)value;
-    list_vrs(list, sizeof list, vr, vr != NULL ? nvr : 0);
-    cpw_log_error(c, "%s has no String variables (setString %s)", CPW_MODEL_NAME, list);
+    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
+    if (nvr > sizeof copy / sizeof copy[0]) {
+        cpw_log_error(c, "%s: setString: at most %d values per call, got %u; nothing was set",
+                      CPW_MODEL_NAME, (int)(sizeof copy / sizeof copy[0]), (unsigned)nvr);
+        END();
+    }
+    if (!check_set(c, CPW_STRING, vr, nvr)) END();
+    for (k = 0; k < nvr; ++k) { /* validate every value before setting any */
+        if (value[k] == NULL) {
+            cpw_log_error(c, "%s: setString: the value of '%s' is a NULL pointer; nothing was "
+                          "set", CPW_MODEL_NAME, cpw_variables[vr[k]].name);
+            END();
+        }
+        for (len = 0; len <= (size_t)CPW_MAX_TEXT_LENGTH && value[k][len] != '\0'; ++len) {
+        }
+        if (len > (size_t)CPW_MAX_TEXT_LENGTH) {
+            cpw_log_error(c, "%s: setString refused for '%s': a text of more than %d "
+                          "characters, at most %d characters allowed; nothing was set",
+                          CPW_MODEL_NAME, cpw_variables[vr[k]].name, CPW_MAX_TEXT_LENGTH,
+                          CPW_MAX_TEXT_LENGTH);
+            END();
+        }
+    }
+    for (k = 0; k < nvr; ++k) {
+        len = strlen(value[k]);
+        copy[k] = (char *)cpw_calloc(c, len + 1, 1);
+        if (copy[k] == NULL) {
+            while (k > 0) cpw_free(c, copy[--k]);
+            cpw_log_error(c, "%s: setString: out of memory; nothing was set", CPW_MODEL_NAME);
+            END();
+        }
+        memcpy(copy[k], value[k], len + 1);
+    }
+    for (k = 0; k < nvr; ++k) {
+        if (c->s[vr[k]] != NULL) cpw_free(c, c->s[vr[k]]);
+        c->s[vr[k]] = copy[k];
+    }
+    c->s_changed = 1;
     END();
 }
 

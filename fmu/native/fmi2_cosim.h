@@ -42,18 +42,21 @@
 #define CPW_REAL 0
 #define CPW_INTEGER 1
 #define CPW_BOOLEAN 2
+#define CPW_STRING 3
 #define CPW_INPUT 0
 #define CPW_OUTPUT 1
 #define CPW_PARAMETER 2
 
 typedef struct {
     const char *name;
-    int type;      /* CPW_REAL, CPW_INTEGER, CPW_BOOLEAN */
+    int type;      /* CPW_REAL, CPW_INTEGER, CPW_BOOLEAN, CPW_STRING */
     int causality; /* CPW_INPUT, CPW_OUTPUT, CPW_PARAMETER */
     double start;
 } cpw_variable;
 
-#include "cpw_model.h" /* generated: CPW_MODEL_NAME, CPW_MODEL_GUID, CPW_N_VARS, VR_*, table */
+#include "cpw_model.h" /* generated: CPW_MODEL_NAME, CPW_MODEL_GUID, CPW_N_VARS, VR_*, table,
+                        * CPW_MAX_TEXT_LENGTH (cpmodel.parameters.MAX_TEXT_LENGTH): the longest
+                        * String value fmi2SetString accepts [bytes] */
 
 #define CPW_MSG_LEN 1024
 
@@ -79,6 +82,8 @@ typedef struct cpw_instance {
     double start_time;        /* [s] */
     double r[CPW_N_VARS];     /* Real values, indexed by value reference */
     int i[CPW_N_VARS];        /* Integer and Boolean values, indexed by value reference */
+    char *s[CPW_N_VARS];      /* String values (owned copies; NULL = ""), by value reference */
+    int s_changed;            /* a String parameter was set since the last build */
     int built;                /* the model was built from the parameter values below */
     double built_r[CPW_N_VARS];
     int built_i[CPW_N_VARS];
@@ -99,6 +104,8 @@ void cpw_log_info(cpw_instance *c, const char *fmt, ...)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;
+/* The value of a String variable ("" if unset). */
+const char *cpw_string(const cpw_instance *c, int vr);
 /* Zero-initialised memory from the importer's allocator (NULL if it fails). */
 void *cpw_calloc(cpw_instance *c, size_t n, size_t size);
 void cpw_free(cpw_instance *c, void *p);
