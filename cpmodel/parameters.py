@@ -284,6 +284,23 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("zmp_anchor_inward", "Real", "m", 0.0, "eos_method 1: offset of the anchored "
               "ideal ZMP from the stance ankle, inward", _PLAN, _POSITION,
               field=("zmp_anchor_offset", 1)),
+    # --- appended (issue 15): limits of a footstep plan (cpmodel.footsteps.check_plan) -----
+    # conservative for the 12-DoF biped of cpmodel.biped (leg ~0.8 m, soles 0.22 x 0.12 m);
+    # max_step_yaw 0.4 rad is a conservative hip-yaw bound pending the measured joint range
+    Parameter("max_step_length", "Real", "m", 0.40, "largest forward/backward offset of a "
+              "landing foot from the stance foot, in the stance foot's frame", _CTRL,
+              Range(0.0, 1.5, low_inclusive=False)),
+    Parameter("min_step_width", "Real", "m", 0.14, "smallest lateral offset of a landing foot "
+              "from the stance foot (to its own side, stance frame; no leg crossing)", _CTRL,
+              _lo_open(0.0, 1e4)),
+    Parameter("max_step_width", "Real", "m", 0.40, "largest lateral offset of a landing foot "
+              "from the stance foot (stance frame)", _CTRL, _lo_open(0.0, 1e4)),
+    Parameter("min_step_time", "Real", "s", 0.4, "shortest single-support step of a plan",
+              _CTRL, _DURATION),
+    Parameter("max_step_time", "Real", "s", 5.0, "longest single-support step of a plan",
+              _CTRL, _DURATION),
+    Parameter("max_step_yaw", "Real", "rad", 0.4, "largest yaw of a foot relative to the "
+              "stance foot (hip yaw per step)", _CTRL, Range(0.0, 1.5, low_inclusive=False)),
     # --- dataclass-only -------------------------------------------------------------------
     Parameter("Ts", "Real", "s", 0.001, "control period of the in-process plant (the FMUs "
               "take the communication step instead)", ("LipPlantParameters",), _DURATION),
@@ -329,7 +346,11 @@ def _greater_rules() -> tuple[Rule, ...]:
     dts = tuple(Rule(f"{d}_after_dT_min", "greater", d, "dT_min",
                      "CPS needs time to saturate dT", _PLAN)
                 for d in ("step_time", "initial_ds_time", "final_ds_time"))  # fmt: skip
-    return (feet, *dts)
+    limits = tuple(Rule(f"{hi}_above_{lo}", "greater", hi, lo, "the allowed interval would be "
+                        "empty", _CTRL)
+                   for hi, lo in (("max_step_width", "min_step_width"),
+                                  ("max_step_time", "min_step_time")))  # fmt: skip
+    return (feet, *dts, *limits)
 
 
 def _omega_rules() -> tuple[Rule, ...]:

@@ -103,8 +103,11 @@ def test_interface_parameters_come_from_the_table() -> None:
         assert fmu == table
     # the new plan parameters are appended: existing value references unchanged
     names = [v.name for v, _ in variables_of(CP)]
-    assert names[-5:] == ["first_swing", "cp_offset_forward", "cp_offset_inward",
-                          "zmp_anchor_forward", "zmp_anchor_inward"]  # fmt: skip
+    assert names[-11:-6] == ["first_swing", "cp_offset_forward", "cp_offset_inward",
+                             "zmp_anchor_forward", "zmp_anchor_inward"]  # fmt: skip
+    # issue 15: the footstep limits after them
+    assert names[-6:] == ["max_step_length", "min_step_width", "max_step_width",
+                          "min_step_time", "max_step_time", "max_step_yaw"]  # fmt: skip
     assert names.index("com_height") == 27 and names.index("eos_method") == 42  # as at e9e7fa2
 
 
