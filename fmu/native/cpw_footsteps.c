@@ -26,7 +26,7 @@
 
 #include "cpw_footsteps_limits.h"
 
-#define KEY_CAP 32 /* longer keys are no keys of the format */
+#define KEY_CAP 32 /* longer keys are no keys of the format (buffers of KEY_CAP + 1) */
 
 typedef struct {
     const unsigned char *s;
@@ -166,6 +166,16 @@ static int string(parser *p, char *out, size_t cap, size_t *len) {
     return 0;
 }
 
+/* The key for a message: itself if short printable ASCII, else "<key>". */
+static const char *shown(char *k, size_t len) {
+    size_t j;
+    if (len >= KEY_CAP) return "<key>";
+    for (j = 0; j < len; ++j)
+        if (k[j] < 0x20 || k[j] > 0x7E) return "<key>";
+    k[len] = '\0';
+    return k;
+}
+
 static int is_key(const char *k, size_t len, const char *name) {
     return len == strlen(name) && memcmp(k, name, len) == 0;
 }
@@ -287,7 +297,7 @@ static int pose(parser *p, double *out, const char *name) {
 }
 
 static int start(parser *p) {
-    char k[KEY_CAP];
+    char k[KEY_CAP + 1];
     size_t len;
     int more = 1, seen[2] = {0, 0};
     double feet[6];
@@ -302,7 +312,8 @@ static int start(parser *p) {
         if (key(p, k, &len, "in `start`")) return 1;
         if (is_key(k, len, "left")) side = 0;
         else if (is_key(k, len, "right")) side = 1;
-        else return fail(p, "`start` has an unknown key (allowed: left, right)");
+        else return fail(p, "`start.%s` must be 'left' or 'right' (unknown key)",
+                         shown(k, len));
         if (seen[side]) return fail(p, "duplicate key `start.%s`", side ? "right" : "left");
         seen[side] = 1;
         if (pose(p, feet + 3 * side, side ? "start.right" : "start.left")) return 1;
@@ -330,7 +341,7 @@ static const char *const STEP_KEYS[K_N] = {"side", "x", "y", "yaw", "step_time",
                                            "swing_height", "ds_time"};
 
 static int step(parser *p, long index) {
-    char k[KEY_CAP], v[KEY_CAP], name[64];
+    char k[KEY_CAP + 1], v[KEY_CAP + 1], name[64];
     size_t len, vlen;
     int more = 1, seen[K_N] = {0}, side = -1, j;
     double val[K_N] = {0};
@@ -346,8 +357,9 @@ static int step(parser *p, long index) {
         if (key(p, k, &len, "in a step")) return 1;
         for (j = 0; j < K_N; ++j)
             if (is_key(k, len, STEP_KEYS[j])) break;
-        if (j == K_N) return fail(p, "`steps[%ld]` has an unknown key (allowed: side, x, y, "
-                                  "yaw, step_time, swing_height, ds_time)", index);
+        if (j == K_N) return fail(p, "`steps[%ld].%s` must be a key of a step (side, x, y, "
+                                  "yaw, step_time, swing_height, ds_time)", index,
+                                  shown(k, len));
         if (seen[j]) return fail(p, "duplicate key `steps[%ld].%s`", index, STEP_KEYS[j]);
         seen[j] = 1;
         snprintf(name, sizeof name, "steps[%ld].%s", index, STEP_KEYS[j]);
@@ -405,7 +417,7 @@ static const char *const TOP_KEYS[T_N] = {"initial_ds_time", "final_ds_time", "s
 
 /* One pass over the document. */
 static int document(parser *p) {
-    char k[KEY_CAP];
+    char k[KEY_CAP + 1];
     size_t len;
     int more = 1, seen[T_N] = {0}, j;
     p->i = 0;
@@ -422,8 +434,9 @@ static int document(parser *p) {
         if (key(p, k, &len, "in the plan")) return 1;
         for (j = 0; j < T_N; ++j)
             if (is_key(k, len, TOP_KEYS[j])) break;
-        if (j == T_N) return fail(p, "unknown key of a footstep plan (allowed: "
-                                  "initial_ds_time, final_ds_time, start, steps)");
+        if (j == T_N) return fail(p, "`%s` must be a key of a footstep plan "
+                                  "(initial_ds_time, final_ds_time, start, steps)",
+                                  shown(k, len));
         if (seen[j]) return fail(p, "duplicate key `%s`", TOP_KEYS[j]);
         seen[j] = 1;
         if (j == T_IDS) {

@@ -90,8 +90,8 @@ def run_driver(
     env = {**os.environ, **(env or {}), "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=1",
            "UBSAN_OPTIONS": "halt_on_error=1:print_stacktrace=1"}  # fmt: skip
     try:
-        proc = subprocess.run([str(exe), *(["--locale"] if locale else [])], input=data, capture_output=True, timeout=timeout,
-                              env=env, check=False)  # fmt: skip
+        proc = subprocess.run([str(exe), *(["--locale"] if locale else [])], input=data,
+                              capture_output=True, timeout=timeout, env=env, check=False)
     except subprocess.TimeoutExpired:
         raise RuntimeError(f"the driver hung (> {timeout} s)") from None
     lines = proc.stdout.decode("utf-8", "replace").splitlines()
@@ -107,7 +107,9 @@ def run_driver(
         elif line.startswith("ok "):
             parts = line.split()
             rows = int(parts[1])
-            vals = np.array([float.fromhex(v) for v in parts[2:]]).reshape(rows, 10)
+            # %a under a comma locale prints 0x1,8p+0
+            vals = np.array([float.fromhex(v.replace(",", ".")) for v in parts[2:]])
+            vals = vals.reshape(rows, 10)
             out.append(DriverResult(vals, None))
         else:
             out.append(DriverResult(None, line.removeprefix("error ")))
