@@ -388,3 +388,19 @@ def test_to_json_is_the_documented_format() -> None:
                    "start": {"left": [0.0, 0.1, 0.0], "right": [0.0, -0.1, 0.0]},
                    "steps": [{"side": "right", "x": 0.1, "y": -0.1, "yaw": 0.0,
                               "step_time": 0.8, "swing_height": 0.05}]}  # fmt: skip
+
+
+def test_generated_c_of_the_rules_is_the_function() -> None:
+    codegen = pytest.importorskip("cpmodel.codegen")
+    if not codegen.have_compiler():
+        pytest.skip("needs a C compiler")
+    rules = fs.build_footstep_rules()
+    compiled = codegen.compile_function(rules)
+    rng = np.random.default_rng(3)
+    lim = np.array([0.4, 0.14, 0.4, 0.4, 5.0, 0.4])
+    for _ in range(50):
+        args = [rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3),
+                float(rng.integers(0, 2)), rng.uniform(0.2, 2.0), lim, 0.22, 0.12]
+        for a, b in zip(rules(*args), compiled(*args), strict=True):
+            # the same operations in the same order, libm's sin/cos in both (measured: equal)
+            np.testing.assert_array_equal(np.array(a), np.array(b))
