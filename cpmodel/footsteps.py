@@ -617,8 +617,12 @@ def check_plan(plan: FootstepPlan, params: Mapping[str, Any] | None = None) -> N
         try:
             check_parameters({**base, key: float(duration)}, "CapturePointController")
         except InvalidParameterError as exc:
-            raise InvalidPlanError(f"{phase_of[j]} ({key.replace('initial_', '')})",
-                                   exc.value, exc.allowed, str(exc)) from None
+            # the rule of `key` (the table's), told for this phase's duration
+            msg = str(exc)
+            tail = msg[msg.find(", got ") :]
+            detail = tail[tail.find(" (") + 2 : -1] if " (" in tail else ""
+            raise InvalidPlanError(f"{phase_of[j]} duration", exc.value, exc.allowed,
+                                   detail) from None
         seen.add((key, float(duration)))
     if not plan.steps:
         return
@@ -669,12 +673,12 @@ def check_plan(plan: FootstepPlan, params: Mapping[str, Any] | None = None) -> N
 
 def _phase_names(plan: FootstepPlan) -> list[str]:
     """Name of each row of the record table (for messages)."""
-    names = ["initial double support"]
+    names = ["initial_ds_time"]
     for i, s in enumerate(plan.steps):
         if s.ds_time is not None and s.ds_time > 0.0:
             names.append(f"steps[{i}].ds_time")
-        names.append(f"steps[{i}]")
-    names.append("final double support")
+        names.append(f"steps[{i}].step_time")
+    names.append("final_ds_time")
     return names
 
 

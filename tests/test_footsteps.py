@@ -344,10 +344,13 @@ INFEASIBLE = {
     "short_step": (fs.straight(3, step_time=0.3), {},
                    r"`steps\[0\]` must be >= min_step_time = 0\.4 s, got 0\.3"),
     "slow_step": (fs.straight(3, step_time=6.0), {}, r"must be <= max_step_time = 5 s"),
-    "ds_below_dT_min": (fs.FootstepPlan((fs.Footstep("right", 0.1, -0.1, 0.0, ds_time=0.04),)),
-                        {}, r"steps\[0\]\.ds_time .*must be > dT_min = 0\.05 s"),
-    "omega_time": (fs.straight(1, final_ds_time=59.0), {"gravity": 100.0, "com_height": 0.11},
-                   r"final double support .*omega"),
+    "ds_below_dT_min": (
+        fs.FootstepPlan((fs.Footstep("right", 0.1, -0.1, 0.0, ds_time=0.04),)), {},
+        r"`steps\[0\]\.ds_time duration` must be > dT_min = 0\.05 s, got 0\.04"),
+    "omega_time": (
+        fs.straight(1, final_ds_time=59.0), {"gravity": 100.0, "com_height": 0.11},
+        r"`final_ds_time duration` must be <= 600 / omega = 19\.8997 s, got 59\.0 \(omega = "
+        r"sqrt\(gravity / com_height\) = 30\.1511 1/s; e\^\(omega t\) must stay finite\)$"),
 }  # fmt: skip
 
 
