@@ -70,6 +70,7 @@ from cpmodel.parameters import (
 
 __all__ = [
     "LIMITS",
+    "LIMIT_NAMES",
     "MAX_NUMBER_LENGTH",
     "MAX_STEPS",
     "MAX_TEXT_BYTES",
@@ -553,7 +554,8 @@ def build_footstep_rules() -> ca.Function:
     )  # fmt: skip
 
 
-_LIMIT_NAMES = ("max_step_length", "min_step_width", "max_step_width", "min_step_time",
+#: The ``limits`` input of :func:`build_footstep_rules`, in order.
+LIMIT_NAMES = ("max_step_length", "min_step_width", "max_step_width", "min_step_time",
                 "max_step_time", "max_step_yaw")  # fmt: skip
 #: rule -> (measure shown, limit shown: a limit name, "0" or "")
 _RULE_TEXT = {
@@ -642,7 +644,7 @@ def check_plan(plan: FootstepPlan, params: Mapping[str, Any] | None = None) -> N
         after[:, i] = feet[i + 1][0] if is_left else feet[i + 1][1]
         left[i] = 1.0 if is_left else 0.0
         t_step[i] = d.step_time if s.step_time is None else s.step_time
-    lim = np.array([float(values[k]) for k in _LIMIT_NAMES])
+    lim = np.array([float(values[k]) for k in LIMIT_NAMES])
     out = rules.map(n)(stance, before, after, left, t_step, np.tile(lim[:, None], (1, n)),
                        float(values["foot_length"]), float(values["foot_width"]))
     margins = np.array(out[-1])  # (n_rules, n)

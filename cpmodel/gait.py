@@ -53,6 +53,7 @@ Phase membership: phase :math:`k` holds on :math:`[t_k, t_{k+1})`; a time within
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
 from functools import cache, cached_property
@@ -85,9 +86,10 @@ from cpmodel.cp_system import (
 )
 from cpmodel.errors import InvalidParameterError, InvalidPlanError
 from cpmodel.fast import BufferedFunction, chunked
+from cpmodel.footsteps import FootstepPlan, PlanDefaults, check_plan
 from cpmodel.lip import GRAVITY
 from cpmodel.lip import omega as lip_omega
-from cpmodel.parameters import check_parameters, dataclass_values
+from cpmodel.parameters import check_parameters, dataclass_values, fmu_values, parameters_of
 from cpmodel.polygon import MAX_VERTICES
 
 __all__ = [
@@ -362,6 +364,7 @@ class GaitPlan:
         footsteps: str | FootstepPlan,
         params: GaitParameters | None = None,
         *,
+        limits: Mapping[str, float] | None = None,
         require_feasible: bool = True,
     ) -> GaitPlan:
         """Build the plan of a footstep plan (:mod:`cpmodel.footsteps`, docs/footsteps.md).
@@ -376,6 +379,10 @@ class GaitPlan:
             defaults of the steps' optional keys (``step_time``, ``swing_height``,
             ``initial_ds_time``, ``final_ds_time``, the start stance from ``step_width``);
             ``n_steps``, ``step_length`` and ``first_swing`` are not used.
+        limits : mapping, optional
+            The plan limits of the parameter table (``max_step_length``, ``min_step_width``,
+            ``max_step_width``, ``min_step_time``, ``max_step_time``, ``max_step_yaw``;
+            missing: their defaults), checked by :func:`cpmodel.footsteps.check_plan`.
         require_feasible : bool
             Refuse a plan whose ideal ZMP leaves a support polygon.
 
@@ -388,8 +395,11 @@ class GaitPlan:
         fp = footsteps if isinstance(footsteps, FootstepPlan) else FootstepPlan.from_json(
             footsteps)  # fmt: skip
         text = footsteps if isinstance(footsteps, str) else fp.to_json()
-        check_plan(fp, p)
-        return cls._build(p, plan_records(fp, p), text, require_feasible)
+        values = {k: v for k, v in fmu_values(p).items() if k in _CONTROLLER_PARAMETERS}
+        values.update(limits or {})
+        check_plan(fp, values)
+        table = fp.records(PlanDefaults.from_parameters(values))
+        return cls._build(p, table, text, require_feasible)
 
     @classmethod
     def _build(
@@ -663,6 +673,8 @@ class GaitPlan:
         n = round((self.duration + extra_time) / dt)
         return np.arange(n + 1) * dt
 
+
+_CONTROLLER_PARAMETERS = frozenset(p.name for p in parameters_of("CapturePointController"))
 
 #: Phases per call of the compiled plan advance.
 _PLAN_CHUNK = 64

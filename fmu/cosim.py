@@ -54,7 +54,7 @@ CONTROLLER_FMU: dict[str, tuple[str, dict[str, int]]] = {
 PLANT_FMU: dict[str, str] = {"lip": "LipPlant", "biped": "BipedPlant"}
 
 _PLANT_OUT = ("com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y")
-_EXTRAS = ("walking_done", "projection_case")
+_EXTRAS = ("walking_done", "projection_case", "foot_left_yaw", "foot_right_yaw")
 _CP_ONLY = ("mode", "cpt_reference", "dT", "dT_min")
 _BIPED_EXTRAS = ("fallen", "torso_tilt")
 #: BipedParameters fields -> BipedPlant FMU parameters (the other fields keep their defaults).
@@ -63,7 +63,9 @@ _BIPED_FMU_PARAMETERS = {"com_height": "com_height", "gravity": "gravity",
                          "stance_width": "step_width"}  # fmt: skip
 
 
-def controller_parameters(controller: str, params: GaitParameters) -> dict[str, float | int]:
+def controller_parameters(
+    controller: str, params: GaitParameters
+) -> dict[str, float | int | str]:
     """FMU parameters of a benchmark controller on the plan ``params``: the whole plan.
 
     Every :class:`~cpmodel.gait.GaitParameters` field is mapped through the parameter table
@@ -81,7 +83,7 @@ def controller_parameters(controller: str, params: GaitParameters) -> dict[str, 
     if controller not in CONTROLLER_FMU:
         raise InvalidParameterError("controller", controller, "one of " + ", ".join(CONTROLLER_FMU))
     model, fixed = CONTROLLER_FMU[controller]
-    out: dict[str, float | int] = dict(fixed)
+    out: dict[str, float | int | str] = dict(fixed)
     accepted = {p.name for p in parameters_of(model)}
     for name, value in fmu_values(params).items():
         if name in accepted:
@@ -175,6 +177,12 @@ def build_system(
     fmu_dir = Path(fmu_dir)
     model, _ = CONTROLLER_FMU.get(controller, (None, None))
     cparams = controller_parameters(controller, plan.params)  # validates the name
+    if plan.footsteps is None:
+        raise InvalidParameterError("plan", "a plan built from a record table",
+                                    "a straight plan or a footstep plan (GaitPlan.from_footsteps)",
+                                    "an FMU takes a plan as its `footsteps` JSON text")  # fmt: skip
+    if plan.footsteps:
+        cparams["footsteps"] = plan.footsteps
     pparams = plant_parameters(plant)
     paths = {m: fmu_dir / f"{m}.fmu" for m in (model, PLANT_FMU[plant_name])}
     for m, p in paths.items():

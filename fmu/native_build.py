@@ -100,10 +100,12 @@ from cpmodel.cp_system import (
 )
 from cpmodel.cp_system import layout as cp_layout
 from cpmodel.errors import InvalidParameterError
+from cpmodel.footsteps import LIMIT_NAMES, RULE_NAMES, build_footstep_rules
 from cpmodel.gait import GaitParameters, controller_parameter_values
 from cpmodel.parameters import MAX_TEXT_LENGTH
 from cpmodel.plant import build_lip_discretization as _build_lip_discretization
 from cpmodel.plant import build_lip_plant_output, build_lip_plant_step
+from fmu.footsteps_codegen import write_footsteps_sources
 from fmu.interface import Variable, variables_of
 from fmu.model_description import model_description as write_model_description
 from fmu.param_codegen import HEADER_NAME, SOURCE_NAME, validation_sources
@@ -171,8 +173,8 @@ def model_functions(model: str) -> tuple[ca.Function, ...]:
     """The CasADi Functions whose generated C a native model uses."""
     _check_model(model)
     if model == "CapturePointController":
-        return (build_straight_plan_phase(), build_cp_plan_init(), build_cp_plan_advance(),
-                build_cp_controller())
+        return (build_straight_plan_phase(), build_footstep_rules(), build_cp_plan_init(),
+                build_cp_plan_advance(), build_cp_controller())
     return (_build_lip_discretization(), build_lip_plant_step(), build_lip_plant_output())
 
 
@@ -253,6 +255,10 @@ def _controller_header_lines(variables: list[tuple[Variable, str]]) -> list[str]
         f"#define CPW_RECORD_SIZE {len(RECORD_FIELDS)}",
         f"#define CPW_X_ZMP_MARGIN {lay.zmp_margin}",
         f"#define CPW_X_ZMP {zmp_row}",
+        # footstep_rules' limits input and margins output (cpmodel.footsteps)
+        f"#define CPW_FS_LIMIT_VRS {{{', '.join(f'VR_{n}' for n in LIMIT_NAMES)}}}",
+        f"#define CPW_FS_N_RULES {len(RULE_NAMES)}",
+        f"#define CPW_FS_RULE_NAMES {{{', '.join(_c_string(n) for n in RULE_NAMES)}}}",
     ]
 
 
@@ -287,6 +293,8 @@ def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]
     validation = _validation(model, out)
     for name in (*_COMMON_SOURCES, MODEL_SOURCES[model]):
         shutil.copyfile(NATIVE_SOURCE_DIR / name, out / name)
+    if model == "CapturePointController":  # the `footsteps` parser (fmu.footsteps_codegen)
+        write_footsteps_sources(out)
     headers = _fmi_header_dir()
     for name in _FMI_HEADERS:
         shutil.copyfile(headers / name, out / name)
@@ -296,7 +304,8 @@ def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]
     digest.update(_model_header(model, "", fns).encode())
     guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
     (out / "cpw_model.h").write_text(_model_header(model, guid, fns))
-    c_files = ["fmi2_cosim.c", MODEL_SOURCES[model], "cpw_functions.c", *validation]
+    c_files = ["fmi2_cosim.c", MODEL_SOURCES[model], "cpw_functions.c", *validation,
+               *(["cpw_footsteps.c"] if model == "CapturePointController" else [])]
     (out / "BUILD.txt").write_text(
         f"Native FMU {model} (cpwalk): compile the binary for your platform from here with\n\n"
         f"  {compile_command(model)}\n\n"
@@ -311,6 +320,8 @@ def compile_command(model: str, output: str | None = None) -> str:
     _check_model(model)
     target = output or f"../binaries/linux64/{model}.so"
     files = f"fmi2_cosim.c {MODEL_SOURCES[model]} cpw_functions.c {SOURCE_NAME}"
+    if model == "CapturePointController":
+        files += " cpw_footsteps.c"
     return f"cc {' '.join(COMPILE_FLAGS[:-1])} -I. -o {target} {files} -lm"
 
 

@@ -16,8 +16,11 @@
  * the FMU state), calls the generated Functions and writes their outputs to the variables.
  * The plan is a table of phase records (cpmodel.cp_system: the host feeds row
  * min(k + CPW_WINDOW, n_rows - 1) as next_record), filled when initialization ends from the
- * generated straight_plan_phase. No equation, no plan arithmetic and no validation rule is
- * written here.
+ * generated straight_plan_phase, or, when the String parameter `footsteps` holds a footstep
+ * plan (JSON), by the strict parser cpw_footsteps.c (data input: it copies the plan's numbers
+ * into the table) and checked step by step with the generated footstep_rules (this file only
+ * reports the first negative margin). No equation, no plan arithmetic and no validation rule
+ * is written here.
  *
  * fmi2DoStep(t, h) runs one control period at t (the outputs are computed from the inputs at
  * t and held over the step); the plan advances at most one phase per period.
@@ -26,6 +29,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "cpw_footsteps.h"
 #include "cpw_functions.h"
 #include "cpw_params.h"
 #include "fmi2_cosim.h"
@@ -91,6 +95,68 @@ static void plan_advance(ctrl_t *m, const double *x, double *x_next) {
     cp_plan_advance(m->arg, m->res, m->iw, m->w, 0);
 }
 
+/* the footstep plan of the `footsteps` text: parse (count, then fill), then the generated
+ * rules per single-support row j (stance = the support foot at j, swing before = the swing
+ * foot at j - 1, after = at j); messages name the step as cpmodel.footsteps does */
+static int footstep_table(cpw_instance *c, ctrl_t *m, const char *text, char *err,
+                          size_t nerr) {
+    static const int LIMIT_VRS[] = CPW_FS_LIMIT_VRS;
+    static const char *const RULES[CPW_FS_N_RULES] = CPW_FS_RULE_NAMES;
+    cpw_footstep_defaults d;
+    double limits[sizeof LIMIT_VRS / sizeof LIMIT_VRS[0]], out[6 + CPW_FS_N_RULES];
+    double swing_left, step_time;
+    const double *row, *prev, *stance, *before, *after;
+    int j, k, step = -1, n = 0;
+    char msg[CPW_MSG_LEN / 2], v[48];
+    d.step_width = c->r[VR_step_width];
+    d.step_time = c->r[VR_step_time];
+    d.swing_height = c->r[VR_swing_height];
+    d.initial_ds_time = c->r[VR_initial_ds_time];
+    d.final_ds_time = c->r[VR_final_ds_time];
+    if (cpw_footsteps_parse(text, &d, NULL, 0, &n, msg, sizeof msg)) {
+        snprintf(err, nerr, "`footsteps`: %s", msg);
+        return 1;
+    }
+    m->rows = (double *)cpw_calloc(c, (size_t)n * CPW_RECORD_SIZE, sizeof(double));
+    if (m->rows == NULL) {
+        snprintf(err, nerr, "out of memory for the plan table (%d phases)", n);
+        return 1;
+    }
+    m->n_rows = n;
+    if (cpw_footsteps_parse(text, &d, m->rows, n, &n, msg, sizeof msg)) {
+        snprintf(err, nerr, "`footsteps`: %s", msg);
+        return 1;
+    }
+    for (k = 0; k < (int)(sizeof LIMIT_VRS / sizeof LIMIT_VRS[0]); ++k)
+        limits[k] = c->r[LIMIT_VRS[k]];
+    for (j = 1; j < m->n_rows; ++j) {
+        row = m->rows + (size_t)CPW_RECORD_SIZE * j;
+        prev = row - CPW_RECORD_SIZE;
+        if (row[0] < 0.5) continue; /* double support: no step */
+        ++step;
+        swing_left = row[0] > 1.5 ? 1.0 : 0.0; /* support 2: the right foot stands */
+        stance = swing_left > 0.5 ? row + 5 : row + 2;
+        before = swing_left > 0.5 ? prev + 2 : prev + 5;
+        after = swing_left > 0.5 ? row + 2 : row + 5;
+        step_time = row[1];
+        m->arg[0] = stance, m->arg[1] = before, m->arg[2] = after, m->arg[3] = &swing_left;
+        m->arg[4] = &step_time, m->arg[5] = limits, m->arg[6] = &c->r[VR_foot_length];
+        m->arg[7] = &c->r[VR_foot_width];
+        for (k = 0; k < 6; ++k) m->res[k] = out + k;
+        m->res[6] = out + 6;
+        footstep_rules(m->arg, m->res, m->iw, m->w, 0);
+        for (k = 0; k < CPW_FS_N_RULES; ++k)
+            if (!(out[6 + k] >= 0.0)) {
+                snprintf(err, nerr, "`footsteps`: steps[%d] violates the rule %s (margin %s; "
+                         "%s foot to (%g, %g, %g))", step, RULES[k],
+                         cpw_repr(out[6 + k], v, sizeof v), swing_left > 0.5 ? "left" : "right",
+                         after[0], after[1], after[2]);
+                return 1;
+            }
+    }
+    return 0;
+}
+
 /* the straight plan's table, rows 0 .. n_steps + 1 (generated straight_plan_phase) */
 static int straight_table(cpw_instance *c, ctrl_t *m) {
     int j;
@@ -141,7 +207,12 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
     if (cpw_validate_parameters(c, err, nerr)) return 1;
     gather_parameters(c, m->p);
     cpw_model_release(c); /* a rebuild: the table of an earlier build */
-    if (straight_table(c, m)) {
+    if (cpw_string(c, VR_footsteps)[0] != '\0') {
+        if (footstep_table(c, m, cpw_string(c, VR_footsteps), err, nerr)) {
+            cpw_model_release(c);
+            return 1;
+        }
+    } else if (straight_table(c, m)) {
         snprintf(err, nerr, "out of memory for the plan table (%d phases)", m->n_rows);
         return 1;
     }
@@ -151,6 +222,13 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
     n_phases = m->n_rows;
     for (k = 0; k < n_phases; ++k) {
         double margin = m->x[CPW_X_ZMP_MARGIN];
+        int q;
+        for (q = 0; q < CPW_STATE_SIZE; ++q)
+            if (!isfinite(m->x[q])) {
+                snprintf(err, nerr, "the plan cannot be realised: its state at phase %d is not "
+                         "finite (a phase too long for omega = sqrt(gravity / com_height))", k);
+                return 1;
+            }
         if (margin < worst_margin) {
             worst_margin = margin, worst = k;
             worst_zmp[0] = m->x[CPW_X_ZMP], worst_zmp[1] = m->x[CPW_X_ZMP + 1];
