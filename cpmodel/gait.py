@@ -481,6 +481,11 @@ class GaitPlan:
         return float(self._t_starts[-1])
 
     @property
+    def n_steps(self) -> int:
+        """Number of steps (single-support phases) of the plan."""
+        return int(np.count_nonzero(self._records[:, _SUPPORT] > 0.5))
+
+    @property
     def n_phases(self) -> int:
         """Number of phases (n_steps + 2 for the straight plan)."""
         return len(self._states)

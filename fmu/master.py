@@ -100,7 +100,7 @@ class FmuInstance:
         self,
         name: str,
         path: str | Path,
-        start_values: Mapping[str, float | int | bool] | None = None,
+        start_values: Mapping[str, float | int | bool | str] | None = None,
         *,
         role: Role | None = None,
         logging: bool = True,
@@ -338,7 +338,7 @@ class CoSimulation:
         self,
         name: str,
         path: str | Path,
-        start_values: Mapping[str, float | int | bool] | None = None,
+        start_values: Mapping[str, float | int | bool | str] | None = None,
         *,
         role: Role | None = None,
     ) -> FmuInstance:

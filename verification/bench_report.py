@@ -92,7 +92,7 @@ def paper_findings(res: BenchmarkResult) -> list[dict[str, object]]:
     scen = sorted({s for (c, s) in m if c in ("cpt", "cps", "preview")})
     have = all((c, s) in m for c in ("cpt", "cps", "preview") for s in scen)
     findings: list[dict[str, object]] = []
-    if not have or not scen or res.plan.params.n_steps == 0:
+    if not have or not scen or res.plan.n_steps == 0:
         return findings
     lags = {s: m[("preview", s)].com_lag for s in scen}
     lag_cps = {s: m[("cps", s)].com_lag for s in scen}
@@ -260,12 +260,18 @@ def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
     plan = res.plan
     p = plan.params
     lines = ["# cpwalk LIP benchmark (paper Sec. V-A, Fig. 13)", ""]
+    if plan.footsteps:  # a footstep plan: its steps are in the phase table below
+        walk = (f"footstep plan of {plan.n_steps} steps over {plan.duration:g} s, final feet "
+                f"yaw {np.degrees(plan.records[-1, 4]):.1f}° / "
+                f"{np.degrees(plan.records[-1, 7]):.1f}°")  # fmt: skip
+    else:
+        walk = (f"{p.n_steps} steps of {p.step_length} m, {p.step_time} s per step, step width "
+                f"{p.step_width} m")  # fmt: skip
     lines += [
-        f"Plan: {p.n_steps} steps of {p.step_length} m, {p.step_time} s per step, step width "
-        f"{p.step_width} m, feet {p.foot_length} x {p.foot_width} m, z_c = {p.com_height} m "
-        f"(ω = {plan.omega:.4f} 1/s), initial/final double support {p.initial_ds_time} / "
-        f"{p.final_ds_time} s, ξ_eos method '{p.eos_method}'. CPT dT = {p.dT} s, CPS dT_min = "
-        f"{p.dT_min} s, preview {PREVIEW_HORIZON:g} s. Control period 1 ms, loop ordering of "
+        f"Plan: {walk}, feet {p.foot_length} x {p.foot_width} m, z_c = {p.com_height} m "
+        f"(ω = {plan.omega:.4f} 1/s), initial/final double support "
+        f"{plan.records[0, 1]:g} / {plan.records[-1, 1]:g} s, ξ_eos method '{p.eos_method}'. "
+        f"CPT dT = {p.dT} s, CPS dT_min = {p.dT_min} s, preview {PREVIEW_HORIZON:g} s. Control period 1 ms, loop ordering of "
         "DESIGN.md.",
         "",
         f"Ideal ZMP margin to the support polygon edges (plan): {_mm(plan.zmp_margin)} mm.",

@@ -63,6 +63,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="add a 'custom' scenario with this ZMP lag [s]")  # fmt: skip
     b.add_argument("--com-bias", type=float, nargs=2, metavar=("X", "Y"),
                    help="add a 'custom' scenario with this COM bias [m]")  # fmt: skip
+    b.add_argument("--plan", type=Path, metavar="FILE",
+                   help="footstep plan (JSON or TOML, docs/footsteps.md) instead of the straight "
+                        "plan of --n-steps/--step-length")  # fmt: skip
     b.add_argument("--n-steps", type=int, help="number of steps (default 5)")
     b.add_argument("--step-length", type=float, help="step length [m] (default 0.10)")
     b.add_argument("--step-time", type=float, help="step time [s] (default 0.8)")
@@ -103,6 +106,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--controller", required=True, choices=("cpt", "cps", "preview"))
     c.add_argument("--plant", default="lip", choices=("lip", "biped"))
     c.add_argument("--scenario", default="nominal", help="benchmark scenario (default nominal)")
+    c.add_argument("--plan", type=Path, metavar="FILE",
+                   help="footstep plan (JSON or TOML, docs/footsteps.md; default: the straight "
+                        "benchmark plan)")  # fmt: skip
     c.add_argument("--zmp-lag", type=float, metavar="T", help="override the ZMP lag [s]")
     c.add_argument("--com-bias", type=float, nargs=2, metavar=("X", "Y"),
                    help="override the COM bias [m]")  # fmt: skip
@@ -117,7 +123,9 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _plan_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from cpmodel.gait import default_gait
+    from cpmodel.errors import InvalidParameterError
+    from cpmodel.footsteps import FootstepPlan
+    from cpmodel.gait import GaitParameters, GaitPlan, default_gait
 
     keys = {
         "n_steps": args.n_steps,
@@ -128,7 +136,14 @@ def _plan_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         "dT_min": args.dT_min,
         "eos_method": args.eos_method,
     }
-    return default_gait(**{k: v for k, v in keys.items() if v is not None})
+    given = {k: v for k, v in keys.items() if v is not None}
+    if args.plan is None:
+        return default_gait(**given)
+    for name in ("n_steps", "step_length"):
+        if name in given:
+            raise InvalidParameterError(f"--{name.replace('_', '-')}", given[name],
+                                        "omitted with --plan", "the plan has its own steps")
+    return GaitPlan.from_footsteps(FootstepPlan.from_file(args.plan), GaitParameters(**given))
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
@@ -214,7 +229,8 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
     import json
     from dataclasses import replace
 
-    from cpmodel.gait import default_gait
+    from cpmodel.footsteps import FootstepPlan
+    from cpmodel.gait import GaitPlan, default_gait
     from cpmodel.simulation import PushProfile
     from fmu.build import build_fmus
     from fmu.cosim import run_cosim
@@ -223,6 +239,8 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
     from verification.scenarios import get_scenario
 
     plan = default_gait()
+    if args.plan is not None:
+        plan = GaitPlan.from_footsteps(FootstepPlan.from_file(args.plan))
     sc = get_scenario(args.scenario)
     if args.zmp_lag is not None:
         sc = replace(sc, zmp_lag=args.zmp_lag)

@@ -1,0 +1,136 @@
+"""Footstep plans on every path (issue 15): in-process = pythonfmu FMU = native FMU.
+
+The plan is a table of phase records held by the controller's host (:mod:`cpmodel.cp_system`);
+a footstep plan reaches the FMUs as the JSON text of their String parameter ``footsteps``.
+Every path evaluates the same generated controller on the same table, so the walks agree to
+the last bit (asserted to 1e-12 m, the issue's bound; measured: 0.0). The walks themselves are
+checked against the plan: final foot yaw, rest at the midpoint of the final feet, commanded
+ZMP inside the (rotated) support polygons.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cpmodel import footsteps as F
+from cpmodel.cp_control import ControlMode
+from cpmodel.errors import FMUCallError, InvalidPlanError
+from cpmodel.gait import GaitPlan, default_gait
+from cpmodel.plant import LipPlantParameters
+from cpmodel.polygon import polygon_margin
+from cpmodel.simulation import simulate_cp, simulate_preview, simulate_stepwise
+
+#: The plans of the issue: curved, turning, side-stepping, backward.
+PLANS = {
+    "arc_r1": lambda: F.arc(1.0, 6),
+    "arc_r0.6_right": lambda: F.arc(0.6, 5, 0.08, "right"),
+    "turn_90deg": lambda: F.turn_in_place(math.pi / 2),
+    "side_left": lambda: F.side_steps(3, 0.1),
+    "backward": lambda: F.backward(3),
+}
+#: Signals compared between paths.
+SIGNALS = ("com_x", "com_y", "com_vx", "com_vy", "zmp_cmd_x", "zmp_cmd_y", "cp_des_x",
+           "cp_des_y", "foot_left_x", "foot_left_y", "foot_right_x", "foot_right_y",
+           "foot_left_yaw", "foot_right_yaw", "support")  # fmt: skip
+EXACT = 1e-12  # [m] the issue's bound; the paths run the same generated code (measured 0)
+
+
+def _plan(name: str) -> GaitPlan:
+    return GaitPlan.from_footsteps(PLANS[name]())
+
+
+def _max_diff(a: dict, b: dict) -> float:
+    return max(float(np.max(np.abs(np.asarray(a[k], float) - np.asarray(b[k], float))))
+               for k in SIGNALS)  # fmt: skip
+
+
+def _final_feet(plan: GaitPlan) -> np.ndarray:
+    """Left x, y, yaw, right x, y, yaw at the end of the plan (its table's last row)."""
+    return plan.records[-1, 2:8]
+
+
+def test_straight_footsteps_is_the_straight_plan() -> None:
+    """The straight generator through the footstep path is today's plan, bit for bit."""
+    a, b = GaitPlan.from_footsteps(F.straight()), default_gait()
+    assert np.array_equal(a.records, b.records)
+    assert np.array_equal(a.phase_states, b.phase_states)
+    ra, rb = simulate_cp(a, ControlMode.CPS), simulate_cp(b, ControlMode.CPS)
+    assert all(np.array_equal(ra.columns[k], rb.columns[k]) for k in SIGNALS)
+
+
+@pytest.mark.parametrize("name", sorted(PLANS))
+@pytest.mark.parametrize("mode", [ControlMode.CPT, ControlMode.CPS])
+def test_walks_the_plan_in_process(name: str, mode: ControlMode) -> None:
+    plan = _plan(name)
+    res = simulate_cp(plan, mode, extra_time=1.0)
+    c = res.columns
+    # the compiled loop, CasADi's VM and the step-wise controller agree exactly
+    assert _max_diff(c, simulate_cp(plan, mode, extra_time=1.0, evaluator="vm").columns) == 0.0
+    assert _max_diff(c, simulate_stepwise(plan, mode, extra_time=1.0).columns) <= EXACT
+    feet = _final_feet(plan)
+    # final feet yaw as planned (1 degree: the issue's bound; the swing blend ends exactly)
+    assert abs(c["foot_left_yaw"][-1] - feet[2]) < math.radians(1.0)
+    assert abs(c["foot_right_yaw"][-1] - feet[5]) < math.radians(1.0)
+    # at rest at the midpoint of the final feet (0.01 m/s, 5 mm: the issue's bounds)
+    mid = 0.5 * (feet[0:2] + feet[3:5])
+    assert math.hypot(c["com_vx"][-1], c["com_vy"][-1]) < 0.01
+    assert math.hypot(c["cp_x"][-1] - mid[0], c["cp_y"][-1] - mid[1]) < 0.005
+    # the commanded ZMP stays inside the rotated support polygon of its phase (the
+    # projection's contract; 1e-9 m for the round-off of the projection onto an edge)
+    k = plan.phase_index(c["time"])
+    polys = [ph.polygon for ph in plan.phases]
+    worst = min(polygon_margin(np.array([x, y]), polys[j])
+                for x, y, j in zip(c["zmp_cmd_x"][::10], c["zmp_cmd_y"][::10], k[::10],
+                                   strict=True))  # fmt: skip
+    assert worst > -1e-9
+
+
+@pytest.mark.parametrize("name", ["arc_r1", "turn_90deg", "side_left"])
+def test_preview_walks_the_plan(name: str) -> None:
+    plan = _plan(name)
+    c = simulate_preview(plan, extra_time=1.0).columns
+    feet = _final_feet(plan)
+    mid = 0.5 * (feet[0:2] + feet[3:5])
+    assert abs(c["foot_left_yaw"][-1] - feet[2]) < math.radians(1.0)
+    # preview tracks its pattern, which ends at rest at the final midpoint (same bounds)
+    assert math.hypot(c["com_vx"][-1], c["com_vy"][-1]) < 0.01
+    assert math.hypot(c["com_x"][-1] - mid[0], c["com_y"][-1] - mid[1]) < 0.005
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("name", ["arc_r0.6_right", "turn_90deg", "side_left"])
+@pytest.mark.parametrize("controller", ["cpt", "cps"])
+def test_fmus_equal_in_process(name: str, controller: str, fmu_dir: Path,
+                               native_fmu_dir: Path) -> None:  # fmt: skip
+    from fmu.cosim import run_cosim
+
+    plan = _plan(name)
+    mode = ControlMode.CPT if controller == "cpt" else ControlMode.CPS
+    ref = simulate_cp(plan, mode).columns
+    lip = LipPlantParameters(com_height=plan.params.com_height)
+    for where in (fmu_dir, native_fmu_dir):
+        res = run_cosim(controller, where, plan=plan, plant=lip)
+        assert _max_diff(ref, res.columns) <= EXACT, where
+
+
+@pytest.mark.fmu
+def test_fmus_refuse_an_infeasible_plan(fmu_dir: Path, native_fmu_dir: Path) -> None:
+    """A crossing step: InvalidPlanError in Python, fmi2Error naming the step in both FMUs."""
+    fp = F.straight(3)
+    bad = fp.to_dict()
+    bad["steps"][1]["y"] = -0.3  # the left foot lands right of the right foot
+    text = F.FootstepPlan.from_dict(bad).to_json()
+    with pytest.raises(InvalidPlanError, match=r"steps\[1\]"):
+        GaitPlan.from_footsteps(text)
+    from fmu.cosim import build_system
+
+    plan = default_gait(n_steps=3)
+    for where in (fmu_dir, native_fmu_dir):
+        sim = build_system("cps", where, plan=plan, plant=LipPlantParameters())
+        sim.instances["controller"].start_values["footsteps"] = text
+        with pytest.raises(FMUCallError, match=r"steps\[1\]"):
+            sim.run(0.01)
