@@ -271,8 +271,8 @@ def write_benchmark_report(res: BenchmarkResult, path: Path) -> Path:
         f"Plan: {walk}, feet {p.foot_length} x {p.foot_width} m, z_c = {p.com_height} m "
         f"(ω = {plan.omega:.4f} 1/s), initial/final double support "
         f"{plan.records[0, 1]:g} / {plan.records[-1, 1]:g} s, ξ_eos method '{p.eos_method}'. "
-        f"CPT dT = {p.dT} s, CPS dT_min = {p.dT_min} s, preview {PREVIEW_HORIZON:g} s. Control period 1 ms, loop ordering of "
-        "DESIGN.md.",
+        f"CPT dT = {p.dT} s, CPS dT_min = {p.dT_min} s, preview {PREVIEW_HORIZON:g} s. "
+        "Control period 1 ms, loop ordering of DESIGN.md.",
         "",
         f"Ideal ZMP margin to the support polygon edges (plan): {_mm(plan.zmp_margin)} mm.",
         "",
