@@ -100,10 +100,11 @@ def _value(name: str, have: set[str]) -> str:
     return f"c->r[VR_{name}]" if name in have else _c_double(float(parameter(name).default))
 
 
-def _rule_check(rule: Rule, have: set[str]) -> list[str]:
+def _rule_check(rule: Rule, have: set[str], subject: str | None = None) -> list[str]:
+    """C of one cross rule; ``subject`` overrides the C expression of its subject's value."""
     unit = parameter(rule.subject).unit
     unit = _UNIT_TEXT.get(unit, unit)
-    subject = _value(rule.subject, have)
+    subject = subject if subject is not None else _value(rule.subject, have)
     name = _c_string(rule.subject)
     if rule.kind == "greater":
         other = _value(rule.other, have)
@@ -155,6 +156,15 @@ def validation_sources(model: str) -> dict[str, str]:
         " * 0 if valid, else 1 with \"`name` must be <allowed>, got <value>\" in err",
         " * (nothing logged). */",
         "int cpw_validate_parameters(const cpw_instance *c, char *err, size_t n);",
+        *([
+            "",
+            "/* The table's checks of the duration parameter DURATION_KEYS[key] for the value x",
+            " * (a phase of a footstep plan: cpmodel.footsteps.check_plan): its range, then its",
+            " * rules; 0 if valid, else 1 with the message in err. */",
+            f"#define CPW_DURATION_KEYS {{{', '.join(_c_string(k) for k in DURATION_KEYS)}}}",
+            "int cpw_check_duration(const cpw_instance *c, int key, double x, char *err, "
+            "size_t n);",
+        ] if all(k in have for k in DURATION_KEYS) else []),
         "",
         "#endif",
         "",
@@ -177,4 +187,33 @@ def validation_sources(model: str) -> dict[str, str]:
     for rule in rules_of(model):
         body += _rule_check(rule, have)
     body += ["    return 0;", "}", ""]
+    if all(k in have for k in DURATION_KEYS):
+        body += _duration_checks(model, have)
     return {HEADER_NAME: header, SOURCE_NAME: "\n".join(body)}
+
+
+#: The duration parameters a footstep plan's phases are checked against (as
+#: :func:`cpmodel.footsteps.check_plan`: single support ``step_time``, double supports
+#: ``initial_ds_time``, the final phase ``final_ds_time``).
+DURATION_KEYS = ("step_time", "initial_ds_time", "final_ds_time")
+
+
+def _duration_checks(model: str, have: set[str]) -> list[str]:
+    """``cpw_check_duration``: the single check and the rules of one duration parameter with
+    its value replaced by ``x`` (the other parameters keep the FMU's values)."""
+    out = ["int cpw_check_duration(const cpw_instance *c, int key, double x, char *err, "
+           "size_t n) {", "    double w;", "    char allowed[128], detail[160];",
+           "    (void)c, (void)w, (void)allowed, (void)detail;"]  # fmt: skip
+    for key, name in enumerate(DURATION_KEYS):
+        p = parameter(name)
+        lines = _single_check(p, model)
+        lines = [ln for ln in lines if f"x = c->r[VR_{name}];" not in ln]
+        out.append(f"    if (key == {key}) {{")
+        out += ["    " + ln for ln in lines]
+        for rule in rules_of(model):
+            if rule.subject == name:
+                out += ["    " + ln for ln in _rule_check(rule, have, subject="x")]
+        out.append("        return 0;")
+        out.append("    }")
+    out += ["    snprintf(err, n, \"unknown duration key %d\", key);", "    return 1;", "}", ""]
+    return out

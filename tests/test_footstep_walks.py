@@ -11,6 +11,7 @@ ZMP inside the (rotated) support polygons.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -117,20 +118,33 @@ def test_fmus_equal_in_process(name: str, controller: str, fmu_dir: Path,
         assert _max_diff(ref, res.columns) <= EXACT, where
 
 
+def _bad_plans() -> dict[str, tuple[str, str]]:
+    """name -> (JSON text, the text every refusal must contain)."""
+    crossing = F.straight(3).to_dict()
+    crossing["steps"][1]["y"] = -0.3  # the left foot lands right of the right foot
+    short = F.straight(3).to_dict()
+    short["steps"][2]["step_time"] = 0.03  # below dT_min = 0.05 s: CPS has no time left
+    return {"crossing": (F.FootstepPlan.from_dict(crossing).to_json(), "steps[1]"),
+            "too_short": (F.FootstepPlan.from_dict(short).to_json(), "steps[2]"),
+            "not_json": ('{"steps": [', "footsteps")}  # fmt: skip
+
+
+@pytest.mark.parametrize("bad", ["crossing", "too_short"])
+def test_python_refuses_an_infeasible_plan(bad: str) -> None:
+    text, where = _bad_plans()[bad]
+    with pytest.raises(InvalidPlanError, match=re.escape(where)):
+        GaitPlan.from_footsteps(text)
+
+
 @pytest.mark.fmu
 def test_fmus_refuse_an_infeasible_plan(fmu_dir: Path, native_fmu_dir: Path) -> None:
-    """A crossing step: InvalidPlanError in Python, fmi2Error naming the step in both FMUs."""
-    fp = F.straight(3)
-    bad = fp.to_dict()
-    bad["steps"][1]["y"] = -0.3  # the left foot lands right of the right foot
-    text = F.FootstepPlan.from_dict(bad).to_json()
-    with pytest.raises(InvalidPlanError, match=r"steps\[1\]"):
-        GaitPlan.from_footsteps(text)
+    """Infeasible or malformed plans: fmi2Error naming the step in both FMU kinds."""
     from fmu.cosim import build_system
 
     plan = default_gait(n_steps=3)
-    for where in (fmu_dir, native_fmu_dir):
-        sim = build_system("cps", where, plan=plan, plant=LipPlantParameters())
-        sim.instances["controller"].start_values["footsteps"] = text
-        with pytest.raises(FMUCallError, match=r"steps\[1\]"):
-            sim.run(0.01)
+    for text, where in _bad_plans().values():
+        for folder in (fmu_dir, native_fmu_dir):
+            sim = build_system("cps", folder, plan=plan, plant=LipPlantParameters())
+            sim.instances["controller"].start_values["footsteps"] = text
+            with pytest.raises(FMUCallError, match=re.escape(where)):
+                sim.run(0.01)

@@ -127,6 +127,27 @@ static int footstep_table(cpw_instance *c, ctrl_t *m, const char *text, char *er
         snprintf(err, nerr, "`footsteps`: %s", msg);
         return 1;
     }
+    /* every phase's duration: the table's range and rules of its duration parameter
+     * (generated cpw_check_duration; keys as cpmodel.footsteps.check_plan) */
+    for (j = 0, k = -1; j < m->n_rows; ++j) {
+        int key;
+        row = m->rows + (size_t)CPW_RECORD_SIZE * j;
+        if (row[0] > 0.5) ++k;
+        key = row[0] > 0.5 ? 0 : (j == m->n_rows - 1 ? 2 : 1);
+        if (cpw_check_duration(c, key, row[1], msg, sizeof msg)) {
+            char where[64];
+            if (key == 0)
+                snprintf(where, sizeof where, "steps[%d]", k);
+            else if (key == 2)
+                snprintf(where, sizeof where, "the final double support");
+            else if (j == 0)
+                snprintf(where, sizeof where, "the initial double support");
+            else
+                snprintf(where, sizeof where, "the double support before steps[%d]", k + 1);
+            snprintf(err, nerr, "`footsteps`: the duration of phase %d (%s): %s", j, where, msg);
+            return 1;
+        }
+    }
     for (k = 0; k < (int)(sizeof LIMIT_VRS / sizeof LIMIT_VRS[0]); ++k)
         limits[k] = c->r[LIMIT_VRS[k]];
     for (j = 1; j < m->n_rows; ++j) {
