@@ -180,6 +180,12 @@ class CompiledEventLoop:
         Index of the input of ``body`` that is ``advance``'s ``p``.
     lookahead : int
         ``L`` of the table row rule.
+    adjust_due, adjust : casadi.Function, optional
+        An optional second event after the advance: if ``adjust_due(x, t, p)`` then
+        ``x <- adjust(state, t, *[inputs[i] for i in adjust_inputs])`` (e.g. online step
+        adjustment from the plant's outputs).
+    adjust_inputs : sequence of int
+        Indices of ``body``'s inputs passed to ``adjust`` after ``state`` and ``t``.
     """
 
     def __init__(
@@ -191,6 +197,9 @@ class CompiledEventLoop:
         p_index: int,
         lookahead: int,
         *,
+        adjust_due: ca.Function | None = None,
+        adjust: ca.Function | None = None,
+        adjust_inputs: tuple[int, ...] = (),
         opt: str = "-O2",
     ) -> None:
         import ctypes
@@ -206,16 +215,31 @@ class CompiledEventLoop:
         self.per_sample = tuple(per_sample)
         self.n_fields = advance.numel_in(1)
         names = (due.name(), advance.name(), body.name())
+        fns = [due, advance, body]
+        if adjust is not None and adjust_due is not None:
+            fns += [adjust_due, adjust]
         gen = ca.CodeGenerator("event_loop.c", {"with_header": False, "casadi_real": "double"})
-        for f in (due, advance, body):
+        for f in fns:
             gen.add(f)
         with tempfile.TemporaryDirectory() as tmp:
             gen.generate(tmp + os.sep)
             src = Path(tmp, "event_loop.c").read_text()
-        n_arg = max(f.sz_arg() for f in (due, advance, body))
-        n_res = max(f.sz_res() for f in (due, advance, body))
-        n_iw = max(f.sz_iw() for f in (due, advance, body))
-        n_w = max(f.sz_w() for f in (due, advance, body))
+        n_arg = max(f.sz_arg() for f in fns)
+        n_res = max(f.sz_res() for f in fns)
+        n_iw = max(f.sz_iw() for f in fns)
+        n_w = max(f.sz_w() for f in fns)
+        if len(fns) == 5:
+            args = "".join(f" arg[{2 + j}] = inputs[{i}];" for j, i in enumerate(adjust_inputs))
+            adjust_c = f"""
+    arg[0] = x; arg[1] = t; arg[2] = inputs[{p_index}]; res[0] = &flag;
+    if ({adjust_due.name()}(arg, res, iw, w, 0)) return 1;
+    if (flag != 0.0) {{
+      arg[0] = state; arg[1] = t;{args} res[0] = x_next;
+      if ({adjust.name()}(arg, res, iw, w, 0)) return 1;
+      memcpy(x, x_next, sizeof x_next);
+    }}"""
+        else:
+            adjust_c = ""
         nx = self.n_state - self.n_fast
         stride = ", ".join(str(self.sizes[i] if i in self.per_sample else 0)
                            for i in range(self.n_in))  # fmt: skip
@@ -245,7 +269,7 @@ CASADI_SYMBOL_EXPORT int event_loop(long long n, double *state, const double **i
       res[0] = x_next;
       if ({names[1]}(arg, res, iw, w, 0)) return 1;
       memcpy(x, x_next, sizeof x_next);
-    }}
+    }}{adjust_c}
     arg[0] = state;
     for (j = 1; j < {self.n_in}; ++j) arg[j] = inputs[j] + (j == 1 ? i : EVL_STRIDE[j] * i);
     res[0] = y_next; res[1] = records + (long long){self.n_record} * i;

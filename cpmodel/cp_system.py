@@ -71,6 +71,7 @@ from cpmodel.cp_control import build_cp_control_law, build_cps_dT, build_ideal_z
 from cpmodel.lip import build_capture_point, build_cp_solution
 from cpmodel.polygon import MAX_VERTICES
 from cpmodel.projection import build_projection
+from cpmodel.step_adjust import build_step_adjuster
 
 __all__ = [
     "DERIVED_FIELDS",
@@ -81,12 +82,14 @@ __all__ = [
     "TIME_EPS",
     "WINDOW",
     "StateLayout",
+    "build_cp_adjust_due",
     "build_cp_advance_due",
     "build_cp_control_output",
     "build_cp_controller",
     "build_cp_controller_step",
     "build_cp_plan_advance",
     "build_cp_plan_init",
+    "build_cp_step_adjust",
     "build_footstep_zmp",
     "build_polygon_margin",
     "build_straight_plan_phase",
@@ -108,6 +111,10 @@ PARAMETER_NAMES: tuple[str, ...] = (
     "step_width", "step_time", "n_steps", "foot_length", "foot_width", "initial_ds_time",
     "final_ds_time", "swing_height", "eos_method", "first_swing", "cp_offset_forward",
     "cp_offset_inward", "zmp_anchor_forward", "zmp_anchor_inward",
+    # step adjustment (cpmodel.step_adjust)
+    "step_adjustment", "max_step_length", "min_step_width", "max_step_width", "min_step_time",
+    "max_step_time", "adjust_weight_step", "adjust_weight_offset", "adjust_weight_time",
+    "adjust_deadband", "adjust_lock_time",
 )  # fmt: skip
 
 #: Fields of a phase record (what a plan source provides per phase).
@@ -177,9 +184,17 @@ class StateLayout:
         return self.vertices.stop + 1
 
     @property
+    def adjust(self) -> slice:
+        """Step adjustment (:func:`build_cp_step_adjust`): the shift of the plan's later
+        footholds (2), and the current phase's planned landing of the swing foot (2),
+        duration (1) and end-of-step CP (2), as the phase started."""
+        start = self.vertices.stop + 2
+        return slice(start, start + 7)
+
+    @property
     def size(self) -> int:
         """Length of ``x``."""
-        return self.vertices.stop + 2
+        return self.adjust.stop
 
 
 def layout(window: int = WINDOW, max_vertices: int = MAX_VERTICES) -> StateLayout:
@@ -537,19 +552,26 @@ def _derive(
     return rows
 
 
+def _landing(record: ca.SX) -> ca.SX:
+    """The swing foot's landing (x, y) of a single-support record (support 1: the right
+    foot swings; double support: the left foot's position, unused)."""
+    return _sel(record[_R["support"]] < 1.5, record[5:7], record[2:4])
+
+
 def _pack(
     lay: StateLayout, k: ca.SX, feet_start: ca.SX, records: list[ca.SX], p: ca.SX,
-    t_start0: ca.SX, cp_start0: ca.SX,
+    t_start0: ca.SX, cp_start0: ca.SX, shift: ca.SX,
 ) -> ca.SX:  # fmt: skip
     rows = _derive(records, feet_start, t_start0, cp_start0, p)
     rec0 = records[0]
+    nominal = ca.vertcat(shift, _landing(rec0), rec0[_R["duration"]], rows[0][3:5])
     verts, nv = build_support_polygon(lay.max_vertices)(
         rec0[_R["support"]], feet_start[0:3], feet_start[3:6], p[_P["foot_length"]],
         p[_P["foot_width"]],
     )  # fmt: skip
     zmp0 = rows[0][5:7]
     margin = build_polygon_margin(lay.max_vertices)(zmp0, verts, nv)
-    return ca.vertcat(k, feet_start, *records, *rows, ca.vec(verts), nv, margin)
+    return ca.vertcat(k, feet_start, *records, *rows, ca.vec(verts), nv, margin, nominal)
 
 
 def _unpack_records(lay: StateLayout, x: ca.SX) -> list[ca.SX]:
@@ -587,7 +609,7 @@ def build_cp_plan_init(window: int = WINDOW) -> ca.Function:
     records = [rec_in[j * _NR : (j + 1) * _NR] for j in range(window)]
     feet_start = records[0][2:8]
     cp0 = 0.5 * (feet_start[0:2] + feet_start[3:5])
-    x0 = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0)
+    x0 = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0, ca.SX.zeros(2))
     return ca.Function("cp_plan_init", [rec_in, p], [x0], ["records", "p"], ["x0"],
                        {"cse": True})  # fmt: skip
 
@@ -606,11 +628,16 @@ def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
     k = x[lay.phase]
     records = _unpack_records(lay, x)
     rows = _unpack_derived(lay, x)
-    new_records = [*records[1:], incoming]
+    # step adjustment: the plan's later footholds move with the adjusted ones
+    shift = x[lay.adjust][0:2]
+    adjusting = p[_P["step_adjustment"]] > 0.5
+    moved = ca.vertcat(incoming[0:2], incoming[2:4] + shift, incoming[4], incoming[5:7] + shift,
+                       incoming[7:])  # fmt: skip
+    new_records = [*records[1:], _sel(adjusting, moved, incoming)]
     feet_start = records[0][2:8]
     t_next = rows[0][_D["t_start"]] + records[0][_R["duration"]]
     cp_next = rows[0][3:5]
-    x_next = _pack(lay, k + 1.0, feet_start, new_records, p, t_next, cp_next)
+    x_next = _pack(lay, k + 1.0, feet_start, new_records, p, t_next, cp_next, shift)
     return ca.Function("cp_plan_advance", [x, incoming, p], [x_next],
                        ["x", "next_record", "p"], ["x_next"], {"cse": True})  # fmt: skip
 
@@ -681,6 +708,100 @@ def build_cp_advance_due(window: int = WINDOW) -> ca.Function:
 
 
 @cache
+def build_cp_adjust_due(window: int = WINDOW) -> ca.Function:
+    """``(x, t, p) -> (due)``: 1 if the step adjuster runs this period: ``step_adjustment``
+    on, a single-support phase that is not the last one, and more than ``adjust_lock_time``
+    of the (adjusted) step left."""
+    lay = layout(window)
+    x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    rec0, row0 = _unpack_records(lay, x)[0], _unpack_derived(lay, x)[0]
+    tau = t - row0[_D["t_start"]]
+    due = ca.logic_and(
+        ca.logic_and(p[_P["step_adjustment"]] > 0.5, rec0[_R["support"]] > 0.5),
+        ca.logic_and(rec0[_R["final"]] < 0.5,
+                     tau < rec0[_R["duration"]] - p[_P["adjust_lock_time"]]),
+    )  # fmt: skip
+    return ca.Function("cp_adjust_due", [x, t, p], [due], ["x", "t", "p"], ["due"])
+
+
+@cache
+def build_cp_step_adjust(window: int = WINDOW) -> ca.Function:
+    r"""``(x, t, com, com_vel, p) -> (x_next)``: one period of online step adjustment.
+
+    The adjuster (:func:`cpmodel.step_adjust.build_step_adjuster`) moves the current step's
+    landing (and with ``step_adjustment`` 2 its duration) from the measured CP, against the
+    phase's plan as it started (``x``'s adjust part), for the part of the end-of-step CP error
+    that the ankle cannot correct: the ZMP it assumes held is CPS's ZMP (12) towards the
+    planned end-of-step CP, projected onto the support polygon (Sec. III-D), so an error the
+    ankle can correct moves no foothold. The landing foot keeps its planned yaw.
+    The move :math:`\delta` of the landing since the last period shifts every later foothold
+    of the window that has swung by then (the landed foot, and the stance foot once it has
+    swung again), and the plan's rows still to come (``shift``); the derived rows (start
+    times, end-of-step CPs, ideal ZMPs) and the ideal ZMP's margin are recomputed. The
+    support polygon of the single-support phase (the stance sole) does not change.
+    """
+    lay = layout(window)
+    m = lay.max_vertices
+    x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    w = _omega(p)
+    records = _unpack_records(lay, x)
+    rows = _unpack_derived(lay, x)
+    adj = x[lay.adjust]
+    shift, landing_n, t_n, eos_n = adj[0:2], adj[2:4], adj[4], adj[5:7]
+    rec0, row0 = records[0], rows[0]
+    feet_start = x[lay.feet_start]
+    stance_left = rec0[_R["support"]] < 1.5
+    stance = _sel(stance_left, feet_start[0:3], feet_start[3:6])
+    swing_left = _sel(stance_left, 0.0, 1.0)
+    cp = build_capture_point()(com, vel, w)
+    limits = ca.vertcat(*(p[_P[n]] for n in ("max_step_length", "min_step_width",
+                                              "max_step_width", "min_step_time",
+                                              "max_step_time")))  # fmt: skip
+    weights = ca.vertcat(*(p[_P[n]] for n in ("adjust_weight_step", "adjust_weight_offset",
+                                               "adjust_weight_time")))  # fmt: skip
+    tau = t - row0[_D["t_start"]]
+    # the ZMP the ankle can hold: CPS's ZMP for the planned end-of-step CP (12), projected
+    # onto the support polygon as the controller projects (Sec. III-D); the adjuster steps
+    # only for what that ZMP misses
+    verts, nv = x[lay.vertices], x[lay.n_vertices]
+    dT = ca.fmax(t_n - tau, p[_P["dT_min"]])
+    p_d = build_cp_control_law()(cp, eos_n, w, dT)
+    p_c, _case = build_projection(m)(p_d, cp, eos_n, ca.reshape(verts, 2, m), nv)
+    landing, duration, _ = build_step_adjuster()(
+        stance, swing_left, landing_n, eos_n, p_c, cp, tau, t_n, w,
+        _sel(p[_P["step_adjustment"]] > 1.5, 1.0, 0.0), limits, weights,
+        p[_P["adjust_deadband"]], p[_P["adjust_lock_time"]],
+    )  # fmt: skip
+    delta = landing - _landing(rec0)
+    # the landing foot: x/y of the right foot (stance left) or of the left foot
+    new0 = ca.vertcat(rec0[0], duration,
+                      _sel(stance_left, rec0[2:4], landing), rec0[4],
+                      _sel(stance_left, landing, rec0[5:7]), rec0[7:])  # fmt: skip
+    new_records = [new0]
+    stance_swung = ca.SX(0.0)  # has the phase-0 stance foot swung by record j?
+    for j in range(1, window):
+        rec = records[j]
+        # in record j the stance foot of phase 0 swings if the other foot supports
+        swings = _sel(stance_left, rec[_R["support"]] > 1.5,
+                      ca.logic_and(rec[_R["support"]] > 0.5, rec[_R["support"]] < 1.5))
+        stance_swung = ca.logic_or(stance_swung, swings)
+        d_stance = _sel(stance_swung, delta, ca.SX.zeros(2))
+        d_left = _sel(stance_left, d_stance, delta)  # the left foot is the stance foot?
+        d_right = _sel(stance_left, delta, d_stance)
+        new_records.append(ca.vertcat(rec[0:2], rec[2:4] + d_left, rec[4],
+                                      rec[5:7] + d_right, rec[7:]))  # fmt: skip
+    new_rows = _derive(new_records, feet_start, row0[_D["t_start"]], row0[1:3], p)
+    margin = build_polygon_margin(m)(new_rows[0][5:7], ca.reshape(verts, 2, m), nv)
+    x_next = ca.vertcat(x[lay.phase], feet_start, *new_records, *new_rows, verts, nv, margin,
+                        shift + delta, adj[2:])  # fmt: skip
+    return ca.Function("cp_step_adjust", [x, t, com, vel, p], [x_next],
+                       ["x", "t", "com", "com_vel", "p"], ["x_next"], {"cse": True})
+
+
+@cache
 def build_cp_controller(window: int = WINDOW) -> ca.Function:
     r"""The CP controller's control period, :math:`(x^+, y) = F(x, u, p)`.
 
@@ -699,8 +820,10 @@ def build_cp_controller(window: int = WINDOW) -> ca.Function:
     incoming = ca.MX.sym("next_record", _NR)
     due = build_cp_advance_due(window)(x, t)
     x1 = ca.if_else(due, build_cp_plan_advance(window)(x, incoming, p), x, True)
-    outs = build_cp_control_output(window)(x1, t, com, vel, p)
+    adjust = build_cp_adjust_due(window)(x1, t, p)
+    x2 = ca.if_else(adjust, build_cp_step_adjust(window)(x1, t, com, vel, p), x1, True)
+    outs = build_cp_control_output(window)(x2, t, com, vel, p)
     return ca.Function(
-        "cp_controller", [x, t, com, vel, p, incoming], [x1, *outs],
+        "cp_controller", [x, t, com, vel, p, incoming], [x2, *outs],
         ["x", "t", "com", "com_vel", "p", "next_record"], ["x_next", *OUTPUT_NAMES],
     )  # fmt: skip

@@ -53,7 +53,6 @@ Phase membership: phase :math:`k` holds on :math:`[t_k, t_{k+1})`; a time within
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
 from functools import cache, cached_property
@@ -158,6 +157,22 @@ class GaitParameters:
     zmp_anchor_offset : tuple of float
         (forward, inward) offset of the anchored ideal ZMP from the stance ankle [m]
         (method ``"recursion"``).
+    max_step_length, min_step_width, max_step_width : float
+        Reach of a step in the stance foot's frame [m]: footstep-plan limits and the box of
+        the step adjuster.
+    min_step_time, max_step_time : float
+        Step-time limits [s] (plans and the adjuster's timing).
+    max_step_yaw : float
+        Largest foot yaw relative to the stance foot [rad] (footstep plans).
+    step_adjustment : {"fixed", "location", "timing"}
+        Online step adjustment (:mod:`cpmodel.step_adjust`): fixed footholds (the paper),
+        location, or location and timing.
+    adjust_weight_step, adjust_weight_offset, adjust_weight_time : float
+        The adjuster's weights :math:`w_u, w_b, w_\\sigma`.
+    adjust_deadband : float
+        Predicted CP error below which nothing moves [m].
+    adjust_lock_time : float
+        Last part of a swing with the foothold frozen [s].
     """
 
     n_steps: int = 5
@@ -177,6 +192,18 @@ class GaitParameters:
     eos_method: Literal["offset", "recursion"] = "offset"
     cp_offset: tuple[float, float] = (0.01, 0.01)
     zmp_anchor_offset: tuple[float, float] = (0.0, 0.0)
+    max_step_length: float = 0.40
+    min_step_width: float = 0.14
+    max_step_width: float = 0.40
+    min_step_time: float = 0.4
+    max_step_time: float = 5.0
+    max_step_yaw: float = 0.4
+    step_adjustment: Literal["fixed", "location", "timing"] = "fixed"
+    adjust_weight_step: float = 1.0
+    adjust_weight_offset: float = 10.0
+    adjust_weight_time: float = 0.1
+    adjust_deadband: float = 0.005
+    adjust_lock_time: float = 0.1
 
     def __post_init__(self) -> None:
         # every range and cross rule: the one parameter table (cpmodel.parameters)
@@ -247,7 +274,11 @@ class PlanSamples:
 
 
 _EOS_CODES = {"offset": 0, "recursion": 1}
+_ADJUST_CODES = {"fixed": 0, "location": 1, "timing": 2}
 _SWING_CODES = {"right": 0, "left": 1}
+_ADJUST_FIELDS = ("max_step_length", "min_step_width", "max_step_width", "min_step_time",
+                  "max_step_time", "adjust_weight_step", "adjust_weight_offset",
+                  "adjust_weight_time", "adjust_deadband", "adjust_lock_time")  # fmt: skip
 
 
 def controller_parameter_values(
@@ -286,6 +317,8 @@ def controller_parameter_values(
         "first_swing": float(_SWING_CODES[params.first_swing]),
         "cp_offset_forward": float(params.cp_offset[0]),
         "cp_offset_inward": float(params.cp_offset[1]),
+        "step_adjustment": float(_ADJUST_CODES[params.step_adjustment]),
+        **{name: float(getattr(params, name)) for name in _ADJUST_FIELDS},
         "zmp_anchor_forward": float(params.zmp_anchor_offset[0]),
         "zmp_anchor_inward": float(params.zmp_anchor_offset[1]),
     }  # fmt: skip
@@ -364,7 +397,6 @@ class GaitPlan:
         footsteps: str | FootstepPlan,
         params: GaitParameters | None = None,
         *,
-        limits: Mapping[str, float] | None = None,
         require_feasible: bool = True,
     ) -> GaitPlan:
         """Build the plan of a footstep plan (:mod:`cpmodel.footsteps`, docs/footsteps.md).
@@ -378,11 +410,10 @@ class GaitPlan:
             Everything but the steps (COM height, feet, end-of-step CP placement, dT) and the
             defaults of the steps' optional keys (``step_time``, ``swing_height``,
             ``initial_ds_time``, ``final_ds_time``, the start stance from ``step_width``);
-            ``n_steps``, ``step_length`` and ``first_swing`` are not used.
-        limits : mapping, optional
-            The plan limits of the parameter table (``max_step_length``, ``min_step_width``,
-            ``max_step_width``, ``min_step_time``, ``max_step_time``, ``max_step_yaw``;
-            missing: their defaults), checked by :func:`cpmodel.footsteps.check_plan`.
+            ``n_steps``, ``step_length`` and ``first_swing`` are not used; the plan limits
+            (``max_step_length``, ``min_step_width``, ``max_step_width``, ``min_step_time``,
+            ``max_step_time``, ``max_step_yaw``) are checked by
+            :func:`cpmodel.footsteps.check_plan`.
         require_feasible : bool
             Refuse a plan whose ideal ZMP leaves a support polygon.
 
@@ -396,7 +427,6 @@ class GaitPlan:
             footsteps)  # fmt: skip
         text = footsteps if isinstance(footsteps, str) else fp.to_json()
         values = {k: v for k, v in fmu_values(p).items() if k in _CONTROLLER_PARAMETERS}
-        values.update(limits or {})
         check_plan(fp, values)
         table = fp.records(PlanDefaults.from_parameters(values))
         return cls._build(p, table, text, require_feasible)

@@ -203,6 +203,8 @@ _PLAN = (*_CTRL, *_GAIT)
 _WALK = (*_PLAN, "BipedPlant")
 _ALL = MODELS
 _LIP = ("LipPlant", "LipPlantParameters")
+_LIMITS = (*_CTRL, *_GAIT)  # plan limits (footstep plans) and step-adjustment limits
+_ADJ = (*_CP, *_GAIT)
 
 
 def _lo_open(low: float, high: float) -> Range:
@@ -293,22 +295,37 @@ PARAMETERS: tuple[Parameter, ...] = (
     # conservative for the 12-DoF biped of cpmodel.biped (leg ~0.8 m, soles 0.22 x 0.12 m);
     # max_step_yaw 0.4 rad is a conservative hip-yaw bound pending the measured joint range
     Parameter("max_step_length", "Real", "m", 0.40, "largest forward/backward offset of a "
-              "landing foot from the stance foot, in the stance foot's frame", _CTRL,
+              "landing foot from the stance foot, in the stance foot's frame", _LIMITS,
               Range(0.0, 1.5, low_inclusive=False)),
     Parameter("min_step_width", "Real", "m", 0.14, "smallest lateral offset of a landing foot "
-              "from the stance foot (to its own side, stance frame; no leg crossing)", _CTRL,
+              "from the stance foot (to its own side, stance frame; no leg crossing)", _LIMITS,
               _lo_open(0.0, 1e4)),
     Parameter("max_step_width", "Real", "m", 0.40, "largest lateral offset of a landing foot "
-              "from the stance foot (stance frame)", _CTRL, _lo_open(0.0, 1e4)),
+              "from the stance foot (stance frame)", _LIMITS, _lo_open(0.0, 1e4)),
     Parameter("min_step_time", "Real", "s", 0.4, "shortest single-support step of a plan",
-              _CTRL, _DURATION),
+              _LIMITS, _DURATION),
     Parameter("max_step_time", "Real", "s", 5.0, "longest single-support step of a plan",
-              _CTRL, _DURATION),
+              _LIMITS, _DURATION),
     Parameter("max_step_yaw", "Real", "rad", 0.4, "largest yaw of a foot relative to the "
-              "stance foot (hip yaw per step)", _CTRL, Range(0.0, 1.5, low_inclusive=False)),
+              "stance foot (hip yaw per step)", _LIMITS, Range(0.0, 1.5, low_inclusive=False)),
     # --- appended (issue 15): footstep plans ----------------------------------------------
     Parameter("footsteps", "String", "1", "", "footstep plan as JSON text (docs/footsteps.md); "
               "empty: the straight plan of n_steps, step_length, step_width, ...", _CTRL),
+    # --- appended (issue 10): online step adjustment (cpmodel.step_adjust) ---------------
+    Parameter("step_adjustment", "Integer", "1", 0, "online step adjustment: 0 = fixed "
+              "footholds (the paper), 1 = location, 2 = location and timing", _ADJ,
+              choices=((0, "fixed"), (1, "location"), (2, "timing"))),
+    Parameter("adjust_weight_step", "Real", "1", 1.0, "step adjuster: weight w_u of the "
+              "foothold change", _ADJ, Range(1e-6, 1e6)),
+    Parameter("adjust_weight_offset", "Real", "1", 10.0, "step adjuster: weight w_b of the "
+              "end-of-step CP offset change", _ADJ, Range(1e-6, 1e6)),
+    Parameter("adjust_weight_time", "Real", "1", 0.1, "step adjuster: weight w_sigma of the "
+              "step-time change (sigma = e^(omega (T - T_n)))", _ADJ, Range(1e-6, 1e6)),
+    Parameter("adjust_deadband", "Real", "m", 0.005, "step adjuster: predicted CP error below "
+              "which no foothold moves", _ADJ, Range(0.0, 1.0)),
+    Parameter("adjust_lock_time", "Real", "s", 0.1, "step adjuster: the last part of a swing "
+              "in which the foothold is frozen, and the shortest remaining swing", _ADJ,
+              Range(0.0, 10.0)),
     # --- dataclass-only -------------------------------------------------------------------
     Parameter("Ts", "Real", "s", 0.001, "control period of the in-process plant (the FMUs "
               "take the communication step instead)", ("LipPlantParameters",), _DURATION),
@@ -355,7 +372,7 @@ def _greater_rules() -> tuple[Rule, ...]:
                      "CPS needs time to saturate dT", _PLAN)
                 for d in ("step_time", "initial_ds_time", "final_ds_time"))  # fmt: skip
     limits = tuple(Rule(f"{hi}_above_{lo}", "greater", hi, lo, "the allowed interval would be "
-                        "empty", _CTRL)
+                        "empty", _LIMITS)
                    for hi, lo in (("max_step_width", "min_step_width"),
                                   ("max_step_time", "min_step_time")))  # fmt: skip
     return (feet, *dts, *limits)
@@ -365,11 +382,14 @@ def _omega_rules() -> tuple[Rule, ...]:
     plan = tuple(Rule(f"omega_{d}", "omega_time", d, detail="e^(omega t) must stay finite",
                       models=_PLAN)
                  for d in ("step_time", "initial_ds_time", "final_ds_time"))  # fmt: skip
+    # the step adjuster's sigma = e^(omega (T - T_n)) at T = max_step_time
+    adj = Rule("omega_max_step_time", "omega_time", "max_step_time",
+               detail="e^(omega t) must stay finite", models=_ADJ)
     ts = Rule("omega_Ts", "omega_time", "Ts", detail="e^(omega t) must stay finite",
               models=("LipPlantParameters",), plan=False)
     # dT, dT_min need no rule: omega <= sqrt(100 / 0.1) = 31.6 1/s and dT <= 10 s give
     # omega dT <= 316 from the single ranges
-    return (*plan, ts)
+    return (*plan, adj, ts)
 
 
 #: The cross-parameter rules, checked in this order after every single check.

@@ -40,11 +40,13 @@ from cpmodel.cp_system import (
     PARAMETER_NAMES,
     RECORD_FIELDS,
     WINDOW,
+    build_cp_adjust_due,
     build_cp_advance_due,
     build_cp_control_output,
     build_cp_controller_step,
     build_cp_plan_advance,
     build_cp_plan_init,
+    build_cp_step_adjust,
     layout,
 )
 from cpmodel.errors import InvalidParameterError, SimulationError
@@ -231,6 +233,20 @@ def _build_cp_closed_loop_body(window: int) -> ca.Function:
 
 
 @cache
+def _build_cp_closed_loop_adjust(window: int) -> ca.Function:
+    """``(state, t, com_bias, omega, p) -> (x_next)``: the step adjustment
+    (``cp_step_adjust``) on the plant's measured outputs at ``t``."""
+    nx = layout(window).size
+    state = ca.SX.sym("state", 6 + nx)
+    t, bias, w = ca.SX.sym("t"), ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    com, vel, _zmp, _cp = build_lip_plant_output()(ca.reshape(state[:6], 3, 2), bias, w)
+    x_next = build_cp_step_adjust(window)(state[6:], t, com, vel, p)
+    return ca.Function("cp_closed_loop_adjust", [state, t, bias, w, p], [x_next],
+                       ["state", "t", "com_bias", "omega", "p"], ["x_next"])
+
+
+@cache
 def build_cp_closed_loop(n_rows: int, window: int = WINDOW) -> ca.Function:
     """One macro step of the CP controller system ``cp_controller`` and the LIP plant.
 
@@ -258,12 +274,15 @@ def build_cp_closed_loop(n_rows: int, window: int = WINDOW) -> ca.Function:
     incoming = plan[ca.DM(range(nf)) + nf * row]
     due = build_cp_advance_due(window)(x, t)
     x1 = ca.if_else(due, build_cp_plan_advance(window)(x, incoming, p), x, True)
-    nxt, record = _build_cp_closed_loop_body(window)(ca.vertcat(state[:6], x1), t, push, bias,
+    adjust = build_cp_adjust_due(window)(x1, t, p)
+    x2 = ca.if_else(adjust, _build_cp_closed_loop_adjust(window)(ca.vertcat(state[:6], x1), t,
+                                                                  bias, w, p), x1, True)
+    nxt, record = _build_cp_closed_loop_body(window)(ca.vertcat(state[:6], x2), t, push, bias,
                                                      w, ad, bd, p)  # fmt: skip
     return ca.Function(
         "cp_closed_loop",
         [state, t, push, bias, w, ad, bd, p, plan],
-        [ca.vertcat(nxt, x1), record],
+        [ca.vertcat(nxt, x2), record],
         ["state", "t", "push_force", "com_bias", "omega", "Ad", "Bd", "p", "plan"],
         ["state_next", "record"],
     )
@@ -398,7 +417,10 @@ def _event_loop() -> CompiledEventLoop | None:
     try:
         return CompiledEventLoop(build_cp_advance_due(), build_cp_plan_advance(),
                                  _build_cp_closed_loop_body(WINDOW), per_sample=(2,),
-                                 p_index=7, lookahead=WINDOW)  # fmt: skip
+                                 p_index=7, lookahead=WINDOW,
+                                 adjust_due=build_cp_adjust_due(),
+                                 adjust=_build_cp_closed_loop_adjust(WINDOW),
+                                 adjust_inputs=(3, 4, 7))  # fmt: skip
     except CompilerUnavailableError:
         return None
 

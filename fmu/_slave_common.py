@@ -136,28 +136,32 @@ def controller_output_values(o: Any) -> list[Any]:
     ]  # fmt: skip
 
 
-def controller_plan(value: Callable[[str], Any], **fixed: Any) -> GaitPlan:
+def controller_plan(value: Callable[[str], Any], model: str, **fixed: Any) -> GaitPlan:
     """The gait plan of a controller FMU's parameters: the footstep plan of the String
     parameter ``footsteps`` (JSON, :mod:`cpmodel.footsteps`) or, when it is empty, the straight
     plan of ``n_steps``, ``step_length``, ... (``value`` and ``fixed`` as
     :func:`gait_parameters`)."""
-    params = gait_parameters(value, **fixed)
+    params = gait_parameters(value, model, **fixed)
     text = value("footsteps")
     if text:
         return GaitPlan.from_footsteps(text, params)
     return GaitPlan.from_parameters(params)
 
 
-def gait_parameters(value: Callable[[str], Any], **fixed: Any) -> GaitParameters:
+def gait_parameters(
+    value: Callable[[str], Any], model: str | None = None, **fixed: Any
+) -> GaitParameters:
     """:class:`~cpmodel.gait.GaitParameters` from FMU parameters (``value(name)``).
 
-    Reads every plan parameter of the table (:mod:`cpmodel.parameters`) that both controller
-    FMUs have (choices such as ``eos_method``/``first_swing`` as their Integer codes, pairs
-    such as ``cp_offset`` as two scalars); ``fixed`` gives fields the FMU does not have as
-    parameters (e.g. ``dT`` of the preview controller) or that the caller reads itself.
+    Reads every plan parameter of the table (:mod:`cpmodel.parameters`) that the controller
+    FMU ``model`` has (default: those both controller FMUs have; choices such as
+    ``eos_method``/``first_swing`` as their Integer codes, pairs such as ``cp_offset`` as two
+    scalars); ``fixed`` gives fields the FMU does not have as parameters or that the caller
+    reads itself. The other fields keep their defaults (e.g. ``dT`` of the preview controller).
     """
+    models = CONTROLLER_MODELS if model is None else (model,)
     names = [p.name for p in parameters_of("GaitParameters")
-             if p.field_name not in fixed and all(m in p.models for m in CONTROLLER_MODELS)]
+             if p.field_name not in fixed and all(m in p.models for m in models)]
     kwargs = dataclass_fields("GaitParameters", {n: value(n) for n in names})
     kwargs.update(fixed)
     return GaitParameters(**kwargs)

@@ -55,7 +55,7 @@ class CapturePointController(ControllerSlave):
     def _build(self) -> None:
         par = self._par
         check_parameters({p.name: par(p.name) for p in parameters_of(self.MODEL)}, self.MODEL)
-        plan = controller_plan(par, dT=par("dT"), dT_min=par("dT_min"))
+        plan = controller_plan(par, self.MODEL)
         self._ctrl = _controllers.CapturePointController(
             plan, par("mode"), dT=par("dT"), dT_min=par("dT_min"),
             cpt_reference=par("cpt_reference"),

@@ -51,7 +51,7 @@ class PreviewController(ControllerSlave):
         par = self._par
         check_parameters({p.name: par(p.name) for p in parameters_of(self.MODEL)}, self.MODEL)
         horizon = par("preview_horizon")
-        plan = controller_plan(par)
+        plan = controller_plan(par, self.MODEL)
         gait = plan.params
         gains = compute_preview_gains(gait.com_height, gait.gravity, dt=PATTERN_DT,
                                       horizon=horizon)  # fmt: skip
