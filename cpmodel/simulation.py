@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import csv
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cache
 from pathlib import Path
 from typing import Literal
@@ -580,6 +580,8 @@ def simulate_stepwise(
     buf = {k: np.zeros((n, 2)) for k in ("com", "vel", "zmp", "cp", "zd", "zc", "cpd", "cpr")}
     dts = np.zeros(n)
     case = np.zeros(n, dtype=int)
+    feet = np.zeros((n, 8))  # the controller's feet (x, y, z, yaw each): adjusted ones too
+    phase = np.zeros((n, 3), dtype=int)  # support, step_index, walking_done
     for k, tk in enumerate(t):
         y = lip.outputs()
         o = ctrl.step(float(tk), y["com"], y["com_vel"])
@@ -587,8 +589,13 @@ def simulate_stepwise(
         buf["cp"][k], buf["zd"][k], buf["zc"][k] = o.cp, o.zmp_des, o.zmp_cmd
         buf["cpd"][k], buf["cpr"][k] = o.cp_des, o.cp_ref
         dts[k], case[k] = o.dT_now, o.projection_case
+        feet[k, 0:3], feet[k, 3], feet[k, 4:7], feet[k, 7] = (o.foot_left, o.foot_left_yaw,
+                                                              o.foot_right, o.foot_right_yaw)
+        phase[k] = o.support, o.step_index, o.walking_done
         lip.step(o.zmp_cmd, forces[k])
-    samples = plan.sample(t)
+    samples = replace(plan.sample(t), foot_left=feet[:, 0:3], foot_left_yaw=feet[:, 3],
+                      foot_right=feet[:, 4:7], foot_right_yaw=feet[:, 7], support=phase[:, 0],
+                      step_index=phase[:, 1], walking_done=phase[:, 2].astype(bool))
     cols = schema_columns(t, buf["com"].T, buf["vel"].T, buf["zmp"].T, buf["cp"].T, buf["zd"].T,
                     buf["zc"].T, buf["cpd"], buf["cpr"], dts, samples, forces)  # fmt: skip
     cols["projection_case"] = case

@@ -27,7 +27,7 @@ import numpy as np
 
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitParameters, GaitPlan
-from cpmodel.parameters import fmu_values, parameters_of
+from cpmodel.parameters import fmu_values, parameter, parameters_of
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import CSV_COLUMNS, PushProfile, SimulationResult
 from fmu.master import CoSimulation, Ordering
@@ -56,6 +56,9 @@ PLANT_FMU: dict[str, str] = {"lip": "LipPlant", "biped": "BipedPlant"}
 _PLANT_OUT = ("com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y")
 _EXTRAS = ("walking_done", "projection_case", "foot_left_yaw", "foot_right_yaw")
 _CP_ONLY = ("mode", "cpt_reference", "dT", "dT_min")
+#: Step adjustment (issue 10): CP controller only.
+_ADJUST_ONLY = ("step_adjustment", "adjust_weight_step", "adjust_weight_offset",
+                "adjust_weight_time", "adjust_deadband", "adjust_lock_time")  # fmt: skip
 _BIPED_EXTRAS = ("fallen", "torso_tilt")
 #: BipedParameters fields -> BipedPlant FMU parameters (the other fields keep their defaults).
 _BIPED_FMU_PARAMETERS = {"com_height": "com_height", "gravity": "gravity",
@@ -88,6 +91,9 @@ def controller_parameters(
     for name, value in fmu_values(params).items():
         if name in accepted:
             out[name] = value
+        elif model == "PreviewController" and name in _ADJUST_ONLY and value == parameter(
+                name).default:
+            continue  # the preview controller does not adjust steps: only the default passes
         elif not (model == "PreviewController" and name in _CP_ONLY):
             raise InvalidParameterError(f"plan.{name}", value, f"a parameter of {model}",
                                         "the FMU cannot take this plan field")  # fmt: skip
