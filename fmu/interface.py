@@ -156,6 +156,14 @@ VARIABLES: tuple[Variable, ...] = (
                  {m: "parameter" for m in MODEL_NAMES if m in p.models}, p.default)
         for p in PARAMETERS if any(m in p.models for m in MODEL_NAMES)
     ),
+    # --- appended after the parameters, so that every value reference above stays --------
+    *(
+        Variable(f"foot_{side}_yaw", "Real", "rad",
+                 f"planned {side} sole yaw about the vertical incl. swing (0: sole x axis "
+                 "along world x; the biped's torso turns to the mean of both feet)",
+                 {"BipedPlant": "input"})
+        for side in ("left", "right")
+    ),
 )  # fmt: skip
 
 

@@ -103,6 +103,7 @@ BIPED_INPUT_NAMES: tuple[str, ...] = (
     "foot_left_x", "foot_left_y", "foot_left_z",
     "foot_right_x", "foot_right_y", "foot_right_z",
     "support", "push_force_x", "push_force_y",
+    "foot_left_yaw", "foot_right_yaw",
 )  # fmt: skip
 #: DESIGN.md output names of the plant.
 BIPED_OUTPUT_NAMES: tuple[str, ...] = (
@@ -254,7 +255,9 @@ class BipedInputs:
 
     ``foot_left``/``foot_right`` are the planned sole centres (x, y, z) [m] (z = 0 on the
     ground); ``support`` is 0 (double), 1 (left) or 2 (right); ``push_force`` [N] acts at the
-    torso COM.
+    torso COM; ``foot_left_yaw``/``foot_right_yaw`` are the planned sole yaws about the
+    vertical [rad] (0: the sole's x axis along the world x axis; any real value, taken
+    modulo 2 pi).
     """
 
     zmp_cmd: np.ndarray
@@ -262,14 +265,18 @@ class BipedInputs:
     foot_right: np.ndarray
     support: int = 0
     push_force: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    foot_left_yaw: float = 0.0
+    foot_right_yaw: float = 0.0
 
     def to_array(self) -> np.ndarray:
-        """The 11 values in :data:`BIPED_INPUT_NAMES` order."""
+        """The 13 values in :data:`BIPED_INPUT_NAMES` order."""
         parts = []
         for name, value, size in (("zmp_cmd", self.zmp_cmd, 2), ("foot_left", self.foot_left, 3),
                                   ("foot_right", self.foot_right, 3),
                                   ("support", [self.support], 1),
-                                  ("push_force", self.push_force, 2)):  # fmt: skip
+                                  ("push_force", self.push_force, 2),
+                                  ("foot_left_yaw", [self.foot_left_yaw], 1),
+                                  ("foot_right_yaw", [self.foot_right_yaw], 1)):  # fmt: skip
             try:
                 arr = np.asarray(value, dtype=float).reshape(size)
             except (TypeError, ValueError):
@@ -279,8 +286,10 @@ class BipedInputs:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, float]) -> BipedInputs:
-        """From a mapping of :data:`BIPED_INPUT_NAMES` (``push_force_*`` default to 0)."""
-        missing = [n for n in BIPED_INPUT_NAMES if n not in values and "push" not in n]
+        """From a mapping of :data:`BIPED_INPUT_NAMES` (``push_force_*`` and ``foot_*_yaw``
+        default to 0)."""
+        optional = ("push_force_x", "push_force_y", "foot_left_yaw", "foot_right_yaw")
+        missing = [n for n in BIPED_INPUT_NAMES if n not in values and n not in optional]
         if missing:
             raise InvalidParameterError("inputs", sorted(values), f"a mapping with {missing}")
         g = values.get
@@ -292,6 +301,8 @@ class BipedInputs:
             ),
             support=values["support"],  # type: ignore[arg-type]
             push_force=np.array([g("push_force_x", 0.0), g("push_force_y", 0.0)], float),
+            foot_left_yaw=g("foot_left_yaw", 0.0),  # type: ignore[arg-type]
+            foot_right_yaw=g("foot_right_yaw", 0.0),  # type: ignore[arg-type]
         )
 
 

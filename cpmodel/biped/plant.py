@@ -14,8 +14,10 @@ Whole-body layer (paper Fig. 10, after the CP controller), every control period
    integrated to the desired COM :math:`(x_d, \dot x_d)`; :math:`k_z` = ``zmp_feedback``
    (default 3), :math:`\bar p_m` the measured ZMP low-passed with 5 ms.
 2. Inverse kinematics (:class:`~cpmodel.biped.ik.WholeBodyIK`): COM at
-   :math:`(x_d, z_c)`, soles at the planned ``foot_*`` positions (flat, zero yaw), torso
-   upright; one Newton step per period, warm-started (the targets move < 1 mm per period).
+   :math:`(x_d, z_c)`, soles at the planned ``foot_*`` positions, flat, at the planned yaws
+   ``foot_left_yaw``/``foot_right_yaw``, torso upright at the feet's mean yaw
+   (:func:`~cpmodel.biped.ik.torso_yaw`); one Newton step per period, warm-started (the
+   targets move < 1 mm per period).
    :math:`z_c` is ``com_height`` plus the static correction found at initialisation (servo
    deflection), so that the *estimated* COM height is ``com_height``.
 3. Servo set points (above); physics steps with ``push_force_x/y`` applied at the torso COM
@@ -376,6 +378,7 @@ class BipedPlant:
         zmp_cmd = u[0:2]
         anchors = (u[2:5], u[5:8])
         support = int(u[8])
+        yaw_left, yaw_right = float(u[11]), float(u[12])
         target = np.empty(3)
         target[2] = self._com_z
         for _ in range(n_periods):
@@ -383,8 +386,8 @@ class BipedPlant:
             if not self._fallen:
                 x_d, _v_d = self._zmp_ctrl.update(zmp_cmd, self._meas[0:2], self._meas[6:8])
                 target[0:2] = x_d
-                self._q_des[:] = self._ik.track(target, anchors[0], anchors[1],
-                                                p.ik_iterations)  # fmt: skip
+                self._q_des[:] = self._ik.track(target, anchors[0], anchors[1], p.ik_iterations,
+                                                yaw_left, yaw_right)  # fmt: skip
             self._physics_period(u[9:11])
             self._check_physics()
             self._measure(support, anchors)

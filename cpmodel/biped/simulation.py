@@ -10,6 +10,7 @@ import numpy as np
 from cpmodel._validation import check_nonnegative
 from cpmodel.biped.model import BIPED_INPUT_NAMES, BipedParameters
 from cpmodel.biped.plant import BipedPlant
+from cpmodel.biped.soles import sole_yaw
 from cpmodel.controllers import CapturePointController, PreviewController
 from cpmodel.cp_control import ControlMode
 from cpmodel.errors import InvalidParameterError, SimulationError
@@ -50,8 +51,10 @@ def simulate_biped(
     step with the commands (and the push) held. Columns: the DESIGN.md schema of
     :mod:`cpmodel.simulation` (built by its ``schema_columns``), plus ``projection_case``,
     ``push_force_x/y``, ``walking_done``, ``fallen``, the true COM ``com_true_x/y/z``, the
-    true torso tilt ``torso_tilt`` [rad] and the true sole centres
-    ``sole_left_x/y/z``, ``sole_right_x/y/z``.
+    true torso tilt ``torso_tilt`` [rad], the true sole centres
+    ``sole_left_x/y/z``, ``sole_right_x/y/z`` and yaws ``sole_left_yaw``, ``sole_right_yaw``
+    [rad] (:func:`~cpmodel.biped.soles.sole_yaw`), and the commanded sole yaws
+    ``foot_left_yaw``, ``foot_right_yaw`` [rad] (the controller's outputs, plant inputs).
 
     Parameters
     ----------
@@ -91,7 +94,8 @@ def simulate_biped(
     cpd, cpr = np.zeros((n, 2)), np.zeros((n, 2))
     dts = np.zeros(n)
     case = np.zeros(n, dtype=int)
-    extra = np.zeros((n, 11))  # fallen, com_true (3), tilt, sole_left (3), sole_right (3)
+    # fallen, com_true (3), tilt, sole_left (3), sole_right (3), sole yaws (2), foot yaws (2)
+    extra = np.zeros((n, 15))
     qpos = np.zeros((n, plant.model.nq)) if record_qpos else None
     d = plant.data
     torso, (sole_left, sole_right) = plant.torso_body, plant.sole_sites
@@ -110,6 +114,9 @@ def simulate_biped(
         extra[k, 4] = plant.torso_tilt()
         extra[k, 5:8] = d.site_xpos[sole_left]
         extra[k, 8:11] = d.site_xpos[sole_right]
+        extra[k, 11] = sole_yaw(d.site_xmat[sole_left])
+        extra[k, 12] = sole_yaw(d.site_xmat[sole_right])
+        extra[k, 13], extra[k, 14] = o.foot_left_yaw, o.foot_right_yaw
         if qpos is not None:
             qpos[k] = d.qpos
         if y.fallen and fall_row is None:
@@ -120,6 +127,7 @@ def simulate_biped(
         u[0:2], u[2:5], u[5:8] = o.zmp_cmd, o.foot_left, o.foot_right
         u[8] = o.support
         u[9:11] = forces[k]
+        u[11], u[12] = o.foot_left_yaw, o.foot_right_yaw
         if not np.all(np.isfinite(u)):
             raise SimulationError(f"the controller produced non-finite commands at t = {t[k]:g}")
         plant.step_array(1, u)
@@ -138,6 +146,9 @@ def simulate_biped(
         cols[f"sole_left_{ax}"] = ex[:, 5 + i].copy()
         cols[f"sole_right_{ax}"] = ex[:, 8 + i].copy()
     cols["torso_tilt"] = ex[:, 4].copy()
+    for i, name in enumerate(("sole_left_yaw", "sole_right_yaw", "foot_left_yaw",
+                              "foot_right_yaw")):  # fmt: skip
+        cols[name] = ex[:, 11 + i].copy()
     name = {"cpt": "CPT", "cps": "CPS", "preview": "PREVIEW"}[controller.lower()]
     return SimulationResult(
         controller=name, columns=cols, plan=plan, Ts=ts,
