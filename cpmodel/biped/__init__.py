@@ -4,9 +4,14 @@ One subject per module, dependencies pointing down the list:
 
 =================================  ==========================================================
 :mod:`cpmodel.biped.zmp`           ZMP from the ankle FT sensors, position-based ZMP control
-:mod:`cpmodel.biped.ik`            whole-body inverse kinematics (COM, feet, upright torso)
+:mod:`cpmodel.biped.ik`            whole-body inverse kinematics (COM, feet with yaw, upright
+                                   torso at the feet's mean yaw)
 :mod:`cpmodel.biped.model`         the MJCF model (``data/biped.xml``, the one model of the
-                                   robot), :class:`BipedParameters`, the plant's I/O records
+                                   robot), :class:`BipedParameters`, the plant's I/O records,
+                                   per-step limits for plan checks (:func:`step_limits`,
+                                   :func:`stance_reach`, :func:`reachable_step_box`)
+:mod:`cpmodel.biped.soles`         sole poses (yaw) from the site frames, rotated footprints,
+                                   support polygon of the actual feet
 :mod:`cpmodel.biped.estimator`     COM position/velocity and ZMP from IMU, encoders, FT sensors
 :mod:`cpmodel.biped.plant`         :class:`BipedPlant`: physics, sensors, whole-body layer
 :mod:`cpmodel.biped.simulation`    :func:`simulate_biped`: closed loop with a controller
@@ -17,11 +22,19 @@ Analyses of biped runs (ZMP-lag identification, push search, landing errors, imp
 part of the model: they live in :mod:`verification.biped`.
 """
 
-from cpmodel.biped.ik import IK_DAMPING, MAX_STEP, IKResult, WholeBodyIK
+from cpmodel.biped.ik import (
+    IK_DAMPING,
+    MAX_STEP,
+    IKResult,
+    WholeBodyIK,
+    torso_yaw,
+    yaw_difference,
+)
 from cpmodel.biped.model import (
     BIPED_INPUT_NAMES,
     BIPED_OUTPUT_NAMES,
     COM_HEIGHT_RANGE,
+    JOINT_MARGIN,
     MAX_PUSH_FORCE,
     MODEL_FOOT_LENGTH,
     MODEL_FOOT_WIDTH,
@@ -29,12 +42,19 @@ from cpmodel.biped.model import (
     BipedInputs,
     BipedOutputs,
     BipedParameters,
+    BipedStepLimits,
     BipedTruth,
+    StanceReach,
+    StepBox,
     biped_xml,
     load_biped_model,
+    reachable_step_box,
+    stance_reach,
+    step_limits,
 )
 from cpmodel.biped.plant import BipedPlant
 from cpmodel.biped.simulation import ControllerName, simulate_biped
+from cpmodel.biped.soles import sole_poses, sole_rectangle, sole_yaw, support_polygon
 from cpmodel.biped.zmp import (
     MAX_ZMP_FEEDBACK,
     ZmpController,
@@ -48,6 +68,7 @@ __all__ = [
     "BIPED_OUTPUT_NAMES",
     "COM_HEIGHT_RANGE",
     "IK_DAMPING",
+    "JOINT_MARGIN",
     "MAX_PUSH_FORCE",
     "MAX_STEP",
     "MAX_ZMP_FEEDBACK",
@@ -58,9 +79,12 @@ __all__ = [
     "BipedOutputs",
     "BipedParameters",
     "BipedPlant",
+    "BipedStepLimits",
     "BipedTruth",
     "ControllerName",
     "IKResult",
+    "StanceReach",
+    "StepBox",
     "WholeBodyIK",
     "ZmpController",
     "ZmpControllerGains",
@@ -68,7 +92,16 @@ __all__ = [
     "combine_cops",
     "foot_cop",
     "load_biped_model",
+    "reachable_step_box",
     "simulate_biped",
+    "sole_poses",
+    "sole_rectangle",
+    "sole_yaw",
+    "stance_reach",
+    "step_limits",
+    "support_polygon",
+    "torso_yaw",
+    "yaw_difference",
 ]
 
 #: Analyses that left the model for :mod:`verification.biped` (cpmodel never imports

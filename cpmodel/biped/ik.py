@@ -62,13 +62,13 @@ MAX_STEP = 0.2
 
 
 def yaw_difference(yaw_a: float, yaw_b: float) -> float:
-    """:math:`\psi_a - \psi_b` wrapped to :math:`[-\pi, \pi]` [rad] (IEEE remainder, exact
+    r""":math:`\psi_a - \psi_b` wrapped to :math:`[-\pi, \pi]` [rad] (IEEE remainder, exact
     for ``yaw_a == yaw_b``)."""
     return math.remainder(yaw_a - yaw_b, 2.0 * math.pi)
 
 
 def torso_yaw(foot_left_yaw: float, foot_right_yaw: float) -> float:
-    """Torso yaw that the IK holds for the given sole yaws [rad]: their mean on the circle.
+    r"""Torso yaw that the IK holds for the given sole yaws [rad]: their mean on the circle.
 
     .. math:: \psi_t = \psi_R + \tfrac12\,\mathrm{wrap}(\psi_L - \psi_R)
 

@@ -57,6 +57,7 @@ import importlib.resources
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
+from functools import cache
 
 import mujoco
 import numpy as np
@@ -68,6 +69,7 @@ from cpmodel._validation import (
     check_positive,
     check_positive_int,
 )
+from cpmodel.biped.ik import WholeBodyIK, yaw_difference
 from cpmodel.biped.zmp import ZmpControllerGains
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitPlan
@@ -77,6 +79,7 @@ __all__ = [
     "BIPED_INPUT_NAMES",
     "BIPED_OUTPUT_NAMES",
     "COM_HEIGHT_RANGE",
+    "JOINT_MARGIN",
     "MAX_PUSH_FORCE",
     "MODEL_FOOT_LENGTH",
     "MODEL_FOOT_WIDTH",
@@ -84,9 +87,15 @@ __all__ = [
     "BipedInputs",
     "BipedOutputs",
     "BipedParameters",
+    "BipedStepLimits",
     "BipedTruth",
+    "StanceReach",
+    "StepBox",
     "biped_xml",
     "load_biped_model",
+    "reachable_step_box",
+    "stance_reach",
+    "step_limits",
 ]
 
 #: Sole size of the MJCF model [m] (the model geometry is fixed).
@@ -338,3 +347,253 @@ class BipedTruth:
     sole_right: np.ndarray  # (3,)
     cop: np.ndarray  # (2,) centre of pressure of all floor contacts (nan if none)
     normal_force: float  # [N] total floor normal force
+
+
+# ------------------------------------------------------------------------------ step limits
+#: Smallest distance to a joint bound [rad] for a stance to count as reachable (a joint at its
+#: bound, e.g. a stretched knee at 0, leaves the IK singular or clamped).
+JOINT_MARGIN = 0.05
+
+
+@dataclass(frozen=True)
+class StanceReach:
+    """Outcome of :func:`stance_reach`.
+
+    ``reachable``: the IK converged (residual < 1e-9 m/rad) with every joint at least
+    ``joint_margin`` inside its range; ``residual`` [m or rad]; ``margin`` the smallest
+    distance of a joint to its bound [rad] and ``joint`` its name; ``qpos`` (19,) the pose.
+    """
+
+    reachable: bool
+    residual: float
+    margin: float
+    joint: str
+    qpos: np.ndarray
+
+
+@dataclass(frozen=True)
+class BipedStepLimits:
+    r"""Per-step kinematic limits of the reference biped, read from the MJCF (not retyped).
+
+    For a footstep-plan feasibility check. Yaw: a flat foot's yaw relative to the torso is its
+    hip yaw angle (:mod:`cpmodel.biped.ik`), and the IK holds the torso at the feet's mean yaw,
+    so the wrapped yaw difference :math:`\Delta\psi = \psi_L - \psi_R` of two feet on the
+    ground (double support, and every landing) must lie in ``relative_yaw``:
+    :math:`q_{L} = \Delta\psi/2 \in` ``hip_yaw_left``, :math:`q_{R} = -\Delta\psi/2 \in`
+    ``hip_yaw_right``. :math:`\Delta\psi > 0` opens the toes (left foot turned left of the
+    right one); a turn in place of :math:`\Delta\Psi` takes at least
+    :math:`\lceil |\Delta\Psi| / \Delta\psi_{max} \rceil` steps of the leading foot.
+    Reach (``step_length``, ``step_width``): from :func:`reachable_step_box`.
+
+    Parameters
+    ----------
+    hip_yaw_left, hip_yaw_right : tuple of float
+        Ranges of ``l_hip_yaw``/``r_hip_yaw`` [rad].
+    hip_roll_left, hip_roll_right : tuple of float
+        Ranges of the hip roll joints [rad] (they bound side steps).
+    relative_yaw : tuple of float
+        Allowed :math:`\psi_L - \psi_R` (wrapped to :math:`[-\pi, \pi]`) [rad].
+    hip_offset : float
+        Lateral distance of each hip from the torso origin [m].
+    leg_length : float
+        Hip to ankle with a straight knee (thigh + shank) [m].
+    sole_height : float
+        Ankle centre above the sole [m].
+    """
+
+    hip_yaw_left: tuple[float, float]
+    hip_yaw_right: tuple[float, float]
+    hip_roll_left: tuple[float, float]
+    hip_roll_right: tuple[float, float]
+    relative_yaw: tuple[float, float]
+    hip_offset: float
+    leg_length: float
+    sole_height: float
+
+    def relative_yaw_ok(
+        self, foot_left_yaw: float, foot_right_yaw: float, margin: float = JOINT_MARGIN
+    ) -> bool:
+        """True if two feet on the ground with these yaws [rad] keep both hip yaw joints at
+        least ``margin`` [rad] inside their ranges (the wrapped difference within
+        ``relative_yaw`` shrunk by ``2 margin``)."""
+        lo, hi = self.relative_yaw
+        d = yaw_difference(foot_left_yaw, foot_right_yaw)
+        return lo + 2.0 * margin <= d <= hi - 2.0 * margin
+
+
+def _joint_range(model: mujoco.MjModel, name: str) -> tuple[float, float]:
+    lo, hi = model.jnt_range[model.joint(name).id]
+    return (float(lo), float(hi))
+
+
+def step_limits(model: mujoco.MjModel | None = None) -> BipedStepLimits:
+    """The per-step limits of :class:`BipedStepLimits`, from ``model`` (default: the reference
+    biped, :func:`load_biped_model`)."""
+    m = model if model is not None else _reference_model()
+    yl, yr = _joint_range(m, "l_hip_yaw"), _joint_range(m, "r_hip_yaw")
+    rel = (max(2.0 * yl[0], -2.0 * yr[1]), min(2.0 * yl[1], -2.0 * yr[0]))
+    thigh = float(np.linalg.norm(m.body_pos[m.body("l_shank").id]))
+    shank = float(np.linalg.norm(m.body_pos[m.body("l_ankle_link").id]))
+    return BipedStepLimits(
+        hip_yaw_left=yl, hip_yaw_right=yr,
+        hip_roll_left=_joint_range(m, "l_hip_roll"), hip_roll_right=_joint_range(m, "r_hip_roll"),
+        relative_yaw=rel,
+        hip_offset=float(m.body_pos[m.body("l_hip_yaw_link").id][1]),
+        leg_length=thigh + shank,
+        sole_height=float(-m.site_pos[m.site("l_sole").id][2]),
+    )  # fmt: skip
+
+
+@cache
+def _reference_model() -> mujoco.MjModel:
+    return load_biped_model()
+
+
+def _foot(value: object, name: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(name, value, "(x, y, yaw) in m, m, rad") from None
+    for v in arr:
+        check_finite(v, name)
+    return arr
+
+
+def stance_reach(
+    foot_left: np.ndarray,
+    foot_right: np.ndarray,
+    com_height: float = 0.80,
+    *,
+    joint_margin: float = JOINT_MARGIN,
+    stages: int = 8,
+) -> StanceReach:
+    """Can the biped stand on these two footholds (double support, COM over their midpoint)?
+
+    Whole-body IK (:class:`~cpmodel.biped.ik.WholeBodyIK`) from the default stance (feet at
+    :math:`y = \\pm 0.10` m, yaw 0), moved to the target in ``stages`` equal steps of the
+    feet (30 Newton iterations each): reachable if it converges with every joint at least
+    ``joint_margin`` inside its range. This is the landing configuration of a step (both feet
+    down, both legs stretched furthest), the binding one for reach and yaw.
+
+    Parameters
+    ----------
+    foot_left, foot_right : array_like, shape (3,)
+        Sole centre ``x, y`` [m] and yaw [rad] on the ground.
+    com_height : float
+        COM height [m], in :data:`COM_HEIGHT_RANGE`.
+    joint_margin : float
+        Required distance of every joint from its bounds [rad], >= 0.
+    stages : int
+        Continuation steps from the default stance (>= 1).
+    """
+    fl, fr = _foot(foot_left, "foot_left"), _foot(foot_right, "foot_right")
+    zc = check_in_range(com_height, "com_height", *COM_HEIGHT_RANGE, "m")
+    margin_req = check_nonnegative(joint_margin, "joint_margin", "rad")
+    n = check_positive_int(stages, "stages")
+    m = _reference_model()
+    ik = WholeBodyIK(m)
+    q = m.qpos0.copy()
+    q[2] = zc + 0.05
+    for side in (0, 6):  # bent knees: away from the straight-knee singularity
+        q[7 + side + 2], q[7 + side + 3], q[7 + side + 4] = -0.5, 1.0, -0.5
+    ik.set_qpos(q)
+    start = (np.array([0.0, 0.10, 0.0]), np.array([0.0, -0.10, 0.0]))
+    res = ik.solve(np.array([0.0, 0.0, zc]), *start, max_iterations=50, tolerance=1e-12)
+    yaw_right = math.remainder(fr[2], 2.0 * math.pi)
+    yaw_left = yaw_right + yaw_difference(fl[2], fr[2])  # = fl[2] modulo 2 pi
+    for k in range(1, n + 1):
+        s = k / n
+        left = np.array([s * fl[0], start[0][1] + s * (fl[1] - start[0][1]), 0.0])
+        right = np.array([s * fr[0], start[1][1] + s * (fr[1] - start[1][1]), 0.0])
+        com = np.array([0.5 * (left[0] + right[0]), 0.5 * (left[1] + right[1]), zc])
+        res = ik.solve(com, left, right, foot_left_yaw=s * yaw_left,
+                       foot_right_yaw=s * yaw_right, max_iterations=30,
+                       tolerance=1e-12)  # fmt: skip
+    qj = res.qpos[7:]
+    lo, hi = m.jnt_range[1:, 0], m.jnt_range[1:, 1]
+    dist = np.minimum(qj - lo, hi - qj)
+    j = int(np.argmin(dist))
+    name = m.joint(j + 1).name
+    margin = float(dist[j])
+    ok = res.residual < 1e-9 and margin >= margin_req
+    return StanceReach(reachable=bool(ok), residual=res.residual, margin=margin, joint=name,
+                       qpos=res.qpos)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class StepBox:
+    """Reach of the feet from :func:`reachable_step_box` (both feet on the ground, yaw 0).
+
+    Parameters
+    ----------
+    com_height : float
+        COM height it holds for [m].
+    step_width : float
+        Lateral distance of the sole centres at which ``max_step_length`` was found [m].
+    max_step_length : float
+        Largest distance of the sole centres along x [m] (forward = backward: the stance is
+        symmetric).
+    min_step_width, max_step_width : float
+        Smallest and largest lateral distance of the sole centres at equal x [m]
+        (kinematics only: soles narrower than :data:`MODEL_FOOT_WIDTH` apart overlap, which a
+        plan check refuses separately).
+    resolution : float
+        Bisection resolution [m]; each bound is reachable, bound + resolution is not.
+    """
+
+    com_height: float
+    step_width: float
+    max_step_length: float
+    min_step_width: float
+    max_step_width: float
+    resolution: float
+
+
+def _bisect(reachable: object, good: float, bad: float, resolution: float) -> float:
+    """Largest (or smallest) value between ``good`` (reachable) and ``bad`` (not)."""
+    f = reachable  # callable float -> bool
+    while abs(bad - good) > resolution:
+        mid = 0.5 * (good + bad)
+        if f(mid):  # type: ignore[operator]
+            good = mid
+        else:
+            bad = mid
+    return good
+
+
+@cache
+def reachable_step_box(
+    com_height: float = 0.80, step_width: float = 0.20, resolution: float = 1e-3
+) -> StepBox:
+    """Reach of the legs by bisection on :func:`stance_reach` (cached; about 0.3 s).
+
+    Parameters
+    ----------
+    com_height : float
+        COM height [m], in :data:`COM_HEIGHT_RANGE`.
+    step_width : float
+        Lateral distance of the sole centres for the step-length search [m], in [0.05, 0.5].
+    resolution : float
+        Bisection resolution [m], in [1e-5, 0.05].
+    """
+    zc = check_in_range(com_height, "com_height", *COM_HEIGHT_RANGE, "m")
+    w = check_in_range(step_width, "step_width", 0.05, 0.5, "m")
+    res = check_in_range(resolution, "resolution", 1e-5, 0.05, "m")
+
+    def length_ok(length: float) -> bool:
+        h = 0.5 * length
+        return stance_reach((h, 0.5 * w, 0.0), (-h, -0.5 * w, 0.0), zc).reachable
+
+    def width_ok(width: float) -> bool:
+        return stance_reach((0.0, 0.5 * width, 0.0), (0.0, -0.5 * width, 0.0), zc).reachable
+
+    if not length_ok(0.0):
+        raise InvalidParameterError("step_width", w, "a width the biped can stand at",
+                                    f"feet {w:g} m apart are out of reach")  # fmt: skip
+    return StepBox(
+        com_height=zc, step_width=w,
+        max_step_length=_bisect(length_ok, 0.0, 2.0 * step_limits().leg_length, res),
+        min_step_width=_bisect(width_ok, w, 0.0, res),
+        max_step_width=_bisect(width_ok, w, 2.0 * step_limits().leg_length, res),
+        resolution=res,
+    )  # fmt: skip
