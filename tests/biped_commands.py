@@ -114,6 +114,7 @@ def quasi_static_step(
     shift_time: float = 1.5,
     swing_time: float = 1.0,
     swing_height: float = 0.03,
+    final_hold: float = 1.0,
     dT: float = 0.2,
 ) -> tuple[RowSource, int]:
     """A closed-loop row source for one quasi-static step in place, and its period count.
@@ -122,8 +123,9 @@ def quasi_static_step(
     (``shift_time``), hold it there ``0.3 s``, swing (``swing_time``: the swing sole lifts by
     ``swing_height`` with a :math:`\\sin^2` profile while its position and yaw blend with
     :func:`_smooth`), hold ``0.3 s``, shift back to the new midpoint (``shift_time``), hold
-    ``0.5 s``. ZMP: eq. (12) with ``dT`` [s], clamped into the support polygon of the
-    commanded feet (both soles in double support, the stance sole in single support).
+    ``final_hold`` (the COM settles on the CP with the time constant 1/ω ≈ 0.29 s). ZMP:
+    eq. (12) with ``dT`` [s], clamped into the support polygon of the commanded feet (both
+    soles in double support, the stance sole in single support).
 
     Parameters
     ----------
@@ -139,7 +141,7 @@ def quasi_static_step(
     end = np.array(swing_end, dtype=float)
     feet1 = feet0.copy()
     feet1[i_sw] = end
-    hold, final = 0.3, 0.5
+    hold, final = 0.3, final_hold
     t_sw0 = shift_time + hold
     t_sw1 = t_sw0 + swing_time
     t_back = t_sw1 + hold
