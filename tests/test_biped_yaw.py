@@ -376,3 +376,35 @@ def test_biped_fmu_yaw_input(fmu_dir: Path) -> None:
         fmu.terminate()
     finally:
         fmu.freeInstance()
+
+
+# ------------------------------------------------------------------------------ figures
+def test_top_view_draws_rotated_soles() -> None:
+    """The top view draws a biped run's true soles rotated by their recorded yaw (and the
+    plan's footholds as before): the patch vertices are the rotated rectangles."""
+    from dataclasses import replace
+
+    from cpmodel.cp_control import ControlMode
+    from cpmodel.gait import default_gait
+    from cpmodel.simulation import simulate_cp
+    from verification.bench_figures import top_view_figure
+
+    plan = default_gait()
+    run = simulate_cp(plan, ControlMode.CPT)
+    n = len(run.time)
+    cols = dict(run.columns)
+    yaw_l, yaw_r = 0.3, -0.2
+    for side, y, yaw in (("left", 0.1, yaw_l), ("right", -0.1, yaw_r)):
+        cols[f"sole_{side}_x"] = np.zeros(n)
+        cols[f"sole_{side}_y"] = np.full(n, y)
+        cols[f"sole_{side}_yaw"] = np.full(n, yaw)
+    fig = top_view_figure({"cpt": replace(run, columns=cols)}, "test")
+    verts = [np.asarray(p.get_xy())[:4] for p in fig.axes[0].patches]
+
+    def drawn(rect: np.ndarray) -> bool:
+        return any(v.shape == rect.shape and np.allclose(v, rect, atol=1e-12) for v in verts)
+
+    assert drawn(rectangle([0.0, 0.1], 0.22, 0.12, yaw_l))
+    assert drawn(rectangle([0.0, -0.1], 0.22, 0.12, yaw_r))
+    for side, centre in plan.footholds:
+        assert drawn(rectangle(centre[:2], 0.22, 0.12, 0.0)), (side, centre)

@@ -25,6 +25,7 @@ __all__ = [
     "plot_fig13",
     "plot_sweeps",
     "plot_top_view",
+    "top_view_figure",
     "write_benchmark_figures",
 ]
 
@@ -81,8 +82,25 @@ def plot_fig13(runs: dict[str, SimulationResult], title: str, path: Path) -> Pat
     return path
 
 
-def plot_top_view(runs: dict[str, SimulationResult], title: str, path: Path) -> Path:
-    """Footprints, support polygons, ZMP, CP and COM paths seen from above."""
+def _foot_patch(centre: np.ndarray, yaw: float, length: float, width: float,
+                **style: Any) -> MplPolygon:  # fmt: skip
+    """A sole footprint: the rectangle of :func:`cpmodel.polygon.rectangle`, rotated by yaw."""
+    return MplPolygon(rectangle(np.asarray(centre)[:2], length, width, yaw), closed=True,
+                      **style)  # fmt: skip
+
+
+#: True-sole columns of a biped run (:func:`cpmodel.biped.simulate_biped`) per side.
+_SOLE_COLUMNS = {side: tuple(f"sole_{side}_{c}" for c in ("x", "y", "yaw"))
+                 for side in ("left", "right")}  # fmt: skip
+
+
+def top_view_figure(runs: dict[str, SimulationResult], title: str) -> Figure:
+    """The figure of :func:`plot_top_view` (one axes per run).
+
+    Planned footprints: the plan's footholds, rotated by their yaw (``(x, y, yaw)``; a
+    foothold without a yaw is drawn at yaw 0). Biped runs (columns ``sole_*_x/y/yaw``) also
+    show the true soles at the end of every phase, rotated by their measured yaw (dotted).
+    """
     names = list(runs)
     fig, axes = _subplots(1, len(names), figsize=(5.2 * len(names), 3.4), squeeze=False)
     for j, name in enumerate(names):
@@ -91,9 +109,19 @@ def plot_top_view(runs: dict[str, SimulationResult], title: str, path: Path) -> 
         plan = r.plan
         pr = plan.params
         for side, centre in plan.footholds:
-            rect = rectangle(centre, pr.foot_length, pr.foot_width)
+            yaw = float(centre[2]) if np.size(centre) > 2 else 0.0
             color = "C0" if side == Support.LEFT else "C3"
-            ax.add_patch(MplPolygon(rect, closed=True, fc=color, alpha=0.08, ec=color, lw=0.8))
+            ax.add_patch(_foot_patch(centre, yaw, pr.foot_length, pr.foot_width, fc=color,
+                                     alpha=0.08, ec=color, lw=0.8))  # fmt: skip
+        if all(c in r.columns for cols in _SOLE_COLUMNS.values() for c in cols):
+            ends = [ph.t_end for ph in plan.phases[:-1]] + [float(r.time[-1])]
+            rows = np.unique(np.clip(np.searchsorted(r.time, ends) - 1, 0, len(r.time) - 1))
+            for side, (cx, cy, cyaw) in _SOLE_COLUMNS.items():
+                color = "C0" if side == "left" else "C3"
+                for k in rows:
+                    ax.add_patch(_foot_patch((r[cx][k], r[cy][k]), float(r[cyaw][k]),
+                                             pr.foot_length, pr.foot_width, fc="none", ec=color,
+                                             lw=0.6, ls=":"))  # fmt: skip
         for ph in (plan.phases[0], plan.phases[-1]):
             ax.add_patch(MplPolygon(ph.polygon, closed=True, fc="none", ec="0.5", lw=0.7,
                                     ls="--"))  # fmt: skip
@@ -110,7 +138,13 @@ def plot_top_view(runs: dict[str, SimulationResult], title: str, path: Path) -> 
             ax.legend(loc="lower right", fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    return fig
+
+
+def plot_top_view(runs: dict[str, SimulationResult], title: str, path: Path) -> Path:
+    """Footprints (rotated by their yaw), support polygons, ZMP, CP and COM paths seen from
+    above (:func:`top_view_figure`); biped runs add their true, rotated soles."""
+    top_view_figure(runs, title).savefig(path, dpi=110)
     return path
 
 
