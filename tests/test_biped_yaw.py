@@ -408,3 +408,27 @@ def test_top_view_draws_rotated_soles() -> None:
     assert drawn(rectangle([0.0, -0.1], 0.22, 0.12, yaw_r))
     for side, centre in plan.footholds:
         assert drawn(rectangle(centre[:2], 0.22, 0.12, 0.0)), (side, centre)
+
+
+def test_landing_yaw_errors_wrap() -> None:
+    """One error per landed foot: true minus commanded yaw at mid-stance, wrapped (a sole at
+    pi - 0.01 commanded at -pi + 0.01 is 0.02 rad off, not 2 pi - 0.02)."""
+    from dataclasses import replace
+
+    from cpmodel.cp_control import ControlMode
+    from cpmodel.gait import default_gait
+    from cpmodel.simulation import simulate_cp
+    from verification.biped.landing import landing_errors, landing_yaw_errors
+
+    plan = default_gait()
+    run = simulate_cp(plan, ControlMode.CPT)
+    n = len(run.time)
+    cols = dict(run.columns)
+    for side in ("left", "right"):
+        cols[f"sole_{side}_x"] = run[f"foot_{side}_x"].copy()
+        cols[f"sole_{side}_y"] = run[f"foot_{side}_y"].copy()
+        cols[f"foot_{side}_yaw"] = np.full(n, -math.pi + 0.01)
+        cols[f"sole_{side}_yaw"] = np.full(n, math.pi - 0.01)
+    errors = landing_yaw_errors(replace(run, columns=cols))
+    assert len(errors) == plan.params.n_steps == len(landing_errors(replace(run, columns=cols)))
+    np.testing.assert_allclose(errors, -0.02, atol=1e-12)
