@@ -19,7 +19,9 @@ foot                   1.5 kg    sole 0.22 x 0.12 m, 0.08 m below the ankle
 Hips at :math:`y = \pm 0.10` m. Per leg 6 joints (hip yaw z, hip roll x, hip pitch y, knee y,
 ankle pitch y, ankle roll x) with limits [rad] yaw ±0.6, roll ±0.5, pitch [-1.6, 0.7],
 knee [0, 2.3], ankle pitch ±1.2, ankle roll ±0.6; armature 0.5 kg m² (reflected motor
-inertia), viscous damping 0.5 N m s/rad. With straight legs the COM is 0.882 m above the soles;
+inertia), viscous damping 0.5 N m s/rad (the per-step limits a footstep plan must respect,
+read from the MJCF: :func:`step_limits`, :func:`stance_reach`, :func:`reachable_step_box`).
+With straight legs the COM is 0.882 m above the soles;
 the nominal 0.80 m needs 56° of knee flexion; ``com_height`` is accepted in [0.70, 0.86] m.
 Only the soles collide: box-plane contact (4 corners per foot), friction 1, condim 3,
 ``solref = 0.01 1``; the soles sink 0.2 mm into the floor under the robot's weight.

@@ -28,7 +28,11 @@ of the sole under the ankle) in the world frame; standing, it lies on the ground
 :math:`z = 0`. The swing trajectory is the controller's (the gait plan's quintic blend with
 lift :math:`h\,64 s^3 (1-s)^3`, ``swing_height`` :math:`h` = 0.05 m by default); the plant
 tracks it open loop, like the DLR Biped. ``support`` only selects the feet the estimator
-anchors to.
+anchors to. ``foot_left_yaw``/``foot_right_yaw`` [rad] are the planned sole yaws (default 0);
+the torso follows their mean (:func:`~cpmodel.biped.ik.torso_yaw`), so each hip yaw joint
+turns by half their wrapped difference, within ±0.6 rad: feet at most ±1.2 rad apart
+(:func:`~cpmodel.biped.model.step_limits`). A loaded sole does not turn on the floor
+(friction); a turn is a sequence of steps that land the swing foot at its new yaw.
 
 Rates
 -----
@@ -46,7 +50,9 @@ servos settle for ``settle_time``, the IK COM target is corrected by the remaini
 restarts at 0.
 
 Falls: ``fallen`` latches when the torso tilt exceeds ``fall_tilt`` (default 30°) or the true
-COM drops below ``fall_height_ratio`` × ``com_height`` (default 0.5); the servo set points are
+COM drops below ``fall_height_ratio`` × ``com_height`` (default 0.5) (both independent of the
+feet's and the torso's yaw; the measured ZMP and the ground truth use the soles' actual
+frames, any yaw: :mod:`cpmodel.biped.soles`); the servo set points are
 then frozen and the simulation goes on without NaN. A numerically unstable physics step
 (MuJoCo's bad-acceleration warning, non-finite state) raises :class:`SimulationError`.
 

@@ -9,7 +9,8 @@ measured COM :math:`c_m` and the low-passed measured ZMP :math:`\bar p_m`,
           \qquad \omega = \sqrt{g / z_c} \quad (2),
 
 the whole-body IK (COM at :math:`(x_d, z_c)`, soles at the planned ``foot_left_*`` /
-``foot_right_*`` positions, torso upright), the joint servo set points and two 0.5 ms MuJoCo
+``foot_right_*`` positions and yaws ``foot_left_yaw``/``foot_right_yaw`` [rad], torso upright
+at the feet's mean yaw), the joint servo set points and two 0.5 ms MuJoCo
 physics steps with the push force (inputs ``push_force_x/y``, at the torso COM), then samples
 the FT sensors, IMU and encoders. Outputs (DESIGN.md names): the COM estimate plus the
 constant measurement error ``com = c + com_bias`` (eq. 16), ``com_v``, the FT-sensor ZMP
@@ -31,7 +32,8 @@ bias, velocity ~0, ZMP ~``(0, 0)``), also when read in Initialization Mode.
 
 The foot inputs start at the default initial stance, ``(0, +-0.10, 0)`` m (the interface
 table's start 0 would put both soles at the origin), so a plant stepped without a controller
-stands.
+stands; the yaw inputs (the last two variables of the interface table, appended so that the
+older value references stay) start at 0.
 
 FMI semantics: the outputs at :math:`t_k` are those of the last sensor sample.
 ``doStep(t_k, h)`` advances the plant by :math:`h` (a positive multiple of the 1 ms control
