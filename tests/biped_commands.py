@@ -27,6 +27,7 @@ import numpy as np
 from cpmodel.biped import BIPED_INPUT_NAMES, BipedOutputs, BipedPlant
 from cpmodel.biped.soles import sole_poses, support_polygon
 from cpmodel.cp_control import build_cp_control_law
+from cpmodel.errors import InvalidParameterError
 from cpmodel.fast import BufferedFunction
 from cpmodel.polygon import closest_point_unchecked
 
@@ -74,15 +75,15 @@ def drive_rows(plant: BipedPlant, rows: Mapping[str, np.ndarray] | RowSource,
     ts = plant.params.control_period
     if callable(rows):
         if n_periods is None:
-            raise ValueError("n_periods is required for a callable row source")
+            raise InvalidParameterError("n_periods", None, "a count for a callable row source")
         source = rows
     else:
         table = {k: np.asarray(v, dtype=float) for k, v in rows.items()}
         n_periods = len(next(iter(table.values()))) if n_periods is None else n_periods
+        counter = iter(range(n_periods))
 
-        def source(_t: float, _y: BipedOutputs, _p: BipedPlant, _k: list[int] = [0]) -> Row:  # noqa: B006
-            k = _k[0]
-            _k[0] += 1
+        def source(_t: float, _y: BipedOutputs, _p: BipedPlant) -> Row:
+            k = next(counter)
             return {name: float(col[k]) for name, col in table.items()}
 
     optional = {"push_force_x": 0.0, "push_force_y": 0.0, "foot_left_yaw": 0.0,

@@ -186,8 +186,8 @@ def test_reachable_step_box() -> None:
     assert not stance_reach((h2, w, 0.0), (-h2, -w, 0.0)).reachable
     wide = 0.5 * (box.max_step_width + box.resolution)
     assert not stance_reach((0.0, wide, 0.0), (0.0, -wide, 0.0)).reachable
-    # the benchmark's 0.10 m steps at 0.20 m width are well inside; straight legs (0.88 m
-    # hip to ankle + 0.08 m to the sole) bound any step length by 2 sqrt(0.88^2 - ...) < 1.76
+    # the benchmark's 0.10 m steps at 0.20 m width are well inside (measured 0.81 m); two
+    # straight legs (0.88 m hip to ankle each) cannot span more than 1.76 m
     assert 0.10 < box.max_step_length < 2 * step_limits().leg_length
     assert reachable_step_box(0.72).max_step_length > box.max_step_length
 
@@ -233,6 +233,26 @@ def test_support_polygon_of_rotated_soles() -> None:
     assert 4 <= len(hull) <= 8
     with pytest.raises(InvalidParameterError, match="poses"):
         support_polygon([[0.0, 0.0]])
+
+
+def test_drive_rows_from_a_table() -> None:
+    """Rows given as columns (e.g. a controller's recorded outputs) step the plant exactly as
+    the same inputs through BipedPlant.step; missing yaw/push columns are 0."""
+    n = 120
+    table = {"zmp_cmd_x": np.linspace(0.0, 0.004, n), "zmp_cmd_y": np.zeros(n),
+             "support": np.zeros(n), "foot_left_x": np.zeros(n), "foot_left_y": np.full(n, 0.1),
+             "foot_left_z": np.zeros(n), "foot_right_x": np.zeros(n),
+             "foot_right_y": np.full(n, -0.1), "foot_right_z": np.zeros(n),
+             "foot_left_yaw": np.linspace(0.0, 0.01, n)}  # fmt: skip
+    a, b = BipedPlant(), BipedPlant()
+    run = drive_rows(a, table)
+    for k in range(n):
+        b.step(0.001, BipedInputs(np.array([table["zmp_cmd_x"][k], 0.0]), np.array([0, 0.1, 0]),
+                                  np.array([0, -0.1, 0]), foot_left_yaw=table["foot_left_yaw"][k]))
+    assert np.array_equal(a.get_state(), b.get_state())
+    assert run.inputs.shape == (n, 13) and np.all(run.inputs[:, 12] == 0.0)
+    np.testing.assert_allclose(run.time[-1], n * 0.001, rtol=1e-12)
+    assert run.soles.shape == (n, 2, 4) and not run.fallen
 
 
 # ------------------------------------------------------------------------------ a turn

@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import importlib.resources
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from functools import cache
 
@@ -475,7 +475,7 @@ def stance_reach(
     :math:`y = \\pm 0.10` m, yaw 0), moved to the target in ``stages`` equal steps of the
     feet (30 Newton iterations each): reachable if it converges with every joint at least
     ``joint_margin`` inside its range. This is the landing configuration of a step (both feet
-    down, both legs stretched furthest), the binding one for reach and yaw.
+    down, both legs stretched furthest), the binding one for reach and yaw. About 10 ms.
 
     Parameters
     ----------
@@ -551,12 +551,13 @@ class StepBox:
     resolution: float
 
 
-def _bisect(reachable: object, good: float, bad: float, resolution: float) -> float:
-    """Largest (or smallest) value between ``good`` (reachable) and ``bad`` (not)."""
-    f = reachable  # callable float -> bool
+def _bisect(reachable: Callable[[float], bool], good: float, bad: float,
+            resolution: float) -> float:  # fmt: skip
+    """The boundary between ``good`` (reachable) and ``bad`` (not), to ``resolution``; the
+    returned value is a reachable one."""
     while abs(bad - good) > resolution:
         mid = 0.5 * (good + bad)
-        if f(mid):  # type: ignore[operator]
+        if reachable(mid):
             good = mid
         else:
             bad = mid
