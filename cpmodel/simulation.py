@@ -440,9 +440,9 @@ def _record_columns(t: np.ndarray, rec: np.ndarray, forces: np.ndarray) -> dict[
     for name in ("support", "step_index", "walking_done"):
         cols[name] = np.round(rows[name][0]).astype(int)
     cols["push_force_x"], cols["push_force_y"] = forces[:, 0].copy(), forces[:, 1].copy()
-    cols["projection_case"] = np.round(rows["projection_case"][0]).astype(int)
     for side in ("left", "right"):  # extras after the schema columns
         cols[f"foot_{side}_yaw"] = rows[f"foot_{side}"][3].copy()
+    cols["projection_case"] = np.round(rows["projection_case"][0]).astype(int)
     return cols
 
 

@@ -159,7 +159,8 @@ VARIABLES: tuple[Variable, ...] = (
     # --- signals appended after the parameters (issue 15; value references stay stable) ---
     *(
         Variable(f"foot_{side}_yaw", "Real", "rad",
-                 f"planned {side} foot yaw about the vertical incl. swing interpolation",
+                 f"planned {side} sole yaw about the vertical incl. swing interpolation (0: "
+                 "sole x axis along world x; the biped's torso turns to the mean of both feet)",
                  _both("output", "input", plants=("BipedPlant",)))
         for side in ("left", "right")
     ),

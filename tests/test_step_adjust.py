@@ -171,3 +171,25 @@ def test_stepwise_equals_compiled_with_adjustment() -> None:
 def test_unreasonable_limits_are_refused(kw: dict, name: str) -> None:
     with pytest.raises((InvalidParameterError, InvalidPlanError), match=f"`{name}`"):
         GaitParameters(**kw)
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("controller", ["cpt", "cps"])
+def test_fmus_equal_in_process_with_adjustment(controller: str, fmu_dir, native_fmu_dir) -> None:  # type: ignore[no-untyped-def]
+    """A push recovered by stepping (and timing): the pythonfmu and the native FMU walk the
+    same adjusted footholds as the in-process controller (the same generated code; 1e-12 m
+    for round-off, measured 0)."""
+    from cpmodel.plant import LipPlantParameters
+    from fmu.cosim import run_cosim
+
+    plan = GaitPlan.from_parameters(GaitParameters(step_adjustment="timing"))
+    push = PushProfile((300.0, 60.0), plan.phases[2].t_start + 0.3, 0.1)
+    mode = ControlMode.CPT if controller == "cpt" else ControlMode.CPS
+    ref = simulate_cp(plan, mode, push=push).columns
+    assert np.max(np.abs(ref["foot_right_x"] - simulate_cp(plan, mode).columns[
+        "foot_right_x"])) > 0.05  # the push does move footholds  # fmt: skip
+    for where in (fmu_dir, native_fmu_dir):
+        res = run_cosim(controller, where, plan=plan, push=push,
+                        plant=LipPlantParameters(com_height=plan.params.com_height))
+        for k in SIGNALS:
+            assert np.max(np.abs(res.columns[k] - ref[k])) <= 1e-12, (where, k)

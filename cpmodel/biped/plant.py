@@ -14,8 +14,10 @@ Whole-body layer (paper Fig. 10, after the CP controller), every control period
    integrated to the desired COM :math:`(x_d, \dot x_d)`; :math:`k_z` = ``zmp_feedback``
    (default 3), :math:`\bar p_m` the measured ZMP low-passed with 5 ms.
 2. Inverse kinematics (:class:`~cpmodel.biped.ik.WholeBodyIK`): COM at
-   :math:`(x_d, z_c)`, soles at the planned ``foot_*`` positions (flat, zero yaw), torso
-   upright; one Newton step per period, warm-started (the targets move < 1 mm per period).
+   :math:`(x_d, z_c)`, soles at the planned ``foot_*`` positions, flat, at the planned yaws
+   ``foot_left_yaw``/``foot_right_yaw``, torso upright at the feet's mean yaw
+   (:func:`~cpmodel.biped.ik.torso_yaw`); one Newton step per period, warm-started (the
+   targets move < 1 mm per period).
    :math:`z_c` is ``com_height`` plus the static correction found at initialisation (servo
    deflection), so that the *estimated* COM height is ``com_height``.
 3. Servo set points (above); physics steps with ``push_force_x/y`` applied at the torso COM
@@ -26,7 +28,11 @@ of the sole under the ankle) in the world frame; standing, it lies on the ground
 :math:`z = 0`. The swing trajectory is the controller's (the gait plan's quintic blend with
 lift :math:`h\,64 s^3 (1-s)^3`, ``swing_height`` :math:`h` = 0.05 m by default); the plant
 tracks it open loop, like the DLR Biped. ``support`` only selects the feet the estimator
-anchors to.
+anchors to. ``foot_left_yaw``/``foot_right_yaw`` [rad] are the planned sole yaws (default 0);
+the torso follows their mean (:func:`~cpmodel.biped.ik.torso_yaw`), so each hip yaw joint
+turns by half their wrapped difference, within ±0.6 rad: feet at most ±1.2 rad apart
+(:func:`~cpmodel.biped.model.step_limits`). A loaded sole does not turn on the floor
+(friction); a turn is a sequence of steps that land the swing foot at its new yaw.
 
 Rates
 -----
@@ -44,7 +50,9 @@ servos settle for ``settle_time``, the IK COM target is corrected by the remaini
 restarts at 0.
 
 Falls: ``fallen`` latches when the torso tilt exceeds ``fall_tilt`` (default 30°) or the true
-COM drops below ``fall_height_ratio`` × ``com_height`` (default 0.5); the servo set points are
+COM drops below ``fall_height_ratio`` × ``com_height`` (default 0.5) (both independent of the
+feet's and the torso's yaw; the measured ZMP and the ground truth use the soles' actual
+frames, any yaw: :mod:`cpmodel.biped.soles`); the servo set points are
 then frozen and the simulation goes on without NaN. A numerically unstable physics step
 (MuJoCo's bad-acceleration warning, non-finite state) raises :class:`SimulationError`.
 
@@ -376,6 +384,7 @@ class BipedPlant:
         zmp_cmd = u[0:2]
         anchors = (u[2:5], u[5:8])
         support = int(u[8])
+        yaw_left, yaw_right = float(u[11]), float(u[12])
         target = np.empty(3)
         target[2] = self._com_z
         for _ in range(n_periods):
@@ -383,8 +392,8 @@ class BipedPlant:
             if not self._fallen:
                 x_d, _v_d = self._zmp_ctrl.update(zmp_cmd, self._meas[0:2], self._meas[6:8])
                 target[0:2] = x_d
-                self._q_des[:] = self._ik.track(target, anchors[0], anchors[1],
-                                                p.ik_iterations)  # fmt: skip
+                self._q_des[:] = self._ik.track(target, anchors[0], anchors[1], p.ik_iterations,
+                                                yaw_left, yaw_right)  # fmt: skip
             self._physics_period(u[9:11])
             self._check_physics()
             self._measure(support, anchors)
