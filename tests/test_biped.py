@@ -16,6 +16,7 @@ import pytest
 
 from cpmodel.biped import (
     BIPED_INPUT_NAMES,
+    BIPED_INPUT_START,
     BIPED_OUTPUT_NAMES,
     MODEL_FOOT_LENGTH,
     MODEL_FOOT_WIDTH,
@@ -346,6 +347,72 @@ def test_huge_push_is_reported_as_fall() -> None:
         assert np.all(np.isfinite(res[name])), name
     # the run continued for 0.5 s after the fall (stop_on_fall), finite throughout
     assert res.time[-1] == pytest.approx(res.meta["fall_time"] + 0.5, abs=2e-3)
+
+
+# ------------------------------------------------------------------------------ standing alone
+#: Simulated time of the standalone test (issue 13: "tested over 60 s") [s].
+STAND_TIME = 60.0
+
+
+@pytest.mark.slow
+def test_stands_alone_with_the_start_inputs() -> None:
+    """Stepped with its start inputs (no controller) the plant holds its stance: the true COM
+    (the simulator's, not the estimate the stance hold feeds back) stays above the stance
+    midpoint, at rest, for 60 s."""
+    plant = BipedPlant()
+    u = BipedInputs.start()
+    np.testing.assert_array_equal(u.to_array(), BIPED_INPUT_START)
+    worst_com = worst_vel = 0.0
+    for _ in range(round(STAND_TIME)):
+        plant.step(1.0, u)
+        truth = plant.truth()
+        worst_com = max(worst_com, float(np.max(np.abs(truth.com[:2]))))
+        worst_vel = max(worst_vel, float(np.max(np.abs(truth.com_vel[:2]))))
+        assert not plant.fallen and plant.stance_hold
+    assert plant.time == pytest.approx(STAND_TIME, abs=1e-9)
+    # measured: |c_xy| <= 8.6e-8 m (the estimator's static offset), |v_xy| ~ 1e-9 m/s;
+    # 1e-6 m and 1e-6 m/s: the COM has not moved (the run-away of a fixed ZMP command
+    # reaches 1 m within 7 s, test below)
+    assert worst_com < 1e-6
+    assert worst_vel < 1e-6
+    # the soles stayed at the initial stance
+    truth = plant.truth()
+    np.testing.assert_allclose(truth.sole_left[:2], [0.0, 0.10], rtol=0, atol=1e-4)
+    np.testing.assert_allclose(truth.sole_right[:2], [0.0, -0.10], rtol=0, atol=1e-4)
+
+
+def test_stance_hold_ends_with_the_first_controller_input(plant: BipedPlant) -> None:
+    """A fixed commanded ZMP is an inverted pendulum: a command 1 nm off the start value ends
+    the stance hold for good, and the plant tracks it until it falls (issue 13: at ~6.8 s)."""
+    plant.reset()
+    assert plant.stance_hold
+    start = BIPED_INPUT_START
+    plant.step_array(10, np.array(start))
+    held = plant.get_state()
+    assert plant.stance_hold
+    # pushes are disturbances, not controller inputs: the hold goes on
+    pushed = np.array(start)
+    pushed[BIPED_INPUT_NAMES.index("push_force_x")] = 5.0
+    plant.step_array(10, pushed)
+    assert plant.stance_hold
+    plant.reset()
+    off = np.array(start)
+    off[0] = 1e-9  # zmp_cmd_x
+    plant.step_array(1, off)
+    assert not plant.stance_hold
+    plant.step_array(1, np.array(start))  # back at the start values: still tracking
+    assert not plant.stance_hold
+    for _ in range(10):
+        plant.step_array(1000, np.array(start))
+        if plant.fallen:
+            break
+    # measured: falls at 7.0 s (the run-away e^{omega t} of the 1e-7 m initial error)
+    assert plant.fallen and 6.0 < plant.time < 8.0
+    # the flag is part of the state, and reset() holds again
+    plant.set_state(held)
+    assert plant.stance_hold
+    plant.reset()
+    assert plant.stance_hold and plant.time == 0.0
 
 
 # ------------------------------------------------------------------------------ walking

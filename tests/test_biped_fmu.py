@@ -532,6 +532,37 @@ def test_huge_push_is_a_fall_not_a_crash(slaves: Any) -> None:
     assert not s.errors()
 
 
+#: Simulated time of the standalone test (issue 13: "tested over 60 s") [s].
+STAND_TIME = 60.0
+
+
+@pytest.mark.slow
+def test_stands_alone_when_no_input_is_set(slaves: Any) -> None:
+    """Stepped with no input ever set (the start values, no controller), the FMU stands for
+    60 s in 1 s communication steps: the first second equals the in-process plant stepped with
+    BipedInputs.start() bitwise, and over the whole run the estimated COM and the CP stay at
+    the stance midpoint, the torso upright, never fallen."""
+    s = slaves()
+    s.init()
+    ref = BipedPlant(BipedParameters())
+    ref.step(1.0, BipedInputs.start())
+    assert status_of(s.fmu.doStep, 0.0, 1.0) == 0
+    y = ref.outputs()
+    assert s.real("com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y", "cp_x", "cp_y") == \
+        [*y.com, *y.com_vel, *y.zmp, *y.cp]  # fmt: skip
+    worst = 0.0
+    for k in range(1, round(STAND_TIME)):
+        assert status_of(s.fmu.doStep, float(k), 1.0) == 0
+        assert not s.fallen()
+        com_x, com_y, cp_x, cp_y, tilt = s.real("com_x", "com_y", "cp_x", "cp_y", "torso_tilt")
+        worst = max(worst, abs(com_x), abs(com_y), abs(cp_x), abs(cp_y))
+        assert tilt < math.radians(0.1)
+    # measured: |com|, |cp| <= 3e-12 m (the estimate the stance hold regulates); 1e-6 m:
+    # at rest above the stance midpoint (a fixed ZMP command runs away to 1 m within 7 s)
+    assert worst < 1e-6
+    assert not s.errors()
+
+
 def test_unstable_physics_is_an_error_until_a_state_is_restored(
     slaves: Any, monkeypatch: pytest.MonkeyPatch
 ) -> None:

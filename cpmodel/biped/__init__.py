@@ -20,8 +20,10 @@ part of the model: they live in :mod:`verification.biped`.
 from cpmodel.biped.ik import IK_DAMPING, MAX_STEP, IKResult, WholeBodyIK
 from cpmodel.biped.model import (
     BIPED_INPUT_NAMES,
+    BIPED_INPUT_START,
     BIPED_OUTPUT_NAMES,
     COM_HEIGHT_RANGE,
+    DEFAULT_STANCE_WIDTH,
     MAX_PUSH_FORCE,
     MODEL_FOOT_LENGTH,
     MODEL_FOOT_WIDTH,
@@ -45,8 +47,10 @@ from cpmodel.biped.zmp import (
 
 __all__ = [
     "BIPED_INPUT_NAMES",
+    "BIPED_INPUT_START",
     "BIPED_OUTPUT_NAMES",
     "COM_HEIGHT_RANGE",
+    "DEFAULT_STANCE_WIDTH",
     "IK_DAMPING",
     "MAX_PUSH_FORCE",
     "MAX_STEP",

@@ -75,8 +75,10 @@ from cpmodel.lip import omega
 
 __all__ = [
     "BIPED_INPUT_NAMES",
+    "BIPED_INPUT_START",
     "BIPED_OUTPUT_NAMES",
     "COM_HEIGHT_RANGE",
+    "DEFAULT_STANCE_WIDTH",
     "MAX_PUSH_FORCE",
     "MODEL_FOOT_LENGTH",
     "MODEL_FOOT_WIDTH",
@@ -111,6 +113,21 @@ BIPED_OUTPUT_NAMES: tuple[str, ...] = (
 
 #: Largest push force the plant accepts, per axis [N].
 MAX_PUSH_FORCE = 1e4
+#: Default lateral distance of the sole centres in the initial stance [m] (DESIGN.md
+#: ``step_width``).
+DEFAULT_STANCE_WIDTH = 0.20
+#: Start values of the plant inputs, in :data:`BIPED_INPUT_NAMES` order: ZMP command at the
+#: origin (the stance midpoint), soles at the default initial stance
+#: :math:`(0, \pm` :data:`DEFAULT_STANCE_WIDTH`/2, 0) m, double support, no push. They are the
+#: ``BipedPlant`` FMU's start values and :meth:`BipedInputs.start`. While the inputs other
+#: than the pushes still hold them, the plant is not driven by a controller and holds its
+#: initial stance by itself (stance hold, :mod:`cpmodel.biped.plant`).
+BIPED_INPUT_START: tuple[float, ...] = (
+    0.0, 0.0,
+    0.0, 0.5 * DEFAULT_STANCE_WIDTH, 0.0,
+    0.0, -0.5 * DEFAULT_STANCE_WIDTH, 0.0,
+    0.0, 0.0, 0.0,
+)  # fmt: skip
 
 
 def biped_xml() -> str:
@@ -174,7 +191,7 @@ class BipedParameters:
     com_bias: tuple[float, float] = (0.0, 0.0)
     foot_length: float = MODEL_FOOT_LENGTH
     foot_width: float = MODEL_FOOT_WIDTH
-    stance_width: float = 0.20
+    stance_width: float = DEFAULT_STANCE_WIDTH
     control_period: float = 0.001
     physics_timestep: float = 0.0005
     zmp_feedback: float = 3.0
@@ -262,6 +279,15 @@ class BipedInputs:
     foot_right: np.ndarray
     support: int = 0
     push_force: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    @classmethod
+    def start(cls) -> BipedInputs:
+        """The start inputs :data:`BIPED_INPUT_START` (no controller: the plant holds its
+        stance)."""
+        u = BIPED_INPUT_START
+        return cls(zmp_cmd=np.array(u[0:2]), foot_left=np.array(u[2:5]),
+                   foot_right=np.array(u[5:8]), support=int(u[8]),
+                   push_force=np.array(u[9:11]))  # fmt: skip
 
     def to_array(self) -> np.ndarray:
         """The 11 values in :data:`BIPED_INPUT_NAMES` order."""

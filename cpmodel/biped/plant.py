@@ -43,6 +43,34 @@ servos settle for ``settle_time``, the IK COM target is corrected by the remaini
 (servo deflection under gravity), three times, then settled once more; the simulation time
 restarts at 0.
 
+Stance hold (no controller)
+---------------------------
+Tracking a *fixed* commanded ZMP is an inverted pendulum: stepped with constant inputs, the
+COM runs away like :math:`e^{\omega t}` and the robot falls within seconds. So the plant holds
+its initial double-support stance by itself while no controller drives it: as long as the
+controller inputs (``zmp_cmd``, ``foot_*``, ``support``; the pushes are disturbances, not
+controller inputs) have held their start values :data:`~cpmodel.biped.model.BIPED_INPUT_START`
+at every step since construction or reset, each period the plant commands its own ZMP by the
+CP law (eq. 12) towards the stance midpoint :math:`\xi_s` (the midpoint of its initial soles),
+from its own (unbiased) COM estimate,
+
+.. math::
+
+    p_p = \frac{\xi_m - e^{\omega\,dT}\,\xi_s}{1 - e^{\omega\,dT}}, \qquad
+    \xi_m = c_m + \dot c_m / \omega \quad (7),
+
+with :math:`dT` the CPT default ``dT`` of the parameter table
+(:data:`STANCE_HOLD_DT`, 0.05 s, gain :math:`1/(1 - e^{-\omega dT})` = 6.2 at 0.80 m), and
+keeps its soles at the initial stance in double support. On the LIP this is
+:math:`\dot\xi = \omega(1 - K)(\xi - \xi_s)`, stable for every :math:`K > 1`. The first
+step with any other controller input ends the stance hold for good (until :meth:`reset` or a
+restored state that had it); from then on ``zmp_cmd`` and the feet are tracked as given, so a
+controller-driven run is unchanged bit for bit (a controller's first command is never the
+exact start vector, since it depends on the measured COM). The choice needs no parameter: a
+tool-chain user who steps the FMU with nothing connected sees it stand, and one who connects
+a controller gets exactly what the controller commands. The flag is part of the state
+(:meth:`BipedPlant.stance_hold`).
+
 Falls: ``fallen`` latches when the torso tilt exceeds ``fall_tilt`` (default 30°) or the true
 COM drops below ``fall_height_ratio`` × ``com_height`` (default 0.5); the servo set points are
 then frozen and the simulation goes on without NaN. A numerically unstable physics step
@@ -51,8 +79,8 @@ then frozen and the simulation goes on without NaN. A numerically unstable physi
 State (:meth:`BipedPlant.get_state`): MuJoCo's full integration state (``mjSTATE_INTEGRATION``:
 time, qpos, qvel, act, warm start, ctrl, applied forces, ...), the IK warm start, the ZMP
 controller state, the current and previous IK joint angles, the last sensor sample and
-estimate, the COM-height correction and the fall flag: restoring it continues bitwise
-identically.
+estimate, the COM-height correction, the fall flag and the stance-hold flag: restoring it
+continues bitwise identically.
 """
 
 from __future__ import annotations
@@ -67,6 +95,7 @@ from cpmodel.biped.estimator import Estimator
 from cpmodel.biped.ik import WholeBodyIK
 from cpmodel.biped.model import (
     BIPED_INPUT_NAMES,
+    BIPED_INPUT_START,
     MAX_PUSH_FORCE,
     BipedInputs,
     BipedOutputs,
@@ -75,12 +104,21 @@ from cpmodel.biped.model import (
     load_biped_model,
 )
 from cpmodel.biped.zmp import ZmpController, ZmpControllerGains
+from cpmodel.cp_control import build_cp_control_law
 from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.fast import BufferedFunction
 from cpmodel.gait import Support
 from cpmodel.lip import build_capture_point
+from cpmodel.parameters import parameter
 
-__all__ = ["BipedPlant"]
+__all__ = ["STANCE_HOLD_DT", "BipedPlant"]
+
+#: :math:`dT` of the stance hold's CP law (eq. 12) [s]: the CPT default ``dT`` of the parameter
+#: table (module docstring, "Stance hold").
+STANCE_HOLD_DT: float = float(parameter("dT").default)
+#: Controller inputs (all but the pushes) at their start values: the stance-hold condition.
+_N_CONTROLLER_INPUTS = BIPED_INPUT_NAMES.index("push_force_x")
+_CONTROLLER_START = np.array(BIPED_INPUT_START[:_N_CONTROLLER_INPUTS])
 
 
 class BipedPlant:
@@ -109,6 +147,11 @@ class BipedPlant:
         # per period would cost ~30 us)
         self._cp_fn = BufferedFunction(build_capture_point())
         self._cp_fn.inputs[2][0] = self.omega
+        # stance hold: eq. (12) towards the stance midpoint, cpmodel.cp_control
+        self._hold_fn = BufferedFunction(build_cp_control_law())
+        self._hold_fn.inputs[2][0] = self.omega
+        self._hold_fn.inputs[3][0] = STANCE_HOLD_DT
+        self._hold = True
         self._bias = np.asarray(p.com_bias, dtype=float)
         self._torso = m.body("torso").id
         self._soles = (m.site("l_sole").id, m.site("r_sole").id)
@@ -133,6 +176,7 @@ class BipedPlant:
         self._bad_qacc = 0
         half = 0.5 * p.stance_width
         self._anchors0 = (np.array([0.0, half, 0.0]), np.array([0.0, -half, 0.0]))
+        self._hold_fn.inputs[1][:] = 0.5 * (self._anchors0[0][:2] + self._anchors0[1][:2])
         self._settle()
         self._initial_state = self.get_state()
 
@@ -179,6 +223,7 @@ class BipedPlant:
         self._com_z = float(ik_target[2])
         self._zmp_ctrl.reset(ik_target[:2], self._meas[6:8])
         self._fallen = False
+        self._hold = True
 
     # ------------------------------------------------------------------ measurement
     def _physics_period(self, push: np.ndarray) -> None:
@@ -258,6 +303,19 @@ class BipedPlant:
     def fallen(self) -> bool:
         """Latched fall flag (the ``fallen`` output)."""
         return self._fallen
+
+    @property
+    def stance_hold(self) -> bool:
+        """True while the plant holds its stance by itself: every step so far had the start
+        controller inputs (module docstring, "Stance hold")."""
+        return self._hold
+
+    def _stance_zmp(self) -> np.ndarray:
+        """Eq. (12) from the measured CP (eq. 7, unbiased estimate) to the stance midpoint."""
+        f = self._hold_fn
+        f.inputs[0][:] = self._capture_point(self._meas[0:2], self._meas[3:5])
+        f.evaluate()
+        return f.outputs[0]
 
     def _capture_point(self, com: np.ndarray, vel: np.ndarray) -> np.ndarray:
         f = self._cp_fn
@@ -373,14 +431,22 @@ class BipedPlant:
         """:meth:`step` over ``n_periods`` control periods from a validated input array
         (:data:`BIPED_INPUT_NAMES` order); the in-process hot path."""
         p = self.params
+        hold = self._hold = self._hold and bool(
+            np.array_equal(u[:_N_CONTROLLER_INPUTS], _CONTROLLER_START)
+        )
         zmp_cmd = u[0:2]
         anchors = (u[2:5], u[5:8])
         support = int(u[8])
+        if hold:  # no controller: the plant's own CP law, soles at the initial stance
+            anchors = self._anchors0
+            support = Support.DOUBLE
         target = np.empty(3)
         target[2] = self._com_z
         for _ in range(n_periods):
             self._q_des_prev[:] = self._q_des
             if not self._fallen:
+                if hold:
+                    zmp_cmd = self._stance_zmp()
                 x_d, _v_d = self._zmp_ctrl.update(zmp_cmd, self._meas[0:2], self._meas[6:8])
                 target[0:2] = x_d
                 self._q_des[:] = self._ik.track(target, anchors[0], anchors[1],
@@ -396,7 +462,7 @@ class BipedPlant:
     def state_size(self) -> int:
         """Length of :meth:`get_state`."""
         m = self.model
-        return self._mj_state_size + m.nq + ZmpController.STATE_SIZE + 3 * m.nu + 12 + 10 + 2
+        return self._mj_state_size + m.nq + ZmpController.STATE_SIZE + 3 * m.nu + 12 + 10 + 3
 
     def get_state(self) -> np.ndarray:
         """The full plant state as a flat float64 array (see module docstring)."""
@@ -405,7 +471,8 @@ class BipedPlant:
         mujoco.mj_getState(m, d, mj, mujoco.mjtState.mjSTATE_INTEGRATION)
         return np.concatenate([
             mj, self._ik.data.qpos, self._zmp_ctrl.get_state(), self._q_des, self._q_des_prev,
-            self._ff_prev, self._wrench, self._meas, [self._com_z, 1.0 if self._fallen else 0.0],
+            self._ff_prev, self._wrench, self._meas,
+            [self._com_z, 1.0 if self._fallen else 0.0, 1.0 if self._hold else 0.0],
         ])  # fmt: skip
 
     def set_state(self, state: np.ndarray) -> None:
@@ -435,6 +502,7 @@ class BipedPlant:
         self._meas[:] = s[k : k + 10]
         self._com_z = float(s[k + 10])
         self._fallen = bool(s[k + 11] > 0.5)
+        self._hold = bool(s[k + 12] > 0.5)
         self._bad_qacc = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
 
     def reset(self) -> None:

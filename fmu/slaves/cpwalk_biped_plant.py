@@ -29,9 +29,15 @@ the outputs were read in Initialization Mode, resets the settled plant instead);
 are then those of the settled robot at the start time (estimated COM at ``(0, 0)`` plus the
 bias, velocity ~0, ZMP ~``(0, 0)``), also when read in Initialization Mode.
 
-The foot inputs start at the default initial stance, ``(0, +-0.10, 0)`` m (the interface
-table's start 0 would put both soles at the origin), so a plant stepped without a controller
-stands.
+The inputs start at :data:`cpmodel.biped.BIPED_INPUT_START`: ``zmp_cmd`` 0, the feet at the
+default initial stance ``(0, +-0.10, 0)`` m (the interface table's start 0 would put both
+soles at the origin), ``support`` 0, no push. Stepped without a controller (the inputs other
+than the pushes never set away from these start values), the plant stands: it holds its
+initial double-support stance with its own CP feedback (eq. 12 towards the stance midpoint,
+see "Stance hold" in :mod:`cpmodel.biped.plant`) for as long as it is stepped; the first step
+with any other ``zmp_cmd``, foot or ``support`` value ends that for good (until reset or a
+restored FMU state), and the plant tracks its inputs as given (a controller-driven run is
+unchanged). The stance-hold flag is part of the FMU state.
 
 FMI semantics: the outputs at :math:`t_k` are those of the last sensor sample.
 ``doStep(t_k, h)`` advances the plant by :math:`h` (a positive multiple of the 1 ms control
@@ -88,8 +94,10 @@ MAX_PUSH = 1e4
 #: (fmi2Error) instead of running for a very long time (1 s = 1000 control periods, about
 #: 0.1 s of wall time).
 MAX_STEP = 1.0
-#: Start values of the foot inputs: the default initial stance (step_width 0.20 m) [m].
-FOOT_INPUT_START = {"foot_left_y": 0.10, "foot_right_y": -0.10}
+#: Start values of the foot inputs that differ from the interface table's 0: the default
+#: initial stance (cpmodel.biped.BIPED_INPUT_START) [m].
+FOOT_INPUT_START = {n: v for n, v in zip(_biped.BIPED_INPUT_NAMES, _biped.BIPED_INPUT_START,
+                                         strict=True) if n.startswith("foot") and v != 0.0}
 
 
 class BipedPlant(CPWalkSlave):
