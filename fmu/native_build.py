@@ -85,7 +85,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from cpmodel.codegen import CompilerUnavailableError
+from cpmodel.codegen import CompilerUnavailableError, cache_dir
 from cpmodel.cp_system import (
     DERIVED_FIELDS,
     PARAMETER_NAMES,
@@ -353,8 +353,30 @@ def _binary_dir() -> tuple[str, str]:
     )
 
 
+def _binary_key(cmd: list[str], src: Path) -> str:
+    """Cache key of a compiled binary: the compiler (path and ``--version``), the command's
+    flags and every file of ``src`` (names and bytes); 16 hex digits of SHA-256."""
+    h = hashlib.sha256()
+    version = subprocess.run([cmd[0], "--version"], capture_output=True, text=True,
+                             check=False).stdout  # fmt: skip
+    h.update(f"{cmd[0]}\0{version}\0{platform.machine()}\0".encode())
+    for arg in cmd[1:]:
+        if not arg.startswith(str(src.parent)):  # not the temporary folder's paths
+            h.update(arg.encode() + b"\0")
+    for path in sorted(src.rglob("*")):
+        if path.is_file():
+            h.update(path.relative_to(src).as_posix().encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None) -> Path:
     """Build the native FMU of ``model`` as ``out_dir/<model>.fmu``; returns its path.
+
+    The compiled binary is cached in :func:`cpmodel.codegen.cache_dir` (``$CPWALK_CACHE`` or
+    ``~/.cache/cpwalk``), keyed by the compiler (path and version), the flags and the bytes of
+    every source file (:func:`_binary_key`): a rebuild from identical sources copies it
+    instead of running the compiler again (gcc needs about a minute for the controller's
+    generated ``cpw_functions.c``).
 
     Raises
     ------
@@ -379,11 +401,19 @@ def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None) 
                *(str(src / f) for f in c_files), "-lm"]  # fmt: skip
         if sys.platform.startswith("linux"):
             cmd.insert(-1, "-Wl,--no-undefined")
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        if proc.returncode != 0:
-            raise CompilerUnavailableError(
-                f"compiling the native {model} FMU failed:\n{' '.join(cmd)}\n{proc.stderr[-4000:]}"
-            )
+        cached = cache_dir() / f"cpwalk_native_{model}_{_binary_key(cmd, src)}{suffix}"
+        if cached.is_file():
+            shutil.copyfile(cached, lib)
+        else:
+            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            if proc.returncode != 0:
+                raise CompilerUnavailableError(
+                    f"compiling the native {model} FMU failed:\n{' '.join(cmd)}\n"
+                    f"{proc.stderr[-4000:]}"
+                )
+            part = cached.with_name(f".{cached.name}.{uuid.uuid4().hex}")
+            shutil.copyfile(lib, part)
+            os.replace(part, cached)  # atomic publish: builds may run concurrently
         (root / "modelDescription.xml").write_text(model_description(model, guid, c_files))
         target = out / f"{model}.fmu"
         tmp_fmu = out / f".{model}.fmu.tmp"

@@ -37,9 +37,13 @@ pytestmark = pytest.mark.mujoco
 
 
 @pytest.fixture(scope="module")
-def bench(tmp_path_factory: pytest.TempPathFactory) -> tuple[BipedBenchResult, Path]:
+def bench(
+    tmp_path_factory: pytest.TempPathFactory, fmu_dir: Path
+) -> tuple[BipedBenchResult, Path]:
+    """The quick benchmark; its LIP runs use the session's pythonfmu FMUs (tests/conftest.py)
+    instead of building the same FMUs again into the output folder."""
     out = tmp_path_factory.mktemp("biped_bench")
-    res = run_biped_bench(out, quick=True, progress=False, push_workers=1)
+    res = run_biped_bench(out, quick=True, progress=False, push_workers=1, fmu_dir=fmu_dir)
     return res, out
 
 

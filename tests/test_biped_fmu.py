@@ -557,7 +557,7 @@ def test_stands_alone_when_no_input_is_set(slaves: Any) -> None:
         com_x, com_y, cp_x, cp_y, tilt = s.real("com_x", "com_y", "cp_x", "cp_y", "torso_tilt")
         worst = max(worst, abs(com_x), abs(com_y), abs(cp_x), abs(cp_y))
         assert tilt < math.radians(0.1)
-    # measured: |com|, |cp| <= 3e-12 m (the estimate the stance hold regulates); 1e-6 m:
+    # measured in-process: |com| <= 2.3e-12 m (the estimate the stance hold regulates); 1e-6 m:
     # at rest above the stance midpoint (a fixed ZMP command runs away to 1 m within 7 s)
     assert worst < 1e-6
     assert not s.errors()

@@ -9,10 +9,9 @@ case), so a segfault is a failure naming its call sequence, not a dead test sess
 sweep (every parameter, every bad value and blob, long runs with flat memory) is
 ``python -m tests.fuzz --all``.
 
-Left to the bounded parameter ranges of the parameter table (issue 13 item 4): huge values
-that are accepted today and make initialization hang (``n_steps = 2147483647`` in the
-pythonfmu controllers, ``step_length = 1e300`` in the PreviewController); those cases are in
-the full sweep only.
+The subset includes the huge values that made initialization hang before the parameter
+table had bounded ranges (``n_steps = 2147483647``, ``1e300`` for the first Real parameters):
+they are refused at ``fmi2ExitInitializationMode`` now.
 """
 
 from __future__ import annotations
@@ -29,13 +28,8 @@ from tests.fuzz.worker import Inst, run_case
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 
-#: Cases that need the parameter table's bounded ranges (item 4; full sweep only).
-_NEEDS_RANGES = ("= 2147483647", "= 1e+300", "= -1e+300")
-
-
 def _subset(folder: Path, fmu: str) -> list[dict]:
-    return [c for c in cases_for(folder / fmu, full=False)
-            if not any(s in c["name"] for s in _NEEDS_RANGES)]  # fmt: skip
+    return cases_for(folder / fmu, full=False)
 
 
 @pytest.mark.parametrize("fmu", FMU_FILES)

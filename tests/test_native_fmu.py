@@ -50,10 +50,12 @@ from cpmodel.plant import LipPlantParameters  # noqa: E402
 from fmu.interface import UNITS, variables_of  # noqa: E402
 from fmu.master import FmuInstance  # noqa: E402
 from fmu.native_build import (  # noqa: E402
+    COMPILE_FLAGS,
     NATIVE_MODELS,
     NATIVE_SOURCE_DIR,
     build_native_fmus,
     compile_command,
+    generate_sources,
 )
 from verification.scenarios import SCENARIOS  # noqa: E402
 
@@ -70,12 +72,9 @@ H = 0.001  # [s] communication step
 
 # ---------------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="session")
-def native_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("native_build")
-    paths = build_native_fmus(out)
-    assert set(paths) == set(NATIVE_MODELS)
-    assert all(p.parent == out / "native" and p.is_file() for p in paths.values())
-    return out / "native"
+def native_dir(native_fmu_dir: Path) -> Path:
+    """The session's native FMUs (tests/conftest.py: one native build per session)."""
+    return native_fmu_dir
 
 
 @pytest.fixture(scope="session")
@@ -368,18 +367,30 @@ def test_c_host_without_python_equals_pythonfmu(
 def test_documented_compile_command_rebuilds_the_binary(
     c_host: Path, unzipped: dict[str, Path], tmp_path: Path
 ) -> None:
-    """The command of the module docstring (for the README) builds working binaries."""
-    rebuilt = {}
+    """The command of the module docstring (for the README) builds working binaries.
+
+    It is run for the LipPlant (the FMI layer, the generated validation and the vendored
+    headers compile in ``sources/`` with ``-I.``). The controller's command differs only by
+    its model file and generated functions, which the build compiled with the same flags
+    (asserted below); running it too would repeat a ~1 min gcc run of the 0.66 MB generated
+    ``cpw_functions.c`` for nothing new.
+    """
+    rebuilt = dict(unzipped)
     for model in NATIVE_MODELS:
-        d = tmp_path / model
-        shutil.copytree(unzipped[model], d)
-        (d / "binaries" / "linux64" / f"{model}.so").unlink()
         cmd = compile_command(model)
         assert f"-o ../binaries/linux64/{model}.so" in cmd
-        proc = subprocess.run(cmd, shell=True, cwd=d / "sources", capture_output=True,
-                              text=True, check=False)  # fmt: skip
-        assert proc.returncode == 0, proc.stderr
-        rebuilt[model] = d
+        assert cmd.startswith(f"cc {' '.join(COMPILE_FLAGS[:-1])} -I. ")
+        files = cmd.split(f"{model}.so ", 1)[1].removesuffix(" -lm").split()
+        listed = ET.parse(unzipped[model] / "modelDescription.xml").getroot().findall(
+            "CoSimulation/SourceFiles/File")
+        assert files == [f.get("name") for f in listed]  # exactly what the build compiled
+    d = tmp_path / PLANT
+    shutil.copytree(unzipped[PLANT], d)
+    (d / "binaries" / "linux64" / f"{PLANT}.so").unlink()
+    proc = subprocess.run(compile_command(PLANT), shell=True, cwd=d / "sources",
+                          capture_output=True, text=True, check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    rebuilt[PLANT] = d
     shipped, _ = _run_host(c_host, unzipped, 1.5, [])
     again, _ = _run_host(c_host, rebuilt, 1.5, [])
     np.testing.assert_array_equal(again, shipped)  # same sources, same flags: same numbers
@@ -778,12 +789,62 @@ def test_build_rejects_unknown_models_and_compilers(tmp_path: Path) -> None:
 
 
 def test_build_is_reproducible(native_dir: Path, tmp_path: Path) -> None:
-    again = build_native_fmus(tmp_path, models=[CTRL])[CTRL]
+    """A second build gives the same sources and modelDescription (same GUID); the binary
+    comes from the compile cache (same compiler, flags and sources), see
+    test_build_reuses_the_cached_binary_only_for_equal_sources."""
+    paths = build_native_fmus(tmp_path)
+    assert set(paths) == set(NATIVE_MODELS)
+    assert all(p.parent == tmp_path / "native" and p.is_file() for p in paths.values())
+    again = paths[CTRL]
     a, b = (zipfile.ZipFile(p) for p in (native_dir / f"{CTRL}.fmu", again))
     assert a.read("modelDescription.xml") == b.read("modelDescription.xml")  # same GUID
     assert {n: a.read(n) for n in a.namelist() if n.startswith("sources/")} == {
         n: b.read(n) for n in b.namelist() if n.startswith("sources/")}
     assert os.path.getsize(again) > 0
+
+
+def test_build_reuses_the_cached_binary_only_for_equal_sources(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The compile cache: a rebuild from equal sources copies the cached binary (no compiler
+    run); the key changes with any source byte and flag, not with the temporary folder."""
+    import fmu.native_build as nb
+
+    (tmp_path / "cache").mkdir()
+    monkeypatch.setattr(nb, "cache_dir", lambda: tmp_path / "cache")  # an empty cache
+    compiles: list[list[str]] = []
+    real_run = subprocess.run
+
+    def counting_run(cmd: list[str], *args: Any, **kwargs: Any) -> Any:
+        if "-fvisibility=hidden" in cmd:  # the FMU binary (not cpmodel.codegen's cache)
+            compiles.append(cmd)
+        return real_run(cmd, *args, **kwargs)
+
+    monkeypatch.setattr(nb.subprocess, "run", counting_run)
+    first = build_native_fmus(tmp_path / "a", models=[PLANT])[PLANT]
+    assert len(compiles) == 1
+    second = build_native_fmus(tmp_path / "b", models=[PLANT])[PLANT]
+    assert len(compiles) == 1  # from the cache
+    binary = f"binaries/linux64/{PLANT}.so"
+    a, b = (zipfile.ZipFile(p) for p in (first, second))
+    assert a.read(binary) == b.read(binary)
+    (cached,) = (tmp_path / "cache").glob(f"cpwalk_native_{PLANT}_*.so")
+    assert cached.read_bytes() == a.read(binary)
+    # the key
+    src = tmp_path / "t1" / "sources"
+    generate_sources(PLANT, src)
+    other = tmp_path / "t2" / "sources"
+    shutil.copytree(src, other)
+
+    def cmd(root: Path, *flags: str) -> list[str]:
+        return ["cc", *flags, "-I", str(root), "-o", str(root.parent / "x.so"),
+                str(root / "fmi2_cosim.c")]  # fmt: skip
+
+    key = nb._binary_key(cmd(src, "-O2"), src)
+    assert nb._binary_key(cmd(other, "-O2"), other) == key  # another folder
+    assert nb._binary_key(cmd(src, "-O1"), src) != key
+    (other / "fmi2_cosim.c").write_bytes((src / "fmi2_cosim.c").read_bytes() + b" ")
+    assert nb._binary_key(cmd(other, "-O2"), other) != key
 
 
 @pytest.mark.parametrize("model", ["LipPlant", "CapturePointController"])

@@ -373,6 +373,104 @@ def test_parameter_parity(kind: str, model: str, parity_fmus: dict[tuple[str, st
     assert not problems, "\n".join(problems)
 
 
+# ------------------------------------------------------------------------------ property test
+#: Random parameter sets per model and the steps each accepted set is run (simulated time
+#: capped at 0.2 s: the property is the consistency of the kinds, not the walk's end).
+N_RANDOM_SETS = 12
+RANDOM_STEPS = 200
+
+
+def _random_set(model: str, rng: np.random.Generator) -> dict[str, Any]:
+    """Every parameter of ``model`` at random inside its range: uniform over the whole range
+    for one set in three (mostly plans the cross rules or the plan check refuse), else the
+    default scaled by U(0.7, 1.3) and clipped to the range (mostly accepted)."""
+    values: dict[str, Any] = {}
+    wide = rng.uniform() < 1.0 / 3.0
+    for p in parameters_of(model):
+        if p.choices is not None:
+            values[p.name] = int(rng.choice([c for c, _ in p.choices]))
+            continue
+        r = p.range_of(model)
+        lo = r.low if r.low_inclusive else _just(r.low, math.inf)
+        hi = r.high if r.high_inclusive else _just(r.high, -math.inf)
+        if p.type == "Integer":
+            x = rng.integers(int(lo), int(hi) + 1) if wide else round(p.default * rng.uniform(
+                0.7, 1.3))  # fmt: skip
+            values[p.name] = int(min(max(x, math.ceil(lo)), math.floor(hi)))
+            continue
+        x = rng.uniform(lo, hi) if wide else p.default * rng.uniform(0.7, 1.3)
+        values[p.name] = float(min(max(x, lo), hi))
+    return values
+
+
+def _run_set(path: Path, unzipdir: Path, values: dict[str, Any], steps: int
+             ) -> tuple[int, list[str], np.ndarray | None]:  # fmt: skip
+    """(status of exitInitializationMode, logged errors, outputs of ``steps`` doSteps with
+    the inputs at their start values, None if refused)."""
+    inst = _Instances(path, unzipdir)
+    fmu = inst.fmu
+    fmu.instantiate(callbacks=inst._cb, loggingOn=False)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        for name, value in values.items():
+            v = inst.var[name]
+            if v.type == "Real":
+                fmu.setReal([v.valueReference], [float(value)])
+            else:
+                fmu.setInteger([v.valueReference], [int(value)])
+        try:
+            fmu.exitInitializationMode()
+        except FMICallException as exc:
+            return int(exc.status), [m for st, m in inst.log if st >= 3], None
+        outs = [v.valueReference for v in inst.md.modelVariables
+                if v.causality == "output" and v.type == "Real"]  # fmt: skip
+        rows = []
+        for k in range(steps):
+            fmu.doStep(k * 0.001, 0.001)
+            rows.append(fmu.getReal(outs))
+        return 0, [m for st, m in inst.log if st >= 3], np.array(rows)
+    finally:
+        fmu.fmi2FreeInstance(fmu.component)
+        inst.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", [CP, LIP])
+def test_random_parameters_inside_the_ranges_agree_in_every_kind(
+    model: str, parity_fmus: dict[tuple[str, str], Path], tmp_path: Path
+) -> None:
+    """Issue 13's property test: seeded random parameter sets inside the table's ranges are
+    refused by the Python API, the pythonfmu and the native FMU alike (with the same message)
+    or accepted by all three, and then both FMUs run the same 0.2 s (outputs equal to 1e-12 m:
+    the same CasADi Functions, evaluated through a buffer and as generated C; measured
+    <= 1e-15 m on the benchmark)."""
+    if ("native", model) not in parity_fmus:
+        pytest.skip("no native FMU (no C compiler)")
+    rng = np.random.default_rng(20261217)
+    accepted = refused = 0
+    for i in range(N_RANDOM_SETS):
+        values = _random_set(model, rng)
+        expected = _python_outcome(model, values)
+        runs = {kind: _run_set(parity_fmus[(kind, model)], tmp_path / f"{kind}_{i}", values,
+                               RANDOM_STEPS)
+                for kind in ("pythonfmu", "native")}  # fmt: skip
+        for kind, (status, errors, _) in runs.items():
+            if expected is None:
+                assert status == 0 and not errors, (kind, values, errors)
+            else:
+                assert status == 3 and len(errors) == 1, (kind, values, status, errors)
+                assert expected.split(" (phase")[0] in errors[0], (kind, errors, expected)
+        if expected is None:
+            accepted += 1
+            py, nat = runs["pythonfmu"][2], runs["native"][2]
+            assert py is not None and nat is not None
+            np.testing.assert_allclose(py, nat, rtol=1e-12, atol=1e-12, err_msg=str(values))
+        else:
+            refused += 1
+    assert accepted >= 2 and refused >= 2  # both branches exercised (seeded)
+
+
 def test_parity_probes_cover_every_fmu_parameter() -> None:
     for model in (CP, PV, LIP):
         probed = {n for n, _ in _cases(model)}

@@ -15,6 +15,7 @@ Full sweep::
 
     python -m tests.fuzz --all            # builds the FMUs into a temporary folder
     python -m tests.fuzz --all --fmus DIR # FMUs of `cpwalk build --native --out DIR`
+    python -m tests.fuzz --all --fmus DIR --only native/   # a part (FMU path contains TEXT)
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ import selectors
 import subprocess
 import sys
 import tempfile
+import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -162,12 +165,43 @@ def cases_for(fmu: Path, full: bool) -> list[dict[str, Any]]:
                                {"op": "reset"}, _init(), {"op": "run", "n": 30},
                                {"op": "same_outputs"}])
     if full:
+        # 100 s simulated (biped: 5 s), or less for the pythonfmu FMUs once 4 + 18 s of wall
+        # time are used (0.2-1 ms per step in Python, the PreviewController the slowest), so that
+        # the case fits the 30 s limit on a loaded machine; RSS growth <= 4 MB after warm-up
         n_long = 5000 if biped else 100000
-        case("long run, memory flat", [_init(), {"op": "run", "n": n_long // 5},
+        native = fmu.parent.name == "native"
+        cap = {} if native else {"max_seconds": 18.0}
+        warm = {} if native else {"max_seconds": 4.0}
+        case("long run, memory flat", [_init(), {"op": "run", "n": n_long // 5, **warm},
                                        {"op": "memory", "mark": True},
-                                       {"op": "run", "n": n_long}, {"op": "finite"},
+                                       {"op": "run", "n": n_long, **cap}, {"op": "finite"},
                                        {"op": "memory", "max_kb": 4096}])
     return out
+
+
+#: Time the worker may take to start (imports, the FMU's warm-up instance) [s].
+STARTUP_TIMEOUT = 120.0
+
+
+def _lines(fd: int, sel: selectors.BaseSelector, timeout: float) -> Iterator[str | None]:
+    """Lines of the pipe ``fd`` as they arrive; ``None`` once nothing came for ``timeout``
+    seconds (:data:`STARTUP_TIMEOUT` before the first line). Reads the file descriptor itself:
+    a buffered reader would hold lines that ``select`` no longer reports (the next case's
+    ``start`` line), so a slow case would be blamed on the previous one."""
+    pending = b""
+    wait = max(timeout, STARTUP_TIMEOUT)
+    while True:
+        while b"\n" in pending:
+            line, pending = pending.split(b"\n", 1)
+            wait = timeout
+            yield line.decode("utf-8", "replace")
+        if not sel.select(wait):
+            yield None
+            return
+        data = os.read(fd, 65536)
+        if not data:
+            return
+        pending += data
 
 
 def run_cases(cases: list[dict[str, Any]], timeout: float = 30.0,
@@ -186,19 +220,16 @@ def run_cases(cases: list[dict[str, Any]], timeout: float = 30.0,
         while first < len(group):
             cmd = [sys.executable, "-m", "tests.fuzz.worker", fh.name, str(first)]
             proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                                    text=True, env=env, cwd=root)
+                                    bufsize=0, env=env, cwd=root)  # fmt: skip
             current, finished = first, first
             assert proc.stdout is not None
             sel = selectors.DefaultSelector()
             sel.register(proc.stdout, selectors.EVENT_READ)
             hung = False
-            while True:
-                if not sel.select(timeout):
+            for line in _lines(proc.stdout.fileno(), sel, timeout):
+                if line is None:
                     hung = True
                     proc.kill()
-                    break
-                line = proc.stdout.readline()
-                if not line:
                     break
                 try:
                     msg = json.loads(line)
@@ -237,8 +268,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--all", action="store_true", help="the full sweep (default: a subset)")
     ap.add_argument("--fmus", type=Path, help="folder of `cpwalk build --native --out DIR`")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds per case")
+    ap.add_argument("--only", metavar="TEXT", action="append",
+                    help="only the FMU files whose path contains TEXT (repeatable), e.g. "
+                         "'native/' or 'PreviewController'")  # fmt: skip
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)
+    start = time.monotonic()
+    files = [f for f in FMU_FILES if not args.only or any(o in f for o in args.only)]
     with tempfile.TemporaryDirectory(prefix="cpwalk_fuzz_") as tmp:
         folder = args.fmus
         if folder is None:
@@ -248,10 +284,11 @@ def main(argv: list[str] | None = None) -> int:
             folder = Path(tmp)
             build_fmus(folder)
             build_native_fmus(folder)
-        cases = [c for f in FMU_FILES if (folder / f).is_file()
+        cases = [c for f in files if (folder / f).is_file()
                  for c in cases_for(folder / f, args.all)]  # fmt: skip
         failures = run_cases(cases, args.timeout, args.verbose)
     for fl in failures:
         print(f"FAIL {fl['name']}: {fl['detail']}\n  call sequence: {json.dumps(fl['ops'])}")
-    print(f"{len(cases)} fuzz cases, {len(failures)} failures")
+    print(f"{len(cases)} fuzz cases, {len(failures)} failures, "
+          f"{time.monotonic() - start:.0f} s")
     return 1 if failures else 0

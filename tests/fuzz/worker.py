@@ -18,6 +18,7 @@ import random
 import resource
 import sys
 import threading
+import time
 import zlib
 from ctypes import byref, c_char, c_size_t, c_void_p
 from pathlib import Path
@@ -188,12 +189,15 @@ def _run_op(insts: dict[int, Inst], blobs: dict[str, bytes], case: dict[str, Any
         status, _ = inst.call(f"doStep({t!r}, {h!r})", lambda: s.doStep(t, h), expect=expect)
         if status == 0:
             inst.time = t + h
-    elif kind == "run":
+    elif kind == "run":  # n steps of h, or fewer once "max_seconds" of wall time are used
         h = op.get("h", 0.001)
-        for _ in range(op["n"]):
+        deadline = time.monotonic() + op.get("max_seconds", math.inf)
+        for k in range(op["n"]):
             t = inst.time
             inst.call(f"doStep({t!r}, {h!r})", lambda t=t: s.doStep(t, h), expect="ok")
             inst.time = t + h
+            if k % 1000 == 999 and time.monotonic() > deadline:
+                break
     elif kind == "finite":  # every Real output finite
         names = inst.real_outputs()
         _, values = inst.call("getReal(outputs)",
@@ -315,6 +319,11 @@ def run_case(case: dict[str, Any]) -> tuple[bool, str]:
 def main(argv: list[str]) -> int:
     cases = json.loads(Path(argv[0]).read_text())
     first = int(argv[1]) if len(argv) > 1 else 0
+    if first < len(cases):
+        # warm-up, not a case: the first instance of a pythonfmu FMU imports the slave's
+        # modules (cpmodel, CasADi, ...: seconds on a loaded machine), which would count
+        # against the first case's time limit; a crash or hang here is blamed on case `first`
+        run_case({"fmu": cases[first]["fmu"], "ops": [{"op": "inst"}, {"op": "init"}]})
     for k in range(first, len(cases)):
         print(json.dumps({"start": k}), flush=True)
         ok, detail = run_case(cases[k])
