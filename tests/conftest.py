@@ -16,6 +16,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -161,3 +162,29 @@ def native_fmu_dir(fmu_dir: Path) -> Path:
 def fmu_build_dir(fmu_dir: Path, native_fmu_dir: Path) -> Path:
     """The folder as ``cpwalk build --native`` writes it: pythonfmu FMUs, native in native/."""
     return fmu_dir
+
+
+# ------------------------------------------------------------------------------ biped walks
+@pytest.fixture(scope="session")
+def biped_benchmark_walk() -> Callable[[str], Any]:
+    """``walk(controller)``: the benchmark walk of the in-process biped,
+    ``simulate_biped(default_gait(), controller, params=BipedParameters.for_plan(plan),
+    extra_time=1.0, record_qpos=False)``, simulated once per session and controller (the
+    golden traces and the benchmark requirements of tests/test_biped.py read the same run;
+    results are frozen)."""
+    pytest.importorskip("mujoco")
+    from cpmodel.biped import BipedParameters, simulate_biped
+    from cpmodel.gait import default_gait
+
+    runs: dict[str, Any] = {}
+
+    def walk(controller: str) -> Any:
+        if controller not in runs:
+            plan = default_gait()
+            runs[controller] = simulate_biped(
+                plan, controller, params=BipedParameters.for_plan(plan),  # type: ignore[arg-type]
+                extra_time=1.0, record_qpos=False,
+            )
+        return runs[controller]
+
+    return walk

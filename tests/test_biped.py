@@ -9,6 +9,8 @@ continuation vs. the original) or a documented requirement (the benchmark limits
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -418,7 +420,7 @@ def test_stance_hold_ends_with_the_first_controller_input(plant: BipedPlant) -> 
 # ------------------------------------------------------------------------------ walking
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["cpt", "cps", "preview"])
-def test_benchmark_walk(controller: str) -> None:
+def test_benchmark_walk(controller: str, biped_benchmark_walk: Callable[[str], Any]) -> None:
     """The paper's benchmark (5 steps of 10 cm, 0.8 s, rest) on the multibody biped.
 
     The issue's requirements (no fall, torso tilt < 10 deg, every foot within 2 cm of its
@@ -429,7 +431,9 @@ def test_benchmark_walk(controller: str) -> None:
     final speed 3.7 / 3.6 / 4.4 um/s, COM estimate within 1.10 / 1.18 / 1.03 mm of the true COM.
     """
     plan = default_gait()
-    res = simulate_biped(plan, controller, extra_time=1.0, record_qpos=False)  # type: ignore[arg-type]
+    # simulate_biped(plan, controller, extra_time=1.0, record_qpos=False) with the default
+    # BipedParameters.for_plan(plan), shared with the golden test (tests/conftest.py)
+    res = biped_benchmark_walk(controller)
     assert set(CSV_COLUMNS) <= set(res.columns)
     assert not res.meta["fallen"]
     assert np.max(res["torso_tilt"]) < math.radians(1.0)  # measured <= 0.28 deg

@@ -118,6 +118,8 @@ def _rerun(run: dict[str, Any], request: pytest.FixtureRequest) -> SimulationRes
 
     params = BipedParameters.for_plan(plan)
     if path == "biped_inprocess":
+        if BIPED_EXTRA_TIME == 1.0 and scenario == "nominal":  # the session's shared run
+            return request.getfixturevalue("biped_benchmark_walk")(controller)
         return simulate_biped(plan, controller, params=params, extra_time=BIPED_EXTRA_TIME,
                               record_qpos=False)  # fmt: skip
     assert path == "biped_fmu", path

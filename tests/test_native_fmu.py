@@ -416,16 +416,19 @@ def test_fmpy_builds_the_binary_from_sources(unzipped: dict[str, Path], tmp_path
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
 @pytest.mark.parametrize("model", NATIVE_MODELS)
-def test_valgrind_no_leak_over_1000_instances(
+def test_valgrind_no_leak_over_repeated_instances(
     c_host: Path, unzipped: dict[str, Path], model: str
 ) -> None:
+    """100 instantiate / 20 steps (one refused input) / free cycles under valgrind: no leak,
+    no invalid access (valgrind reports a leak of a single cycle; 1000 cycles took 160 s of
+    CI time on a loaded machine for nothing more)."""
     lib = unzipped[model] / "binaries" / "linux64" / f"{model}.so"
     bad_input = _vrs(model)["com_x" if model == CTRL else "zmp_cmd_x"]
     settings = [f"x:i:{_vrs(CTRL)['mode']}=1"] if model == CTRL else []
     cmd = [str(shutil.which("valgrind")), "--leak-check=full",
            "--show-leak-kinds=definite,indirect,possible",
            "--errors-for-leak-kinds=definite,indirect,possible", "--error-exitcode=1", "-q",
-           str(c_host), "cycles", str(lib), _guid(unzipped[model]), "1000", "20",
+           str(c_host), "cycles", str(lib), _guid(unzipped[model]), "100", "20",
            str(bad_input), *settings]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True, env={}, check=False)
     assert proc.returncode == 0, proc.stderr[-4000:]
