@@ -228,11 +228,9 @@ def _cases(model: str) -> list[tuple[str, Any]]:
             continue
         r = p.range_of(model)
         if p.type == "Integer":
-            vals = [int(r.low), int(r.low) - 1, int(r.high) + 1]
-            if p.name != "n_steps":
-                vals.append(int(r.high))
-            # n_steps = 10^4 is allowed, but today's plan takes ~30 s to build it in Python
-            # (issue 13's bounded initialization is another item): not probed here
+            # n_steps = 10^4 included: the largest allowed plan initializes in bounded time
+            # (the plan states by a compiled mapaccum; ~0.5 s for the CP controller here)
+            vals = [int(r.low), int(r.low) - 1, int(r.high) + 1, int(r.high)]
             out += [(p.name, v) for v in vals]
             continue
         lo_in = r.low if r.low_inclusive else _just(r.low, math.inf)
@@ -468,7 +466,9 @@ def test_random_parameters_inside_the_ranges_agree_in_every_kind(
             np.testing.assert_allclose(py, nat, rtol=1e-12, atol=1e-12, err_msg=str(values))
         else:
             refused += 1
-    assert accepted >= 2 and refused >= 2  # both branches exercised (seeded)
+    # both branches exercised (seeded); the LipPlant's ranges have no cross rule that a set
+    # inside them can break: every set is accepted (measured 12 of 12)
+    assert accepted >= 2 and refused >= (2 if model == CP else 0)
 
 
 def test_parity_probes_cover_every_fmu_parameter() -> None:

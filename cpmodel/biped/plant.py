@@ -56,7 +56,7 @@ from its own (unbiased) COM estimate,
 
 .. math::
 
-    p_p = \frac{\xi_m - e^{\omega\,dT}\,\xi_s}{1 - e^{\omega\,dT}}, \qquad
+    p_p = \frac{\xi_s - e^{\omega\,dT}\,\xi_m}{1 - e^{\omega\,dT}}, \qquad
     \xi_m = c_m + \dot c_m / \omega \quad (7),
 
 with :math:`dT` the CPT default ``dT`` of the parameter table
@@ -65,8 +65,8 @@ keeps its soles at the initial stance in double support. On the LIP this is
 :math:`\dot\xi = \omega(1 - K)(\xi - \xi_s)`, stable for every :math:`K > 1`. The first
 step with any other controller input ends the stance hold for good (until :meth:`reset` or a
 restored state that had it); from then on ``zmp_cmd`` and the feet are tracked as given, so a
-controller-driven run is unchanged bit for bit (a controller's first command is never the
-exact start vector, since it depends on the measured COM). The choice needs no parameter: a
+controller-driven run is unchanged bit for bit (a controller's first command depends on the
+measured COM and is in practice never the exact start vector). The choice needs no parameter: a
 tool-chain user who steps the FMU with nothing connected sees it stand, and one who connects
 a controller gets exactly what the controller commands. The flag is part of the state
 (:meth:`BipedPlant.stance_hold`).
