@@ -32,8 +32,10 @@ from cpmodel.biped.ik import (
 )
 from cpmodel.biped.model import (
     BIPED_INPUT_NAMES,
+    BIPED_INPUT_START,
     BIPED_OUTPUT_NAMES,
     COM_HEIGHT_RANGE,
+    DEFAULT_STANCE_WIDTH,
     JOINT_MARGIN,
     MAX_PUSH_FORCE,
     MODEL_FOOT_LENGTH,
@@ -65,8 +67,10 @@ from cpmodel.biped.zmp import (
 
 __all__ = [
     "BIPED_INPUT_NAMES",
+    "BIPED_INPUT_START",
     "BIPED_OUTPUT_NAMES",
     "COM_HEIGHT_RANGE",
+    "DEFAULT_STANCE_WIDTH",
     "IK_DAMPING",
     "JOINT_MARGIN",
     "MAX_PUSH_FORCE",
