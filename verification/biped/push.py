@@ -28,6 +28,7 @@ __all__ = [
     "PushCase",
     "PushRecovery",
     "PushResponse",
+    "biped_push_survives",
     "find_max_push",
     "push_case",
     "push_recovery",
@@ -36,6 +37,43 @@ __all__ = [
 
 #: Length of the push [s] (the issue: "force impulse over 0.1 s").
 PUSH_DURATION = 0.1
+
+
+def biped_push_survives(
+    plan: GaitPlan,
+    controller: ControllerName,
+    force: float,
+    direction: Sequence[float],
+    t_start: float,
+    duration: float = PUSH_DURATION,
+    *,
+    params: BipedParameters | None = None,
+) -> bool:
+    """True if the walking biped survives a push of ``force`` [N] along ``direction`` (world
+    frame, normalised here) on the torso from ``t_start`` for ``duration`` [s]: no ``fallen``
+    over the whole plan plus 1 s. The survival rule of :func:`find_max_push` and of the push
+    maps (:mod:`verification.push_map`).
+
+    Parameters
+    ----------
+    plan : GaitPlan
+    controller : {"cpt", "cps", "preview"}
+    force : float
+        [N].
+    direction : sequence of float
+        (x, y) direction of the push.
+    t_start, duration : float
+        [s].
+    params : BipedParameters, optional
+    """
+    d = np.asarray(direction, dtype=float).reshape(2)
+    n = float(np.linalg.norm(d))
+    if not np.isfinite(n) or n == 0.0:
+        raise InvalidParameterError("direction", tuple(direction), "a finite non-zero 2-vector")
+    f = tuple(float(force) * d / n)
+    res = simulate_biped(plan, controller, params=params, extra_time=1.0,
+                         push=PushProfile(f, t_start, duration), record_qpos=False)  # fmt: skip
+    return not res.meta["fallen"]
 
 
 def find_max_push(
@@ -66,11 +104,11 @@ def find_max_push(
         t_start = ph.t_start + 0.5 * ph.duration - 0.5 * duration
     trials: list[tuple[float, bool]] = []
 
+    axis = (1.0, 0.0) if direction == "x" else (0.0, 1.0)
+
     def survives(force: float) -> bool:
-        f = (force, 0.0) if direction == "x" else (0.0, force)
-        res = simulate_biped(plan, controller, params=params, extra_time=1.0,
-                             push=PushProfile(f, t_start, duration), record_qpos=False)
-        ok = not res.meta["fallen"]
+        ok = biped_push_survives(plan, controller, force, axis, t_start, duration,
+                                 params=params)  # fmt: skip
         trials.append((force, ok))
         return ok
 
