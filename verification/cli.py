@@ -23,6 +23,10 @@ Subcommands
     controller at the default ZMP feedback.
 ``cpwalk render [--out DIR] [--controller cpt|cps|preview] [--camera NAME]``
     GIF and key-frame PNGs of the walking biped, rendered offscreen (EGL or OSMesa).
+``cpwalk push-map [--out DIR] [--quick] [--plant P ...] [--controller C ...] [--adjustment A ...]``
+    Push-recovery maps: the largest survivable 0.1 s push over 8 directions x push onsets,
+    per plant, controller and step adjustment; ``push_map.md`` (table), ``push_map.json``,
+    polar plots and heat maps.
 ``cpwalk cosim --controller cpt|cps|preview --plant lip|biped [options]``
     The benchmark through the FMUs with the fmpy master: CSV, ``metrics.json``, figures.
 
@@ -96,6 +100,20 @@ def _parser() -> argparse.ArgumentParser:
     bp.add_argument("--no-push", action="store_true", help="skip the push-recovery search")
     bp.add_argument("--no-render", action="store_true", help="skip the GIF and key frames")
     bp.add_argument("--quiet", action="store_true", help="no progress display")
+
+    pm = sub.add_parser("push-map", help="push-recovery maps (direction x onset)")
+    pm.add_argument("--out", type=Path, default=Path("build/push_map"), help="output directory")
+    pm.add_argument("--quick", action="store_true",
+                    help="coarse search (4 grid points, 25 N tolerance)")
+    pm.add_argument("--plant", nargs="+", default=["lip"], choices=["lip", "biped"],
+                    help="plants (the biped costs ~20 s per simulation)")
+    pm.add_argument("--controller", nargs="+", default=["cpt", "cps"], choices=["cpt", "cps"])
+    pm.add_argument("--adjustment", nargs="+", type=int, default=[0],
+                    help="step_adjustment values (0 fixed footholds, 1 location, 2 + timing)")
+    pm.add_argument("--onsets", nargs="+", type=float, default=None,
+                    help="push onsets as fractions of the pushed step (default 0 .25 .5 .75)")
+    pm.add_argument("--no-figures", action="store_true", help="skip the figures")
+    pm.add_argument("--quiet", action="store_true", help="no progress display")
 
     rd = sub.add_parser("render", help="GIF and key frames of the walking biped (offscreen)")
     rd.add_argument("--out", type=Path, default=Path("build/render"), help="output directory")
@@ -303,6 +321,36 @@ def _cmd_biped(args: argparse.Namespace) -> int:
     return 1 if fell else 0
 
 
+def _cmd_push_map(args: argparse.Namespace) -> int:
+    import time
+
+    from cpmodel.gait import GaitPlan
+    from verification.push_map import (
+        ONSETS,
+        PushMapSettings,
+        adjusted_plan,
+        push_map,
+        push_map_cases,
+        write_push_map,
+    )
+
+    settings = PushMapSettings(n_grid=4, tolerance=25.0) if args.quick else PushMapSettings()
+    plan = GaitPlan.from_parameters(settings.gait)
+    for a in args.adjustment:  # refuse unknown / unavailable adjustments before running
+        adjusted_plan(plan, a)
+    cases = push_map_cases(args.plant, args.controller, args.adjustment,
+                           onsets=ONSETS if args.onsets is None else args.onsets)  # fmt: skip
+    t0 = time.perf_counter()
+    pm = push_map(cases, settings, progress=not args.quiet)
+    path = write_push_map(pm, args.out, figures=not args.no_figures)
+    print(f"cpwalk push-map: {len(cases)} cases in {time.perf_counter() - t0:.1f} s; "
+          f"report in {path}")  # fmt: skip
+    for g in pm.groups():
+        _, _, f = pm.grid(g)
+        print(f"  {g[0]} {g[1]} adj={g[2]}: {f.min():.0f} .. {f.max():.0f} N")
+    return 0
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     from cpmodel.biped import simulate_biped
     from cpmodel.gait import default_gait
@@ -321,7 +369,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     handlers = {"verify": _cmd_verify, "bench": _cmd_bench, "bench-speed": _cmd_bench_speed,
                 "bench-perf": _cmd_bench_perf, "build": _cmd_build,
-                "cosim": _cmd_cosim, "biped": _cmd_biped, "render": _cmd_render}  # fmt: skip
+                "cosim": _cmd_cosim, "biped": _cmd_biped, "render": _cmd_render,
+                "push-map": _cmd_push_map}  # fmt: skip
     try:
         return handlers[args.command](args)
     except CPWalkError as exc:

@@ -355,6 +355,8 @@ def _figures(pm: PushMap, out: Path) -> list[Path]:
         for j, o in enumerate(onsets):
             ax.plot(th, np.r_[f[j], f[j, :1]], marker="o", label=f"onset {o:.2f}")
         ax.set_title(f"{g[0]} {g[1].upper()} adj={g[2]} [N]", fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.set_rlabel_position(112.5)
     fig.axes[0].legend(loc="lower left", fontsize=7, bbox_to_anchor=(-0.3, -0.25))
     fig.tight_layout()
     paths.append(out / "push_map_polar.png")
