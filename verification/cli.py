@@ -99,6 +99,8 @@ def _parser() -> argparse.ArgumentParser:
     bp.add_argument("--quick", action="store_true", help="smoke-test size")
     bp.add_argument("--no-push", action="store_true", help="skip the push-recovery search")
     bp.add_argument("--no-render", action="store_true", help="skip the GIF and key frames")
+    bp.add_argument("--push-map", action="store_true",
+                    help="also the push-recovery map of the biped (slow: hours in full)")
     bp.add_argument("--quiet", action="store_true", help="no progress display")
 
     pm = sub.add_parser("push-map", help="push-recovery maps (direction x onset)")
@@ -306,7 +308,8 @@ def _cmd_biped(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     res = run_biped_bench(args.out, quick=args.quick, push=not args.no_push,
-                          render=not args.no_render, progress=not args.quiet)  # fmt: skip
+                          render=not args.no_render, progress=not args.quiet,
+                          push_map=args.push_map)  # fmt: skip
     print(f"cpwalk biped: report in {args.out / 'report.md'} ({time.perf_counter() - t0:.0f} s)")
     for x in res.lags:
         print(f"  {x.controller} k_z={x.zmp_feedback:g}: ZMP lag T = {1e3 * x.fit.T:.3f} ms, "

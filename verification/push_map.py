@@ -58,6 +58,7 @@ __all__ = [
     "lip_push_survives",
     "push_map",
     "push_map_cases",
+    "push_map_table",
     "write_push_map",
 ]
 
@@ -325,7 +326,8 @@ def _fmt(p: PushMapPoint) -> str:
     return f"{p.force:.0f} ({hi})"
 
 
-def _table(pm: PushMap) -> list[str]:
+def push_map_table(pm: PushMap) -> list[str]:
+    """Markdown lines: one table per (plant, controller, adjustment), onsets x directions."""
     lines = []
     for g in pm.groups():
         angles, onsets, _ = pm.grid(g)
@@ -406,7 +408,7 @@ def write_push_map(pm: PushMap, out: Path, *, figures: bool = True) -> Path:
                      f"{f[j, k]:.0f} N ({f[j, k] * s.duration:.1f} N·s) at {angles[k]:.0f}°, "
                      f"onset {onsets[j]:.2f}; strongest {f[jj, kk]:.0f} N at "
                      f"{angles[kk]:.0f}°, onset {onsets[jj]:.2f}.")  # fmt: skip
-    lines += _table(pm)
+    lines += push_map_table(pm)
     if figures:
         lines += ["", *[f"![{p.stem}]({p.name})" for p in _figures(pm, out)]]
     total = sum(p.wall_time for p in pm.points)

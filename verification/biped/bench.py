@@ -89,6 +89,14 @@ from verification.biped.render import render_biped
 from verification.biped.report import biped_findings, write_biped_report
 from verification.biped.results import BipedBenchResult, jsonable
 from verification.metrics import compute_metrics
+from verification.push_map import (
+    DIRECTIONS,
+    ONSETS,
+    PushMapSettings,
+    push_map_cases,
+    write_push_map,
+)
+from verification.push_map import push_map as compute_push_map
 
 __all__ = ["ZMP_FEEDBACK_SWEEP", "run_biped_bench", "write_biped_outputs"]
 
@@ -112,6 +120,7 @@ def run_biped_bench(
     push_tolerance: float | None = None,
     push_cases: Sequence[str | PushCase] | None = None,
     push_workers: int | None = None,
+    push_map: bool = False,
     render_controller: str = "cpt",
 ) -> BipedBenchResult:
     """Run the multibody benchmark and (with ``out_dir``) write its outputs.
@@ -146,6 +155,11 @@ def run_biped_bench(
         Push cases (default :data:`PUSH_CASES`; quick: ``forward``).
     push_workers : int, optional
         Processes of the push search (default: CPU count).
+    push_map : bool
+        Also the biped's push-recovery map (:mod:`verification.push_map`; CPT and CPS,
+        fixed footholds): 8 directions x 4 onsets, grid of 8 up to 400 N, bisection to 5 N
+        (quick: 4 directions at mid step, grid of 2, 50 N); about 20 s per simulation, so
+        hours in full. Written to ``OUT/push_map/``.
     render_controller : str
         Controller of the rendered walk.
     """
@@ -258,6 +272,17 @@ def run_biped_bench(
                 res.push_responses.append(push_response(plan, c, "forward", common))  # type: ignore[arg-type]
         res.timings["push_recovery"] = time.perf_counter() - t0
 
+    map_ctrls = [c for c in ctrls if c in ("cpt", "cps")]
+    if push_map and map_ctrls:
+        t0 = time.perf_counter()
+        settings = PushMapSettings(gait=plan.params, n_grid=2 if quick else 8,
+                                   tolerance=50.0 if quick else 5.0)  # fmt: skip
+        map_cases = push_map_cases(("biped",), map_ctrls, (0,),
+                                   angles=DIRECTIONS[::2] if quick else DIRECTIONS,
+                                   onsets=(0.5,) if quick else ONSETS)  # fmt: skip
+        res = replace(res, push_map=compute_push_map(map_cases, settings, progress=progress))
+        res.timings["push_map"] = time.perf_counter() - t0
+
     if render and out is not None:
         t0 = time.perf_counter()
         if available_backend() is None:
@@ -277,6 +302,8 @@ def run_biped_bench(
     if out is not None:
         t0 = time.perf_counter()
         write_biped_outputs(res, out, figures=figures)
+        if res.push_map is not None:
+            write_push_map(res.push_map, out / "push_map", figures=figures)
         res.timings["output"] = time.perf_counter() - t0
         res.timings["total"] = time.perf_counter() - wall0
         # the report carries the final timings

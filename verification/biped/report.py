@@ -21,6 +21,7 @@ from verification.biped.impact import IMPACT_CP_WINDOW, zmp_at_edge
 from verification.biped.push import PUSH_DURATION
 from verification.biped.results import BipedBenchResult
 from verification.metrics import RunMetrics
+from verification.push_map import push_map_table
 
 __all__ = ["biped_findings", "write_biped_report"]
 
@@ -292,6 +293,17 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
         L += ["![push recovery](figures/push_recovery.png)", ""]
     else:
         L += ["(not run: `--no-push`)", ""]
+    L += ["## Push-recovery map", ""]
+    if res.push_map is not None:
+        pts = res.push_map.points
+        L += [f"{len(pts)} searches ({sum(p.n_runs for p in pts)} simulations, "
+              f"{sum(p.wall_time for p in pts):.0f} s): the largest force of a "
+              f"{1e3 * res.push_map.settings.duration:.0f} ms torso push with every grid "
+              "force below it surviving; details, polar plots and heat maps in "
+              "[push_map/push_map.md](push_map/push_map.md).", *push_map_table(res.push_map),
+              ""]  # fmt: skip
+    else:
+        L += ["(not run: `cpwalk biped --push-map`)", ""]
     # ---------------------------------------------------------------- render
     L += ["## Rendering", ""]
     if res.render is not None:

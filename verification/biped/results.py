@@ -20,6 +20,7 @@ from verification.biped.impact import ImpactStats
 from verification.biped.prediction import LipPrediction
 from verification.biped.push import PushRecovery, PushResponse
 from verification.metrics import RunMetrics
+from verification.push_map import PushMap
 
 __all__ = ["BipedBenchResult", "jsonable"]
 
@@ -73,6 +74,7 @@ class BipedBenchResult:
     predictions: list[LipPrediction] = field(default_factory=list)
     pushes: list[PushRecovery] = field(default_factory=list)
     push_responses: list[PushResponse] = field(default_factory=list)
+    push_map: PushMap | None = None
     render: RenderOutput | None = None
     render_note: str = ""
     lip_backend: str = "fmu"
@@ -123,6 +125,7 @@ class BipedBenchResult:
             "lip_prediction": [asdict(x) for x in self.predictions],
             "push_recovery": [asdict(x) for x in self.pushes],
             "push_response": [asdict(x) for x in self.push_responses],
+            "push_map": None if self.push_map is None else self.push_map.to_dict(),
             "findings": [] if findings is None else findings,
             "render": None if self.render is None else {
                 "gif": str(self.render.gif), "key_frames": [str(k) for k in self.render.key_frames],
