@@ -88,8 +88,10 @@ def test_standing_push_below_closed_form(mode: ControlMode, low_ratio: float) ->
 def test_walking_fixed_footholds_below_closed_form(mode: ControlMode, onset: float) -> None:
     # forward push in the right-support step 2 of the benchmark, fixed footholds: the
     # closed form with the plan's steps (u_k = 0.1 m, dt = remaining time, then 0.8 s) is an
-    # upper bound; measured ratios 0.62 (CPS, mid step) to 0.92 (late in the step), hence
-    # the lower bound 0.6 (the tracking controller is not the optimal capture strategy)
+    # upper bound (220.9 N); measured ratios 0.80 / 0.75 (CPT / CPS, onset 0.25) and 0.91 /
+    # 0.92 (onset 0.75), hence the lower bound 0.7 (the tracking controller is not the optimal
+    # capture strategy: it reaches the toe late; at mid step, onset 0.5, the ratio is 0.67 /
+    # 0.62 and survival is not monotone in the force)
     plan = default_gait()
     ph = plan.phases[2]
     t0 = ph.t_start + onset * ph.duration
@@ -98,7 +100,7 @@ def test_walking_fixed_footholds_below_closed_form(mode: ControlMode, onset: flo
     f = closed_form_push_limit(xi0, d[-1], zmp_margin=0.11, omega=plan.omega, mass=MASS,
                                duration=0.1)  # fmt: skip
     b = simulated_push_boundary(plan, mode, (1.0, 0.0), t0, tolerance=2.0)
-    assert 0.6 * f < b.survived <= f
+    assert 0.7 * f < b.survived <= f
 
 
 @pytest.mark.skipif("step_adjustment" not in {f.name for f in fields(GaitParameters)},
