@@ -3,14 +3,12 @@ simulations of CPT/CPS (recovery boundary by grid + bisection), and the push sea
 
 from __future__ import annotations
 
-from dataclasses import fields
-
 import numpy as np
 import pytest
 
 from cpmodel.cp_control import ControlMode
 from cpmodel.errors import InvalidParameterError
-from cpmodel.gait import GaitParameters, default_gait
+from cpmodel.gait import default_gait
 from verification.capturability import (
     build_capture_offset,
     capture_offsets,
@@ -19,6 +17,7 @@ from verification.capturability import (
     simulated_push_boundary,
     step_sequence,
 )
+from verification.push_map import adjusted_plan
 from verification.push_search import largest_survivable
 
 MODES = [pytest.param(ControlMode.CPT, id="cpt"), pytest.param(ControlMode.CPS, id="cps")]
@@ -48,8 +47,8 @@ def test_outward_push_needs_two_steps() -> None:
     assert d1 < d0  # the first step must go inward, by at least min_step_width
     # the second step helps only if w_max e^{-omega dt_2} > w_min, i.e. dt_2 < ln(0.40/0.14)
     # / omega = 0.30 s < min_step_time = 0.4 s: with the table's limits two steps do not beat
-    # the ankle outward either (0.039 m < 0.06 m)
-    assert d2 == pytest.approx(0.0394, abs=1e-4) and d2 < d0
+    # the ankle outward either (0.031 m < 0.06 m, first touchdown after the 0.1 s lock time)
+    assert d2 == pytest.approx(0.0308, abs=1e-4) and d2 < d0
     fwd = step_sequence("forward", elapsed=0.4, adjustment=2)
     f0, f1, f2 = capture_offsets(w, fwd.zmp_margin, fwd.step_reach, fwd.step_times)
     assert f0 < f1 < f2
@@ -103,24 +102,31 @@ def test_walking_fixed_footholds_below_closed_form(mode: ControlMode, onset: flo
     assert 0.7 * f < b.survived <= f
 
 
-@pytest.mark.skipif("step_adjustment" not in {f.name for f in fields(GaitParameters)},
-                    reason="the step adjuster (issue 10, branch core) has not landed")
-@pytest.mark.parametrize("mode", MODES)
-def test_adjusted_steps_below_closed_form(mode: ControlMode) -> None:
-    # with location + timing adjustment the simulated limit may not exceed the 2-step
-    # optimum of bounded length and time, and must beat the fixed footholds
+@pytest.mark.parametrize(("mode", "adjustment", "low_ratio"), [
+    (ControlMode.CPT, 1, 0.94), (ControlMode.CPS, 1, 0.96),
+    (ControlMode.CPT, 2, 0.96), (ControlMode.CPS, 2, 0.89),
+], ids=["cpt-location", "cps-location", "cpt-timing", "cps-timing"])  # fmt: skip
+def test_adjusted_steps_below_closed_form(mode: ControlMode, adjustment: int,
+                                          low_ratio: float) -> None:  # fmt: skip
+    # forward push at mid step 2 with the step adjuster: the simulated limit may not exceed
+    # the optimum of 4 steps of bounded length and time (location: 384.3 N, timing: 711.3 N;
+    # 2 steps give 383.5 / 680.1 N, so the adjuster uses the later steps with timing), and it
+    # must beat the fixed footholds (CPT 196.6, CPS 136.7 N). Measured: location CPT 365.9,
+    # CPS 373.7 N (0.952, 0.972 of the bound); timing CPT 695.3, CPS 647.1 N (0.978, 0.910)
     plan0 = default_gait()
-    plan = default_gait(step_adjustment=2)
+    plan = adjusted_plan(plan0, adjustment)
     ph = plan.phases[2]
     t0 = ph.t_start + 0.5 * ph.duration
-    seq = step_sequence("forward", elapsed=0.5 * ph.duration + 0.1, adjustment=2)
-    d = capture_offsets(plan.omega, seq.zmp_margin, seq.step_reach, seq.step_times)
+    seq = step_sequence("forward", elapsed=0.5 * ph.duration + 0.1, adjustment=adjustment)
+    d = capture_offsets(plan.omega, seq.zmp_margin, seq.step_reach * 2,
+                        seq.step_times + (seq.step_times[1],) * 2)  # fmt: skip
     xi0 = float(plan.cp_reference(t0)[0]) - 0.1
     f = closed_form_push_limit(xi0, d[-1], zmp_margin=0.11, omega=plan.omega, mass=MASS,
                                duration=0.1)  # fmt: skip
-    fixed = simulated_push_boundary(plan0, mode, (1.0, 0.0), t0, tolerance=2.0)
+    fixed = simulated_push_boundary(plan0, mode, (1.0, 0.0), t0, high=2000.0, tolerance=2.0)
     b = simulated_push_boundary(plan, mode, (1.0, 0.0), t0, high=2000.0, tolerance=2.0)
     assert fixed.survived < b.survived <= f
+    assert b.survived > low_ratio * f
 
 
 def test_search_reports_grid_limit_not_a_lucky_bisection() -> None:

@@ -38,7 +38,8 @@ the edge — exactly how :func:`build_capture_offset` composes ``cp_solution`` a
 *Bounded step time.* :math:`\Delta t_1` is the time to the first touchdown: the remaining
 planned step time when only the location adapts (``step_adjustment = 1``), and
 :math:`\max(t_{step,min} - t_{elapsed},\ t_{swing,min})` when the timing adapts too (2): the
-step lasts at least ``min_step_time`` and the re-targeted leg needs :data:`MIN_SWING_TIME`.
+step lasts at least ``min_step_time`` and the re-targeted leg needs a minimum swing time (the
+step adjuster's ``adjust_lock_time``: the shortest remaining swing, in the parameter table).
 Later steps last the planned step time (1) or ``min_step_time`` (2).
 :func:`step_sequence` gives :math:`(u_k, \Delta t_k)` for each push direction.
 "Capturable in at most N steps" is :math:`\max_{n \le N} d_n` (an outward push gets nothing
@@ -56,8 +57,8 @@ Numeric check
 :func:`simulated_offset_boundary` and :func:`simulated_push_boundary` simulate the LIP
 (:func:`cpmodel.simulation.simulate_cp`, CPT or CPS) with an initial CP offset or a push and
 find the recovery boundary with :func:`verification.push_search.largest_survivable` (grid,
-then bisection; the bracket is reported); survival is the benchmark's rule
-(:func:`verification.push_map.lip_push_survives`).
+then bisection; the bracket is reported); survival is the benchmark's divergence rule and
+rest at the end (:func:`verification.push_map.lip_recovered`).
 
 Why the two differ: the closed form is the *optimal* capture strategy (ZMP at the sole edge
 from the first instant, steps of full reach at the earliest time). CPT/CPS track a reference
@@ -85,12 +86,11 @@ from cpmodel.lip import build_cp_solution
 from cpmodel.parameters import parameter
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import simulate_cp
-from verification.benchmark import SWEEP_EXTRA_TIME, sweep_point
-from verification.push_map import lip_push_survives
+from verification.benchmark import SWEEP_EXTRA_TIME
+from verification.push_map import lip_push_survives, lip_recovered
 from verification.push_search import Bracket, largest_survivable
 
 __all__ = [
-    "MIN_SWING_TIME",
     "PushDirection",
     "StepSequence",
     "build_capture_offset",
@@ -100,10 +100,6 @@ __all__ = [
     "simulated_push_boundary",
     "step_sequence",
 ]
-
-#: Shortest swing of a re-targeted leg [s] (assumption of the analysis: lift, travel and
-#: land of the 12-DoF biped's leg; the step adjuster's own bound replaces it when it lands).
-MIN_SWING_TIME = 0.2
 
 PushDirection = Literal["forward", "backward", "toward_swing", "outward"]
 
@@ -190,7 +186,7 @@ def step_sequence(
     min_step_width: float | None = None,
     max_step_width: float | None = None,
     min_step_time: float | None = None,
-    min_swing_time: float = MIN_SWING_TIME,
+    min_swing_time: float | None = None,
 ) -> StepSequence:
     """Two capture steps for a push during single support (module docstring).
 
@@ -208,8 +204,8 @@ def step_sequence(
         1: location only (planned timing); 2: location and timing.
     foot_length, foot_width, max_step_length, min_step_width, max_step_width, min_step_time
         Limits [m], [s]; ``None``: the table's default.
-    min_swing_time : float
-        Shortest swing of a re-targeted leg [s].
+    min_swing_time : float, optional
+        Shortest swing of a re-targeted leg [s]; ``None``: the table's ``adjust_lock_time``.
     """
     if direction not in ("forward", "backward", "toward_swing", "outward"):
         raise InvalidParameterError("direction", direction,
@@ -224,8 +220,8 @@ def step_sequence(
     t_step = check_positive(step_time, "step_time", "s")
     if t_el > t_step:
         raise InvalidParameterError("elapsed", elapsed, f"<= step_time = {t_step:g} s")
-    t_min, t_swing = table(min_step_time, "min_step_time"), check_nonnegative(
-        min_swing_time, "min_swing_time", "s")
+    t_min = table(min_step_time, "min_step_time")
+    t_swing = check_nonnegative(table(min_swing_time, "adjust_lock_time"), "min_swing_time", "s")
     if adjustment == 1:
         times = (t_step - t_el, t_step)
     else:
@@ -311,11 +307,10 @@ def simulated_offset_boundary(
     pl = plan if plan is not None else default_gait(n_steps=0)
     e = np.array([1.0, 0.0]) if axis == "x" else np.array([0.0, 1.0])
     w = pl.omega
-    name = ControlMode(mode).name.lower()
 
     def survives(offset: float) -> bool:
         res = simulate_cp(pl, mode, com_vel0=tuple(offset * w * e), extra_time=SWEEP_EXTRA_TIME)
-        return sweep_point(name, "cp_offset", offset, res, 0.0).stable
+        return lip_recovered(res)
 
     return largest_survivable(survives, high, n_grid=n_grid, tolerance=tolerance)
 

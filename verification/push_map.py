@@ -16,9 +16,9 @@ the fraction ``onset`` of that phase. The reported limit is the largest force su
 every force of a grid below it survives, refined by bisection, with its bracket
 (:func:`verification.push_search.largest_survivable`).
 
-Survival: on the LIP the benchmark's rule (:func:`verification.benchmark.sweep_point`: CP
-error below the divergence limit of :func:`verification.metrics.compute_metrics` and the walk
-ends within 1 cm of the rest point, with ``SWEEP_EXTRA_TIME`` after the plan); on the biped
+Survival: on the LIP :func:`lip_recovered` (the benchmark's divergence rule of
+:func:`verification.metrics.compute_metrics` and at rest at the end, ``SWEEP_EXTRA_TIME``
+after the plan); on the biped
 :func:`verification.biped.push.biped_push_survives` (no ``fallen`` up to 1 s after the plan).
 """
 
@@ -28,7 +28,7 @@ import json
 import math
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from functools import partial
 from pathlib import Path
 from typing import Literal
@@ -40,10 +40,12 @@ from cpmodel._validation import check_in_range, check_positive, check_positive_i
 from cpmodel.cp_control import ControlMode
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitParameters, GaitPlan, Support
+from cpmodel.parameters import parameter
 from cpmodel.plant import LipPlantParameters
-from cpmodel.simulation import PushProfile, simulate_cp
-from verification.benchmark import SWEEP_EXTRA_TIME, sweep_point
+from cpmodel.simulation import PushProfile, SimulationResult, simulate_cp
+from verification.benchmark import SWEEP_EXTRA_TIME
 from verification.biped.push import PUSH_DURATION, biped_push_survives
+from verification.metrics import compute_metrics
 from verification.push_search import largest_survivable
 
 __all__ = [
@@ -56,6 +58,7 @@ __all__ = [
     "adjusted_plan",
     "evaluate_push_case",
     "lip_push_survives",
+    "lip_recovered",
     "push_map",
     "push_map_cases",
     "push_map_table",
@@ -78,20 +81,16 @@ def adjusted_plan(plan: GaitPlan, adjustment: int) -> GaitPlan:
     Raises
     ------
     InvalidParameterError
-        ``adjustment`` not in 0, 1, 2, or > 0 while :class:`~cpmodel.gait.GaitParameters`
-        has no ``step_adjustment`` field yet (the adjuster of issue 10 not merged).
+        ``adjustment`` not a code of the table's ``step_adjustment`` choices.
     """
-    if adjustment not in (0, 1, 2):
-        raise InvalidParameterError("step_adjustment", adjustment, "0, 1 or 2")
-    names = {f.name for f in fields(GaitParameters)}
-    if "step_adjustment" not in names:
-        if adjustment == 0:
-            return plan
+    choices = dict(parameter("step_adjustment").choices or ())
+    if adjustment not in choices:
         raise InvalidParameterError("step_adjustment", adjustment,
-                                    "0 (this GaitParameters has no step adjustment)")  # fmt: skip
-    if plan.params.step_adjustment == adjustment:  # type: ignore[attr-defined]
+                                    ", ".join(f"{c} ({n})" for c, n in choices.items()))
+    name = choices[adjustment]
+    if plan.params.step_adjustment == name:
         return plan
-    return GaitPlan.from_parameters(replace(plan.params, step_adjustment=adjustment))
+    return GaitPlan.from_parameters(replace(plan.params, step_adjustment=name))  # type: ignore[arg-type]
 
 
 def _unit(direction: Sequence[float]) -> np.ndarray:
@@ -130,8 +129,23 @@ def lip_push_survives(
     f = tuple(float(force) * _unit(direction))
     res = simulate_cp(plan, mode, plant=plant, push=PushProfile(f, t_start, duration),
                       extra_time=SWEEP_EXTRA_TIME)  # fmt: skip
-    lag = 0.0 if plant is None else plant.zmp_lag
-    return sweep_point(ControlMode(mode).name.lower(), "push_force", force, res, lag).stable
+    return lip_recovered(res)
+
+
+def lip_recovered(result: SimulationResult) -> bool:
+    """The LIP survival rule: the benchmark's divergence rule (``stable`` of
+    :func:`~verification.metrics.compute_metrics`) and at rest at the end (the speed bound of
+    :attr:`~verification.metrics.RunMetrics.ends_at_rest`). The rest *position* is not
+    checked: with step adjustment the footholds, and with them the rest point, move with
+    the push (with fixed footholds a diverged run fails both anyway).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A LIP run with ``SWEEP_EXTRA_TIME`` after the plan.
+    """
+    m = compute_metrics(result)
+    return m.stable and replace(m, final_com_error=0.0).ends_at_rest
 
 
 @dataclass(frozen=True)
