@@ -229,7 +229,7 @@ class PreviewController:
             self.gains, plan.phase_starts, zmp_ref, com0=plan.com_start
         )
         self._lookup = CapturePointController(plan, ControlMode.CPT)
-        self._polys = [ph.polygon for ph in plan.phases]
+        self._verts, self._n_verts = plan.padded_polygons  # per phase, padded
         # the stabiliser law and eq. (7), cpmodel.preview.build_preview_control, buffered
         self._law = self.stabilizer.evaluator(self.omega)
 
@@ -261,7 +261,7 @@ class PreviewController:
         p_d, cp, cp_des = (out.copy() for out in law.outputs)
         plan_out = self._lookup.step(t, com, com_vel)  # the plan: phase, reference, feet
         k = plan_out.step_index
-        p_c = closest_point_unchecked(p_d, self._polys[k])
+        p_c = closest_point_unchecked(p_d, self._verts[k, : self._n_verts[k]])
         return ControllerOutput(
             cp=cp,
             zmp_des=p_d,

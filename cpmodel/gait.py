@@ -546,9 +546,9 @@ class GaitPlan:
         (:func:`cpmodel.cp_system.build_footstep_zmp`).
         """
         n = self.n_phases
-        supports = np.array([float(ph.support) for ph in self.phases]).reshape(n, 1)
-        feet = np.array([np.r_[ph.foot_left_start, 0.0, ph.foot_right_start, 0.0]
-                         for ph in self.phases])  # fmt: skip
+        lay = layout()
+        supports = self._records[:, _SUPPORT].reshape(n, 1).copy()
+        feet = self._states[:, lay.feet_start].copy()  # left x, y, yaw, right x, y, yaw
         pvec = parameter_vector(controller_parameter_values(self.params))
         (out,) = chunked(build_footstep_zmp())(n, supports, feet, pvec)
         return out
