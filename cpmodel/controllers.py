@@ -20,12 +20,13 @@ import numpy as np
 from cpmodel.cp_control import ControlMode, CptReference, control_mode, cpt_reference_option
 from cpmodel.cp_system import (
     STATE_SIZE,
+    build_cp_advance_due,
     build_cp_controller,
     build_cp_controller_step,
     build_cp_plan_init,
     plan_row_index,
 )
-from cpmodel.errors import InvalidParameterError
+from cpmodel.errors import InvalidParameterError, SimulationError
 from cpmodel.fast import BufferedFunction
 from cpmodel.gait import GaitPlan, controller_parameter_values, initial_window, parameter_vector
 from cpmodel.polygon import closest_point_unchecked
@@ -89,7 +90,9 @@ class CapturePointController:
     -----
     The controller has a state (:attr:`state`, the plan window of
     :mod:`cpmodel.cp_system`): :meth:`step` must be called at non-decreasing times, at most
-    one phase change per call (a control period shorter than the shortest phase).
+    one phase change per call (a control period shorter than the shortest phase): a call
+    whose time is past the end of the next phase too raises SimulationError and changes
+    nothing.
     :meth:`get_state` / :meth:`set_state` save and restore it (FMU rollback).
     """
 
@@ -112,6 +115,7 @@ class CapturePointController:
         self.omega = plan.omega
         self.parameters = parameter_vector(values)
         self._f = BufferedFunction(build_cp_controller())
+        self._due = BufferedFunction(build_cp_advance_due())
         self._x = self._f.inputs[0]
         self._t = self._f.inputs[1]
         self._com = self._f.inputs[2]
@@ -165,6 +169,15 @@ class CapturePointController:
         self._vel[:] = com_vel
         f.evaluate()
         out = f.outputs
+        due = self._due
+        due.inputs[0][:] = out[0]
+        due.inputs[1][0] = t
+        due.evaluate()
+        if due.outputs[0][0] > 0.5:  # t is past the next phase too: a phase was skipped
+            raise SimulationError(
+                f"the controller was stepped at t = {t!r} s, past the end of phase "
+                f"{int(out[0][0])}: the plan advances one phase per control period, so the "
+                "period (the communication step) must not exceed a phase; step refused")
         self._x[:] = out[0]
         if self._x[0] != self._phase:
             self._sync_next()

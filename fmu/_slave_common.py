@@ -576,10 +576,12 @@ class ControllerSlave(CPWalkSlave):
     non-finite inputs (``com_*``, and the logged ``zmp_*``), run the controller at the
     communication time with the inputs of that time, reject non-finite outputs, publish.
 
-    A sampled-data controller: one ``doStep(t, h)`` is one control period, its outputs are
-    computed from the inputs at ``t`` and held over the whole communication step, whatever
-    ``h`` is (the status shim refuses a non-finite or non-positive ``h`` and a ``t`` that is
-    not the FMU's time, fmu/native/fmi2_states.h).
+    A sampled-data controller: one ``doStep(t, h)`` is one control period (the control
+    period is the communication step), its outputs are computed from the inputs at ``t`` and
+    held over the whole communication step, whatever ``h`` is; the plan advances at most one
+    phase per period, so a ``t`` past the end of the next phase too (a communication step
+    longer than a phase) is refused with fmi2Error (the status shim refuses a non-finite or
+    non-positive ``h`` and a ``t`` that is not the FMU's time, fmu/native/fmi2_states.h).
     """
 
     def __init__(self, **kwargs: Any) -> None:

@@ -93,6 +93,7 @@ from cpmodel.cp_system import (
     DERIVED_FIELDS,
     PARAMETER_NAMES,
     RECORD_FIELDS,
+    build_cp_advance_due,
     build_cp_controller,
     build_cp_plan_advance,
     build_cp_plan_init,
@@ -174,7 +175,7 @@ def model_functions(model: str) -> tuple[ca.Function, ...]:
     _check_model(model)
     if model == "CapturePointController":
         return (build_straight_plan_phase(), build_footstep_rules(), build_cp_plan_init(),
-                build_cp_plan_advance(), build_cp_controller())
+                build_cp_plan_advance(), build_cp_controller(), build_cp_advance_due())
     return (_build_lip_discretization(), build_lip_plant_step(), build_lip_plant_output())
 
 

@@ -148,3 +148,32 @@ def test_fmus_refuse_an_infeasible_plan(fmu_dir: Path, native_fmu_dir: Path) -> 
             sim.instances["controller"].start_values["footsteps"] = text
             with pytest.raises(FMUCallError, match=re.escape(where)):
                 sim.run(0.01)
+
+
+def test_a_step_longer_than_a_phase_is_refused() -> None:
+    """The control period is the communication step; one phase per period: a call at a time
+    past the next phase too raises and changes nothing (the FMUs return fmi2Error)."""
+    from cpmodel.controllers import CapturePointController
+    from cpmodel.errors import SimulationError
+
+    plan = default_gait()
+    ctrl = CapturePointController(plan, ControlMode.CPS)
+    com, vel = plan.com_start, np.zeros(2)
+    ctrl.step(0.0, com, vel)
+    before = ctrl.get_state()
+    with pytest.raises(SimulationError, match="past the end of phase 1"):
+        ctrl.step(plan.phases[2].t_start + 0.01, com, vel)  # skips phase 1
+    assert np.array_equal(ctrl.get_state(), before)
+    ctrl.step(plan.phases[1].t_start, com, vel)  # one phase further: fine
+
+
+@pytest.mark.fmu
+def test_fmus_refuse_a_step_longer_than_a_phase(fmu_dir: Path, native_fmu_dir: Path) -> None:
+    from fmu.cosim import build_system
+
+    plan = default_gait()
+    for folder in (fmu_dir, native_fmu_dir):
+        sim = build_system("cps", folder, plan=plan, plant=LipPlantParameters())
+        sim.step_size = 1.0  # longer than a step (0.8 s)
+        with pytest.raises(FMUCallError, match="past the end of phase"):
+            sim.run(5.0)

@@ -266,6 +266,8 @@ def test_xml_units_descriptions_and_table(native_dir: Path, model: str) -> None:
             assert typed.get("unit") == var.unit and var.unit in units
         if causality == "output":
             assert sv.get("initial") == "calculated" and typed.get("start") is None
+        elif var.type == "String":
+            assert typed.get("start") == var.start
         else:
             assert float(typed.get("start") == "true" if var.type == "Boolean"
                          else typed.get("start")) == var.start  # fmt: skip
@@ -288,6 +290,8 @@ def test_xml_matches_pythonfmu(native_dir: Path, python_dir: Path, model: str) -
     def start(v: Any) -> object:  # "0" and "0.0" are the same start value
         if v.start is None:
             return None
+        if v.type == "String":
+            return v.start
         return v.start == "true" if v.type == "Boolean" else float(v.start)
 
     rows = [[tuple(start(v) if a == "start" else getattr(v, a) for a in attrs)
@@ -354,10 +358,14 @@ def test_c_host_without_python_equals_pythonfmu(
     ref = run_cosim(controller, python_dir, plan=plan, plant=sc.plant())
     assert rows.shape[0] == len(ref.time)
     np.testing.assert_array_equal(rows[:, 0], ref.time)
-    for j, name in enumerate(_CTRL_REAL_OUT, start=1):
+    # the host reads the 17 Real outputs of value references 6..22 (DESIGN.md's; the foot
+    # yaws appended after the parameters are compared through fmpy elsewhere)
+    host_out = _CTRL_REAL_OUT[:17]
+    assert _vrs(CTRL)[host_out[0]] == 6 and _vrs(CTRL)[host_out[-1]] == 22
+    for j, name in enumerate(host_out, start=1):
         np.testing.assert_allclose(rows[:, j], ref[name], rtol=0, atol=TRAJ_TOL, err_msg=name)
     plant_cols = ("com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y")
-    for j, name in enumerate(plant_cols, start=1 + len(_CTRL_REAL_OUT)):
+    for j, name in enumerate(plant_cols, start=1 + len(host_out)):
         np.testing.assert_allclose(rows[:, j], ref[name], rtol=0, atol=TRAJ_TOL, err_msg=name)
     np.testing.assert_array_equal(rows[:, -2], ref["support"])
     np.testing.assert_array_equal(rows[:, -1], ref["step_index"])

@@ -103,11 +103,18 @@ def test_interface_parameters_come_from_the_table() -> None:
         assert fmu == table
     # the new plan parameters are appended: existing value references unchanged
     names = [v.name for v, _ in variables_of(CP)]
-    assert names[-11:-6] == ["first_swing", "cp_offset_forward", "cp_offset_inward",
+    first = names.index("first_swing")
+    assert names[first:first + 5] == ["first_swing", "cp_offset_forward", "cp_offset_inward",
                              "zmp_anchor_forward", "zmp_anchor_inward"]  # fmt: skip
-    # issue 15: the footstep limits after them
-    assert names[-6:] == ["max_step_length", "min_step_width", "max_step_width",
-                          "min_step_time", "max_step_time", "max_step_yaw"]  # fmt: skip
+    # then, in this order, appended: issue 15's footstep limits and `footsteps`, issue 10's
+    # step adjustment, and the signals appended after the parameters (the foot yaws)
+    groups = [["max_step_length", "min_step_width", "max_step_width", "min_step_time",
+               "max_step_time", "max_step_yaw", "footsteps"],
+              ["step_adjustment", "adjust_weight_step", "adjust_weight_offset",
+               "adjust_weight_time", "adjust_deadband", "adjust_lock_time"],
+              ["foot_left_yaw", "foot_right_yaw"]]  # fmt: skip
+    start = names.index("zmp_anchor_inward") + 1
+    assert names[start:] == [n for g in groups for n in g]
     assert names.index("com_height") == 27 and names.index("eos_method") == 42  # as at e9e7fa2
 
 
@@ -197,8 +204,10 @@ def test_run_cosim_passes_the_whole_plan() -> None:
     for controller, model in (("cpt", CP), ("preview", PV)):
         out = controller_parameters(controller, gp)
         names = set(fmu_values(gp))
-        if model == PV:
-            names -= {"dT", "dT_min"}  # CP-controller settings the preview controller lacks
+        if model == PV:  # CP-controller settings the preview controller lacks (and drops
+            # at their defaults: it adjusts no steps)
+            names -= {"dT", "dT_min", *(p.name for p in parameters_of("GaitParameters")
+                                        if p.name.startswith(("step_adjustment", "adjust_")))}
         assert names <= set(out)
         assert out["first_swing"] == 1 and out["cp_offset_forward"] == 0.02
         assert out["cp_offset_inward"] == -0.01 and out["zmp_anchor_forward"] == 0.01
@@ -212,6 +221,8 @@ def test_generated_c_mentions_every_parameter_and_rule() -> None:
     for model in (CP, LIP, PV):
         c = validation_sources(model)["cpw_params.c"]
         for p in parameters_of(model):
+            if p.type == "String":  # read where the model parses it (cp_controller.c)
+                continue
             assert f"VR_{p.name}]" in c, (model, p.name)
 
 
@@ -224,6 +235,8 @@ def _cases(model: str) -> list[tuple[str, Any]]:
     """(name, value) probes of every parameter of ``model`` at and around its bounds."""
     out: list[tuple[str, Any]] = []
     for p in parameters_of(model):
+        if p.type == "String":  # `footsteps`: its refusals name the step, in every kind
+            continue  # (tests/test_footstep_walks.py; the C parser's texts differ)
         if p.choices is not None:
             codes = [c for c, _ in p.choices]
             out += [(p.name, v) for v in (min(codes), max(codes), min(codes) - 1,
@@ -388,6 +401,8 @@ def _random_set(model: str, rng: np.random.Generator) -> dict[str, Any]:
     values: dict[str, Any] = {}
     wide = rng.uniform() < 1.0 / 3.0
     for p in parameters_of(model):
+        if p.type == "String":  # the straight plan (footstep plans: test_footstep_walks.py)
+            continue
         if p.choices is not None:
             values[p.name] = int(rng.choice([c for c, _ in p.choices]))
             continue

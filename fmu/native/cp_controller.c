@@ -23,7 +23,9 @@
  * is written here.
  *
  * fmi2DoStep(t, h) runs one control period at t (the outputs are computed from the inputs at
- * t and held over the step); the plan advances at most one phase per period.
+ * t and held over the step): the control period is the communication step, whatever h is;
+ * the plan advances at most one phase per period, so a step whose t is past the end of the
+ * next phase too (h longer than a phase) is refused with fmi2Error.
  */
 #include <math.h>
 #include <stdio.h>
@@ -306,6 +308,20 @@ static int compute(cpw_instance *c, double t) {
     outs[10] = &step_index, outs[11] = &done;
     for (j = 0; j < 12; ++j) m->res[1 + j] = outs[j];
     cp_controller(m->arg, m->res, m->iw, m->w, 0);
+    { /* the plan advances one phase per period: t past the next phase too is refused */
+        double due = 0.0;
+        m->arg[0] = m->xn;
+        m->arg[1] = &t;
+        m->res[0] = &due;
+        cp_advance_due(m->arg, m->res, m->iw, m->w, 0);
+        if (due != 0.0) {
+            cpw_log_error(c, "%s: the controller was stepped at t = %s s, past the end of phase "
+                          "%d: the plan advances one phase per control period, so the period "
+                          "(the communication step) must not exceed a phase; step refused",
+                          CPW_MODEL_NAME, cpw_repr(t, v, sizeof v), (int)m->xn[0]);
+            return 1;
+        }
+    }
     {
         const double vals[] = {p_p[0], p_p[1], p_d[0], p_d[1], cp[0], cp[1], cp_des[0],
                                cp_des[1], cp_ref[0], cp_ref[1], dT, fl[0], fl[1], fl[2],
