@@ -273,8 +273,8 @@ def turned() -> tuple[BipedPlant, object, object]:
 
 @pytest.mark.slow
 def test_turn_in_place(turned: tuple[BipedPlant, object, object]) -> None:
-    """No fall; each sole reaches its commanded yaw within 1° (measured: 0.04° after the
-    first step, 0.01° at the end), the torso turns with the feet, upright."""
+    """No fall; each sole reaches its commanded yaw within 1° (measured: 0.040° after the
+    first step, 0.007° at the end), the torso turns with the feet, upright (0.023°)."""
     plant, first, second = turned
     assert not first.fallen and not second.fallen  # type: ignore[attr-defined]
     model_site = plant.model.site("l_sole").id
@@ -296,25 +296,25 @@ def test_turn_zmp_and_rest(turned: tuple[BipedPlant, object, object]) -> None:
     polygon; during the steps the measured ZMP stays in the polygon of the actual soles."""
     plant, first, second = turned
     y, truth = plant.outputs(), plant.truth()
-    # at rest in the final double support: measured |v| = 0.3 mm/s after 2 s of hold
-    assert np.linalg.norm(y.com_vel) < 0.002
+    # at rest in the final double support: measured |v| = 0.12 mm/s after 2 s of hold
+    assert np.linalg.norm(y.com_vel) < 5e-4
     # static: the ZMP is the COM's ground projection. In the robot's frame (the estimate is
-    # anchored at the commanded soles): measured 0.03 mm apart (|xddot| z / g)
+    # anchored at the commanded soles): measured 0.064 mm apart (residual |xddot| z / g)
     np.testing.assert_allclose(y.zmp, plant.estimate()["com"][:2], atol=2e-4)
-    # in the simulator's frame: the contact-force CoP and the true COM, measured 0.01 mm
-    # apart; the FT ZMP is 0.3 mm from them, the landing error of the soles (the estimator
-    # places them at their commanded positions)
+    # in the simulator's frame: the contact-force CoP and the true COM, measured 0.089 mm
+    # apart; the FT ZMP is 0.32 mm from the CoP, the landing error of the soles (the
+    # estimator places them at their commanded positions)
     np.testing.assert_allclose(truth.cop, truth.com[:2], atol=2e-4)
     np.testing.assert_allclose(y.zmp, truth.cop, atol=1e-3)
     poly = support_polygon(sole_poses(plant.model, plant.data))
-    assert polygon_margin(y.zmp, poly) > 0.05  # well inside the rotated hull
+    assert polygon_margin(y.zmp, poly) > 0.1  # well inside the rotated hull: measured 0.123 m
     for run in (first, second):
         for k in range(0, len(run.time), 50):  # type: ignore[attr-defined]
             u, soles = run.inputs[k], run.soles[k]  # type: ignore[attr-defined]
             loaded = [soles[i] for i in (0, 1) if u[8] == 0 or u[8] == i + 1]
             zmp = run.outputs[k].zmp  # type: ignore[attr-defined]
-            # the soles rock by < 1 mm; 5 mm allows for the contact transients at touchdown
-            assert polygon_margin(zmp, support_polygon(loaded)) > -5e-3, (k, zmp)
+            # quasi-static: the ZMP stays well inside (smallest margin measured 36 mm)
+            assert polygon_margin(zmp, support_polygon(loaded)) > 0.02, (k, zmp)
 
 
 @pytest.mark.slow
@@ -392,7 +392,9 @@ def test_biped_fmu_yaw_input(fmu_dir: Path) -> None:
             got = fmu.getReal([vr[n] for n in outs])
             assert got == [y_ref[n] for n in outs], k
             diff = max(diff, max(abs(y_ref[n] - y_flat[n]) for n in outs))
-        assert diff > 1e-7  # the yaw reached the plant (measured: ZMP moves by ~1e-4 m)
+        # the yaw reached the plant: twisting the loaded sole by 0.02 rad against the floor's
+        # friction moves the ZMP by 7.8 mm (measured in process)
+        assert diff > 1e-3
         fmu.terminate()
     finally:
         fmu.freeInstance()
