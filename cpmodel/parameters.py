@@ -76,7 +76,7 @@ ParamType = Literal["Real", "Integer", "Boolean"]
 FMU_MODELS: tuple[str, ...] = ("CapturePointController", "PreviewController", "LipPlant",
                                "BipedPlant")  # fmt: skip
 #: Python dataclasses validated through the table.
-DATACLASS_MODELS: tuple[str, ...] = ("GaitParameters", "LipPlantParameters")
+DATACLASS_MODELS: tuple[str, ...] = ("GaitParameters", "LipPlantParameters", "PlantPerturbation")
 #: Every model of the table.
 MODELS: tuple[str, ...] = FMU_MODELS + DATACLASS_MODELS
 
@@ -198,6 +198,7 @@ _PLAN = (*_CTRL, *_GAIT)
 _WALK = (*_PLAN, "BipedPlant")
 _ALL = MODELS
 _LIP = ("LipPlant", "LipPlantParameters")
+_PERTURB = ("PlantPerturbation",)  # in-process only (cpmodel.perturbed); no FMU has them yet
 
 
 def _lo_open(low: float, high: float) -> Range:
@@ -287,6 +288,18 @@ PARAMETERS: tuple[Parameter, ...] = (
     # --- dataclass-only -------------------------------------------------------------------
     Parameter("Ts", "Real", "s", 0.001, "control period of the in-process plant (the FMUs "
               "take the communication step instead)", ("LipPlantParameters",), _DURATION),
+    # --- appended (issue 11): perturbations of robustness campaigns (cpmodel.perturbed) -----
+    Parameter("com_noise_std", "Real", "m", 0.0, "standard deviation of the white Gaussian "
+              "noise on the measured COM position (per axis, per control period); 0 = none",
+              _PERTURB, Range(0.0, 0.5)),
+    Parameter("com_vel_noise_std", "Real", "m/s", 0.0, "standard deviation of the white "
+              "Gaussian noise on the measured COM velocity (per axis, per control period)",
+              _PERTURB, Range(0.0, 10.0)),
+    Parameter("noise_seed", "Integer", "1", 0, "seed of the measurement noise "
+              "(numpy.random.default_rng)", _PERTURB, Range(0, 2**31 - 1)),
+    Parameter("control_delay", "Integer", "1", 0, "computation delay: the plant applies the "
+              "ZMP command computed this many control periods earlier", _PERTURB,
+              Range(0, 1000)),
 )  # fmt: skip
 
 

@@ -1,0 +1,259 @@
+r"""The CP closed loop on a perturbed LIP: measurement noise, computation delay, model error.
+
+Robustness campaigns (:mod:`verification.campaign`) need three perturbations that
+:func:`cpmodel.simulation.simulate_cp` does not model:
+
+* **measurement noise**: the controller reads
+  :math:`c_m(t_k) = c(t_k) + \Delta x_c + n_c(k)`, :math:`\dot c_m(t_k) = \dot c(t_k) + n_v(k)`,
+  white Gaussian per axis and control period, std ``com_noise_std`` [m] and
+  ``com_vel_noise_std`` [m/s], drawn by :func:`measurement_noise` from
+  ``numpy.random.default_rng(noise_seed)`` (so a sample is reproducible from its seed);
+* **computation delay** of :math:`k` control periods: the plant applies at :math:`t_j` the
+  command the controller computed at :math:`t_{j-k}` (a FIFO of :math:`k` commands in the
+  loop state, initialised with the plant's initial real ZMP, i.e. at rest);
+* **model error**: the plant's :class:`~cpmodel.plant.LipPlantParameters` may have another
+  ``com_height``/``gravity`` than the plan the controller was designed for (the controller's
+  :math:`\omega` comes from its parameter vector, the plant's from its own parameters).
+
+The parameters are the :class:`PlantPerturbation` rows of the one parameter table
+(:mod:`cpmodel.parameters`). One macro step is composed, as in
+:func:`cpmodel.simulation.build_cp_closed_loop`, of the plant's output Function
+(:func:`~cpmodel.plant.build_lip_plant_output`), the controller system's period
+(:func:`~cpmodel.cp_system.build_cp_control_output`) and the plant step
+(:func:`~cpmodel.plant.build_lip_plant_step`), plus the noise inputs and the delay FIFO; it runs
+in the same compiled event loop (:class:`~cpmodel.codegen.CompiledEventLoop`). With no noise,
+no delay and no model error every number equals :func:`~cpmodel.simulation.simulate_cp`'s
+bit for bit (adding a zero noise and a FIFO of length zero change no arithmetic;
+``tests/test_campaign_perturbed.py`` compares them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from cpmodel.codegen import CompiledEventLoop, CompilerUnavailableError, have_compiler
+from cpmodel.cp_control import ControlMode, CptReference, control_mode
+from cpmodel.cp_system import (
+    PARAMETER_NAMES,
+    WINDOW,
+    build_cp_advance_due,
+    build_cp_control_output,
+    build_cp_plan_advance,
+    build_cp_plan_init,
+    layout,
+)
+from cpmodel.errors import SimulationError
+from cpmodel.gait import GaitPlan, controller_parameter_values, parameter_vector
+from cpmodel.parameters import check_parameters, dataclass_values
+from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
+from cpmodel.simulation import CLOSED_LOOP_RECORD, PushProfile, SimulationResult
+
+__all__ = [
+    "PlantPerturbation",
+    "build_cp_perturbed_body",
+    "measurement_noise",
+    "perturbed_event_loop",
+    "simulate_cp_perturbed",
+]
+
+
+@dataclass(frozen=True)
+class PlantPerturbation:
+    """Measurement noise and computation delay of :func:`simulate_cp_perturbed`.
+
+    Parameters
+    ----------
+    com_noise_std : float
+        Std of the noise on the measured COM position, per axis [m], in [0, 0.5].
+    com_vel_noise_std : float
+        Std of the noise on the measured COM velocity, per axis [m/s], in [0, 10].
+    noise_seed : int
+        Seed of :func:`measurement_noise`, in [0, 2^31 - 1].
+    control_delay : int
+        Computation delay in control periods, in [0, 1000].
+    """
+
+    com_noise_std: float = 0.0
+    com_vel_noise_std: float = 0.0
+    noise_seed: int = 0
+    control_delay: int = 0
+
+    def __post_init__(self) -> None:
+        # ranges: the one parameter table (cpmodel.parameters)
+        check_parameters(dataclass_values(self), "PlantPerturbation")
+
+    @property
+    def is_zero(self) -> bool:
+        """No noise and no delay."""
+        return self.com_noise_std == 0 and self.com_vel_noise_std == 0 and self.control_delay == 0
+
+
+def measurement_noise(n: int, perturbation: PlantPerturbation) -> np.ndarray:
+    """Noise of ``n`` control periods, shape (n, 4): COM x, y [m], COM velocity x, y [m/s].
+
+    ``numpy.random.default_rng(noise_seed).standard_normal((n, 4))`` scaled per column (all
+    zeros without noise, so that the sum with the measurement is exact).
+
+    Parameters
+    ----------
+    n : int
+        Number of control periods.
+    perturbation : PlantPerturbation
+    """
+    if perturbation.com_noise_std == 0 and perturbation.com_vel_noise_std == 0:
+        return np.zeros((n, 4))
+    z = np.random.default_rng(perturbation.noise_seed).standard_normal((n, 4))
+    z[:, :2] *= perturbation.com_noise_std
+    z[:, 2:] *= perturbation.com_vel_noise_std
+    return z
+
+
+@cache
+def build_cp_perturbed_body(delay: int = 0, window: int = WINDOW) -> ca.Function:
+    """The macro step of the perturbed loop for a controller state already at ``t``'s phase.
+
+    ``(state, t, push_force, noise, com_bias, omega, Ad, Bd, p) -> (fast_next, record)``;
+    ``state = [plant (6, column-major 3x2), fifo (2 delay), x (controller)]``,
+    ``fast_next`` its first ``6 + 2 delay`` entries after the step, ``record`` the rows of
+    :data:`cpmodel.simulation.CLOSED_LOOP_RECORD` (``com``/``com_vel`` as measured, with the
+    noise; ``zmp_cmd`` the command the controller output at ``t``). ``omega``, ``Ad``, ``Bd``
+    are the plant's, ``p`` the controller's.
+
+    Parameters
+    ----------
+    delay : int
+        Computation delay in control periods (>= 0).
+    window : int
+        Plan window of the controller state.
+    """
+    nx = layout(window).size
+    nf = 6 + 2 * delay
+    state = ca.SX.sym("state", nf + nx)
+    t, push, noise = ca.SX.sym("t"), ca.SX.sym("push_force", 2), ca.SX.sym("noise", 4)
+    bias, w = ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
+    ad, bd = ca.SX.sym("Ad", 3, 3), ca.SX.sym("Bd", 3, 2)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    plant = ca.reshape(state[:6], 3, 2)
+    com, vel, zmp, _cp_meas = build_lip_plant_output()(plant, bias, w)
+    com, vel = com + noise[:2], vel + noise[2:]
+    y = build_cp_control_output(window)(state[nf:], t, com, vel, p)
+    cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done = y
+    if delay:
+        fifo = state[6:nf]
+        applied, fifo_next = fifo[:2], ca.vertcat(fifo[2:], p_p)
+    else:
+        applied, fifo_next = p_p, ca.SX(0, 1)
+    nxt = build_lip_plant_step()(plant, applied, push, ad, bd)
+    record = ca.vertcat(com, vel, zmp, cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k,
+                        done)  # fmt: skip
+    return ca.Function(
+        f"cp_perturbed_body_d{delay}",
+        [state, t, push, noise, bias, w, ad, bd, p],
+        [ca.vertcat(ca.vec(nxt), fifo_next), record],
+        ["state", "t", "push_force", "noise", "com_bias", "omega", "Ad", "Bd", "p"],
+        ["fast_next", "record"],
+        {"cse": True},
+    )
+
+
+@cache
+def perturbed_event_loop(delay: int = 0) -> CompiledEventLoop:
+    """The compiled loop of :func:`simulate_cp_perturbed` for ``delay`` (cached per process).
+
+    Raises
+    ------
+    CompilerUnavailableError
+        Without a C compiler (campaign workers refuse rather than fall back to the VM).
+    """
+    if not have_compiler():
+        raise CompilerUnavailableError("the perturbed closed loop needs a C compiler (set $CC)")
+    return CompiledEventLoop(build_cp_advance_due(), build_cp_plan_advance(),
+                             build_cp_perturbed_body(delay), per_sample=(2, 3),
+                             p_index=8)  # fmt: skip
+
+
+def _columns(t: np.ndarray, rec: np.ndarray, forces: np.ndarray) -> dict[str, np.ndarray]:
+    """DESIGN.md columns from the record rows (names as :func:`simulate_cp`'s result)."""
+    cols: dict[str, np.ndarray] = {"time": t}
+    suffix = {"com_vel": ("com_vx", "com_vy")}
+    for name, start, size in CLOSED_LOOP_RECORD:
+        rows = rec[start : start + size]
+        if name.startswith("foot_"):
+            for i, ax in enumerate("xyz"):
+                cols[f"{name}_{ax}"] = rows[i].copy()
+        elif size == 2:
+            nx, ny = suffix.get(name, (f"{name}_x", f"{name}_y"))
+            cols[nx], cols[ny] = rows[0].copy(), rows[1].copy()
+        elif name in ("support", "step_index", "walking_done", "projection_case"):
+            cols[name] = np.round(rows[0]).astype(int)
+        else:
+            cols[name] = rows[0].copy()
+    cols["push_force_x"], cols["push_force_y"] = forces[:, 0].copy(), forces[:, 1].copy()
+    return cols
+
+
+def simulate_cp_perturbed(
+    plan: GaitPlan,
+    mode: ControlMode | int = ControlMode.CPT,
+    *,
+    plant: LipPlantParameters | None = None,
+    perturbation: PlantPerturbation | None = None,
+    push: PushProfile | None = None,
+    cpt_reference: CptReference | int = CptReference.NEXT_PHASE,
+    dT: float | None = None,
+    dT_min: float | None = None,
+    extra_time: float = 0.0,
+) -> SimulationResult:
+    """A CP controller (CPT/CPS) on the perturbed LIP (module docstring), compiled loop.
+
+    Parameters
+    ----------
+    plan : GaitPlan
+        The plan the controller runs (its ``com_height``/``gravity`` are the controller's).
+    mode : ControlMode
+        CPT (0) or CPS (1).
+    plant : LipPlantParameters, optional
+        The true plant; may differ from the plan in ``com_height`` and ``gravity`` (model
+        error). Default: ideal LIP at the plan's COM height.
+    perturbation : PlantPerturbation, optional
+        Measurement noise and computation delay (default none).
+    push : PushProfile, optional
+        External force on the COM.
+    cpt_reference, dT, dT_min, extra_time
+        As :func:`cpmodel.simulation.simulate_cp`.
+
+    Returns
+    -------
+    SimulationResult
+        The columns of :func:`~cpmodel.simulation.simulate_cp` (COM as measured).
+    """
+    mode = control_mode(mode)
+    pp = plant if plant is not None else LipPlantParameters(
+        com_height=plan.params.com_height, gravity=plan.params.gravity
+    )
+    pert = perturbation if perturbation is not None else PlantPerturbation()
+    t = plan.time_grid(pp.Ts, extra_time)
+    n = len(t)
+    pvec = parameter_vector(controller_parameter_values(
+        plan.params, mode=mode, dT=dT, dT_min=dT_min, cpt_reference=cpt_reference))
+    forces = push.sample(t) if push is not None else np.zeros((n, 2))
+    lip = LipPlant(pp, plan.com_start, np.zeros(2))
+    x0 = np.asarray(build_cp_plan_init()(pvec)).ravel()
+    fifo = np.tile(lip.state[2], pert.control_delay)  # at rest: the command = the real ZMP
+    state0 = np.concatenate([lip.state.ravel(order="F"), fifo, x0])
+    loop = perturbed_event_loop(pert.control_delay)
+    final_state, records = loop(n, state0, t.reshape(n, 1), forces, measurement_noise(n, pert),
+                                np.asarray(pp.com_bias, dtype=float), pp.omega,
+                                lip.Ad.ravel(order="F"), lip.Bd.ravel(order="F"), pvec)  # fmt: skip
+    rec = records.T.copy()
+    if not np.all(np.isfinite(rec)):
+        raise SimulationError("the closed loop produced non-finite values")
+    return SimulationResult(
+        controller=mode.name, columns=_columns(t, rec, forces), plan=plan, Ts=pp.Ts,
+        meta={"evaluator": "compiled", "final_state": final_state[:6].reshape(3, 2, order="F"),
+              "plant": pp, "perturbation": pert},
+    )  # fmt: skip
