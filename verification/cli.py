@@ -25,6 +25,9 @@ Subcommands
     GIF and key-frame PNGs of the walking biped, rendered offscreen (EGL or OSMesa).
 ``cpwalk cosim --controller cpt|cps|preview --plant lip|biped [options]``
     The benchmark through the FMUs with the fmpy master: CSV, ``metrics.json``, figures.
+``cpwalk campaign SPEC.toml --out DIR [--scheduler ADDRESS] [--workers N] [--resume]``
+    A robustness campaign on Dask distributed (:mod:`verification.campaign`):
+    ``results.parquet`` (one row per sample) and ``report.md`` with figures.
 
 Errors in the arguments (unknown names, values out of range, impossible plans) are reported
 before anything runs, with exit code 2.
@@ -113,7 +116,34 @@ def _parser() -> argparse.ArgumentParser:
                    help="where the FMUs are (built there if missing)")  # fmt: skip
     c.add_argument("--out", type=Path, default=Path("build/cosim"), help="output directory")
     c.add_argument("--quiet", action="store_true", help="no progress display")
+
+    cg = sub.add_parser("campaign", help="robustness campaign on Dask (results.parquet, "
+                        "report.md)")  # fmt: skip
+    cg.add_argument("spec", type=Path, metavar="SPEC.toml", help="campaign specification")
+    cg.add_argument("--out", type=Path, required=True, help="campaign directory")
+    cg.add_argument("--scheduler", metavar="ADDRESS",
+                    help="a Dask scheduler (tcp://host:8786); default: an embedded "
+                    "LocalCluster")  # fmt: skip
+    cg.add_argument("--workers", type=int, metavar="N",
+                    help="workers of the embedded cluster (default: the cores)")  # fmt: skip
+    cg.add_argument("--resume", action="store_true", help="run only the missing samples")
+    cg.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
+
+
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    from cpmodel.errors import InvalidParameterError
+    from verification.campaign import load_spec, run_campaign
+
+    spec = load_spec(args.spec)  # every spec error before anything runs (exit 2)
+    if args.workers is not None and args.workers < 1:
+        raise InvalidParameterError("--workers", args.workers, "an integer >= 1")
+    run = run_campaign(spec, args.out, scheduler=args.scheduler, workers=args.workers,
+                       resume=args.resume, progress=not args.quiet)  # fmt: skip
+    print(f"cpwalk campaign: {run.ran} samples run in {run.wall_time:.1f} s "
+          f"({run.ran / run.wall_time if run.wall_time > 0 else 0:.1f} samples/s on "
+          f"{run.workers} workers); {run.out / 'results.parquet'}, {run.out / 'report.md'}")
+    return 0
 
 
 def _plan_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -303,7 +333,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     handlers = {"verify": _cmd_verify, "bench": _cmd_bench, "bench-speed": _cmd_bench_speed,
                 "bench-perf": _cmd_bench_perf, "build": _cmd_build,
-                "cosim": _cmd_cosim, "biped": _cmd_biped, "render": _cmd_render}  # fmt: skip
+                "cosim": _cmd_cosim, "biped": _cmd_biped, "render": _cmd_render,
+                "campaign": _cmd_campaign}  # fmt: skip
     try:
         return handlers[args.command](args)
     except CPWalkError as exc:

@@ -92,6 +92,7 @@ def simulate_cps_free(
     *,
     com0: Sequence[float] | None = None,
     extra_time: float = 0.0,
+    mode: ControlMode = ControlMode.CPS,
 ) -> SimulationResult:
     """CPS on the LIP over ``plan`` without the support polygon (see the module docstring).
 
@@ -104,6 +105,9 @@ def simulate_cps_free(
         Initial true COM position [m] (default the plan's start; at rest, ZMP under the COM).
     extra_time : float, optional
         Simulated time after the plan [s].
+    mode : ControlMode, optional
+        The CP law's targets: CPS (default) or, for campaigns on the ideal LIP, CPT (the
+        plan's :meth:`~cpmodel.gait.GaitPlan.controller_targets` of that mode).
 
     Returns
     -------
@@ -120,7 +124,7 @@ def simulate_cps_free(
     check_nonnegative(extra_time, "extra_time", "s")
     t = plan.time_grid(pp.Ts, extra_time)
     n = len(t)
-    tg = plan.controller_targets(t, ControlMode.CPS)
+    tg = plan.controller_targets(t, mode)
     c0 = plan.com_start if com0 is None else np.asarray(com0, dtype=float)
     lip = LipPlant(pp, c0, np.zeros(2))
     horizon = chunked(build_cps_free_step(), _CHUNK, accumulate=True)
@@ -140,7 +144,7 @@ def simulate_cps_free(
     cols["dT_now"] = tg.dT.copy()
     cols["projection_case"] = np.ones(n, dtype=int)
     final = states[-1].reshape(3, 2, order="F")
-    return SimulationResult(controller="CPS", columns=cols, plan=plan, Ts=pp.Ts,
+    return SimulationResult(controller=ControlMode(mode).name, columns=cols, plan=plan, Ts=pp.Ts,
                             meta={"evaluator": horizon.evaluator, "final_state": final,
                                   "plant": pp, "support_polygon": False})  # fmt: skip
 

@@ -1,0 +1,255 @@
+"""Robustness campaigns (verification.campaign): spec validation, sampling, the Dask runner
+(1 vs 2 workers, a killed worker, a hanging sample, --resume), the report's statistics."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from cpmodel.errors import InvalidParameterError
+from verification.campaign import load_spec, parse_spec, run_campaign, sample_values
+from verification.campaign.report import _analytic_sentence, logistic_influence, wilson_interval
+from verification.campaign.runner import EMBEDDED_CONFIG, CampaignEnvironmentError, _check_workers
+from verification.campaign.tasks import run_sample, worker_environment
+from verification.cli import main
+
+BASE = {"controller": "cpt", "plant": "lip", "backend": "inprocess", "samples": 3, "seed": 5}
+#: A small in-process campaign: a lag grid (both outcomes), a drawn bias and push, a
+#: drawn delay (integer choice), noise with per-sample seeds. 12 samples.
+SMALL = {**BASE, "samples": 3, "chunk_size": 2,
+         "vary": {"zmp_lag": {"grid": [0.0, 0.12]}, "com_bias_x": {"uniform": [-0.01, 0.01]},
+                  "push_fx": {"normal": [30.0, 10.0]}, "control_delay": {"choice": [0, 1]},
+                  "step_time": {"grid": [0.7, 0.8]}},
+         "fixed": {"com_noise_std": 0.0005}}  # fmt: skip
+
+
+def _spec(**over):  # type: ignore[no-untyped-def]
+    return parse_spec({**BASE, "vary": {"zmp_lag": {"uniform": [0.0, 0.1]}}, **over})
+
+
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        ({"vary": {"zmp_lagg": {"grid": [0.1]}}}, "zmp_lagg.*unknown name"),
+        ({"vary": {"zmp_lag": {"grid": []}}}, "vary.zmp_lag.grid.*non-empty"),
+        ({"vary": {"zmp_lag": {"uniform": [0.1, 0.05]}}}, "lo < hi"),
+        ({"vary": {"zmp_lag": {"uniform": [0.1, 0.1]}}}, "lo < hi"),
+        ({"vary": {"com_bias_x": {"normal": [0.0, -0.01]}}}, "std >= 0"),
+        ({"vary": {"zmp_lag": {"uniform": [0.0, 2.0]}}}, "zmp_lag.*in \\[0, 1\\]"),
+        ({"vary": {"zmp_lag": {"grid": [0.1], "uniform": [0, 1]}}}, "exactly one"),
+        ({"vary": {"n_steps": {"uniform": [1, 3]}}}, "choice or grid"),
+        ({"vary": {"mass": {"grid": [50.0]}}, "plant": "biped", "backend": "fmu"},
+         "mass.*has no such parameter"),
+        ({"vary": {"zmp_lag": {"grid": [0.1]}}, "plant": "biped", "backend": "fmu"},
+         "zmp_lag.*has no such parameter"),
+        ({"vary": {"com_noise_std": {"grid": [0.001]}}, "backend": "native"},
+         "com_noise_std.*no FMU models it"),
+        ({"vary": {"zmp_lag": {"grid": [0.1]}}, "plant": "biped"}, "backend.*'fmu'"),
+        ({"vary": {"zmp_lag": {"grid": [0.1]}}, "controller": "kajita"}, "controller"),
+        ({"vary": {"zmp_lag": {"grid": [0.1]}}, "samplez": 3}, "samplez.*unknown key"),
+        ({"vary": {"zmp_lag": {"grid": [0.1]}}, "plan": "steps.json"}, "plan.*issue 15"),
+        ({"vary": {"zmp_lag": {"grid": [0.1]}}, "samples": 0}, "samples"),
+        ({"vary": {"push_fx": {"grid": [2e4]}}}, "push_fx"),
+        ({"vary": {"zmp_lag": {"grid": [0.1]}}, "fixed": {"zmp_lag": 0.1}}, "not both"),
+        ({"vary": {}}, "at least one"),
+    ],
+    ids=["unknown", "empty_grid", "lo_gt_hi", "lo_eq_hi", "neg_std", "out_of_table_range",
+         "two_kinds", "uniform_integer", "biped_mass", "biped_lag", "noise_fmu", "biped_inproc",
+         "bad_controller", "unknown_key", "plan_hook", "zero_samples", "push_range", "both",
+         "empty_vary"],
+)
+def test_bad_specs_are_refused_with_names(data: dict, match: str) -> None:
+    with pytest.raises(InvalidParameterError, match=match):
+        parse_spec({**BASE, **data})
+
+
+def test_bad_spec_file_exits_2_before_running(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    spec = tmp_path / "bad.toml"
+    spec.write_text('controller = "cpt"\nplant = "lip"\nbackend = "inprocess"\nsamples = 2\n'
+                    'seed = 1\n[vary.zmp_lag]\nuniform = [0.2, 0.1]\n')  # fmt: skip
+    assert main(["campaign", str(spec), "--out", str(tmp_path / "out")]) == 2
+    assert "lo < hi" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_example_specs_are_valid() -> None:
+    root = Path(__file__).resolve().parents[1] / "examples" / "campaigns"
+    specs = sorted(root.glob("*.toml"))
+    assert len(specs) >= 3
+    for path in specs:
+        load_spec(path)
+
+
+def test_sampling_is_a_function_of_seed_and_index() -> None:
+    spec = parse_spec(SMALL)
+    assert spec.n_samples == 3 * 2 * 2
+    forward = [sample_values(spec, i) for i in range(spec.n_samples)]
+    backward = [sample_values(spec, i) for i in reversed(range(spec.n_samples))][::-1]
+    assert forward == backward
+    # grid point g = i // samples, last axis fastest
+    assert [(v["zmp_lag"], v["step_time"]) for v in forward[::3]] == [
+        (0.0, 0.7), (0.0, 0.8), (0.12, 0.7), (0.12, 0.8)]  # fmt: skip
+    seeds = {v["noise_seed"] for v in forward}
+    assert len(seeds) == spec.n_samples  # each sample its own noise
+    other = parse_spec({**SMALL, "seed": 6})
+    assert sample_values(other, 0)["com_bias_x"] != forward[0]["com_bias_x"]
+
+
+def test_invalid_draw_is_a_recorded_error() -> None:
+    spec = parse_spec({**BASE, "samples": 40, "vary": {"zmp_lag": {"normal": [0.0, 0.05]}}})
+    i = next(i for i in range(40) if sample_values(spec, i)["zmp_lag"] < 0)
+    row = run_sample(spec, i)
+    assert row["error"].startswith("InvalidParameterError") and "zmp_lag" in row["error"]
+    assert math.isnan(row["max_cp_error"])
+
+
+def test_wilson_interval_known_values() -> None:
+    # reference values: Wilson (1927) score interval, z = 1.96 (e.g. statsmodels proportion_confint)
+    lo, hi = wilson_interval(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(0.27753, abs=1e-5)
+    lo, hi = wilson_interval(5, 10)
+    assert (lo, hi) == pytest.approx((0.23659, 0.76341), abs=1e-5)
+
+
+def test_logistic_influence_ranks_the_active_quantity() -> None:
+    rng = np.random.default_rng(1)
+    X = rng.uniform(-1, 1, (400, 3))
+    y = (rng.uniform(size=400) < 1 / (1 + np.exp(-(4 * X[:, 1] - 1)))).astype(float)
+    ranking = logistic_influence(X, y, ["a", "b", "c"])
+    assert ranking[0].name == "b" and ranking[0].low > 0
+    # the inactive ones: intervals include zero
+    assert all(i.low < 0 < i.high for i in ranking[1:])
+
+
+def test_analytic_sentence_follows_the_numbers() -> None:
+    a = {"what": "x", "limit": 0.2825, "first_fail": 0.285, "last_safe": 0.28,
+         "diverged_at_first": 3, "fell_at_first": 3, "max_lag": 0.3}
+    assert "contains the limit" in _analytic_sentence(a)
+    b = {**a, "first_fail": 0.27, "last_safe": 0.26}
+    assert "below the limit" in _analytic_sentence(b) and "diverged" in _analytic_sentence(b)
+    assert "above the limit" in _analytic_sentence({**a, "first_fail": 0.3, "last_safe": 0.29})
+
+
+class _FakeClient:
+    def __init__(self, env: dict) -> None:
+        self.env = env
+
+    def run(self, fn):  # type: ignore[no-untyped-def]
+        return {"tcp://w1": self.env}
+
+
+def test_worker_with_other_sources_or_no_compiler_is_refused() -> None:
+    spec = parse_spec(SMALL)
+    env = worker_environment()
+    assert _check_workers(_FakeClient(env), spec) == 1
+    with pytest.raises(CampaignEnvironmentError, match="code"):
+        _check_workers(_FakeClient({**env, "code": "0" * 64}), spec)
+    with pytest.raises(CampaignEnvironmentError, match="C compiler"):
+        _check_workers(_FakeClient({**env, "compiler": False}), spec)
+
+
+def _table(out: Path):  # type: ignore[no-untyped-def]
+    t = pq.read_table(out / "results.parquet")
+    return t.drop(["wall_time"]).to_pylist()
+
+
+def _same(a: list[dict], b: list[dict]) -> bool:
+    """Equal rows, NaN equal to NaN."""
+    def norm(r: dict) -> dict:
+        return {k: ("nan" if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items()}
+    return [norm(r) for r in a] == [norm(r) for r in b]
+
+
+@pytest.fixture(scope="module")
+def one_worker(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("campaign") / "w1"
+    run_campaign(parse_spec(SMALL), out, workers=1, progress=False, log=lambda s: None)
+    return out
+
+
+def test_one_and_two_workers_give_identical_tables(one_worker: Path, tmp_path: Path) -> None:
+    run = run_campaign(parse_spec(SMALL), tmp_path / "w2", workers=2, progress=False,
+                       log=lambda s: None)  # fmt: skip
+    assert run.workers == 2
+    a, b = _table(one_worker), _table(tmp_path / "w2")
+    assert [r["sample"] for r in a] == list(range(12))
+    assert _same(a, b)
+    assert all(r["error"] == "" for r in a)
+    assert {r["fell"] for r in a} == {False, True}  # the grid spans both outcomes
+    assert (one_worker / "report.md").read_text().count("Failure probability") >= 1
+
+
+def test_killed_worker_loses_nothing(one_worker: Path, tmp_path: Path) -> None:
+    killed = []
+
+    def kill(client, n_done: int) -> None:  # type: ignore[no-untyped-def]
+        if not killed:
+            pids = sorted(client.run(os.getpid).values())
+            os.kill(pids[-1], signal.SIGKILL)  # while the other tasks run
+            killed.append(pids[-1])
+
+    spec = parse_spec({**SMALL, "chunk_size": 1})
+    run_campaign(spec, tmp_path / "k", workers=2, progress=False, on_result=kill,
+                 log=lambda s: None)  # fmt: skip
+    assert killed
+    rows = _table(tmp_path / "k")
+    assert [r["sample"] for r in rows] == list(range(12))  # every sample exactly once
+    assert _same(rows, _table(one_worker))
+
+
+def test_resume_runs_only_the_missing_samples(one_worker: Path, tmp_path: Path) -> None:
+    import shutil
+
+    out = tmp_path / "r"
+    shutil.copytree(one_worker, out)
+    chunks = sorted((out / "chunks").glob("*.parquet"))
+    lost = pq.read_table(chunks[1]).column("sample").to_pylist()
+    chunks[1].unlink()
+    (out / "results.parquet").unlink()
+    spec = parse_spec(SMALL)
+    with pytest.raises(InvalidParameterError, match="--resume"):
+        run_campaign(spec, out, workers=1, progress=False, log=lambda s: None)
+    run = run_campaign(spec, out, workers=1, resume=True, progress=False, log=lambda s: None)
+    assert run.ran == len(lost)
+    assert _same(_table(out), _table(one_worker))
+    other = parse_spec({**SMALL, "seed": 99})
+    with pytest.raises(InvalidParameterError, match="another campaign"):
+        run_campaign(other, out, resume=True, workers=1, progress=False, log=lambda s: None)
+
+
+def test_hanging_and_crashing_samples_are_recorded_and_the_campaign_goes_on(
+    tmp_path: Path,
+) -> None:
+    """On an external scheduler whose workers preload tests/campaign_faults.py: the sample with
+    n_steps = 2 hangs (the watchdog ends its worker after time_limit), the one with
+    n_steps = 3 aborts its process; both are recorded, their chunk neighbours get rows."""
+    import dask
+    from distributed import LocalCluster
+
+    from cpmodel.perturbed import perturbed_event_loop
+
+    perturbed_event_loop(0)  # compile once here: the workers load it from the cache
+    spec = parse_spec({**BASE, "samples": 1, "chunk_size": 2, "time_limit": 15.0,
+                       "extra_time": 0.0, "vary": {"n_steps": {"grid": [1, 2, 3, 4]}}})
+    preload = str(Path(__file__).with_name("campaign_faults.py"))
+    with dask.config.set(EMBEDDED_CONFIG):
+        cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", preload=[preload])  # fmt: skip
+    try:
+        run = run_campaign(spec, tmp_path / "h", scheduler=cluster.scheduler_address,
+                           progress=False, log=lambda s: None)  # fmt: skip
+    finally:
+        cluster.close()
+    rows = pq.read_table(tmp_path / "h" / "results.parquet").to_pylist()
+    assert [r["sample"] for r in rows] == [0, 1, 2, 3]
+    for i in (1, 2):
+        assert rows[i]["error"].startswith("WorkerDied"), rows[i]["error"]
+        assert "each of 2 tries" in rows[i]["error"] and "time limit of 15 s" in rows[i]["error"]
+    assert rows[0]["error"] == "" and rows[3]["error"] == ""
+    assert run.failed_tasks == 2 + 2 * spec.max_tries  # the two chunks, each culprit alone

@@ -1,0 +1,280 @@
+r"""What a worker does for a campaign: build the system of a sample, simulate it, measure it.
+
+:func:`run_chunk` is the Dask task: it runs a list of samples and returns one row per sample
+(:data:`verification.campaign.results.OUTCOME_COLUMNS`). A sample whose simulation raises is
+recorded with its error message; a sample that hangs is stopped by a watchdog that ends the
+worker process after the spec's ``time_limit`` (the scheduler then reruns the task on a
+restarted worker, and the runner records a sample that keeps killing workers,
+:mod:`verification.campaign.runner`). The same holds for a crash (segfault) of an FMU.
+
+Per worker process, :func:`fmu_directory` unpacks the FMUs shipped by the client once (keyed by
+their digest) and :func:`worker_environment` reports what the runner checks (cpwalk version
+and code digest, C compiler) before any task runs. Compiled code is cached per process
+(:func:`cpmodel.perturbed.perturbed_event_loop`, built before a sample's time limit starts)
+and on disk by
+:func:`cpmodel.codegen.compile_source`, which writes through a temporary file and an atomic
+rename (safe under concurrent workers).
+
+Outcome of a sample (:func:`outcome`): on the LIP ``fell`` is the benchmark's divergence rule
+(:func:`verification.benchmark.sweep_point`: the CP error exceeds the metrics' divergence limit
+or the walk does not end at rest within 1 cm), ``fall_time`` the first instant the CP error
+exceeds the limit (the end of the run if only the final rule fails; NaN if it did not fall);
+on the biped both come from the plant's fall flag. ``max_cp_error``, ``final_com_error`` and
+``min_zmp_margin`` are :func:`verification.metrics.compute_metrics`'s.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import os
+import sys
+import tempfile
+import threading
+import time
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cpmodel.codegen import have_compiler
+from cpmodel.cp_control import ControlMode
+from cpmodel.gait import GaitPlan, default_gait
+from cpmodel.parameters import dataclass_fields, parameters_of
+from cpmodel.perturbed import PlantPerturbation, perturbed_event_loop, simulate_cp_perturbed
+from cpmodel.plant import LipPlantParameters
+from cpmodel.simulation import PushProfile, SimulationResult, simulate_preview
+from verification.benchmark import sweep_point
+from verification.campaign.sampling import sample_values
+from verification.campaign.spec import PUSH_FIELDS, CampaignSpec, name_kind
+from verification.cps_walk import simulate_cps_free
+from verification.metrics import compute_metrics
+
+__all__ = [
+    "DIVERGENCE_LIMIT",
+    "WATCHDOG_EXIT",
+    "SampleSystem",
+    "build_plan",
+    "build_system",
+    "code_digest",
+    "fmu_directory",
+    "outcome",
+    "run_chunk",
+    "run_sample",
+    "simulate_sample",
+    "worker_environment",
+]
+
+#: Exit status of a worker process the watchdog ends (a sample exceeded its time limit).
+WATCHDOG_EXIT = 75
+#: The metrics' divergence limit of the CP error [m] (verification.metrics.compute_metrics).
+DIVERGENCE_LIMIT: float = inspect.signature(compute_metrics).parameters["divergence_limit"].default
+_ROOT = Path(__file__).resolve().parents[2]
+
+
+class SampleSystem:
+    """The objects one sample runs: plan, plant, perturbation, push (validated).
+
+    Parameters
+    ----------
+    plan : GaitPlan
+    plant : LipPlantParameters or cpmodel.biped.BipedParameters
+    perturbation : PlantPerturbation
+    push : PushProfile or None
+    """
+
+    def __init__(self, plan: GaitPlan, plant: Any, perturbation: PlantPerturbation,
+                 push: PushProfile | None) -> None:  # fmt: skip
+        self.plan, self.plant, self.perturbation, self.push = plan, plant, perturbation, push
+
+
+def _with_pairs(model: str, values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` plus the defaults of the other members of any pair field it touches."""
+    out = dict(values)
+    touched = {p.field_name for p in parameters_of(model) if p.name in values}
+    for p in parameters_of(model):
+        if p.field_index is not None and p.field_name in touched:
+            out.setdefault(p.name, p.default)
+    return out
+
+
+def build_plan(spec: CampaignSpec, values: dict[str, Any]) -> GaitPlan:
+    """The sample's gait plan from its plan parameters.
+
+    Hook for footstep plans (issue 15, the spec's reserved ``plan`` key): a footstep plan will
+    replace the parametric plan here; everything downstream takes a :class:`GaitPlan`.
+    """
+    plan_values = {n: v for n, v in values.items() if name_kind(n, spec.plant, spec.backend)
+                   == "plan"}  # fmt: skip
+    fields = dataclass_fields("GaitParameters", _with_pairs("GaitParameters", plan_values))
+    return default_gait(**fields)
+
+
+def build_system(spec: CampaignSpec, values: dict[str, Any]) -> SampleSystem:
+    """Plan, plant, perturbation and push of a sample (InvalidParameterError if invalid)."""
+    plan = build_plan(spec, values)
+    kinds = {n: name_kind(n, spec.plant, spec.backend) for n in values}
+    push_v = {n: v for n, v in values.items() if kinds[n] == "push"}
+    push = None
+    if push_v:
+        d = {n: v[0] for n, v in PUSH_FIELDS.items()}
+        d.update(push_v)
+        push = PushProfile((d["push_fx"], d["push_fy"]), d["push_t0"], d["push_duration"])
+    pert_v = {n: v for n, v in values.items() if kinds[n] == "perturbation"}
+    perturbation = PlantPerturbation(**pert_v)
+    shared = {"com_height": plan.params.com_height, "gravity": plan.params.gravity}
+    shared.update({n.split(".", 1)[1]: v for n, v in values.items() if kinds[n] == "model_error"})
+    plant_v = {n: v for n, v in values.items() if kinds[n] == "plant"}
+    if spec.plant == "biped":
+        from cpmodel.biped import BipedParameters
+
+        bias = (plant_v.get("com_bias_x", 0.0), plant_v.get("com_bias_y", 0.0))
+        plant: Any = BipedParameters.for_plan(plan, com_bias=bias)
+    else:
+        fields = dataclass_fields("LipPlantParameters",
+                                  _with_pairs("LipPlantParameters", {**shared, **plant_v}))
+        plant = LipPlantParameters(**fields)
+    return SampleSystem(plan, plant, perturbation, push)
+
+
+def simulate_sample(spec: CampaignSpec, system: SampleSystem,
+                    fmu_dir: Path | None = None) -> SimulationResult:  # fmt: skip
+    """Run one sample on the spec's backend."""
+    extra = spec.extra_time
+    if spec.backend == "inprocess":
+        if spec.controller == "preview":
+            return simulate_preview(system.plan, plant=system.plant, push=system.push,
+                                    extra_time=extra)  # fmt: skip
+        mode = ControlMode.CPT if spec.controller == "cpt" else ControlMode.CPS
+        if not spec.support_polygon:
+            return simulate_cps_free(system.plan, system.plant, extra_time=extra, mode=mode)
+        return simulate_cp_perturbed(system.plan, mode, plant=system.plant,
+                                     perturbation=system.perturbation, push=system.push,
+                                     extra_time=extra)  # fmt: skip
+    from fmu.cosim import run_cosim
+
+    if fmu_dir is None:
+        raise RuntimeError("the FMU backends need the shipped FMUs")
+    return run_cosim(spec.controller, fmu_dir, plan=system.plan, plant=system.plant,
+                     push=system.push, plant_name=spec.plant, extra_time=extra)  # fmt: skip
+
+
+def outcome(spec: CampaignSpec, res: SimulationResult) -> dict[str, Any]:
+    """``fell``, ``fall_time``, ``max_cp_error``, ``final_com_error``, ``min_zmp_margin``
+    of a run (module docstring)."""
+    lag = float(getattr(res.meta.get("plant"), "zmp_lag", 0.0))
+    sp = sweep_point(spec.controller, "campaign", 0.0, res, lag)  # compute_metrics + the rule
+    if spec.plant == "biped":
+        fell = bool(res.meta["fallen"])
+        ft = res.meta.get("fall_time")
+        fall_time = float(ft) if ft is not None else float("nan")
+    else:
+        fell = not sp.stable
+        err = np.linalg.norm(res.xy("cp") - res.xy("cp_ref"), axis=1)
+        over = np.flatnonzero(~(err < DIVERGENCE_LIMIT))
+        t = res.time
+        fall_time = float(t[over[0]]) if over.size else (float(t[-1]) if fell else float("nan"))
+    return {"fell": fell, "fall_time": fall_time, "max_cp_error": sp.max_cp_error,
+            "final_com_error": sp.final_com_error, "min_zmp_margin": sp.min_zmp_margin}
+
+
+def _error_row(message: str) -> dict[str, Any]:
+    nan = float("nan")
+    return {"fell": False, "fall_time": nan, "max_cp_error": nan, "final_com_error": nan,
+            "min_zmp_margin": nan, "error": message}  # fmt: skip
+
+
+def run_sample(spec: CampaignSpec, i: int, fmu_dir: Path | None = None) -> dict[str, Any]:
+    """The table row of sample ``i`` (varied values, outcome, ``error``, ``wall_time``)."""
+    values = sample_values(spec, i)
+    row: dict[str, Any] = {"sample": i}
+    row.update({n: values[n] for n in spec.varied})
+    t0 = time.perf_counter()
+    try:
+        system = build_system(spec, values)
+        res = simulate_sample(spec, system, fmu_dir)
+        row.update(outcome(spec, res))
+        row["error"] = ""
+    except Exception as exc:  # a failed sample is a result, not the end of the campaign
+        row.update(_error_row(f"{type(exc).__name__}: {exc}"))
+    row["wall_time"] = time.perf_counter() - t0
+    return row
+
+
+class _Watchdog:
+    """Ends the process if a sample runs longer than ``limit`` seconds (a hung FMU cannot be
+    interrupted from Python; the Dask nanny restarts the worker)."""
+
+    def __init__(self, limit: float) -> None:
+        self._timer = threading.Timer(limit, os._exit, args=(WATCHDOG_EXIT,))
+        self._timer.daemon = True
+
+    def __enter__(self) -> _Watchdog:
+        self._timer.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._timer.cancel()
+
+
+_FMU_DIRS: dict[str, Path] = {}
+_FMU_LOCK = threading.Lock()
+
+
+def fmu_directory(blobs: dict[str, bytes]) -> Path:
+    """The shipped FMUs (file name -> bytes) unpacked once per process, keyed by digest."""
+    digest = hashlib.sha256(b"".join(k.encode() + v for k, v in sorted(blobs.items())))
+    key = digest.hexdigest()[:16]
+    with _FMU_LOCK:
+        path = _FMU_DIRS.get(key)
+        if path is None:
+            path = Path(tempfile.mkdtemp(prefix=f"cpwalk-fmus-{key}-"))
+            for name, data in blobs.items():
+                (path / name).write_bytes(data)
+            _FMU_DIRS[key] = path
+    return path
+
+
+def run_chunk(spec: CampaignSpec, samples: list[int], blobs: dict[str, bytes] | None = None,
+              *, watchdog: bool = True) -> list[dict[str, Any]]:  # fmt: skip
+    """The Dask task: the rows of ``samples`` (each under the watchdog if ``watchdog``)."""
+    fmu_dir = fmu_directory(blobs) if blobs else None
+    rows = []
+    for i in samples:
+        _warm_up(spec, i)
+        if watchdog:
+            with _Watchdog(spec.time_limit):
+                rows.append(run_sample(spec, i, fmu_dir))
+        else:
+            rows.append(run_sample(spec, i, fmu_dir))
+    return rows
+
+
+def _warm_up(spec: CampaignSpec, i: int) -> None:
+    """Build (once per process) the compiled loop sample ``i`` needs, outside its time limit."""
+    if spec.backend == "inprocess" and spec.support_polygon and spec.controller != "preview":
+        delay = sample_values(spec, i).get("control_delay", 0)
+        if isinstance(delay, int) and 0 <= delay <= 1000:
+            perturbed_event_loop(delay)
+
+
+def code_digest() -> str:
+    """SHA-256 of cpwalk's Python sources (cpmodel, fmu, verification) and C sources."""
+    h = hashlib.sha256()
+    for pkg in ("cpmodel", "fmu", "verification"):
+        for f in sorted((_ROOT / pkg).rglob("*")):
+            if f.suffix in (".py", ".c", ".h") and "__pycache__" not in f.parts:
+                h.update(str(f.relative_to(_ROOT)).encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def worker_environment() -> dict[str, Any]:
+    """What the runner checks on every worker: cpwalk version and code digest, a C compiler."""
+    try:
+        version = metadata.version("cpwalk")
+    except metadata.PackageNotFoundError:
+        version = "not installed"
+    return {"cpwalk": version, "code": code_digest(), "compiler": have_compiler(),
+            "python": sys.version.split()[0], "pid": os.getpid()}  # fmt: skip
