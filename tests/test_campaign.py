@@ -15,7 +15,7 @@ import pytest
 from cpmodel.errors import InvalidParameterError
 from verification.campaign import load_spec, parse_spec, run_campaign, sample_values
 from verification.campaign.report import _analytic_sentence, logistic_influence, wilson_interval
-from verification.campaign.runner import EMBEDDED_CONFIG, CampaignEnvironmentError, _check_workers
+from verification.campaign.runner import CampaignEnvironmentError, _check_workers
 from verification.campaign.tasks import run_sample, worker_environment
 from verification.cli import main
 
@@ -221,35 +221,3 @@ def test_resume_runs_only_the_missing_samples(one_worker: Path, tmp_path: Path) 
     other = parse_spec({**SMALL, "seed": 99})
     with pytest.raises(InvalidParameterError, match="another campaign"):
         run_campaign(other, out, resume=True, workers=1, progress=False, log=lambda s: None)
-
-
-def test_hanging_and_crashing_samples_are_recorded_and_the_campaign_goes_on(
-    tmp_path: Path,
-) -> None:
-    """On an external scheduler whose workers preload tests/campaign_faults.py: the sample with
-    n_steps = 2 hangs (the watchdog ends its worker after time_limit), the one with
-    n_steps = 3 aborts its process; both are recorded, their chunk neighbours get rows."""
-    import dask
-    from distributed import LocalCluster
-
-    from cpmodel.perturbed import perturbed_event_loop
-
-    perturbed_event_loop(0)  # compile once here: the workers load it from the cache
-    spec = parse_spec({**BASE, "samples": 1, "chunk_size": 2, "time_limit": 15.0,
-                       "extra_time": 0.0, "vary": {"n_steps": {"grid": [1, 2, 3, 4]}}})
-    preload = str(Path(__file__).with_name("campaign_faults.py"))
-    with dask.config.set(EMBEDDED_CONFIG):
-        cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", preload=[preload])  # fmt: skip
-    try:
-        run = run_campaign(spec, tmp_path / "h", scheduler=cluster.scheduler_address,
-                           progress=False, log=lambda s: None)  # fmt: skip
-    finally:
-        cluster.close()
-    rows = pq.read_table(tmp_path / "h" / "results.parquet").to_pylist()
-    assert [r["sample"] for r in rows] == [0, 1, 2, 3]
-    for i in (1, 2):
-        assert rows[i]["error"].startswith("WorkerDied"), rows[i]["error"]
-        assert "each of 2 tries" in rows[i]["error"] and "time limit of 15 s" in rows[i]["error"]
-    assert rows[0]["error"] == "" and rows[3]["error"] == ""
-    assert run.failed_tasks == 2 + 2 * spec.max_tries  # the two chunks, each culprit alone

@@ -16,6 +16,7 @@ __all__ = ["api_markdown", "fmu_interface_markdown", "write_docs"]
 _PACKAGES = (
     "cpmodel",
     "cpmodel.parameters",
+    "cpmodel.perturbed",
     "fmu.interface",
     "fmu.model_description",
     "fmu.param_codegen",
@@ -24,6 +25,7 @@ _PACKAGES = (
     "fmu.build",
     "fmu.native_build",
     "verification",
+    "verification.campaign",
 )
 
 

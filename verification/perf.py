@@ -15,7 +15,10 @@ report) and ``perf.json``:
    controller;
 4. scaling: wall time against simulated duration (1x, 10x, 100x the benchmark) for the
    in-process fast path and the native pair, with the ratio wall/simulated, which is flat
-   for a linear cost.
+   for a linear cost;
+5. campaigns (:mod:`verification.campaign.bench`): walks per second in-process and through
+   the native FMUs on one core, the per-period cost breakdown, and 2 vs 1 Dask workers
+   (group ``campaign``: the "x real time" column holds walks per second there).
 
 Only ratios measured in the same run mean anything: absolute times drift on a shared machine.
 There are no thresholds here; the targets of the issues are printed next to the numbers.
@@ -258,6 +261,15 @@ def _scaling_rows(native_dir: Path, factors: tuple[int, ...]) -> list[PerfRow]:
     return rows
 
 
+def _campaign_rows(quick: bool) -> list[PerfRow]:
+    """Campaign throughput (:mod:`verification.campaign.bench`): walks per second in the
+    "x real time" column, µs per control period in the first."""
+    from verification.campaign.bench import measure_campaigns
+
+    return [PerfRow("campaign", m.name, m.us_per_period, m.walks_per_s, m.note)
+            for m in measure_campaigns(quick=quick)]  # fmt: skip
+
+
 def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) -> list[PerfRow]:
     """Measure everything, write ``perf.md`` and ``perf.json`` into ``out_dir``."""
     from fmu.build import build_fmus
@@ -286,6 +298,7 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
         rows.append(lc)
     rows += _biped_rows(fmu_dir, native)
     rows += _scaling_rows(native, (1, 10) if quick else (1, 10, 100))
+    rows += _campaign_rows(quick)
     _write(out, rows)
     if verbose:
         print((out / "perf.md").read_text())
