@@ -221,3 +221,23 @@ def test_resume_runs_only_the_missing_samples(one_worker: Path, tmp_path: Path) 
     other = parse_spec({**SMALL, "seed": 99})
     with pytest.raises(InvalidParameterError, match="another campaign"):
         run_campaign(other, out, resume=True, workers=1, progress=False, log=lambda s: None)
+
+
+@pytest.mark.fmu
+def test_fmu_backends_agree_with_inprocess(fmu_dir: Path, native_fmu_dir: Path) -> None:
+    """The same samples (lag, bias, push, model error) through the pythonfmu and the native
+    FMUs and in-process: same fall flag, max CP error to round-off."""
+    data = {**BASE, "samples": 2,
+            "vary": {"zmp_lag": {"grid": [0.02, 0.12]}, "com_bias_x": {"uniform": [-0.01, 0.01]},
+                     "push_fy": {"uniform": [-30.0, 30.0]}},
+            "fixed": {"plant.com_height": 0.83}}  # fmt: skip
+    inproc = parse_spec(data)
+    for backend, folder in (("fmu", fmu_dir), ("native", native_fmu_dir)):
+        spec = parse_spec({**data, "backend": backend})
+        for i in (0, 3):
+            a, b = run_sample(inproc, i), run_sample(spec, i, folder)
+            assert a["error"] == b["error"] == ""
+            assert a["fell"] == b["fell"]
+            # FMU vs in-process: the same generated arithmetic (README: < 2e-15 m); a
+            # diverged walk amplifies round-off with its growth, so relative
+            assert b["max_cp_error"] == pytest.approx(a["max_cp_error"], rel=1e-9, abs=1e-12)
