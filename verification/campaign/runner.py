@@ -61,7 +61,7 @@ from verification.campaign.results import (
     write_results,
 )
 from verification.campaign.spec import CampaignSpec
-from verification.campaign.tasks import run_chunk, worker_environment
+from verification.campaign.tasks import run_chunk, warm_up_worker, worker_environment
 
 __all__ = ["EMBEDDED_CONFIG", "CampaignEnvironmentError", "CampaignRun", "build_fmus_for",
            "run_campaign"]
@@ -90,7 +90,8 @@ class CampaignRun:
     failed_tasks : int
         Tasks that failed (KilledWorker and other task errors) and were split or recorded.
     wall_time : float
-        Seconds from the first submission to the last result [s].
+        Seconds from the first submission to the last result [s] (the workers' compiled
+        loops are built before, :func:`~verification.campaign.tasks.warm_up_worker`).
     workers : int
         Workers of the cluster at the start.
     dashboard : str
@@ -218,6 +219,7 @@ def run_campaign(
         log(f"cpwalk campaign: {spec.n_samples} samples ({len(todo)} to run) on {n_workers} "
             f"workers; dashboard {client.dashboard_link}")  # fmt: skip
         shipped = client.scatter(blobs, broadcast=True) if blobs else None
+        client.run(warm_up_worker, spec)  # compiled loops built before the clock and the limits
         t0 = time.perf_counter()
         pending = {}
         ac = as_completed()

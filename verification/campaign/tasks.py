@@ -63,6 +63,7 @@ __all__ = [
     "run_chunk",
     "run_sample",
     "simulate_sample",
+    "warm_up_worker",
     "worker_environment",
 ]
 
@@ -257,6 +258,23 @@ def _warm_up(spec: CampaignSpec, i: int) -> None:
         delay = sample_values(spec, i).get("control_delay", 0)
         if isinstance(delay, int) and 0 <= delay <= 1000:
             perturbed_event_loop(delay)
+
+
+def warm_up_worker(spec: CampaignSpec) -> int:
+    """Build the compiled loops of every delay the spec can draw (once per process, before
+    any task: the runner calls it on every worker); the number built."""
+    if not (spec.backend == "inprocess" and spec.support_polygon and spec.controller != "preview"):
+        return 0
+    delays = {0}
+    for name, value in spec.fixed:
+        if name == "control_delay":
+            delays = {int(value)}
+    for name, dist in spec.vary:
+        if name == "control_delay" and dist.kind in ("choice", "grid"):
+            delays = {int(v) for v in dist.args}
+    for d in sorted(delays):
+        perturbed_event_loop(d)
+    return len(delays)
 
 
 def code_digest() -> str:
