@@ -68,6 +68,7 @@ __all__ = [
     "SimulationResult",
     "build_cp_closed_loop",
     "build_cp_closed_loop_step",
+    "closed_loop_columns",
     "schema_columns",
     "simulate_cp",
     "simulate_preview",
@@ -394,7 +395,7 @@ def simulate_cp(
     rec = records.T.copy()
     if not np.all(np.isfinite(rec)):
         raise SimulationError("the closed loop produced non-finite values")
-    cols = _record_columns(t, rec, forces)
+    cols = closed_loop_columns(t, rec, forces)
     final = final_state[:6].reshape(3, 2, order="F")
     return SimulationResult(
         controller=mode.name,
@@ -425,8 +426,21 @@ def _event_loop() -> CompiledEventLoop | None:
         return None
 
 
-def _record_columns(t: np.ndarray, rec: np.ndarray, forces: np.ndarray) -> dict[str, np.ndarray]:
-    """Schema columns from the rows of :func:`build_cp_closed_loop`'s record (rows x N)."""
+def closed_loop_columns(
+    t: np.ndarray, rec: np.ndarray, forces: np.ndarray
+) -> dict[str, np.ndarray]:
+    """Schema columns (and the extras of :func:`simulate_cp`) from the rows of
+    :func:`build_cp_closed_loop`'s record (:data:`CLOSED_LOOP_RECORD` x N samples).
+
+    Parameters
+    ----------
+    t : ndarray
+        Sample instants (N,) [s].
+    rec : ndarray
+        The record rows, (rows, N).
+    forces : ndarray
+        Push forces (N, 2) [N].
+    """
     rows = {name: rec[start : start + size] for name, start, size in CLOSED_LOOP_RECORD}
     cols: dict[str, np.ndarray] = {"time": t}
     for name in ("com", "zmp", "zmp_cmd", "zmp_des", "cp", "cp_des", "cp_ref"):
