@@ -229,7 +229,8 @@ class CompiledEventLoop:
         n_iw = max(f.sz_iw() for f in fns)
         n_w = max(f.sz_w() for f in fns)
         if len(fns) == 5:
-            args = "".join(f" arg[{2 + j}] = inputs[{i}];" for j, i in enumerate(adjust_inputs))
+            args = "".join(f" arg[{2 + j}] = inputs[{k}] + EVL_STRIDE[{k}] * i;"
+                           for j, k in enumerate(adjust_inputs))  # per-sample ones too
             adjust_c = f"""
     arg[0] = x; arg[1] = t; arg[2] = inputs[{p_index}]; res[0] = &flag;
     if ({adjust_due.name()}(arg, res, iw, w, 0)) return 1;

@@ -73,7 +73,7 @@ def test_table_units_models_and_defaults() -> None:
     for p in PARAMETERS:
         assert p.unit in UNITS, p.name
         assert p.models and all(m in FMU_MODELS + DATACLASS_MODELS for m in p.models)
-        assert (p.range is None) != (p.choices is None) or p.type == "Boolean", p.name
+        assert (p.range is None) != (p.choices is None) or p.type in ("Boolean", "String"), p.name
         check_parameter(p.name, p.default)  # every default is allowed
         for m in p.models:
             check_parameter(p.name, p.default, m if m in FMU_MODELS else None)
