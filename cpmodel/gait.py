@@ -565,14 +565,14 @@ class GaitPlan:
 
     @property
     def footholds(self) -> list[tuple[Support, np.ndarray]]:
-        """Footprints in order: the two initial feet, then each landing (side, centre)."""
-        out = [(Support.LEFT, self.phases[0].foot_left_start),
-               (Support.RIGHT, self.phases[0].foot_right_start)]
-        for ph in self.phases[1:-1]:  # the foot not in support swings and lands
-            if ph.support == Support.LEFT:
-                out.append((Support.RIGHT, ph.foot_right_end))
-            else:
-                out.append((Support.LEFT, ph.foot_left_end))
+        """Footprints in order: the two initial feet, then each landing: (side, (x, y, yaw))."""
+        rec = self._records
+        out = [(Support.LEFT, rec[0, 2:5].copy()), (Support.RIGHT, rec[0, 5:8].copy())]
+        for row in rec[1:-1]:  # in single support the foot not in support swings and lands
+            if row[_SUPPORT] == Support.LEFT:
+                out.append((Support.RIGHT, row[5:8].copy()))
+            elif row[_SUPPORT] == Support.RIGHT:
+                out.append((Support.LEFT, row[2:5].copy()))
         return out
 
     # ------------------------------------------------------------------ time functions

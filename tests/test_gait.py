@@ -159,7 +159,8 @@ def test_default_footholds_literal() -> None:
     got = plan.footholds
     assert [side for side, _ in got] == [side for side, _ in expected]
     for (_, pos), (_, want) in zip(got, expected, strict=True):
-        np.testing.assert_allclose(pos, want, rtol=0, atol=1e-15)  # exact multiples of 0.1
+        np.testing.assert_allclose(pos[:2], want, rtol=0, atol=1e-15)  # exact multiples of 0.1
+        assert pos[2] == 0.0  # straight plan: yaw 0
     np.testing.assert_allclose(plan.com_start, [0.0, 0.0], rtol=0, atol=0)
     np.testing.assert_allclose(plan.rest_point, [0.45, 0.0], rtol=0, atol=1e-15)
     assert [ph.support for ph in plan.phases] == [
