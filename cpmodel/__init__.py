@@ -3,6 +3,7 @@
 Englsberger et al., "Bipedal walking control based on Capture Point dynamics", IROS 2011.
 """
 
+from cpmodel import footsteps
 from cpmodel.codegen import CompilerUnavailableError, compile_function, have_compiler
 from cpmodel.controllers import (
     CapturePointController,
@@ -23,11 +24,13 @@ from cpmodel.cp_control import (
 from cpmodel.cp_system import (
     STATE_SIZE,
     WINDOW,
+    build_cp_adjust_due,
     build_cp_advance_due,
     build_cp_control_output,
     build_cp_controller,
     build_cp_plan_advance,
     build_cp_plan_init,
+    build_cp_step_adjust,
     build_footstep_zmp,
     build_polygon_margin,
     build_straight_plan_phase,
@@ -43,6 +46,7 @@ from cpmodel.errors import (
     SimulationError,
 )
 from cpmodel.fast import BufferedFunction, ChunkedMap, chunked
+from cpmodel.footsteps import Footstep, FootstepPlan, build_footstep_rules, check_plan
 from cpmodel.gait import (
     ControllerTargets,
     GaitParameters,
@@ -128,6 +132,8 @@ __all__ = [
     "ControllerTargets",
     "CptReference",
     "FMUCallError",
+    "Footstep",
+    "FootstepPlan",
     "GaitParameters",
     "GaitPlan",
     "InvalidParameterError",
@@ -150,6 +156,7 @@ __all__ = [
     "ZmpComStabilizer",
     "build_capture_point",
     "build_com_dynamics",
+    "build_cp_adjust_due",
     "build_cp_advance_due",
     "build_cp_closed_loop",
     "build_cp_closed_loop_step",
@@ -161,7 +168,9 @@ __all__ = [
     "build_cp_plan_advance",
     "build_cp_plan_init",
     "build_cp_solution",
+    "build_cp_step_adjust",
     "build_cps_dT",
+    "build_footstep_rules",
     "build_footstep_zmp",
     "build_ideal_zmp",
     "build_lip_dynamics",
@@ -177,6 +186,7 @@ __all__ = [
     "build_theta_dynamics",
     "capture_point",
     "cart_table_matrices",
+    "check_plan",
     "chunked",
     "closest_point",
     "compile_function",
@@ -187,6 +197,7 @@ __all__ = [
     "cp_gain",
     "cp_solution",
     "default_gait",
+    "footsteps",
     "have_compiler",
     "ideal_zmp",
     "lip_discretization",

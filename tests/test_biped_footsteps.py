@@ -72,3 +72,16 @@ def test_biped_fmu_turns_with_the_native_controller(
     assert abs(cols["foot_left_yaw"][-1] - 1.0) < 1e-12  # the commanded (planned) yaw
     mid = 0.5 * (plan.records[-1, 2:4] + plan.records[-1, 5:7])
     assert math.hypot(cols["cp_x"][-1] - mid[0], cols["cp_y"][-1] - mid[1]) < 0.005
+
+
+def test_biped_refuses_another_start_stance() -> None:
+    """The biped starts standing at (0, +-step_width/2), yaw 0: a plan with another `start`
+    is refused, naming it."""
+    from cpmodel.biped import BipedParameters
+    from cpmodel.errors import InvalidParameterError
+
+    data = F.side_steps(2, 0.1).to_dict()
+    data["start"] = {"left": [0.5, 0.1, 0.0], "right": [0.5, -0.1, 0.0]}
+    plan = GaitPlan.from_footsteps(F.FootstepPlan.from_dict(data))
+    with pytest.raises(InvalidParameterError, match="`plan.start`"):
+        BipedParameters.for_plan(plan)

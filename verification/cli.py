@@ -124,6 +124,9 @@ def _parser() -> argparse.ArgumentParser:
     rd.add_argument("--out", type=Path, default=Path("build/render"), help="output directory")
     rd.add_argument("--controller", default="cpt", choices=("cpt", "cps", "preview"))
     rd.add_argument("--camera", default="front_oblique", choices=("front_oblique", "side"))
+    rd.add_argument("--plan", type=Path, metavar="FILE",
+                    help="footstep plan (JSON or TOML, docs/footsteps.md; default: the "
+                         "straight benchmark plan)")  # fmt: skip
 
     c = sub.add_parser("cosim", help="benchmark through the FMUs (fmpy master)")
     c.add_argument("--controller", required=True, choices=("cpt", "cps", "preview"))
@@ -386,10 +389,13 @@ def _cmd_push_map(args: argparse.Namespace) -> int:
 
 def _cmd_render(args: argparse.Namespace) -> int:
     from cpmodel.biped import simulate_biped
-    from cpmodel.gait import default_gait
+    from cpmodel.footsteps import FootstepPlan
+    from cpmodel.gait import GaitPlan, default_gait
     from verification.biped.render import render_biped
 
-    run = simulate_biped(default_gait(), args.controller, extra_time=1.0)
+    plan = (default_gait() if args.plan is None
+            else GaitPlan.from_footsteps(FootstepPlan.from_file(args.plan)))  # fmt: skip
+    run = simulate_biped(plan, args.controller, extra_time=1.0)
     out = render_biped(run, args.out, camera=args.camera)
     print(f"cpwalk render: {out.gif} ({out.n_frames} frames, {out.backend}); key frames:")
     for p in out.key_frames:

@@ -260,8 +260,22 @@ class BipedParameters:
 
     @classmethod
     def for_plan(cls, plan: GaitPlan, **overrides: object) -> BipedParameters:
-        """Parameters matching a gait plan (COM height, gravity, feet, stance width)."""
+        """Parameters matching a gait plan (COM height, gravity, feet, stance width).
+
+        Raises
+        ------
+        InvalidParameterError
+            If the plan starts from another stance than the biped's initial one, the feet at
+            :math:`(0, \pm` ``step_width``/2) with yaw 0 (a footstep plan's ``start``).
+        """
         p = plan.params
+        start = plan.records[0, 2:8]
+        stance = np.array([0.0, 0.5 * p.step_width, 0.0, 0.0, -0.5 * p.step_width, 0.0])
+        if not np.array_equal(start, stance):
+            raise InvalidParameterError(
+                "plan.start", start.tolist(),
+                f"the biped's initial stance {stance.tolist()} (left x, y, yaw, right x, y, yaw)",
+                "the biped starts standing at (0, +-step_width/2), yaw 0")  # fmt: skip
         kw: dict[str, object] = {
             "com_height": p.com_height,
             "gravity": p.gravity,
