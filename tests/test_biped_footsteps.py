@@ -83,5 +83,5 @@ def test_biped_refuses_another_start_stance() -> None:
     data = F.side_steps(2, 0.1).to_dict()
     data["start"] = {"left": [0.5, 0.1, 0.0], "right": [0.5, -0.1, 0.0]}
     plan = GaitPlan.from_footsteps(F.FootstepPlan.from_dict(data))
-    with pytest.raises(InvalidParameterError, match="`plan.start`"):
+    with pytest.raises(InvalidParameterError, match=r"`plan\.start`"):
         BipedParameters.for_plan(plan)

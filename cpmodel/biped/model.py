@@ -260,7 +260,7 @@ class BipedParameters:
 
     @classmethod
     def for_plan(cls, plan: GaitPlan, **overrides: object) -> BipedParameters:
-        """Parameters matching a gait plan (COM height, gravity, feet, stance width).
+        r"""Parameters matching a gait plan (COM height, gravity, feet, stance width).
 
         Raises
         ------
