@@ -80,8 +80,9 @@ def test_biped_refuses_another_start_stance() -> None:
     from cpmodel.biped import BipedParameters
     from cpmodel.errors import InvalidParameterError
 
-    data = F.side_steps(2, 0.1).to_dict()
-    data["start"] = {"left": [0.5, 0.1, 0.0], "right": [0.5, -0.1, 0.0]}
+    data = {"start": {"left": [0.5, 0.1, 0.0], "right": [0.5, -0.1, 0.0]},
+            "steps": [{"side": "right", "x": 0.5, "y": -0.1, "yaw": 0.0},
+                      {"side": "left", "x": 0.5, "y": 0.1, "yaw": 0.0}]}  # steps in place
     plan = GaitPlan.from_footsteps(F.FootstepPlan.from_dict(data))
     with pytest.raises(InvalidParameterError, match=r"`plan\.start`"):
         BipedParameters.for_plan(plan)
