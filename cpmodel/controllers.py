@@ -23,6 +23,7 @@ from cpmodel.cp_system import (
     build_cp_advance_due,
     build_cp_controller,
     build_cp_controller_step,
+    build_cp_plan_advance,
     build_cp_plan_init,
     plan_row_index,
 )
@@ -116,6 +117,7 @@ class CapturePointController:
         self.parameters = parameter_vector(values)
         self._f = BufferedFunction(build_cp_controller())
         self._due = BufferedFunction(build_cp_advance_due())
+        self._advance = BufferedFunction(build_cp_plan_advance())
         self._x = self._f.inputs[0]
         self._t = self._f.inputs[1]
         self._com = self._f.inputs[2]
@@ -134,6 +136,24 @@ class CapturePointController:
         init.evaluate()
         self._x[:] = init.outputs[0]
         self._sync_next()
+
+    def seek(self, t: float) -> None:
+        """Advance the plan state to the phase of time ``t`` [s] (a start time past the first
+        phase: the plan advances one phase per :meth:`step`), by the controller's own rule
+        (``cp_advance_due`` / ``cp_plan_advance``)."""
+        due, adv = self._due, self._advance
+        adv.inputs[2][:] = self.parameters
+        for _ in range(len(self._records)):
+            due.inputs[0][:] = self._x
+            due.inputs[1][0] = t
+            due.evaluate()
+            if due.outputs[0][0] <= 0.5:
+                return
+            adv.inputs[0][:] = self._x
+            adv.inputs[1][:] = self._next
+            adv.evaluate()
+            self._x[:] = adv.outputs[0]
+            self._sync_next()
 
     def _sync_next(self) -> None:
         """Point ``next_record`` at the row of the current phase (:func:`plan_row_index`)."""
@@ -250,6 +270,11 @@ class PreviewController:
         """Back to the initial state (pattern at rest at the plan's start)."""
         self.generator.reset(self.plan.com_start)
         self._lookup.reset()
+
+    def seek(self, t: float) -> None:
+        """Advance the plan state to the phase of time ``t`` [s] (see
+        :meth:`CapturePointController.seek`)."""
+        self._lookup.seek(t)
 
     def get_state(self) -> np.ndarray:
         """Internal state (the pattern generator's, then the plan window's) as a flat array,

@@ -304,7 +304,9 @@ def test_start_time_other_than_zero(slaves: Any) -> None:
     c, p = slaves("CapturePointController"), slaves("LipPlant")
     c.init(start=2.0)
     p.init(start=2.0)
-    ref = CapturePointController(default_gait(), 0).step(2.0, np.zeros(2), np.zeros(2))
+    ctrl = CapturePointController(default_gait(), 0)
+    ctrl.seek(2.0)  # the FMU's initialization advances the plan to its start time
+    ref = ctrl.step(2.0, np.zeros(2), np.zeros(2))
     assert c.integer("step_index") == [ref.step_index]
     np.testing.assert_allclose(c.real("cp_ref_x", "cp_ref_y"), ref.cp_ref, rtol=0, atol=TOL)
     assert status_of(p.fmu.doStep, 2.0, H) == 0

@@ -492,7 +492,8 @@ def test_random_parameters_inside_the_ranges_agree_in_every_kind(
 def test_parity_probes_cover_every_fmu_parameter() -> None:
     for model in (CP, PV, LIP):
         probed = {n for n, _ in _cases(model)}
-        assert probed == {p.name for p in parameters_of(model)}
+        # (String parameters: `footsteps`, probed in tests/test_footstep_walks.py)
+        assert probed == {p.name for p in parameters_of(model) if p.type != "String"}
         assert isinstance(parameters_of(model)[0], Parameter)
 
 

@@ -354,7 +354,24 @@ static int compute(cpw_instance *c, double t) {
     return 0;
 }
 
-int cpw_model_publish_initial(cpw_instance *c) { return compute(c, c->start_time); }
+int cpw_model_publish_initial(cpw_instance *c) {
+    /* a start time past the first phase: advance the plan to it first (the rule of
+     * cp_advance_due, at most one pass through the table) */
+    ctrl_t *m = (ctrl_t *)c->model;
+    double due = 1.0, t = c->start_time;
+    int k;
+    for (k = 0; k < m->n_rows && due != 0.0; ++k) {
+        m->arg[0] = m->x;
+        m->arg[1] = &t;
+        m->res[0] = &due;
+        cp_advance_due(m->arg, m->res, m->iw, m->w, 0);
+        if (due != 0.0) {
+            plan_advance(m, m->x, m->xn);
+            memcpy(m->x, m->xn, sizeof m->x);
+        }
+    }
+    return compute(c, c->start_time);
+}
 
 int cpw_model_step(cpw_instance *c, double t, double h) {
     (void)h; /* a sampled-data controller: outputs from the inputs at t, held over the step */

@@ -62,6 +62,7 @@ class CapturePointController(ControllerSlave):
         )  # fmt: skip
 
     def _publish_initial(self) -> bool:
+        self._ctrl.seek(self._start_time)  # a start time past the first phase
         return self._compute(self._start_time)
 
     def _save_model(self) -> Any:

@@ -59,6 +59,7 @@ class PreviewController(ControllerSlave):
 
     def _publish_initial(self) -> bool:
         self._ctrl.reset()
+        self._ctrl.seek(self._start_time)  # a start time past the first phase
         return self._compute(self._start_time)
 
     def _save_model(self) -> Any:
