@@ -189,18 +189,21 @@ class CapturePointController:
         self._vel[:] = com_vel
         f.evaluate()
         out = f.outputs
-        due = self._due
-        due.inputs[0][:] = out[0]
-        due.inputs[1][0] = t
-        due.evaluate()
-        if due.outputs[0][0] > 0.5:  # t is past the next phase too: a phase was skipped
-            raise SimulationError(
-                f"the controller was stepped at t = {t!r} s, past the end of phase "
-                f"{int(out[0][0])}: the plan advances one phase per control period, so the "
-                "period (the communication step) must not exceed a phase; step refused")
-        self._x[:] = out[0]
-        if self._x[0] != self._phase:
+        if out[0][0] != self._phase:  # advanced: is t past the next phase too (a skip)?
+            due = self._due
+            due.inputs[0][:] = out[0]
+            due.inputs[1][0] = t
+            due.evaluate()
+            if due.outputs[0][0] > 0.5:
+                raise SimulationError(
+                    f"the controller was stepped at t = {t!r} s, past the end of phase "
+                    f"{int(out[0][0])}: the plan advances one phase per control period, so "
+                    "the period (the communication step) must not exceed a phase; step "
+                    "refused")
+            self._x[:] = out[0]
             self._sync_next()
+        else:
+            self._x[:] = out[0]
         fl, fr = out[8], out[9]
         return ControllerOutput(
             cp=out[1].copy(),
