@@ -23,6 +23,7 @@ __all__ = [
     "convex_hull",
     "normalize_polygon",
     "pad_polygon",
+    "padded_margins",
     "point_in_polygon",
     "polygon_margin",
     "rectangle",
@@ -178,21 +179,57 @@ def polygon_margin(point: np.ndarray, polygon: np.ndarray) -> np.ndarray | float
 
 def _margin(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """:func:`polygon_margin` of validated points ``(N, 2)`` and a normalised CCW polygon."""
-    a = poly
-    b = np.roll(poly, -1, axis=0)
-    e = b - a  # (K,2)
-    length = np.linalg.norm(e, axis=1)
-    nrm = np.stack([e[:, 1], -e[:, 0]], axis=1) / length[:, None]  # outward normals (CCW)
-    d_line = np.einsum(
-        "nkj,kj->nk", p[:, None, :] - a[None, :, :], nrm
-    )  # (N,K) >0 outside the edge line
-    inside = np.all(d_line <= 0.0, axis=1)
-    # distance to segments (for outside points)
-    t = np.einsum("nkj,kj->nk", p[:, None, :] - a[None, :, :], e) / (length**2)[None, :]
-    t = np.clip(t, 0.0, 1.0)
-    closest = a[None, :, :] + t[..., None] * e[None, :, :]
-    dist = np.min(np.linalg.norm(p[:, None, :] - closest, axis=2), axis=1)
-    return np.where(inside, -np.max(d_line, axis=1), -dist)
+    k = len(poly)
+    return padded_margins(p, poly[None], np.array([k]), np.zeros(len(p), dtype=int))
+
+
+def padded_margins(
+    points: np.ndarray, vertices: np.ndarray, n_vertices: np.ndarray, index: np.ndarray
+) -> np.ndarray:
+    """Signed distances of points to padded CCW polygons, vectorised [m].
+
+    The NumPy form of :func:`cpmodel.cp_system.build_polygon_margin` (the same formula):
+    inside, the distance to the nearest edge line (> 0); outside, minus the Euclidean distance
+    to the polygon. Not validated (for metrics over long runs): ``vertices[k, :n_vertices[k]]``
+    must be a normalised CCW polygon (:func:`normalize_polygon`), the rest padding.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 2)
+        Points [m].
+    vertices : ndarray, shape (P, M, 2)
+        P polygons, padded to M vertices [m].
+    n_vertices : ndarray, shape (P,)
+        Real vertices of each polygon (3..M).
+    index : ndarray of int, shape (N,)
+        The polygon of each point.
+    """
+    n_poly, m = vertices.shape[0], vertices.shape[1]
+    nv = np.asarray(n_vertices).reshape(n_poly, 1)
+    j = np.arange(m)[None, :]
+    valid = j < nv  # (P, M): edge j is real
+    nxt = np.where(j + 1 < nv, j + 1, 0)  # the last real edge closes to vertex 0
+    a = vertices
+    b = vertices[np.arange(n_poly)[:, None], nxt]
+    e = b - a
+    length2 = e[..., 0] * e[..., 0] + e[..., 1] * e[..., 1]
+    inv_len = np.where(valid, 1.0, 0.0) / np.fmax(np.sqrt(length2), 1e-300)  # 0: masked edge
+    k = np.asarray(index)
+    pa = points[:, None, :] - a[k]  # (N, M, 2)
+    ek = e[k]
+    outward = (ek[..., 1] * pa[..., 0] - ek[..., 0] * pa[..., 1]) * inv_len[k]
+    outward[~valid[k]] = -1e30
+    d_line = np.max(outward, axis=1)
+    margin = -d_line
+    out = np.flatnonzero(d_line > 0.0)  # outside: the distance to the nearest segment
+    if out.size:
+        po, eo, ko = pa[out], ek[out], k[out]
+        t = np.fmin(np.fmax((po[..., 0] * eo[..., 0] + po[..., 1] * eo[..., 1])
+                            / np.fmax(length2[ko], 1e-300), 0.0), 1.0)  # fmt: skip
+        q = po - t[..., None] * eo
+        dist = np.sqrt(q[..., 0] * q[..., 0] + q[..., 1] * q[..., 1])
+        margin[out] = -np.min(np.where(valid[ko], dist, 1e30), axis=1)
+    return margin
 
 
 def point_in_polygon(point: np.ndarray, polygon: np.ndarray, tol: float = 1e-12) -> bool:

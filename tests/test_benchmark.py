@@ -179,6 +179,30 @@ def test_metrics_of_known_errors(plan: GaitPlan) -> None:
     assert not compute_metrics(off, divergence_limit=0.004).stable
 
 
+def test_run_outcome_is_the_metrics_subset(plan: GaitPlan, runs: dict) -> None:
+    """The campaign's outcome equals compute_metrics' figures, and the first divergence time
+    is the sample where a CP error ramp crosses the limit (known from the ramp)."""
+    from verification.metrics import run_outcome
+
+    for name in ("cpt", "cps"):
+        r = runs[(name, "lag")]
+        m, o = compute_metrics(r), run_outcome(r)
+        assert (o.max_cp_error, o.min_zmp_margin, o.final_com_error, o.stable) == (
+            m.max_cp_error, m.min_zmp_margin, m.final_com_error, m.stable)
+        assert math.isnan(o.first_divergence_time)
+    from cpmodel.cp_control import CptReference
+
+    base = simulate_controller(  # on the plan: CP error < 1e-12 m
+        "cpt", plan, SCENARIOS["nominal"], cpt_reference=CptReference.EXTRAPOLATE
+    )
+    t = base.time
+    ramp = np.where(t > 2.0, (t - 2.0) * 0.25, 0.0)  # 0.25 m/s: 0.5 m at t = 4.0 s
+    o = run_outcome(_with(base, cp_x=base["cp_x"] + ramp))
+    i = int(np.flatnonzero(ramp >= 0.5)[0])
+    assert o.first_divergence_time == pytest.approx(4.0, abs=2 * TS)
+    assert o.first_divergence_time == t[i] and not o.stable
+
+
 @pytest.mark.parametrize("shift", [37, 0, -25], ids=["later", "same", "earlier"])
 def test_com_lag_of_a_shifted_copy(plan: GaitPlan, runs: dict, shift: int) -> None:
     ref = runs[("cpt", "nominal")]

@@ -423,3 +423,30 @@ def test_pad_polygon_limits() -> None:
     assert padded.shape == (12, 2) and n == 9
     with pytest.raises(InvalidPolygonError, match=r"at most 3 vertices"):
         pad_polygon(UNIT_SQUARE, max_vertices=3)
+
+
+def test_padded_margins_of_many_polygons_vs_casadi(rng: np.random.Generator) -> None:
+    """Per-point polygons (the metrics' path over a run): the NumPy form equals the symbolic
+    margin of the controller system (cp_system.build_polygon_margin) evaluated point by point;
+    the two round differently (multiply by 1/length vs divide), so 1e-15 m (a few ulp of
+    0.1 m distances) is allowed."""
+    from cpmodel.cp_system import build_polygon_margin
+    from cpmodel.polygon import padded_margins
+
+    polys = [convex_hull(_feet((0.0, 0.1), (0.1, -0.1), 0.2, -0.1)),
+             rectangle((0.05, -0.1), FOOT_LENGTH, FOOT_WIDTH, 0.4),
+             np.array([[0.0, 0.0], [0.3, 0.05], [0.1, 0.25]])]  # fmt: skip
+    padded = [pad_polygon(p) for p in polys]
+    verts = np.stack([v for v, _ in padded])
+    nv = np.array([k for _, k in padded])
+    index = rng.integers(0, len(polys), 400)
+    points = rng.uniform(-0.3, 0.4, size=(400, 2))
+    got = padded_margins(points, verts, nv, index)
+    f = build_polygon_margin()
+    want = np.array([float(f(p, verts[k].T, nv[k])) for p, k in zip(points, index, strict=True)])
+    assert np.any(got > 0) and np.any(got < 0)  # both branches exercised
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+    # and the single-polygon front end agrees with it
+    for k, poly in enumerate(polys):
+        sel = index == k
+        np.testing.assert_array_equal(polygon_margin(points[sel], poly), got[sel])

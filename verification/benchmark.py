@@ -37,6 +37,8 @@ __all__ = [
 ]
 
 #: dT values of the CPT sweep [s].
+#: A sweep point is stable if the walk stays bounded and ends within this of the rest point [m].
+REST_TOLERANCE = 0.01
 DT_SWEEP = (0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 0.8)
 #: ZMP lag values of the lag sweep [s] (1/omega = 0.2856 s at z_c = 0.8 m).
 LAG_SWEEP = (0.0, 0.02, 0.05, 0.08, 0.1, 0.15, 0.2, 0.25, 0.28, 0.29, 0.32)
@@ -124,7 +126,7 @@ def sweep_point(
         parameter=parameter,
         value=float(value),
         zmp_lag=lag,
-        stable=m.stable and m.final_com_error < 0.01,
+        stable=m.stable and m.final_com_error < REST_TOLERANCE,
         max_cp_error=m.max_cp_error,
         min_zmp_margin=m.min_zmp_margin,
         projection_active_fraction=m.projection_active_fraction,

@@ -46,10 +46,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from cpmodel.polygon import polygon_margin
+from cpmodel.gait import GaitPlan
+from cpmodel.polygon import padded_margins
 from cpmodel.simulation import SimulationResult
 
-__all__ = ["RunMetrics", "com_lag", "compute_metrics"]
+__all__ = ["RunMetrics", "RunOutcome", "com_lag", "compute_metrics", "phase_polygon_margins",
+           "run_outcome"]
 
 
 @dataclass(frozen=True)
@@ -87,15 +89,24 @@ class RunMetrics:
         return self.final_com_speed < 1e-3 and self.final_com_error < 1e-3
 
 
+def phase_polygon_margins(plan: GaitPlan, t: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Signed distance [m] of ``points[i]`` to the planned support polygon of the phase at
+    ``t[i]`` (> 0 inside), vectorised (:func:`cpmodel.polygon.padded_margins`).
+
+    Parameters
+    ----------
+    plan : GaitPlan
+    t : ndarray, shape (N,)
+        Times [s] (the phase by :meth:`GaitPlan.phase_index`).
+    points : ndarray, shape (N, 2)
+        Points [m].
+    """
+    verts, nv = plan.padded_polygons
+    return padded_margins(np.asarray(points, dtype=float), verts, nv, plan.phase_index(t))
+
+
 def _margins(points: np.ndarray, result: SimulationResult, rows: slice) -> np.ndarray:
-    plan = result.plan
-    k = plan.phase_index(result.time[rows])
-    out = np.empty(len(points))
-    for i, ph in enumerate(plan.phases):
-        sel = k == i
-        if np.any(sel):
-            out[sel] = polygon_margin(points[sel], ph.polygon)
-    return out
+    return phase_polygon_margins(result.plan, result.time[rows], points)
 
 
 def _crossing_times(x: np.ndarray, t: np.ndarray, levels: np.ndarray) -> np.ndarray | None:
@@ -137,6 +148,71 @@ def _episodes(active: np.ndarray) -> int:
     return int(np.sum(np.diff(np.concatenate([[0], a])) == 1))
 
 
+@dataclass(frozen=True)
+class RunOutcome:
+    """The few figures a campaign keeps of a run (the definitions of :class:`RunMetrics`).
+
+    Parameters
+    ----------
+    max_cp_error : float
+        Max CP error [m].
+    first_divergence_time : float
+        First sample time at which the CP error is not below the divergence limit [s]; NaN
+        if never.
+    min_zmp_margin : float
+        :attr:`RunMetrics.min_zmp_margin` [m].
+    final_com_error : float
+        :attr:`RunMetrics.final_com_error` [m].
+    stable : bool
+        :attr:`RunMetrics.stable`.
+    """
+
+    max_cp_error: float
+    first_divergence_time: float
+    min_zmp_margin: float
+    final_com_error: float
+    stable: bool
+
+
+def _cp_error(result: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
+    cp_err = result.xy("cp") - result.xy("cp_ref")
+    return cp_err, np.linalg.norm(cp_err, axis=1)
+
+
+def _final_com_error(result: SimulationResult) -> float:
+    com_true = result.xy("com")[-1] - _bias(result)
+    return float(np.linalg.norm(com_true - result.plan.rest_point))
+
+
+def _min_zmp_margin(result: SimulationResult) -> float:
+    return float(np.min(_margins(result.xy("zmp")[1:], result, slice(0, -1))))
+
+
+def _stable(cp_norm: np.ndarray, divergence_limit: float) -> bool:
+    return bool(np.all(np.isfinite(cp_norm))) and float(np.max(cp_norm)) < divergence_limit
+
+
+def run_outcome(result: SimulationResult, *, divergence_limit: float = 0.5) -> RunOutcome:
+    """:class:`RunOutcome` of a run: the figures of :func:`compute_metrics` a campaign keeps,
+    without the others (a fraction of the cost).
+
+    Parameters
+    ----------
+    result : SimulationResult
+    divergence_limit : float
+        As :func:`compute_metrics`.
+    """
+    _err, cp_norm = _cp_error(result)
+    over = np.flatnonzero(~(cp_norm < divergence_limit))
+    return RunOutcome(
+        max_cp_error=float(np.max(cp_norm)),
+        first_divergence_time=float(result.time[over[0]]) if over.size else float("nan"),
+        min_zmp_margin=_min_zmp_margin(result),
+        final_com_error=_final_com_error(result),
+        stable=_stable(cp_norm, divergence_limit),
+    )
+
+
 def compute_metrics(
     result: SimulationResult,
     reference: SimulationResult | None = None,
@@ -155,8 +231,7 @@ def compute_metrics(
     """
     plan = result.plan
     t = result.time
-    cp_err = result.xy("cp") - result.xy("cp_ref")
-    cp_norm = np.linalg.norm(cp_err, axis=1)
+    cp_err, cp_norm = _cp_error(result)
     zmp, zmp_cmd = result.xy("zmp"), result.xy("zmp_cmd")
     track = np.linalg.norm(zmp[1:] - zmp_cmd[:-1], axis=1)
     k = plan.phase_index(t)
@@ -173,11 +248,7 @@ def compute_metrics(
             i_mid = int(np.searchsorted(t, ph.t_start + 0.5 * ph.duration - 1e-9))
             if i_mid < len(t):
                 mid.append(float(cp_norm[i_mid]))
-    bias = _bias(result)
-    com_true = result.xy("com")[-1] - bias
     vel = np.array([result["com_vx"][-1], result["com_vy"][-1]])
-    finite = bool(np.all(np.isfinite(cp_norm)))
-    stable = finite and float(np.max(cp_norm)) < divergence_limit
     return RunMetrics(
         rms_cp_error=float(np.sqrt(np.mean(cp_norm**2))),
         max_cp_error=float(np.max(cp_norm)),
@@ -185,7 +256,7 @@ def compute_metrics(
         rms_cp_error_y=float(np.sqrt(np.mean(cp_err[:, 1] ** 2))),
         rms_zmp_tracking_error=float(np.sqrt(np.mean(track**2))),
         max_zmp_tracking_error=float(np.max(track)),
-        min_zmp_margin=float(np.min(_margins(zmp[1:], result, slice(0, -1)))),
+        min_zmp_margin=_min_zmp_margin(result),
         min_zmp_cmd_margin=float(np.min(_margins(zmp_cmd, result, slice(None)))),
         projection_active_fraction=float(np.mean(active)),
         projection_episodes=_episodes(active),
@@ -195,8 +266,8 @@ def compute_metrics(
         rms_zmp_excursion=float(np.sqrt(np.mean(exc**2))),
         zmp_cmd_peak_to_peak_x=float(np.ptp(zmp_cmd[:, 0] - zmp_ideal[:, 0])),
         zmp_cmd_peak_to_peak_y=float(np.ptp(zmp_cmd[:, 1] - zmp_ideal[:, 1])),
-        final_com_error=float(np.linalg.norm(com_true - plan.rest_point)),
+        final_com_error=_final_com_error(result),
         final_com_speed=float(np.linalg.norm(vel)),
         com_lag=None if reference is None else com_lag(result, reference),
-        stable=stable,
+        stable=_stable(cp_norm, divergence_limit),
     )

@@ -17,9 +17,9 @@ import numpy as np
 
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import Support
-from cpmodel.polygon import polygon_margin
 from cpmodel.simulation import SimulationResult
 from verification.biped.common import rms
+from verification.metrics import phase_polygon_margins
 
 __all__ = [
     "IMPACT_CP_WINDOW",
@@ -36,15 +36,7 @@ IMPACT_CP_WINDOW = 0.2
 
 def polygon_margins(run: SimulationResult, name: str) -> np.ndarray:
     """Signed distance [m] of ``name_x/y`` to the planned support polygon at each sample."""
-    plan, t = run.plan, run.time
-    k = plan.phase_index(t)
-    pts = run.xy(name)
-    out = np.full(len(t), np.inf)
-    for i, ph in enumerate(plan.phases):
-        rows = k == i
-        if np.any(rows):
-            out[rows] = polygon_margin(pts[rows], ph.polygon)
-    return out
+    return phase_polygon_margins(run.plan, run.time, run.xy(name))
 
 
 def touchdown_windows(run: SimulationResult) -> np.ndarray:

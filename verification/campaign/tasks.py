@@ -17,10 +17,11 @@ rename (safe under concurrent workers).
 
 Outcome of a sample (:func:`outcome`): on the LIP ``fell`` is the benchmark's divergence rule
 (:func:`verification.benchmark.sweep_point`: the CP error exceeds the metrics' divergence limit
-or the walk does not end at rest within 1 cm), ``fall_time`` the first instant the CP error
-exceeds the limit (the end of the run if only the final rule fails; NaN if it did not fall);
-on the biped both come from the plant's fall flag. ``max_cp_error``, ``final_com_error`` and
-``min_zmp_margin`` are :func:`verification.metrics.compute_metrics`'s.
+or the walk does not end at rest within ``REST_TOLERANCE`` = 1 cm), ``fall_time`` the first
+instant the CP error exceeds the limit (the end of the run if only the final rule fails; NaN
+if it did not fall); on the biped both come from the plant's fall flag. ``max_cp_error``,
+``final_com_error`` and ``min_zmp_margin`` are :func:`verification.metrics.compute_metrics`'s
+definitions, computed by :func:`~verification.metrics.run_outcome` (only these).
 """
 
 from __future__ import annotations
@@ -45,11 +46,11 @@ from cpmodel.parameters import dataclass_fields, parameters_of
 from cpmodel.perturbed import PlantPerturbation, perturbed_event_loop, simulate_cp_perturbed
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import PushProfile, SimulationResult, simulate_preview
-from verification.benchmark import sweep_point
+from verification.benchmark import REST_TOLERANCE
 from verification.campaign.sampling import sample_values
 from verification.campaign.spec import PUSH_FIELDS, CampaignSpec, name_kind
 from verification.cps_walk import simulate_cps_free
-from verification.metrics import compute_metrics
+from verification.metrics import compute_metrics, run_outcome
 
 __all__ = [
     "DIVERGENCE_LIMIT",
@@ -163,20 +164,18 @@ def simulate_sample(spec: CampaignSpec, system: SampleSystem,
 def outcome(spec: CampaignSpec, res: SimulationResult) -> dict[str, Any]:
     """``fell``, ``fall_time``, ``max_cp_error``, ``final_com_error``, ``min_zmp_margin``
     of a run (module docstring)."""
-    lag = float(getattr(res.meta.get("plant"), "zmp_lag", 0.0))
-    sp = sweep_point(spec.controller, "campaign", 0.0, res, lag)  # compute_metrics + the rule
+    m = run_outcome(res, divergence_limit=DIVERGENCE_LIMIT)
     if spec.plant == "biped":
         fell = bool(res.meta["fallen"])
         ft = res.meta.get("fall_time")
         fall_time = float(ft) if ft is not None else float("nan")
     else:
-        fell = not sp.stable
-        err = np.linalg.norm(res.xy("cp") - res.xy("cp_ref"), axis=1)
-        over = np.flatnonzero(~(err < DIVERGENCE_LIMIT))
-        t = res.time
-        fall_time = float(t[over[0]]) if over.size else (float(t[-1]) if fell else float("nan"))
-    return {"fell": fell, "fall_time": fall_time, "max_cp_error": sp.max_cp_error,
-            "final_com_error": sp.final_com_error, "min_zmp_margin": sp.min_zmp_margin}
+        fell = not (m.stable and m.final_com_error < REST_TOLERANCE)  # sweep_point's rule
+        fall_time = m.first_divergence_time
+        if fell and not np.isfinite(fall_time):
+            fall_time = float(res.time[-1])
+    return {"fell": fell, "fall_time": fall_time, "max_cp_error": m.max_cp_error,
+            "final_com_error": m.final_com_error, "min_zmp_margin": m.min_zmp_margin}
 
 
 def _error_row(message: str) -> dict[str, Any]:
