@@ -230,6 +230,42 @@ def test_killed_worker_loses_nothing(one_worker: Path, tmp_path: Path) -> None:
     assert _same(rows, _table(one_worker))
 
 
+@pytest.mark.slow
+def test_crashing_and_hanging_samples_are_recorded(tmp_path: Path) -> None:
+    """A sample that segfaults its worker and one that hangs (the watchdog ends its worker
+    after time_limit) are recorded with their error after max_tries; the others have their
+    rows, equal to running them alone; the campaign ends. Runs on a cluster of our own through
+    --scheduler (the fault plugin must be registered before the campaign starts)."""
+    import dask
+    from campaign_faults import FaultPlugin
+    from distributed import Client, LocalCluster
+
+    from verification.campaign.runner import EMBEDDED_CONFIG
+
+    spec = parse_spec({**BASE, "samples": 6, "chunk_size": 3, "time_limit": 3.0,
+                       "max_tries": 2, "vary": {"zmp_lag": {"uniform": [0.0, 0.05]}}})  # fmt: skip
+    with dask.config.set(EMBEDDED_CONFIG):
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               dashboard_address=":0")  # fmt: skip
+    try:
+        with Client(cluster) as client:
+            client.register_plugin(FaultPlugin(crash=(1,), hang=(4,)))
+            run = run_campaign(spec, tmp_path / "f", scheduler=cluster.scheduler_address,
+                               progress=False, report=False, log=lambda s: None)  # fmt: skip
+    finally:
+        cluster.close()
+    rows = _table(tmp_path / "f")
+    assert [r["sample"] for r in rows] == list(range(6))
+    assert run.failed_tasks >= 2 * (1 + spec.max_tries)  # both chunks, then each try
+    for r in rows:
+        if r["sample"] in (1, 4):
+            assert r["error"].startswith("WorkerDied: ") and "in each of 2 tries" in r["error"]
+            assert math.isnan(r["max_cp_error"])
+        else:
+            alone = run_sample(spec, r["sample"])
+            assert r["error"] == "" and r["max_cp_error"] == alone["max_cp_error"]
+
+
 def test_resume_runs_only_the_missing_samples(one_worker: Path, tmp_path: Path) -> None:
     import shutil
 
