@@ -30,7 +30,7 @@ from cpmodel.gait import GaitParameters, GaitPlan
 from cpmodel.parameters import fmu_values, parameter, parameters_of
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import CSV_COLUMNS, PushProfile, SimulationResult
-from fmu.master import CoSimulation, Ordering
+from fmu.master import CoSimulation, InstancePool, Ordering
 
 if TYPE_CHECKING:
     from cpmodel.biped import BipedParameters
@@ -173,11 +173,14 @@ def build_system(
     plant_name: str = "lip",
     ordering: Ordering = "gauss-seidel",
     step_size: float = 0.001,
+    pool: InstancePool | None = None,
 ) -> CoSimulation:
     """The (controller, plant) co-simulation of the benchmark, ready to run.
 
     ``plant`` is a :class:`~cpmodel.plant.LipPlantParameters` for ``plant_name="lip"`` and a
     :class:`~cpmodel.biped.BipedParameters` (with the plan's ``com_height``) for ``"biped"``.
+    With ``pool`` the FMU instances come from (and stay in) it: extracted and instantiated
+    once, reset for every run (:class:`fmu.master.InstancePool`).
     """
     _check_plant(plant, plant_name, plan)
     fmu_dir = Path(fmu_dir)
@@ -196,7 +199,7 @@ def build_system(
             raise InvalidParameterError(
                 "fmu_dir", str(fmu_dir), f"a directory containing {m}.fmu (run `cpwalk build`)"
             )
-    sim = CoSimulation(step_size, ordering)
+    sim = CoSimulation(step_size, ordering, pool=pool)
     sim.add("controller", paths[model], cparams)
     sim.add("plant", paths[PLANT_FMU[plant_name]], pparams)
     sim.connect_by_name("plant", "controller")
@@ -229,17 +232,19 @@ def run_cosim(
     ordering: Ordering = "gauss-seidel",
     extra_time: float = 0.0,
     progress: bool = False,
+    pool: InstancePool | None = None,
 ) -> SimulationResult:
     """Run the benchmark through the FMUs; the result has the in-process columns.
 
     For the biped the result also has the columns ``fallen`` (0/1) and ``torso_tilt`` [rad],
     and ``meta`` holds ``fallen``, ``fall_time`` [s] (None without a fall), ``wall_time``
     [s] (instantiation, initialization and stepping) and ``real_time_factor`` (simulated /
-    wall time), like :func:`cpmodel.biped.simulate_biped`.
+    wall time), like :func:`cpmodel.biped.simulate_biped`. ``pool``: as :func:`build_system`.
     """
     ts = _check_plant(plant, plant_name, plan)
     sim = build_system(controller, fmu_dir, plan=plan, plant=plant, push=push,
-                       plant_name=plant_name, ordering=ordering, step_size=ts)  # fmt: skip
+                       plant_name=plant_name, ordering=ordering, step_size=ts,
+                       pool=pool)  # fmt: skip
     wall = time.perf_counter()
     try:
         res = sim.run(plan.duration + extra_time, progress=progress)

@@ -59,7 +59,8 @@ from cpmodel.codegen import compile_source, have_compiler
 from cpmodel.errors import FMUCallError, InvalidParameterError
 from fmu.interface import CONTROLLER_MODELS
 
-__all__ = ["CoSimResult", "CoSimulation", "Connection", "FmuInstance", "RawFmi2Calls", "ValueBatch"]
+__all__ = ["CoSimResult", "CoSimulation", "Connection", "FmuInstance", "InstancePool",
+           "RawFmi2Calls", "ValueBatch"]
 
 Role = Literal["controller", "plant"]
 Loop = Literal["auto", "python", "compiled"]
@@ -118,20 +119,30 @@ class FmuInstance:
             "controller" if self.model_name in CONTROLLER_MODELS else "plant"
         )
         self.variables = {v.name: v for v in md.modelVariables}
-        self.start_values = dict(start_values or {})
-        settable = sorted(n for n, v in self.variables.items()
-                          if v.causality in ("parameter", "input"))  # fmt: skip
-        for key in self.start_values:
-            if self._variable(key).causality not in ("parameter", "input"):
-                raise InvalidParameterError(
-                    f"{name}.{key}", key, f"a parameter or input of {self.model_name}: "
-                    + ", ".join(settable), "start values are for parameters and inputs",
-                )  # fmt: skip
+        self.set_start_values(start_values)
         self.log: list[str] = []
         self._logging = logging
         self._unzipdir = extract(str(self.path))
         self._slave: FMU2Slave | None = None
         self.time = 0.0
+
+    def set_start_values(self, values: Mapping[str, float | int | bool | str] | None) -> None:
+        """Replace the start values (applied in initialization mode); names checked.
+
+        Parameters
+        ----------
+        values : mapping, optional
+            Variable name -> value (parameters and inputs only).
+        """
+        settable = sorted(n for n, v in self.variables.items()
+                          if v.causality in ("parameter", "input"))  # fmt: skip
+        for key in dict(values or {}):
+            if self._variable(key).causality not in ("parameter", "input"):
+                raise InvalidParameterError(
+                    f"{self.name}.{key}", key, f"a parameter or input of {self.model_name}: "
+                    + ", ".join(settable), "start values are for parameters and inputs",
+                )  # fmt: skip
+        self.start_values = dict(values or {})
 
     # ------------------------------------------------------------------ names
     def _variable(self, name: str):  # type: ignore[no-untyped-def]
@@ -162,7 +173,22 @@ class FmuInstance:
         self.log.append(f"[{label[status] if 0 <= status < 6 else status}] {text}")
 
     def instantiate(self) -> None:
-        """Load, instantiate and set up the experiment (start time 0)."""
+        """Load, instantiate and set up the experiment (start time 0).
+
+        An instance kept from an earlier run (:meth:`end`) is reset instead (``fmi2Reset``:
+        the state right after instantiation, every variable at its start value); if the FMU
+        refuses the reset it is freed and instantiated anew.
+        """
+        if self._slave is not None:
+            self.log.clear()
+            try:
+                self._call("fmi2Reset", self._slave.reset)
+            except FMUCallError:
+                self.terminate()
+            else:
+                self.time = 0.0
+                self._call("fmi2SetupExperiment", self._slave.setupExperiment, startTime=0.0)
+                return
         md = self.model_description
         self._slave = FMU2Slave(
             guid=md.guid,
@@ -247,6 +273,16 @@ class FmuInstance:
                    communicationStepSize=h)  # fmt: skip
         self.time = t + h
 
+    def end(self) -> None:
+        """``fmi2Terminate`` and keep the instance for the next :meth:`instantiate` (which
+        resets it); an instance the FMU does not let terminate is freed."""
+        if self._slave is None:
+            return
+        try:
+            self._slave.terminate()
+        except FMICallException:
+            self.terminate()
+
     def terminate(self) -> None:
         """Terminate and free the instance (safe to call twice)."""
         if self._slave is None:
@@ -320,9 +356,13 @@ class CoSimulation:
         Communication step [s], > 0.
     ordering : {"gauss-seidel", "jacobi"}
         See the module docstring.
+    pool : InstancePool, optional
+        Take the instances from ``pool`` (extracted and instantiated once, reset for every
+        run) and keep them there after :meth:`run` instead of freeing them.
     """
 
-    def __init__(self, step_size: float = 0.001, ordering: Ordering = "gauss-seidel") -> None:
+    def __init__(self, step_size: float = 0.001, ordering: Ordering = "gauss-seidel", *,
+                 pool: InstancePool | None = None) -> None:  # fmt: skip
         if not (np.isfinite(step_size) and step_size > 0):
             raise InvalidParameterError("step_size", step_size, "> 0 s")
         if ordering not in ("gauss-seidel", "jacobi"):
@@ -333,6 +373,7 @@ class CoSimulation:
         self.connections: list[Connection] = []
         self.recorded: list[tuple[str, str, str]] = []  # (column, instance, variable)
         self.drivers: list[tuple[str, str, Callable[[float], float]]] = []
+        self.pool = pool
 
     def add(
         self,
@@ -345,7 +386,10 @@ class CoSimulation:
         """Add an FMU instance."""
         if name in self.instances:
             raise InvalidParameterError("name", name, "a new instance name")
-        inst = FmuInstance(name, path, start_values, role=role)
+        if self.pool is not None:
+            inst = self.pool.get(name, path, start_values, role=role)
+        else:
+            inst = FmuInstance(name, path, start_values, role=role)
         self.instances[name] = inst
         return inst
 
@@ -499,7 +543,10 @@ class CoSimulation:
                     plan.read_outputs(everyone)
         finally:
             for inst in self.instances.values():
-                inst.terminate()
+                if self.pool is not None:
+                    inst.end()
+                else:
+                    inst.terminate()
         return self._result(data, n, h, "python")
 
     def _result(self, data: np.ndarray, n: int, h: float, loop: str) -> CoSimResult:
@@ -510,9 +557,60 @@ class CoSimulation:
                            meta={"loop": loop})  # fmt: skip
 
     def close(self) -> None:
-        """Free all instances and their extracted files."""
+        """Free all instances and their extracted files (those of a pool stay in it)."""
+        if self.pool is not None:
+            return
         for inst in self.instances.values():
             inst.close()
+
+
+class InstancePool:
+    """FMU instances kept across runs: each FMU is extracted, its model description read and
+    an instance created once; a :class:`CoSimulation` with ``pool=`` takes them from here and
+    every run resets them (``fmi2Reset``) instead of instantiating anew.
+
+    For campaigns: a worker runs thousands of samples of the same system. A run that fails
+    leaves its instance here; the next run resets it (or, if the FMU refuses the reset,
+    instantiates it anew). Not thread-safe (one pool per thread).
+    """
+
+    def __init__(self) -> None:
+        self._instances: dict[tuple[str, str], FmuInstance] = {}
+
+    def get(self, name: str, path: str | Path,
+            start_values: Mapping[str, float | int | bool | str] | None = None, *,
+            role: Role | None = None) -> FmuInstance:  # fmt: skip
+        """The pooled instance ``name`` of ``path`` with new start values (created once).
+
+        Parameters
+        ----------
+        name : str
+            Instance name.
+        path : path
+            The ``.fmu`` file.
+        start_values : mapping, optional
+            As :class:`FmuInstance` (replaced on every call).
+        role : {"controller", "plant"}, optional
+            As :class:`FmuInstance`.
+        """
+        key = (name, str(Path(path).resolve()))
+        inst = self._instances.get(key)
+        if inst is None:
+            inst = self._instances[key] = FmuInstance(name, path, start_values, role=role)
+            return inst
+        inst.set_start_values(start_values)
+        if role is not None:
+            inst.role = role
+        return inst
+
+    def __len__(self) -> int:
+        return len(self._instances)
+
+    def close(self) -> None:
+        """Free every instance and its extracted files."""
+        for inst in self._instances.values():
+            inst.close()
+        self._instances.clear()
 
 
 _CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}

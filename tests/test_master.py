@@ -433,3 +433,43 @@ def test_add_arguments(fmu_dir: Path, tmp_path: Path) -> None:
         sim.add("other", tmp_path / "missing.fmu")
     assert list(sim.instances) == ["plant"]
     sim.close()
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("kind", ["pythonfmu", "native"])
+def test_pooled_instances_give_the_runs_of_fresh_ones(
+    fmu_dir: Path, native_fmu_dir: Path, kind: str
+) -> None:
+    """A campaign worker's InstancePool: one extraction and instantiation per FMU, fmi2Reset
+    per run. Runs with other parameters, with a push, and after a run refused at
+    initialization (bad parameter) equal runs on fresh instances bit for bit."""
+    from cpmodel.gait import default_gait as gait
+    from cpmodel.plant import LipPlantParameters
+    from cpmodel.simulation import PushProfile
+    from fmu.cosim import run_cosim
+    from fmu.master import InstancePool
+
+    folder = fmu_dir if kind == "pythonfmu" else native_fmu_dir
+    cases = [("cpt", gait(n_steps=2), LipPlantParameters(zmp_lag=0.03), None),
+             ("cps", gait(n_steps=3, step_time=0.7), LipPlantParameters(com_bias=(0.004, 0.0)),
+              PushProfile((40.0, 10.0), 1.0, 0.1)),
+             ("cpt", gait(n_steps=2, step_length=0.2), LipPlantParameters(), None)]  # fmt: skip
+    pool = InstancePool()
+    try:
+        pooled = []
+        for i, (ctrl, plan, plant, push) in enumerate(cases):
+            pooled.append(run_cosim(ctrl, folder, plan=plan, plant=plant, push=push, pool=pool))
+            if i == 0:  # a refused run in between: the plant's lag out of its range
+                bad = LipPlantParameters.__new__(LipPlantParameters)
+                bad.__dict__.update(LipPlantParameters().__dict__, zmp_lag=-1.0)
+                with pytest.raises(FMUCallError, match="zmp_lag"):
+                    run_cosim("cpt", folder, plan=plan, plant=bad, pool=pool)
+        assert len(pool) == 2  # one CapturePointController (CPT and CPS), one LipPlant
+        for (ctrl, plan, plant, push), a in zip(cases, pooled, strict=True):
+            b = run_cosim(ctrl, folder, plan=plan, plant=plant, push=push)
+            assert a.columns.keys() == b.columns.keys()
+            for c in b.columns:
+                np.testing.assert_array_equal(a.columns[c], b.columns[c], err_msg=c)
+    finally:
+        pool.close()
+    assert len(pool) == 0

@@ -8,10 +8,11 @@ restarted worker, and the runner records a sample that keeps killing workers,
 :mod:`verification.campaign.runner`). The same holds for a crash (segfault) of an FMU.
 
 Per worker process, :func:`fmu_directory` unpacks the FMUs shipped by the client once (keyed by
-their digest) and :func:`worker_environment` reports what the runner checks (cpwalk version
-and code digest, C compiler) before any task runs. Compiled code is cached per process
-(:func:`cpmodel.perturbed.perturbed_event_loop`, built before a sample's time limit starts)
-and on disk by
+their digest), :func:`instance_pool` keeps their instances (extracted and instantiated once,
+``fmi2Reset`` for every sample) and :func:`worker_environment` reports what the runner checks
+(cpwalk version and code digest, C compiler) before any task runs. Compiled code is cached per
+process (:func:`cpmodel.perturbed.perturbed_event_loop`, built before a sample's time limit
+starts) and on disk by
 :func:`cpmodel.codegen.compile_source`, which writes through a temporary file and an atomic
 rename (safe under concurrent workers).
 
@@ -46,6 +47,7 @@ from cpmodel.parameters import dataclass_fields, parameters_of
 from cpmodel.perturbed import PlantPerturbation, perturbed_event_loop, simulate_cp_perturbed
 from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import PushProfile, SimulationResult, simulate_preview
+from fmu.master import InstancePool
 from verification.benchmark import REST_TOLERANCE
 from verification.campaign.sampling import sample_values
 from verification.campaign.spec import PUSH_FIELDS, CampaignSpec, name_kind
@@ -60,6 +62,7 @@ __all__ = [
     "build_system",
     "code_digest",
     "fmu_directory",
+    "instance_pool",
     "outcome",
     "run_chunk",
     "run_sample",
@@ -158,7 +161,8 @@ def simulate_sample(spec: CampaignSpec, system: SampleSystem,
     if fmu_dir is None:
         raise RuntimeError("the FMU backends need the shipped FMUs")
     return run_cosim(spec.controller, fmu_dir, plan=system.plan, plant=system.plant,
-                     push=system.push, plant_name=spec.plant, extra_time=extra)  # fmt: skip
+                     push=system.push, plant_name=spec.plant, extra_time=extra,
+                     pool=instance_pool(fmu_dir))  # fmt: skip
 
 
 def outcome(spec: CampaignSpec, res: SimulationResult) -> dict[str, Any]:
@@ -215,6 +219,19 @@ class _Watchdog:
 
     def __exit__(self, *exc: object) -> None:
         self._timer.cancel()
+
+
+_POOLS: dict[str, InstancePool] = {}
+
+
+def instance_pool(fmu_dir: Path) -> InstancePool:
+    """The process's FMU instances of ``fmu_dir``: each FMU extracted and instantiated once
+    per worker, reset for every sample (:class:`fmu.master.InstancePool`)."""
+    key = str(Path(fmu_dir).resolve())
+    pool = _POOLS.get(key)
+    if pool is None:
+        pool = _POOLS[key] = InstancePool()
+    return pool
 
 
 _FMU_DIRS: dict[str, Path] = {}
