@@ -209,8 +209,11 @@ def build_system(
         def force(axis: int):  # type: ignore[no-untyped-def]
             return lambda t: float(push.sample(np.array([t]))[0, axis])
 
-        sim.drive("plant", "push_force_x", force(0))
-        sim.drive("plant", "push_force_y", force(1))
+        def forces(axis: int):  # type: ignore[no-untyped-def]
+            return lambda times: push.sample(times)[:, axis]
+
+        sim.drive("plant", "push_force_x", force(0), vectorized=forces(0))
+        sim.drive("plant", "push_force_y", force(1), vectorized=forces(1))
     rec = [(c, "plant", c) for c in _PLANT_OUT]
     rec += [(c, "controller", c) for c in CSV_COLUMNS[7:]]
     rec += [(c, "controller", c) for c in _EXTRAS]
@@ -239,7 +242,9 @@ def run_cosim(
     For the biped the result also has the columns ``fallen`` (0/1) and ``torso_tilt`` [rad],
     and ``meta`` holds ``fallen``, ``fall_time`` [s] (None without a fall), ``wall_time``
     [s] (instantiation, initialization and stepping) and ``real_time_factor`` (simulated /
-    wall time), like :func:`cpmodel.biped.simulate_biped`. ``pool``: as :func:`build_system`.
+    wall time), like :func:`cpmodel.biped.simulate_biped`. ``meta`` also holds the master's
+    ``instantiate_time``, ``initialize_time`` and ``step_time`` [s]. ``pool``: as
+    :func:`build_system`.
     """
     ts = _check_plant(plant, plant_name, plan)
     sim = build_system(controller, fmu_dir, plan=plan, plant=plant, push=push,
@@ -254,7 +259,10 @@ def run_cosim(
     cols = dict(res.columns)
     for c in ("support", "step_index", "walking_done", "projection_case"):
         cols[c] = np.round(cols[c]).astype(int)
-    meta: dict[str, object] = {"evaluator": f"fmu/{ordering}", "plant": plant}
+    meta: dict[str, object] = {"evaluator": f"fmu/{ordering}", "plant": plant,
+                               "instantiate_time": res.meta.get("instantiate_time"),
+                               "initialize_time": res.meta.get("initialize_time"),
+                               "step_time": res.meta.get("step_time")}  # fmt: skip
     if plant_name == "biped":
         cols["fallen"] = np.round(cols["fallen"]).astype(int)
         fall = np.flatnonzero(cols["fallen"])

@@ -36,6 +36,7 @@ from __future__ import annotations
 import csv
 import ctypes
 import shutil
+import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from ctypes import byref
 from dataclasses import dataclass, field
@@ -322,7 +323,12 @@ class Connection:
 
 @dataclass
 class CoSimResult:
-    """Recorded columns of a co-simulation (one row per communication step)."""
+    """Recorded columns of a co-simulation (one row per communication step).
+
+    ``meta``: ``loop`` ("compiled" or "python"), ``instantiate_time`` (instantiation, or the
+    reset of pooled instances), ``initialize_time`` (that and the initialization) and
+    ``step_time`` (the stepping loop) [s].
+    """
 
     columns: dict[str, np.ndarray]
     step_size: float
@@ -373,7 +379,9 @@ class CoSimulation:
         self.connections: list[Connection] = []
         self.recorded: list[tuple[str, str, str]] = []  # (column, instance, variable)
         self.drivers: list[tuple[str, str, Callable[[float], float]]] = []
+        self.vectorized: dict[tuple[str, str], Callable[[np.ndarray], np.ndarray]] = {}
         self.pool = pool
+        self.timing: dict[str, float] = {}
 
     def add(
         self,
@@ -440,14 +448,28 @@ class CoSimulation:
                 made.append(self.connections[-1])
         return made
 
-    def drive(self, instance: str, input: str, fn: Callable[[float], float]) -> None:
-        """Drive an unconnected input with a function of time, set before each macro step."""
+    def drive(self, instance: str, input: str, fn: Callable[[float], float], *,
+              vectorized: Callable[[np.ndarray], np.ndarray] | None = None) -> None:  # fmt: skip
+        """Drive an unconnected input with a function of time, set before each macro step.
+
+        Parameters
+        ----------
+        instance, input : str
+            The input.
+        fn : callable
+            ``fn(t) -> value``.
+        vectorized : callable, optional
+            ``vectorized(times) -> values``, the same function on an array (the compiled
+            loop samples every step at once with it instead of calling ``fn`` per step).
+        """
         inst = self._inst(instance)
         if inst._variable(input).causality != "input":
             raise InvalidParameterError(f"{instance}.{input}", input, "an input of " + instance
                                         + ": " + ", ".join(inst.names("input")))  # fmt: skip
         self._check_unconnected(instance, input)
         self.drivers.append((instance, input, fn))
+        if vectorized is not None:
+            self.vectorized[(instance, input)] = vectorized
 
     def record(self, spec: Iterable[str | tuple[str, str, str]]) -> None:
         """Record ``"instance.variable"`` (column = variable) or (column, instance, var)."""
@@ -475,8 +497,10 @@ class CoSimulation:
         """Instantiate everything; plants first, then controllers (see module docstring)."""
         plants = [i for i in self.instances.values() if i.role == "plant"]
         ctrls = [i for i in self.instances.values() if i.role == "controller"]
+        t0 = time.perf_counter()
         for inst in self.instances.values():
             inst.instantiate()
+        self.timing["instantiate_time"] = time.perf_counter() - t0
         for inst in plants:
             inst.enter_initialization()
             self._exchange([inst])
@@ -514,10 +538,15 @@ class CoSimulation:
         h = self.step_size
         use_c = loop == "compiled" or (loop == "auto" and have_compiler())
         try:
+            t0 = time.perf_counter()
+            self.timing = {}
             self.initialize()
             plan = _SteppingPlan(self)
+            self.timing["initialize_time"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
             if use_c:
                 data = _CompiledLoop(self, plan).run(n, h)
+                self.timing["step_time"] = time.perf_counter() - t0
                 return self._result(data, n, h, "compiled")
             everyone = plan.controllers + plan.plants
             plan.read_outputs(everyone)
@@ -547,6 +576,7 @@ class CoSimulation:
                     inst.end()
                 else:
                     inst.terminate()
+        self.timing["step_time"] = time.perf_counter() - t0
         return self._result(data, n, h, "python")
 
     def _result(self, data: np.ndarray, n: int, h: float, loop: str) -> CoSimResult:
@@ -554,7 +584,7 @@ class CoSimulation:
         for j, (col, _inst, _var) in enumerate(self.recorded):
             cols[col] = data[:, j]
         return CoSimResult(columns=cols, step_size=h, ordering=self.ordering,
-                           meta={"loop": loop})  # fmt: skip
+                           meta={"loop": loop, **self.timing})  # fmt: skip
 
     def close(self) -> None:
         """Free all instances and their extracted files (those of a pool stay in it)."""
@@ -915,8 +945,9 @@ class _CompiledLoop:
         times = np.arange(n) * h
         n_drv = len(sim.drivers) + len(self.constants)
         drv = np.zeros((n, max(1, n_drv)))
-        for j, (_iname, _var, fn) in enumerate(sim.drivers):
-            drv[:, j] = [fn(float(t)) for t in times]
+        for j, (iname, var, fn) in enumerate(sim.drivers):
+            vec = sim.vectorized.get((iname, var))
+            drv[:, j] = vec(times) if vec is not None else [fn(float(t)) for t in times]
         drv[:, len(sim.drivers) : n_drv] = self.constants
         data = np.zeros((n, max(1, len(sim.recorded))))
         err = np.zeros(4, dtype=np.intc)

@@ -3,30 +3,44 @@
 * in-process LIP (CPT, the benchmark walk plus 2 s): walks per second on one core, and the
   cost per control period split into the plan (``default_gait``), the compiled closed loop
   (:func:`cpmodel.perturbed.simulate_cp_perturbed`) and the outcome
-  (:func:`verification.campaign.tasks.outcome`: the metrics, dominated by the support-polygon
-  margins);
-* native-FMU LIP (fixed footholds): walks per second on one core through the fmpy master
-  (:func:`fmu.cosim.run_cosim`, one instantiation per walk);
+  (:func:`verification.campaign.tasks.outcome`: :func:`verification.metrics.run_outcome`);
+* native-FMU LIP (fixed footholds): walks per second on one core through the fmpy master's
+  compiled loop (:func:`fmu.cosim.run_cosim` with the worker's
+  :class:`~fmu.master.InstancePool`: one extraction and instantiation, ``fmi2Reset`` per
+  walk), split into the FMUs' reset, the initialization, the stepping loop and the rest
+  (building the sample, the outcome);
+* biped campaign (CPS, ``BipedPlant`` + ``CapturePointController`` pythonfmu FMUs): the
+  per-sample overhead beyond the sample's own co-simulation (its initialization with the
+  biped's settling and its stepping), as a fraction of the sample's wall time;
 * the same in-process campaign on the embedded Dask cluster with 1 and 2 workers: throughput
   ratio and parallel efficiency (wall time from the first submission to the last result).
 """
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from verification.campaign.runner import build_fmus_for, run_campaign
 from verification.campaign.sampling import sample_values
 from verification.campaign.spec import parse_spec
-from verification.campaign.tasks import build_system, outcome, run_sample, simulate_sample
+from verification.campaign.tasks import build_system, outcome, run_sample_meta, simulate_sample
 
 __all__ = ["CampaignThroughput", "measure_campaigns"]
 
-_BASE = {"controller": "cpt", "plant": "lip", "seed": 3,
-         "vary": {"zmp_lag": {"uniform": [0.0, 0.05]}, "com_bias_x": {"uniform": [-0.01, 0.01]}}}
+_BASE: dict[str, Any] = {
+    "controller": "cpt", "plant": "lip", "seed": 3,
+    "vary": {"zmp_lag": {"uniform": [0.0, 0.05]}, "com_bias_x": {"uniform": [-0.01, 0.01]}},
+}  # fmt: skip
+_BIPED: dict[str, Any] = {
+    "controller": "cps", "plant": "biped", "backend": "fmu", "seed": 3,
+    "vary": {"push_fx": {"uniform": [0.0, 40.0]}},
+    "fixed": {"push_t0": 2.0, "push_duration": 0.1},
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -39,12 +53,9 @@ class CampaignThroughput:
     note: str = ""
 
 
-def measure_campaigns(*, quick: bool = False) -> list[CampaignThroughput]:
-    """Measure the campaign paths (module docstring)."""
-    n = 8 if quick else 24
-    rows = []
+def _inprocess(n: int) -> tuple[CampaignThroughput, int]:
     spec = parse_spec({**_BASE, "backend": "inprocess", "samples": n, "chunk_size": 4})
-    run_sample(spec, 0)  # build the compiled loop once
+    run_sample_meta(spec, 0)  # build the compiled loop once
     t_plan = t_sim = t_out = 0.0
     periods = 0
     for i in range(n):
@@ -59,32 +70,84 @@ def measure_campaigns(*, quick: bool = False) -> list[CampaignThroughput]:
         periods += len(res.time)
     total = t_plan + t_sim + t_out
     us = 1e6 / periods
-    rows.append(CampaignThroughput(
+    row = CampaignThroughput(
         "in-process LIP, one core", n / total, total * us,
         f"per period: plan {t_plan * us:.3f} µs, compiled loop {t_sim * us:.3f} µs, outcome "
-        f"(metrics) {t_out * us:.3f} µs; target 1000 walks/s = 0.15 µs per period"))
+        f"{t_out * us:.3f} µs; target 1000 walks/s = 0.15 µs per period")  # fmt: skip
+    return row, periods // n
+
+
+def _native(n: int, out: Path, periods: int) -> CampaignThroughput:
+    spec = parse_spec({**_BASE, "backend": "native", "samples": n})
+    build_fmus_for(spec, out)
+    fmu_dir = out / "fmus" / "native"
+    run_sample_meta(spec, 0, fmu_dir)  # extract and instantiate once (the worker's pool)
+    parts = {"instantiate_time": 0.0, "initialize_time": 0.0, "step_time": 0.0}
+    t0 = time.perf_counter()
+    for i in range(n):
+        row, meta = run_sample_meta(spec, i, fmu_dir)
+        if row["error"]:
+            raise RuntimeError(f"native campaign sample {i}: {row['error']}")
+        for k in parts:
+            parts[k] += float(meta[k])
+    dt = time.perf_counter() - t0
+    us = 1e6 / (periods * n)
+    init = parts["initialize_time"] - parts["instantiate_time"]
+    rest = dt - parts["initialize_time"] - parts["step_time"]
+    return CampaignThroughput(
+        "native-FMU LIP, one core", n / dt, dt * us,
+        f"per period: fmi2Reset {parts['instantiate_time'] * us:.3f} µs, initialization "
+        f"{init * us:.3f} µs, stepping (compiled master) {parts['step_time'] * us:.3f} µs, "
+        f"sample + outcome {rest * us:.3f} µs; target 100 walks/s")  # fmt: skip
+
+
+def _biped(n: int, out: Path) -> CampaignThroughput:
+    spec = parse_spec({**_BIPED, "samples": n})
+    build_fmus_for(spec, out)
+    fmu_dir = out / "fmus"
+    run_sample_meta(spec, 0, fmu_dir)  # extract and instantiate once (the worker's pool)
+    wall = cosim = 0.0
+    for i in range(n):
+        row, meta = run_sample_meta(spec, i, fmu_dir)
+        if row["error"]:
+            raise RuntimeError(f"biped campaign sample {i}: {row['error']}")
+        wall += row["wall_time"]
+        # the sample's own co-simulation: initialization (with the settling) and stepping
+        cosim += float(meta["initialize_time"]) - float(meta["instantiate_time"])
+        cosim += float(meta["step_time"])
+    over = (wall - cosim) / wall
+    return CampaignThroughput(
+        "biped campaign (CPS, pythonfmu), one core", n / wall, float("nan"),
+        f"overhead beyond the co-simulation {over:.2%} of {wall / n:.2f} s per sample "
+        f"(reset, sample, outcome); target <= 5 %")  # fmt: skip
+
+
+def measure_campaigns(*, quick: bool = False) -> list[CampaignThroughput]:
+    """Measure the campaign paths (module docstring).
+
+    Parameters
+    ----------
+    quick : bool
+        Fewer samples (a smoke run; the ratios are noisier).
+    """
+    n = 8 if quick else 24
+    row, periods = _inprocess(n)
+    rows = [row]
     with tempfile.TemporaryDirectory() as tmp:
-        nspec = parse_spec({**_BASE, "backend": "native", "samples": max(2, n // 4)})
-        blobs = build_fmus_for(nspec, Path(tmp))
-        fmu_dir = Path(tmp) / "fmus" / "native"
-        run_sample(nspec, 0, fmu_dir)
-        t0 = time.perf_counter()
-        for i in range(nspec.n_samples):
-            run_sample(nspec, i, fmu_dir)
-        dt = time.perf_counter() - t0
-        rows.append(CampaignThroughput("native-FMU LIP, one core", nspec.n_samples / dt,
-                                       1e6 * dt / (periods / n * nspec.n_samples),
-                                       f"{len(blobs)} FMUs; target 100 walks/s"))  # fmt: skip
+        rows.append(_native(max(4, n // 2), Path(tmp) / "native", periods))
+        rows.append(_biped(2 if quick else 3, Path(tmp) / "biped"))
+        spec = parse_spec({**_BASE, "backend": "inprocess", "samples": 4 * n, "chunk_size": 8})
         rates = {}
         for w in (1, 2):
             run = run_campaign(spec, Path(tmp) / f"dask{w}", workers=w, progress=False,
                                report=False, log=lambda s: None)  # fmt: skip
             rates[w] = run.ran / run.wall_time
             rows.append(CampaignThroughput(f"in-process LIP on Dask, {w} worker(s)", rates[w],
-                                           1e6 * run.wall_time / periods * w,
+                                           1e6 * run.wall_time / (periods * run.ran) * w,
                                            f"wall {run.wall_time:.2f} s for {run.ran} walks"))
+        cores = os.cpu_count() or 1
         rows.append(CampaignThroughput(
             "2 workers vs 1", rates[2] / rates[1], float("nan"),
-            f"{rates[2] / rates[1]:.2f}x, efficiency {rates[2] / rates[1] / 2:.0%}; target "
-            ">= 1.7x on 2 cores"))
+            f"{rates[2] / rates[1]:.2f}x, efficiency {rates[2] / rates[1] / 2:.0%} on {cores} "
+            "cores; target >= 1.7x on 2 cores"))  # fmt: skip
     return rows

@@ -66,6 +66,7 @@ __all__ = [
     "outcome",
     "run_chunk",
     "run_sample",
+    "run_sample_meta",
     "simulate_sample",
     "warm_up_worker",
     "worker_environment",
@@ -190,35 +191,70 @@ def _error_row(message: str) -> dict[str, Any]:
 
 def run_sample(spec: CampaignSpec, i: int, fmu_dir: Path | None = None) -> dict[str, Any]:
     """The table row of sample ``i`` (varied values, outcome, ``error``, ``wall_time``)."""
+    return run_sample_meta(spec, i, fmu_dir)[0]
+
+
+def run_sample_meta(
+    spec: CampaignSpec, i: int, fmu_dir: Path | None = None
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """:func:`run_sample` and the ``meta`` of its simulation result (empty if it failed):
+    the FMU backends' master timings there let benchmarks split a sample's wall time."""
     values = sample_values(spec, i)
     row: dict[str, Any] = {"sample": i}
     row.update({n: values[n] for n in spec.varied})
+    meta: dict[str, Any] = {}
     t0 = time.perf_counter()
     try:
         system = build_system(spec, values)
         res = simulate_sample(spec, system, fmu_dir)
+        meta = res.meta
         row.update(outcome(spec, res))
         row["error"] = ""
     except Exception as exc:  # a failed sample is a result, not the end of the campaign
         row.update(_error_row(f"{type(exc).__name__}: {exc}"))
     row["wall_time"] = time.perf_counter() - t0
-    return row
+    return row, meta
 
 
 class _Watchdog:
-    """Ends the process if a sample runs longer than ``limit`` seconds (a hung FMU cannot be
-    interrupted from Python; the Dask nanny restarts the worker)."""
+    """Ends the process if a sample runs longer than its limit (a hung FMU cannot be
+    interrupted from Python; the Dask nanny restarts the worker).
+
+    One daemon thread per process polls a deadline every :data:`_WATCHDOG_POLL` s; arming and
+    disarming only set the deadline (a thread per sample costs the walk ~50 % under the GIL:
+    its start and wake-up contend with the sample's NumPy work).
+    """
+
+    _deadline: float | None = None
+    _thread: threading.Thread | None = None
+    _lock = threading.Lock()
 
     def __init__(self, limit: float) -> None:
-        self._timer = threading.Timer(limit, os._exit, args=(WATCHDOG_EXIT,))
-        self._timer.daemon = True
+        self._limit = limit
+
+    @classmethod
+    def _watch(cls) -> None:
+        while True:
+            time.sleep(_WATCHDOG_POLL)
+            deadline = cls._deadline
+            if deadline is not None and time.monotonic() > deadline:
+                os._exit(WATCHDOG_EXIT)
 
     def __enter__(self) -> _Watchdog:
-        self._timer.start()
+        with _Watchdog._lock:
+            if _Watchdog._thread is None:
+                _Watchdog._thread = threading.Thread(target=_Watchdog._watch, daemon=True,
+                                                     name="cpwalk-watchdog")  # fmt: skip
+                _Watchdog._thread.start()
+        _Watchdog._deadline = time.monotonic() + self._limit
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self._timer.cancel()
+        _Watchdog._deadline = None
+
+
+#: Polling period of the watchdog [s] (a hung sample ends at most this after its limit).
+_WATCHDOG_POLL = 0.2
 
 
 _POOLS: dict[str, InstancePool] = {}
