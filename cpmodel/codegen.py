@@ -12,9 +12,12 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
+import sys
 import tempfile
+import uuid
 from pathlib import Path
 from typing import Any
 
@@ -78,20 +81,29 @@ def compile_source(source: str, name: str, *, opt: str = "-O2") -> Path:
     cc = _compiler()
     if cc is None:
         raise CompilerUnavailableError("no C compiler found (install gcc or set $CC)")
-    key = hashlib.sha256((source + opt).encode()).hexdigest()[:16]
-    lib = cache_dir() / f"{name}_{key}.so"
+    # the key: the source, the flags and the machine (a cache directory shared by the
+    # workers of a cluster, e.g. on NFS, must not hand one architecture another's binary)
+    ident = "\0".join([source, opt, platform.machine(), sys.platform])
+    key = hashlib.sha256(ident.encode()).hexdigest()[:16]
+    folder = cache_dir()
+    lib = folder / f"{name}_{key}.so"
     if not lib.exists():
         with tempfile.TemporaryDirectory() as tmp:
             c_file = Path(tmp, f"{name}.c")
             c_file.write_text(source)
-            tmp_lib = Path(tmp, lib.name)
+            # built beside its final name (same file system), then published atomically:
+            # concurrent processes may compile the same source; each renames a complete file
+            tmp_lib = folder / f".{lib.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
             cmd = [cc, opt, "-std=c99", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_file),
                    "-lm"]  # fmt: skip
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            if proc.returncode != 0:
-                raise CompilerUnavailableError(f"compiling {name} failed: {proc.stderr[-2000:]}")
-            # atomic publish: concurrent processes may compile the same source
-            os.replace(tmp_lib, lib)
+            try:
+                proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+                if proc.returncode != 0:
+                    raise CompilerUnavailableError(
+                        f"compiling {name} failed: {proc.stderr[-2000:]}")
+                os.replace(tmp_lib, lib)
+            finally:
+                tmp_lib.unlink(missing_ok=True)
     return lib
 
 

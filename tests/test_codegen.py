@@ -273,3 +273,27 @@ def test_chunked_map_bad_options(kwargs: dict, name: str) -> None:
     args = {"chunk": CHUNK, "evaluator": "vm"} | kwargs
     with pytest.raises(InvalidParameterError, match=f"`{name}`"):
         ChunkedMap(build_lip_plant_step(), args.pop("chunk"), **args)
+
+
+def test_compile_cache_is_safe_under_concurrent_builds(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Campaign workers compile the same generated loop at once into one cache: every build
+    returns a complete, loadable library, one entry stays, no temporary file is left."""
+    import ctypes
+    from concurrent.futures import ThreadPoolExecutor
+
+    from cpmodel.codegen import compile_source, generate_source
+
+    if not have_compiler():
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("CPWALK_CACHE", str(tmp_path / "cache"))
+    x = ca.SX.sym("x")
+    f = ca.Function("race_probe", [x], [ca.exp(x) * x])
+    source = generate_source(f)
+    with ThreadPoolExecutor(6) as pool:  # six compilers run at the same time (subprocesses)
+        libs = list(pool.map(lambda _: compile_source(source, "race_probe"), range(6)))
+    assert len(set(libs)) == 1
+    files = sorted(p.name for p in (tmp_path / "cache").iterdir())
+    assert files == [libs[0].name]
+    assert hasattr(ctypes.CDLL(str(libs[0])), "race_probe")
