@@ -291,6 +291,15 @@ CASADI_SYMBOL_EXPORT int event_loop(long long n, double *state, const double **i
   }}
   return 0;
 }}
+/* many independent loops in one call (a batch of samples): bookkeeping only */
+CASADI_SYMBOL_EXPORT void event_loop_batch(long long b, const long long *n, double **state,
+                                           const double ***inputs, double **records,
+                                           const double **table, const long long *n_rows,
+                                           int *status) {{
+  long long k;
+  for (k = 0; k < b; ++k)
+    status[k] = event_loop(n[k], state[k], inputs[k], records[k], table[k], n_rows[k]);
+}}
 """
         lib_path = compile_source(src, f"{names[2]}_event_loop", opt=opt)
         self._lib = ctypes.CDLL(str(lib_path))
@@ -301,14 +310,15 @@ CASADI_SYMBOL_EXPORT int event_loop(long long n, double *state, const double **i
                              ctypes.POINTER(self._p_double), self._p_double, self._p_double,
                              ctypes.c_longlong]  # fmt: skip
         self._ctypes = ctypes
+        self._batch_fn = self._lib.event_loop_batch
+        self._batch_fn.restype = None
+        self._batch_fn.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p,
+                                   ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                                   ctypes.c_void_p, ctypes.c_void_p]  # fmt: skip
 
-    def __call__(self, n: int, state0: Any, *inputs: Any, table: Any) -> tuple[Any, Any]:
-        """Run ``n`` samples from ``state0``; ``inputs`` are ``body``'s after ``state``
-        (``t`` of shape (n,), per-sample ones (n, size), constant ones (size,)); ``table``
-        the rows ``advance`` takes, shape (n_rows, n_fields).
-
-        Returns the final state (n_state,) and the records (n, n_record).
-        """
+    def _prepare(self, n: int, state0: Any, inputs: tuple[Any, ...],
+                 table: Any) -> tuple[Any, Any, list[Any], Any]:  # fmt: skip
+        """Validated contiguous arrays of one run: state, table rows, inputs, records."""
         np = self._np
         state = np.array(state0, dtype=float).ravel().copy()
         if state.size != self.n_state:
@@ -326,7 +336,53 @@ CASADI_SYMBOL_EXPORT int event_loop(long long n, double *state, const double **i
             if arr.size != want:
                 raise InvalidParameterError(f"input {j}", arr.size, f"{want} values")
             arrays.append(arr)
-        records = np.empty((n, self.n_record))
+        return state, rows, arrays, np.empty((n, self.n_record))
+
+    def batch(self, runs: list[tuple[int, Any, tuple[Any, ...], Any]]) -> list[tuple[Any, Any]]:
+        """Many independent runs in one C call (a campaign's chunk of samples).
+
+        Parameters
+        ----------
+        runs : list of (n, state0, inputs, table)
+            The arguments of :meth:`__call__` per run (``inputs`` a tuple).
+
+        Returns
+        -------
+        list of (final state, records)
+            As :meth:`__call__`, per run.
+        """
+        np, ct = self._np, self._ctypes
+        prepared = [self._prepare(n, s0, tuple(inp), tab) for n, s0, inp, tab in runs]
+        b = len(prepared)
+        if b == 0:
+            return []
+        p_d = self._p_double
+        ptr_arrays = [(p_d * len(a))(*[x.ctypes.data_as(p_d) for x in a])
+                      for _s, _r, a, _rec in prepared]  # fmt: skip
+        ns = np.array([n for n, *_ in runs], dtype=np.longlong)
+        states = (p_d * b)(*[s.ctypes.data_as(p_d) for s, *_ in prepared])
+        inputs = (ct.c_void_p * b)(*[ct.cast(a, ct.c_void_p) for a in ptr_arrays])
+        records = (p_d * b)(*[rec.ctypes.data_as(p_d) for *_, rec in prepared])
+        tables = (p_d * b)(*[r.ctypes.data_as(p_d) for _s, r, _a, _rec in prepared])
+        n_rows = np.array([len(r) for _s, r, _a, _rec in prepared], dtype=np.longlong)
+        status = np.zeros(b, dtype=np.intc)
+        self._batch_fn(b, ns.ctypes.data, ct.addressof(states), ct.addressof(inputs),
+                       ct.addressof(records), ct.addressof(tables), n_rows.ctypes.data,
+                       status.ctypes.data)  # fmt: skip
+        if np.any(status != 0):
+            k = int(np.flatnonzero(status)[0])
+            raise CompilerUnavailableError(f"the generated closed loop returned an error "
+                                           f"(run {k} of the batch)")  # fmt: skip
+        return [(s, rec) for s, _r, _a, rec in prepared]
+
+    def __call__(self, n: int, state0: Any, *inputs: Any, table: Any) -> tuple[Any, Any]:
+        """Run ``n`` samples from ``state0``; ``inputs`` are ``body``'s after ``state``
+        (``t`` of shape (n,), per-sample ones (n, size), constant ones (size,)); ``table``
+        the rows ``advance`` takes, shape (n_rows, n_fields).
+
+        Returns the final state (n_state,) and the records (n, n_record).
+        """
+        state, rows, arrays, records = self._prepare(n, state0, inputs, table)
         ptrs = (self._p_double * len(arrays))(*[a.ctypes.data_as(self._p_double)
                                                 for a in arrays])  # fmt: skip
         status = self._fn(n, state.ctypes.data_as(self._p_double), ptrs,

@@ -55,11 +55,13 @@ from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, 
 from cpmodel.simulation import PushProfile, SimulationResult, closed_loop_columns
 
 __all__ = [
+    "PerturbedRun",
     "PlantPerturbation",
     "build_cp_perturbed_adjust",
     "build_cp_perturbed_body",
     "measurement_noise",
     "perturbed_event_loop",
+    "perturbed_run",
     "simulate_cp_perturbed",
 ]
 
@@ -198,6 +200,79 @@ def perturbed_event_loop(delay: int = 0) -> CompiledEventLoop:
                              adjust_inputs=(3, 4, 5, 8))  # fmt: skip
 
 
+@dataclass(frozen=True)
+class PerturbedRun:
+    """The arguments of the perturbed loop (:func:`perturbed_event_loop`) for one run.
+
+    Parameters
+    ----------
+    plant : LipPlantParameters
+        The true plant.
+    perturbation : PlantPerturbation
+    time : ndarray, shape (n,)
+        The control instants [s].
+    forces : ndarray, shape (n, 2)
+        The push force per instant [N].
+    state0 : ndarray
+        ``[plant (6), fifo (2 delay), controller state]`` at the start.
+    inputs : tuple of ndarray
+        The loop body's inputs after its state: ``t``, push force, noise, COM bias, omega,
+        Ad, Bd, p.
+    table : ndarray
+        The plan's record table.
+    """
+
+    plant: LipPlantParameters
+    perturbation: PlantPerturbation
+    time: np.ndarray
+    forces: np.ndarray
+    state0: np.ndarray
+    inputs: tuple[np.ndarray | float, ...]
+    table: np.ndarray
+
+
+def perturbed_run(
+    plan: GaitPlan,
+    mode: ControlMode | int = ControlMode.CPT,
+    *,
+    plant: LipPlantParameters | None = None,
+    perturbation: PlantPerturbation | None = None,
+    push: PushProfile | None = None,
+    cpt_reference: CptReference | int = CptReference.NEXT_PHASE,
+    dT: float | None = None,
+    dT_min: float | None = None,
+    extra_time: float = 0.0,
+) -> PerturbedRun:
+    """The loop arguments of :func:`simulate_cp_perturbed` (same parameters), for callers
+    that run many walks in one call (:meth:`~cpmodel.codegen.CompiledEventLoop.batch`).
+
+    Parameters
+    ----------
+    plan, mode, plant, perturbation, push, cpt_reference, dT, dT_min, extra_time
+        As :func:`simulate_cp_perturbed`.
+    """
+    mode = control_mode(mode)
+    pp = plant if plant is not None else LipPlantParameters(
+        com_height=plan.params.com_height, gravity=plan.params.gravity
+    )
+    pert = perturbation if perturbation is not None else PlantPerturbation()
+    t = plan.time_grid(pp.Ts, extra_time)
+    n = len(t)
+    pvec = parameter_vector(controller_parameter_values(
+        plan.params, mode=mode, dT=dT, dT_min=dT_min, cpt_reference=cpt_reference))
+    forces = push.sample(t) if push is not None else np.zeros((n, 2))
+    lip = LipPlant(pp, plan.com_start, np.zeros(2))
+    table = plan.records
+    x0 = np.asarray(build_cp_plan_init()(initial_window(table), pvec)).ravel()
+    fifo = np.tile(lip.state[2], pert.control_delay)  # at rest: the command = the real ZMP
+    state0 = np.concatenate([lip.state.ravel(order="F"), fifo, x0])
+    inputs = (t.reshape(n, 1), forces, measurement_noise(n, pert),
+              np.asarray(pp.com_bias, dtype=float), pp.omega, lip.Ad.ravel(order="F"),
+              lip.Bd.ravel(order="F"), pvec)  # fmt: skip
+    return PerturbedRun(plant=pp, perturbation=pert, time=t, forces=forces, state0=state0,
+                        inputs=inputs, table=table)  # fmt: skip
+
+
 def simulate_cp_perturbed(
     plan: GaitPlan,
     mode: ControlMode | int = ControlMode.CPT,
@@ -234,25 +309,12 @@ def simulate_cp_perturbed(
         The columns of :func:`~cpmodel.simulation.simulate_cp` (COM as measured).
     """
     mode = control_mode(mode)
-    pp = plant if plant is not None else LipPlantParameters(
-        com_height=plan.params.com_height, gravity=plan.params.gravity
-    )
-    pert = perturbation if perturbation is not None else PlantPerturbation()
-    t = plan.time_grid(pp.Ts, extra_time)
-    n = len(t)
-    pvec = parameter_vector(controller_parameter_values(
-        plan.params, mode=mode, dT=dT, dT_min=dT_min, cpt_reference=cpt_reference))
-    forces = push.sample(t) if push is not None else np.zeros((n, 2))
-    lip = LipPlant(pp, plan.com_start, np.zeros(2))
-    table = plan.records
-    x0 = np.asarray(build_cp_plan_init()(initial_window(table), pvec)).ravel()
-    fifo = np.tile(lip.state[2], pert.control_delay)  # at rest: the command = the real ZMP
-    state0 = np.concatenate([lip.state.ravel(order="F"), fifo, x0])
+    run = perturbed_run(plan, mode, plant=plant, perturbation=perturbation, push=push,
+                        cpt_reference=cpt_reference, dT=dT, dT_min=dT_min,
+                        extra_time=extra_time)  # fmt: skip
+    pp, pert, t, forces = run.plant, run.perturbation, run.time, run.forces
     loop = perturbed_event_loop(pert.control_delay)
-    final_state, records = loop(n, state0, t.reshape(n, 1), forces, measurement_noise(n, pert),
-                                np.asarray(pp.com_bias, dtype=float), pp.omega,
-                                lip.Ad.ravel(order="F"), lip.Bd.ravel(order="F"), pvec,
-                                table=table)  # fmt: skip
+    final_state, records = loop(len(t), run.state0, *run.inputs, table=run.table)
     rec = records.T.copy()
     if not np.all(np.isfinite(rec)):
         raise SimulationError("the closed loop produced non-finite values")
