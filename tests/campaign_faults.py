@@ -15,7 +15,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 
 class FaultPlugin(WorkerPlugin):
-    """Replace ``verification.campaign.tasks.run_sample`` in the worker process by a version
+    """Replace ``verification.campaign.tasks.sample_values`` in the worker process by a version
     that segfaults for the samples in ``crash`` and sleeps for an hour for those in ``hang``."""
 
     name = "cpwalk-test-faults"
@@ -26,15 +26,16 @@ class FaultPlugin(WorkerPlugin):
     def setup(self, worker: Any) -> None:
         import verification.campaign.tasks as tasks
 
-        original = getattr(tasks, "_unfaulted_run_sample", tasks.run_sample)
-        tasks._unfaulted_run_sample = original  # type: ignore[attr-defined]
+        # both the one-by-one and the batch path draw a sample's values first
+        original = getattr(tasks, "_unfaulted_sample_values", tasks.sample_values)
+        tasks._unfaulted_sample_values = original  # type: ignore[attr-defined]
         crash, hang = self.crash, self.hang
 
-        def run_sample(spec: Any, i: int, fmu_dir: Any = None) -> dict[str, Any]:
+        def sample_values(spec: Any, i: int) -> dict[str, Any]:
             if i in crash:
                 ctypes.string_at(0)  # SIGSEGV: the process dies, as with a crashing FMU
             if i in hang:
                 time.sleep(3600.0)  # a stuck sample: only the watchdog ends it
-            return original(spec, i, fmu_dir)
+            return original(spec, i)
 
-        tasks.run_sample = run_sample
+        tasks.sample_values = sample_values

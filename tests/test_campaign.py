@@ -304,3 +304,42 @@ def test_fmu_backends_agree_with_inprocess(fmu_dir: Path, native_fmu_dir: Path) 
             # FMU vs in-process: the same generated arithmetic (README: < 2e-15 m); a
             # diverged walk amplifies round-off with its growth, so relative
             assert b["max_cp_error"] == pytest.approx(a["max_cp_error"], rel=1e-9, abs=1e-12)
+
+
+def test_batched_outcomes_equal_the_recorded_runs() -> None:
+    """The batch path (many walks per C call, the outcome accumulated in the loop) against
+    run_outcome on the recorded columns of simulate_cp_perturbed (NumPy): noise, delays 0-2
+    in one batch, pushes up to a fall, model error, CPT and CPS, step adjustment. Measured:
+    equal, or one ulp apart (the norms are rounded in other orders)."""
+    from cpmodel.cp_control import ControlMode
+    from cpmodel.gait import default_gait
+    from cpmodel.perturbed import PlantPerturbation, simulate_cp_perturbed
+    from cpmodel.plant import LipPlantParameters
+    from cpmodel.simulation import PushProfile
+    from verification.campaign.batch import BatchWalk, run_batch
+    from verification.metrics import run_outcome
+
+    walks = []
+    for i in range(6):
+        plan = default_gait(n_steps=4, step_time=0.7 + 0.02 * i,
+                            step_adjustment="location" if i == 4 else "fixed")  # fmt: skip
+        push = PushProfile((45.0 * i, -10.0 * i), 1.6, 0.1) if i else None
+        walks.append(BatchWalk(
+            plan, ControlMode(i % 2), LipPlantParameters(zmp_lag=0.01 * i,
+                                                         com_height=0.78 + 0.01 * i),
+            PlantPerturbation(com_noise_std=0.0005 * (i % 3), noise_seed=i,
+                              control_delay=i % 3), push, 1.0))  # fmt: skip
+    results = run_batch(walks, 0.5)
+    fell = []
+    for w, (got, end) in zip(walks, results, strict=True):
+        r = simulate_cp_perturbed(w.plan, w.mode, plant=w.plant, perturbation=w.perturbation,
+                                  push=w.push, extra_time=w.extra_time)  # fmt: skip
+        want = run_outcome(r, divergence_limit=0.5)
+        assert not isinstance(got, str) and end == r.time[-1]
+        assert got.stable == want.stable
+        for name in ("max_cp_error", "min_zmp_margin", "final_com_error"):
+            assert getattr(got, name) == pytest.approx(getattr(want, name), rel=4e-16, abs=0)
+        assert got.first_divergence_time == want.first_divergence_time or (
+            math.isnan(got.first_divergence_time) and math.isnan(want.first_divergence_time))
+        fell.append(not got.stable)
+    assert fell[-1] and not fell[0]  # the strongest push diverges, the unpushed walk not

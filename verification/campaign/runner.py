@@ -8,13 +8,14 @@ at the end writes ``DIR/results.parquet`` and the report.
 Fault tolerance:
 
 * a worker that dies (killed, out of memory, a segfaulting FMU, the watchdog of a hanging
-  sample) loses only its running task (the runner keeps one task per worker thread in
-  flight, so no task waits on a worker), which fails with ``KilledWorker``
-  (:data:`EMBEDDED_CONFIG`). The runner reruns the samples of a failed chunk one per
-  task, so that the culprit is found, and reruns a failed single sample until it has failed
-  ``max_tries`` times; then it is recorded (``error``: the worker died in each try) and the
-  others have their rows. On an external scheduler its own ``allowed-failures`` applies first
-  (default 3 deaths per task).
+  sample) loses only its running task: the runner gives each running worker one task at a
+  time, pinned to it (so no task waits on a worker that may die, and a worker its nanny is
+  restarting gets its next task when it is back; a task pinned to a worker that left the
+  cluster is requeued). The lost task fails with ``KilledWorker`` (:data:`EMBEDDED_CONFIG`).
+  The runner reruns the samples of a failed chunk one per task, so that the culprit is
+  found, and reruns a failed single sample until it has failed ``max_tries`` times; then it
+  is recorded (``error``: the worker died in each try) and the others have their rows. On an
+  external scheduler its own ``allowed-failures`` applies first (default 3 deaths per task).
 * a sample that raises is recorded with its message by the task itself.
 * rows are de-duplicated by ``sample`` (:mod:`verification.campaign.results`).
 
@@ -24,7 +25,9 @@ when the backend needs one (``inprocess``: the compiled loop; ``native``: the FM
 compiled on the client, the in-process fall-back would be slower), is refused with
 :class:`CampaignEnvironmentError` instead of silently running a slower or different path.
 The FMUs of the ``fmu``/``native`` backends are built once on the client (``DIR/fmus``) and
-shipped to every worker (``Client.scatter(broadcast=True)``), which unpacks them once.
+shipped to every worker by a worker plugin (:class:`~verification.campaign.tasks.FmuShipment`:
+the scheduler installs it on every worker that joins, also on one restarted after a crash),
+which unpacks them once. Workers run one task at a time: start them with ``--nthreads 1``.
 
 Starting a cluster by hand (the same campaign then runs with ``--scheduler``)::
 
@@ -49,7 +52,7 @@ from pathlib import Path
 from typing import Any
 
 import dask
-from distributed import Client, KilledWorker, LocalCluster, as_completed
+from distributed import Client, Future, KilledWorker, LocalCluster, as_completed, wait
 from tqdm import tqdm
 
 from cpmodel.errors import CPWalkError
@@ -61,7 +64,7 @@ from verification.campaign.results import (
     write_results,
 )
 from verification.campaign.spec import CampaignSpec
-from verification.campaign.tasks import run_chunk, warm_up_worker, worker_environment
+from verification.campaign.tasks import FmuShipment, run_chunk, warm_up_worker, worker_environment
 
 __all__ = ["EMBEDDED_CONFIG", "CampaignEnvironmentError", "CampaignRun", "build_fmus_for",
            "run_campaign"]
@@ -144,6 +147,28 @@ def _check_workers(client: Client, spec: CampaignSpec) -> int:
     return len(theirs)
 
 
+#: How long the runner waits for a finished task before it looks for free workers [s].
+_POLL = 0.5
+
+
+def _running_workers(client: Client) -> list[str]:
+    """Addresses of the workers that run tasks now (not starting, not closing)."""
+    info = client.scheduler_info()["workers"]
+    return sorted(a for a, w in info.items() if w.get("status", "running") == "running")
+
+
+def _release_orphans(client: Client, pending: dict[str, tuple[list[int], str, Future]],
+                     queue: deque[list[int]]) -> None:  # fmt: skip
+    """Requeue the tasks pinned to workers that left the cluster (cancelled; no try
+    counted: the scheduler marks a task erred when its worker dies while it runs it)."""
+    alive = set(client.scheduler_info()["workers"])
+    for key, (chunk, addr, fut) in list(pending.items()):
+        if addr not in alive and fut.status == "pending":
+            fut.cancel()
+            del pending[key]
+            queue.appendleft(chunk)
+
+
 def _chunks(samples: list[int], size: int) -> list[list[int]]:
     return [samples[k : k + size] for k in range(0, len(samples), size)]
 
@@ -218,27 +243,35 @@ def run_campaign(
         n_workers = _check_workers(client, spec)
         log(f"cpwalk campaign: {spec.n_samples} samples ({len(todo)} to run) on {n_workers} "
             f"workers; dashboard {client.dashboard_link}")  # fmt: skip
-        shipped = client.scatter(blobs, broadcast=True) if blobs else None
+        fmus = None
+        if blobs:
+            shipment = FmuShipment(blobs)
+            client.register_plugin(shipment)  # on every worker, also on restarted ones
+            fmus = shipment.digest
         client.run(warm_up_worker, spec)  # compiled loops built before the clock and the limits
         t0 = time.perf_counter()
-        pending = {}
+        # task key -> (samples, its worker, future)
+        pending: dict[str, tuple[list[int], str, Future]] = {}
         ac = as_completed()
-
         queue: deque[list[int]] = deque(_chunks(todo, spec.chunk_size))
 
         def submit(chunk: list[int] | None = None) -> None:
-            """Queue ``chunk``, then keep one task per worker thread in flight (so that a
-            dying worker takes only its running task down, whatever the scheduler's
-            queuing; tasks are short, so the idle gap between two is negligible)."""
+            """Queue ``chunk``, then give every running worker without a task one (pinned
+            to it): a dying worker takes only its own running task down, never a queued
+            innocent one (tasks are short, so the idle gap between two is negligible)."""
             if chunk is not None:
                 queue.appendleft(chunk)
-            slots = max(1, sum(w.get("nthreads", 1) for w in
-                               client.scheduler_info()["workers"].values()))  # fmt: skip
-            while queue and len(pending) < slots:
+            busy = {addr for _c, addr, _f in pending.values()}
+            for addr in _running_workers(client):
+                if not queue:
+                    break
+                if addr in busy:
+                    continue
                 c = queue.popleft()
                 key = f"cpwalk-{spec.digest[:8]}-{c[0]}-{len(c)}-{uuid.uuid4().hex[:6]}"
-                fut = client.submit(run_chunk, spec, c, shipped, key=key, pure=False)
-                pending[fut.key] = c
+                fut = client.submit(run_chunk, spec, c, fmus, key=key, pure=False,
+                                    workers=[addr], allow_other_workers=False)  # fmt: skip
+                pending[fut.key] = (c, addr, fut)
                 ac.add(fut)
 
         submit()
@@ -246,38 +279,56 @@ def run_campaign(
                    disable=not progress)  # fmt: skip
         n_done = 0
         tries: dict[int, int] = {}
-        for fut in ac:
-            chunk = pending.pop(fut.key)
-            if fut.status == "finished":
-                rows = fut.result()
-            else:
-                failed += 1
-                exc = fut.exception()
-                fut.release()
-                if len(chunk) > 1:  # find the culprit: one sample per task
-                    for i in reversed(chunk):
-                        queue.appendleft([i])
-                    submit()
+        while pending or queue:
+            if pending:
+                try:
+                    wait([f for _c, _a, f in pending.values()], timeout=_POLL,
+                         return_when="FIRST_COMPLETED")  # fmt: skip
+                except TimeoutError:
+                    pass
+            else:  # every worker is restarting: wait for one
+                time.sleep(_POLL)
+            done = ac.next_batch(block=False)
+            if not done:
+                # nothing finished: a worker may be back (submit to it), or a pinned task's
+                # worker may have left the cluster without an error (requeue its task)
+                _release_orphans(client, pending, queue)
+                submit()
+                continue
+            for fut in done:
+                entry = pending.pop(fut.key, None)
+                if entry is None:  # an orphan, cancelled and requeued already
                     continue
-                i = chunk[0]
-                tries[i] = tries.get(i, 0) + 1
-                if isinstance(exc, KilledWorker) and tries[i] < spec.max_tries:
-                    submit(chunk)
-                    continue
-                if isinstance(exc, KilledWorker):
-                    msg = (f"WorkerDied: the worker process running this sample died in each "
-                           f"of {tries[i]} tries (a crash, or longer than the time limit of "
-                           f"{spec.time_limit:g} s)")  # fmt: skip
+                chunk = entry[0]
+                if fut.status == "finished":
+                    rows = fut.result()
                 else:
-                    msg = f"{type(exc).__name__}: {exc}"
-                rows = [_died_row(spec, i, msg)]
-            fut.release()
-            write_chunk(out, spec, rows)
+                    failed += 1
+                    exc = fut.exception()
+                    fut.release()
+                    if len(chunk) > 1:  # find the culprit: one sample per task
+                        for i in reversed(chunk):
+                            queue.appendleft([i])
+                        continue
+                    i = chunk[0]
+                    tries[i] = tries.get(i, 0) + 1
+                    if isinstance(exc, KilledWorker) and tries[i] < spec.max_tries:
+                        queue.appendleft(chunk)
+                        continue
+                    if isinstance(exc, KilledWorker):
+                        msg = (f"WorkerDied: the worker process running this sample died in "
+                               f"each of {tries[i]} tries (a crash, or longer than the time "
+                               f"limit of {spec.time_limit:g} s)")  # fmt: skip
+                    else:
+                        msg = f"{type(exc).__name__}: {exc}"
+                    rows = [_died_row(spec, i, msg)]
+                fut.release()
+                write_chunk(out, spec, rows)
+                bar.update(len(rows))
+                n_done += len(rows)
+                if on_result is not None:
+                    on_result(client, n_done)
             submit()
-            bar.update(len(rows))
-            n_done += len(rows)
-            if on_result is not None:
-                on_result(client, n_done)
         bar.close()
         wall = time.perf_counter() - t0
         dashboard = client.dashboard_link or ""

@@ -7,14 +7,14 @@ worker process after the spec's ``time_limit`` (the scheduler then reruns the ta
 restarted worker, and the runner records a sample that keeps killing workers,
 :mod:`verification.campaign.runner`). The same holds for a crash (segfault) of an FMU.
 
-Per worker process, :func:`fmu_directory` unpacks the FMUs shipped by the client once (keyed by
-their digest), :func:`instance_pool` keeps their instances (extracted and instantiated once,
-``fmi2Reset`` for every sample) and :func:`worker_environment` reports what the runner checks
-(cpwalk version and code digest, C compiler) before any task runs. Compiled code is cached per
-process (:func:`cpmodel.perturbed.perturbed_event_loop`, built before a sample's time limit
-starts) and on disk by
-:func:`cpmodel.codegen.compile_source`, which writes through a temporary file and an atomic
-rename (safe under concurrent workers).
+Per worker process, :class:`FmuShipment` (a worker plugin, installed on every worker that
+joins, also on restarted ones) unpacks the FMUs the client built once (keyed by their digest),
+:func:`instance_pool` keeps their instances (extracted and instantiated once, ``fmi2Reset`` for
+every sample) and :func:`worker_environment` reports what the runner checks (cpwalk version and
+code digest, C compiler) before any task runs. Compiled loops are built once per process and
+spec (:func:`warm_up_worker`, before a task's time limit starts) and cached on disk by
+:func:`cpmodel.codegen.compile_source` (safe under concurrent workers). In-process CPT/CPS
+walks run in batches (:mod:`verification.campaign.batch`).
 
 Outcome of a sample (:func:`outcome`): on the LIP ``fell`` is the benchmark's divergence rule
 (:func:`verification.benchmark.sweep_point`: the CP error exceeds the metrics' divergence limit
@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from distributed.diagnostics.plugin import WorkerPlugin
 
 from cpmodel.codegen import have_compiler
 from cpmodel.cp_control import ControlMode
@@ -49,24 +50,30 @@ from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import PushProfile, SimulationResult, simulate_preview
 from fmu.master import InstancePool
 from verification.benchmark import REST_TOLERANCE
+from verification.campaign.batch import BatchWalk, campaign_event_loop, run_batch
 from verification.campaign.sampling import sample_values
 from verification.campaign.spec import PUSH_FIELDS, CampaignSpec, name_kind
 from verification.cps_walk import simulate_cps_free
-from verification.metrics import compute_metrics, run_outcome
+from verification.metrics import RunOutcome, compute_metrics, run_outcome
 
 __all__ = [
     "DIVERGENCE_LIMIT",
     "WATCHDOG_EXIT",
+    "FmuShipment",
     "SampleSystem",
+    "batchable",
     "build_plan",
     "build_system",
     "code_digest",
+    "fmu_digest",
     "fmu_directory",
     "instance_pool",
     "outcome",
+    "run_batch_chunk",
     "run_chunk",
     "run_sample",
     "run_sample_meta",
+    "shipped_directory",
     "simulate_sample",
     "warm_up_worker",
     "worker_environment",
@@ -171,14 +178,22 @@ def outcome(spec: CampaignSpec, res: SimulationResult) -> dict[str, Any]:
     of a run (module docstring)."""
     m = run_outcome(res, divergence_limit=DIVERGENCE_LIMIT)
     if spec.plant == "biped":
-        fell = bool(res.meta["fallen"])
         ft = res.meta.get("fall_time")
-        fall_time = float(ft) if ft is not None else float("nan")
-    else:
-        fell = not (m.stable and m.final_com_error < REST_TOLERANCE)  # sweep_point's rule
-        fall_time = m.first_divergence_time
-        if fell and not np.isfinite(fall_time):
-            fall_time = float(res.time[-1])
+        return _outcome_row(m, bool(res.meta["fallen"]),
+                            float(ft) if ft is not None else float("nan"))  # fmt: skip
+    return _lip_outcome(m, float(res.time[-1]))
+
+
+def _lip_outcome(m: RunOutcome, end_time: float) -> dict[str, Any]:
+    """The LIP's fall rule (sweep_point's) and fall time on the outcome of a walk."""
+    fell = not (m.stable and m.final_com_error < REST_TOLERANCE)
+    fall_time = m.first_divergence_time
+    if fell and not np.isfinite(fall_time):
+        fall_time = end_time
+    return _outcome_row(m, fell, fall_time)
+
+
+def _outcome_row(m: RunOutcome, fell: bool, fall_time: float) -> dict[str, Any]:
     return {"fell": fell, "fall_time": fall_time, "max_cp_error": m.max_cp_error,
             "final_com_error": m.final_com_error, "min_zmp_margin": m.min_zmp_margin}
 
@@ -274,10 +289,15 @@ _FMU_DIRS: dict[str, Path] = {}
 _FMU_LOCK = threading.Lock()
 
 
+def fmu_digest(blobs: dict[str, bytes]) -> str:
+    """The key of a set of FMUs (file name -> bytes)."""
+    digest = hashlib.sha256(b"".join(k.encode() + v for k, v in sorted(blobs.items())))
+    return digest.hexdigest()[:16]
+
+
 def fmu_directory(blobs: dict[str, bytes]) -> Path:
     """The shipped FMUs (file name -> bytes) unpacked once per process, keyed by digest."""
-    digest = hashlib.sha256(b"".join(k.encode() + v for k, v in sorted(blobs.items())))
-    key = digest.hexdigest()[:16]
+    key = fmu_digest(blobs)
     with _FMU_LOCK:
         path = _FMU_DIRS.get(key)
         if path is None:
@@ -288,13 +308,54 @@ def fmu_directory(blobs: dict[str, bytes]) -> Path:
     return path
 
 
-def run_chunk(spec: CampaignSpec, samples: list[int], blobs: dict[str, bytes] | None = None,
+class FmuShipment(WorkerPlugin):
+    """The campaign's FMUs, unpacked on every worker when it joins (also on a worker its
+    nanny restarted after a crash: the scheduler installs registered plugins on every new
+    worker, so no task depends on data that died with a worker).
+
+    Parameters
+    ----------
+    blobs : dict
+        File name -> bytes of the FMUs.
+    """
+
+    def __init__(self, blobs: dict[str, bytes]) -> None:
+        self.blobs = blobs
+        self.digest = fmu_digest(blobs)
+        self.name = f"cpwalk-fmus-{self.digest}"
+
+    def setup(self, worker: Any) -> None:
+        fmu_directory(self.blobs)
+
+
+def shipped_directory(digest: str) -> Path:
+    """Where this worker unpacked the FMUs of :class:`FmuShipment` ``digest``.
+
+    Raises
+    ------
+    RuntimeError
+        The shipment never reached this worker.
+    """
+    path = _FMU_DIRS.get(digest)
+    if path is None:
+        raise RuntimeError(f"the campaign's FMUs ({digest}) were not shipped to this worker")
+    return path
+
+
+def run_chunk(spec: CampaignSpec, samples: list[int], fmus: str | None = None,
               *, watchdog: bool = True) -> list[dict[str, Any]]:  # fmt: skip
-    """The Dask task: the rows of ``samples`` (each under the watchdog if ``watchdog``)."""
-    fmu_dir = fmu_directory(blobs) if blobs else None
+    """The Dask task: the rows of ``samples`` (each under the watchdog if ``watchdog``).
+
+    In-process CPT/CPS walks on the LIP with its support polygon run as one batch
+    (:func:`run_batch_chunk`); the others one by one (:func:`run_sample`). ``fmus``: the
+    digest of the :class:`FmuShipment` the FMU backends run.
+    """
+    if batchable(spec):
+        return run_batch_chunk(spec, samples, watchdog=watchdog)
+    fmu_dir = shipped_directory(fmus) if fmus else None
     rows = []
+    warm_up_worker(spec)  # outside the time limits (a restarted worker builds here)
     for i in samples:
-        _warm_up(spec, i)
         if watchdog:
             with _Watchdog(spec.time_limit):
                 rows.append(run_sample(spec, i, fmu_dir))
@@ -303,17 +364,74 @@ def run_chunk(spec: CampaignSpec, samples: list[int], blobs: dict[str, bytes] | 
     return rows
 
 
-def _warm_up(spec: CampaignSpec, i: int) -> None:
-    """Build (once per process) the compiled loop sample ``i`` needs, outside its time limit."""
-    if spec.backend == "inprocess" and spec.support_polygon and spec.controller != "preview":
-        delay = sample_values(spec, i).get("control_delay", 0)
-        if isinstance(delay, int) and 0 <= delay <= 1000:
-            perturbed_event_loop(delay)
+def batchable(spec: CampaignSpec) -> bool:
+    """True if the spec's samples run in batches (in-process CPT/CPS, LIP, support polygon)."""
+    return (spec.backend == "inprocess" and spec.plant == "lip" and spec.support_polygon
+            and spec.controller in ("cpt", "cps"))  # fmt: skip
+
+
+def run_batch_chunk(spec: CampaignSpec, samples: list[int], *,
+                    watchdog: bool = True) -> list[dict[str, Any]]:  # fmt: skip
+    """The rows of ``samples`` from one batch (:func:`verification.campaign.batch.run_batch`:
+    many walks per C call, the outcome measured in the loop, the same definitions as
+    :func:`outcome`). ``wall_time``: the sample's own set-up plus an equal share of the
+    batch. The chunk runs under the watchdog (``time_limit`` per sample) if ``watchdog``.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        A spec for which :func:`batchable` is true.
+    samples : list of int
+    watchdog : bool
+    """
+    warm_up_worker(spec)  # outside the time limit (a restarted worker builds here)
+    if watchdog:
+        with _Watchdog(spec.time_limit * len(samples)):
+            return _batch_rows(spec, samples)
+    return _batch_rows(spec, samples)
+
+
+def _batch_rows(spec: CampaignSpec, samples: list[int]) -> list[dict[str, Any]]:
+    mode = ControlMode.CPT if spec.controller == "cpt" else ControlMode.CPS
+    rows: list[dict[str, Any]] = []
+    walks: list[BatchWalk] = []
+    members: list[int] = []
+    for i in samples:
+        values = sample_values(spec, i)
+        row: dict[str, Any] = {"sample": i, **{n: values[n] for n in spec.varied}}
+        t0 = time.perf_counter()
+        try:
+            system = build_system(spec, values)
+            campaign_event_loop(system.perturbation.control_delay)
+            walks.append(BatchWalk(system.plan, mode, system.plant, system.perturbation,
+                                   system.push, spec.extra_time))  # fmt: skip
+            members.append(len(rows))
+            row["error"] = ""
+        except Exception as exc:  # a failed sample is a result, not the end of the campaign
+            row.update(_error_row(f"{type(exc).__name__}: {exc}"))
+        row["wall_time"] = time.perf_counter() - t0
+        rows.append(row)
+    if walks:
+        t0 = time.perf_counter()
+        results = run_batch(walks, DIVERGENCE_LIMIT)
+        share = (time.perf_counter() - t0) / len(walks)
+        for k, (m, end) in zip(members, results, strict=True):
+            row = rows[k]
+            row.update(_error_row(m) if isinstance(m, str) else _lip_outcome(m, end))
+            row["wall_time"] += share
+    return rows
+
+
+_WARMED: set[str] = set()
 
 
 def warm_up_worker(spec: CampaignSpec) -> int:
-    """Build the compiled loops of every delay the spec can draw (once per process, before
-    any task: the runner calls it on every worker); the number built."""
+    """Build the compiled loops of every delay the spec can draw (once per process and spec:
+    the runner calls it on every worker before any task, a task again on a worker the nanny
+    restarted); the number of loops."""
+    if spec.digest in _WARMED:
+        return 0
+    _WARMED.add(spec.digest)
     if not (spec.backend == "inprocess" and spec.support_polygon and spec.controller != "preview"):
         return 0
     delays = {0}
@@ -323,8 +441,9 @@ def warm_up_worker(spec: CampaignSpec) -> int:
     for name, dist in spec.vary:
         if name == "control_delay" and dist.kind in ("choice", "grid"):
             delays = {int(v) for v in dist.args}
+    build = campaign_event_loop if batchable(spec) else perturbed_event_loop
     for d in sorted(delays):
-        perturbed_event_loop(d)
+        build(d)
     return len(delays)
 
 
