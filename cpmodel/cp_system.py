@@ -70,7 +70,7 @@ import casadi as ca
 from cpmodel.cp_control import build_cp_control_law, build_cps_dT, build_ideal_zmp
 from cpmodel.lip import build_capture_point, build_cp_solution
 from cpmodel.polygon import MAX_VERTICES
-from cpmodel.projection import build_projection
+from cpmodel.projection import build_projection, build_projection_inside, projection_branch
 from cpmodel.step_adjust import build_step_adjuster
 
 __all__ = [
@@ -241,15 +241,37 @@ def _cross(o: ca.SX, a: ca.SX, b: ca.SX) -> ca.SX:
 
 # ------------------------------------------------------------------------------ the law
 @cache
-def build_cp_controller_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
-    """``(com, com_vel, cp_desired, dT, omega, vertices, n_vertices) ->
-    (cp, zmp_desired, zmp_cmd, projection_case)``: eqs. (7), (12) and Sec. III-D."""
+def _build_cp_controller_law(max_vertices: int) -> ca.Function:
+    """SX part of :func:`build_cp_controller_step`: eq. (7), the law (12) and the inside
+    test of the projection (case 1)."""
     com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
     cpd, dT, w = ca.SX.sym("cp_desired", 2), ca.SX.sym("dT"), ca.SX.sym("omega")
     verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
     cp = build_capture_point()(com, vel, w)
     p_d = build_cp_control_law()(cp, cpd, w, dT)
-    p_p, case = build_projection(max_vertices)(p_d, cp, cpd, verts, nv)
+    inside = build_projection_inside(max_vertices)(p_d, verts, nv)
+    return ca.Function(
+        "cp_controller_law", [com, vel, cpd, dT, w, verts, nv], [cp, p_d, inside],
+        ["com", "com_vel", "cp_desired", "dT", "omega", "vertices", "n_vertices"],
+        ["cp", "zmp_desired", "inside"], {"cse": True},
+    )  # fmt: skip
+
+
+@cache
+def build_cp_controller_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    """``(com, com_vel, cp_desired, dT, omega, vertices, n_vertices) ->
+    (cp, zmp_desired, zmp_cmd, projection_case)``: eqs. (7), (12) and Sec. III-D.
+
+    An MX Function: the projection's outside cases are a short-circuit branch
+    (:func:`cpmodel.projection.projection_branch`) that runs only when the desired ZMP is
+    outside the support polygon; the numbers are those of
+    :func:`cpmodel.projection.build_projection` bit for bit.
+    """
+    com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
+    cpd, dT, w = ca.MX.sym("cp_desired", 2), ca.MX.sym("dT"), ca.MX.sym("omega")
+    verts, nv = ca.MX.sym("vertices", 2, max_vertices), ca.MX.sym("n_vertices")
+    cp, p_d, inside = _build_cp_controller_law(max_vertices)(com, vel, cpd, dT, w, verts, nv)
+    p_p, case = projection_branch(p_d, cp, cpd, verts, nv, inside)
     return ca.Function(
         "cp_controller_step",
         [com, vel, cpd, dT, w, verts, nv],
@@ -644,13 +666,12 @@ def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
 
 # ----------------------------------------------------------------------------- one period
 @cache
-def build_cp_control_output(window: int = WINDOW) -> ca.Function:
-    """``(x, t, com, com_vel, p) -> outputs``: targets, law (12), projection, feet of one
-    period for the state ``x`` of the current phase (:data:`OUTPUT_NAMES`)."""
+def _build_cp_period_targets(window: int) -> ca.Function:
+    """SX part of :func:`build_cp_control_output`: ``(x, t, p) -> (cp_desired, dT, omega,
+    cp_ref, foot_left, foot_right, support, step_index, walking_done)``, the targets and
+    the feet of the period (everything but the law and the projection)."""
     lay = layout(window)
-    m = lay.max_vertices
     x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
-    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
     w = _omega(p)
     records = _unpack_records(lay, x)
@@ -682,17 +703,38 @@ def build_cp_control_output(window: int = WINDOW) -> ca.Function:
     cps_dT = _sel(final0, dT_min, build_cps_dT()(tau, T0, dT_min))
     cp_des = _sel(cps, row0[3:5], cpt_des)
     dT = _sel(cps, cps_dT, dT_c)
-    verts = ca.reshape(x[lay.vertices], 2, m)
-    cp, p_d, p_p, case = build_cp_controller_step(m)(com, vel, cp_des, dT, w, verts,
-                                                     x[lay.n_vertices])  # fmt: skip
     feet_start = x[lay.feet_start]
     fl, fr = build_swing_feet()(rec0[_R["support"]], tau, T0, feet_start, rec0[2:8],
                                 rec0[_R["swing_height"]])  # fmt: skip
-    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, rec0[_R["support"]], x[lay.phase],
+    outs = [cp_des, dT, w, cp_ref, fl, fr, rec0[_R["support"]], x[lay.phase],
             _sel(final0, 1.0, 0.0)]  # fmt: skip
     return ca.Function(
+        "cp_period_targets", [x, t, p], outs, ["x", "t", "p"],
+        ["cp_desired", "dT", "omega", "cp_ref", "foot_left", "foot_right", "support",
+         "step_index", "walking_done"], {"cse": True},
+    )  # fmt: skip
+
+
+@cache
+def build_cp_control_output(window: int = WINDOW) -> ca.Function:
+    """``(x, t, com, com_vel, p) -> outputs``: targets, law (12), projection, feet of one
+    period for the state ``x`` of the current phase (:data:`OUTPUT_NAMES`).
+
+    An MX Function of the SX targets part and :func:`build_cp_controller_step` (whose
+    projection's outside cases are a short-circuit branch)."""
+    lay = layout(window)
+    m = lay.max_vertices
+    x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
+    com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    cp_des, dT, w, cp_ref, fl, fr, support, k, done = _build_cp_period_targets(window)(x, t, p)
+    verts = ca.reshape(x[lay.vertices], 2, m)
+    cp, p_d, p_p, case = build_cp_controller_step(m)(com, vel, cp_des, dT, w, verts,
+                                                     x[lay.n_vertices])  # fmt: skip
+    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done]
+    return ca.Function(
         "cp_control_output", [x, t, com, vel, p], outs, ["x", "t", "com", "com_vel", "p"],
-        list(OUTPUT_NAMES), {"cse": True},
+        list(OUTPUT_NAMES),
     )  # fmt: skip
 
 

@@ -135,11 +135,12 @@ def build_cp_perturbed_body(delay: int = 0, window: int = WINDOW) -> ca.Function
     """
     nx = layout(window).size
     nf = 6 + 2 * delay
-    state = ca.SX.sym("state", nf + nx)
-    t, push, noise = ca.SX.sym("t"), ca.SX.sym("push_force", 2), ca.SX.sym("noise", 4)
-    bias, w = ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
-    ad, bd = ca.SX.sym("Ad", 3, 3), ca.SX.sym("Bd", 3, 2)
-    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    # MX: the projection's outside cases stay a short-circuit branch (cp_control_output)
+    state = ca.MX.sym("state", nf + nx)
+    t, push, noise = ca.MX.sym("t"), ca.MX.sym("push_force", 2), ca.MX.sym("noise", 4)
+    bias, w = ca.MX.sym("com_bias", 2), ca.MX.sym("omega")
+    ad, bd = ca.MX.sym("Ad", 3, 3), ca.MX.sym("Bd", 3, 2)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
     plant = ca.reshape(state[:6], 3, 2)
     com, vel, zmp, _cp_meas = build_lip_plant_output()(plant, bias, w)
     com, vel = com + noise[:2], vel + noise[2:]
@@ -149,7 +150,7 @@ def build_cp_perturbed_body(delay: int = 0, window: int = WINDOW) -> ca.Function
         fifo = state[6:nf]
         applied, fifo_next = fifo[:2], ca.vertcat(fifo[2:], p_p)
     else:
-        applied, fifo_next = p_p, ca.SX(0, 1)
+        applied, fifo_next = p_p, ca.MX(0, 1)
     nxt = build_lip_plant_step()(plant, applied, push, ad, bd)
     record = ca.vertcat(com, vel, zmp, cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k,
                         done)  # fmt: skip
@@ -159,7 +160,6 @@ def build_cp_perturbed_body(delay: int = 0, window: int = WINDOW) -> ca.Function
         [ca.vertcat(ca.vec(nxt), fifo_next), record],
         ["state", "t", "push_force", "noise", "com_bias", "omega", "Ad", "Bd", "p"],
         ["fast_next", "record"],
-        {"cse": True},
     )
 
 

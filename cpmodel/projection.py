@@ -94,6 +94,7 @@ Implementations
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from enum import IntEnum
 from functools import cache
 
@@ -108,7 +109,12 @@ from cpmodel.polygon import MAX_VERTICES, normalize_polygon, pad_polygon, point_
 __all__ = [
     "ProjectionCase",
     "build_projection",
+    "build_projection_branch",
+    "build_projection_combine",
+    "build_projection_inside",
+    "build_projection_outside",
     "project_zmp",
+    "projection_branch",
     "reference_project_zmp",
 ]
 
@@ -150,17 +156,28 @@ def _sel(cond: ca.SX, not_cond: ca.SX, x: ca.SX, y: ca.SX) -> ca.SX:
     return ca.if_else(cond, x, 0.0) + ca.if_else(not_cond, y, 0.0)
 
 
-def _projection_expr(
-    p_d: ca.SX, xi: ca.SX, xi_d: ca.SX, V: ca.SX, n: ca.SX, m: int
-) -> tuple[ca.SX, ca.SX]:
-    """Expressions ``(zmp, case)`` of the projection; see the module docstring.
+@dataclass(frozen=True)
+class _Edges:
+    """The padded polygon's per-edge quantities (they depend on the vertices only)."""
+
+    valid: list[ca.SX]  # vertex j and edge j are real
+    invalid: list[ca.SX]
+    col: list[ca.SX]  # vertex j
+    eps: ca.SX  # tolerance [m]
+    a: list[ca.SX]  # start of edge i
+    u: list[ca.SX]  # unit direction of edge i (exactly 0 if masked)
+    length: list[ca.SX]  # length of edge i [m]
+
+
+def _edges_expr(V: ca.SX, n: ca.SX, m: int) -> _Edges:
+    """Scale, tolerance and edges of the padded polygon ``V`` with ``n`` real vertices.
 
     Masking: the unit direction ``u_i`` of a masked edge (index >= n) is exactly 0, which
     makes the edge neutral in the inside test (its signed distance 0 cannot change the sign
     test ``min >= -eps``) and in the clipping (parallel, no bound); the closest-point fallback
     and the vertex search mask explicitly.
     """
-    valid = [(j + 0.5) < n for j in range(m)]  # vertex j and edge j are real
+    valid = [(j + 0.5) < n for j in range(m)]
     invalid = [ca.logic_not(v) for v in valid]
     col = [V[:, j] for j in range(m)]
 
@@ -182,15 +199,25 @@ def _projection_expr(
         a_list.append(a)
         u_list.append(u)
         len_list.append(length)
+    return _Edges(valid, invalid, col, eps, a_list, u_list, len_list)
 
-    # case 1: signed distance of p_d to every edge line (> 0 inside, CCW)
-    pa_list = [p_d - a for a in a_list]
-    min_dist = _cross(u_list[0], pa_list[0])
-    for u, pa in zip(u_list[1:], pa_list[1:], strict=True):
+
+def _inside_expr(p_d: ca.SX, g: _Edges) -> tuple[ca.SX, list[ca.SX]]:
+    """Case 1: ``(inside, pa)``, the inside test of ``p_d`` and the vectors ``p_d - a_i``."""
+    # signed distance of p_d to every edge line (> 0 inside, CCW)
+    pa_list = [p_d - a for a in g.a]
+    min_dist = _cross(g.u[0], pa_list[0])
+    for u, pa in zip(g.u[1:], pa_list[1:], strict=True):
         min_dist = ca.fmin(min_dist, _cross(u, pa))
-    inside = min_dist >= -eps
-    outside = ca.logic_not(inside)
+    return min_dist >= -g.eps, pa_list
 
+
+def _outside_expr(
+    p_d: ca.SX, xi: ca.SX, xi_d: ca.SX, g: _Edges, pa_list: list[ca.SX]
+) -> tuple[ca.SX, ca.SX]:
+    """Cases 2 and 3 (and the degenerate fallback): ``(zmp, case)`` for ``p_d`` outside."""
+    eps, col, valid, invalid = g.eps, g.col, g.valid, g.invalid
+    m = len(col)
     # the line through xi and xi_d, oriented towards p_d (fallback direction p_d - xi)
     d1 = xi_d - xi
     d2 = p_d - xi
@@ -209,7 +236,7 @@ def _projection_expr(
     t_lo = ca.SX(-_BIG)
     t_hi = ca.SX(_BIG)
     missed = ca.SX(0.0)  # line parallel to an edge and outside it
-    for a, u in zip(a_list, u_list, strict=True):
+    for a, u in zip(g.a, g.u, strict=True):
         c = _cross(u, xi - a)  # signed distance of xi to the edge line [m]
         k = _cross(u, r)  # its rate along the line [-]
         pos = k > _PARALLEL_TOL
@@ -248,7 +275,7 @@ def _projection_expr(
     # degenerate (no line): Euclidean closest point of the boundary to p_d
     best_dist = ca.SX(_BIG)
     p_close = col[0]
-    for j, (a, u, length, pa) in enumerate(zip(a_list, u_list, len_list, pa_list, strict=True)):
+    for j, (a, u, length, pa) in enumerate(zip(g.a, g.u, g.length, pa_list, strict=True)):
         s = ca.fmin(ca.fmax(_dot(pa, u), 0.0), length)
         su = s * u
         q = a + su
@@ -262,10 +289,25 @@ def _projection_expr(
     no_line = ca.logic_not(has_line)
     p3 = _sel(has_line, no_line, p_angle, p_close)
     missed_line = ca.logic_not(hits)
-    p_out = _sel(hits, missed_line, p_line, p3)
-    zmp = _sel(inside, outside, p_d, p_out)
-    case = _sel(inside, outside, 1.0, _sel(hits, missed_line, 2.0, 3.0))
-    return zmp, case
+    return _sel(hits, missed_line, p_line, p3), _sel(hits, missed_line, 2.0, 3.0)
+
+
+def _combine_expr(
+    inside: ca.SX, p_d: ca.SX, p_out: ca.SX, case_out: ca.SX
+) -> tuple[ca.SX, ca.SX]:
+    """``(zmp, case)``: case 1 keeps ``p_d``, otherwise the outside result."""
+    outside = ca.logic_not(inside)
+    return _sel(inside, outside, p_d, p_out), _sel(inside, outside, 1.0, case_out)
+
+
+def _projection_expr(
+    p_d: ca.SX, xi: ca.SX, xi_d: ca.SX, V: ca.SX, n: ca.SX, m: int
+) -> tuple[ca.SX, ca.SX]:
+    """Expressions ``(zmp, case)`` of the projection, all cases; see the module docstring."""
+    g = _edges_expr(V, n, m)
+    inside, pa_list = _inside_expr(p_d, g)
+    p_out, case_out = _outside_expr(p_d, xi, xi_d, g, pa_list)
+    return _combine_expr(inside, p_d, p_out, case_out)
 
 
 @cache
@@ -295,9 +337,7 @@ def build_projection(max_vertices: int = MAX_VERTICES) -> ca.Function:
         and outputs ``zmp`` (2x1), the projected ZMP :math:`p_p` [m], and ``case`` (1x1),
         1.0 / 2.0 / 3.0 as in :class:`ProjectionCase`. Pure SX, no NaN for finite inputs.
     """
-    m = check_positive_int(max_vertices, "max_vertices")
-    if m < 3:
-        raise InvalidParameterError("max_vertices", max_vertices, ">= 3")
+    m = _check_max_vertices(max_vertices)
     p_d = ca.SX.sym("zmp_desired", 2)
     xi = ca.SX.sym("cp", 2)
     xi_d = ca.SX.sym("cp_desired", 2)
@@ -312,6 +352,113 @@ def build_projection(max_vertices: int = MAX_VERTICES) -> ca.Function:
         ["zmp", "case"],
         {"cse": True},
     )
+
+
+def _check_max_vertices(max_vertices: int) -> int:
+    m = check_positive_int(max_vertices, "max_vertices")
+    if m < 3:
+        raise InvalidParameterError("max_vertices", max_vertices, ">= 3")
+    return m
+
+
+@cache
+def build_projection_inside(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    """Case 1 of :func:`build_projection` alone: ``(zmp_desired, vertices, n_vertices) ->
+    (inside)``, 1.0 if :math:`p_d` is in the polygon (within its tolerance), else 0.0.
+
+    Parameters
+    ----------
+    max_vertices : int, optional
+        Number of columns of ``vertices``, >= 3.
+    """
+    m = _check_max_vertices(max_vertices)
+    p_d = ca.SX.sym("zmp_desired", 2)
+    V, n = ca.SX.sym("vertices", 2, m), ca.SX.sym("n_vertices")
+    inside, _pa = _inside_expr(p_d, _edges_expr(V, n, m))
+    return ca.Function("project_zmp_inside", [p_d, V, n], [inside],
+                       ["zmp_desired", "vertices", "n_vertices"], ["inside"],
+                       {"cse": True})  # fmt: skip
+
+
+@cache
+def build_projection_outside(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    """Cases 2 and 3 of :func:`build_projection` alone: the inputs of ``project_zmp`` ->
+    ``(zmp, case)``, the projection of a :math:`p_d` outside the polygon (meaningless, but
+    finite, for one inside).
+
+    Parameters
+    ----------
+    max_vertices : int, optional
+        Number of columns of ``vertices``, >= 3.
+    """
+    m = _check_max_vertices(max_vertices)
+    p_d, xi, xi_d = ca.SX.sym("zmp_desired", 2), ca.SX.sym("cp", 2), ca.SX.sym("cp_desired", 2)
+    V, n = ca.SX.sym("vertices", 2, m), ca.SX.sym("n_vertices")
+    g = _edges_expr(V, n, m)
+    _inside, pa_list = _inside_expr(p_d, g)
+    zmp, case = _outside_expr(p_d, xi, xi_d, g, pa_list)
+    return ca.Function("project_zmp_outside", [p_d, xi, xi_d, V, n], [zmp, case],
+                       ["zmp_desired", "cp", "cp_desired", "vertices", "n_vertices"],
+                       ["zmp", "case"], {"cse": True})  # fmt: skip
+
+
+@cache
+def build_projection_combine() -> ca.Function:
+    """``(inside, zmp_desired, zmp_outside, case_outside) -> (zmp, case)``: the last
+    operation of :func:`build_projection` (case 1 keeps :math:`p_d`)."""
+    inside, p_d = ca.SX.sym("inside"), ca.SX.sym("zmp_desired", 2)
+    p_out, case_out = ca.SX.sym("zmp_outside", 2), ca.SX.sym("case_outside")
+    zmp, case = _combine_expr(inside, p_d, p_out, case_out)
+    return ca.Function("project_zmp_combine", [inside, p_d, p_out, case_out], [zmp, case],
+                       ["inside", "zmp_desired", "zmp_outside", "case_outside"],
+                       ["zmp", "case"])  # fmt: skip
+
+
+def projection_branch(
+    p_d: ca.MX, xi: ca.MX, xi_d: ca.MX, vertices: ca.MX, n_vertices: ca.MX,
+    inside: ca.MX | None = None,
+) -> tuple[ca.MX, ca.MX]:  # fmt: skip
+    """MX expressions ``(zmp, case)`` of :func:`build_projection` with cases 2 and 3 in a
+    short-circuit branch (a ``Switch`` of the generated code): they run only when
+    :math:`p_d` is outside. Bit for bit the values of ``project_zmp``.
+
+    Parameters
+    ----------
+    p_d, xi, xi_d, vertices, n_vertices : casadi.MX
+        The inputs of :func:`build_projection`.
+    inside : casadi.MX, optional
+        :func:`build_projection_inside` of ``p_d`` if the caller computed it already (e.g.
+        inlined in its own SX part).
+    """
+    m = vertices.size2()
+    if inside is None:
+        inside = build_projection_inside(m)(p_d, vertices, n_vertices)
+    zmp_o, case_o = build_projection_outside(m)(p_d, xi, xi_d, vertices, n_vertices)
+    out = ca.if_else(inside, ca.DM.zeros(3), ca.vertcat(zmp_o, case_o), True)
+    zmp, case = build_projection_combine()(inside, p_d, out[0:2], out[2])
+    return zmp, case
+
+
+@cache
+def build_projection_branch(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    """:func:`build_projection` with its outside cases in a short-circuit branch.
+
+    ``"project_zmp_branch"``: the inputs and outputs of ``project_zmp``, the same numbers
+    bit for bit (:func:`projection_branch`); an MX Function, so that the branch survives
+    into the generated C (called with SX arguments it inlines both branches).
+
+    Parameters
+    ----------
+    max_vertices : int, optional
+        Number of columns of ``vertices``, >= 3.
+    """
+    m = _check_max_vertices(max_vertices)
+    p_d, xi, xi_d = ca.MX.sym("zmp_desired", 2), ca.MX.sym("cp", 2), ca.MX.sym("cp_desired", 2)
+    V, n = ca.MX.sym("vertices", 2, m), ca.MX.sym("n_vertices")
+    zmp, case = projection_branch(p_d, xi, xi_d, V, n)
+    return ca.Function("project_zmp_branch", [p_d, xi, xi_d, V, n], [zmp, case],
+                       ["zmp_desired", "cp", "cp_desired", "vertices", "n_vertices"],
+                       ["zmp", "case"])  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------

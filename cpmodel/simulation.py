@@ -187,11 +187,11 @@ def build_cp_closed_loop_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
     -> (state_next, record)`` with ``record = [com, com_vel, zmp, cp, zmp_desired, zmp_cmd,
     projection_case]`` (13 rows) at the start of the step.
     """
-    state = ca.SX.sym("state", 3, 2)
-    cpd, dT = ca.SX.sym("cp_desired", 2), ca.SX.sym("dT")
-    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
-    push, bias, w = ca.SX.sym("push_force", 2), ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
-    ad, bd = ca.SX.sym("Ad", 3, 3), ca.SX.sym("Bd", 3, 2)
+    state = ca.MX.sym("state", 3, 2)
+    cpd, dT = ca.MX.sym("cp_desired", 2), ca.MX.sym("dT")
+    verts, nv = ca.MX.sym("vertices", 2, max_vertices), ca.MX.sym("n_vertices")
+    push, bias, w = ca.MX.sym("push_force", 2), ca.MX.sym("com_bias", 2), ca.MX.sym("omega")
+    ad, bd = ca.MX.sym("Ad", 3, 3), ca.MX.sym("Bd", 3, 2)
     com, vel, zmp, _cp_meas = build_lip_plant_output()(state, bias, w)
     cp, p_d, p_p, case = build_cp_controller_step(max_vertices)(com, vel, cpd, dT, w, verts, nv)
     nxt = build_lip_plant_step()(state, p_p, push, ad, bd)
@@ -209,13 +209,14 @@ def build_cp_closed_loop_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
 @cache
 def _build_cp_closed_loop_body(window: int) -> ca.Function:
     """The closed-loop macro step for a controller state already advanced to ``t``'s phase
-    (one SX Function: plant outputs, ``cp_control_output``, plant step)."""
+    (plant outputs, ``cp_control_output``, plant step; an MX Function, so that the
+    projection's outside cases stay a short-circuit branch)."""
     nx = layout(window).size
-    state = ca.SX.sym("state", 6 + nx)
-    t, push = ca.SX.sym("t"), ca.SX.sym("push_force", 2)
-    bias, w = ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
-    ad, bd = ca.SX.sym("Ad", 3, 3), ca.SX.sym("Bd", 3, 2)
-    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    state = ca.MX.sym("state", 6 + nx)
+    t, push = ca.MX.sym("t"), ca.MX.sym("push_force", 2)
+    bias, w = ca.MX.sym("com_bias", 2), ca.MX.sym("omega")
+    ad, bd = ca.MX.sym("Ad", 3, 3), ca.MX.sym("Bd", 3, 2)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
     plant = ca.reshape(state[:6], 3, 2)
     com, vel, zmp, _cp_meas = build_lip_plant_output()(plant, bias, w)
     y = build_cp_control_output(window)(state[6:], t, com, vel, p)
@@ -229,7 +230,6 @@ def _build_cp_closed_loop_body(window: int) -> ca.Function:
         [ca.vec(nxt), record],
         ["state", "t", "push_force", "com_bias", "omega", "Ad", "Bd", "p"],
         ["plant_next", "record"],
-        {"cse": True},
     )
 
 
