@@ -87,6 +87,7 @@ __all__ = [
     "build_cp_control_output",
     "build_cp_controller",
     "build_cp_controller_step",
+    "build_cp_period_targets",
     "build_cp_plan_advance",
     "build_cp_plan_init",
     "build_cp_step_adjust",
@@ -666,10 +667,16 @@ def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
 
 # ----------------------------------------------------------------------------- one period
 @cache
-def _build_cp_period_targets(window: int) -> ca.Function:
+def build_cp_period_targets(window: int = WINDOW) -> ca.Function:
     """SX part of :func:`build_cp_control_output`: ``(x, t, p) -> (cp_desired, dT, omega,
     cp_ref, foot_left, foot_right, support, step_index, walking_done)``, the targets and
-    the feet of the period (everything but the law and the projection)."""
+    the feet of the period (everything but the law and the projection).
+
+    Parameters
+    ----------
+    window : int, optional
+        Plan window of the controller state.
+    """
     lay = layout(window)
     x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
@@ -727,7 +734,7 @@ def build_cp_control_output(window: int = WINDOW) -> ca.Function:
     x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
     com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
     p = ca.MX.sym("p", len(PARAMETER_NAMES))
-    cp_des, dT, w, cp_ref, fl, fr, support, k, done = _build_cp_period_targets(window)(x, t, p)
+    cp_des, dT, w, cp_ref, fl, fr, support, k, done = build_cp_period_targets(window)(x, t, p)
     verts = ca.reshape(x[lay.vertices], 2, m)
     cp, p_d, p_p, case = build_cp_controller_step(m)(com, vel, cp_des, dT, w, verts,
                                                      x[lay.n_vertices])  # fmt: skip

@@ -69,6 +69,7 @@ __all__ = [
     "build_cp_closed_loop",
     "build_cp_closed_loop_step",
     "closed_loop_columns",
+    "cp_event_loop",
     "schema_columns",
     "simulate_cp",
     "simulate_preview",
@@ -410,20 +411,41 @@ def simulate_cp(
 
 @cache
 def _event_loop() -> CompiledEventLoop | None:
-    """The compiled closed loop of :func:`simulate_cp` (None without a C compiler):
-    ``cp_advance_due`` / ``cp_plan_advance`` / the closed-loop body, stepped in C; the same
-    computation as the ``mapaccum`` of :func:`build_cp_closed_loop` (the VM path)."""
-    if not have_compiler():
-        return None
+    """The compiled closed loop of :func:`simulate_cp` (None without a C compiler)."""
     try:
-        return CompiledEventLoop(build_cp_advance_due(), build_cp_plan_advance(),
-                                 _build_cp_closed_loop_body(WINDOW), per_sample=(2,),
-                                 p_index=7, lookahead=WINDOW,
-                                 adjust_due=build_cp_adjust_due(),
-                                 adjust=_build_cp_closed_loop_adjust(WINDOW),
-                                 adjust_inputs=(3, 4, 7))  # fmt: skip
+        return cp_event_loop()
     except CompilerUnavailableError:
         return None
+
+
+@cache
+def cp_event_loop(*, branch_free: bool = False) -> CompiledEventLoop:
+    """The compiled closed loop of :func:`simulate_cp`: ``cp_advance_due`` /
+    ``cp_plan_advance`` / the step adjustment / the closed-loop body, stepped in C; the same
+    computation as the ``mapaccum`` of :func:`build_cp_closed_loop` (the VM path).
+
+    Parameters
+    ----------
+    branch_free : bool, optional
+        Expand the body into one SX Function: every case of the projection evaluated every
+        period (the generated code before the projection's short-circuit branch; the same
+        numbers). For measurements (:mod:`verification.perf`).
+
+    Raises
+    ------
+    CompilerUnavailableError
+        Without a C compiler.
+    """
+    if not have_compiler():
+        raise CompilerUnavailableError("the compiled closed loop needs a C compiler (set $CC)")
+    body = _build_cp_closed_loop_body(WINDOW)
+    if branch_free:
+        body = body.expand("cp_closed_loop_body_sx", {"cse": True})
+    return CompiledEventLoop(build_cp_advance_due(), build_cp_plan_advance(), body,
+                             per_sample=(2,), p_index=7, lookahead=WINDOW,
+                             adjust_due=build_cp_adjust_due(),
+                             adjust=_build_cp_closed_loop_adjust(WINDOW),
+                             adjust_inputs=(3, 4, 7))  # fmt: skip
 
 
 def closed_loop_columns(

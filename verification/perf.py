@@ -27,6 +27,7 @@ There are no thresholds here; the targets of the issues are printed next to the 
 from __future__ import annotations
 
 import json
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -35,15 +36,33 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from cpmodel.codegen import CtypesFunction
-from cpmodel.cp_control import ControlMode
-from cpmodel.cp_system import build_cp_controller
+from cpmodel.codegen import CtypesFunction, compile_source
+from cpmodel.cp_control import ControlMode, build_cp_control_law, build_cps_dT
+from cpmodel.cp_system import (
+    DERIVED_FIELDS,
+    RECORD_FIELDS,
+    build_cp_control_output,
+    build_cp_controller,
+    build_cp_controller_step,
+    build_cp_period_targets,
+    build_cp_plan_init,
+    build_swing_feet,
+    layout,
+    plan_row_index,
+)
 from cpmodel.fast import BufferedFunction
-from cpmodel.gait import controller_parameter_values, default_gait, parameter_vector
-from cpmodel.plant import LipPlantParameters
-from cpmodel.simulation import simulate_cp
+from cpmodel.gait import (
+    controller_parameter_values,
+    default_gait,
+    initial_window,
+    parameter_vector,
+)
+from cpmodel.lip import build_capture_point
+from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
+from cpmodel.projection import build_projection, build_projection_inside, build_projection_outside
+from cpmodel.simulation import PushProfile, cp_event_loop, simulate_cp
 
-__all__ = ["PerfRow", "run_perf"]
+__all__ = ["PerfRow", "period_rows", "run_perf", "walk_rows"]
 
 
 @dataclass(frozen=True)
@@ -346,3 +365,251 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
               "remeasured here).", ""]  # fmt: skip
     (out / "perf.md").write_text("\n".join(lines))
     (out / "perf.json").write_text(json.dumps([asdict(r) for r in rows], indent=2))
+
+
+# ------------------------------------------------------------------ the controller period in C
+_PERIOD = "controller period, generated C (ns per period, benchmark walk inputs)"
+_WALK = "in-process walk (benchmark, compiled loop)"
+
+
+def _walk_inputs(mode: ControlMode, push: PushProfile | None = None) -> dict[str, np.ndarray]:
+    """Per-period inputs of the controller's parts over a benchmark walk: the walk of
+    :func:`simulate_cp`, its measured COM states fed period by period to ``cp_controller``
+    (whose outputs must be the walk's, checked here), one row per period."""
+    plan = default_gait()
+    res = simulate_cp(plan, mode, push=push)
+    c = res.columns
+    n = len(c["time"])
+    xy = {k: np.c_[c[f"{k}_x"], c[f"{k}_y"]] for k in ("com", "zmp", "zmp_cmd", "cp_des")}
+    vel = np.c_[c["com_vx"], c["com_vy"]]
+    p = parameter_vector(controller_parameter_values(plan.params, mode=mode))
+    f = build_cp_controller()
+    buf = BufferedFunction(f)
+    table = plan.records
+    x = np.asarray(build_cp_plan_init()(initial_window(table), p)).ravel()
+    outs = {f.name_out(j): np.empty((n, f.numel_out(j))) for j in range(f.n_out())}
+    for i in range(n):
+        row = table[plan_row_index(int(x[0]), len(table))]
+        for j, value in enumerate((x, c["time"][i], xy["com"][i], vel[i], p, row)):
+            buf.inputs[j][:] = value
+        buf.evaluate()
+        for j in range(f.n_out()):
+            outs[f.name_out(j)][i] = buf.outputs[j]
+        x = buf.outputs[0]
+    if not (np.array_equal(outs["zmp_cmd"], xy["zmp_cmd"])
+            and np.array_equal(outs["cp_desired"], xy["cp_des"])):  # fmt: skip
+        raise RuntimeError("cp_controller stepped by hand differs from the walk")
+    lay = layout()
+    xs = outs["x_next"]  # the state each period's outputs are computed for
+    rec0 = xs[:, lay.records][:, : len(RECORD_FIELDS)]
+    t_start = xs[:, lay.derived][:, DERIVED_FIELDS.index("t_start")]
+    r = {name: i for i, name in enumerate(RECORD_FIELDS)}
+    lip = LipPlant(LipPlantParameters(), plan.com_start, np.zeros(2))
+    omega = np.sqrt(plan.params.gravity / plan.params.com_height)
+    return {
+        "x": xs, "t": c["time"][:, None], "com": xy["com"], "com_vel": vel, "p": p,
+        "cp": outs["cp"], "zmp_desired": outs["zmp_desired"], "cp_desired": outs["cp_desired"],
+        "dT": outs["dT"], "omega": np.array([omega]), "vertices": xs[:, lay.vertices],
+        "n_vertices": xs[:, [lay.n_vertices]], "case": outs["projection_case"][:, 0],
+        # swing_feet
+        "support": rec0[:, [r["support"]]], "time_in_phase": np.maximum(c["time"] - t_start,
+                                                                         0.0)[:, None],
+        "duration": rec0[:, [r["duration"]]], "phase_duration": rec0[:, [r["duration"]]],
+        "dT_min": np.array([plan.params.dT_min]), "start": xs[:, lay.feet_start],
+        "end": rec0[:, r["left_x"] : r["right_yaw"] + 1],
+        "swing_height": rec0[:, [r["swing_height"]]],
+        # the LIP plant (ideal, no bias: its state is the columns com, com_vel, zmp)
+        "state": np.c_[xy["com"][:, 0], vel[:, 0], xy["zmp"][:, 0], xy["com"][:, 1], vel[:, 1],
+                       xy["zmp"][:, 1]],
+        "com_bias": np.zeros(2), "zmp_cmd": outs["zmp_cmd"], "push_force": np.zeros((n, 2)),
+        "Ad": lip.Ad.ravel(order="F"), "Bd": lip.Bd.ravel(order="F"),
+    }  # fmt: skip
+
+
+class _CBench:
+    """Functions generated as C with one timing driver each (a loop over the periods of a
+    walk, inputs and outputs advancing per period), compiled by
+    :func:`~cpmodel.codegen.compile_source` and called through ctypes."""
+
+    def __init__(self, functions: list[ca.Function]) -> None:
+        import ctypes
+
+        gen = ca.CodeGenerator("period_bench.c", {"with_header": False, "casadi_real": "double"})
+        for f in functions:
+            gen.add(f)
+        with tempfile.TemporaryDirectory() as tmp:
+            gen.generate(tmp + "/")
+            src = Path(tmp, "period_bench.c").read_text()
+        for f in functions:
+            src += f"""
+CASADI_SYMBOL_EXPORT int bench_{f.name()}(long long n, long long reps, const double **in,
+    const long long *si, double **out, const long long *so) {{
+  const casadi_real *arg[{f.sz_arg() + 1}];
+  casadi_real *res[{f.sz_res() + 1}];
+  casadi_int iw[{f.sz_iw() + 1}];
+  casadi_real w[{f.sz_w() + 1}];
+  long long r, i;
+  int j;
+  for (r = 0; r < reps; ++r) for (i = 0; i < n; ++i) {{
+    for (j = 0; j < {f.n_in()}; ++j) arg[j] = in[j] + si[j] * i;
+    for (j = 0; j < {f.n_out()}; ++j) res[j] = out[j] + so[j] * i;
+    if ({f.name()}(arg, res, iw, w, 0)) return 1;
+  }}
+  return 0;
+}}
+"""
+        self._ctypes = ctypes
+        self._lib = ctypes.CDLL(str(compile_source(src, "period_bench")))
+        self._functions = {f.name(): f for f in functions}
+
+    def prepare(
+        self, name: str, inputs: dict[str, np.ndarray], rows: np.ndarray | None = None
+    ) -> tuple[Callable[[int], float], list[np.ndarray], int]:
+        """``(call, outputs, n)``: ``call(reps)`` runs ``name`` ``reps`` times over the
+        ``n`` periods (``rows``: a subset) and returns the wall time [s]; ``outputs`` are its
+        outputs per period after a call."""
+        ct = self._ctypes
+        f = self._functions[name]
+        n_all = len(inputs["t"])
+        idx = np.arange(n_all) if rows is None else np.asarray(rows)
+        n = len(idx)
+        args, strides = [], []
+        for j in range(f.n_in()):
+            a = np.asarray(inputs[f.name_in(j)], dtype=float)
+            per_period = a.ndim == 2 and a.shape[0] == n_all
+            a = np.ascontiguousarray(a[idx] if per_period else a.ravel())
+            if (a.shape[1] if per_period else a.size) != f.numel_in(j):
+                raise ValueError(f"{name}: input {f.name_in(j)} has the wrong size")
+            args.append(a)
+            strides.append(f.numel_in(j) if per_period else 0)
+        outs = [np.zeros((n, f.numel_out(j))) for j in range(f.n_out())]
+        pd = ct.POINTER(ct.c_double)
+        in_p = (pd * len(args))(*[a.ctypes.data_as(pd) for a in args])
+        out_p = (pd * len(outs))(*[o.ctypes.data_as(pd) for o in outs])
+        si = (ct.c_longlong * len(args))(*strides)
+        so = (ct.c_longlong * len(outs))(*[o.shape[1] for o in outs])
+        fn = getattr(self._lib, f"bench_{name}")
+
+        def call(reps: int, keep: tuple[object, ...] = (args, outs, in_p, out_p, si, so)) -> float:
+            t0 = time.perf_counter()
+            if fn(ct.c_longlong(n), ct.c_longlong(reps), in_p, si, out_p, so) != 0:
+                raise RuntimeError(f"{name} returned an error")
+            return time.perf_counter() - t0
+
+        call(1)
+        return call, outs, n
+
+
+def _interleaved_ns(calls: dict[str, tuple[Callable[[int], float], int]],
+                    rounds: int) -> dict[str, float]:  # fmt: skip
+    """ns per call of each ``(call, n)``: the minimum over ``rounds`` rounds that run every
+    call once in turn (about 5 ms each): the least disturbed sample on a shared machine."""
+    reps = {k: max(1, round(0.005 / max(c(1), 1e-9))) for k, (c, _n) in calls.items()}
+    best = dict.fromkeys(calls, np.inf)
+    for _ in range(rounds):
+        for k, (c, n) in calls.items():
+            best[k] = min(best[k], 1e9 * c(reps[k]) / (reps[k] * n))
+    return best
+
+
+def _branch_free(f: ca.Function) -> ca.Function:
+    """``f`` expanded into one SX Function (both sides of every branch evaluated every call:
+    the generated code before the projection's short-circuit branch; the same numbers)."""
+    return f.expand(f"{f.name()}_sx", {"cse": True})
+
+
+def _identical(a: list[np.ndarray], b: list[np.ndarray]) -> bool:
+    """Bit for bit (``-0.0`` differs from ``0.0``)."""
+    return all(x.shape == y.shape and np.array_equal(x.view(np.int64), y.view(np.int64))
+               for x, y in zip(a, b, strict=True))  # fmt: skip
+
+
+def period_rows(repeat: int = 5) -> list[PerfRow]:
+    """The controller period of the generated code, before (branch-free SX: every case of
+    the projection every period) and after (the outside cases in a short-circuit branch),
+    and its parts, over the periods of the benchmark walk (CPT; the whole period also for
+    CPS), from one C driver."""
+    control, step = build_cp_control_output(), build_cp_controller_step()
+    parts = [control, _branch_free(control), step, _branch_free(step),
+             build_cp_period_targets(), build_swing_feet(), build_cps_dT(),
+             build_capture_point(), build_cp_control_law(), build_projection(),
+             build_projection_inside(), build_projection_outside(), build_lip_plant_output(),
+             build_lip_plant_step()]  # fmt: skip
+    bench = _CBench(parts)
+    labels = (
+        (f"{step.name()}_sx", "law + projection (cp_controller_step), before", False),
+        (step.name(), "law + projection (cp_controller_step), after", False),
+        ("cp_period_targets", "targets, eq. 13, feet (cp_period_targets)", False),
+        ("swing_feet", "  of which swing feet (swing_feet)", False),
+        ("cps_dT", "  of which CPS dT (cps_dT)", False),
+        ("capture_point", "eq. 7 (capture_point)", False),
+        ("cp_control_law", "eq. 12 (cp_control_law)", False),
+        ("project_zmp", "projection, all cases (project_zmp, SX)", False),
+        ("project_zmp_inside", "projection, inside test (case 1)", False),
+        ("project_zmp_outside", "projection, outside cases, per call (runs when outside)",
+         True),
+        ("lip_plant_output", "LIP plant output", False),
+        ("lip_plant_step", "LIP plant step", False),
+    )  # fmt: skip
+    rows: list[PerfRow] = []
+    for mode in (ControlMode.CPT, ControlMode.CPS):
+        inputs = _walk_inputs(mode)
+        outside = np.flatnonzero(inputs["case"] != 1.0)
+        share = f"{len(outside)} of {len(inputs['t'])} periods outside the polygon"
+        after, out_a, n = bench.prepare(control.name(), inputs)
+        before, out_b, _ = bench.prepare(f"{control.name()}_sx", inputs)
+        calls = {"after": (after, n), "before": (before, n)}
+        if mode is ControlMode.CPT:
+            for name, _label, sub in labels:
+                if not sub or len(outside):
+                    c, _o, k = bench.prepare(name, inputs, outside if sub else None)
+                    calls[name] = (c, k)
+        ns = _interleaved_ns(calls, rounds=3 * repeat)
+        same = "identical outputs" if _identical(out_a, out_b) else "OUTPUTS DIFFER"
+        m = mode.name
+        rows += [PerfRow(_PERIOD, f"{m}: whole period (cp_control_output), before: branch-free "
+                                  "SX", ns["before"], note=share),
+                 PerfRow(_PERIOD, f"{m}: whole period (cp_control_output), after: outside "
+                                  "cases in a branch", ns["after"],
+                         note=f"{ns['before'] / ns['after']:.2f}x faster; {same} bit for "
+                              "bit")]  # fmt: skip
+        rows += [PerfRow(_PERIOD, f"{m}: {label}", ns[name], note=share if sub else "")
+                 for name, label, sub in labels if name in ns]  # fmt: skip
+    return rows
+
+
+def walk_rows(repeat: int = 5) -> list[PerfRow]:
+    """The in-process benchmark walk (:func:`simulate_cp`, CPT and CPS): the compiled loop
+    with the branch-free body (before) and with the branch (after) on the same inputs, and
+    the whole ``simulate_cp`` call (after)."""
+    plan = default_gait()
+    pp = LipPlantParameters()
+    t = plan.time_grid(pp.Ts)
+    n = len(t)
+    lip = LipPlant(pp, plan.com_start, np.zeros(2))
+    table = plan.records
+    rows = []
+    loops = {"before: branch-free body": cp_event_loop(branch_free=True),
+             "after: outside cases in a branch": cp_event_loop()}  # fmt: skip
+    for mode in (ControlMode.CPT, ControlMode.CPS):
+        p = parameter_vector(controller_parameter_values(plan.params, mode=mode))
+        x0 = np.asarray(build_cp_plan_init()(initial_window(table), p)).ravel()
+        state0 = np.concatenate([lip.state.ravel(order="F"), x0])
+        args = (t.reshape(n, 1), np.zeros((n, 2)), np.zeros(2), pp.omega,
+                lip.Ad.ravel(order="F"), lip.Bd.ravel(order="F"), p)  # fmt: skip
+        records = {}
+        for label, loop in loops.items():
+            records[label] = loop(n, state0, *args, table=table)[1]
+            wall = _median(lambda lp=loop, s0=state0, a=args: lp(n, s0, *a, table=table),
+                           repeat, 5)  # fmt: skip
+            rows.append(PerfRow(_WALK, f"{mode.name}: compiled loop only, {label}",
+                                1e6 * wall / n, plan.duration / wall,
+                                note=f"{1e3 * wall:.3f} ms per walk, {n} periods"))  # fmt: skip
+        same = _identical(*[[r] for r in records.values()])
+        wall = _median(lambda md=mode: simulate_cp(plan, md, plant=pp), repeat, 3)
+        rows.append(PerfRow(_WALK, f"{mode.name}: simulate_cp (after)", 1e6 * wall / n,
+                            plan.duration / wall,
+                            note=f"{1e3 * wall:.3f} ms per walk ({1 / wall:.0f} walks/s); "
+                                 f"before/after records "
+                                 f"{'identical' if same else 'DIFFER'} bit for bit"))  # fmt: skip
+    return rows
