@@ -23,7 +23,11 @@ plan state, so that footholds can be changed online:
   :data:`RECORD_FIELDS`) and its *derived* quantities (start time, CP at the start, end-of-step
   CP :math:`\xi_{eos}`, ideal ZMP; :data:`DERIVED_FIELDS`);
 * the support polygon of phase :math:`k` (padded to ``MAX_VERTICES``) and the margin of the
-  phase's ideal ZMP to it.
+  phase's ideal ZMP to it;
+* the step adjustment's part (:attr:`StateLayout.adjust`);
+* the polygon's edge directions and the projection's tolerance
+  (:func:`cpmodel.projection.build_polygon_edges`): per-phase constants of the projection's
+  inside test, computed with the polygon so that the control period does not.
 
 Phase records are the rows of a *plan table* held by the controller's host (the plan is
 data, not state: it does not change during a walk): the straight plan of the paper's
@@ -54,7 +58,9 @@ CPT (``mode`` 0): :math:`dT` = ``dT`` and :math:`\xi_d = \xi_{ref}(t + dT)` in t
 phase that contains :math:`t + dT` (``cpt_reference`` 0), or the current phase's (13)
 extrapolated (1); CPS (``mode`` 1): :math:`\xi_d = \xi_{eos}` and
 :math:`dT = \max(t_{phase} - \tau, dT_{min})`, :math:`dT_{min}` in the final phase; then eq.
-(7), the law (12) and the projection (:func:`cpmodel.controllers.build_cp_controller_step`);
+(7), the law (12) and the projection (:func:`cpmodel.controllers.build_cp_controller_step`;
+its outside cases, Fig. 9 cases 2 and 3, are a short-circuit branch of the generated code that
+runs only when the desired ZMP leaves the polygon);
 the swing feet follow the quintic blend :math:`h(s) = 10s^3 - 15s^4 + 6s^5` of
 :math:`s = \tau / t_{phase}` in position and yaw, lifted by
 :math:`z = h_{swing}\,64\,(s(1-s))^3` (:func:`build_swing_feet`).
@@ -70,7 +76,12 @@ import casadi as ca
 from cpmodel.cp_control import build_cp_control_law, build_cps_dT, build_ideal_zmp
 from cpmodel.lip import build_capture_point, build_cp_solution
 from cpmodel.polygon import MAX_VERTICES
-from cpmodel.projection import build_projection, build_projection_inside, projection_branch
+from cpmodel.projection import (
+    build_polygon_edges,
+    build_projection,
+    build_projection_inside,
+    projection_branch,
+)
 from cpmodel.step_adjust import build_step_adjuster
 
 __all__ = [
@@ -193,9 +204,18 @@ class StateLayout:
         return slice(start, start + 7)
 
     @property
+    def edges(self) -> slice:
+        """The support polygon's edge unit directions (2 x max_vertices, column-major) and
+        the projection's tolerance, :func:`cpmodel.projection.build_polygon_edges` of the
+        polygon: per-phase constants of the projection's inside test (recomputed with the
+        polygon, by :func:`build_cp_plan_init` and :func:`build_cp_plan_advance`)."""
+        start = self.adjust.stop
+        return slice(start, start + 2 * self.max_vertices + 1)
+
+    @property
     def size(self) -> int:
         """Length of ``x``."""
-        return self.adjust.stop
+        return self.edges.stop
 
 
 def layout(window: int = WINDOW, max_vertices: int = MAX_VERTICES) -> StateLayout:
@@ -244,18 +264,33 @@ def _cross(o: ca.SX, a: ca.SX, b: ca.SX) -> ca.SX:
 @cache
 def _build_cp_controller_law(max_vertices: int) -> ca.Function:
     """SX part of :func:`build_cp_controller_step`: eq. (7), the law (12) and the inside
-    test of the projection (case 1)."""
+    test of the projection (case 1) against the polygon's edges."""
+    m = max_vertices
     com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
     cpd, dT, w = ca.SX.sym("cp_desired", 2), ca.SX.sym("dT"), ca.SX.sym("omega")
-    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
+    verts, dirs = ca.SX.sym("vertices", 2, m), ca.SX.sym("edge_directions", 2, m)
+    tol = ca.SX.sym("tolerance")
     cp = build_capture_point()(com, vel, w)
     p_d = build_cp_control_law()(cp, cpd, w, dT)
-    inside = build_projection_inside(max_vertices)(p_d, verts, nv)
+    inside = build_projection_inside(m)(p_d, verts, dirs, tol)
     return ca.Function(
-        "cp_controller_law", [com, vel, cpd, dT, w, verts, nv], [cp, p_d, inside],
-        ["com", "com_vel", "cp_desired", "dT", "omega", "vertices", "n_vertices"],
-        ["cp", "zmp_desired", "inside"], {"cse": True},
+        "cp_controller_law", [com, vel, cpd, dT, w, verts, dirs, tol], [cp, p_d, inside],
+        ["com", "com_vel", "cp_desired", "dT", "omega", "vertices", "edge_directions",
+         "tolerance"], ["cp", "zmp_desired", "inside"], {"cse": True},
     )  # fmt: skip
+
+
+def _law_and_projection(
+    com: ca.MX, vel: ca.MX, cpd: ca.MX, dT: ca.MX, w: ca.MX, verts: ca.MX, nv: ca.MX,
+    dirs: ca.MX, tol: ca.MX,
+) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:  # fmt: skip
+    """``(cp, zmp_desired, zmp_cmd, projection_case)``: eqs. (7), (12) and Sec. III-D, the
+    projection's outside cases in a short-circuit branch; ``dirs``, ``tol`` are
+    :func:`cpmodel.projection.build_polygon_edges` of the polygon."""
+    cp, p_d, inside = _build_cp_controller_law(verts.size2())(com, vel, cpd, dT, w, verts,
+                                                              dirs, tol)  # fmt: skip
+    p_p, case = projection_branch(p_d, cp, cpd, verts, nv, inside)
+    return cp, p_d, p_p, case
 
 
 @cache
@@ -271,8 +306,8 @@ def build_cp_controller_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
     com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
     cpd, dT, w = ca.MX.sym("cp_desired", 2), ca.MX.sym("dT"), ca.MX.sym("omega")
     verts, nv = ca.MX.sym("vertices", 2, max_vertices), ca.MX.sym("n_vertices")
-    cp, p_d, inside = _build_cp_controller_law(max_vertices)(com, vel, cpd, dT, w, verts, nv)
-    p_p, case = projection_branch(p_d, cp, cpd, verts, nv, inside)
+    dirs, tol = build_polygon_edges(max_vertices)(verts, nv)
+    cp, p_d, p_p, case = _law_and_projection(com, vel, cpd, dT, w, verts, nv, dirs, tol)
     return ca.Function(
         "cp_controller_step",
         [com, vel, cpd, dT, w, verts, nv],
@@ -617,6 +652,29 @@ def plan_row_index(k: int, n_rows: int, window: int = WINDOW) -> int:
     return min(int(k) + window, n_rows - 1)
 
 
+def _with_edges(lay: StateLayout, x_core: ca.MX) -> ca.MX:
+    """The state from its part before :attr:`StateLayout.edges`: the edges of its polygon
+    appended (a Function call on the polygon's numbers, as the period would compute them)."""
+    m = lay.max_vertices
+    directions, tolerance = build_polygon_edges(m)(ca.reshape(x_core[lay.vertices], 2, m),
+                                                   x_core[lay.n_vertices])  # fmt: skip
+    return ca.vertcat(x_core, ca.vec(directions), tolerance)
+
+
+@cache
+def _build_cp_plan_init_core(window: int) -> ca.Function:
+    """SX part of :func:`build_cp_plan_init`: the state without its edges."""
+    lay = layout(window)
+    rec_in = ca.SX.sym("records", window * _NR)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    records = [rec_in[j * _NR : (j + 1) * _NR] for j in range(window)]
+    feet_start = records[0][2:8]
+    cp0 = 0.5 * (feet_start[0:2] + feet_start[3:5])
+    x0 = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0, ca.SX.zeros(2))
+    return ca.Function("cp_plan_init_core", [rec_in, p], [x0], ["records", "p"], ["x0"],
+                       {"cse": True})  # fmt: skip
+
+
 @cache
 def build_cp_plan_init(window: int = WINDOW) -> ca.Function:
     r"""``(records, p) -> (x0)``: the controller state at the start of a plan (phase 0).
@@ -627,24 +685,15 @@ def build_cp_plan_init(window: int = WINDOW) -> ca.Function:
     CP at the start their midpoint.
     """
     lay = layout(window)
-    rec_in = ca.SX.sym("records", window * _NR)
-    p = ca.SX.sym("p", len(PARAMETER_NAMES))
-    records = [rec_in[j * _NR : (j + 1) * _NR] for j in range(window)]
-    feet_start = records[0][2:8]
-    cp0 = 0.5 * (feet_start[0:2] + feet_start[3:5])
-    x0 = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0, ca.SX.zeros(2))
-    return ca.Function("cp_plan_init", [rec_in, p], [x0], ["records", "p"], ["x0"],
-                       {"cse": True})  # fmt: skip
+    rec_in = ca.MX.sym("records", window * _NR)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    x0 = _with_edges(lay, _build_cp_plan_init_core(window)(rec_in, p))
+    return ca.Function("cp_plan_init", [rec_in, p], [x0], ["records", "p"], ["x0"])
 
 
 @cache
-def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
-    """``(x, next_record, p) -> (x_next)``: shift the window to the next phase.
-
-    ``next_record`` (row :func:`plan_row_index` of the plan table) enters at the end; the
-    start time of the new phase is the old one plus its duration, its start CP the old
-    end-of-step CP; the derived rows, the polygon and the ZMP margin are recomputed.
-    """
+def _build_cp_plan_advance_core(window: int) -> ca.Function:
+    """SX part of :func:`build_cp_plan_advance`: the next state without its edges."""
     lay = layout(window)
     x, p = ca.SX.sym("x", lay.size), ca.SX.sym("p", len(PARAMETER_NAMES))
     incoming = ca.SX.sym("next_record", _NR)
@@ -661,8 +710,25 @@ def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
     t_next = rows[0][_D["t_start"]] + records[0][_R["duration"]]
     cp_next = rows[0][3:5]
     x_next = _pack(lay, k + 1.0, feet_start, new_records, p, t_next, cp_next, shift)
-    return ca.Function("cp_plan_advance", [x, incoming, p], [x_next],
+    return ca.Function("cp_plan_advance_core", [x, incoming, p], [x_next],
                        ["x", "next_record", "p"], ["x_next"], {"cse": True})  # fmt: skip
+
+
+@cache
+def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
+    """``(x, next_record, p) -> (x_next)``: shift the window to the next phase.
+
+    ``next_record`` (row :func:`plan_row_index` of the plan table) enters at the end; the
+    start time of the new phase is the old one plus its duration, its start CP the old
+    end-of-step CP; the derived rows, the polygon, the ZMP margin and the polygon's edges
+    are recomputed.
+    """
+    lay = layout(window)
+    x, p = ca.MX.sym("x", lay.size), ca.MX.sym("p", len(PARAMETER_NAMES))
+    incoming = ca.MX.sym("next_record", _NR)
+    x_next = _with_edges(lay, _build_cp_plan_advance_core(window)(x, incoming, p))
+    return ca.Function("cp_plan_advance", [x, incoming, p], [x_next],
+                       ["x", "next_record", "p"], ["x_next"])  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- one period
@@ -727,8 +793,10 @@ def build_cp_control_output(window: int = WINDOW) -> ca.Function:
     """``(x, t, com, com_vel, p) -> outputs``: targets, law (12), projection, feet of one
     period for the state ``x`` of the current phase (:data:`OUTPUT_NAMES`).
 
-    An MX Function of the SX targets part and :func:`build_cp_controller_step` (whose
-    projection's outside cases are a short-circuit branch)."""
+    An MX Function of the SX targets part (:func:`build_cp_period_targets`) and the law and
+    projection of :func:`build_cp_controller_step`, with the polygon's edges of the phase
+    taken from ``x`` (:attr:`StateLayout.edges`) and the projection's outside cases in a
+    short-circuit branch."""
     lay = layout(window)
     m = lay.max_vertices
     x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
@@ -736,8 +804,9 @@ def build_cp_control_output(window: int = WINDOW) -> ca.Function:
     p = ca.MX.sym("p", len(PARAMETER_NAMES))
     cp_des, dT, w, cp_ref, fl, fr, support, k, done = build_cp_period_targets(window)(x, t, p)
     verts = ca.reshape(x[lay.vertices], 2, m)
-    cp, p_d, p_p, case = build_cp_controller_step(m)(com, vel, cp_des, dT, w, verts,
-                                                     x[lay.n_vertices])  # fmt: skip
+    edges = x[lay.edges]  # the polygon's per-phase constants
+    cp, p_d, p_p, case = _law_and_projection(com, vel, cp_des, dT, w, verts, x[lay.n_vertices],
+                                             ca.reshape(edges[: 2 * m], 2, m), edges[2 * m])
     outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done]
     return ca.Function(
         "cp_control_output", [x, t, com, vel, p], outs, ["x", "t", "com", "com_vel", "p"],
@@ -845,7 +914,7 @@ def build_cp_step_adjust(window: int = WINDOW) -> ca.Function:
     new_rows = _derive(new_records, feet_start, row0[_D["t_start"]], row0[1:3], p)
     margin = build_polygon_margin(m)(new_rows[0][5:7], ca.reshape(verts, 2, m), nv)
     x_next = ca.vertcat(x[lay.phase], feet_start, *new_records, *new_rows, verts, nv, margin,
-                        shift + delta, adj[2:])  # fmt: skip
+                        shift + delta, adj[2:], x[lay.edges])  # fmt: skip
     return ca.Function("cp_step_adjust", [x, t, com, vel, p], [x_next],
                        ["x", "t", "com", "com_vel", "p"], ["x_next"], {"cse": True})
 

@@ -108,6 +108,7 @@ from cpmodel.polygon import MAX_VERTICES, normalize_polygon, pad_polygon, point_
 
 __all__ = [
     "ProjectionCase",
+    "build_polygon_edges",
     "build_projection",
     "build_projection_branch",
     "build_projection_combine",
@@ -202,14 +203,17 @@ def _edges_expr(V: ca.SX, n: ca.SX, m: int) -> _Edges:
     return _Edges(valid, invalid, col, eps, a_list, u_list, len_list)
 
 
-def _inside_expr(p_d: ca.SX, g: _Edges) -> tuple[ca.SX, list[ca.SX]]:
-    """Case 1: ``(inside, pa)``, the inside test of ``p_d`` and the vectors ``p_d - a_i``."""
+def _inside_expr(
+    p_d: ca.SX, a_list: list[ca.SX], u_list: list[ca.SX], eps: ca.SX
+) -> tuple[ca.SX, list[ca.SX]]:
+    """Case 1: ``(inside, pa)``, the inside test of ``p_d`` against the edges (start
+    ``a_i``, unit direction ``u_i``, tolerance ``eps``) and the vectors ``p_d - a_i``."""
     # signed distance of p_d to every edge line (> 0 inside, CCW)
-    pa_list = [p_d - a for a in g.a]
-    min_dist = _cross(g.u[0], pa_list[0])
-    for u, pa in zip(g.u[1:], pa_list[1:], strict=True):
+    pa_list = [p_d - a for a in a_list]
+    min_dist = _cross(u_list[0], pa_list[0])
+    for u, pa in zip(u_list[1:], pa_list[1:], strict=True):
         min_dist = ca.fmin(min_dist, _cross(u, pa))
-    return min_dist >= -g.eps, pa_list
+    return min_dist >= -eps, pa_list
 
 
 def _outside_expr(
@@ -305,7 +309,7 @@ def _projection_expr(
 ) -> tuple[ca.SX, ca.SX]:
     """Expressions ``(zmp, case)`` of the projection, all cases; see the module docstring."""
     g = _edges_expr(V, n, m)
-    inside, pa_list = _inside_expr(p_d, g)
+    inside, pa_list = _inside_expr(p_d, g.a, g.u, g.eps)
     p_out, case_out = _outside_expr(p_d, xi, xi_d, g, pa_list)
     return _combine_expr(inside, p_d, p_out, case_out)
 
@@ -362,9 +366,33 @@ def _check_max_vertices(max_vertices: int) -> int:
 
 
 @cache
+def build_polygon_edges(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    """The padded polygon's quantities the inside test needs: ``(vertices, n_vertices) ->
+    (edge_directions, tolerance)``, the unit direction of edge :math:`v_i \to v_{i+1}` in
+    column i (exactly 0 for a masked edge) and :math:`\varepsilon` [m] (module docstring).
+
+    They depend on the polygon only, so a controller computes them once per phase
+    (:mod:`cpmodel.cp_system`).
+
+    Parameters
+    ----------
+    max_vertices : int, optional
+        Number of columns of ``vertices``, >= 3.
+    """
+    m = _check_max_vertices(max_vertices)
+    V, n = ca.SX.sym("vertices", 2, m), ca.SX.sym("n_vertices")
+    g = _edges_expr(V, n, m)
+    return ca.Function("polygon_edges", [V, n], [ca.horzcat(*g.u), g.eps],
+                       ["vertices", "n_vertices"], ["edge_directions", "tolerance"],
+                       {"cse": True})  # fmt: skip
+
+
+@cache
 def build_projection_inside(max_vertices: int = MAX_VERTICES) -> ca.Function:
-    """Case 1 of :func:`build_projection` alone: ``(zmp_desired, vertices, n_vertices) ->
-    (inside)``, 1.0 if :math:`p_d` is in the polygon (within its tolerance), else 0.0.
+    """Case 1 of :func:`build_projection` alone: ``(zmp_desired, vertices,
+    edge_directions, tolerance) -> (inside)``, 1.0 if :math:`p_d` is in the polygon (within
+    the tolerance), else 0.0; ``edge_directions`` and ``tolerance`` are
+    :func:`build_polygon_edges` of the polygon.
 
     Parameters
     ----------
@@ -373,10 +401,12 @@ def build_projection_inside(max_vertices: int = MAX_VERTICES) -> ca.Function:
     """
     m = _check_max_vertices(max_vertices)
     p_d = ca.SX.sym("zmp_desired", 2)
-    V, n = ca.SX.sym("vertices", 2, m), ca.SX.sym("n_vertices")
-    inside, _pa = _inside_expr(p_d, _edges_expr(V, n, m))
-    return ca.Function("project_zmp_inside", [p_d, V, n], [inside],
-                       ["zmp_desired", "vertices", "n_vertices"], ["inside"],
+    V, U = ca.SX.sym("vertices", 2, m), ca.SX.sym("edge_directions", 2, m)
+    eps = ca.SX.sym("tolerance")
+    inside, _pa = _inside_expr(p_d, [V[:, j] for j in range(m)], [U[:, j] for j in range(m)],
+                               eps)  # fmt: skip
+    return ca.Function("project_zmp_inside", [p_d, V, U, eps], [inside],
+                       ["zmp_desired", "vertices", "edge_directions", "tolerance"], ["inside"],
                        {"cse": True})  # fmt: skip
 
 
@@ -395,7 +425,7 @@ def build_projection_outside(max_vertices: int = MAX_VERTICES) -> ca.Function:
     p_d, xi, xi_d = ca.SX.sym("zmp_desired", 2), ca.SX.sym("cp", 2), ca.SX.sym("cp_desired", 2)
     V, n = ca.SX.sym("vertices", 2, m), ca.SX.sym("n_vertices")
     g = _edges_expr(V, n, m)
-    _inside, pa_list = _inside_expr(p_d, g)
+    _inside, pa_list = _inside_expr(p_d, g.a, g.u, g.eps)
     zmp, case = _outside_expr(p_d, xi, xi_d, g, pa_list)
     return ca.Function("project_zmp_outside", [p_d, xi, xi_d, V, n], [zmp, case],
                        ["zmp_desired", "cp", "cp_desired", "vertices", "n_vertices"],
@@ -428,11 +458,12 @@ def projection_branch(
         The inputs of :func:`build_projection`.
     inside : casadi.MX, optional
         :func:`build_projection_inside` of ``p_d`` if the caller computed it already (e.g.
-        inlined in its own SX part).
+        from the polygon's edges of the phase, in its own SX part).
     """
     m = vertices.size2()
     if inside is None:
-        inside = build_projection_inside(m)(p_d, vertices, n_vertices)
+        directions, tolerance = build_polygon_edges(m)(vertices, n_vertices)
+        inside = build_projection_inside(m)(p_d, vertices, directions, tolerance)
     zmp_o, case_o = build_projection_outside(m)(p_d, xi, xi_d, vertices, n_vertices)
     out = ca.if_else(inside, ca.DM.zeros(3), ca.vertcat(zmp_o, case_o), True)
     zmp, case = build_projection_combine()(inside, p_d, out[0:2], out[2])

@@ -67,6 +67,7 @@ __all__ = [
     "PushProfile",
     "SimulationResult",
     "build_cp_closed_loop",
+    "build_cp_closed_loop_body",
     "build_cp_closed_loop_step",
     "closed_loop_columns",
     "cp_event_loop",
@@ -208,10 +209,18 @@ def build_cp_closed_loop_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
 
 
 @cache
-def _build_cp_closed_loop_body(window: int) -> ca.Function:
-    """The closed-loop macro step for a controller state already advanced to ``t``'s phase
-    (plant outputs, ``cp_control_output``, plant step; an MX Function, so that the
-    projection's outside cases stay a short-circuit branch)."""
+def build_cp_closed_loop_body(window: int = WINDOW) -> ca.Function:
+    """The closed-loop macro step for a controller state already advanced to ``t``'s phase.
+
+    ``(state, t, push_force, com_bias, omega, Ad, Bd, p) -> (plant_next, record)``: plant
+    outputs, ``cp_control_output``, plant step (:data:`CLOSED_LOOP_RECORD`); an MX Function,
+    so that the projection's outside cases stay a short-circuit branch.
+
+    Parameters
+    ----------
+    window : int, optional
+        Plan window of the controller state.
+    """
     nx = layout(window).size
     state = ca.MX.sym("state", 6 + nx)
     t, push = ca.MX.sym("t"), ca.MX.sym("push_force", 2)
@@ -279,7 +288,7 @@ def build_cp_closed_loop(n_rows: int, window: int = WINDOW) -> ca.Function:
     adjust = build_cp_adjust_due(window)(x1, t, p)
     x2 = ca.if_else(adjust, _build_cp_closed_loop_adjust(window)(ca.vertcat(state[:6], x1), t,
                                                                   bias, w, p), x1, True)
-    nxt, record = _build_cp_closed_loop_body(window)(ca.vertcat(state[:6], x2), t, push, bias,
+    nxt, record = build_cp_closed_loop_body(window)(ca.vertcat(state[:6], x2), t, push, bias,
                                                      w, ad, bd, p)  # fmt: skip
     return ca.Function(
         "cp_closed_loop",
@@ -418,18 +427,18 @@ def _event_loop() -> CompiledEventLoop | None:
         return None
 
 
-@cache
-def cp_event_loop(*, branch_free: bool = False) -> CompiledEventLoop:
+def cp_event_loop(body: ca.Function | None = None) -> CompiledEventLoop:
     """The compiled closed loop of :func:`simulate_cp`: ``cp_advance_due`` /
-    ``cp_plan_advance`` / the step adjustment / the closed-loop body, stepped in C; the same
-    computation as the ``mapaccum`` of :func:`build_cp_closed_loop` (the VM path).
+    ``cp_plan_advance`` / the step adjustment / the closed-loop body
+    (:func:`build_cp_closed_loop_body`), stepped in C; the same computation as the
+    ``mapaccum`` of :func:`build_cp_closed_loop` (the VM path). Cached per ``body``.
 
     Parameters
     ----------
-    branch_free : bool, optional
-        Expand the body into one SX Function: every case of the projection evaluated every
-        period (the generated code before the projection's short-circuit branch; the same
-        numbers). For measurements (:mod:`verification.perf`).
+    body : casadi.Function, optional
+        Another body with the signature of :func:`build_cp_closed_loop_body` (e.g. the
+        same one expanded into one SX Function, for measurements in
+        :mod:`verification.perf`); default the body itself.
 
     Raises
     ------
@@ -438,9 +447,11 @@ def cp_event_loop(*, branch_free: bool = False) -> CompiledEventLoop:
     """
     if not have_compiler():
         raise CompilerUnavailableError("the compiled closed loop needs a C compiler (set $CC)")
-    body = _build_cp_closed_loop_body(WINDOW)
-    if branch_free:
-        body = body.expand("cp_closed_loop_body_sx", {"cse": True})
+    return _cp_event_loop(build_cp_closed_loop_body(WINDOW) if body is None else body)
+
+
+@cache
+def _cp_event_loop(body: ca.Function) -> CompiledEventLoop:
     return CompiledEventLoop(build_cp_advance_due(), build_cp_plan_advance(), body,
                              per_sample=(2,), p_index=7, lookahead=WINDOW,
                              adjust_due=build_cp_adjust_due(),

@@ -22,7 +22,7 @@ from cpmodel.gait import controller_parameter_values, default_gait, initial_wind
 from cpmodel.plant import LipPlant, LipPlantParameters
 from cpmodel.polygon import MAX_VERTICES, normalize_polygon, pad_polygon
 from cpmodel.projection import build_projection, build_projection_branch
-from cpmodel.simulation import PushProfile, cp_event_loop
+from cpmodel.simulation import PushProfile, build_cp_closed_loop_body, cp_event_loop
 from tests.test_projection import CASES, EXTREME, SQUARE, random_convex_polygon
 
 needs_cc = pytest.mark.skipif(not have_compiler(), reason="needs a C compiler")
@@ -101,6 +101,7 @@ def test_closed_loop_with_branch_equals_branch_free() -> None:
     args = (t.reshape(n, 1), forces, np.zeros(2), pp.omega, lip.Ad.ravel(order="F"),
             lip.Bd.ravel(order="F"), p)  # fmt: skip
     s1, r1 = cp_event_loop()(n, state0, *args, table=plan.records)
-    s2, r2 = cp_event_loop(branch_free=True)(n, state0, *args, table=plan.records)
+    expanded = build_cp_closed_loop_body().expand("cp_closed_loop_body_sx", {"cse": True})
+    s2, r2 = cp_event_loop(expanded)(n, state0, *args, table=plan.records)
     assert set(np.unique(r1[:, 12])) == {1.0, 2.0, 3.0}  # projection_case
     assert np.array_equal(_bits([r1, s1]), _bits([r2, s2]))

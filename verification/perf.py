@@ -59,8 +59,13 @@ from cpmodel.gait import (
 )
 from cpmodel.lip import build_capture_point
 from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
-from cpmodel.projection import build_projection, build_projection_inside, build_projection_outside
-from cpmodel.simulation import PushProfile, cp_event_loop, simulate_cp
+from cpmodel.projection import (
+    build_polygon_edges,
+    build_projection,
+    build_projection_inside,
+    build_projection_outside,
+)
+from cpmodel.simulation import build_cp_closed_loop_body, cp_event_loop, simulate_cp
 
 __all__ = ["PerfRow", "period_rows", "run_perf", "walk_rows"]
 
@@ -372,12 +377,12 @@ _PERIOD = "controller period, generated C (ns per period, benchmark walk inputs)
 _WALK = "in-process walk (benchmark, compiled loop)"
 
 
-def _walk_inputs(mode: ControlMode, push: PushProfile | None = None) -> dict[str, np.ndarray]:
+def _walk_inputs(mode: ControlMode) -> dict[str, np.ndarray]:
     """Per-period inputs of the controller's parts over a benchmark walk: the walk of
     :func:`simulate_cp`, its measured COM states fed period by period to ``cp_controller``
     (whose outputs must be the walk's, checked here), one row per period."""
     plan = default_gait()
-    res = simulate_cp(plan, mode, push=push)
+    res = simulate_cp(plan, mode)
     c = res.columns
     n = len(c["time"])
     xy = {k: np.c_[c[f"{k}_x"], c[f"{k}_y"]] for k in ("com", "zmp", "zmp_cmd", "cp_des")}
@@ -411,6 +416,7 @@ def _walk_inputs(mode: ControlMode, push: PushProfile | None = None) -> dict[str
         "cp": outs["cp"], "zmp_desired": outs["zmp_desired"], "cp_desired": outs["cp_desired"],
         "dT": outs["dT"], "omega": np.array([omega]), "vertices": xs[:, lay.vertices],
         "n_vertices": xs[:, [lay.n_vertices]], "case": outs["projection_case"][:, 0],
+        "edge_directions": xs[:, lay.edges][:, :-1], "tolerance": xs[:, lay.edges][:, -1:],
         # swing_feet
         "support": rec0[:, [r["support"]]], "time_in_phase": np.maximum(c["time"] - t_start,
                                                                          0.0)[:, None],
@@ -466,8 +472,9 @@ CASADI_SYMBOL_EXPORT int bench_{f.name()}(long long n, long long reps, const dou
         self, name: str, inputs: dict[str, np.ndarray], rows: np.ndarray | None = None
     ) -> tuple[Callable[[int], float], list[np.ndarray], int]:
         """``(call, outputs, n)``: ``call(reps)`` runs ``name`` ``reps`` times over the
-        ``n`` periods (``rows``: a subset) and returns the wall time [s]; ``outputs`` are its
-        outputs per period after a call."""
+        ``n`` periods (``rows``: a subset) and returns the CPU time of the calling thread
+        [s] (not the wall time: on a shared machine the thread is descheduled now and then);
+        ``outputs`` are its outputs per period after a call."""
         ct = self._ctypes
         f = self._functions[name]
         n_all = len(inputs["t"])
@@ -491,10 +498,10 @@ CASADI_SYMBOL_EXPORT int bench_{f.name()}(long long n, long long reps, const dou
         fn = getattr(self._lib, f"bench_{name}")
 
         def call(reps: int, keep: tuple[object, ...] = (args, outs, in_p, out_p, si, so)) -> float:
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             if fn(ct.c_longlong(n), ct.c_longlong(reps), in_p, si, out_p, so) != 0:
                 raise RuntimeError(f"{name} returned an error")
-            return time.perf_counter() - t0
+            return time.thread_time() - t0
 
         call(1)
         return call, outs, n
@@ -503,8 +510,8 @@ CASADI_SYMBOL_EXPORT int bench_{f.name()}(long long n, long long reps, const dou
 def _interleaved_ns(calls: dict[str, tuple[Callable[[int], float], int]],
                     rounds: int) -> dict[str, float]:  # fmt: skip
     """ns per call of each ``(call, n)``: the minimum over ``rounds`` rounds that run every
-    call once in turn (about 5 ms each): the least disturbed sample on a shared machine."""
-    reps = {k: max(1, round(0.005 / max(c(1), 1e-9))) for k, (c, _n) in calls.items()}
+    call once in turn (about 10 ms each): the least disturbed sample on a shared machine."""
+    reps = {k: max(1, round(0.01 / max(c(1), 1e-6))) for k, (c, _n) in calls.items()}
     best = dict.fromkeys(calls, np.inf)
     for _ in range(rounds):
         for k, (c, n) in calls.items():
@@ -512,10 +519,54 @@ def _interleaved_ns(calls: dict[str, tuple[Callable[[int], float], int]],
     return best
 
 
-def _branch_free(f: ca.Function) -> ca.Function:
-    """``f`` expanded into one SX Function (both sides of every branch evaluated every call:
-    the generated code before the projection's short-circuit branch; the same numbers)."""
-    return f.expand(f"{f.name()}_sx", {"cse": True})
+def _period_before() -> ca.Function:
+    """The control period as generated before the projection's branch: one SX Function of
+    the same Functions (:func:`~cpmodel.cp_system.build_cp_period_targets`, eqs. 7 and 12,
+    the all-cases :func:`~cpmodel.projection.build_projection`), so every case of the
+    projection and the polygon's edges are computed every period. Outputs as
+    ``cp_control_output`` (compared bit for bit)."""
+    lay = layout()
+    f = build_cp_control_output()
+    x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    p = ca.SX.sym("p", f.numel_in(4))
+    cp_des, dT, w, cp_ref, fl, fr, support, k, done = build_cp_period_targets()(x, t, p)
+    cp = build_capture_point()(com, vel, w)
+    p_d = build_cp_control_law()(cp, cp_des, w, dT)
+    verts = ca.reshape(x[lay.vertices], 2, lay.max_vertices)
+    p_p, case = build_projection()(p_d, cp, cp_des, verts, x[lay.n_vertices])
+    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done]
+    return ca.Function("cp_control_output_before", [x, t, com, vel, p], outs,
+                       f.name_in(), f.name_out(), {"cse": True})  # fmt: skip
+
+
+def _step_before() -> ca.Function:
+    """``cp_controller_step`` before the branch: eqs. 7, 12 and the all-cases projection in
+    one SX Function."""
+    f = build_cp_controller_step()
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    cpd, dT, w = ca.SX.sym("cp_desired", 2), ca.SX.sym("dT"), ca.SX.sym("omega")
+    verts, nv = ca.SX.sym("vertices", 2, f.size2_in(5)), ca.SX.sym("n_vertices")
+    cp = build_capture_point()(com, vel, w)
+    p_d = build_cp_control_law()(cp, cpd, w, dT)
+    p_p, case = build_projection(f.size2_in(5))(p_d, cp, cpd, verts, nv)
+    return ca.Function("cp_controller_step_before", [com, vel, cpd, dT, w, verts, nv],
+                       [cp, p_d, p_p, case], f.name_in(), f.name_out())  # fmt: skip
+
+
+def _body_before() -> ca.Function:
+    """The closed-loop body (:func:`~cpmodel.simulation.build_cp_closed_loop_body`) with
+    :func:`_period_before` in place of ``cp_control_output``, one SX Function."""
+    f = build_cp_closed_loop_body()
+    args = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    state, t, push, bias, w, ad, bd, p = args
+    plant = ca.reshape(state[:6], 3, 2)
+    com, vel, zmp, _cp = build_lip_plant_output()(plant, bias, w)
+    y = _period_before()(state[6:], t, com, vel, p)
+    nxt = build_lip_plant_step()(plant, y[2], push, ad, bd)
+    record = ca.vertcat(com, vel, zmp, *y)  # the rows of CLOSED_LOOP_RECORD
+    return ca.Function("cp_closed_loop_body_before", args, [ca.vec(nxt), record],
+                       f.name_in(), f.name_out(), {"cse": True})  # fmt: skip
 
 
 def _identical(a: list[np.ndarray], b: list[np.ndarray]) -> bool:
@@ -525,91 +576,108 @@ def _identical(a: list[np.ndarray], b: list[np.ndarray]) -> bool:
 
 
 def period_rows(repeat: int = 5) -> list[PerfRow]:
-    """The controller period of the generated code, before (branch-free SX: every case of
-    the projection every period) and after (the outside cases in a short-circuit branch),
-    and its parts, over the periods of the benchmark walk (CPT; the whole period also for
-    CPS), from one C driver."""
-    control, step = build_cp_control_output(), build_cp_controller_step()
-    parts = [control, _branch_free(control), step, _branch_free(step),
+    """The controller period of the generated code, before (:func:`_period_before`: every
+    case of the projection and the polygon's edges every period) and after (the outside
+    cases in a short-circuit branch, the edges per phase), and its parts, over the periods
+    of the benchmark walk (CPT; the whole period also for CPS), from one C driver, all
+    interleaved in one measurement."""
+    control = build_cp_control_output()
+    parts = [control, _period_before(), build_cp_controller_step(), _step_before(),
              build_cp_period_targets(), build_swing_feet(), build_cps_dT(),
              build_capture_point(), build_cp_control_law(), build_projection(),
-             build_projection_inside(), build_projection_outside(), build_lip_plant_output(),
-             build_lip_plant_step()]  # fmt: skip
+             build_polygon_edges(), build_projection_inside(), build_projection_outside(),
+             build_lip_plant_output(), build_lip_plant_step()]  # fmt: skip
     bench = _CBench(parts)
     labels = (
-        (f"{step.name()}_sx", "law + projection (cp_controller_step), before", False),
-        (step.name(), "law + projection (cp_controller_step), after", False),
+        ("cp_controller_step_before", "law + projection (cp_controller_step), before", False),
+        ("cp_controller_step", "law + projection (cp_controller_step), after", False),
         ("cp_period_targets", "targets, eq. 13, feet (cp_period_targets)", False),
         ("swing_feet", "  of which swing feet (swing_feet)", False),
         ("cps_dT", "  of which CPS dT (cps_dT)", False),
         ("capture_point", "eq. 7 (capture_point)", False),
         ("cp_control_law", "eq. 12 (cp_control_law)", False),
         ("project_zmp", "projection, all cases (project_zmp, SX)", False),
-        ("project_zmp_inside", "projection, inside test (case 1)", False),
+        ("polygon_edges", "projection, the polygon's edges (after: per phase; before: every "
+                          "period)", False),
+        ("project_zmp_inside", "projection, inside test (case 1) on the phase's edges", False),
         ("project_zmp_outside", "projection, outside cases, per call (runs when outside)",
          True),
         ("lip_plant_output", "LIP plant output", False),
         ("lip_plant_step", "LIP plant step", False),
     )  # fmt: skip
-    rows: list[PerfRow] = []
+    calls, notes = {}, {}
     for mode in (ControlMode.CPT, ControlMode.CPS):
         inputs = _walk_inputs(mode)
+        m = mode.name
         outside = np.flatnonzero(inputs["case"] != 1.0)
-        share = f"{len(outside)} of {len(inputs['t'])} periods outside the polygon"
+        notes[m] = f"{len(outside)} of {len(inputs['t'])} periods outside the polygon"
         after, out_a, n = bench.prepare(control.name(), inputs)
-        before, out_b, _ = bench.prepare(f"{control.name()}_sx", inputs)
-        calls = {"after": (after, n), "before": (before, n)}
+        before, out_b, _ = bench.prepare("cp_control_output_before", inputs)
+        calls[f"{m} after"], calls[f"{m} before"] = (after, n), (before, n)
+        notes[f"{m} same"] = _identical(out_a, out_b)
         if mode is ControlMode.CPT:
             for name, _label, sub in labels:
                 if not sub or len(outside):
                     c, _o, k = bench.prepare(name, inputs, outside if sub else None)
                     calls[name] = (c, k)
-        ns = _interleaved_ns(calls, rounds=3 * repeat)
-        same = "identical outputs" if _identical(out_a, out_b) else "OUTPUTS DIFFER"
-        m = mode.name
+    ns = _interleaved_ns(calls, rounds=3 * repeat)
+    rows: list[PerfRow] = []
+    for m in ("CPT", "CPS"):
+        same = "identical outputs" if notes[f"{m} same"] else "OUTPUTS DIFFER"
+        b, a = ns[f"{m} before"], ns[f"{m} after"]
         rows += [PerfRow(_PERIOD, f"{m}: whole period (cp_control_output), before: branch-free "
-                                  "SX", ns["before"], note=share),
+                                  "SX, edges every period", b, note=notes[m]),
                  PerfRow(_PERIOD, f"{m}: whole period (cp_control_output), after: outside "
-                                  "cases in a branch", ns["after"],
-                         note=f"{ns['before'] / ns['after']:.2f}x faster; {same} bit for "
-                              "bit")]  # fmt: skip
-        rows += [PerfRow(_PERIOD, f"{m}: {label}", ns[name], note=share if sub else "")
-                 for name, label, sub in labels if name in ns]  # fmt: skip
+                                  "cases in a branch, edges per phase", a,
+                         note=f"{b / a:.2f}x faster; {same} bit for bit")]  # fmt: skip
+    rows += [PerfRow(_PERIOD, f"CPT: {label}", ns[name], note=notes["CPT"] if sub else "")
+             for name, label, sub in labels if name in ns]  # fmt: skip
     return rows
 
 
 def walk_rows(repeat: int = 5) -> list[PerfRow]:
     """The in-process benchmark walk (:func:`simulate_cp`, CPT and CPS): the compiled loop
-    with the branch-free body (before) and with the branch (after) on the same inputs, and
-    the whole ``simulate_cp`` call (after)."""
+    with the body before the branch (:func:`_body_before`) and with the branch (after) on
+    the same inputs, interleaved, and the whole ``simulate_cp`` call (after). CPU time of
+    the thread, the minimum of ``3 * repeat`` runs."""
     plan = default_gait()
     pp = LipPlantParameters()
     t = plan.time_grid(pp.Ts)
     n = len(t)
     lip = LipPlant(pp, plan.com_start, np.zeros(2))
     table = plan.records
+    loops = {"before: branch-free body, edges every period": cp_event_loop(_body_before()),
+             "after: outside cases in a branch, edges per phase": cp_event_loop()}  # fmt: skip
+
+    def cpu(fn: Callable[[], object]) -> float:
+        t0 = time.thread_time()
+        fn()
+        return time.thread_time() - t0
+
     rows = []
-    loops = {"before: branch-free body": cp_event_loop(branch_free=True),
-             "after: outside cases in a branch": cp_event_loop()}  # fmt: skip
     for mode in (ControlMode.CPT, ControlMode.CPS):
         p = parameter_vector(controller_parameter_values(plan.params, mode=mode))
         x0 = np.asarray(build_cp_plan_init()(initial_window(table), p)).ravel()
         state0 = np.concatenate([lip.state.ravel(order="F"), x0])
         args = (t.reshape(n, 1), np.zeros((n, 2)), np.zeros(2), pp.omega,
                 lip.Ad.ravel(order="F"), lip.Bd.ravel(order="F"), p)  # fmt: skip
-        records = {}
-        for label, loop in loops.items():
-            records[label] = loop(n, state0, *args, table=table)[1]
-            wall = _median(lambda lp=loop, s0=state0, a=args: lp(n, s0, *a, table=table),
-                           repeat, 5)  # fmt: skip
-            rows.append(PerfRow(_WALK, f"{mode.name}: compiled loop only, {label}",
-                                1e6 * wall / n, plan.duration / wall,
-                                note=f"{1e3 * wall:.3f} ms per walk, {n} periods"))  # fmt: skip
-        same = _identical(*[[r] for r in records.values()])
-        wall = _median(lambda md=mode: simulate_cp(plan, md, plant=pp), repeat, 3)
-        rows.append(PerfRow(_WALK, f"{mode.name}: simulate_cp (after)", 1e6 * wall / n,
-                            plan.duration / wall,
-                            note=f"{1e3 * wall:.3f} ms per walk ({1 / wall:.0f} walks/s); "
-                                 f"before/after records "
-                                 f"{'identical' if same else 'DIFFER'} bit for bit"))  # fmt: skip
+        runs: dict[str, Callable[[], object]] = {
+            label: (lambda lp=loop, s0=state0, a=args: lp(n, s0, *a, table=table))
+            for label, loop in loops.items()
+        }
+        runs["simulate_cp (after)"] = lambda md=mode: simulate_cp(plan, md, plant=pp)
+        before, after = (loop(n, state0, *args, table=table) for loop in loops.values())
+        same = _identical(list(before), list(after))
+        best = dict.fromkeys(runs, np.inf)
+        for _ in range(3 * repeat):
+            for label, run in runs.items():
+                best[label] = min(best[label], cpu(run))
+        for label, wall in best.items():
+            note = f"{1e3 * wall:.3f} ms CPU per walk ({1 / wall:.0f} walks/s), {n} periods"
+            if label.startswith("after"):
+                note += f"; {best[next(iter(loops))] / wall:.2f}x faster; records " + (
+                    "identical bit for bit" if same else "DIFFER")
+            rows.append(PerfRow(_WALK, f"{mode.name}: " + (label if label.startswith("simulate")
+                                                           else f"compiled loop, {label}"),
+                                1e6 * wall / n, plan.duration / wall, note))  # fmt: skip
     return rows
