@@ -18,7 +18,21 @@ report) and ``perf.json``:
    for a linear cost;
 5. campaigns (:mod:`verification.campaign.bench`): walks per second in-process and through
    the native FMUs on one core, the per-period cost breakdown, and 2 vs 1 Dask workers
-   (group ``campaign``: the "x real time" column holds walks per second there).
+   (group ``campaign``: the "x real time" column holds walks per second there);
+6. the controller period of the generated code (:func:`period_rows`), ns per period over the
+   inputs of the benchmark walk, from a C driver (one loop over the walk's periods per
+   Function, built with :func:`~cpmodel.codegen.compile_source`): the whole period before
+   (one SX graph: every case of the projection and the polygon's edges every period) and
+   after (the projection's outside cases in a short-circuit branch, the edges once per
+   phase), checked bit for bit, and its parts (targets, swing feet, eqs. 7 and 12, the
+   projection's edges / inside test / outside cases, the plant);
+7. the in-process walk (:func:`walk_rows`): the compiled loop with the body before and after,
+   on the same inputs (records compared bit for bit), and the whole :func:`simulate_cp`
+   call, CPT and CPS.
+
+Groups 6 and 7 measure CPU time of the calling thread (not wall time) and take the minimum
+over interleaved rounds: the machine is shared, and a descheduled thread is not the code's
+cost.
 
 Only ratios measured in the same run mean anything: absolute times drift on a shared machine.
 There are no thresholds here; the targets of the issues are printed next to the numbers.
@@ -323,6 +337,8 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
     rows += _biped_rows(fmu_dir, native)
     rows += _scaling_rows(native, (1, 10) if quick else (1, 10, 100))
     rows += _campaign_rows(quick)
+    rows += period_rows(repeat)
+    rows += walk_rows(repeat)
     _write(out, rows)
     if verbose:
         print((out / "perf.md").read_text())
@@ -360,6 +376,24 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
         lines.append(f"- in-process CPT with the plan inside F vs. the pre-sampled plan "
                      f"(the path before F), same run: {ip.us_per_call / before.us_per_call:.2f}"
                      "x the time per macro step")  # fmt: skip
+    period = {m: (by.get(f"{m}: whole period (cp_control_output), before: branch-free SX, "
+                         "edges every period"),
+                  by.get(f"{m}: whole period (cp_control_output), after: outside cases in a "
+                         "branch, edges per phase")) for m in ("CPT", "CPS")}  # fmt: skip
+    for m, (pb, pa) in period.items():
+        if pb and pa:
+            lines.append(f"- {m} control period in generated C, before -> after the projection "
+                         f"branch: {pb.us_per_call:.0f} -> {pa.us_per_call:.0f} ns "
+                         f"({pb.us_per_call / pa.us_per_call:.2f}x; the campaign moonshot "
+                         "of 1000 walks/s is ~150 ns per period for everything)")  # fmt: skip
+    for m in ("CPT", "CPS"):
+        wb = by.get(f"{m}: compiled loop, before: branch-free body, edges every period")
+        wa = by.get(f"{m}: compiled loop, after: outside cases in a branch, edges per phase")
+        ws = by.get(f"{m}: simulate_cp (after)")
+        if wb and wa and ws:
+            lines.append(f"- {m} in-process walk: compiled loop {wb.note.split(' CPU')[0]} -> "
+                         f"{wa.note.split(' CPU')[0]} CPU, whole simulate_cp "
+                         f"{ws.note.split(' CPU')[0]}")  # fmt: skip
     lines += ["", "What dominates: in the pythonfmu pair, the Python slaves (about 2 µs per FMI "
               "call inside pythonfmu's wrapper plus the controller period itself, see the FMI "
               "call costs); in the native pair, the FMI calls themselves; in the Python loop "
