@@ -66,6 +66,7 @@ from cpmodel.cp_system import (
 )
 from cpmodel.fast import BufferedFunction
 from cpmodel.gait import (
+    GaitPlan,
     controller_parameter_values,
     default_gait,
     initial_window,
@@ -79,9 +80,9 @@ from cpmodel.projection import (
     build_projection_inside,
     build_projection_outside,
 )
-from cpmodel.simulation import build_cp_closed_loop_body, cp_event_loop, simulate_cp
+from cpmodel.simulation import PushProfile, build_cp_closed_loop_body, cp_event_loop, simulate_cp
 
-__all__ = ["PerfRow", "period_rows", "run_perf", "walk_rows"]
+__all__ = ["PerfRow", "controller_step_rows", "period_rows", "run_perf", "walk_rows"]
 
 
 @dataclass(frozen=True)
@@ -339,6 +340,7 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
     rows += _campaign_rows(quick)
     rows += period_rows(repeat)
     rows += walk_rows(repeat)
+    rows += controller_step_rows(repeat)
     _write(out, rows)
     if verbose:
         print((out / "perf.md").read_text())
@@ -394,6 +396,11 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
             lines.append(f"- {m} in-process walk: compiled loop {wb.note.split(' CPU')[0]} -> "
                          f"{wa.note.split(' CPU')[0]} CPU, whole simulate_cp "
                          f"{ws.note.split(' CPU')[0]}")  # fmt: skip
+    worst = [r for r in rows if r.group == _NATIVE and r.name.endswith("worst period")]
+    if worst:
+        w = max(worst, key=lambda r: r.us_per_call)
+        lines.append(f"- native controller <= 10 µs per fmi2DoStep (issue 10): worst period of "
+                     f"cp_controller {w.us_per_call:.1f} µs ({w.name.split(':')[0]}, {w.note})")
     lines += ["", "What dominates: in the pythonfmu pair, the Python slaves (about 2 µs per FMI "
               "call inside pythonfmu's wrapper plus the controller period itself, see the FMI "
               "call costs); in the native pair, the FMI calls themselves; in the Python loop "
@@ -411,12 +418,14 @@ _PERIOD = "controller period, generated C (ns per period, benchmark walk inputs)
 _WALK = "in-process walk (benchmark, compiled loop)"
 
 
-def _walk_inputs(mode: ControlMode) -> dict[str, np.ndarray]:
+def _walk_inputs(
+    mode: ControlMode, plan: GaitPlan | None = None, push: PushProfile | None = None
+) -> dict[str, np.ndarray]:
     """Per-period inputs of the controller's parts over a benchmark walk: the walk of
     :func:`simulate_cp`, its measured COM states fed period by period to ``cp_controller``
     (whose outputs must be the walk's, checked here), one row per period."""
-    plan = default_gait()
-    res = simulate_cp(plan, mode)
+    plan = default_gait() if plan is None else plan
+    res = simulate_cp(plan, mode, push=push)
     c = res.columns
     n = len(c["time"])
     xy = {k: np.c_[c[f"{k}_x"], c[f"{k}_y"]] for k in ("com", "zmp", "zmp_cmd", "cp_des")}
@@ -427,8 +436,10 @@ def _walk_inputs(mode: ControlMode) -> dict[str, np.ndarray]:
     table = plan.records
     x = np.asarray(build_cp_plan_init()(initial_window(table), p)).ravel()
     outs = {f.name_out(j): np.empty((n, f.numel_out(j))) for j in range(f.n_out())}
+    x_in, rows = np.empty((n, len(x))), np.empty((n, len(RECORD_FIELDS)))
     for i in range(n):
         row = table[plan_row_index(int(x[0]), len(table))]
+        x_in[i], rows[i] = x, row
         for j, value in enumerate((x, c["time"][i], xy["com"][i], vel[i], p, row)):
             buf.inputs[j][:] = value
         buf.evaluate()
@@ -447,6 +458,7 @@ def _walk_inputs(mode: ControlMode) -> dict[str, np.ndarray]:
     omega = np.sqrt(plan.params.gravity / plan.params.com_height)
     return {
         "x": xs, "t": c["time"][:, None], "com": xy["com"], "com_vel": vel, "p": p,
+        "x_in": x_in, "next_record": rows,  # cp_controller's x (before the advance)
         "cp": outs["cp"], "zmp_desired": outs["zmp_desired"], "cp_desired": outs["cp_desired"],
         "dT": outs["dT"], "omega": np.array([omega]), "vertices": xs[:, lay.vertices],
         "n_vertices": xs[:, [lay.n_vertices]], "case": outs["projection_case"][:, 0],
@@ -483,32 +495,44 @@ class _CBench:
         for f in functions:
             src += f"""
 CASADI_SYMBOL_EXPORT int bench_{f.name()}(long long n, long long reps, const double **in,
-    const long long *si, double **out, const long long *so) {{
+    const long long *si, double **out, const long long *so, double *each) {{
   const casadi_real *arg[{f.sz_arg() + 1}];
   casadi_real *res[{f.sz_res() + 1}];
   casadi_int iw[{f.sz_iw() + 1}];
   casadi_real w[{f.sz_w() + 1}];
+  struct timespec a, b;
+  double ns;
   long long r, i;
   int j;
   for (r = 0; r < reps; ++r) for (i = 0; i < n; ++i) {{
     for (j = 0; j < {f.n_in()}; ++j) arg[j] = in[j] + si[j] * i;
     for (j = 0; j < {f.n_out()}; ++j) res[j] = out[j] + so[j] * i;
+    if (each) clock_gettime(CLOCK_MONOTONIC, &a);
     if ({f.name()}(arg, res, iw, w, 0)) return 1;
+    if (each) {{ /* each call timed: the minimum over the repetitions */
+      clock_gettime(CLOCK_MONOTONIC, &b);
+      ns = 1e9 * (double)(b.tv_sec - a.tv_sec) + (double)(b.tv_nsec - a.tv_nsec);
+      if (r == 0 || ns < each[i]) each[i] = ns;
+    }}
   }}
   return 0;
 }}
 """
         self._ctypes = ctypes
+        src = "#define _POSIX_C_SOURCE 199309L\n#include <time.h>\n" + src  # clock_gettime
         self._lib = ctypes.CDLL(str(compile_source(src, "period_bench")))
         self._functions = {f.name(): f for f in functions}
 
     def prepare(
-        self, name: str, inputs: dict[str, np.ndarray], rows: np.ndarray | None = None
-    ) -> tuple[Callable[[int], float], list[np.ndarray], int]:
+        self, name: str, inputs: dict[str, np.ndarray], rows: np.ndarray | None = None,
+        rename: dict[str, str] | None = None,
+    ) -> tuple[Callable[..., float], list[np.ndarray], int]:  # fmt: skip
         """``(call, outputs, n)``: ``call(reps)`` runs ``name`` ``reps`` times over the
         ``n`` periods (``rows``: a subset) and returns the CPU time of the calling thread
         [s] (not the wall time: on a shared machine the thread is descheduled now and then);
-        ``outputs`` are its outputs per period after a call."""
+        ``outputs`` are its outputs per period after a call; ``call(reps, each)`` also
+        writes the minimum over the repetitions of each period's call [ns] into ``each``.
+        Inputs are taken from ``inputs`` by name (``rename``: input name -> key)."""
         ct = self._ctypes
         f = self._functions[name]
         n_all = len(inputs["t"])
@@ -516,7 +540,7 @@ CASADI_SYMBOL_EXPORT int bench_{f.name()}(long long n, long long reps, const dou
         n = len(idx)
         args, strides = [], []
         for j in range(f.n_in()):
-            a = np.asarray(inputs[f.name_in(j)], dtype=float)
+            a = np.asarray(inputs[(rename or {}).get(f.name_in(j), f.name_in(j))], dtype=float)
             per_period = a.ndim == 2 and a.shape[0] == n_all
             a = np.ascontiguousarray(a[idx] if per_period else a.ravel())
             if (a.shape[1] if per_period else a.size) != f.numel_in(j):
@@ -531,9 +555,12 @@ CASADI_SYMBOL_EXPORT int bench_{f.name()}(long long n, long long reps, const dou
         so = (ct.c_longlong * len(outs))(*[o.shape[1] for o in outs])
         fn = getattr(self._lib, f"bench_{name}")
 
-        def call(reps: int, keep: tuple[object, ...] = (args, outs, in_p, out_p, si, so)) -> float:
+        keep = (args, outs, in_p, out_p, si, so)  # alive as long as call
+
+        def call(reps: int, each: np.ndarray | None = None, keep: object = keep) -> float:
             t0 = time.thread_time()
-            if fn(ct.c_longlong(n), ct.c_longlong(reps), in_p, si, out_p, so) != 0:
+            ptr = None if each is None else each.ctypes.data_as(pd)
+            if fn(ct.c_longlong(n), ct.c_longlong(reps), in_p, si, out_p, so, ptr) != 0:
                 raise RuntimeError(f"{name} returned an error")
             return time.thread_time() - t0
 
@@ -714,4 +741,48 @@ def walk_rows(repeat: int = 5) -> list[PerfRow]:
             rows.append(PerfRow(_WALK, f"{mode.name}: " + (label if label.startswith("simulate")
                                                            else f"compiled loop, {label}"),
                                 1e6 * wall / n, plan.duration / wall, note))  # fmt: skip
+    return rows
+
+
+_NATIVE = "native controller model per fmi2DoStep (cp_controller, generated C, per period)"
+
+
+def controller_step_rows(repeat: int = 5) -> list[PerfRow]:
+    """The per-period cost of ``cp_controller`` (:func:`~cpmodel.cp_system.build_cp_controller`:
+    plan advance, step adjustment and the period; the generated code the native
+    ``CapturePointController`` runs in each ``fmi2DoStep``, without the FMI bookkeeping):
+    every period timed on its own (the minimum over ``3 * repeat`` runs of the walk, so a
+    preempted call does not count), median and worst case, over the benchmark walk (CPT,
+    CPS) and a walk with ``step_adjustment`` = 2 (location and timing) and a 150 N push
+    (issue 10's target: <= 10 µs per fmi2DoStep)."""
+    f = build_cp_controller()
+    bench = _CBench([f])
+    push = PushProfile((150.0, 40.0), 2.1, 0.1)
+    rows = []
+    for label, mode, plan, pp in (
+        ("benchmark walk, CPT", ControlMode.CPT, default_gait(), None),
+        ("benchmark walk, CPS", ControlMode.CPS, default_gait(), None),
+        ("step_adjustment 2, 150 N push, CPT", ControlMode.CPT,
+         default_gait(step_adjustment="timing"), push),
+        ("step_adjustment 2, 150 N push, CPS", ControlMode.CPS,
+         default_gait(step_adjustment="timing"), push),
+    ):  # fmt: skip
+        inputs = _walk_inputs(mode, plan, pp)
+        call, outs, n = bench.prepare(f.name(), inputs, rename={"x": "x_in"})
+        each = np.zeros(n)
+        call(3 * repeat, each)
+        if not np.array_equal(outs[0], inputs["x"]):
+            raise RuntimeError("cp_controller in the C driver differs from the walk")
+        k = int(np.argmax(each))
+        x_in = inputs["x_in"]
+        adjusted = float(np.count_nonzero(np.any(outs[0] != x_in, axis=1)))
+        where = ("a phase change" if outs[0][k, 0] != x_in[k, 0] else
+                 "a step adjustment" if np.any(outs[0][k] != x_in[k]) else "a plain period")
+        plain = np.all(outs[0] == x_in, axis=1)
+        rows.append(PerfRow(_NATIVE, f"{label}: median period", float(np.median(each)) / 1e3,
+                            note=f"{adjusted:.0f} of {n} periods change the state (advance or "
+                                 "adjustment); worst of the others "
+                                 f"{np.max(each[plain]) / 1e3:.2f} µs"))  # fmt: skip
+        rows.append(PerfRow(_NATIVE, f"{label}: worst period", each[k] / 1e3,
+                            note=f"at t = {inputs['t'][k, 0]:.3f} s ({where})"))  # fmt: skip
     return rows
