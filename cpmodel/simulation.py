@@ -289,7 +289,7 @@ def build_cp_closed_loop(n_rows: int, window: int = WINDOW) -> ca.Function:
     x2 = ca.if_else(adjust, _build_cp_closed_loop_adjust(window)(ca.vertcat(state[:6], x1), t,
                                                                   bias, w, p), x1, True)
     nxt, record = build_cp_closed_loop_body(window)(ca.vertcat(state[:6], x2), t, push, bias,
-                                                     w, ad, bd, p)  # fmt: skip
+                                                    w, ad, bd, p)  # fmt: skip
     return ca.Function(
         "cp_closed_loop",
         [state, t, push, bias, w, ad, bd, p, plan],
