@@ -30,6 +30,11 @@ report) and ``perf.json``:
    on the same inputs (records compared bit for bit), and the whole :func:`simulate_cp`
    call, CPT and CPS.
 
+8. the native controller's model cost per ``fmi2DoStep`` (:func:`controller_step_rows`):
+   ``cp_controller`` (advance, step adjustment, period) timed period by period over the
+   benchmark walk and a walk with step adjustment and a push: median and worst period, and
+   the plan advance alone, warm.
+
 Groups 6 and 7 measure CPU time of the calling thread (not wall time) and take the minimum
 over interleaved rounds: the machine is shared, and a descheduled thread is not the code's
 cost.
@@ -59,6 +64,7 @@ from cpmodel.cp_system import (
     build_cp_controller,
     build_cp_controller_step,
     build_cp_period_targets,
+    build_cp_plan_advance,
     build_cp_plan_init,
     build_swing_feet,
     layout,
@@ -755,8 +761,8 @@ def controller_step_rows(repeat: int = 5) -> list[PerfRow]:
     preempted call does not count), median and worst case, over the benchmark walk (CPT,
     CPS) and a walk with ``step_adjustment`` = 2 (location and timing) and a 150 N push
     (issue 10's target: <= 10 µs per fmi2DoStep)."""
-    f = build_cp_controller()
-    bench = _CBench([f])
+    f, advance = build_cp_controller(), build_cp_plan_advance()
+    bench = _CBench([f, advance])
     push = PushProfile((150.0, 40.0), 2.1, 0.1)
     rows = []
     for label, mode, plan, pp in (
@@ -785,4 +791,15 @@ def controller_step_rows(repeat: int = 5) -> list[PerfRow]:
                                  f"{np.max(each[plain]) / 1e3:.2f} µs"))  # fmt: skip
         rows.append(PerfRow(_NATIVE, f"{label}: worst period", each[k] / 1e3,
                             note=f"at t = {inputs['t'][k, 0]:.3f} s ({where})"))  # fmt: skip
+        changes = np.flatnonzero(outs[0][:, 0] != x_in[:, 0])
+        if label.startswith("benchmark walk, CPT") and len(changes):
+            # the phase changes' plan advance alone, called again and again: warm caches
+            call_a, _o, k_a = bench.prepare(advance.name(), inputs, changes,
+                                            rename={"x": "x_in"})  # fmt: skip
+            warm = np.zeros(k_a)
+            call_a(20 * repeat, warm)
+            rows.append(PerfRow(_NATIVE, f"{label}: plan advance alone, warm (cp_plan_advance)",
+                                float(np.max(warm)) / 1e3,
+                                note="worst of the phase changes; in a walk it runs once per "
+                                     "phase, its generated code cold in the caches"))  # fmt: skip
     return rows
