@@ -78,7 +78,6 @@ from cpmodel.lip import build_capture_point, build_cp_solution
 from cpmodel.polygon import MAX_VERTICES
 from cpmodel.projection import (
     build_polygon_edges,
-    build_projection,
     build_projection_inside,
     projection_branch,
 )
@@ -858,13 +857,68 @@ def build_cp_step_adjust(window: int = WINDOW) -> ca.Function:
     swung again), and the plan's rows still to come (``shift``); the derived rows (start
     times, end-of-step CPs, ideal ZMPs) and the ideal ZMP's margin are recomputed. The
     support polygon of the single-support phase (the stance sole) does not change.
+
+    An MX Function: the projection's outside cases are a short-circuit branch, its inside
+    test uses the phase's edges (:attr:`StateLayout.edges`), as in the control period.
     """
+    lay = layout(window)
+    m = lay.max_vertices
+    x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
+    com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    p_d, cp, eos_n, inside = _build_cp_step_adjust_zmp(window)(x, t, com, vel, p)
+    # the projection as the controller's period: its outside cases in a short-circuit branch
+    p_c, _case = projection_branch(p_d, cp, eos_n, ca.reshape(x[lay.vertices], 2, m),
+                                   x[lay.n_vertices], inside)  # fmt: skip
+    x_next = _build_cp_step_adjust_core(window)(x, t, com, vel, p, p_c)
+    return ca.Function("cp_step_adjust", [x, t, com, vel, p], [x_next],
+                       ["x", "t", "com", "com_vel", "p"], ["x_next"])
+
+
+def _step_adjust_zmp_expr(
+    lay: StateLayout, x: ca.SX, t: ca.SX, com: ca.SX, vel: ca.SX, p: ca.SX
+) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """``(omega, cp, tau, zmp_desired)`` of :func:`build_cp_step_adjust`: the ZMP the ankle
+    can hold is CPS's ZMP (12) for the planned end-of-step CP (before its projection)."""
+    w = _omega(p)
+    adj = x[lay.adjust]
+    t_n, eos_n = adj[4], adj[5:7]
+    cp = build_capture_point()(com, vel, w)
+    tau = t - _unpack_derived(lay, x)[0][_D["t_start"]]
+    dT = ca.fmax(t_n - tau, p[_P["dT_min"]])
+    return w, cp, tau, build_cp_control_law()(cp, eos_n, w, dT)
+
+
+@cache
+def _build_cp_step_adjust_zmp(window: int) -> ca.Function:
+    """SX part of :func:`build_cp_step_adjust` before the projection: ``(x, t, com, com_vel,
+    p) -> (zmp_desired, cp, cp_desired, inside)``, the inside test on the phase's edges."""
     lay = layout(window)
     m = lay.max_vertices
     x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
     com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
-    w = _omega(p)
+    _w, cp, _tau, p_d = _step_adjust_zmp_expr(lay, x, t, com, vel, p)
+    edges = x[lay.edges]
+    inside = build_projection_inside(m)(p_d, ca.reshape(x[lay.vertices], 2, m),
+                                        ca.reshape(edges[: 2 * m], 2, m), edges[2 * m])
+    return ca.Function("cp_step_adjust_zmp", [x, t, com, vel, p],
+                       [p_d, cp, x[lay.adjust][5:7], inside],
+                       ["x", "t", "com", "com_vel", "p"],
+                       ["zmp_desired", "cp", "cp_desired", "inside"], {"cse": True})  # fmt: skip
+
+
+@cache
+def _build_cp_step_adjust_core(window: int) -> ca.Function:
+    """SX part of :func:`build_cp_step_adjust` after the projection: ``(x, t, com,
+    com_vel, p, zmp_ankle) -> (x_next)`` for the projected ZMP ``zmp_ankle``."""
+    lay = layout(window)
+    m = lay.max_vertices
+    x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    p_c = ca.SX.sym("zmp_ankle", 2)
+    w, cp, tau, _p_d = _step_adjust_zmp_expr(lay, x, t, com, vel, p)
     records = _unpack_records(lay, x)
     rows = _unpack_derived(lay, x)
     adj = x[lay.adjust]
@@ -874,20 +928,12 @@ def build_cp_step_adjust(window: int = WINDOW) -> ca.Function:
     stance_left = rec0[_R["support"]] < 1.5
     stance = _sel(stance_left, feet_start[0:3], feet_start[3:6])
     swing_left = _sel(stance_left, 0.0, 1.0)
-    cp = build_capture_point()(com, vel, w)
     limits = ca.vertcat(*(p[_P[n]] for n in ("max_step_length", "min_step_width",
                                               "max_step_width", "min_step_time",
                                               "max_step_time")))  # fmt: skip
     weights = ca.vertcat(*(p[_P[n]] for n in ("adjust_weight_step", "adjust_weight_offset",
                                                "adjust_weight_time")))  # fmt: skip
-    tau = t - row0[_D["t_start"]]
-    # the ZMP the ankle can hold: CPS's ZMP for the planned end-of-step CP (12), projected
-    # onto the support polygon as the controller projects (Sec. III-D); the adjuster steps
-    # only for what that ZMP misses
     verts, nv = x[lay.vertices], x[lay.n_vertices]
-    dT = ca.fmax(t_n - tau, p[_P["dT_min"]])
-    p_d = build_cp_control_law()(cp, eos_n, w, dT)
-    p_c, _case = build_projection(m)(p_d, cp, eos_n, ca.reshape(verts, 2, m), nv)
     landing, duration, _ = build_step_adjuster()(
         stance, swing_left, landing_n, eos_n, p_c, cp, tau, t_n, w,
         _sel(p[_P["step_adjustment"]] > 1.5, 1.0, 0.0), limits, weights,
@@ -915,8 +961,9 @@ def build_cp_step_adjust(window: int = WINDOW) -> ca.Function:
     margin = build_polygon_margin(m)(new_rows[0][5:7], ca.reshape(verts, 2, m), nv)
     x_next = ca.vertcat(x[lay.phase], feet_start, *new_records, *new_rows, verts, nv, margin,
                         shift + delta, adj[2:], x[lay.edges])  # fmt: skip
-    return ca.Function("cp_step_adjust", [x, t, com, vel, p], [x_next],
-                       ["x", "t", "com", "com_vel", "p"], ["x_next"], {"cse": True})
+    return ca.Function("cp_step_adjust_core", [x, t, com, vel, p, p_c], [x_next],
+                       ["x", "t", "com", "com_vel", "p", "zmp_ankle"], ["x_next"],
+                       {"cse": True})  # fmt: skip
 
 
 @cache

@@ -248,9 +248,10 @@ def _build_cp_closed_loop_adjust(window: int) -> ca.Function:
     """``(state, t, com_bias, omega, p) -> (x_next)``: the step adjustment
     (``cp_step_adjust``) on the plant's measured outputs at ``t``."""
     nx = layout(window).size
-    state = ca.SX.sym("state", 6 + nx)
-    t, bias, w = ca.SX.sym("t"), ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
-    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    # MX: the projection's outside cases stay a short-circuit branch (cp_step_adjust)
+    state = ca.MX.sym("state", 6 + nx)
+    t, bias, w = ca.MX.sym("t"), ca.MX.sym("com_bias", 2), ca.MX.sym("omega")
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
     com, vel, _zmp, _cp = build_lip_plant_output()(ca.reshape(state[:6], 3, 2), bias, w)
     x_next = build_cp_step_adjust(window)(state[6:], t, com, vel, p)
     return ca.Function("cp_closed_loop_adjust", [state, t, bias, w, p], [x_next],
