@@ -23,7 +23,11 @@ plan state, so that footholds can be changed online:
   :data:`RECORD_FIELDS`) and its *derived* quantities (start time, CP at the start, end-of-step
   CP :math:`\xi_{eos}`, ideal ZMP; :data:`DERIVED_FIELDS`);
 * the support polygon of phase :math:`k` (padded to ``MAX_VERTICES``) and the margin of the
-  phase's ideal ZMP to it.
+  phase's ideal ZMP to it;
+* the step adjustment's part (:attr:`StateLayout.adjust`);
+* the polygon's edge directions and the projection's tolerance
+  (:func:`cpmodel.projection.build_polygon_edges`): per-phase constants of the projection's
+  inside test, computed with the polygon so that the control period does not.
 
 Phase records are the rows of a *plan table* held by the controller's host (the plan is
 data, not state: it does not change during a walk): the straight plan of the paper's
@@ -54,7 +58,9 @@ CPT (``mode`` 0): :math:`dT` = ``dT`` and :math:`\xi_d = \xi_{ref}(t + dT)` in t
 phase that contains :math:`t + dT` (``cpt_reference`` 0), or the current phase's (13)
 extrapolated (1); CPS (``mode`` 1): :math:`\xi_d = \xi_{eos}` and
 :math:`dT = \max(t_{phase} - \tau, dT_{min})`, :math:`dT_{min}` in the final phase; then eq.
-(7), the law (12) and the projection (:func:`cpmodel.controllers.build_cp_controller_step`);
+(7), the law (12) and the projection (:func:`cpmodel.controllers.build_cp_controller_step`;
+its outside cases, Fig. 9 cases 2 and 3, are a short-circuit branch of the generated code that
+runs only when the desired ZMP leaves the polygon);
 the swing feet follow the quintic blend :math:`h(s) = 10s^3 - 15s^4 + 6s^5` of
 :math:`s = \tau / t_{phase}` in position and yaw, lifted by
 :math:`z = h_{swing}\,64\,(s(1-s))^3` (:func:`build_swing_feet`).
@@ -70,7 +76,11 @@ import casadi as ca
 from cpmodel.cp_control import build_cp_control_law, build_cps_dT, build_ideal_zmp
 from cpmodel.lip import build_capture_point, build_cp_solution
 from cpmodel.polygon import MAX_VERTICES
-from cpmodel.projection import build_projection
+from cpmodel.projection import (
+    build_polygon_edges,
+    build_projection_inside,
+    projection_branch,
+)
 from cpmodel.step_adjust import build_step_adjuster
 
 __all__ = [
@@ -87,6 +97,7 @@ __all__ = [
     "build_cp_control_output",
     "build_cp_controller",
     "build_cp_controller_step",
+    "build_cp_period_targets",
     "build_cp_plan_advance",
     "build_cp_plan_init",
     "build_cp_step_adjust",
@@ -192,9 +203,18 @@ class StateLayout:
         return slice(start, start + 7)
 
     @property
+    def edges(self) -> slice:
+        """The support polygon's edge unit directions (2 x max_vertices, column-major) and
+        the projection's tolerance, :func:`cpmodel.projection.build_polygon_edges` of the
+        polygon: per-phase constants of the projection's inside test (recomputed with the
+        polygon, by :func:`build_cp_plan_init` and :func:`build_cp_plan_advance`)."""
+        start = self.adjust.stop
+        return slice(start, start + 2 * self.max_vertices + 1)
+
+    @property
     def size(self) -> int:
         """Length of ``x``."""
-        return self.adjust.stop
+        return self.edges.stop
 
 
 def layout(window: int = WINDOW, max_vertices: int = MAX_VERTICES) -> StateLayout:
@@ -241,15 +261,52 @@ def _cross(o: ca.SX, a: ca.SX, b: ca.SX) -> ca.SX:
 
 # ------------------------------------------------------------------------------ the law
 @cache
-def build_cp_controller_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
-    """``(com, com_vel, cp_desired, dT, omega, vertices, n_vertices) ->
-    (cp, zmp_desired, zmp_cmd, projection_case)``: eqs. (7), (12) and Sec. III-D."""
+def _build_cp_controller_law(max_vertices: int) -> ca.Function:
+    """SX part of :func:`build_cp_controller_step`: eq. (7), the law (12) and the inside
+    test of the projection (case 1) against the polygon's edges."""
+    m = max_vertices
     com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
     cpd, dT, w = ca.SX.sym("cp_desired", 2), ca.SX.sym("dT"), ca.SX.sym("omega")
-    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
+    verts, dirs = ca.SX.sym("vertices", 2, m), ca.SX.sym("edge_directions", 2, m)
+    tol = ca.SX.sym("tolerance")
     cp = build_capture_point()(com, vel, w)
     p_d = build_cp_control_law()(cp, cpd, w, dT)
-    p_p, case = build_projection(max_vertices)(p_d, cp, cpd, verts, nv)
+    inside = build_projection_inside(m)(p_d, verts, dirs, tol)
+    return ca.Function(
+        "cp_controller_law", [com, vel, cpd, dT, w, verts, dirs, tol], [cp, p_d, inside],
+        ["com", "com_vel", "cp_desired", "dT", "omega", "vertices", "edge_directions",
+         "tolerance"], ["cp", "zmp_desired", "inside"], {"cse": True},
+    )  # fmt: skip
+
+
+def _law_and_projection(
+    com: ca.MX, vel: ca.MX, cpd: ca.MX, dT: ca.MX, w: ca.MX, verts: ca.MX, nv: ca.MX,
+    dirs: ca.MX, tol: ca.MX,
+) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:  # fmt: skip
+    """``(cp, zmp_desired, zmp_cmd, projection_case)``: eqs. (7), (12) and Sec. III-D, the
+    projection's outside cases in a short-circuit branch; ``dirs``, ``tol`` are
+    :func:`cpmodel.projection.build_polygon_edges` of the polygon."""
+    cp, p_d, inside = _build_cp_controller_law(verts.size2())(com, vel, cpd, dT, w, verts,
+                                                              dirs, tol)  # fmt: skip
+    p_p, case = projection_branch(p_d, cp, cpd, verts, nv, inside)
+    return cp, p_d, p_p, case
+
+
+@cache
+def build_cp_controller_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    """``(com, com_vel, cp_desired, dT, omega, vertices, n_vertices) ->
+    (cp, zmp_desired, zmp_cmd, projection_case)``: eqs. (7), (12) and Sec. III-D.
+
+    An MX Function: the projection's outside cases are a short-circuit branch
+    (:func:`cpmodel.projection.projection_branch`) that runs only when the desired ZMP is
+    outside the support polygon; the numbers are those of
+    :func:`cpmodel.projection.build_projection` bit for bit.
+    """
+    com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
+    cpd, dT, w = ca.MX.sym("cp_desired", 2), ca.MX.sym("dT"), ca.MX.sym("omega")
+    verts, nv = ca.MX.sym("vertices", 2, max_vertices), ca.MX.sym("n_vertices")
+    dirs, tol = build_polygon_edges(max_vertices)(verts, nv)
+    cp, p_d, p_p, case = _law_and_projection(com, vel, cpd, dT, w, verts, nv, dirs, tol)
     return ca.Function(
         "cp_controller_step",
         [com, vel, cpd, dT, w, verts, nv],
@@ -594,6 +651,29 @@ def plan_row_index(k: int, n_rows: int, window: int = WINDOW) -> int:
     return min(int(k) + window, n_rows - 1)
 
 
+def _with_edges(lay: StateLayout, x_core: ca.MX) -> ca.MX:
+    """The state from its part before :attr:`StateLayout.edges`: the edges of its polygon
+    appended (a Function call on the polygon's numbers, as the period would compute them)."""
+    m = lay.max_vertices
+    directions, tolerance = build_polygon_edges(m)(ca.reshape(x_core[lay.vertices], 2, m),
+                                                   x_core[lay.n_vertices])  # fmt: skip
+    return ca.vertcat(x_core, ca.vec(directions), tolerance)
+
+
+@cache
+def _build_cp_plan_init_core(window: int) -> ca.Function:
+    """SX part of :func:`build_cp_plan_init`: the state without its edges."""
+    lay = layout(window)
+    rec_in = ca.SX.sym("records", window * _NR)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    records = [rec_in[j * _NR : (j + 1) * _NR] for j in range(window)]
+    feet_start = records[0][2:8]
+    cp0 = 0.5 * (feet_start[0:2] + feet_start[3:5])
+    x0 = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0, ca.SX.zeros(2))
+    return ca.Function("cp_plan_init_core", [rec_in, p], [x0], ["records", "p"], ["x0"],
+                       {"cse": True})  # fmt: skip
+
+
 @cache
 def build_cp_plan_init(window: int = WINDOW) -> ca.Function:
     r"""``(records, p) -> (x0)``: the controller state at the start of a plan (phase 0).
@@ -604,24 +684,15 @@ def build_cp_plan_init(window: int = WINDOW) -> ca.Function:
     CP at the start their midpoint.
     """
     lay = layout(window)
-    rec_in = ca.SX.sym("records", window * _NR)
-    p = ca.SX.sym("p", len(PARAMETER_NAMES))
-    records = [rec_in[j * _NR : (j + 1) * _NR] for j in range(window)]
-    feet_start = records[0][2:8]
-    cp0 = 0.5 * (feet_start[0:2] + feet_start[3:5])
-    x0 = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0, ca.SX.zeros(2))
-    return ca.Function("cp_plan_init", [rec_in, p], [x0], ["records", "p"], ["x0"],
-                       {"cse": True})  # fmt: skip
+    rec_in = ca.MX.sym("records", window * _NR)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    x0 = _with_edges(lay, _build_cp_plan_init_core(window)(rec_in, p))
+    return ca.Function("cp_plan_init", [rec_in, p], [x0], ["records", "p"], ["x0"])
 
 
 @cache
-def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
-    """``(x, next_record, p) -> (x_next)``: shift the window to the next phase.
-
-    ``next_record`` (row :func:`plan_row_index` of the plan table) enters at the end; the
-    start time of the new phase is the old one plus its duration, its start CP the old
-    end-of-step CP; the derived rows, the polygon and the ZMP margin are recomputed.
-    """
+def _build_cp_plan_advance_core(window: int) -> ca.Function:
+    """SX part of :func:`build_cp_plan_advance`: the next state without its edges."""
     lay = layout(window)
     x, p = ca.SX.sym("x", lay.size), ca.SX.sym("p", len(PARAMETER_NAMES))
     incoming = ca.SX.sym("next_record", _NR)
@@ -638,19 +709,41 @@ def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
     t_next = rows[0][_D["t_start"]] + records[0][_R["duration"]]
     cp_next = rows[0][3:5]
     x_next = _pack(lay, k + 1.0, feet_start, new_records, p, t_next, cp_next, shift)
-    return ca.Function("cp_plan_advance", [x, incoming, p], [x_next],
+    return ca.Function("cp_plan_advance_core", [x, incoming, p], [x_next],
                        ["x", "next_record", "p"], ["x_next"], {"cse": True})  # fmt: skip
+
+
+@cache
+def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
+    """``(x, next_record, p) -> (x_next)``: shift the window to the next phase.
+
+    ``next_record`` (row :func:`plan_row_index` of the plan table) enters at the end; the
+    start time of the new phase is the old one plus its duration, its start CP the old
+    end-of-step CP; the derived rows, the polygon, the ZMP margin and the polygon's edges
+    are recomputed.
+    """
+    lay = layout(window)
+    x, p = ca.MX.sym("x", lay.size), ca.MX.sym("p", len(PARAMETER_NAMES))
+    incoming = ca.MX.sym("next_record", _NR)
+    x_next = _with_edges(lay, _build_cp_plan_advance_core(window)(x, incoming, p))
+    return ca.Function("cp_plan_advance", [x, incoming, p], [x_next],
+                       ["x", "next_record", "p"], ["x_next"])  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- one period
 @cache
-def build_cp_control_output(window: int = WINDOW) -> ca.Function:
-    """``(x, t, com, com_vel, p) -> outputs``: targets, law (12), projection, feet of one
-    period for the state ``x`` of the current phase (:data:`OUTPUT_NAMES`)."""
+def build_cp_period_targets(window: int = WINDOW) -> ca.Function:
+    """SX part of :func:`build_cp_control_output`: ``(x, t, p) -> (cp_desired, dT, omega,
+    cp_ref, foot_left, foot_right, support, step_index, walking_done)``, the targets and
+    the feet of the period (everything but the law and the projection).
+
+    Parameters
+    ----------
+    window : int, optional
+        Plan window of the controller state.
+    """
     lay = layout(window)
-    m = lay.max_vertices
     x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
-    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
     w = _omega(p)
     records = _unpack_records(lay, x)
@@ -682,17 +775,41 @@ def build_cp_control_output(window: int = WINDOW) -> ca.Function:
     cps_dT = _sel(final0, dT_min, build_cps_dT()(tau, T0, dT_min))
     cp_des = _sel(cps, row0[3:5], cpt_des)
     dT = _sel(cps, cps_dT, dT_c)
-    verts = ca.reshape(x[lay.vertices], 2, m)
-    cp, p_d, p_p, case = build_cp_controller_step(m)(com, vel, cp_des, dT, w, verts,
-                                                     x[lay.n_vertices])  # fmt: skip
     feet_start = x[lay.feet_start]
     fl, fr = build_swing_feet()(rec0[_R["support"]], tau, T0, feet_start, rec0[2:8],
                                 rec0[_R["swing_height"]])  # fmt: skip
-    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, rec0[_R["support"]], x[lay.phase],
+    outs = [cp_des, dT, w, cp_ref, fl, fr, rec0[_R["support"]], x[lay.phase],
             _sel(final0, 1.0, 0.0)]  # fmt: skip
     return ca.Function(
+        "cp_period_targets", [x, t, p], outs, ["x", "t", "p"],
+        ["cp_desired", "dT", "omega", "cp_ref", "foot_left", "foot_right", "support",
+         "step_index", "walking_done"], {"cse": True},
+    )  # fmt: skip
+
+
+@cache
+def build_cp_control_output(window: int = WINDOW) -> ca.Function:
+    """``(x, t, com, com_vel, p) -> outputs``: targets, law (12), projection, feet of one
+    period for the state ``x`` of the current phase (:data:`OUTPUT_NAMES`).
+
+    An MX Function of the SX targets part (:func:`build_cp_period_targets`) and the law and
+    projection of :func:`build_cp_controller_step`, with the polygon's edges of the phase
+    taken from ``x`` (:attr:`StateLayout.edges`) and the projection's outside cases in a
+    short-circuit branch."""
+    lay = layout(window)
+    m = lay.max_vertices
+    x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
+    com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    cp_des, dT, w, cp_ref, fl, fr, support, k, done = build_cp_period_targets(window)(x, t, p)
+    verts = ca.reshape(x[lay.vertices], 2, m)
+    edges = x[lay.edges]  # the polygon's per-phase constants
+    cp, p_d, p_p, case = _law_and_projection(com, vel, cp_des, dT, w, verts, x[lay.n_vertices],
+                                             ca.reshape(edges[: 2 * m], 2, m), edges[2 * m])
+    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done]
+    return ca.Function(
         "cp_control_output", [x, t, com, vel, p], outs, ["x", "t", "com", "com_vel", "p"],
-        list(OUTPUT_NAMES), {"cse": True},
+        list(OUTPUT_NAMES),
     )  # fmt: skip
 
 
@@ -740,13 +857,68 @@ def build_cp_step_adjust(window: int = WINDOW) -> ca.Function:
     swung again), and the plan's rows still to come (``shift``); the derived rows (start
     times, end-of-step CPs, ideal ZMPs) and the ideal ZMP's margin are recomputed. The
     support polygon of the single-support phase (the stance sole) does not change.
+
+    An MX Function: the projection's outside cases are a short-circuit branch, its inside
+    test uses the phase's edges (:attr:`StateLayout.edges`), as in the control period.
     """
+    lay = layout(window)
+    m = lay.max_vertices
+    x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
+    com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    p_d, cp, eos_n, inside = _build_cp_step_adjust_zmp(window)(x, t, com, vel, p)
+    # the projection as the controller's period: its outside cases in a short-circuit branch
+    p_c, _case = projection_branch(p_d, cp, eos_n, ca.reshape(x[lay.vertices], 2, m),
+                                   x[lay.n_vertices], inside)  # fmt: skip
+    x_next = _build_cp_step_adjust_core(window)(x, t, com, vel, p, p_c)
+    return ca.Function("cp_step_adjust", [x, t, com, vel, p], [x_next],
+                       ["x", "t", "com", "com_vel", "p"], ["x_next"])
+
+
+def _step_adjust_zmp_expr(
+    lay: StateLayout, x: ca.SX, t: ca.SX, com: ca.SX, vel: ca.SX, p: ca.SX
+) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """``(omega, cp, tau, zmp_desired)`` of :func:`build_cp_step_adjust`: the ZMP the ankle
+    can hold is CPS's ZMP (12) for the planned end-of-step CP (before its projection)."""
+    w = _omega(p)
+    adj = x[lay.adjust]
+    t_n, eos_n = adj[4], adj[5:7]
+    cp = build_capture_point()(com, vel, w)
+    tau = t - _unpack_derived(lay, x)[0][_D["t_start"]]
+    dT = ca.fmax(t_n - tau, p[_P["dT_min"]])
+    return w, cp, tau, build_cp_control_law()(cp, eos_n, w, dT)
+
+
+@cache
+def _build_cp_step_adjust_zmp(window: int) -> ca.Function:
+    """SX part of :func:`build_cp_step_adjust` before the projection: ``(x, t, com, com_vel,
+    p) -> (zmp_desired, cp, cp_desired, inside)``, the inside test on the phase's edges."""
     lay = layout(window)
     m = lay.max_vertices
     x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
     com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
-    w = _omega(p)
+    _w, cp, _tau, p_d = _step_adjust_zmp_expr(lay, x, t, com, vel, p)
+    edges = x[lay.edges]
+    inside = build_projection_inside(m)(p_d, ca.reshape(x[lay.vertices], 2, m),
+                                        ca.reshape(edges[: 2 * m], 2, m), edges[2 * m])
+    return ca.Function("cp_step_adjust_zmp", [x, t, com, vel, p],
+                       [p_d, cp, x[lay.adjust][5:7], inside],
+                       ["x", "t", "com", "com_vel", "p"],
+                       ["zmp_desired", "cp", "cp_desired", "inside"], {"cse": True})  # fmt: skip
+
+
+@cache
+def _build_cp_step_adjust_core(window: int) -> ca.Function:
+    """SX part of :func:`build_cp_step_adjust` after the projection: ``(x, t, com,
+    com_vel, p, zmp_ankle) -> (x_next)`` for the projected ZMP ``zmp_ankle``."""
+    lay = layout(window)
+    m = lay.max_vertices
+    x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    p_c = ca.SX.sym("zmp_ankle", 2)
+    w, cp, tau, _p_d = _step_adjust_zmp_expr(lay, x, t, com, vel, p)
     records = _unpack_records(lay, x)
     rows = _unpack_derived(lay, x)
     adj = x[lay.adjust]
@@ -756,20 +928,12 @@ def build_cp_step_adjust(window: int = WINDOW) -> ca.Function:
     stance_left = rec0[_R["support"]] < 1.5
     stance = _sel(stance_left, feet_start[0:3], feet_start[3:6])
     swing_left = _sel(stance_left, 0.0, 1.0)
-    cp = build_capture_point()(com, vel, w)
     limits = ca.vertcat(*(p[_P[n]] for n in ("max_step_length", "min_step_width",
                                               "max_step_width", "min_step_time",
                                               "max_step_time")))  # fmt: skip
     weights = ca.vertcat(*(p[_P[n]] for n in ("adjust_weight_step", "adjust_weight_offset",
                                                "adjust_weight_time")))  # fmt: skip
-    tau = t - row0[_D["t_start"]]
-    # the ZMP the ankle can hold: CPS's ZMP for the planned end-of-step CP (12), projected
-    # onto the support polygon as the controller projects (Sec. III-D); the adjuster steps
-    # only for what that ZMP misses
     verts, nv = x[lay.vertices], x[lay.n_vertices]
-    dT = ca.fmax(t_n - tau, p[_P["dT_min"]])
-    p_d = build_cp_control_law()(cp, eos_n, w, dT)
-    p_c, _case = build_projection(m)(p_d, cp, eos_n, ca.reshape(verts, 2, m), nv)
     landing, duration, _ = build_step_adjuster()(
         stance, swing_left, landing_n, eos_n, p_c, cp, tau, t_n, w,
         _sel(p[_P["step_adjustment"]] > 1.5, 1.0, 0.0), limits, weights,
@@ -796,9 +960,10 @@ def build_cp_step_adjust(window: int = WINDOW) -> ca.Function:
     new_rows = _derive(new_records, feet_start, row0[_D["t_start"]], row0[1:3], p)
     margin = build_polygon_margin(m)(new_rows[0][5:7], ca.reshape(verts, 2, m), nv)
     x_next = ca.vertcat(x[lay.phase], feet_start, *new_records, *new_rows, verts, nv, margin,
-                        shift + delta, adj[2:])  # fmt: skip
-    return ca.Function("cp_step_adjust", [x, t, com, vel, p], [x_next],
-                       ["x", "t", "com", "com_vel", "p"], ["x_next"], {"cse": True})
+                        shift + delta, adj[2:], x[lay.edges])  # fmt: skip
+    return ca.Function("cp_step_adjust_core", [x, t, com, vel, p, p_c], [x_next],
+                       ["x", "t", "com", "com_vel", "p", "zmp_ankle"], ["x_next"],
+                       {"cse": True})  # fmt: skip
 
 
 @cache

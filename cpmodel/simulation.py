@@ -67,8 +67,10 @@ __all__ = [
     "PushProfile",
     "SimulationResult",
     "build_cp_closed_loop",
+    "build_cp_closed_loop_body",
     "build_cp_closed_loop_step",
     "closed_loop_columns",
+    "cp_event_loop",
     "schema_columns",
     "simulate_cp",
     "simulate_preview",
@@ -187,11 +189,11 @@ def build_cp_closed_loop_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
     -> (state_next, record)`` with ``record = [com, com_vel, zmp, cp, zmp_desired, zmp_cmd,
     projection_case]`` (13 rows) at the start of the step.
     """
-    state = ca.SX.sym("state", 3, 2)
-    cpd, dT = ca.SX.sym("cp_desired", 2), ca.SX.sym("dT")
-    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
-    push, bias, w = ca.SX.sym("push_force", 2), ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
-    ad, bd = ca.SX.sym("Ad", 3, 3), ca.SX.sym("Bd", 3, 2)
+    state = ca.MX.sym("state", 3, 2)
+    cpd, dT = ca.MX.sym("cp_desired", 2), ca.MX.sym("dT")
+    verts, nv = ca.MX.sym("vertices", 2, max_vertices), ca.MX.sym("n_vertices")
+    push, bias, w = ca.MX.sym("push_force", 2), ca.MX.sym("com_bias", 2), ca.MX.sym("omega")
+    ad, bd = ca.MX.sym("Ad", 3, 3), ca.MX.sym("Bd", 3, 2)
     com, vel, zmp, _cp_meas = build_lip_plant_output()(state, bias, w)
     cp, p_d, p_p, case = build_cp_controller_step(max_vertices)(com, vel, cpd, dT, w, verts, nv)
     nxt = build_lip_plant_step()(state, p_p, push, ad, bd)
@@ -207,15 +209,24 @@ def build_cp_closed_loop_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
 
 
 @cache
-def _build_cp_closed_loop_body(window: int) -> ca.Function:
-    """The closed-loop macro step for a controller state already advanced to ``t``'s phase
-    (one SX Function: plant outputs, ``cp_control_output``, plant step)."""
+def build_cp_closed_loop_body(window: int = WINDOW) -> ca.Function:
+    """The closed-loop macro step for a controller state already advanced to ``t``'s phase.
+
+    ``(state, t, push_force, com_bias, omega, Ad, Bd, p) -> (plant_next, record)``: plant
+    outputs, ``cp_control_output``, plant step (:data:`CLOSED_LOOP_RECORD`); an MX Function,
+    so that the projection's outside cases stay a short-circuit branch.
+
+    Parameters
+    ----------
+    window : int, optional
+        Plan window of the controller state.
+    """
     nx = layout(window).size
-    state = ca.SX.sym("state", 6 + nx)
-    t, push = ca.SX.sym("t"), ca.SX.sym("push_force", 2)
-    bias, w = ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
-    ad, bd = ca.SX.sym("Ad", 3, 3), ca.SX.sym("Bd", 3, 2)
-    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    state = ca.MX.sym("state", 6 + nx)
+    t, push = ca.MX.sym("t"), ca.MX.sym("push_force", 2)
+    bias, w = ca.MX.sym("com_bias", 2), ca.MX.sym("omega")
+    ad, bd = ca.MX.sym("Ad", 3, 3), ca.MX.sym("Bd", 3, 2)
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
     plant = ca.reshape(state[:6], 3, 2)
     com, vel, zmp, _cp_meas = build_lip_plant_output()(plant, bias, w)
     y = build_cp_control_output(window)(state[6:], t, com, vel, p)
@@ -229,7 +240,6 @@ def _build_cp_closed_loop_body(window: int) -> ca.Function:
         [ca.vec(nxt), record],
         ["state", "t", "push_force", "com_bias", "omega", "Ad", "Bd", "p"],
         ["plant_next", "record"],
-        {"cse": True},
     )
 
 
@@ -238,9 +248,10 @@ def _build_cp_closed_loop_adjust(window: int) -> ca.Function:
     """``(state, t, com_bias, omega, p) -> (x_next)``: the step adjustment
     (``cp_step_adjust``) on the plant's measured outputs at ``t``."""
     nx = layout(window).size
-    state = ca.SX.sym("state", 6 + nx)
-    t, bias, w = ca.SX.sym("t"), ca.SX.sym("com_bias", 2), ca.SX.sym("omega")
-    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    # MX: the projection's outside cases stay a short-circuit branch (cp_step_adjust)
+    state = ca.MX.sym("state", 6 + nx)
+    t, bias, w = ca.MX.sym("t"), ca.MX.sym("com_bias", 2), ca.MX.sym("omega")
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
     com, vel, _zmp, _cp = build_lip_plant_output()(ca.reshape(state[:6], 3, 2), bias, w)
     x_next = build_cp_step_adjust(window)(state[6:], t, com, vel, p)
     return ca.Function("cp_closed_loop_adjust", [state, t, bias, w, p], [x_next],
@@ -278,8 +289,8 @@ def build_cp_closed_loop(n_rows: int, window: int = WINDOW) -> ca.Function:
     adjust = build_cp_adjust_due(window)(x1, t, p)
     x2 = ca.if_else(adjust, _build_cp_closed_loop_adjust(window)(ca.vertcat(state[:6], x1), t,
                                                                   bias, w, p), x1, True)
-    nxt, record = _build_cp_closed_loop_body(window)(ca.vertcat(state[:6], x2), t, push, bias,
-                                                     w, ad, bd, p)  # fmt: skip
+    nxt, record = build_cp_closed_loop_body(window)(ca.vertcat(state[:6], x2), t, push, bias,
+                                                    w, ad, bd, p)  # fmt: skip
     return ca.Function(
         "cp_closed_loop",
         [state, t, push, bias, w, ad, bd, p, plan],
@@ -410,20 +421,43 @@ def simulate_cp(
 
 @cache
 def _event_loop() -> CompiledEventLoop | None:
-    """The compiled closed loop of :func:`simulate_cp` (None without a C compiler):
-    ``cp_advance_due`` / ``cp_plan_advance`` / the closed-loop body, stepped in C; the same
-    computation as the ``mapaccum`` of :func:`build_cp_closed_loop` (the VM path)."""
-    if not have_compiler():
-        return None
+    """The compiled closed loop of :func:`simulate_cp` (None without a C compiler)."""
     try:
-        return CompiledEventLoop(build_cp_advance_due(), build_cp_plan_advance(),
-                                 _build_cp_closed_loop_body(WINDOW), per_sample=(2,),
-                                 p_index=7, lookahead=WINDOW,
-                                 adjust_due=build_cp_adjust_due(),
-                                 adjust=_build_cp_closed_loop_adjust(WINDOW),
-                                 adjust_inputs=(3, 4, 7))  # fmt: skip
+        return cp_event_loop()
     except CompilerUnavailableError:
         return None
+
+
+def cp_event_loop(body: ca.Function | None = None) -> CompiledEventLoop:
+    """The compiled closed loop of :func:`simulate_cp`: ``cp_advance_due`` /
+    ``cp_plan_advance`` / the step adjustment / the closed-loop body
+    (:func:`build_cp_closed_loop_body`), stepped in C; the same computation as the
+    ``mapaccum`` of :func:`build_cp_closed_loop` (the VM path). Cached per ``body``.
+
+    Parameters
+    ----------
+    body : casadi.Function, optional
+        Another body with the signature of :func:`build_cp_closed_loop_body` (e.g. the
+        same one expanded into one SX Function, for measurements in
+        :mod:`verification.perf`); default the body itself.
+
+    Raises
+    ------
+    CompilerUnavailableError
+        Without a C compiler.
+    """
+    if not have_compiler():
+        raise CompilerUnavailableError("the compiled closed loop needs a C compiler (set $CC)")
+    return _cp_event_loop(build_cp_closed_loop_body(WINDOW) if body is None else body)
+
+
+@cache
+def _cp_event_loop(body: ca.Function) -> CompiledEventLoop:
+    return CompiledEventLoop(build_cp_advance_due(), build_cp_plan_advance(), body,
+                             per_sample=(2,), p_index=7, lookahead=WINDOW,
+                             adjust_due=build_cp_adjust_due(),
+                             adjust=_build_cp_closed_loop_adjust(WINDOW),
+                             adjust_inputs=(3, 4, 7))  # fmt: skip
 
 
 def closed_loop_columns(

@@ -18,7 +18,26 @@ report) and ``perf.json``:
    for a linear cost;
 5. campaigns (:mod:`verification.campaign.bench`): walks per second in-process and through
    the native FMUs on one core, the per-period cost breakdown, and 2 vs 1 Dask workers
-   (group ``campaign``: the "x real time" column holds walks per second there).
+   (group ``campaign``: the "x real time" column holds walks per second there);
+6. the controller period of the generated code (:func:`period_rows`), ns per period over the
+   inputs of the benchmark walk, from a C driver (one loop over the walk's periods per
+   Function, built with :func:`~cpmodel.codegen.compile_source`): the whole period before
+   (one SX graph: every case of the projection and the polygon's edges every period) and
+   after (the projection's outside cases in a short-circuit branch, the edges once per
+   phase), checked bit for bit, and its parts (targets, swing feet, eqs. 7 and 12, the
+   projection's edges / inside test / outside cases, the plant);
+7. the in-process walk (:func:`walk_rows`): the compiled loop with the body before and after,
+   on the same inputs (records compared bit for bit), and the whole :func:`simulate_cp`
+   call, CPT and CPS.
+
+8. the native controller's model cost per ``fmi2DoStep`` (:func:`controller_step_rows`):
+   ``cp_controller`` (advance, step adjustment, period) timed period by period over the
+   benchmark walk and a walk with step adjustment and a push: median and worst period, and
+   the plan advance alone, warm.
+
+Groups 6 and 7 measure CPU time of the calling thread (not wall time) and take the minimum
+over interleaved rounds: the machine is shared, and a descheduled thread is not the code's
+cost.
 
 Only ratios measured in the same run mean anything: absolute times drift on a shared machine.
 There are no thresholds here; the targets of the issues are printed next to the numbers.
@@ -27,6 +46,7 @@ There are no thresholds here; the targets of the issues are printed next to the 
 from __future__ import annotations
 
 import json
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -35,15 +55,40 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from cpmodel.codegen import CtypesFunction
-from cpmodel.cp_control import ControlMode
-from cpmodel.cp_system import build_cp_controller
+from cpmodel.codegen import CtypesFunction, compile_source
+from cpmodel.cp_control import ControlMode, build_cp_control_law, build_cps_dT
+from cpmodel.cp_system import (
+    DERIVED_FIELDS,
+    RECORD_FIELDS,
+    build_cp_control_output,
+    build_cp_controller,
+    build_cp_controller_step,
+    build_cp_period_targets,
+    build_cp_plan_advance,
+    build_cp_plan_init,
+    build_swing_feet,
+    layout,
+    plan_row_index,
+)
 from cpmodel.fast import BufferedFunction
-from cpmodel.gait import controller_parameter_values, default_gait, parameter_vector
-from cpmodel.plant import LipPlantParameters
-from cpmodel.simulation import simulate_cp
+from cpmodel.gait import (
+    GaitPlan,
+    controller_parameter_values,
+    default_gait,
+    initial_window,
+    parameter_vector,
+)
+from cpmodel.lip import build_capture_point
+from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
+from cpmodel.projection import (
+    build_polygon_edges,
+    build_projection,
+    build_projection_inside,
+    build_projection_outside,
+)
+from cpmodel.simulation import PushProfile, build_cp_closed_loop_body, cp_event_loop, simulate_cp
 
-__all__ = ["PerfRow", "run_perf"]
+__all__ = ["PerfRow", "controller_step_rows", "period_rows", "run_perf", "walk_rows"]
 
 
 @dataclass(frozen=True)
@@ -299,6 +344,9 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
     rows += _biped_rows(fmu_dir, native)
     rows += _scaling_rows(native, (1, 10) if quick else (1, 10, 100))
     rows += _campaign_rows(quick)
+    rows += period_rows(repeat)
+    rows += walk_rows(repeat)
+    rows += controller_step_rows(repeat)
     _write(out, rows)
     if verbose:
         print((out / "perf.md").read_text())
@@ -336,6 +384,29 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
         lines.append(f"- in-process CPT with the plan inside F vs. the pre-sampled plan "
                      f"(the path before F), same run: {ip.us_per_call / before.us_per_call:.2f}"
                      "x the time per macro step")  # fmt: skip
+    period = {m: (by.get(f"{m}: whole period (cp_control_output), before: branch-free SX, "
+                         "edges every period"),
+                  by.get(f"{m}: whole period (cp_control_output), after: outside cases in a "
+                         "branch, edges per phase")) for m in ("CPT", "CPS")}  # fmt: skip
+    for m, (pb, pa) in period.items():
+        if pb and pa:
+            lines.append(f"- {m} control period in generated C, before -> after the projection "
+                         f"branch: {pb.us_per_call:.0f} -> {pa.us_per_call:.0f} ns "
+                         f"({pb.us_per_call / pa.us_per_call:.2f}x; the campaign moonshot "
+                         "of 1000 walks/s is ~150 ns per period for everything)")  # fmt: skip
+    for m in ("CPT", "CPS"):
+        wb = by.get(f"{m}: compiled loop, before: branch-free body, edges every period")
+        wa = by.get(f"{m}: compiled loop, after: outside cases in a branch, edges per phase")
+        ws = by.get(f"{m}: simulate_cp (after)")
+        if wb and wa and ws:
+            lines.append(f"- {m} in-process walk: compiled loop {wb.note.split(' CPU')[0]} -> "
+                         f"{wa.note.split(' CPU')[0]} CPU, whole simulate_cp "
+                         f"{ws.note.split(' CPU')[0]}")  # fmt: skip
+    worst = [r for r in rows if r.group == _NATIVE and r.name.endswith("worst period")]
+    if worst:
+        w = max(worst, key=lambda r: r.us_per_call)
+        lines.append(f"- native controller <= 10 µs per fmi2DoStep (issue 10): worst period of "
+                     f"cp_controller {w.us_per_call:.1f} µs ({w.name.split(':')[0]}, {w.note})")
     lines += ["", "What dominates: in the pythonfmu pair, the Python slaves (about 2 µs per FMI "
               "call inside pythonfmu's wrapper plus the controller period itself, see the FMI "
               "call costs); in the native pair, the FMI calls themselves; in the Python loop "
@@ -346,3 +417,389 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
               "remeasured here).", ""]  # fmt: skip
     (out / "perf.md").write_text("\n".join(lines))
     (out / "perf.json").write_text(json.dumps([asdict(r) for r in rows], indent=2))
+
+
+# ------------------------------------------------------------------ the controller period in C
+_PERIOD = "controller period, generated C (ns per period, benchmark walk inputs)"
+_WALK = "in-process walk (benchmark, compiled loop)"
+
+
+def _walk_inputs(
+    mode: ControlMode, plan: GaitPlan | None = None, push: PushProfile | None = None
+) -> dict[str, np.ndarray]:
+    """Per-period inputs of the controller's parts over a benchmark walk: the walk of
+    :func:`simulate_cp`, its measured COM states fed period by period to ``cp_controller``
+    (whose outputs must be the walk's, checked here), one row per period."""
+    plan = default_gait() if plan is None else plan
+    res = simulate_cp(plan, mode, push=push)
+    c = res.columns
+    n = len(c["time"])
+    xy = {k: np.c_[c[f"{k}_x"], c[f"{k}_y"]] for k in ("com", "zmp", "zmp_cmd", "cp_des")}
+    vel = np.c_[c["com_vx"], c["com_vy"]]
+    p = parameter_vector(controller_parameter_values(plan.params, mode=mode))
+    f = build_cp_controller()
+    buf = BufferedFunction(f)
+    table = plan.records
+    x = np.asarray(build_cp_plan_init()(initial_window(table), p)).ravel()
+    outs = {f.name_out(j): np.empty((n, f.numel_out(j))) for j in range(f.n_out())}
+    x_in, rows = np.empty((n, len(x))), np.empty((n, len(RECORD_FIELDS)))
+    for i in range(n):
+        row = table[plan_row_index(int(x[0]), len(table))]
+        x_in[i], rows[i] = x, row
+        for j, value in enumerate((x, c["time"][i], xy["com"][i], vel[i], p, row)):
+            buf.inputs[j][:] = value
+        buf.evaluate()
+        for j in range(f.n_out()):
+            outs[f.name_out(j)][i] = buf.outputs[j]
+        x = buf.outputs[0]
+    if not (np.array_equal(outs["zmp_cmd"], xy["zmp_cmd"])
+            and np.array_equal(outs["cp_desired"], xy["cp_des"])):  # fmt: skip
+        raise RuntimeError("cp_controller stepped by hand differs from the walk")
+    lay = layout()
+    xs = outs["x_next"]  # the state each period's outputs are computed for
+    rec0 = xs[:, lay.records][:, : len(RECORD_FIELDS)]
+    t_start = xs[:, lay.derived][:, DERIVED_FIELDS.index("t_start")]
+    r = {name: i for i, name in enumerate(RECORD_FIELDS)}
+    lip = LipPlant(LipPlantParameters(), plan.com_start, np.zeros(2))
+    omega = np.sqrt(plan.params.gravity / plan.params.com_height)
+    return {
+        "x": xs, "t": c["time"][:, None], "com": xy["com"], "com_vel": vel, "p": p,
+        "x_in": x_in, "next_record": rows,  # cp_controller's x (before the advance)
+        "cp": outs["cp"], "zmp_desired": outs["zmp_desired"], "cp_desired": outs["cp_desired"],
+        "dT": outs["dT"], "omega": np.array([omega]), "vertices": xs[:, lay.vertices],
+        "n_vertices": xs[:, [lay.n_vertices]], "case": outs["projection_case"][:, 0],
+        "edge_directions": xs[:, lay.edges][:, :-1], "tolerance": xs[:, lay.edges][:, -1:],
+        # swing_feet
+        "support": rec0[:, [r["support"]]], "time_in_phase": np.maximum(c["time"] - t_start,
+                                                                         0.0)[:, None],
+        "duration": rec0[:, [r["duration"]]], "phase_duration": rec0[:, [r["duration"]]],
+        "dT_min": np.array([plan.params.dT_min]), "start": xs[:, lay.feet_start],
+        "end": rec0[:, r["left_x"] : r["right_yaw"] + 1],
+        "swing_height": rec0[:, [r["swing_height"]]],
+        # the LIP plant (ideal, no bias: its state is the columns com, com_vel, zmp)
+        "state": np.c_[xy["com"][:, 0], vel[:, 0], xy["zmp"][:, 0], xy["com"][:, 1], vel[:, 1],
+                       xy["zmp"][:, 1]],
+        "com_bias": np.zeros(2), "zmp_cmd": outs["zmp_cmd"], "push_force": np.zeros((n, 2)),
+        "Ad": lip.Ad.ravel(order="F"), "Bd": lip.Bd.ravel(order="F"),
+    }  # fmt: skip
+
+
+class _CBench:
+    """Functions generated as C with one timing driver each (a loop over the periods of a
+    walk, inputs and outputs advancing per period), compiled by
+    :func:`~cpmodel.codegen.compile_source` and called through ctypes."""
+
+    def __init__(self, functions: list[ca.Function]) -> None:
+        import ctypes
+
+        gen = ca.CodeGenerator("period_bench.c", {"with_header": False, "casadi_real": "double"})
+        for f in functions:
+            gen.add(f)
+        with tempfile.TemporaryDirectory() as tmp:
+            gen.generate(tmp + "/")
+            src = Path(tmp, "period_bench.c").read_text()
+        for f in functions:
+            src += f"""
+CASADI_SYMBOL_EXPORT int bench_{f.name()}(long long n, long long reps, const double **in,
+    const long long *si, double **out, const long long *so, double *each) {{
+  const casadi_real *arg[{f.sz_arg() + 1}];
+  casadi_real *res[{f.sz_res() + 1}];
+  casadi_int iw[{f.sz_iw() + 1}];
+  casadi_real w[{f.sz_w() + 1}];
+  struct timespec a, b;
+  double ns;
+  long long r, i;
+  int j;
+  for (r = 0; r < reps; ++r) for (i = 0; i < n; ++i) {{
+    for (j = 0; j < {f.n_in()}; ++j) arg[j] = in[j] + si[j] * i;
+    for (j = 0; j < {f.n_out()}; ++j) res[j] = out[j] + so[j] * i;
+    if (each) clock_gettime(CLOCK_MONOTONIC, &a);
+    if ({f.name()}(arg, res, iw, w, 0)) return 1;
+    if (each) {{ /* each call timed: the minimum over the repetitions */
+      clock_gettime(CLOCK_MONOTONIC, &b);
+      ns = 1e9 * (double)(b.tv_sec - a.tv_sec) + (double)(b.tv_nsec - a.tv_nsec);
+      if (r == 0 || ns < each[i]) each[i] = ns;
+    }}
+  }}
+  return 0;
+}}
+"""
+        self._ctypes = ctypes
+        src = "#define _POSIX_C_SOURCE 199309L\n#include <time.h>\n" + src  # clock_gettime
+        self._lib = ctypes.CDLL(str(compile_source(src, "period_bench")))
+        self._functions = {f.name(): f for f in functions}
+
+    def prepare(
+        self, name: str, inputs: dict[str, np.ndarray], rows: np.ndarray | None = None,
+        rename: dict[str, str] | None = None,
+    ) -> tuple[Callable[..., float], list[np.ndarray], int]:  # fmt: skip
+        """``(call, outputs, n)``: ``call(reps)`` runs ``name`` ``reps`` times over the
+        ``n`` periods (``rows``: a subset) and returns the CPU time of the calling thread
+        [s] (not the wall time: on a shared machine the thread is descheduled now and then);
+        ``outputs`` are its outputs per period after a call; ``call(reps, each)`` also
+        writes the minimum over the repetitions of each period's call [ns] into ``each``.
+        Inputs are taken from ``inputs`` by name (``rename``: input name -> key)."""
+        ct = self._ctypes
+        f = self._functions[name]
+        n_all = len(inputs["t"])
+        idx = np.arange(n_all) if rows is None else np.asarray(rows)
+        n = len(idx)
+        args, strides = [], []
+        for j in range(f.n_in()):
+            a = np.asarray(inputs[(rename or {}).get(f.name_in(j), f.name_in(j))], dtype=float)
+            per_period = a.ndim == 2 and a.shape[0] == n_all
+            a = np.ascontiguousarray(a[idx] if per_period else a.ravel())
+            if (a.shape[1] if per_period else a.size) != f.numel_in(j):
+                raise ValueError(f"{name}: input {f.name_in(j)} has the wrong size")
+            args.append(a)
+            strides.append(f.numel_in(j) if per_period else 0)
+        outs = [np.zeros((n, f.numel_out(j))) for j in range(f.n_out())]
+        pd = ct.POINTER(ct.c_double)
+        in_p = (pd * len(args))(*[a.ctypes.data_as(pd) for a in args])
+        out_p = (pd * len(outs))(*[o.ctypes.data_as(pd) for o in outs])
+        si = (ct.c_longlong * len(args))(*strides)
+        so = (ct.c_longlong * len(outs))(*[o.shape[1] for o in outs])
+        fn = getattr(self._lib, f"bench_{name}")
+
+        keep = (args, outs, in_p, out_p, si, so)  # alive as long as call
+
+        def call(reps: int, each: np.ndarray | None = None, keep: object = keep) -> float:
+            t0 = time.thread_time()
+            ptr = None if each is None else each.ctypes.data_as(pd)
+            if fn(ct.c_longlong(n), ct.c_longlong(reps), in_p, si, out_p, so, ptr) != 0:
+                raise RuntimeError(f"{name} returned an error")
+            return time.thread_time() - t0
+
+        call(1)
+        return call, outs, n
+
+
+def _interleaved_ns(calls: dict[str, tuple[Callable[[int], float], int]],
+                    rounds: int) -> dict[str, float]:  # fmt: skip
+    """ns per call of each ``(call, n)``: the minimum over ``rounds`` rounds that run every
+    call once in turn (about 10 ms each): the least disturbed sample on a shared machine."""
+    reps = {k: max(1, round(0.01 / max(c(1), 1e-6))) for k, (c, _n) in calls.items()}
+    best = dict.fromkeys(calls, np.inf)
+    for _ in range(rounds):
+        for k, (c, n) in calls.items():
+            best[k] = min(best[k], 1e9 * c(reps[k]) / (reps[k] * n))
+    return best
+
+
+def _period_before() -> ca.Function:
+    """The control period as generated before the projection's branch: one SX Function of
+    the same Functions (:func:`~cpmodel.cp_system.build_cp_period_targets`, eqs. 7 and 12,
+    the all-cases :func:`~cpmodel.projection.build_projection`), so every case of the
+    projection and the polygon's edges are computed every period. Outputs as
+    ``cp_control_output`` (compared bit for bit)."""
+    lay = layout()
+    f = build_cp_control_output()
+    x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    p = ca.SX.sym("p", f.numel_in(4))
+    cp_des, dT, w, cp_ref, fl, fr, support, k, done = build_cp_period_targets()(x, t, p)
+    cp = build_capture_point()(com, vel, w)
+    p_d = build_cp_control_law()(cp, cp_des, w, dT)
+    verts = ca.reshape(x[lay.vertices], 2, lay.max_vertices)
+    p_p, case = build_projection()(p_d, cp, cp_des, verts, x[lay.n_vertices])
+    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done]
+    return ca.Function("cp_control_output_before", [x, t, com, vel, p], outs,
+                       f.name_in(), f.name_out(), {"cse": True})  # fmt: skip
+
+
+def _step_before() -> ca.Function:
+    """``cp_controller_step`` before the branch: eqs. 7, 12 and the all-cases projection in
+    one SX Function."""
+    f = build_cp_controller_step()
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    cpd, dT, w = ca.SX.sym("cp_desired", 2), ca.SX.sym("dT"), ca.SX.sym("omega")
+    verts, nv = ca.SX.sym("vertices", 2, f.size2_in(5)), ca.SX.sym("n_vertices")
+    cp = build_capture_point()(com, vel, w)
+    p_d = build_cp_control_law()(cp, cpd, w, dT)
+    p_p, case = build_projection(f.size2_in(5))(p_d, cp, cpd, verts, nv)
+    return ca.Function("cp_controller_step_before", [com, vel, cpd, dT, w, verts, nv],
+                       [cp, p_d, p_p, case], f.name_in(), f.name_out())  # fmt: skip
+
+
+def _body_before() -> ca.Function:
+    """The closed-loop body (:func:`~cpmodel.simulation.build_cp_closed_loop_body`) with
+    :func:`_period_before` in place of ``cp_control_output``, one SX Function."""
+    f = build_cp_closed_loop_body()
+    args = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    state, t, push, bias, w, ad, bd, p = args
+    plant = ca.reshape(state[:6], 3, 2)
+    com, vel, zmp, _cp = build_lip_plant_output()(plant, bias, w)
+    y = _period_before()(state[6:], t, com, vel, p)
+    nxt = build_lip_plant_step()(plant, y[2], push, ad, bd)
+    record = ca.vertcat(com, vel, zmp, *y)  # the rows of CLOSED_LOOP_RECORD
+    return ca.Function("cp_closed_loop_body_before", args, [ca.vec(nxt), record],
+                       f.name_in(), f.name_out(), {"cse": True})  # fmt: skip
+
+
+def _identical(a: list[np.ndarray], b: list[np.ndarray]) -> bool:
+    """Bit for bit (``-0.0`` differs from ``0.0``)."""
+    return all(x.shape == y.shape and np.array_equal(x.view(np.int64), y.view(np.int64))
+               for x, y in zip(a, b, strict=True))  # fmt: skip
+
+
+def period_rows(repeat: int = 5) -> list[PerfRow]:
+    """The controller period of the generated code, before (:func:`_period_before`: every
+    case of the projection and the polygon's edges every period) and after (the outside
+    cases in a short-circuit branch, the edges per phase), and its parts, over the periods
+    of the benchmark walk (CPT; the whole period also for CPS), from one C driver, all
+    interleaved in one measurement."""
+    control = build_cp_control_output()
+    parts = [control, _period_before(), build_cp_controller_step(), _step_before(),
+             build_cp_period_targets(), build_swing_feet(), build_cps_dT(),
+             build_capture_point(), build_cp_control_law(), build_projection(),
+             build_polygon_edges(), build_projection_inside(), build_projection_outside(),
+             build_lip_plant_output(), build_lip_plant_step()]  # fmt: skip
+    bench = _CBench(parts)
+    labels = (
+        ("cp_controller_step_before", "law + projection (cp_controller_step), before", False),
+        ("cp_controller_step", "law + projection (cp_controller_step), after", False),
+        ("cp_period_targets", "targets, eq. 13, feet (cp_period_targets)", False),
+        ("swing_feet", "  of which swing feet (swing_feet)", False),
+        ("cps_dT", "  of which CPS dT (cps_dT)", False),
+        ("capture_point", "eq. 7 (capture_point)", False),
+        ("cp_control_law", "eq. 12 (cp_control_law)", False),
+        ("project_zmp", "projection, all cases (project_zmp, SX)", False),
+        ("polygon_edges", "projection, the polygon's edges (after: per phase; before: every "
+                          "period)", False),
+        ("project_zmp_inside", "projection, inside test (case 1) on the phase's edges", False),
+        ("project_zmp_outside", "projection, outside cases, per call (runs when outside)",
+         True),
+        ("lip_plant_output", "LIP plant output", False),
+        ("lip_plant_step", "LIP plant step", False),
+    )  # fmt: skip
+    calls, notes = {}, {}
+    for mode in (ControlMode.CPT, ControlMode.CPS):
+        inputs = _walk_inputs(mode)
+        m = mode.name
+        outside = np.flatnonzero(inputs["case"] != 1.0)
+        notes[m] = f"{len(outside)} of {len(inputs['t'])} periods outside the polygon"
+        after, out_a, n = bench.prepare(control.name(), inputs)
+        before, out_b, _ = bench.prepare("cp_control_output_before", inputs)
+        calls[f"{m} after"], calls[f"{m} before"] = (after, n), (before, n)
+        notes[f"{m} same"] = _identical(out_a, out_b)
+        if mode is ControlMode.CPT:
+            for name, _label, sub in labels:
+                if not sub or len(outside):
+                    c, _o, k = bench.prepare(name, inputs, outside if sub else None)
+                    calls[name] = (c, k)
+    ns = _interleaved_ns(calls, rounds=3 * repeat)
+    rows: list[PerfRow] = []
+    for m in ("CPT", "CPS"):
+        same = "identical outputs" if notes[f"{m} same"] else "OUTPUTS DIFFER"
+        b, a = ns[f"{m} before"], ns[f"{m} after"]
+        rows += [PerfRow(_PERIOD, f"{m}: whole period (cp_control_output), before: branch-free "
+                                  "SX, edges every period", b, note=notes[m]),
+                 PerfRow(_PERIOD, f"{m}: whole period (cp_control_output), after: outside "
+                                  "cases in a branch, edges per phase", a,
+                         note=f"{b / a:.2f}x faster; {same} bit for bit")]  # fmt: skip
+    rows += [PerfRow(_PERIOD, f"CPT: {label}", ns[name], note=notes["CPT"] if sub else "")
+             for name, label, sub in labels if name in ns]  # fmt: skip
+    return rows
+
+
+def walk_rows(repeat: int = 5) -> list[PerfRow]:
+    """The in-process benchmark walk (:func:`simulate_cp`, CPT and CPS): the compiled loop
+    with the body before the branch (:func:`_body_before`) and with the branch (after) on
+    the same inputs, interleaved, and the whole ``simulate_cp`` call (after). CPU time of
+    the thread, the minimum of ``3 * repeat`` runs."""
+    plan = default_gait()
+    pp = LipPlantParameters()
+    t = plan.time_grid(pp.Ts)
+    n = len(t)
+    lip = LipPlant(pp, plan.com_start, np.zeros(2))
+    table = plan.records
+    loops = {"before: branch-free body, edges every period": cp_event_loop(_body_before()),
+             "after: outside cases in a branch, edges per phase": cp_event_loop()}  # fmt: skip
+
+    def cpu(fn: Callable[[], object]) -> float:
+        t0 = time.thread_time()
+        fn()
+        return time.thread_time() - t0
+
+    rows = []
+    for mode in (ControlMode.CPT, ControlMode.CPS):
+        p = parameter_vector(controller_parameter_values(plan.params, mode=mode))
+        x0 = np.asarray(build_cp_plan_init()(initial_window(table), p)).ravel()
+        state0 = np.concatenate([lip.state.ravel(order="F"), x0])
+        args = (t.reshape(n, 1), np.zeros((n, 2)), np.zeros(2), pp.omega,
+                lip.Ad.ravel(order="F"), lip.Bd.ravel(order="F"), p)  # fmt: skip
+        runs: dict[str, Callable[[], object]] = {
+            label: (lambda lp=loop, s0=state0, a=args: lp(n, s0, *a, table=table))
+            for label, loop in loops.items()
+        }
+        runs["simulate_cp (after)"] = lambda md=mode: simulate_cp(plan, md, plant=pp)
+        before, after = (loop(n, state0, *args, table=table) for loop in loops.values())
+        same = _identical(list(before), list(after))
+        best = dict.fromkeys(runs, np.inf)
+        for _ in range(3 * repeat):
+            for label, run in runs.items():
+                best[label] = min(best[label], cpu(run))
+        for label, wall in best.items():
+            note = f"{1e3 * wall:.3f} ms CPU per walk ({1 / wall:.0f} walks/s), {n} periods"
+            if label.startswith("after"):
+                note += f"; {best[next(iter(loops))] / wall:.2f}x faster; records " + (
+                    "identical bit for bit" if same else "DIFFER")
+            rows.append(PerfRow(_WALK, f"{mode.name}: " + (label if label.startswith("simulate")
+                                                           else f"compiled loop, {label}"),
+                                1e6 * wall / n, plan.duration / wall, note))  # fmt: skip
+    return rows
+
+
+_NATIVE = "native controller model per fmi2DoStep (cp_controller, generated C, per period)"
+
+
+def controller_step_rows(repeat: int = 5) -> list[PerfRow]:
+    """The per-period cost of ``cp_controller`` (:func:`~cpmodel.cp_system.build_cp_controller`:
+    plan advance, step adjustment and the period; the generated code the native
+    ``CapturePointController`` runs in each ``fmi2DoStep``, without the FMI bookkeeping):
+    every period timed on its own (the minimum over ``3 * repeat`` runs of the walk, so a
+    preempted call does not count), median and worst case, over the benchmark walk (CPT,
+    CPS) and a walk with ``step_adjustment`` = 2 (location and timing) and a 150 N push
+    (issue 10's target: <= 10 µs per fmi2DoStep)."""
+    f, advance = build_cp_controller(), build_cp_plan_advance()
+    bench = _CBench([f, advance])
+    push = PushProfile((150.0, 40.0), 2.1, 0.1)
+    rows = []
+    for label, mode, plan, pp in (
+        ("benchmark walk, CPT", ControlMode.CPT, default_gait(), None),
+        ("benchmark walk, CPS", ControlMode.CPS, default_gait(), None),
+        ("step_adjustment 2, 150 N push, CPT", ControlMode.CPT,
+         default_gait(step_adjustment="timing"), push),
+        ("step_adjustment 2, 150 N push, CPS", ControlMode.CPS,
+         default_gait(step_adjustment="timing"), push),
+    ):  # fmt: skip
+        inputs = _walk_inputs(mode, plan, pp)
+        call, outs, n = bench.prepare(f.name(), inputs, rename={"x": "x_in"})
+        each = np.zeros(n)
+        call(3 * repeat, each)
+        if not np.array_equal(outs[0], inputs["x"]):
+            raise RuntimeError("cp_controller in the C driver differs from the walk")
+        k = int(np.argmax(each))
+        x_in = inputs["x_in"]
+        adjusted = float(np.count_nonzero(np.any(outs[0] != x_in, axis=1)))
+        where = ("a phase change" if outs[0][k, 0] != x_in[k, 0] else
+                 "a step adjustment" if np.any(outs[0][k] != x_in[k]) else "a plain period")
+        plain = np.all(outs[0] == x_in, axis=1)
+        rows.append(PerfRow(_NATIVE, f"{label}: median period", float(np.median(each)) / 1e3,
+                            note=f"{adjusted:.0f} of {n} periods change the state (advance or "
+                                 "adjustment); worst of the others "
+                                 f"{np.max(each[plain]) / 1e3:.2f} µs"))  # fmt: skip
+        rows.append(PerfRow(_NATIVE, f"{label}: worst period", each[k] / 1e3,
+                            note=f"at t = {inputs['t'][k, 0]:.3f} s ({where})"))  # fmt: skip
+        changes = np.flatnonzero(outs[0][:, 0] != x_in[:, 0])
+        if label.startswith("benchmark walk, CPT") and len(changes):
+            # the phase changes' plan advance alone, called again and again: warm caches
+            call_a, _o, k_a = bench.prepare(advance.name(), inputs, changes,
+                                            rename={"x": "x_in"})  # fmt: skip
+            warm = np.zeros(k_a)
+            call_a(20 * repeat, warm)
+            rows.append(PerfRow(_NATIVE, f"{label}: plan advance alone, warm (cp_plan_advance)",
+                                float(np.max(warm)) / 1e3,
+                                note="worst of the phase changes; in a walk it runs once per "
+                                     "phase, its generated code cold in the caches"))  # fmt: skip
+    return rows
