@@ -150,11 +150,16 @@ from cpmodel.lip import GRAVITY, build_capture_point, build_lip_dynamics
 from cpmodel.plant import build_zmp_lag_dynamics
 
 __all__ = [
+    "DEFAULT_POLE_FACTOR",
+    "DEFAULT_WEIGHTS",
+    "PATTERN_DT",
     "PatternResult",
     "PreviewGains",
     "PreviewPatternGenerator",
     "PreviewState",
     "ZmpComStabilizer",
+    "build_cart_table",
+    "build_pole_placement",
     "build_preview_control",
     "build_preview_stabilizer",
     "cart_table_matrices",
@@ -164,6 +169,12 @@ __all__ = [
 #: Tolerance [in samples] when mapping a time onto the 5 ms sample grid, so that e.g.
 #: ``0.8 / 0.005 = 159.99999999999997`` counts as sample 160.
 _GRID_TOL = 1e-9
+#: Sample time of the pattern generator's cart-table model [s] (Kajita 2003: 5 ms).
+PATTERN_DT = 0.005
+#: Default weights ``(Qe, Qx, R)`` of the preview LQR (Kajita 2003; :func:`compute_preview_gains`).
+DEFAULT_WEIGHTS: tuple[float, float, float] = (1.0, 0.0, 1e-6)
+#: Default COM-error poles of the stabiliser, as a multiple of omega (both at -2 omega).
+DEFAULT_POLE_FACTOR = -2.0
 
 
 def _readonly(arr: np.ndarray, dtype: type = float) -> np.ndarray:
@@ -177,10 +188,24 @@ def _readonly(arr: np.ndarray, dtype: type = float) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 
 
+@cache
+def build_cart_table() -> ca.Function:
+    """``(com_height, gravity, dt) -> (A, B, C)``: the discrete cart-table model (Kajita 2003)
+    with the jerk held over ``dt`` (module docstring; :func:`cart_table_matrices`)."""
+    zc, g, h = ca.SX.sym("com_height"), ca.SX.sym("gravity"), ca.SX.sym("dt")
+    A = ca.SX.eye(3)
+    A[0, 1], A[0, 2], A[1, 2] = h, h * h / 2.0, h
+    B = ca.vertcat(h**3 / 6.0, h * h / 2.0, h)
+    C = ca.horzcat(1.0, 0.0, -zc / g)
+    return ca.Function("cart_table", [zc, g, h], [A, B, C], ["com_height", "gravity", "dt"],
+                       ["A", "B", "C"])  # fmt: skip
+
+
 def cart_table_matrices(
-    com_height: float, gravity: float = GRAVITY, dt: float = 0.005
+    com_height: float, gravity: float = GRAVITY, dt: float = PATTERN_DT
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Discrete cart-table model (Kajita 2003) with the jerk held over ``dt``.
+    """Discrete cart-table model (Kajita 2003) with the jerk held over ``dt``
+    (:func:`build_cart_table` evaluated).
 
     Parameters
     ----------
@@ -203,10 +228,8 @@ def cart_table_matrices(
     z_c = check_positive(com_height, "com_height", "m")
     g = check_positive(gravity, "gravity", "m/s^2")
     h = check_positive(dt, "dt", "s")
-    A = np.array([[1.0, h, h * h / 2.0], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
-    B = np.array([h**3 / 6.0, h * h / 2.0, h])
-    C = np.array([1.0, 0.0, -z_c / g])
-    return A, B, C
+    A, B, C = (np.array(m) for m in build_cart_table()(z_c, g, h))
+    return A, B.ravel(), C.ravel()
 
 
 @dataclass(frozen=True, eq=False)
@@ -282,11 +305,11 @@ def _augmented(
 def compute_preview_gains(
     com_height: float,
     gravity: float = GRAVITY,
-    dt: float = 0.005,
+    dt: float = PATTERN_DT,
     horizon: float = 1.6,
-    Qe: float = 1.0,
-    Qx: float = 0.0,
-    R: float = 1e-6,
+    Qe: float = DEFAULT_WEIGHTS[0],
+    Qx: float = DEFAULT_WEIGHTS[1],
+    R: float = DEFAULT_WEIGHTS[2],
 ) -> PreviewGains:
     r"""Kajita 2003 preview gains from python-control's ``dlqr`` (DARE) and Kajita's recursion.
 
@@ -815,6 +838,18 @@ class PreviewPatternGenerator:
 
 
 @cache
+def build_pole_placement() -> ca.Function:
+    r"""``(omega, pole_sum, pole_product) -> (gain_position, gain_velocity)``: the gains placing
+    the COM-error poles (no lag) with :math:`\lambda_1 + \lambda_2` and
+    :math:`\lambda_1\lambda_2`: :math:`K_v = -(\lambda_1 + \lambda_2)/\omega^2`,
+    :math:`K_x = 1 + \lambda_1\lambda_2/\omega^2` (module docstring)."""
+    w, s, p = ca.SX.sym("omega"), ca.SX.sym("pole_sum"), ca.SX.sym("pole_product")
+    return ca.Function("pole_placement", [w, s, p], [1.0 + p / w**2, -s / w**2],
+                       ["omega", "pole_sum", "pole_product"],
+                       ["gain_position", "gain_velocity"])  # fmt: skip
+
+
+@cache
 def build_preview_stabilizer() -> ca.Function:
     """Stabiliser law, 2-D: ``(com, com_vel, com_ref, com_vel_ref, zmp_ref, gain_position,
     gain_velocity) -> (zmp_cmd)`` with ``zmp_cmd = zmp_ref + Kx (com - com_ref) + Kv (...)``."""
@@ -918,7 +953,7 @@ class ZmpComStabilizer:
         """
         w = check_positive(omega, "omega", "1/s")
         if poles is None:
-            poles = (-2.0 * w, -2.0 * w)
+            poles = (DEFAULT_POLE_FACTOR * w, DEFAULT_POLE_FACTOR * w)
         try:
             lam = np.array(poles, dtype=complex)
         except (TypeError, ValueError):
@@ -931,9 +966,9 @@ class ZmpComStabilizer:
         conj_pair = np.isclose(lam[0], np.conj(lam[1]), rtol=1e-12, atol=0.0)
         if not (real_pair or conj_pair):
             raise InvalidParameterError("poles", poles, "both real or a complex-conjugate pair")
-        kv = float(-(lam[0] + lam[1]).real) / w**2
-        kx = 1.0 + float((lam[0] * lam[1]).real) / w**2
-        return cls(w, kx, kv)
+        kx, kv = build_pole_placement()(w, float((lam[0] + lam[1]).real),
+                                        float((lam[0] * lam[1]).real))  # fmt: skip
+        return cls(w, float(kx), float(kv))
 
     @classmethod
     def from_lqr(

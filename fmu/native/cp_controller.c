@@ -197,23 +197,26 @@ static int straight_table(cpw_instance *c, ctrl_t *m) {
     return 0;
 }
 
-/* repr() of the GaitParameters of the FMU's parameters, shortened as cpmodel.errors._short
- * does (77 characters + "...") */
-static void gait_repr(const cpw_instance *c, char *out, size_t n) {
-    static const int VRS[] = {VR_step_length, VR_step_width, VR_step_time, VR_foot_length,
-                              VR_foot_width, VR_com_height, VR_gravity, VR_initial_ds_time,
-                              VR_final_ds_time, VR_dT, VR_dT_min, VR_swing_height};
+/* repr() of the GaitParameters of the parameter vector m->p (the FMU's parameters; a field
+ * the model has no parameter for holds its default), shortened as cpmodel.errors._short does
+ * (77 characters + "...") */
+static void gait_repr(const ctrl_t *m, char *out, size_t n) {
+    static const int IX[] = {CPW_P_IX_step_length, CPW_P_IX_step_width, CPW_P_IX_step_time,
+                             CPW_P_IX_foot_length, CPW_P_IX_foot_width, CPW_P_IX_com_height,
+                             CPW_P_IX_gravity, CPW_P_IX_initial_ds_time,
+                             CPW_P_IX_final_ds_time, CPW_P_IX_dT, CPW_P_IX_dT_min,
+                             CPW_P_IX_swing_height};
     static const char *const NAMES[] = {"step_length", "step_width", "step_time",
                                         "foot_length", "foot_width", "com_height", "gravity",
                                         "initial_ds_time", "final_ds_time", "dT", "dT_min",
                                         "swing_height"};
     char text[1024], v[48];
     size_t k, len;
-    snprintf(text, sizeof text, "GaitParameters(n_steps=%d", c->i[VR_n_steps]);
-    for (k = 0; k < sizeof VRS / sizeof VRS[0]; ++k) {
+    snprintf(text, sizeof text, "GaitParameters(n_steps=%d", (int)m->p[CPW_P_IX_n_steps]);
+    for (k = 0; k < sizeof IX / sizeof IX[0]; ++k) {
         len = strlen(text);
         snprintf(text + len, sizeof text - len, ", %s=%s", NAMES[k],
-                 cpw_repr(c->r[VRS[k]], v, sizeof v));
+                 cpw_repr(m->p[IX[k]], v, sizeof v));
     }
     len = strlen(text);
     /* (the rest is past the 80 characters the message keeps) */
@@ -263,7 +266,7 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
     }
     if (worst_margin < 0.0) {
         char zx[48], zy[48], params[96];
-        gait_repr(c, params, sizeof params);
+        gait_repr(m, params, sizeof params);
         snprintf(err, nerr,
                  "`params` must be a plan whose ideal ZMP stays inside the support polygons, "
                  "got %s (phase %d ideal ZMP [%s, %s] is %.4f m outside)", params, worst,
