@@ -204,8 +204,9 @@ def build_cart_table() -> ca.Function:
 def cart_table_matrices(
     com_height: float, gravity: float = GRAVITY, dt: float = PATTERN_DT
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Discrete cart-table model (Kajita 2003) with the jerk held over ``dt``
-    (:func:`build_cart_table` evaluated).
+    """Discrete cart-table model (Kajita 2003) with the jerk held over ``dt``.
+
+    :func:`build_cart_table`, evaluated.
 
     Parameters
     ----------

@@ -145,6 +145,19 @@ def _riccati_map(At: ca.SX, Bt: ca.SX, Qt: ca.SX, r: ca.SX, P: ca.SX) -> ca.SX:
 
 
 @cache
+def _sda_step() -> ca.Function:
+    """One SDA doubling ``(A_k, G_k, H_k) -> (A_k+1, G_k+1, H_k+1)`` (module docstring)."""
+    Ak, G, H = ca.SX.sym("A", 4, 4), ca.SX.sym("G", 4, 4), ca.SX.sym("H", 4, 4)
+    WAG = _solve_pivoted(ca.SX.eye(4) + G @ H, ca.horzcat(Ak, G))  # W^{-1} [A_k, G_k]
+    WA, WG = WAG[:, :4], WAG[:, 4:]
+    Gn = G + Ak @ WG @ Ak.T
+    Hn = H + Ak.T @ H @ WA
+    return ca.Function("preview_sda_step", [Ak, G, H],
+                       [Ak @ WA, 0.5 * (Gn + Gn.T), 0.5 * (Hn + Hn.T)],
+                       ["A", "G", "H"], ["A_next", "G_next", "H_next"], {"cse": True})  # fmt: skip
+
+
+@cache
 def build_preview_riccati(iterations: int = SDA_ITERATIONS) -> ca.Function:
     r"""``(com_height, gravity, dt, Qe, Qx, R) -> (P, residual)``: the stabilising DARE
     solution :math:`\tilde P` of the augmented cart-table system by ``iterations`` SDA
@@ -152,20 +165,20 @@ def build_preview_riccati(iterations: int = SDA_ITERATIONS) -> ca.Function:
     zc, g, h = ca.SX.sym("com_height"), ca.SX.sym("gravity"), ca.SX.sym("dt")
     qe, qx, r = ca.SX.sym("Qe"), ca.SX.sym("Qx"), ca.SX.sym("R")
     At, Bt, Qt = _augmented(zc, g, h, qe, qx)
-    Ak, G, H = At, (Bt @ Bt.T) / r, Qt
-    eye = ca.SX.eye(4)
-    for _ in range(iterations):
-        WAG = _solve_pivoted(eye + G @ H, ca.horzcat(Ak, G))  # W^{-1} [A_k, G_k]
-        WA, WG = WAG[:, :4], WAG[:, 4:]
-        An = Ak @ WA
-        Gn = G + Ak @ WG @ Ak.T
-        Hn = H + Ak.T @ H @ WA
-        Ak, G, H = An, 0.5 * (Gn + Gn.T), 0.5 * (Hn + Hn.T)
-    P = H
+    start = ca.Function("preview_sda_start", [zc, g, h, qe, qx, r], [At, (Bt @ Bt.T) / r, Qt])
+    P = ca.SX.sym("P", 4, 4)
     res = ca.norm_fro(P - _riccati_map(At, Bt, Qt, r, P)) / ca.norm_fro(P)
-    return ca.Function("preview_riccati", [zc, g, h, qe, qx, r], [P, res],
-                       ["com_height", "gravity", "dt", "Qe", "Qx", "R"], ["P", "residual"],
-                       {"cse": True})  # fmt: skip
+    residual = ca.Function("preview_riccati_residual", [zc, g, h, qe, qx, r, P], [res],
+                           {"cse": True})  # fmt: skip
+    # MX: the doubling stays one generated function called `iterations` times
+    args = [ca.MX.sym(n) for n in ("com_height", "gravity", "dt", "Qe", "Qx", "R")]
+    Ak, G, H = start(*args)
+    step = _sda_step()
+    for _ in range(iterations):
+        Ak, G, H = step(Ak, G, H)
+    return ca.Function("preview_riccati", args, [H, residual(*args, H)],
+                       ["com_height", "gravity", "dt", "Qe", "Qx", "R"],
+                       ["P", "residual"])  # fmt: skip
 
 
 @cache
@@ -270,9 +283,9 @@ def build_preview_sample() -> ca.Function:
 
 
 # ------------------------------------------------------------------------------ pattern
-def _pattern_symbols(n_max: int) -> tuple[ca.SX, ...]:
-    return (ca.SX.sym("Gd", n_max), ca.SX.sym("Gi"), ca.SX.sym("Gx", 1, 3),
-            ca.SX.sym("com_height"), ca.SX.sym("gravity"), ca.SX.sym("dt"))  # fmt: skip
+def _pattern_symbols(n_max: int) -> tuple[ca.MX, ...]:
+    return (ca.MX.sym("Gd", n_max), ca.MX.sym("Gi"), ca.MX.sym("Gx", 1, 3),
+            ca.MX.sym("com_height"), ca.MX.sym("gravity"), ca.MX.sym("dt"))  # fmt: skip
 
 
 @cache
@@ -284,14 +297,15 @@ def build_preview_pattern_init(n_max: int | None = None) -> ca.Function:
     ``ref_window`` those of :math:`1..N_{max}`; ``x`` is 3 x 2 (rows c, ċ, c̈).
     """
     n_max = max_preview_samples() if n_max is None else int(n_max)
-    com0 = ca.SX.sym("com0", 1, 2)
-    first, window = ca.SX.sym("ref_first", n_max, 2), ca.SX.sym("ref_window", n_max, 2)
+    com0 = ca.MX.sym("com0", 1, 2)
+    first, window = ca.MX.sym("ref_first", n_max, 2), ca.MX.sym("ref_window", n_max, 2)
     Gd, Gi, Gx, zc, g, h = _pattern_symbols(n_max)
     _, _, C = build_cart_table()(zc, g, h)
-    x = ca.vertcat(com0, ca.SX.zeros(2, 2))
-    offset = Gx[0] * com0 + Gd.T @ first
+    x = ca.vertcat(com0, ca.MX.zeros(2, 2))
+    # the preview sums as matrix products (a loop in the generated C)
+    offset = Gx[0] * com0 + ca.mtimes(Gd.T, first)
     s = C @ x - first[0, :]
-    u = offset - Gi * s - Gx @ x - Gd.T @ window
+    u = offset - Gi * s - Gx @ x - ca.mtimes(Gd.T, window)
     return ca.Function(
         "preview_pattern_init", [com0, first, window, Gd, Gi, Gx, zc, g, h], [x, s, u, offset],
         ["com0", "ref_first", "ref_window", "Gd", "Gi", "Gx", "com_height", "gravity", "dt"],
@@ -308,14 +322,14 @@ def build_preview_pattern_advance(n_max: int | None = None) -> ca.Function:
     of samples :math:`k+2 .. k+1+N_{max}`.
     """
     n_max = max_preview_samples() if n_max is None else int(n_max)
-    x, s, u = ca.SX.sym("x", 3, 2), ca.SX.sym("s", 1, 2), ca.SX.sym("u", 1, 2)
-    offset, ref = ca.SX.sym("offset", 1, 2), ca.SX.sym("ref", 1, 2)
-    window = ca.SX.sym("ref_window", n_max, 2)
+    x, s, u = ca.MX.sym("x", 3, 2), ca.MX.sym("s", 1, 2), ca.MX.sym("u", 1, 2)
+    offset, ref = ca.MX.sym("offset", 1, 2), ca.MX.sym("ref", 1, 2)
+    window = ca.MX.sym("ref_window", n_max, 2)
     Gd, Gi, Gx, zc, g, h = _pattern_symbols(n_max)
     A, B, C = build_cart_table()(zc, g, h)
     xn = A @ x + B @ u
     sn = s + (C @ xn - ref)
-    un = offset - Gi * sn - Gx @ xn - Gd.T @ window
+    un = offset - Gi * sn - Gx @ xn - ca.mtimes(Gd.T, window)
     return ca.Function(
         "preview_pattern_advance", [x, s, u, offset, ref, window, Gd, Gi, Gx, zc, g, h],
         [xn, sn, un],

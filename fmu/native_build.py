@@ -1,6 +1,7 @@
 r"""Python-free native FMI 2.0 co-simulation FMUs from CasADi-generated C.
 
-:func:`build_native_fmus` builds ``CapturePointController`` (CPT/CPS, parameter ``mode``) and
+:func:`build_native_fmus` builds ``CapturePointController`` (CPT/CPS, parameter ``mode``),
+``PreviewController`` (Kajita 2003 preview control with the COM/ZMP stabiliser) and
 ``LipPlant`` as FMUs whose binary links only libc and libm: no Python, no CasADi at run time.
 They are drop-in replacements of the pythonfmu FMUs of :mod:`fmu.build`: the same variables
 (:func:`fmu.interface.variables_of`, in table order, so the value reference of a variable is
@@ -30,6 +31,17 @@ Function                    what
 ``lip_plant_output``        eqs. (16)-(18), (7) (:func:`cpmodel.plant.build_lip_plant_output`)
 ``lip_discretization``      exact ZOH discretisation of eqs. (2) + (24), closed form
                             (:func:`cpmodel.plant.build_lip_discretization`)
+``preview_gains``           (PreviewController, at initialization) Kajita's gains from
+                            ``com_height``, ``gravity``, the 5 ms pattern grid and
+                            ``preview_horizon`` (in samples: ``preview_horizon``): fixed SDA
+                            doublings for the DARE and its relative residual, then the preview
+                            recursion (:func:`cpmodel.preview_system.build_preview_gains`)
+``preview_pattern_*``,      the pattern at rest and one pattern sample, the sample of a time,
+``preview_sample``,         the first sample of a reference segment (all
+``preview_reference``       :mod:`cpmodel.preview_system`; a segment's ZMP is
+                            ``footstep_zmp`` of :mod:`cpmodel.cp_system`)
+``preview_output``          one control period: the cart-table solution between samples, the
+                            stabiliser, the CPs, the clamp to the support polygon
 ==========================  ===================================================================
 
 The parameter validation ``cpw_validate_parameters`` (``sources/cpw_params.c``) is generated
@@ -41,8 +53,11 @@ Hand-written C (``fmu/native/``) is bookkeeping only: the generic FMI 2.0 co-sim
 (``fmi2_cosim.c``: life cycle, get/set, FMU state, logging), and per model the calls of the
 generated code (``cp_controller.c``: gathers the parameter vector from the variables by the
 generated index table, keeps the controller state ``x``, which is the FMU's dynamic state;
-``lip_plant.c``: the step-size cache and time check of the plant). The parameter validation
-of both is generated from the parameter table (``cpw_params.c``, :mod:`fmu.param_codegen`).
+``lip_plant.c``: the step-size cache and time check of the plant; ``preview_controller.c``:
+the plan of ``cp_controller.c``, which it includes with its model interface renamed, the
+table of reference segments, the preview window and the pattern state). The parameter
+validation of all is generated from the parameter table (``cpw_params.c``,
+:mod:`fmu.param_codegen`).
 
 Discretisation of the plant
 ---------------------------
@@ -54,8 +69,9 @@ Compiling the sources for another platform
 Each FMU carries ``sources/`` (the generated and hand-written C and the FMI 2.0 headers vendored
 in ``fmu/native/fmi2/``) and lists the files in ``modelDescription.xml`` (``<SourceFiles>``), so
 ``fmpy``'s ``build_platform_binary`` (CMake) works too. By hand, in the unzipped FMU
-(``<Model>`` = ``CapturePointController`` or ``LipPlant``, ``<model>.c`` = ``cp_controller.c`` or
-``lip_plant.c``)::
+(``<Model>`` = ``CapturePointController``, ``PreviewController`` or ``LipPlant``,
+``<model>.c`` = ``cp_controller.c``, ``preview_controller.c`` or ``lip_plant.c``; the
+controllers also compile ``cpw_footsteps.c``; ``sources/BUILD.txt`` has each FMU's line)::
 
     cd sources
     cc -O2 -std=c99 -ffp-contract=off -fPIC -shared -fvisibility=hidden -I. \

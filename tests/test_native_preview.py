@@ -64,8 +64,11 @@ SAMPLE_TIMES = (0.001, 0.002, 0.005, 0.01)
 #: The issue's bound on the relative Riccati residual of the generated solution.
 RESIDUAL_MAX = 1e-12
 #: Native FMU vs. the golden pythonfmu trajectories [m, m/s] (the issue's bound). Measured:
-#: see test_native_reproduces_golden_preview (<= 3e-12 m: the gains differ by ~1e-9
-#: relative at 5 ms, the pattern's COM by far less).
+#: 2.0e-10 (com_vy) on five scenarios, 6.3e-10 m (zmp_des_y, ``lag``): the FMU's SDA gains
+#: and the golden's control.dlqr gains differ by 9.1e-10 relative at 5 ms (cond(P) = 1.4e9;
+#: control's solution is the less accurate one), which is all of the difference: with the
+#: FMU's gains the in-process path agrees to 1.5e-14 m
+#: (test_native_equals_in_process_with_the_generated_gains).
 TRAJ_TOL = 1e-9
 
 DATA = Path(__file__).parent / "data"
@@ -248,6 +251,37 @@ def test_native_reproduces_golden_preview(native_fmu_dir: Path, key: str) -> Non
     assert res["walking_done"][-1] == 1
 
 
+@pytest.mark.fmu
+@pytest.mark.parametrize("scenario", ["nominal", "lag", "push_lateral"])
+def test_native_equals_in_process_with_the_generated_gains(
+    native_fmu_dir: Path, scenario: str
+) -> None:
+    """The golden difference is the gains' (control.dlqr vs. SDA, ~1e-9 relative at 5 ms):
+    with the FMU's own gains the in-process preview (NumPy pattern, python-control-free)
+    and the native FMU agree to round-off (measured <= 1.5e-14 m on every scenario)."""
+    from dataclasses import replace
+
+    from cpmodel.simulation import simulate_preview
+    from fmu.cosim import run_cosim
+    from verification.scenarios import get_scenario
+
+    plan = default_gait()
+    sc = get_scenario(scenario)
+    plant = sc.plant(plan.params.com_height, plan.params.gravity)
+    ref = compute_preview_gains(plan.params.com_height, plan.params.gravity)
+    Gi, Gx, Gd, _, _ = _gains(plan.params.com_height, PATTERN_DT)
+    sda = replace(ref, Gi=Gi.item(), Gx=Gx.ravel(), Gd=Gd.ravel()[: ref.n_preview])
+    a = run_cosim("preview", native_fmu_dir, plan=plan, plant=plant, push=sc.push)
+    b = simulate_preview(plan, plant=plant, push=sc.push, gains=sda)
+    c = simulate_preview(plan, plant=plant, push=sc.push, gains=ref)
+    cols = [k for k in ("com_x", "com_y", "com_vx", "com_vy", "zmp_cmd_x", "zmp_cmd_y",
+                        "zmp_des_x", "zmp_des_y", "cp_x", "cp_y", "cp_des_x", "cp_des_y")]
+    err_sda = max(float(np.max(np.abs(np.asarray(a[k]) - np.asarray(b[k])))) for k in cols)
+    err_dlqr = max(float(np.max(np.abs(np.asarray(a[k]) - np.asarray(c[k])))) for k in cols)
+    assert err_sda <= 1e-12  # round-off of two summation orders over 6801 periods
+    assert err_dlqr > 10.0 * err_sda  # the golden difference is the gains'
+
+
 # ------------------------------------------------------------------------------ FMI behaviour
 _CTRL, _PLANT = "PreviewController", "LipPlant"
 _H = 0.001  # [s] communication step = control period
@@ -371,10 +405,10 @@ def test_bad_parameter_is_fmi2error_naming_it(
         with pytest.raises(FMUCallError) as info:
             inst.exit_initialization()
         assert info.value.status == 3  # fmi2Error, not fatal
+        logs.append(list(inst.log))
         if d == native_fmu_dir:
             with pytest.raises(FMUCallError, match="initialization failed"):
                 inst.do_step(0.0, _H)  # refused, no crash
-        logs.append(list(inst.log))
         inst.close()
     native, python = logs
     assert len(native) == 1 and native[0].startswith(f"[ERROR] {_CTRL}: invalid parameter: ")
@@ -384,7 +418,7 @@ def test_bad_parameter_is_fmi2error_naming_it(
     assert python[0].split(" (phase")[0] == native[0].split(" (phase")[0]
 
 
-#: Plans other than the benchmark's, native vs. pythonfmu (footholds, a footstep plan).
+#: Plans other than the benchmark's (footholds, horizon, a footstep plan with yaw).
 _FOOTSTEPS = json.dumps({"steps": [
     {"side": "right", "x": 0.1, "y": -0.1, "yaw": 0.0},
     {"side": "left", "x": 0.2, "y": 0.12, "yaw": 0.1},
@@ -401,10 +435,16 @@ _VARIANTS = {
 
 @pytest.mark.fmu
 @pytest.mark.parametrize("variant", list(_VARIANTS))
-def test_same_trajectories_as_pythonfmu_plan_variants(
-    native_fmu_dir: Path, fmu_dir: Path, variant: str
-) -> None:
+def test_plan_variants_equal_in_process(native_fmu_dir: Path, variant: str) -> None:
+    """The FMU's parameters (gait, ``preview_horizon``, the ``footsteps`` text) give the
+    in-process preview of the same plan with the FMU's gains (generated for that COM height
+    and horizon), to round-off; the pythonfmu FMU's control.dlqr gains differ from them by
+    ~1e-9 relative, which moves these walks by up to 1.0e-9 m (measured), so the comparison
+    with it is left to the benchmark scenarios (test_native_reproduces_golden_preview)."""
+    from dataclasses import replace
+
     from cpmodel.plant import LipPlantParameters
+    from cpmodel.simulation import simulate_preview
     from fmu.cosim import build_system
 
     gait, extra = _VARIANTS[variant]
@@ -412,17 +452,23 @@ def test_same_trajectories_as_pythonfmu_plan_variants(
     text = extra.get("footsteps")
     plan = GaitPlan.from_footsteps(text, params) if text else GaitPlan.from_parameters(params)
     plant = LipPlantParameters(com_height=plan.params.com_height, zmp_lag=0.02)
-    cols = []
-    for d in (native_fmu_dir, fmu_dir):
-        sim = build_system("preview", d, plan=plan, plant=plant)
-        sim.instances["controller"].start_values.update(extra)
-        try:
-            cols.append(sim.run(plan.duration + 0.2).columns)
-        finally:
-            sim.close()
-    a, b = cols
-    assert set(a) == set(b)
-    err = max(float(np.max(np.abs(a[c] - b[c]))) for c in a)
-    assert err <= TRAJ_TOL
+    sim = build_system("preview", native_fmu_dir, plan=plan, plant=plant)
+    sim.instances["controller"].start_values.update(extra)
+    try:
+        a = sim.run(plan.duration + 0.2).columns
+    finally:
+        sim.close()
+    horizon = extra.get("preview_horizon", 1.6)
+    zc = plan.params.com_height
+    ref = compute_preview_gains(zc, plan.params.gravity, horizon=horizon)
+    Gi, Gx, Gd, _, _ = _gains(zc, PATTERN_DT, horizon)
+    sda = replace(ref, Gi=Gi.item(), Gx=Gx.ravel(), Gd=Gd.ravel()[: ref.n_preview])
+    b = simulate_preview(plan, plant=plant, gains=sda, extra_time=0.2)
+    assert len(a["time"]) == len(b.time)
+    cols = ("com_x", "com_y", "com_vx", "com_vy", "zmp_cmd_x", "zmp_cmd_y", "zmp_des_x",
+            "zmp_des_y", "cp_x", "cp_y", "cp_des_x", "cp_des_y", "cp_ref_x", "cp_ref_y",
+            "foot_left_x", "foot_left_y", "foot_left_z", "foot_right_x", "foot_right_y")
+    err = max(float(np.max(np.abs(np.asarray(a[k]) - np.asarray(b[k])))) for k in cols)
+    assert err <= 1e-12  # as test_native_equals_in_process_with_the_generated_gains
     np.testing.assert_array_equal(a["step_index"], b["step_index"])
     assert a["walking_done"][-1] == 1

@@ -22,6 +22,10 @@
  * reports the first negative margin). No equation, no plan arithmetic and no validation rule
  * is written here.
  *
+ * preview_controller.c (the native PreviewController) includes this file, with its cpw_model_*
+ * interface renamed, for the same plan: nothing here may assume the CP law's parameters exist
+ * as variables (they are read from p, which holds the table defaults for a model without them).
+ *
  * fmi2DoStep(t, h) runs one control period at t (the outputs are computed from the inputs at
  * t and held over the step): the control period is the communication step, whatever h is;
  * the plan advances at most one phase per period, so a step whose t is past the end of the
