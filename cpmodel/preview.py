@@ -146,8 +146,24 @@ from cpmodel._validation import (
 )
 from cpmodel.errors import InvalidParameterError
 from cpmodel.fast import BufferedFunction
-from cpmodel.lip import GRAVITY, build_capture_point, build_lip_dynamics
+from cpmodel.lip import GRAVITY, build_lip_dynamics
 from cpmodel.plant import build_zmp_lag_dynamics
+from cpmodel.preview_system import (
+    DEFAULT_POLE_FACTOR,
+    DEFAULT_WEIGHTS,
+    GRID_TOL,
+    PATTERN_DT,
+    build_augmented_system,
+    build_cart_table,
+    build_pattern_point,
+    build_pole_placement,
+    build_preview_control,
+    build_preview_pattern_advance,
+    build_preview_pattern_init,
+    build_preview_reference,
+    build_preview_sample,
+    build_preview_stabilizer,
+)
 
 __all__ = [
     "DEFAULT_POLE_FACTOR",
@@ -168,13 +184,7 @@ __all__ = [
 
 #: Tolerance [in samples] when mapping a time onto the 5 ms sample grid, so that e.g.
 #: ``0.8 / 0.005 = 159.99999999999997`` counts as sample 160.
-_GRID_TOL = 1e-9
-#: Sample time of the pattern generator's cart-table model [s] (Kajita 2003: 5 ms).
-PATTERN_DT = 0.005
-#: Default weights ``(Qe, Qx, R)`` of the preview LQR (Kajita 2003; :func:`compute_preview_gains`).
-DEFAULT_WEIGHTS: tuple[float, float, float] = (1.0, 0.0, 1e-6)
-#: Default COM-error poles of the stabiliser, as a multiple of omega (both at -2 omega).
-DEFAULT_POLE_FACTOR = -2.0
+_GRID_TOL = GRID_TOL
 
 
 def _readonly(arr: np.ndarray, dtype: type = float) -> np.ndarray:
@@ -186,19 +196,6 @@ def _readonly(arr: np.ndarray, dtype: type = float) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 # Gains
 # ---------------------------------------------------------------------------------------------
-
-
-@cache
-def build_cart_table() -> ca.Function:
-    """``(com_height, gravity, dt) -> (A, B, C)``: the discrete cart-table model (Kajita 2003)
-    with the jerk held over ``dt`` (module docstring; :func:`cart_table_matrices`)."""
-    zc, g, h = ca.SX.sym("com_height"), ca.SX.sym("gravity"), ca.SX.sym("dt")
-    A = ca.SX.eye(3)
-    A[0, 1], A[0, 2], A[1, 2] = h, h * h / 2.0, h
-    B = ca.vertcat(h**3 / 6.0, h * h / 2.0, h)
-    C = ca.horzcat(1.0, 0.0, -zc / g)
-    return ca.Function("cart_table", [zc, g, h], [A, B, C], ["com_height", "gravity", "dt"],
-                       ["A", "B", "C"])  # fmt: skip
 
 
 def cart_table_matrices(
@@ -288,19 +285,14 @@ class PreviewGains:
 
     def augmented_system(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         r"""The integral-augmented system :math:`(\tilde A, \tilde B, \tilde Q)` the DARE solves."""
-        return _augmented(self.A, self.B, self.C, self.Qe, self.Qx)
+        return _augmented(self.com_height, self.gravity, self.dt, self.Qe, self.Qx)
 
 
 def _augmented(
-    A: np.ndarray, B: np.ndarray, C: np.ndarray, Qe: float, Qx: float
+    com_height: float, gravity: float, dt: float, Qe: float, Qx: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    At = np.zeros((4, 4))
-    At[0, 0] = 1.0
-    At[0, 1:] = C @ A
-    At[1:, 1:] = A
-    Bt = np.concatenate([[C @ B], B]).reshape(4, 1)
-    Qt = np.diag([Qe, Qx, Qx, Qx])
-    return At, Bt, Qt
+    At, Bt, Qt = build_augmented_system()(com_height, gravity, dt, Qe, Qx)
+    return np.array(At), np.array(Bt), np.array(Qt)
 
 
 def compute_preview_gains(
@@ -362,7 +354,7 @@ def _compute_gains(
     z_c: float, g: float, dt: float, horizon: float, n: int, Qe: float, Qx: float, R: float
 ) -> PreviewGains:
     A, B, C = cart_table_matrices(z_c, g, dt)
-    At, Bt, Qt = _augmented(A, B, C, Qe, Qx)
+    At, Bt, Qt = _augmented(z_c, g, dt, Qe, Qx)
     Rm = np.array([[R]])
     try:
         K, P, _ = control.dlqr(At, Bt, Qt, Rm)
@@ -588,12 +580,18 @@ class PreviewPatternGenerator:
         self._gains = gains
         self._dt = gains.dt
         self._N = gains.n_preview
-        self._Gd = np.ascontiguousarray(gains.Gd)
-        self._Gx = np.ascontiguousarray(gains.Gx)
-        self._A = np.ascontiguousarray(gains.A)
-        self._B = np.ascontiguousarray(gains.B)
-        self._C = np.ascontiguousarray(gains.C)
-        self._zc_g = gains.com_height / gains.gravity
+        # the symbolic pattern (cpmodel.preview_system) through buffers, gains set once
+        consts = (gains.Gd, gains.Gi, gains.Gx, gains.com_height, gains.gravity, gains.dt)
+        self._init_fn = BufferedFunction(build_preview_pattern_init(self._N))
+        self._adv_fn = BufferedFunction(build_preview_pattern_advance(self._N))
+        for fn, first in ((self._init_fn, 3), (self._adv_fn, 6)):
+            for i, value in enumerate(consts):
+                fn.set(first + i, value)
+        self._point_fn = BufferedFunction(build_pattern_point())
+        self._point_fn.set(3, gains.com_height)
+        self._point_fn.set(4, gains.gravity)
+        self._sample_fn = BufferedFunction(build_preview_sample())
+        self._sample_fn.set(1, gains.dt)
         self._set_reference(zmp_ref_times, zmp_ref_values)
         self.reset(com0)
 
@@ -603,9 +601,9 @@ class PreviewPatternGenerator:
         t, v = _check_reference(times, values)
         self._ref_times = _readonly(t)
         self._ref_values = _readonly(v)
-        # first sample index of each segment
-        kb = np.ceil(t / self._dt - _GRID_TOL)
-        self._k_breaks = np.maximum(kb, 0.0).astype(np.int64)
+        # first sample index of each segment (build_preview_reference)
+        kb = build_preview_reference().map(t.shape[0])(t.reshape(1, -1), self._dt)
+        self._k_breaks = np.array(kb).ravel().astype(np.int64)
         length = int(max(self._k_breaks[-1], 0)) + self._N + 2
         self._r_grid = self._ref_at_samples(np.arange(length))
 
@@ -659,12 +657,13 @@ class PreviewPatternGenerator:
     # -- state -----------------------------------------------------------------------------
 
     def _initial(self, com0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        x = np.zeros((3, 2))
-        x[0] = com0
-        offset = self._Gx[0] * com0 + self._Gd @ self._ref_grid(self._N)
-        s = self._C @ x - self._r_grid[0]
-        u = offset - self._gains.Gi * s - self._Gx @ x - self._Gd @ self._window(0)
-        return x, s, u, offset
+        f = self._init_fn
+        f.inputs[0][:] = com0
+        f.inputs[1][:] = self._ref_grid(self._N).ravel(order="F")
+        f.inputs[2][:] = self._window(0).ravel(order="F")
+        f.evaluate()
+        x, s, u, offset = f.outputs
+        return x.reshape((3, 2), order="F").copy(), s.copy(), u.copy(), offset.copy()
 
     def reset(
         self,
@@ -719,33 +718,53 @@ class PreviewPatternGenerator:
 
     # -- evaluation ------------------------------------------------------------------------
 
+    def _step(self, x: np.ndarray, s: np.ndarray, u: np.ndarray, offset: np.ndarray,
+              r_next: np.ndarray, window: np.ndarray) -> tuple[np.ndarray, ...]:
+        """One sample :math:`k \\to k+1` (``preview_pattern_advance``): ``r_next`` is the
+        reference of sample k + 1, ``window`` those of k + 2 .. k + 1 + N."""
+        f = self._adv_fn
+        ins = f.inputs
+        ins[0][:] = x.ravel(order="F")
+        ins[1][:], ins[2][:], ins[3][:], ins[4][:] = s, u, offset, r_next
+        ins[5][:] = window.ravel(order="F")
+        f.evaluate()
+        xn, sn, un = f.outputs
+        return xn.reshape((3, 2), order="F").copy(), sn.copy(), un.copy()
+
     def _advance(self) -> None:
-        self._x = self._A @ self._x + np.outer(self._B, self._u)
-        self._k += 1
-        k = self._k
+        k = self._k + 1
         r_k = self._r_grid[k] if k < self._r_grid.shape[0] else self._ref_values[-1]
-        self._s = self._s + (self._C @ self._x - r_k)
-        self._u = (
-            self._offset
-            - self._gains.Gi * self._s
-            - self._Gx @ self._x
-            - self._Gd @ self._window(k)
-        )
+        self._x, self._s, self._u = self._step(self._x, self._s, self._u, self._offset, r_k,
+                                               self._window(k))  # fmt: skip
+        self._k = k
 
     def _split(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = np.floor(t / self._dt + _GRID_TOL).astype(np.int64)
-        return n, t - n * self._dt
+        """Sample index and time since it (``preview_sample``), for one or many times."""
+        if t.ndim == 0:
+            f = self._sample_fn
+            f.inputs[0][0] = t
+            f.evaluate()
+            return np.array(int(f.outputs[0][0])), np.array(f.outputs[1][0])
+        n, tau = build_preview_sample().map(t.shape[0])(t.reshape(1, -1), self._dt)
+        return np.array(n).ravel().astype(np.int64), np.array(tau).ravel()
 
     def _interp(
         self, x: np.ndarray, u: np.ndarray, tau: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        # x: (..., 3, 2) rows c, c_dot, c_ddot; u: (..., 2); tau: (...)
-        tau = tau[..., None]
-        c, v, a = x[..., 0, :], x[..., 1, :], x[..., 2, :]
-        pos = c + tau * (v + tau * (a / 2.0 + tau * u / 6.0))
-        vel = v + tau * (a + tau * u / 2.0)
-        acc = a + tau * u
-        return pos, vel, acc, pos - self._zc_g * acc
+        """``pattern_point`` at ``tau``: x (3, 2) or (T, 3, 2), u (2,) or (T, 2)."""
+        if x.ndim == 2:
+            f = self._point_fn
+            f.inputs[0][:] = x.ravel(order="F")
+            f.inputs[1][:] = u
+            f.inputs[2][0] = tau
+            f.evaluate()
+            return tuple(o.copy() for o in f.outputs)  # type: ignore[return-value]
+        T = x.shape[0]
+        xs = x.transpose(1, 0, 2).reshape(3, 2 * T)  # blocks [x_0 | x_1 | ...]
+        g = self._gains
+        outs = build_pattern_point().map(T)(xs, u.reshape(1, 2 * T), tau.reshape(1, T),
+                                            g.com_height, g.gravity)  # fmt: skip
+        return tuple(np.array(o).T for o in outs)  # type: ignore[return-value]
 
     def pattern(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """COM reference and cart-table ZMP at instant ``t`` (advances the internal model).
@@ -809,18 +828,12 @@ class PreviewPatternGenerator:
         n_samples = int(n.max()) + 1
         N = self._N
         r_ext = self._ref_grid(n_samples + N + 1)
-        # preview sums F[k] = sum_j Gd[j-1] r[k+j], k = 0..n_samples-1
-        windows = np.lib.stride_tricks.sliding_window_view(r_ext[1:], N, axis=0)
-        F = windows[:n_samples] @ self._Gd  # (n_samples, 2)
         xs = np.empty((n_samples, 3, 2))
         us = np.empty((n_samples, 2))
         x, s, u, offset = self._initial(self._com0)
-        A, B, C, Gx, Gi = self._A, self._B, self._C, self._Gx, self._gains.Gi
         xs[0], us[0] = x, u
         for k in range(1, n_samples):
-            x = A @ x + np.outer(B, u)
-            s = s + (C @ x - r_ext[k])
-            u = offset - Gi * s - Gx @ x - F[k]
+            x, s, u = self._step(x, s, u, offset, r_ext[k], r_ext[k + 1 : k + 1 + N])
             xs[k], us[k] = x, u
         pos, vel, acc, zmp = self._interp(xs[n], us[n], tau)
         return PatternResult(
@@ -836,59 +849,6 @@ class PreviewPatternGenerator:
 # ---------------------------------------------------------------------------------------------
 # Stabiliser
 # ---------------------------------------------------------------------------------------------
-
-
-@cache
-def build_pole_placement() -> ca.Function:
-    r"""``(omega, pole_sum, pole_product) -> (gain_position, gain_velocity)``: the gains placing
-    the COM-error poles (no lag) with :math:`\lambda_1 + \lambda_2` and
-    :math:`\lambda_1\lambda_2`: :math:`K_v = -(\lambda_1 + \lambda_2)/\omega^2`,
-    :math:`K_x = 1 + \lambda_1\lambda_2/\omega^2` (module docstring)."""
-    w, s, p = ca.SX.sym("omega"), ca.SX.sym("pole_sum"), ca.SX.sym("pole_product")
-    return ca.Function("pole_placement", [w, s, p], [1.0 + p / w**2, -s / w**2],
-                       ["omega", "pole_sum", "pole_product"],
-                       ["gain_position", "gain_velocity"])  # fmt: skip
-
-
-@cache
-def build_preview_stabilizer() -> ca.Function:
-    """Stabiliser law, 2-D: ``(com, com_vel, com_ref, com_vel_ref, zmp_ref, gain_position,
-    gain_velocity) -> (zmp_cmd)`` with ``zmp_cmd = zmp_ref + Kx (com - com_ref) + Kv (...)``."""
-    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
-    com_ref, vel_ref = ca.SX.sym("com_ref", 2), ca.SX.sym("com_vel_ref", 2)
-    zmp_ref = ca.SX.sym("zmp_ref", 2)
-    kx, kv = ca.SX.sym("gain_position"), ca.SX.sym("gain_velocity")
-    cmd = zmp_ref + kx * (com - com_ref) + kv * (vel - vel_ref)
-    return ca.Function(
-        "preview_stabilizer",
-        [com, vel, com_ref, vel_ref, zmp_ref, kx, kv],
-        [cmd],
-        ["com", "com_vel", "com_ref", "com_vel_ref", "zmp_ref", "gain_position", "gain_velocity"],
-        ["zmp_cmd"],
-    )
-
-
-@cache
-def build_preview_control() -> ca.Function:
-    """One control period of the preview controller's law, 2-D, without the clamp.
-
-    ``(com, com_vel, com_ref, com_vel_ref, zmp_ref, gain_position, gain_velocity, omega) ->
-    (zmp_des, cp, cp_des)``: the stabiliser (:func:`build_preview_stabilizer`), the CP of the
-    measured COM state and the CP of the pattern (eq. 7, :func:`cpmodel.lip.
-    build_capture_point`).
-    """
-    names = ["com", "com_vel", "com_ref", "com_vel_ref", "zmp_ref"]
-    com, vel, com_ref, vel_ref, zmp_ref = (ca.SX.sym(n, 2) for n in names)
-    kx, kv, w = ca.SX.sym("gain_position"), ca.SX.sym("gain_velocity"), ca.SX.sym("omega")
-    law = build_preview_stabilizer()(com, vel, com_ref, vel_ref, zmp_ref, kx, kv)
-    cp_of = build_capture_point()
-    return ca.Function(
-        "preview_control",
-        [com, vel, com_ref, vel_ref, zmp_ref, kx, kv, w],
-        [law, cp_of(com, vel, w), cp_of(com_ref, vel_ref, w)],
-        [*names, "gain_position", "gain_velocity", "omega"],
-        ["zmp_des", "cp", "cp_des"],
-    )
 
 
 def _check_array2(value: Any, name: str) -> np.ndarray:

@@ -63,22 +63,24 @@ from functools import cache
 
 import casadi as ca
 
+from cpmodel.lip import build_capture_point
 from cpmodel.parameters import parameter
 from cpmodel.polygon import MAX_VERTICES
-from cpmodel.preview import (
-    DEFAULT_POLE_FACTOR,
-    PATTERN_DT,
-    build_cart_table,
-    build_pole_placement,
-    build_preview_control,
-)
 from cpmodel.projection import build_projection
 
 __all__ = [
+    "DEFAULT_POLE_FACTOR",
+    "DEFAULT_WEIGHTS",
     "GRID_TOL",
+    "PATTERN_DT",
     "PATTERN_STATE_SIZE",
     "SDA_ITERATIONS",
+    "build_augmented_system",
+    "build_cart_table",
     "build_default_stabilizer",
+    "build_pattern_point",
+    "build_pole_placement",
+    "build_preview_control",
     "build_preview_gains",
     "build_preview_horizon",
     "build_preview_output",
@@ -87,9 +89,16 @@ __all__ = [
     "build_preview_reference",
     "build_preview_riccati",
     "build_preview_sample",
+    "build_preview_stabilizer",
     "max_preview_samples",
 ]
 
+#: Sample time of the pattern generator's cart-table model [s] (Kajita 2003: 5 ms).
+PATTERN_DT = 0.005
+#: Default weights ``(Qe, Qx, R)`` of the preview LQR (Kajita 2003; NOTES.md).
+DEFAULT_WEIGHTS: tuple[float, float, float] = (1.0, 0.0, 1e-6)
+#: Default COM-error poles of the stabiliser, as a multiple of omega (both at -2 omega).
+DEFAULT_POLE_FACTOR = -2.0
 #: Fixed number of SDA doublings of ``preview_riccati`` (enough for spectral radii up to
 #: 1 - 1e-4: 2^40 samples of doubling; measured residuals in tests/test_native_preview.py).
 SDA_ITERATIONS = 40
@@ -100,6 +109,91 @@ GRID_TOL = 1e-9
 PATTERN_STATE_SIZE = 13
 
 
+@cache
+def build_cart_table() -> ca.Function:
+    """``(com_height, gravity, dt) -> (A, B, C)``: the discrete cart-table model (Kajita 2003)
+    with the jerk held over ``dt`` (module docstring; :func:`cart_table_matrices`)."""
+    zc, g, h = ca.SX.sym("com_height"), ca.SX.sym("gravity"), ca.SX.sym("dt")
+    A = ca.SX.eye(3)
+    A[0, 1], A[0, 2], A[1, 2] = h, h * h / 2.0, h
+    B = ca.vertcat(h**3 / 6.0, h * h / 2.0, h)
+    C = ca.horzcat(1.0, 0.0, -zc / g)
+    return ca.Function("cart_table", [zc, g, h], [A, B, C], ["com_height", "gravity", "dt"],
+                       ["A", "B", "C"])  # fmt: skip
+
+
+@cache
+def build_pole_placement() -> ca.Function:
+    r"""``(omega, pole_sum, pole_product) -> (gain_position, gain_velocity)``: the gains placing
+    the COM-error poles (no lag) with :math:`\lambda_1 + \lambda_2` and
+    :math:`\lambda_1\lambda_2`: :math:`K_v = -(\lambda_1 + \lambda_2)/\omega^2`,
+    :math:`K_x = 1 + \lambda_1\lambda_2/\omega^2` (module docstring)."""
+    w, s, p = ca.SX.sym("omega"), ca.SX.sym("pole_sum"), ca.SX.sym("pole_product")
+    return ca.Function("pole_placement", [w, s, p], [1.0 + p / w**2, -s / w**2],
+                       ["omega", "pole_sum", "pole_product"],
+                       ["gain_position", "gain_velocity"])  # fmt: skip
+
+
+@cache
+def build_preview_stabilizer() -> ca.Function:
+    """Stabiliser law, 2-D: ``(com, com_vel, com_ref, com_vel_ref, zmp_ref, gain_position,
+    gain_velocity) -> (zmp_cmd)`` with ``zmp_cmd = zmp_ref + Kx (com - com_ref) + Kv (...)``."""
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    com_ref, vel_ref = ca.SX.sym("com_ref", 2), ca.SX.sym("com_vel_ref", 2)
+    zmp_ref = ca.SX.sym("zmp_ref", 2)
+    kx, kv = ca.SX.sym("gain_position"), ca.SX.sym("gain_velocity")
+    cmd = zmp_ref + kx * (com - com_ref) + kv * (vel - vel_ref)
+    return ca.Function(
+        "preview_stabilizer",
+        [com, vel, com_ref, vel_ref, zmp_ref, kx, kv],
+        [cmd],
+        ["com", "com_vel", "com_ref", "com_vel_ref", "zmp_ref", "gain_position", "gain_velocity"],
+        ["zmp_cmd"],
+    )
+
+
+@cache
+def build_preview_control() -> ca.Function:
+    """One control period of the preview controller's law, 2-D, without the clamp.
+
+    ``(com, com_vel, com_ref, com_vel_ref, zmp_ref, gain_position, gain_velocity, omega) ->
+    (zmp_des, cp, cp_des)``: the stabiliser (:func:`build_preview_stabilizer`), the CP of the
+    measured COM state and the CP of the pattern (eq. 7, :func:`cpmodel.lip.
+    build_capture_point`).
+    """
+    names = ["com", "com_vel", "com_ref", "com_vel_ref", "zmp_ref"]
+    com, vel, com_ref, vel_ref, zmp_ref = (ca.SX.sym(n, 2) for n in names)
+    kx, kv, w = ca.SX.sym("gain_position"), ca.SX.sym("gain_velocity"), ca.SX.sym("omega")
+    law = build_preview_stabilizer()(com, vel, com_ref, vel_ref, zmp_ref, kx, kv)
+    cp_of = build_capture_point()
+    return ca.Function(
+        "preview_control",
+        [com, vel, com_ref, vel_ref, zmp_ref, kx, kv, w],
+        [law, cp_of(com, vel, w), cp_of(com_ref, vel_ref, w)],
+        [*names, "gain_position", "gain_velocity", "omega"],
+        ["zmp_des", "cp", "cp_des"],
+    )
+
+
+@cache
+def build_pattern_point() -> ca.Function:
+    r"""``(x, u, tau, com_height, gravity) -> (com_ref, com_vel_ref, com_acc_ref, zmp_ref)``:
+    the exact cart-table solution at :math:`\tau` past a sample, state ``x`` (3 x 2: rows c,
+    ċ, c̈; columns x, y) and held jerk ``u`` (1 x 2):
+    :math:`c + \tau(\dot c + \tau(\ddot c/2 + \tau u/6))`, its derivatives, and the
+    cart-table ZMP :math:`c - (z_c/g)\ddot c` (:mod:`cpmodel.preview`)."""
+    x, u, tau = ca.SX.sym("x", 3, 2), ca.SX.sym("u", 1, 2), ca.SX.sym("tau")
+    zc, g = ca.SX.sym("com_height"), ca.SX.sym("gravity")
+    c, v, a = x[0, :].T, x[1, :].T, x[2, :].T
+    uj = u.T
+    pos = c + tau * (v + tau * (a / 2.0 + tau * uj / 6.0))
+    vel = v + tau * (a + tau * uj / 2.0)
+    acc = a + tau * uj
+    return ca.Function("pattern_point", [x, u, tau, zc, g], [pos, vel, acc, pos - (zc / g) * acc],
+                       ["x", "u", "tau", "com_height", "gravity"],
+                       ["com_ref", "com_vel_ref", "com_acc_ref", "zmp_ref"])  # fmt: skip
+
+
 def max_preview_samples(dt: float = PATTERN_DT) -> int:
     """Largest preview horizon in samples of ``dt``: the upper end of the parameter table's
     ``preview_horizon`` range over ``dt``."""
@@ -107,13 +201,24 @@ def max_preview_samples(dt: float = PATTERN_DT) -> int:
 
 
 # ------------------------------------------------------------------------------ model
-def _augmented(zc: ca.SX | ca.MX, g: ca.SX | ca.MX, h: ca.SX | ca.MX, qe: ca.SX | ca.MX,
-               qx: ca.SX | ca.MX) -> tuple[ca.SX | ca.MX, ...]:  # fmt: skip
+def _augmented(zc: ca.SX, g: ca.SX, h: ca.SX, qe: ca.SX, qx: ca.SX) -> tuple[ca.SX, ...]:
     A, B, C = build_cart_table()(zc, g, h)
     At = ca.vertcat(ca.horzcat(1.0, C @ A), ca.horzcat(ca.DM.zeros(3, 1), A))
     Bt = ca.vertcat(C @ B, B)
     Qt = ca.diag(ca.vertcat(qe, qx, qx, qx))
     return At, Bt, Qt
+
+
+@cache
+def build_augmented_system() -> ca.Function:
+    r"""``(com_height, gravity, dt, Qe, Qx) -> (A, B, Q)``: the integral-augmented cart-table
+    system :math:`(\tilde A, \tilde B, \tilde Q)` whose DARE gives the preview gains
+    (:mod:`cpmodel.preview`)."""
+    zc, g, h = ca.SX.sym("com_height"), ca.SX.sym("gravity"), ca.SX.sym("dt")
+    qe, qx = ca.SX.sym("Qe"), ca.SX.sym("Qx")
+    return ca.Function("preview_augmented_system", [zc, g, h, qe, qx],
+                       list(_augmented(zc, g, h, qe, qx)),
+                       ["com_height", "gravity", "dt", "Qe", "Qx"], ["A", "B", "Q"])  # fmt: skip
 
 
 def _solve_pivoted(W: ca.SX, rhs: ca.SX) -> ca.SX:
@@ -354,12 +459,7 @@ def build_preview_output(max_vertices: int = MAX_VERTICES) -> ca.Function:
     zc, g = ca.SX.sym("com_height"), ca.SX.sym("gravity")
     kx, kv = ca.SX.sym("gain_position"), ca.SX.sym("gain_velocity")
     verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
-    c, v, a = x[0, :].T, x[1, :].T, x[2, :].T
-    uj = u.T
-    pos = c + tau * (v + tau * (a / 2.0 + tau * uj / 6.0))
-    vel_ref = v + tau * (a + tau * uj / 2.0)
-    acc = a + tau * uj
-    zmp_ref = pos - (zc / g) * acc
+    pos, vel_ref, _, zmp_ref = build_pattern_point()(x, u, tau, zc, g)
     omega = ca.sqrt(g / zc)
     p_d, cp, cp_des = build_preview_control()(com, vel, pos, vel_ref, zmp_ref, kx, kv, omega)
     p_c, case = build_projection(max_vertices)(p_d, p_d, p_d, verts, nv)
