@@ -1,10 +1,15 @@
 r"""The preview controller (Kajita 2003 + stabiliser) as a symbolic discrete-time system.
 
 The named CasADi Functions below are the preview controller of :mod:`cpmodel.preview` written
-once, symbolically: the native ``PreviewController`` FMU runs the C that CasADi generates from
-them (:mod:`fmu.native_build`), and the tests compare them with the NumPy / python-control
-path of :mod:`cpmodel.preview` (:func:`~cpmodel.preview.compute_preview_gains`,
-:class:`~cpmodel.preview.PreviewPatternGenerator`).
+once, symbolically (the equations are in that module's docstring): the cart-table model, the
+augmented system, one pattern sample, the cart-table solution between samples, the
+stabiliser and its pole placement, and the clamp. :mod:`cpmodel.preview` evaluates them
+through buffers (:class:`~cpmodel.preview.PreviewPatternGenerator`, the in-process and the
+pythonfmu paths), the native ``PreviewController`` FMU runs the C that CasADi generates from
+them (:mod:`fmu.native_build`). The gains are the exception that makes two computations:
+:func:`~cpmodel.preview.compute_preview_gains` takes the DARE solution from python-control
+(``control.dlqr``), the FMU computes it with :func:`build_preview_gains` below, and the tests
+compare the two.
 
 Gains at initialization (``preview_gains``)
 -------------------------------------------

@@ -1,7 +1,7 @@
 """FMU hardening (issue 13): the FMI 2.0 state machine, doStep time and step checks, safe FMU
 state (de)serialization and instantiation checks, on every FMU ``cpwalk build --native``
 writes (pythonfmu: CapturePointController, PreviewController, LipPlant, BipedPlant; native:
-CapturePointController, LipPlant).
+CapturePointController, PreviewController, LipPlant).
 
 The cases are those of the fuzz suite (:mod:`tests.fuzz.runner`, representative subset);
 each group of cases runs in its own worker process, relaunched after a crash or hang (30 s per

@@ -6,9 +6,9 @@ Independent computations compared here:
   preview_system.build_preview_gains`) against python-control (``control.dlqr``, slycot's
   DARE solver, in :func:`cpmodel.preview.compute_preview_gains`) over a grid of COM heights
   and sample times;
-* one pattern sample and one control period of the symbolic system, run by a small Python
-  host, against the NumPy pattern generator (:class:`cpmodel.preview.PreviewPatternGenerator`)
-  with the same gains;
+* the symbolic pattern (one sample, the cart-table solution between samples), hosted as the
+  FMU hosts it and as :class:`cpmodel.preview.PreviewPatternGenerator` hosts it, against
+  Kajita's recursion written out in NumPy in this file, with the same gains;
 * the native ``PreviewController`` FMU (C generated from those Functions, gains computed in
   the FMU) against the golden trajectories of the pythonfmu preview FMU (gains from
   ``control.dlqr``) on every benchmark scenario, and against the pythonfmu FMU on other plans.
@@ -187,19 +187,57 @@ def _symbolic_pattern(plan: GaitPlan, times: np.ndarray) -> dict[str, np.ndarray
     return {name: np.array(v) for name, v in rows.items()}
 
 
-def test_symbolic_pattern_equals_numpy_generator() -> None:
+def _numpy_pattern(plan: GaitPlan, times: np.ndarray) -> dict[str, np.ndarray]:
+    """Kajita's recursion and the cart-table solution between samples written out in NumPy
+    from the equations of cpmodel.preview's docstring (an independent reference)."""
+    g = compute_preview_gains(plan.params.com_height, plan.params.gravity)
+    h, zc_g, N = g.dt, plan.params.com_height / plan.params.gravity, g.n_preview
+    A = np.array([[1.0, h, h * h / 2.0], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
+    B = np.array([h**3 / 6.0, h * h / 2.0, h])
+    C = np.array([1.0, 0.0, -zc_g])
+    starts = np.maximum(np.ceil(plan.phase_starts / h - 1e-9), 0.0)
+    n = np.floor(times / h + 1e-9).astype(int)
+    samples = np.arange(n.max() + N + 2)
+    r = plan.footstep_zmp[np.searchsorted(starts, samples, side="right") - 1]
+    x = np.zeros((3, 2))
+    x[0] = plan.com_start
+    offset = g.Gx[0] * plan.com_start + g.Gd @ r[:N]
+    s = C @ x - r[0]
+    u = offset - g.Gi * s - g.Gx @ x - g.Gd @ r[1 : N + 1]
+    xs, us = [x], [u]
+    for k in range(1, n.max() + 1):
+        x = A @ x + np.outer(B, u)
+        s = s + (C @ x - r[k])
+        u = offset - g.Gi * s - g.Gx @ x - g.Gd @ r[k + 1 : k + 1 + N]
+        xs.append(x)
+        us.append(u)
+    X, U = np.array(xs)[n], np.array(us)[n]
+    tau = (times - n * h)[:, None]
+    c, v, a = X[:, 0], X[:, 1], X[:, 2]
+    pos = c + tau * (v + tau * (a / 2.0 + tau * U / 6.0))
+    acc = a + tau * U
+    return {"com_ref": pos, "com_vel_ref": v + tau * (a + tau * U / 2.0),
+            "zmp_ref": pos - zc_g * acc}  # fmt: skip
+
+
+def test_pattern_equals_numpy_reference() -> None:
+    """The symbolic pattern, hosted as the FMU hosts it (:func:`_symbolic_pattern`) and as
+    cpmodel.preview hosts it (PreviewPatternGenerator), against the NumPy reference."""
     plan = default_gait()
     times = np.arange(0.0, 2.4, 0.001)
+    ref = _numpy_pattern(plan, times)
     sym = _symbolic_pattern(plan, times)
     g = compute_preview_gains(plan.params.com_height, plan.params.gravity)
-    ref = PreviewPatternGenerator(g, plan.phase_starts, plan.footstep_zmp, com0=plan.com_start)
-    num = ref.generate(times)
-    # the same recursion in another summation order (BLAS dot vs. generated sums): a few
-    # ulps of the 0.1-0.3 m pattern, grown by the stable closed loop; measured <= 5e-15 m
-    np.testing.assert_allclose(sym["com_ref"], num.com, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(sym["com_vel_ref"], num.com_vel, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(sym["zmp_ref"], num.zmp, rtol=0, atol=1e-12)
-    assert np.max(np.abs(num.com[-1] - num.com[0])) > 0.1  # it walked (2.4 s: two steps of 0.1 m)
+    gen = PreviewPatternGenerator(g, plan.phase_starts, plan.footstep_zmp, com0=plan.com_start)
+    num = gen.generate(times)
+    step = np.array([np.concatenate(gen.pattern(t)) for t in times])  # step-wise
+    # the same recursion in other summation orders (BLAS dot vs. generated sums): a few
+    # ulps of the 0.1-0.3 m pattern, grown by the stable closed loop
+    for got in (sym, {"com_ref": num.com, "com_vel_ref": num.com_vel, "zmp_ref": num.zmp},
+                {"com_ref": step[:, :2], "com_vel_ref": step[:, 2:4], "zmp_ref": step[:, 4:]}):
+        for name, tol in (("com_ref", 1e-13), ("com_vel_ref", 1e-13), ("zmp_ref", 1e-12)):
+            np.testing.assert_allclose(got[name], ref[name], rtol=0, atol=tol, err_msg=name)
+    assert np.max(np.abs(ref["com_ref"][-1] - ref["com_ref"][0])) > 0.1  # it walked
 
 
 def test_pattern_state_layout() -> None:
