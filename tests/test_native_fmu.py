@@ -431,7 +431,7 @@ def test_valgrind_no_leak_over_repeated_instances(
     no invalid access (valgrind reports a leak of a single cycle; 1000 cycles took 160 s of
     CI time on a loaded machine for nothing more)."""
     lib = unzipped[model] / "binaries" / "linux64" / f"{model}.so"
-    bad_input = _vrs(model)["com_x" if model == CTRL else "zmp_cmd_x"]
+    bad_input = _vrs(model)["zmp_cmd_x" if model == PLANT else "com_x"]  # an input
     settings = [f"x:i:{_vrs(CTRL)['mode']}=1"] if model == CTRL else []
     cmd = [str(shutil.which("valgrind")), "--leak-check=full",
            "--show-leak-kinds=definite,indirect,possible",

@@ -510,3 +510,59 @@ def test_plan_variants_equal_in_process(native_fmu_dir: Path, variant: str) -> N
     assert err <= 1e-12  # as test_native_equals_in_process_with_the_generated_gains
     np.testing.assert_array_equal(a["step_index"], b["step_index"])
     assert a["walking_done"][-1] == 1
+
+
+@pytest.mark.fmu
+def test_c_host_without_python(native_fmu_dir: Path, tmp_path: Path) -> None:
+    """The native PreviewController and LipPlant in tests/c_host/cpw_host.c, a C importer run
+    with an empty environment (no Python in the process): the trajectory of the fmpy run
+    (bitwise: the same binaries, the same calls), hence the golden's within TRAJ_TOL."""
+    import shutil
+    import subprocess
+    import zipfile
+
+    from fmpy import read_model_description
+
+    from fmu._slave_common import value_references
+    from fmu.cosim import run_cosim
+    from fmu.native_build import NATIVE_SOURCE_DIR
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("needs a C compiler")
+    host = tmp_path / "cpw_host"
+    src = Path(__file__).parent / "c_host" / "cpw_host.c"
+    subprocess.run([cc, "-O1", "-std=c99", "-I", str(NATIVE_SOURCE_DIR / "fmi2"), "-o",
+                    str(host), str(src), "-ldl"], check=True)  # fmt: skip
+    libs, guids = {}, {}
+    for model in (_CTRL, _PLANT):
+        with zipfile.ZipFile(native_fmu_dir / f"{model}.fmu") as zf:
+            zf.extractall(tmp_path / model)
+        libs[model] = tmp_path / model / "binaries" / "linux64" / f"{model}.so"
+        guids[model] = read_model_description(str(native_fmu_dir / f"{model}.fmu")).guid
+    plan = default_gait()
+    cmd = [str(host), "run", str(libs[_CTRL]), guids[_CTRL], str(libs[_PLANT]), guids[_PLANT],
+           repr(plan.duration), repr(_H)]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, env={}, check=False)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rows = np.loadtxt(proc.stdout.splitlines(), delimiter=",")
+    ref = run_cosim("preview", native_fmu_dir, plan=plan,
+                    plant=_nominal_plant(plan))  # fmt: skip
+    assert rows.shape[0] == len(ref.time)
+    # the host prints time, the Real outputs of value references 6..22, the plant's COM state
+    # and ZMP, support and step index
+    vrs = value_references(_CTRL)
+    names = sorted((vr, n) for n, vr in vrs.items() if 6 <= vr <= 22)
+    assert [vr for vr, _ in names] == list(range(6, 23))
+    cols = [n for _, n in names] + ["com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y"]
+    for j, name in enumerate(cols, start=1):
+        np.testing.assert_array_equal(rows[:, j], ref[name], err_msg=name)
+    np.testing.assert_array_equal(rows[:, -2], ref["support"])
+    np.testing.assert_array_equal(rows[:, -1], ref["step_index"])
+
+
+def _nominal_plant(plan: GaitPlan) -> Any:
+    """The plant of the ``nominal`` benchmark scenario (what the C host's defaults are)."""
+    from verification.scenarios import get_scenario
+
+    return get_scenario("nominal").plant(plan.params.com_height, plan.params.gravity)
