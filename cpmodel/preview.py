@@ -86,6 +86,12 @@ Between the 5 ms samples the COM pattern is the exact cart-table solution for th
 so a 1 ms control loop (:math:`T_s = 0.001` s) reads a continuous pattern that equals the
 5 ms samples exactly at the sample instants.
 
+These equations (the cart-table model, the augmented system, one sample, the solution between
+samples, the stabiliser below) are written once, as CasADi Functions, in
+:mod:`cpmodel.preview_system`; this module evaluates them through buffers, the native FMU
+runs the C generated from them. Only the DARE has two solvers: python-control here, a
+generated fixed-iteration doubling algorithm in the FMU (compared in the tests).
+
 2. ZMP/COM stabiliser (role of Choi et al. [5])
 -----------------------------------------------
 The plant's input is the ZMP (LIP eq. (2), :math:`\ddot c = \omega^2 (c - p)`, optionally

@@ -85,6 +85,7 @@ __all__ = [
     "build_default_stabilizer",
     "build_pattern_point",
     "build_pole_placement",
+    "build_preview_clamp",
     "build_preview_control",
     "build_preview_gains",
     "build_preview_horizon",
@@ -449,6 +450,21 @@ def build_preview_pattern_advance(n_max: int | None = None) -> ca.Function:
 
 
 @cache
+def build_preview_clamp(max_vertices: int = MAX_VERTICES) -> ca.Function:
+    r"""``(zmp_desired, vertices, n_vertices) -> (zmp_cmd, projection_case)``: the clamp of
+    the preview controller's ZMP to the support polygon, the projection of Sec. III-D
+    (:func:`cpmodel.projection.build_projection`) with :math:`\xi = \xi_d = p_d`: the
+    Euclidean closest point of the polygon (case 3), or :math:`p_d` when it is inside (case 1;
+    within the projection's relative tolerance of the boundary)."""
+    p_d = ca.SX.sym("zmp_desired", 2)
+    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
+    p_c, case = build_projection(max_vertices)(p_d, p_d, p_d, verts, nv)
+    return ca.Function("preview_clamp", [p_d, verts, nv], [p_c, case],
+                       ["zmp_desired", "vertices", "n_vertices"],
+                       ["zmp_cmd", "projection_case"])  # fmt: skip
+
+
+@cache
 def build_preview_output(max_vertices: int = MAX_VERTICES) -> ca.Function:
     r"""One control period's law: ``(x, u, tau, com, com_vel, com_height, gravity,
     gain_position, gain_velocity, vertices, n_vertices) -> (com_ref, com_vel_ref, zmp_ref,
@@ -467,7 +483,7 @@ def build_preview_output(max_vertices: int = MAX_VERTICES) -> ca.Function:
     pos, vel_ref, _, zmp_ref = build_pattern_point()(x, u, tau, zc, g)
     omega = ca.sqrt(g / zc)
     p_d, cp, cp_des = build_preview_control()(com, vel, pos, vel_ref, zmp_ref, kx, kv, omega)
-    p_c, case = build_projection(max_vertices)(p_d, p_d, p_d, verts, nv)
+    p_c, case = build_preview_clamp(max_vertices)(p_d, verts, nv)
     return ca.Function(
         "preview_output", [x, u, tau, com, vel, zc, g, kx, kv, verts, nv],
         [pos, vel_ref, zmp_ref, p_d, cp, cp_des, p_c, case],

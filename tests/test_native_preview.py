@@ -240,6 +240,28 @@ def test_pattern_equals_numpy_reference() -> None:
     assert np.max(np.abs(ref["com_ref"][-1] - ref["com_ref"][0])) > 0.1  # it walked
 
 
+def test_clamp_is_the_closest_point(rng: np.random.Generator) -> None:
+    """The generated clamp (the projection with xi = xi_d = p_d) against cpmodel.polygon's
+    NumPy closest point, which the in-process and pythonfmu preview paths use: equal to
+    round-off (measured 1.1e-16 m; the inside tests differ only within the projection's
+    relative tolerance of the boundary)."""
+    from cpmodel.polygon import closest_point_unchecked
+    from cpmodel.preview_system import build_preview_clamp
+
+    plan = default_gait()
+    verts, counts = plan.padded_polygons
+    clamp = build_preview_clamp()
+    moved = 0
+    for k, phase in enumerate(plan.phases):
+        for z in rng.uniform([-0.3, -0.3], [0.8, 0.3], size=(200, 2)):
+            p_c, case = (np.array(v).ravel() for v in clamp(z, verts[k].T, counts[k]))
+            ref = closest_point_unchecked(z, phase.polygon)
+            np.testing.assert_allclose(p_c, ref, rtol=0, atol=1e-15)
+            assert case.item() == (1.0 if np.array_equal(ref, z) else 3.0)
+            moved += case.item() == 3.0
+    assert moved > 100  # most random points lie outside a foot
+
+
 def test_pattern_state_layout() -> None:
     """The FMU saves the pattern as PreviewState.to_array (13 numbers)."""
     from cpmodel.preview import PreviewState
