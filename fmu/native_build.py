@@ -1,6 +1,7 @@
 r"""Python-free native FMI 2.0 co-simulation FMUs from CasADi-generated C.
 
-:func:`build_native_fmus` builds ``CapturePointController`` (CPT/CPS, parameter ``mode``) and
+:func:`build_native_fmus` builds ``CapturePointController`` (CPT/CPS, parameter ``mode``),
+``PreviewController`` (Kajita 2003 preview control with the COM/ZMP stabiliser) and
 ``LipPlant`` as FMUs whose binary links only libc and libm: no Python, no CasADi at run time.
 They are drop-in replacements of the pythonfmu FMUs of :mod:`fmu.build`: the same variables
 (:func:`fmu.interface.variables_of`, in table order, so the value reference of a variable is
@@ -30,6 +31,17 @@ Function                    what
 ``lip_plant_output``        eqs. (16)-(18), (7) (:func:`cpmodel.plant.build_lip_plant_output`)
 ``lip_discretization``      exact ZOH discretisation of eqs. (2) + (24), closed form
                             (:func:`cpmodel.plant.build_lip_discretization`)
+``preview_gains``           (PreviewController, at initialization) Kajita's gains from
+                            ``com_height``, ``gravity``, the 5 ms pattern grid and
+                            ``preview_horizon`` (in samples: ``preview_horizon``): fixed SDA
+                            doublings for the DARE and its relative residual, then the preview
+                            recursion (:func:`cpmodel.preview_system.build_preview_gains`)
+``preview_pattern_*``,      the pattern at rest and one pattern sample, the sample of a time,
+``preview_sample``,         the first sample of a reference segment (all
+``preview_reference``       :mod:`cpmodel.preview_system`; a segment's ZMP is
+                            ``footstep_zmp`` of :mod:`cpmodel.cp_system`)
+``preview_output``          one control period: the cart-table solution between samples, the
+                            stabiliser, the CPs, the clamp to the support polygon
 ==========================  ===================================================================
 
 The parameter validation ``cpw_validate_parameters`` (``sources/cpw_params.c``) is generated
@@ -41,8 +53,11 @@ Hand-written C (``fmu/native/``) is bookkeeping only: the generic FMI 2.0 co-sim
 (``fmi2_cosim.c``: life cycle, get/set, FMU state, logging), and per model the calls of the
 generated code (``cp_controller.c``: gathers the parameter vector from the variables by the
 generated index table, keeps the controller state ``x``, which is the FMU's dynamic state;
-``lip_plant.c``: the step-size cache and time check of the plant). The parameter validation
-of both is generated from the parameter table (``cpw_params.c``, :mod:`fmu.param_codegen`).
+``lip_plant.c``: the step-size cache and time check of the plant; ``preview_controller.c``:
+the plan of ``cp_controller.c``, which it includes with its model interface renamed, the
+table of reference segments, the preview window and the pattern state). The parameter
+validation of all is generated from the parameter table (``cpw_params.c``,
+:mod:`fmu.param_codegen`).
 
 Discretisation of the plant
 ---------------------------
@@ -54,8 +69,9 @@ Compiling the sources for another platform
 Each FMU carries ``sources/`` (the generated and hand-written C and the FMI 2.0 headers vendored
 in ``fmu/native/fmi2/``) and lists the files in ``modelDescription.xml`` (``<SourceFiles>``), so
 ``fmpy``'s ``build_platform_binary`` (CMake) works too. By hand, in the unzipped FMU
-(``<Model>`` = ``CapturePointController`` or ``LipPlant``, ``<model>.c`` = ``cp_controller.c`` or
-``lip_plant.c``)::
+(``<Model>`` = ``CapturePointController``, ``PreviewController`` or ``LipPlant``,
+``<model>.c`` = ``cp_controller.c``, ``preview_controller.c`` or ``lip_plant.c``; the
+controllers also compile ``cpw_footsteps.c``; ``sources/BUILD.txt`` has each FMU's line)::
 
     cd sources
     cc -O2 -std=c99 -ffp-contract=off -fPIC -shared -fvisibility=hidden -I. \
@@ -97,6 +113,7 @@ from cpmodel.cp_system import (
     build_cp_controller,
     build_cp_plan_advance,
     build_cp_plan_init,
+    build_footstep_zmp,
     build_straight_plan_phase,
 )
 from cpmodel.cp_system import layout as cp_layout
@@ -106,6 +123,19 @@ from cpmodel.gait import GaitParameters, controller_parameter_values
 from cpmodel.parameters import MAX_TEXT_LENGTH
 from cpmodel.plant import build_lip_discretization as _build_lip_discretization
 from cpmodel.plant import build_lip_plant_output, build_lip_plant_step
+from cpmodel.preview import DEFAULT_WEIGHTS, PATTERN_DT
+from cpmodel.preview_system import (
+    PATTERN_STATE_SIZE,
+    build_default_stabilizer,
+    build_preview_gains,
+    build_preview_horizon,
+    build_preview_output,
+    build_preview_pattern_advance,
+    build_preview_pattern_init,
+    build_preview_reference,
+    build_preview_sample,
+    max_preview_samples,
+)
 from fmu.footsteps_codegen import write_footsteps_sources
 from fmu.interface import Variable, variables_of
 from fmu.model_description import model_description as write_model_description
@@ -116,6 +146,7 @@ __all__ = [
     "MODEL_SOURCES",
     "NATIVE_MODELS",
     "NATIVE_SOURCE_DIR",
+    "PREVIEW_RESIDUAL_MAX",
     "build_native_fmu",
     "build_native_fmus",
     "compile_command",
@@ -125,12 +156,19 @@ __all__ = [
 ]
 
 #: Models with a native FMU.
-NATIVE_MODELS: tuple[str, ...] = ("CapturePointController", "LipPlant")
+NATIVE_MODELS: tuple[str, ...] = ("CapturePointController", "PreviewController", "LipPlant")
 #: Model -> its hand-written model file in :data:`NATIVE_SOURCE_DIR`.
 MODEL_SOURCES: dict[str, str] = {
     "CapturePointController": "cp_controller.c",
+    "PreviewController": "preview_controller.c",
     "LipPlant": "lip_plant.c",
 }
+#: Controller models: the plan of cp_controller.c (the PreviewController includes it).
+_PLAN_MODELS = ("CapturePointController", "PreviewController")
+#: Largest relative Riccati residual of the generated preview gains the PreviewController FMU
+#: accepts (the SDA reaches <= 1e-12 on the tested grid; beyond 1e-6 the DARE is too badly
+#: conditioned for double precision, e.g. cond(P) ~ 1e17 at com_height 5 m, gravity 0.1).
+PREVIEW_RESIDUAL_MAX = 1e-6
 #: The hand-written C sources (this package's ``fmu/native`` folder).
 NATIVE_SOURCE_DIR: Path = Path(__file__).parent / "native"
 #: Flags of the shared library (see the module docstring for why ``-ffp-contract=off``).
@@ -150,13 +188,19 @@ _DESCRIPTIONS = {
         "CPT) or end-of-step (mode 1, CPS) control, eq. 12, with tilting avoidance; native C "
         "generated by CasADi; cpwalk"
     ),
+    "PreviewController": (
+        "Kajita 2003 preview-control walking controller with COM/ZMP stabiliser (baseline for "
+        "the Capture Point controllers); gains from the parameters at initialization (SDA "
+        "Riccati solution); native C generated by CasADi; cpwalk"
+    ),
     "LipPlant": (
         "Linear inverted pendulum (eq. 2) with first-order ZMP lag (eq. 24), constant COM "
         "measurement bias (eq. 16) and push force; exact zero-order-hold steps of any size; "
         "native C generated by CasADi; cpwalk"
     ),
 }
-_REAL_OUTPUT_VARIABILITY = {"CapturePointController": "discrete", "LipPlant": "continuous"}
+_REAL_OUTPUT_VARIABILITY = {"CapturePointController": "discrete", "PreviewController": "discrete",
+                             "LipPlant": "continuous"}  # fmt: skip
 
 
 # ------------------------------------------------------------------------------ symbolic
@@ -173,9 +217,15 @@ def __getattr__(name: str) -> object:
 def model_functions(model: str) -> tuple[ca.Function, ...]:
     """The CasADi Functions whose generated C a native model uses."""
     _check_model(model)
+    plan = (build_straight_plan_phase(), build_footstep_rules(), build_cp_plan_init(),
+            build_cp_plan_advance(), build_cp_controller(), build_cp_advance_due())
     if model == "CapturePointController":
-        return (build_straight_plan_phase(), build_footstep_rules(), build_cp_plan_init(),
-                build_cp_plan_advance(), build_cp_controller(), build_cp_advance_due())
+        return plan
+    if model == "PreviewController":
+        return (*plan, build_footstep_zmp(), build_preview_gains(), build_default_stabilizer(),
+                build_preview_horizon(), build_preview_reference(), build_preview_sample(),
+                build_preview_pattern_init(), build_preview_pattern_advance(),
+                build_preview_output())  # fmt: skip
     return (_build_lip_discretization(), build_lip_plant_step(), build_lip_plant_output())
 
 
@@ -220,8 +270,10 @@ def _model_header(model: str, guid: str, functions: Iterable[ca.Function]) -> st
     lines.append("#define CPW_VARIABLE_TABLE { \\")
     lines.append(", \\\n".join(rows) + " \\")
     lines.append("}")
-    if model == "CapturePointController":
+    if model in _PLAN_MODELS:
         lines += _controller_header_lines(variables)
+    if model == "PreviewController":
+        lines += _preview_header_lines()
     # work-array sizes: the maximum over the generated Functions
     for what, get in (("ARG", "sz_arg"), ("RES", "sz_res"), ("IW", "sz_iw"), ("W", "sz_w")):
         lines.append(f"#define CPW_SZ_{what} {max(int(getattr(f, get)()) for f in fns)}")
@@ -251,6 +303,7 @@ def _controller_header_lines(variables: list[tuple[Variable, str]]) -> list[str]
         f"#define CPW_P_KIND {{{', '.join(kind)}}}",
         f"#define CPW_P_VR {{{', '.join(vr_list)}}}",
         f"#define CPW_P_DEFAULT {{{', '.join(dflt)}}}",
+        *(f"#define CPW_P_IX_{name} {k}" for k, name in enumerate(PARAMETER_NAMES)),
         f"#define CPW_STATE_SIZE {lay.size}",
         f"#define CPW_WINDOW {lay.window}",
         f"#define CPW_RECORD_SIZE {len(RECORD_FIELDS)}",
@@ -260,6 +313,27 @@ def _controller_header_lines(variables: list[tuple[Variable, str]]) -> list[str]
         f"#define CPW_FS_LIMIT_VRS {{{', '.join(f'VR_{n}' for n in LIMIT_NAMES)}}}",
         f"#define CPW_FS_N_RULES {len(RULE_NAMES)}",
         f"#define CPW_FS_RULE_NAMES {{{', '.join(_c_string(n) for n in RULE_NAMES)}}}",
+    ]
+
+
+def _preview_header_lines() -> list[str]:
+    """Pattern grid, weights, preview length and the CP state offsets preview_controller.c
+    reads (:mod:`cpmodel.preview_system`)."""
+    lay = cp_layout()
+    d0 = lay.derived.start
+    qe, qx, r = DEFAULT_WEIGHTS
+    return [
+        f"#define CPW_PV_DT {PATTERN_DT!r}",
+        f"#define CPW_PV_N_MAX {max_preview_samples(PATTERN_DT)}",
+        f"#define CPW_PV_WEIGHTS {{{qe!r}, {qx!r}, {r!r}}}",
+        f"#define CPW_PV_STATE_SIZE {PATTERN_STATE_SIZE}",
+        f"#define CPW_PV_RESIDUAL_MAX {PREVIEW_RESIDUAL_MAX!r}",
+        f"#define CPW_X_FEET {lay.feet_start.start}",
+        f"#define CPW_X_SUPPORT {lay.records.start + RECORD_FIELDS.index('support')}",
+        f"#define CPW_X_T_START {d0 + DERIVED_FIELDS.index('t_start')}",
+        f"#define CPW_X_CP_START {d0 + DERIVED_FIELDS.index('cp_start_x')}",
+        f"#define CPW_X_VERTICES {lay.vertices.start}",
+        f"#define CPW_X_N_VERTICES {lay.n_vertices}",
     ]
 
 
@@ -294,8 +368,11 @@ def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]
     validation = _validation(model, out)
     for name in (*_COMMON_SOURCES, MODEL_SOURCES[model]):
         shutil.copyfile(NATIVE_SOURCE_DIR / name, out / name)
-    if model == "CapturePointController":  # the `footsteps` parser (fmu.footsteps_codegen)
+    if model in _PLAN_MODELS:  # the `footsteps` parser (fmu.footsteps_codegen)
         write_footsteps_sources(out)
+    if model == "PreviewController":  # the plan part, included by preview_controller.c
+        shutil.copyfile(NATIVE_SOURCE_DIR / MODEL_SOURCES["CapturePointController"],
+                        out / MODEL_SOURCES["CapturePointController"])  # fmt: skip
     headers = _fmi_header_dir()
     for name in _FMI_HEADERS:
         shutil.copyfile(headers / name, out / name)
@@ -306,7 +383,7 @@ def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]
     guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
     (out / "cpw_model.h").write_text(_model_header(model, guid, fns))
     c_files = ["fmi2_cosim.c", MODEL_SOURCES[model], "cpw_functions.c", *validation,
-               *(["cpw_footsteps.c"] if model == "CapturePointController" else [])]
+               *(["cpw_footsteps.c"] if model in _PLAN_MODELS else [])]
     (out / "BUILD.txt").write_text(
         f"Native FMU {model} (cpwalk): compile the binary for your platform from here with\n\n"
         f"  {compile_command(model)}\n\n"
@@ -321,7 +398,7 @@ def compile_command(model: str, output: str | None = None) -> str:
     _check_model(model)
     target = output or f"../binaries/linux64/{model}.so"
     files = f"fmi2_cosim.c {MODEL_SOURCES[model]} cpw_functions.c {SOURCE_NAME}"
-    if model == "CapturePointController":
+    if model in _PLAN_MODELS:
         files += " cpw_footsteps.c"
     return f"cc {' '.join(COMPILE_FLAGS[:-1])} -I. -o {target} {files} -lm"
 

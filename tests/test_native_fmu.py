@@ -431,7 +431,7 @@ def test_valgrind_no_leak_over_repeated_instances(
     no invalid access (valgrind reports a leak of a single cycle; 1000 cycles took 160 s of
     CI time on a loaded machine for nothing more)."""
     lib = unzipped[model] / "binaries" / "linux64" / f"{model}.so"
-    bad_input = _vrs(model)["com_x" if model == CTRL else "zmp_cmd_x"]
+    bad_input = _vrs(model)["zmp_cmd_x" if model == PLANT else "com_x"]  # an input
     settings = [f"x:i:{_vrs(CTRL)['mode']}=1"] if model == CTRL else []
     cmd = [str(shutil.which("valgrind")), "--leak-check=full",
            "--show-leak-kinds=definite,indirect,possible",
@@ -793,7 +793,7 @@ def test_plant_exact_for_any_step_size(native_dir: Path, step: float) -> None:
 # ---------------------------------------------------------------------------------- build API
 def test_build_rejects_unknown_models_and_compilers(tmp_path: Path) -> None:
     with pytest.raises(InvalidParameterError, match="`model` must be one of"):
-        build_native_fmus(tmp_path, models=["PreviewController"])
+        build_native_fmus(tmp_path, models=["BipedPlant"])  # no native BipedPlant (yet)
     with pytest.raises(CompilerUnavailableError, match="not found"):
         build_native_fmus(tmp_path, models=[PLANT], cc="no-such-cc-cpwalk")
     assert not (tmp_path / "native" / f"{PLANT}.fmu").exists()
