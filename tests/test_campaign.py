@@ -343,3 +343,17 @@ def test_batched_outcomes_equal_the_recorded_runs() -> None:
             math.isnan(got.first_divergence_time) and math.isnan(want.first_divergence_time))
         fell.append(not got.stable)
     assert fell[-1] and not fell[0]  # the strongest push diverges, the unpushed walk not
+
+
+@pytest.mark.fmu
+def test_native_preview_campaign_agrees_with_inprocess(native_fmu_dir: Path) -> None:
+    """The native PreviewController runs in campaigns: same fall flag as in process; the max
+    CP error within 2e-8 relative (measured 3e-9 and 4e-9: the FMU's generated SDA gains differ
+    from control.dlqr's by ~1e-9 relative at the 5 ms pattern step)."""
+    data = {**BASE, "controller": "preview", "samples": 2,
+            "vary": {"zmp_lag": {"uniform": [0.0, 0.05]}}}  # fmt: skip
+    a, b = parse_spec(data), parse_spec({**data, "backend": "native"})
+    for i in range(2):
+        ra, rb = run_sample(a, i), run_sample(b, i, native_fmu_dir)
+        assert ra["error"] == rb["error"] == "" and ra["fell"] == rb["fell"]
+        assert rb["max_cp_error"] == pytest.approx(ra["max_cp_error"], rel=2e-8)

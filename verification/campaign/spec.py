@@ -333,10 +333,6 @@ def parse_spec(
     backend = _choose("backend", data["backend"], BACKENDS)
     if plant == "biped" and backend != "fmu":
         raise InvalidParameterError("backend", backend, "'fmu' for the plant 'biped'")
-    if backend == "native" and controller == "preview":
-        raise InvalidParameterError("backend", backend,
-                                    "'inprocess' or 'fmu' for the controller 'preview'",
-                                    "no native PreviewController")
     polygon = data.get("support_polygon", True)
     if not isinstance(polygon, bool):
         raise InvalidParameterError("support_polygon", polygon, "true or false")
