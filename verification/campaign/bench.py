@@ -1,9 +1,10 @@
 """Throughput of campaigns, measured in one run (part of ``cpwalk bench-perf``).
 
-* in-process LIP (CPT, the benchmark walk plus 2 s): walks per second on one core, and the
-  cost per control period split into the plan (``default_gait``), the compiled closed loop
-  (:func:`cpmodel.perturbed.simulate_cp_perturbed`) and the outcome
-  (:func:`verification.campaign.tasks.outcome`: :func:`verification.metrics.run_outcome`);
+* in-process LIP (CPT, the benchmark walk plus 2 s): walks per second on one core, recorded
+  (the cost per control period split into the plan, ``default_gait``, the compiled closed loop,
+  :func:`cpmodel.perturbed.simulate_cp_perturbed`, and the outcome,
+  :func:`verification.metrics.run_outcome`) and as the campaigns run them, in a batch
+  (:func:`verification.campaign.tasks.run_batch_chunk`);
 * native-FMU LIP (fixed footholds): walks per second on one core through the fmpy master's
   compiled loop (:func:`fmu.cosim.run_cosim` with the worker's
   :class:`~fmu.master.InstancePool`: one extraction and instantiation, ``fmi2Reset`` per
@@ -28,7 +29,13 @@ from typing import Any
 from verification.campaign.runner import build_fmus_for, run_campaign
 from verification.campaign.sampling import sample_values
 from verification.campaign.spec import parse_spec
-from verification.campaign.tasks import build_system, outcome, run_sample_meta, simulate_sample
+from verification.campaign.tasks import (
+    build_system,
+    outcome,
+    run_batch_chunk,
+    run_sample_meta,
+    simulate_sample,
+)
 
 __all__ = ["CampaignThroughput", "measure_campaigns"]
 
@@ -53,7 +60,7 @@ class CampaignThroughput:
     note: str = ""
 
 
-def _inprocess(n: int) -> tuple[CampaignThroughput, int]:
+def _inprocess(n: int) -> tuple[list[CampaignThroughput], int]:
     spec = parse_spec({**_BASE, "backend": "inprocess", "samples": n, "chunk_size": 4})
     run_sample_meta(spec, 0)  # build the compiled loop once
     t_plan = t_sim = t_out = 0.0
@@ -70,11 +77,21 @@ def _inprocess(n: int) -> tuple[CampaignThroughput, int]:
         periods += len(res.time)
     total = t_plan + t_sim + t_out
     us = 1e6 / periods
-    row = CampaignThroughput(
-        "in-process LIP, one core", n / total, total * us,
+    rec = CampaignThroughput(
+        "in-process LIP, one core, recorded walks", n / total, total * us,
         f"per period: plan {t_plan * us:.3f} µs, compiled loop {t_sim * us:.3f} µs, outcome "
-        f"{t_out * us:.3f} µs; target 1000 walks/s = 0.15 µs per period")  # fmt: skip
-    return row, periods // n
+        f"{t_out * us:.3f} µs")  # fmt: skip
+    run_batch_chunk(spec, [0], watchdog=False)  # the campaign loop built once
+    t0 = time.perf_counter()
+    rows = run_batch_chunk(spec, list(range(n)), watchdog=False)
+    dt = time.perf_counter() - t0
+    if any(r["error"] for r in rows):
+        raise RuntimeError("a batched benchmark walk failed")
+    batch = CampaignThroughput(
+        "in-process LIP, one core, batch (what campaigns run)", n / dt, 1e6 * dt / periods,
+        f"{n} walks per C call, outcome in the loop; target 1000 walks/s = 0.15 µs per "
+        "period")  # fmt: skip
+    return [rec, batch], periods // n
 
 
 def _native(n: int, out: Path, periods: int) -> CampaignThroughput:
@@ -131,12 +148,11 @@ def measure_campaigns(*, quick: bool = False) -> list[CampaignThroughput]:
         Fewer samples (a smoke run; the ratios are noisier).
     """
     n = 8 if quick else 24
-    row, periods = _inprocess(n)
-    rows = [row]
+    rows, periods = _inprocess(n)
     with tempfile.TemporaryDirectory() as tmp:
         rows.append(_native(max(4, n // 2), Path(tmp) / "native", periods))
         rows.append(_biped(2 if quick else 3, Path(tmp) / "biped"))
-        spec = parse_spec({**_BASE, "backend": "inprocess", "samples": 4 * n, "chunk_size": 8})
+        spec = parse_spec({**_BASE, "backend": "inprocess", "samples": 8 * n})  # chunks of 16
         rates = {}
         for w in (1, 2):
             run = run_campaign(spec, Path(tmp) / f"dask{w}", workers=w, progress=False,

@@ -69,9 +69,11 @@ from verification.campaign.tasks import FmuShipment, run_chunk, warm_up_worker, 
 __all__ = ["EMBEDDED_CONFIG", "CampaignEnvironmentError", "CampaignRun", "build_fmus_for",
            "run_campaign"]
 
-#: Scheduler settings of the embedded cluster: a task whose worker dies fails at once, so that
-#: the runner counts the tries of each sample itself.
-EMBEDDED_CONFIG = {"distributed.scheduler.allowed-failures": 0}
+#: Settings of the embedded cluster: a task whose worker dies fails at once, so that the runner
+#: counts the tries of each sample itself; no statistical profiler in the workers (a thread
+#: sampling the stack every 10 ms, a debugging aid that costs the samples' Python parts).
+EMBEDDED_CONFIG = {"distributed.scheduler.allowed-failures": 0,
+                   "distributed.worker.profile.enabled": False}
 
 
 class CampaignEnvironmentError(CPWalkError, RuntimeError):

@@ -50,6 +50,7 @@ from cpmodel.plant import LipPlantParameters
 from cpmodel.simulation import PushProfile, SimulationResult, simulate_preview
 from fmu.master import InstancePool
 from verification.benchmark import REST_TOLERANCE
+from verification.campaign import sampling
 from verification.campaign.batch import BatchWalk, campaign_event_loop, run_batch
 from verification.campaign.sampling import sample_values
 from verification.campaign.spec import PUSH_FIELDS, CampaignSpec, name_kind
@@ -432,6 +433,10 @@ def warm_up_worker(spec: CampaignSpec) -> int:
     if spec.digest in _WARMED:
         return 0
     _WARMED.add(spec.digest)
+    try:  # the Functions a sample's plan is built from (built on first use in a process)
+        build_system(spec, sampling.sample_values(spec, 0))
+    except Exception:  # an invalid draw is that sample's recorded error, not the warm-up's
+        pass
     if not (spec.backend == "inprocess" and spec.support_polygon and spec.controller != "preview"):
         return 0
     delays = {0}
