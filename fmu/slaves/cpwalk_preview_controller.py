@@ -29,14 +29,10 @@ import numpy as np
 
 from cpmodel import controllers as _controllers
 from cpmodel.parameters import check_parameters, parameters_of
-from cpmodel.preview import compute_preview_gains
+from cpmodel.preview import PATTERN_DT, compute_preview_gains
 from fmu._slave_common import ControllerSlave, controller_plan
 
 __all__ = ["PreviewController"]
-
-
-#: Sample time of the pattern generator's cart-table model [s] (Kajita 2003).
-PATTERN_DT = 0.005
 
 
 class PreviewController(ControllerSlave):
