@@ -9,7 +9,7 @@ Fault tolerance:
 
 * a worker that dies (killed, out of memory, a segfaulting FMU, the watchdog of a hanging
   sample) loses only its running task: the runner gives each running worker one task at a
-  time, pinned to it (so no task waits on a worker that may die, and a worker its nanny is
+  time, placed on it (so no task waits on a worker that may die, and a worker its nanny is
   restarting gets its next task when it is back; a task pinned to a worker that left the
   cluster is requeued). The lost task fails with ``KilledWorker`` (:data:`EMBEDDED_CONFIG`).
   The runner reruns the samples of a failed chunk one per task, so that the culprit is
@@ -153,19 +153,19 @@ def _check_workers(client: Client, spec: CampaignSpec) -> int:
 _POLL = 0.5
 
 
-def _running_workers(client: Client) -> list[str]:
-    """Addresses of the workers that run tasks now (not starting, not closing)."""
-    info = client.scheduler_info()["workers"]
-    return sorted(a for a, w in info.items() if w.get("status", "running") == "running")
+def _running_workers(workers: dict[str, Any]) -> list[str]:
+    """Addresses of the workers (``scheduler_info()["workers"]``) that run tasks now (not
+    starting, not closing)."""
+    return sorted(a for a, w in workers.items() if w.get("status", "running") == "running")
 
 
-def _release_orphans(client: Client, pending: dict[str, tuple[list[int], str, Future]],
+def _release_orphans(workers: dict[str, Any], pending: dict[str, tuple[list[int], str, Future]],
                      queue: deque[list[int]]) -> None:  # fmt: skip
-    """Requeue the tasks pinned to workers that left the cluster (cancelled; no try
-    counted: the scheduler marks a task erred when its worker dies while it runs it)."""
-    alive = set(client.scheduler_info()["workers"])
+    """Requeue the tasks pinned to workers that left the cluster (``workers``: the
+    scheduler's; cancelled, no try counted: the scheduler marks a task erred when its worker
+    dies while it runs it)."""
     for key, (chunk, addr, fut) in list(pending.items()):
-        if addr not in alive and fut.status == "pending":
+        if addr not in workers and fut.status == "pending":
             fut.cancel()
             del pending[key]
             queue.appendleft(chunk)
@@ -257,22 +257,30 @@ def run_campaign(
         ac = as_completed()
         queue: deque[list[int]] = deque(_chunks(todo, spec.chunk_size))
 
-        def submit(chunk: list[int] | None = None) -> None:
+        def submit(chunk: list[int] | None = None,
+                   workers: dict[str, Any] | None = None) -> None:  # fmt: skip
             """Queue ``chunk``, then give every running worker without a task one (pinned
             to it): a dying worker takes only its own running task down, never a queued
             innocent one (tasks are short, so the idle gap between two is negligible)."""
             if chunk is not None:
                 queue.appendleft(chunk)
+            if not queue:
+                return
+            if workers is None:
+                workers = client.scheduler_info()["workers"]
             busy = {addr for _c, addr, _f in pending.values()}
-            for addr in _running_workers(client):
+            for addr in _running_workers(workers):
                 if not queue:
                     break
                 if addr in busy:
                     continue
                 c = queue.popleft()
                 key = f"cpwalk-{spec.digest[:8]}-{c[0]}-{len(c)}-{uuid.uuid4().hex[:6]}"
+                # a preference, not a restriction: if the worker dies after the task
+                # finished, before its result was fetched, the scheduler recomputes it on
+                # another worker (a strict pin would wait for a worker that never returns)
                 fut = client.submit(run_chunk, spec, c, fmus, key=key, pure=False,
-                                    workers=[addr], allow_other_workers=False)  # fmt: skip
+                                    workers=[addr], allow_other_workers=True)  # fmt: skip
                 pending[fut.key] = (c, addr, fut)
                 ac.add(fut)
 
@@ -294,8 +302,9 @@ def run_campaign(
             if not done:
                 # nothing finished: a worker may be back (submit to it), or a pinned task's
                 # worker may have left the cluster without an error (requeue its task)
-                _release_orphans(client, pending, queue)
-                submit()
+                workers = client.scheduler_info()["workers"]
+                _release_orphans(workers, pending, queue)
+                submit(workers=workers)
                 continue
             for fut in done:
                 entry = pending.pop(fut.key, None)
