@@ -100,6 +100,7 @@ __all__ = [
     "build_cp_period_targets",
     "build_cp_plan_advance",
     "build_cp_plan_init",
+    "build_cp_state_hold",
     "build_cp_step_adjust",
     "build_footstep_zmp",
     "build_polygon_margin",
@@ -840,6 +841,26 @@ def build_cp_adjust_due(window: int = WINDOW) -> ca.Function:
                      tau < rec0[_R["duration"]] - p[_P["adjust_lock_time"]]),
     )  # fmt: skip
     return ca.Function("cp_adjust_due", [x, t, p], [due], ["x", "t", "p"], ["due"])
+
+
+@cache
+def build_cp_state_hold(window: int = WINDOW) -> ca.Function:
+    """``(x, t, p) -> (hold)``: 1 if :func:`build_cp_controller` keeps its state this period,
+    i.e. neither the plan advance (:func:`build_cp_advance_due`) nor the step adjuster
+    (:func:`build_cp_adjust_due`) is due.
+
+    Both branches of ``cp_controller`` then pass ``x`` through unchanged, so its
+    ``x_next`` is ``x`` and its outputs are :func:`build_cp_control_output`'s for ``x``: a
+    host may call that Function alone (the native controller does, and so skips copying
+    the state three times in a plain period; checked bit for bit in the tests).
+    """
+    lay = layout(window)
+    x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    due = build_cp_advance_due(window)(x, t)
+    adjust = build_cp_adjust_due(window)(x, t, p)
+    hold = ca.logic_and(ca.logic_not(due), ca.logic_not(adjust))
+    return ca.Function("cp_state_hold", [x, t, p], [hold], ["x", "t", "p"], ["hold"])
 
 
 @cache

@@ -207,28 +207,54 @@ def padded_margins(
     n_poly, m = vertices.shape[0], vertices.shape[1]
     nv = np.asarray(n_vertices).reshape(n_poly, 1)
     j = np.arange(m)[None, :]
-    valid = j < nv  # (P, M): edge j is real
     nxt = np.where(j + 1 < nv, j + 1, 0)  # the last real edge closes to vertex 0
     a = vertices
-    b = vertices[np.arange(n_poly)[:, None], nxt]
-    e = b - a
+    e = vertices[np.arange(n_poly)[:, None], nxt] - a
     length2 = e[..., 0] * e[..., 0] + e[..., 1] * e[..., 1]
-    inv_len = np.where(valid, 1.0, 0.0) / np.fmax(np.sqrt(length2), 1e-300)  # 0: masked edge
+    inv_len = 1.0 / np.fmax(np.sqrt(length2), 1e-300)
     k = np.asarray(index)
-    pa = points[:, None, :] - a[k]  # (N, M, 2)
-    ek = e[k]
-    outward = (ek[..., 1] * pa[..., 0] - ek[..., 0] * pa[..., 1]) * inv_len[k]
-    outward[~valid[k]] = -1e30
-    d_line = np.max(outward, axis=1)
+    margin = np.empty(len(points))
+    if not len(points):
+        return margin
+    # one pass per run of points on the same polygon (a walk's points come phase by phase):
+    # arrays of (points, real edges) instead of gathering (points, M) per point
+    order = None if np.all(k[1:] >= k[:-1]) else np.argsort(k, kind="stable")
+    ks = k if order is None else k[order]
+    pts = points if order is None else points[order]
+    cuts = np.flatnonzero(ks[1:] != ks[:-1]) + 1
+    starts, ends = np.r_[0, cuts], np.r_[cuts, len(ks)]
+    out_m = margin if order is None else np.empty(len(points))
+    for s0, s1 in zip(starts.tolist(), ends.tolist(), strict=True):
+        q = int(ks[s0])
+        n = int(nv[q, 0])
+        out_m[s0:s1] = _margins_one(pts[s0:s1], a[q, :n], e[q, :n], length2[q, :n],
+                                    inv_len[q, :n])  # fmt: skip
+    if order is not None:
+        margin[order] = out_m
+    return margin
+
+
+def _margins_one(points: np.ndarray, a: np.ndarray, e: np.ndarray, length2: np.ndarray,
+                 inv_len: np.ndarray) -> np.ndarray:  # fmt: skip
+    """:func:`padded_margins` of points ``(N, 2)`` on one polygon's real edges ``a + s e``."""
+    x, y = np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1])
+    edges = range(len(a))  # a loop over the few edges: each step is one pass over the points
+    d_line = np.full(len(x), -np.inf)
+    for i in edges:
+        np.maximum(d_line, (e[i, 1] * (x - a[i, 0]) - e[i, 0] * (y - a[i, 1])) * inv_len[i],
+                   out=d_line)  # fmt: skip
     margin = -d_line
     out = np.flatnonzero(d_line > 0.0)  # outside: the distance to the nearest segment
     if out.size:
-        po, eo, ko = pa[out], ek[out], k[out]
-        t = np.fmin(np.fmax((po[..., 0] * eo[..., 0] + po[..., 1] * eo[..., 1])
-                            / np.fmax(length2[ko], 1e-300), 0.0), 1.0)  # fmt: skip
-        q = po - t[..., None] * eo
-        dist = np.sqrt(q[..., 0] * q[..., 0] + q[..., 1] * q[..., 1])
-        margin[out] = -np.min(np.where(valid[ko], dist, 1e30), axis=1)
+        xo, yo = x[out], y[out]
+        dist = np.full(out.size, np.inf)
+        for i in edges:
+            px, py = xo - a[i, 0], yo - a[i, 1]
+            t = np.fmin(np.fmax((px * e[i, 0] + py * e[i, 1]) / max(length2[i], 1e-300), 0.0),
+                        1.0)  # fmt: skip
+            qx, qy = px - t * e[i, 0], py - t * e[i, 1]
+            np.minimum(dist, np.sqrt(qx * qx + qy * qy), out=dist)
+        margin[out] = -dist
     return margin
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import time
 from dataclasses import fields
 from pathlib import Path
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -174,13 +175,15 @@ def build_system(
     ordering: Ordering = "gauss-seidel",
     step_size: float = 0.001,
     pool: InstancePool | None = None,
+    columns: Sequence[str] | None = None,
 ) -> CoSimulation:
     """The (controller, plant) co-simulation of the benchmark, ready to run.
 
     ``plant`` is a :class:`~cpmodel.plant.LipPlantParameters` for ``plant_name="lip"`` and a
     :class:`~cpmodel.biped.BipedParameters` (with the plan's ``com_height``) for ``"biped"``.
     With ``pool`` the FMU instances come from (and stay in) it: extracted and instantiated
-    once, reset for every run (:class:`fmu.master.InstancePool`).
+    once, reset for every run (:class:`fmu.master.InstancePool`). ``columns``: record only
+    these of the result's columns (default: all; campaigns record what their outcome reads).
     """
     _check_plant(plant, plant_name, plan)
     fmu_dir = Path(fmu_dir)
@@ -220,6 +223,14 @@ def build_system(
     rec += [(c, "plant", c) for c in ("push_force_x", "push_force_y")]
     if plant_name == "biped":
         rec += [(c, "plant", c) for c in _BIPED_EXTRAS]
+    if columns is not None:
+        names = [c for c, _i, _v in rec]
+        unknown = [c for c in columns if c not in names]
+        if unknown:
+            raise InvalidParameterError("columns", unknown[0],
+                                        "a column of the result: " + ", ".join(names))  # fmt: skip
+        keep = set(columns) | ({"fallen"} if plant_name == "biped" else set())  # fall flag
+        rec = [r for r in rec if r[0] in keep]
     sim.record(rec)
     return sim
 
@@ -236,6 +247,7 @@ def run_cosim(
     extra_time: float = 0.0,
     progress: bool = False,
     pool: InstancePool | None = None,
+    columns: Sequence[str] | None = None,
 ) -> SimulationResult:
     """Run the benchmark through the FMUs; the result has the in-process columns.
 
@@ -243,13 +255,13 @@ def run_cosim(
     and ``meta`` holds ``fallen``, ``fall_time`` [s] (None without a fall), ``wall_time``
     [s] (instantiation, initialization and stepping) and ``real_time_factor`` (simulated /
     wall time), like :func:`cpmodel.biped.simulate_biped`. ``meta`` also holds the master's
-    ``instantiate_time``, ``initialize_time`` and ``step_time`` [s]. ``pool``: as
-    :func:`build_system`.
+    ``instantiate_time``, ``initialize_time`` and ``step_time`` [s]. ``pool`` and
+    ``columns`` (then the result has ``time`` and these): as :func:`build_system`.
     """
     ts = _check_plant(plant, plant_name, plan)
     sim = build_system(controller, fmu_dir, plan=plan, plant=plant, push=push,
                        plant_name=plant_name, ordering=ordering, step_size=ts,
-                       pool=pool)  # fmt: skip
+                       pool=pool, columns=columns)  # fmt: skip
     wall = time.perf_counter()
     try:
         res = sim.run(plan.duration + extra_time, progress=progress)
@@ -258,13 +270,14 @@ def run_cosim(
     wall = time.perf_counter() - wall
     cols = dict(res.columns)
     for c in ("support", "step_index", "walking_done", "projection_case"):
-        cols[c] = np.round(cols[c]).astype(int)
+        if c in cols:
+            cols[c] = np.round(cols[c]).astype(int)
     meta: dict[str, object] = {"evaluator": f"fmu/{ordering}", "plant": plant,
                                "instantiate_time": res.meta.get("instantiate_time"),
                                "initialize_time": res.meta.get("initialize_time"),
                                "step_time": res.meta.get("step_time")}  # fmt: skip
     if plant_name == "biped":
-        cols["fallen"] = np.round(cols["fallen"]).astype(int)
+        cols["fallen"] = np.round(cols["fallen"]).astype(int)  # recorded whatever ``columns``
         fall = np.flatnonzero(cols["fallen"])
         t = cols["time"]
         meta.update(fallen=bool(fall.size), fall_time=float(t[fall[0]]) if fall.size else None,

@@ -26,6 +26,11 @@ Function                    what
 ``cp_controller``           one control period :math:`(x^+, y) = F(x, u, p)`: plan window,
                             targets, eqs. (7), (12), the projection of Sec. III-D, swing feet
                             (:func:`cpmodel.cp_system.build_cp_controller`)
+``cp_state_hold``           1 if this period neither advances the plan nor adjusts a step
+                            (:func:`cpmodel.cp_system.build_cp_state_hold`): then the host
+                            calls only
+``cp_control_output``       the period's outputs for the unchanged state
+                            (:func:`cpmodel.cp_system.build_cp_control_output`)
 ``lip_plant_step``          :math:`s_{k+1} = A_d s_k + B_d u_k`
                             (:func:`cpmodel.plant.build_lip_plant_step`)
 ``lip_plant_output``        eqs. (16)-(18), (7) (:func:`cpmodel.plant.build_lip_plant_output`)
@@ -110,9 +115,11 @@ from cpmodel.cp_system import (
     PARAMETER_NAMES,
     RECORD_FIELDS,
     build_cp_advance_due,
+    build_cp_control_output,
     build_cp_controller,
     build_cp_plan_advance,
     build_cp_plan_init,
+    build_cp_state_hold,
     build_footstep_zmp,
     build_straight_plan_phase,
 )
@@ -218,7 +225,8 @@ def model_functions(model: str) -> tuple[ca.Function, ...]:
     """The CasADi Functions whose generated C a native model uses."""
     _check_model(model)
     plan = (build_straight_plan_phase(), build_footstep_rules(), build_cp_plan_init(),
-            build_cp_plan_advance(), build_cp_controller(), build_cp_advance_due())
+            build_cp_plan_advance(), build_cp_controller(), build_cp_advance_due(),
+            build_cp_state_hold(), build_cp_control_output())
     if model == "CapturePointController":
         return plan
     if model == "PreviewController":

@@ -47,6 +47,7 @@ from cpmodel.codegen import CompilerUnavailableError, have_compiler  # noqa: E40
 from cpmodel.errors import FMUCallError, InvalidParameterError  # noqa: E402
 from cpmodel.gait import GaitParameters, GaitPlan, default_gait  # noqa: E402
 from cpmodel.plant import LipPlantParameters  # noqa: E402
+from cpmodel.simulation import PushProfile  # noqa: E402
 from fmu.interface import UNITS, variables_of  # noqa: E402
 from fmu.master import FmuInstance  # noqa: E402
 from fmu.native_build import (  # noqa: E402
@@ -480,6 +481,29 @@ def test_same_trajectories_as_pythonfmu(
     for c in ("support", "step_index", "walking_done", "projection_case"):
         np.testing.assert_array_equal(a[c], b[c])
     assert a["walking_done"][-1] == 1  # the walk really happened
+
+
+@pytest.mark.parametrize("adjustment", ["location", "timing"])
+def test_same_trajectories_as_pythonfmu_with_step_adjustment(
+    native_dir: Path, python_dir: Path, adjustment: str
+) -> None:
+    """The native controller runs cp_control_output alone in held periods and cp_controller
+    otherwise (tests/test_state_hold.py); the pythonfmu slave runs cp_controller always."""
+    from fmu.cosim import run_cosim
+
+    plan = default_gait(step_adjustment=adjustment)
+    push = PushProfile((150.0, 40.0), 2.1, 0.1)
+    a = run_cosim("cps", native_dir, plan=plan, plant=LipPlantParameters(), push=push)
+    b = run_cosim("cps", python_dir, plan=plan, plant=LipPlantParameters(), push=push)
+    err, col = _max_diff(a.columns, b.columns)
+    assert err <= TRAJ_TOL, col
+    assert a["walking_done"][-1] == 1
+    fixed = run_cosim("cps", native_dir, plan=default_gait(), plant=LipPlantParameters(),
+                      push=push)  # fmt: skip
+    moved = max(float(np.max(np.abs(a[f] - fixed[f]))) for f in ("foot_left_x", "foot_right_x"))
+    assert moved > 0.01  # the adjuster moved a foothold by more than 1 cm
+    for c in ("support", "step_index", "walking_done", "projection_case"):
+        np.testing.assert_array_equal(a[c], b[c])
 
 
 #: Plans that exercise the hand-written plan code (footholds, recursion, hulls, no steps).

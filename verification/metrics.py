@@ -50,8 +50,8 @@ from cpmodel.gait import GaitPlan
 from cpmodel.polygon import padded_margins
 from cpmodel.simulation import SimulationResult
 
-__all__ = ["RunMetrics", "RunOutcome", "com_lag", "compute_metrics", "phase_polygon_margins",
-           "run_outcome"]
+__all__ = ["RUN_OUTCOME_COLUMNS", "RunMetrics", "RunOutcome", "com_lag", "compute_metrics",
+           "phase_polygon_margins", "run_outcome"]
 
 
 @dataclass(frozen=True)
@@ -190,6 +190,11 @@ def _min_zmp_margin(result: SimulationResult) -> float:
 
 def _stable(cp_norm: np.ndarray, divergence_limit: float) -> bool:
     return bool(np.all(np.isfinite(cp_norm))) and float(np.max(cp_norm)) < divergence_limit
+
+
+#: The columns :func:`run_outcome` reads (besides ``time``): a run may record only these.
+RUN_OUTCOME_COLUMNS: tuple[str, ...] = ("cp_x", "cp_y", "cp_ref_x", "cp_ref_y", "com_x", "com_y",
+                                        "zmp_x", "zmp_y")
 
 
 def run_outcome(result: SimulationResult, *, divergence_limit: float = 0.5) -> RunOutcome:

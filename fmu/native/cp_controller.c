@@ -10,6 +10,10 @@
  *                    here only to check the whole plan's feasibility when initialization ends)
  *   cp_controller    (x, t, com, com_vel, p, next_record) -> (x', outputs): one control
  *                    period
+ *   cp_state_hold    (x, t, p) -> 1 if the period neither advances the plan nor adjusts a
+ *                    step: cp_controller's x' is then x, and its outputs are
+ *   cp_control_output (x, t, com, com_vel, p) -> outputs, which a plain period calls alone
+ *                    (no copy of the state; the same numbers, tested bit for bit)
  * This file is FMI bookkeeping only: it validates the parameters with the code generated from
  * the parameter table (cpw_params.c), gathers the parameter vector p from the variables
  * (generated index table CPW_P_*), keeps x (the FMU's dynamic state, saved and restored with
@@ -285,7 +289,8 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
 static int compute(cpw_instance *c, double t) {
     ctrl_t *m = (ctrl_t *)c->model;
     double com[2], vel[2], cp[2], p_d[2], p_p[2], pcase, cp_des[2], cp_ref[2], dT;
-    double fl[4], fr[4], support, step_index, done;
+    double fl[4], fr[4], support, step_index, done, hold = 0.0;
+    const double *next;
     double *outs[12];
     char v[48];
     int j;
@@ -303,21 +308,28 @@ static int compute(cpw_instance *c, double t) {
     }
     com[0] = c->r[VR_com_x], com[1] = c->r[VR_com_y];
     vel[0] = c->r[VR_com_vx], vel[1] = c->r[VR_com_vy];
-    m->arg[0] = m->x;
-    m->arg[1] = &t;
+    m->arg[0] = m->x, m->arg[1] = &t, m->arg[2] = m->p, m->res[0] = &hold;
+    cp_state_hold(m->arg, m->res, m->iw, m->w, 0);
     m->arg[2] = com;
     m->arg[3] = vel;
     m->arg[4] = m->p;
     m->arg[5] = plan_row(m, m->x[0]);
-    m->res[0] = m->xn;
     outs[0] = cp, outs[1] = p_d, outs[2] = p_p, outs[3] = &pcase, outs[4] = cp_des;
     outs[5] = cp_ref, outs[6] = &dT, outs[7] = fl, outs[8] = fr, outs[9] = &support;
     outs[10] = &step_index, outs[11] = &done;
-    for (j = 0; j < 12; ++j) m->res[1 + j] = outs[j];
-    cp_controller(m->arg, m->res, m->iw, m->w, 0);
-    { /* the plan advances one phase per period: t past the next phase too is refused */
+    if (hold != 0.0) { /* x' = x: the outputs alone, (x, t, com, com_vel, p) */
+        for (j = 0; j < 12; ++j) m->res[j] = outs[j];
+        cp_control_output(m->arg, m->res, m->iw, m->w, 0);
+    } else {
+        m->res[0] = m->xn;
+        for (j = 0; j < 12; ++j) m->res[1 + j] = outs[j];
+        cp_controller(m->arg, m->res, m->iw, m->w, 0);
+    }
+    next = hold != 0.0 ? m->x : m->xn;
+    if (hold == 0.0) { /* the plan advances one phase per period: t past the next phase too
+                        * is refused (a held period was not due for the next phase) */
         double due = 0.0;
-        m->arg[0] = m->xn;
+        m->arg[0] = next;
         m->arg[1] = &t;
         m->res[0] = &due;
         cp_advance_due(m->arg, m->res, m->iw, m->w, 0);
@@ -325,7 +337,7 @@ static int compute(cpw_instance *c, double t) {
             cpw_log_error(c, "%s: the controller was stepped at t = %s s, past the end of phase "
                           "%d: the plan advances one phase per control period, so the period "
                           "(the communication step) must not exceed a phase; step refused",
-                          CPW_MODEL_NAME, cpw_repr(t, v, sizeof v), (int)m->xn[0]);
+                          CPW_MODEL_NAME, cpw_repr(t, v, sizeof v), (int)next[0]);
             return 1;
         }
     }
@@ -341,7 +353,7 @@ static int compute(cpw_instance *c, double t) {
                 return 1;
             }
     }
-    memcpy(m->x, m->xn, sizeof m->x);
+    if (hold == 0.0) memcpy(m->x, m->xn, sizeof m->x);
     c->r[VR_zmp_cmd_x] = p_p[0], c->r[VR_zmp_cmd_y] = p_p[1];
     c->r[VR_zmp_des_x] = p_d[0], c->r[VR_zmp_des_y] = p_d[1];
     c->r[VR_cp_x] = cp[0], c->r[VR_cp_y] = cp[1];

@@ -55,7 +55,7 @@ from verification.campaign.batch import BatchWalk, campaign_event_loop, run_batc
 from verification.campaign.sampling import sample_values
 from verification.campaign.spec import PUSH_FIELDS, CampaignSpec, name_kind
 from verification.cps_walk import simulate_cps_free
-from verification.metrics import RunOutcome, compute_metrics, run_outcome
+from verification.metrics import RUN_OUTCOME_COLUMNS, RunOutcome, compute_metrics, run_outcome
 
 __all__ = [
     "DIVERGENCE_LIMIT",
@@ -118,10 +118,23 @@ def build_plan(spec: CampaignSpec, values: dict[str, Any]) -> GaitPlan:
     footstep plan (``plan``) with the sample's other plan parameters."""
     plan_values = {n: v for n, v in values.items() if name_kind(n, spec.plant, spec.backend)
                    == "plan"}  # fmt: skip
-    fields = dataclass_fields("GaitParameters", _with_pairs("GaitParameters", plan_values))
-    if spec.plan:
-        return GaitPlan.from_footsteps(spec.plan, GaitParameters(**fields))
-    return default_gait(**fields)
+    key = (spec.digest, tuple(sorted(plan_values.items(), key=lambda kv: kv[0])))
+    plan = _PLANS.get(key)
+    if plan is None:
+        fields = dataclass_fields("GaitParameters", _with_pairs("GaitParameters", plan_values))
+        if spec.plan:
+            plan = GaitPlan.from_footsteps(spec.plan, GaitParameters(**fields))
+        else:
+            plan = default_gait(**fields)
+        if len(_PLANS) >= _PLAN_CACHE_SIZE:
+            _PLANS.pop(next(iter(_PLANS)))
+        _PLANS[key] = plan
+    return plan
+
+
+#: Plans a process keeps (a campaign that varies only plant quantities builds one plan).
+_PLAN_CACHE_SIZE = 64
+_PLANS: dict[tuple[Any, ...], GaitPlan] = {}
 
 
 def build_system(spec: CampaignSpec, values: dict[str, Any]) -> SampleSystem:
@@ -171,7 +184,7 @@ def simulate_sample(spec: CampaignSpec, system: SampleSystem,
         raise RuntimeError("the FMU backends need the shipped FMUs")
     return run_cosim(spec.controller, fmu_dir, plan=system.plan, plant=system.plant,
                      push=system.push, plant_name=spec.plant, extra_time=extra,
-                     pool=instance_pool(fmu_dir))  # fmt: skip
+                     pool=instance_pool(fmu_dir), columns=RUN_OUTCOME_COLUMNS)  # fmt: skip
 
 
 def outcome(spec: CampaignSpec, res: SimulationResult) -> dict[str, Any]:
