@@ -19,9 +19,9 @@ communication step is the plant's control period (``Ts`` resp. ``control_period`
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import fields
 from pathlib import Path
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
