@@ -188,10 +188,16 @@ def padded_margins(
 ) -> np.ndarray:
     """Signed distances of points to padded CCW polygons, vectorised [m].
 
-    The NumPy form of :func:`cpmodel.cp_system.build_polygon_margin` (the same formula):
+    The NumPy form of :func:`cpmodel.cp_system.build_polygon_margin` (the same definition):
     inside, the distance to the nearest edge line (> 0); outside, minus the Euclidean distance
     to the polygon. Not validated (for metrics over long runs): ``vertices[k, :n_vertices[k]]``
     must be a normalised CCW polygon (:func:`normalize_polygon`), the rest padding.
+
+    The distance to an edge line is taken in its normal form u.x - c (u the unit outward
+    normal, c = u.a for the edge's start a), one pass over all points per edge
+    slot, the coefficients of each point's polygon repeated along the runs of equal ``index``
+    (a walk's points come phase by phase); slots past a polygon's last edge repeat its first
+    edge (no effect on the maximum). Points outside get the distance to the nearest segment.
 
     Parameters
     ----------
@@ -207,54 +213,41 @@ def padded_margins(
     n_poly, m = vertices.shape[0], vertices.shape[1]
     nv = np.asarray(n_vertices).reshape(n_poly, 1)
     j = np.arange(m)[None, :]
+    valid = j < nv  # (P, M): edge j is real
+    rows = np.arange(n_poly)[:, None]
     nxt = np.where(j + 1 < nv, j + 1, 0)  # the last real edge closes to vertex 0
     a = vertices
-    e = vertices[np.arange(n_poly)[:, None], nxt] - a
+    e = vertices[rows, nxt] - a
     length2 = e[..., 0] * e[..., 0] + e[..., 1] * e[..., 1]
     inv_len = 1.0 / np.fmax(np.sqrt(length2), 1e-300)
+    slot = np.where(valid, j, 0)  # past the last edge: the first edge again
+    ux, uy = (e[..., 1] * inv_len)[rows, slot], (-e[..., 0] * inv_len)[rows, slot]
+    c = ux * a[rows, slot, 0] + uy * a[rows, slot, 1]
     k = np.asarray(index)
-    margin = np.empty(len(points))
-    if not len(points):
-        return margin
-    # one pass per run of points on the same polygon (a walk's points come phase by phase):
-    # arrays of (points, real edges) instead of gathering (points, M) per point
-    order = None if np.all(k[1:] >= k[:-1]) else np.argsort(k, kind="stable")
-    ks = k if order is None else k[order]
-    pts = points if order is None else points[order]
-    cuts = np.flatnonzero(ks[1:] != ks[:-1]) + 1
-    starts, ends = np.r_[0, cuts], np.r_[cuts, len(ks)]
-    out_m = margin if order is None else np.empty(len(points))
-    for s0, s1 in zip(starts.tolist(), ends.tolist(), strict=True):
-        q = int(ks[s0])
-        n = int(nv[q, 0])
-        out_m[s0:s1] = _margins_one(pts[s0:s1], a[q, :n], e[q, :n], length2[q, :n],
-                                    inv_len[q, :n])  # fmt: skip
-    if order is not None:
-        margin[order] = out_m
-    return margin
-
-
-def _margins_one(points: np.ndarray, a: np.ndarray, e: np.ndarray, length2: np.ndarray,
-                 inv_len: np.ndarray) -> np.ndarray:  # fmt: skip
-    """:func:`padded_margins` of points ``(N, 2)`` on one polygon's real edges ``a + s e``."""
+    n_pts = len(points)
+    if not n_pts:
+        return np.empty(0)
     x, y = np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1])
-    edges = range(len(a))  # a loop over the few edges: each step is one pass over the points
-    d_line = np.full(len(x), -np.inf)
-    for i in edges:
-        np.maximum(d_line, (e[i, 1] * (x - a[i, 0]) - e[i, 0] * (y - a[i, 1])) * inv_len[i],
-                   out=d_line)  # fmt: skip
+    cuts = np.flatnonzero(k[1:] != k[:-1]) + 1
+    starts = np.r_[0, cuts]
+    counts = np.diff(np.r_[starts, n_pts])
+    run_poly = k[starts]
+    d_line = np.full(n_pts, -np.inf)
+    for i in range(int(np.max(nv[run_poly]))):
+        np.maximum(d_line, np.repeat(ux[run_poly, i], counts) * x
+                   + np.repeat(uy[run_poly, i], counts) * y
+                   - np.repeat(c[run_poly, i], counts), out=d_line)  # fmt: skip
     margin = -d_line
     out = np.flatnonzero(d_line > 0.0)  # outside: the distance to the nearest segment
     if out.size:
-        xo, yo = x[out], y[out]
-        dist = np.full(out.size, np.inf)
-        for i in edges:
-            px, py = xo - a[i, 0], yo - a[i, 1]
-            t = np.fmin(np.fmax((px * e[i, 0] + py * e[i, 1]) / max(length2[i], 1e-300), 0.0),
-                        1.0)  # fmt: skip
-            qx, qy = px - t * e[i, 0], py - t * e[i, 1]
-            np.minimum(dist, np.sqrt(qx * qx + qy * qy), out=dist)
-        margin[out] = -dist
+        ko = k[out]
+        px = x[out, None] - a[ko, :, 0]  # (n_out, M)
+        py = y[out, None] - a[ko, :, 1]
+        ex, ey = e[ko, :, 0], e[ko, :, 1]
+        t = np.fmin(np.fmax((px * ex + py * ey) / np.fmax(length2[ko], 1e-300), 0.0), 1.0)
+        qx, qy = px - t * ex, py - t * ey
+        dist = np.where(valid[ko], np.sqrt(qx * qx + qy * qy), np.inf)
+        margin[out] = -np.min(dist, axis=1)
     return margin
 
 

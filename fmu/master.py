@@ -223,8 +223,8 @@ class FmuInstance:
         """Enter initialization mode and apply the start values."""
         s = self._require()
         self._call("fmi2EnterInitializationMode", s.enterInitializationMode)
-        for name, value in self.start_values.items():
-            self.set({name: value})
+        if self.start_values:
+            self.set(self.start_values)  # one fmi2Set* call per type
 
     def exit_initialization(self) -> None:
         """Leave initialization mode (parameters are read here)."""
@@ -541,13 +541,15 @@ class CoSimulation:
             t0 = time.perf_counter()
             self.timing = {}
             self.initialize()
+            if use_c:
+                self.timing["initialize_time"] = time.perf_counter() - t0
+                t0 = time.perf_counter()
+                data = self._compiled_loop().run(self, n, h)
+                self.timing["step_time"] = time.perf_counter() - t0
+                return self._result(data, n, h, "compiled")
             plan = _SteppingPlan(self)
             self.timing["initialize_time"] = time.perf_counter() - t0
             t0 = time.perf_counter()
-            if use_c:
-                data = _CompiledLoop(self, plan).run(n, h)
-                self.timing["step_time"] = time.perf_counter() - t0
-                return self._result(data, n, h, "compiled")
             everyone = plan.controllers + plan.plants
             plan.read_outputs(everyone)
             data = np.empty((n, len(self.recorded)))
@@ -579,6 +581,28 @@ class CoSimulation:
         self.timing["step_time"] = time.perf_counter() - t0
         return self._result(data, n, h, "python")
 
+    def _compiled_loop(self) -> _CompiledLoop:
+        """The compiled loop's marshalled system; kept in the pool for the next run of the
+        same instances (same components), connections, drivers and recording."""
+        insts = list(self.instances.values())
+        key = (
+            self.ordering,
+            tuple((i.name, id(i), i.role, i._require().component,
+                   ctypes.cast(i._require().dll.fmi2DoStep, ctypes.c_void_p).value)
+                  for i in insts),  # the same instances in the same loaded libraries
+            tuple((c.source, c.output, c.target, c.input) for c in self.connections),
+            tuple((i, v) for i, v, _fn in self.drivers),
+            tuple(self.recorded),
+        )  # fmt: skip
+        loops = self.pool.loops if self.pool is not None else {}
+        loop = loops.get(key)
+        if loop is None:
+            loop = _CompiledLoop(self, {i.name: RawFmi2Calls(i) for i in insts})
+            if self.pool is not None:
+                loops.clear()  # one system per pool at a time: keep the newest
+                loops[key] = loop
+        return loop
+
     def _result(self, data: np.ndarray, n: int, h: float, loop: str) -> CoSimResult:
         cols = {"time": np.arange(n) * h}
         for j, (col, _inst, _var) in enumerate(self.recorded):
@@ -606,6 +630,9 @@ class InstancePool:
 
     def __init__(self) -> None:
         self._instances: dict[tuple[str, str], FmuInstance] = {}
+        self._keys: dict[tuple[str, str], tuple[str, str]] = {}
+        #: The compiled loop of the last system run from this pool (CoSimulation.run).
+        self.loops: dict[tuple[object, ...], object] = {}
 
     def get(self, name: str, path: str | Path,
             start_values: Mapping[str, float | int | bool | str] | None = None, *,
@@ -623,7 +650,10 @@ class InstancePool:
         role : {"controller", "plant"}, optional
             As :class:`FmuInstance`.
         """
-        key = (name, str(Path(path).resolve()))
+        given = (name, str(path))
+        key = self._keys.get(given)
+        if key is None:
+            key = self._keys[given] = (name, str(Path(path).resolve()))
         inst = self._instances.get(key)
         if inst is None:
             inst = self._instances[key] = FmuInstance(name, path, start_values, role=role)
@@ -641,6 +671,7 @@ class InstancePool:
         for inst in self._instances.values():
             inst.close()
         self._instances.clear()
+        self.loops.clear()
 
 
 _CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
@@ -850,8 +881,7 @@ def _loop_library() -> ctypes.CDLL:
 class _CompiledLoop:
     """Marshal a :class:`CoSimulation` into ``cosim_run`` of ``fmu/csrc/cosim_loop.c``."""
 
-    def __init__(self, sim: CoSimulation, plan: _SteppingPlan) -> None:
-        self.sim = sim
+    def __init__(self, sim: CoSimulation, raws: dict[str, RawFmi2Calls]) -> None:
         insts = list(sim.instances.values())
         index = {inst.name: i for i, inst in enumerate(insts)}
         self._keep: list[object] = []  # arrays referenced by pointers
@@ -861,7 +891,7 @@ class _CompiledLoop:
         in_pos: dict[tuple[str, str], tuple[int, int]] = {}
         for i, inst in enumerate(insts):
             st = self.structs[i]
-            raw = plan.raw[inst.name]
+            raw = raws[inst.name]
             st.component = raw.component
             for j, name in enumerate(("DoStep", "GetReal", "SetReal", "GetInteger", "SetInteger",
                                       "GetBoolean", "SetBoolean")):  # fmt: skip
@@ -905,7 +935,7 @@ class _CompiledLoop:
                 st.in_src[t] = self._ints(src)
                 st.in_pos[t] = self._ints(pos)
         ri, rt, rk, rp = [], [], [], []
-        self.constants: list[float] = []  # recorded unconnected inputs/parameters
+        self.constant_keys: list[tuple[str, str]] = []  # recorded unconnected inputs/parameters
         for _col, iname, var in sim.recorded:
             key = (iname, var)
             if key in drivers:
@@ -914,9 +944,9 @@ class _CompiledLoop:
                 kind, (t, p) = 0, out_pos[key]
             elif key in in_pos:
                 kind, (t, p) = 1, in_pos[key]
-            else:  # nobody writes it during the run: its value now holds throughout
-                kind, (t, p) = 2, (0, len(sim.drivers) + len(self.constants))
-                self.constants.append(sim.instances[iname].get([var])[0])
+            else:  # nobody writes it during the run: its value at the start holds throughout
+                kind, (t, p) = 2, (0, len(sim.drivers) + len(self.constant_keys))
+                self.constant_keys.append(key)
             ri.append(index[iname])
             rt.append(t)
             rk.append(kind)
@@ -940,15 +970,17 @@ class _CompiledLoop:
         self._keep.append(buf)
         return ctypes.cast(buf, ctypes.c_void_p).value  # type: ignore[return-value]
 
-    def run(self, n: int, h: float) -> np.ndarray:
-        sim = self.sim
+    def run(self, sim: CoSimulation, n: int, h: float) -> np.ndarray:
+        """Step ``sim`` (the system this loop was marshalled from, initialized) ``n`` times."""
         times = np.arange(n) * h
-        n_drv = len(sim.drivers) + len(self.constants)
+        n_drv = len(sim.drivers) + len(self.constant_keys)
         drv = np.zeros((n, max(1, n_drv)))
         for j, (iname, var, fn) in enumerate(sim.drivers):
             vec = sim.vectorized.get((iname, var))
             drv[:, j] = vec(times) if vec is not None else [fn(float(t)) for t in times]
-        drv[:, len(sim.drivers) : n_drv] = self.constants
+        if self.constant_keys:
+            drv[:, len(sim.drivers) : n_drv] = [sim.instances[i].get([v])[0]
+                                                for i, v in self.constant_keys]  # fmt: skip
         data = np.zeros((n, max(1, len(sim.recorded))))
         err = np.zeros(4, dtype=np.intc)
         lib = _loop_library()

@@ -179,8 +179,15 @@ def _cp_error(result: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
     return cp_err, np.linalg.norm(cp_err, axis=1)
 
 
+def _cp_error_norm(result: SimulationResult) -> np.ndarray:
+    """The norm of :func:`_cp_error` (the same arithmetic, without the (N, 2) array)."""
+    dx = result["cp_x"] - result["cp_ref_x"]
+    dy = result["cp_y"] - result["cp_ref_y"]
+    return np.sqrt(dx * dx + dy * dy)
+
+
 def _final_com_error(result: SimulationResult) -> float:
-    com_true = result.xy("com")[-1] - _bias(result)
+    com_true = np.array([result["com_x"][-1], result["com_y"][-1]]) - _bias(result)
     return float(np.linalg.norm(com_true - result.plan.rest_point))
 
 
@@ -207,7 +214,7 @@ def run_outcome(result: SimulationResult, *, divergence_limit: float = 0.5) -> R
     divergence_limit : float
         As :func:`compute_metrics`.
     """
-    _err, cp_norm = _cp_error(result)
+    cp_norm = _cp_error_norm(result)
     over = np.flatnonzero(~(cp_norm < divergence_limit))
     return RunOutcome(
         max_cp_error=float(np.max(cp_norm)),

@@ -287,12 +287,15 @@ _WATCHDOG_POLL = 0.2
 
 
 _POOLS: dict[str, InstancePool] = {}
+_POOL_KEYS: dict[str, str] = {}
 
 
 def instance_pool(fmu_dir: Path) -> InstancePool:
     """The process's FMU instances of ``fmu_dir``: each FMU extracted and instantiated once
     per worker, reset for every sample (:class:`fmu.master.InstancePool`)."""
-    key = str(Path(fmu_dir).resolve())
+    key = _POOL_KEYS.get(str(fmu_dir))
+    if key is None:
+        key = _POOL_KEYS[str(fmu_dir)] = str(Path(fmu_dir).resolve())
     pool = _POOLS.get(key)
     if pool is None:
         pool = _POOLS[key] = InstancePool()
