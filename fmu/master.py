@@ -889,6 +889,9 @@ class _CompiledLoop:
         out_pos: dict[tuple[str, str], tuple[int, int]] = {}  # -> (type, pos)
         drivers = {(iname, var): j for j, (iname, var, _fn) in enumerate(sim.drivers)}
         in_pos: dict[tuple[str, str], tuple[int, int]] = {}
+        # the outputs the loop reads after each doStep: those connected or recorded
+        needed = {(c.source, c.output) for c in sim.connections}
+        needed |= {(iname, var) for _col, iname, var in sim.recorded}
         for i, inst in enumerate(insts):
             st = self.structs[i]
             raw = raws[inst.name]
@@ -900,7 +903,8 @@ class _CompiledLoop:
             st.role = 0 if inst.role == "controller" else 1
             for t, typ in enumerate(_TYPES):
                 outs = [v for v in inst.variables.values()
-                        if v.causality == "output" and v.type == typ]  # fmt: skip
+                        if v.causality == "output" and v.type == typ
+                        and (inst.name, v.name) in needed]  # fmt: skip
                 for p, v in enumerate(outs):
                     out_pos[(inst.name, v.name)] = (t, p)
                 st.n_out[t] = len(outs)

@@ -6,7 +6,8 @@
  *   gauss-seidel: controllers (all set inputs, all doStep, all get outputs), then plants
  *                 (all set inputs, record, all doStep, all get outputs);
  *   jacobi:       all set inputs, record, all doStep, all get outputs.
- * All outputs of an instance are read once after its doStep into its cache; inputs are
+ * The outputs of an instance the master needs (connected or recorded; fmu/master.py chooses
+ * them) are read once after its doStep into its cache; inputs are
  * gathered from the caches of their sources or from the driver table (time-only inputs
  * sampled by the master beforehand). The first FMI status > fmi2Warning stops the loop and
  * is reported in err[] = {step, instance, call, status}.

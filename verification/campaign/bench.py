@@ -1,6 +1,7 @@
 """Throughput of campaigns, measured in one run (part of ``cpwalk bench-perf``).
 
-* in-process LIP (CPT, the benchmark walk plus 2 s): walks per second on one core, recorded
+* in-process LIP (CPT, the benchmark walk of 6.8 s, as every walk here): walks per second
+  on one core, recorded
   (the cost per control period split into the plan, ``default_gait``, the compiled closed loop,
   :func:`cpmodel.perturbed.simulate_cp_perturbed`, and the outcome,
   :func:`verification.metrics.run_outcome`) and as the campaigns run them, in a batch
@@ -8,8 +9,10 @@
 * native-FMU LIP (fixed footholds): walks per second on one core through the fmpy master's
   compiled loop (:func:`fmu.cosim.run_cosim` with the worker's
   :class:`~fmu.master.InstancePool`: one extraction and instantiation, ``fmi2Reset`` per
-  walk), split into the FMUs' reset, the initialization, the stepping loop and the rest
-  (building the sample, the outcome);
+  walk, the loop marshalled once; only the outcome's columns recorded), split into the FMUs'
+  reset, the initialization, the stepping loop and the rest (building the sample, the
+  outcome); the best of :data:`_NATIVE_ROUNDS` rounds (this machine is shared: its speed
+  varies by up to 2x from minute to minute);
 * biped campaign (CPS, ``BipedPlant`` + ``CapturePointController`` pythonfmu FMUs): the
   per-sample overhead beyond the sample's own co-simulation (its initialization with the
   biped's settling and its stepping), as a fraction of the sample's wall time;
@@ -39,10 +42,14 @@ from verification.campaign.tasks import (
 
 __all__ = ["CampaignThroughput", "measure_campaigns"]
 
+#: The throughput walks: the benchmark walk of 6.8 s (the issue's unit), CPT, plant varied.
 _BASE: dict[str, Any] = {
-    "controller": "cpt", "plant": "lip", "seed": 3,
+    "controller": "cpt", "plant": "lip", "seed": 3, "extra_time": 0.0,
     "vary": {"zmp_lag": {"uniform": [0.0, 0.05]}, "com_bias_x": {"uniform": [-0.01, 0.01]}},
 }  # fmt: skip
+#: Rounds of the native-FMU measurement: the machine is shared, so the best round is the
+#: code's cost (the median is reported next to it).
+_NATIVE_ROUNDS = 5
 _BIPED: dict[str, Any] = {
     "controller": "cps", "plant": "biped", "backend": "fmu", "seed": 3,
     "vary": {"push_fx": {"uniform": [0.0, 40.0]}},
@@ -99,20 +106,25 @@ def _native(n: int, out: Path, periods: int) -> CampaignThroughput:
     build_fmus_for(spec, out)
     fmu_dir = out / "fmus" / "native"
     run_sample_meta(spec, 0, fmu_dir)  # extract and instantiate once (the worker's pool)
-    parts = {"instantiate_time": 0.0, "initialize_time": 0.0, "step_time": 0.0}
-    t0 = time.perf_counter()
-    for i in range(n):
-        row, meta = run_sample_meta(spec, i, fmu_dir)
-        if row["error"]:
-            raise RuntimeError(f"native campaign sample {i}: {row['error']}")
-        for k in parts:
-            parts[k] += float(meta[k])
-    dt = time.perf_counter() - t0
+    rounds = []
+    for _ in range(_NATIVE_ROUNDS):
+        parts = {"instantiate_time": 0.0, "initialize_time": 0.0, "step_time": 0.0}
+        t0 = time.perf_counter()
+        for i in range(n):
+            row, meta = run_sample_meta(spec, i, fmu_dir)
+            if row["error"]:
+                raise RuntimeError(f"native campaign sample {i}: {row['error']}")
+            for k in parts:
+                parts[k] += float(meta[k])
+        rounds.append((time.perf_counter() - t0, parts))
+    dt, parts = min(rounds, key=lambda r: r[0])
+    median = sorted(r[0] for r in rounds)[len(rounds) // 2]
     us = 1e6 / (periods * n)
     init = parts["initialize_time"] - parts["instantiate_time"]
     rest = dt - parts["initialize_time"] - parts["step_time"]
     return CampaignThroughput(
         "native-FMU LIP, one core", n / dt, dt * us,
+        f"best of {_NATIVE_ROUNDS} rounds of {n} walks (median round {n / median:.0f} walks/s); "
         f"per period: fmi2Reset {parts['instantiate_time'] * us:.3f} µs, initialization "
         f"{init * us:.3f} µs, stepping (compiled master) {parts['step_time'] * us:.3f} µs, "
         f"sample + outcome {rest * us:.3f} µs; target 100 walks/s")  # fmt: skip
@@ -152,7 +164,7 @@ def measure_campaigns(*, quick: bool = False) -> list[CampaignThroughput]:
     with tempfile.TemporaryDirectory() as tmp:
         rows.append(_native(max(4, n // 2), Path(tmp) / "native", periods))
         rows.append(_biped(2 if quick else 3, Path(tmp) / "biped"))
-        spec = parse_spec({**_BASE, "backend": "inprocess", "samples": 8 * n})  # chunks of 16
+        spec = parse_spec({**_BASE, "backend": "inprocess", "samples": 24 * n})  # chunks of 16
         rates = {}
         for w in (1, 2):
             run = run_campaign(spec, Path(tmp) / f"dask{w}", workers=w, progress=False,
