@@ -17,7 +17,8 @@
   per-sample overhead beyond the sample's own co-simulation (its initialization with the
   biped's settling and its stepping), as a fraction of the sample's wall time;
 * the same in-process campaign on the embedded Dask cluster with 1 and 2 workers: throughput
-  ratio and parallel efficiency (wall time from the first submission to the last result).
+  ratio and parallel efficiency (wall time from the first submission to the last result;
+  the best of :data:`_DASK_ROUNDS` interleaved runs each).
 """
 
 from __future__ import annotations
@@ -50,6 +51,8 @@ _BASE: dict[str, Any] = {
 #: Rounds of the native-FMU measurement: the machine is shared, so the best round is the
 #: code's cost (the median is reported next to it).
 _NATIVE_ROUNDS = 5
+#: Interleaved rounds of the 1- and 2-worker Dask runs.
+_DASK_ROUNDS = 2
 _BIPED: dict[str, Any] = {
     "controller": "cps", "plant": "biped", "backend": "fmu", "seed": 3,
     "vary": {"push_fx": {"uniform": [0.0, 40.0]}},
@@ -164,15 +167,25 @@ def measure_campaigns(*, quick: bool = False) -> list[CampaignThroughput]:
     with tempfile.TemporaryDirectory() as tmp:
         rows.append(_native(max(4, n // 2), Path(tmp) / "native", periods))
         rows.append(_biped(2 if quick else 3, Path(tmp) / "biped"))
-        spec = parse_spec({**_BASE, "backend": "inprocess", "samples": 24 * n})  # chunks of 16
+        # 48 samples per task (12 tasks per run): a task's round trip through the scheduler
+        # (~15 ms here) stays small against the task; 1 and 2 workers interleaved, twice,
+        # the best run of each (the machine's speed drifts between runs)
+        spec = parse_spec({**_BASE, "backend": "inprocess", "samples": 24 * n,
+                           "chunk_size": 48})  # fmt: skip
+        runs: dict[int, list[Any]] = {1: [], 2: []}
+        for r in range(_DASK_ROUNDS):
+            for w in (1, 2):
+                runs[w].append(run_campaign(spec, Path(tmp) / f"dask{w}-{r}", workers=w,
+                                            progress=False, report=False, log=lambda s: None))
         rates = {}
         for w in (1, 2):
-            run = run_campaign(spec, Path(tmp) / f"dask{w}", workers=w, progress=False,
-                               report=False, log=lambda s: None)  # fmt: skip
+            run = min(runs[w], key=lambda x: x.wall_time)
             rates[w] = run.ran / run.wall_time
-            rows.append(CampaignThroughput(f"in-process LIP on Dask, {w} worker(s)", rates[w],
-                                           1e6 * run.wall_time / (periods * run.ran) * w,
-                                           f"wall {run.wall_time:.2f} s for {run.ran} walks"))
+            rows.append(CampaignThroughput(
+                f"in-process LIP on Dask, {w} worker(s)", rates[w],
+                1e6 * run.wall_time / (periods * run.ran) * w,
+                f"best of {_DASK_ROUNDS} runs: wall {run.wall_time:.2f} s for {run.ran} walks "
+                f"in tasks of {spec.chunk_size}"))  # fmt: skip
         cores = os.cpu_count() or 1
         rows.append(CampaignThroughput(
             "2 workers vs 1", rates[2] / rates[1], float("nan"),
