@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -228,6 +229,29 @@ def test_killed_worker_loses_nothing(one_worker: Path, tmp_path: Path) -> None:
     rows = _table(tmp_path / "k")
     assert [r["sample"] for r in rows] == list(range(12))  # every sample exactly once
     assert _same(rows, _table(one_worker))
+
+
+def test_campaign_without_workers_stops_with_a_message(tmp_path: Path) -> None:
+    """Every worker leaves the cluster mid-campaign (scaled to 0, nothing restarts them): the
+    runner stops after no_worker_timeout with the way out instead of waiting for ever, and
+    keeps the finished samples for --resume."""
+    from dask.distributed import LocalCluster
+
+    from verification.campaign.runner import CampaignEnvironmentError
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:  # fmt: skip
+        def leave(client, n_done: int) -> None:  # type: ignore[no-untyped-def]
+            cluster.scale(0)
+
+        spec = parse_spec({**SMALL, "chunk_size": 1})
+        t0 = time.monotonic()
+        with pytest.raises(CampaignEnvironmentError, match=r"no worker .* 2 s.*--resume"):
+            run_campaign(spec, tmp_path / "gone", scheduler=cluster.scheduler_address,
+                         progress=False, on_result=leave, log=lambda s: None,
+                         no_worker_timeout=2.0)  # fmt: skip
+        assert time.monotonic() - t0 < 120
+    assert list((tmp_path / "gone" / "chunks").glob("*"))  # the finished samples are kept
 
 
 @pytest.mark.slow

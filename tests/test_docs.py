@@ -34,3 +34,11 @@ def test_readme_images_exist() -> None:
     assert images, "the README shows result pictures"
     for rel in images:
         assert (ROOT / rel).is_file(), rel
+
+
+def test_readme_has_the_exact_compile_line_of_every_native_fmu() -> None:
+    from fmu.native_build import NATIVE_MODELS, compile_command
+
+    readme = (ROOT / "README.md").read_text()
+    for model in NATIVE_MODELS:
+        assert compile_command(model) in readme.splitlines(), model

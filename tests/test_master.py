@@ -441,13 +441,16 @@ def test_pooled_instances_give_the_runs_of_fresh_ones(
     fmu_dir: Path, native_fmu_dir: Path, kind: str
 ) -> None:
     """A campaign worker's InstancePool: one extraction and instantiation per FMU, fmi2Reset
-    per run. Runs with other parameters, with a push, and after a run refused at
-    initialization (bad parameter) equal runs on fresh instances bit for bit."""
+    per run, the compiled loop marshalled once per system. Runs with other parameters, with a
+    push, after a run refused at initialization (bad parameter), and runs that record only
+    the campaign outcome's columns in between (another system for the compiled loop) equal
+    runs on fresh instances bit for bit."""
     from cpmodel.gait import default_gait as gait
     from cpmodel.plant import LipPlantParameters
     from cpmodel.simulation import PushProfile
     from fmu.cosim import run_cosim
     from fmu.master import InstancePool
+    from verification.metrics import RUN_OUTCOME_COLUMNS
 
     folder = fmu_dir if kind == "pythonfmu" else native_fmu_dir
     cases = [("cpt", gait(n_steps=2), LipPlantParameters(zmp_lag=0.03), None),
@@ -456,20 +459,35 @@ def test_pooled_instances_give_the_runs_of_fresh_ones(
              ("cpt", gait(n_steps=2, step_length=0.2), LipPlantParameters(), None)]  # fmt: skip
     pool = InstancePool()
     try:
-        pooled = []
+        pooled, few = [], []
         for i, (ctrl, plan, plant, push) in enumerate(cases):
             pooled.append(run_cosim(ctrl, folder, plan=plan, plant=plant, push=push, pool=pool))
+            few.append(run_cosim(ctrl, folder, plan=plan, plant=plant, push=push, pool=pool,
+                                 columns=RUN_OUTCOME_COLUMNS))  # fmt: skip
             if i == 0:  # a refused run in between: the plant's lag out of its range
                 bad = LipPlantParameters.__new__(LipPlantParameters)
                 bad.__dict__.update(LipPlantParameters().__dict__, zmp_lag=-1.0)
                 with pytest.raises(FMUCallError, match="zmp_lag"):
                     run_cosim("cpt", folder, plan=plan, plant=bad, pool=pool)
         assert len(pool) == 2  # one CapturePointController (CPT and CPS), one LipPlant
-        for (ctrl, plan, plant, push), a in zip(cases, pooled, strict=True):
+        for (ctrl, plan, plant, push), a, f in zip(cases, pooled, few, strict=True):
             b = run_cosim(ctrl, folder, plan=plan, plant=plant, push=push)
             assert a.columns.keys() == b.columns.keys()
             for c in b.columns:
                 np.testing.assert_array_equal(a.columns[c], b.columns[c], err_msg=c)
+            assert set(f.columns) == {"time", *RUN_OUTCOME_COLUMNS}
+            for c in f.columns:
+                np.testing.assert_array_equal(f.columns[c], b.columns[c], err_msg=c)
     finally:
         pool.close()
     assert len(pool) == 0
+
+
+@pytest.mark.fmu
+def test_run_cosim_columns_must_be_result_columns(native_fmu_dir: Path) -> None:
+    from cpmodel.plant import LipPlantParameters
+    from fmu.cosim import run_cosim
+
+    with pytest.raises(InvalidParameterError, match=r"columns.*cp_ref_x.*'cp_err'"):
+        run_cosim("cpt", native_fmu_dir, plan=default_gait(n_steps=1),
+                  plant=LipPlantParameters(), columns=["cp_x", "cp_err"])  # fmt: skip

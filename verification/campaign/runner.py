@@ -197,6 +197,7 @@ def run_campaign(
     report: bool = True,
     on_result: Callable[[Client, int], None] | None = None,
     log: Callable[[str], None] = print,
+    no_worker_timeout: float = 300.0,
 ) -> CampaignRun:
     """Run (or resume) ``spec`` into ``out`` (module docstring).
 
@@ -219,13 +220,18 @@ def run_campaign(
         ``on_result(client, n_done)`` after every finished task (tests kill a worker here).
     log : callable
         Where the dashboard address and notes go.
+    no_worker_timeout : float
+        [s] with samples left and no running worker after which the campaign stops with
+        :class:`CampaignEnvironmentError` instead of waiting for ever (the finished samples
+        are in ``DIR/chunks``; ``resume`` continues). A restarting worker is back in seconds.
 
     Raises
     ------
     InvalidParameterError
         ``out`` holds another campaign (or this one, without ``resume``).
     CampaignEnvironmentError
-        A worker cannot run the campaign as the client would.
+        A worker cannot run the campaign as the client would, or no worker has been running
+        for ``no_worker_timeout``.
     """
     out = Path(out)
     prepare_directory(out, spec, resume=resume)
@@ -289,6 +295,7 @@ def run_campaign(
                    disable=not progress)  # fmt: skip
         n_done = 0
         tries: dict[int, int] = {}
+        no_worker_since: float | None = None
         while pending or queue:
             if pending:
                 try:
@@ -303,6 +310,16 @@ def run_campaign(
                 # nothing finished: a worker may be back (submit to it), or a pinned task's
                 # worker may have left the cluster without an error (requeue its task)
                 workers = client.scheduler_info()["workers"]
+                if _running_workers(workers):
+                    no_worker_since = None
+                elif no_worker_since is None:
+                    no_worker_since = time.monotonic()
+                elif time.monotonic() - no_worker_since > no_worker_timeout:
+                    raise CampaignEnvironmentError(
+                        f"no worker has been running for {no_worker_timeout:g} s with "
+                        f"{len(queue) + len(pending)} task(s) left (the workers left the "
+                        f"cluster); the finished samples are in {out / 'chunks'}: start "
+                        "workers and run again with --resume")  # fmt: skip
                 _release_orphans(workers, pending, queue)
                 submit(workers=workers)
                 continue
