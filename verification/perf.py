@@ -409,7 +409,13 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
                      f"cp_controller {w.us_per_call:.1f} µs ({w.name.split(':')[0]}, {w.note})")
     lines += ["", "What dominates: in the pythonfmu pair, the Python slaves (about 2 µs per FMI "
               "call inside pythonfmu's wrapper plus the controller period itself, see the FMI "
-              "call costs); in the native pair, the FMI calls themselves; in the Python loop "
+              "call costs); in the native pair, the controller's generated arithmetic and "
+              "the FMI layer's checks (a separate callgrind count of the C host, "
+              "tests/c_host, benchmark walk: ~3100 instructions per controller "
+              "fmi2DoStep, of which cp_control_output ~1860 (its targets, "
+              "cp_period_targets, ~1190), the rest the FMU's state and value checks; plus "
+              "~540 for fmi2GetReal of all 19 outputs and ~320 for fmi2SetReal of the "
+              "inputs; not remeasured here); in the Python loop "
               "of the master, the ctypes calls and the Python bookkeeping per macro step; in "
               "the biped co-simulation, the plant's whole-body layer (IK Newton step ~43 µs, "
               "state estimation ~39 µs, two MuJoCo steps of 0.5 ms ~25 µs, Python bookkeeping "
@@ -756,7 +762,9 @@ _NATIVE = "native controller model per fmi2DoStep (cp_controller, generated C, p
 def controller_step_rows(repeat: int = 5) -> list[PerfRow]:
     """The per-period cost of ``cp_controller`` (:func:`~cpmodel.cp_system.build_cp_controller`:
     plan advance, step adjustment and the period; the generated code the native
-    ``CapturePointController`` runs in each ``fmi2DoStep``, without the FMI bookkeeping):
+    ``CapturePointController`` runs in each ``fmi2DoStep`` that changes its state, without the
+    FMI bookkeeping; in a held period, :func:`~cpmodel.cp_system.build_cp_state_hold`, the FMU
+    runs ``cp_control_output`` alone, so the median here is an upper bound of the FMU's):
     every period timed on its own (the minimum over ``3 * repeat`` runs of the walk, so a
     preempted call does not count), median and worst case, over the benchmark walk (CPT,
     CPS) and a walk with ``step_adjustment`` = 2 (location and timing) and a 150 N push
