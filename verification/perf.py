@@ -35,6 +35,10 @@ report) and ``perf.json``:
    benchmark walk and a walk with step adjustment and a push: median and worst period, and
    the plan advance alone, warm.
 
+A machine reference (a fixed pure-Python loop, :func:`_machine_row`) is timed at the start
+and at the end: this machine is shared and its speed drifts by ~2x between quiet and busy
+phases, so compare that row before comparing the absolute times of two runs.
+
 Groups 6 and 7 measure CPU time of the calling thread (not wall time) and take the minimum
 over interleaved rounds: the machine is shared, and a descheduled thread is not the code's
 cost.
@@ -328,7 +332,8 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
                          "BipedPlant"])  # fmt: skip
     build_native_fmus(fmu_dir)
     native = fmu_dir / "native"
-    rows = _controller_rows(repeat)
+    rows = [_machine_row("at the start")]
+    rows += _controller_rows(repeat)
     rows += _inprocess_rows(repeat)
     rows.append(_cosim_row("pythonfmu pair, fmpy master, compiled loop", fmu_dir, "compiled",
                            repeat))  # fmt: skip
@@ -347,10 +352,28 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
     rows += period_rows(repeat)
     rows += walk_rows(repeat)
     rows += controller_step_rows(repeat)
+    rows.append(_machine_row("at the end"))
     _write(out, rows)
     if verbose:
         print((out / "perf.md").read_text())
     return rows
+
+
+def _machine_row(when: str) -> PerfRow:
+    """The machine's speed now: a fixed pure-Python loop (3e6 additions), the best of 3. On a
+    shared machine it drifts (by ~2x here between quiet and busy phases); compare it between
+    runs before comparing their absolute times."""
+    from verification.campaign.bench import _spin
+
+    best = min(_time_once(lambda: _spin(3_000_000)) for _ in range(3))
+    return PerfRow("machine reference (pure-Python loop, 3e6 additions)", when, 1e6 * best,
+                   note="lower is a faster machine phase")
+
+
+def _time_once(fn: Callable[[], object]) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 def _write(out: Path, rows: list[PerfRow]) -> None:

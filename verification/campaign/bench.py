@@ -18,7 +18,9 @@
   biped's settling and its stepping), as a fraction of the sample's wall time;
 * the same in-process campaign on the embedded Dask cluster with 1 and 2 workers: throughput
   ratio and parallel efficiency (wall time from the first submission to the last result;
-  the best of :data:`_DASK_ROUNDS` interleaved runs each).
+  the best of :data:`_DASK_ROUNDS` interleaved runs each), next to what the machine's two
+  cores give 2 processes vs 1 on pure-Python work before and after (a shared machine's
+  second core is sometimes much less than a core).
 """
 
 from __future__ import annotations
@@ -154,6 +156,29 @@ def _biped(n: int, out: Path) -> CampaignThroughput:
         f"(reset, sample, outcome); target <= 5 %")  # fmt: skip
 
 
+def _spin(n: int) -> int:
+    """Pure-Python work of a fixed size (the machine's reference)."""
+    s = 0
+    for i in range(n):
+        s += i
+    return s
+
+
+def _machine_parallel(units: int = 2, size: int = 3_000_000) -> float:
+    """Throughput of 2 processes vs 1 on the same pure-Python work, now: what this machine's
+    two cores give (a shared machine's second core is not always a whole core)."""
+    import multiprocessing as mp
+
+    rates = []
+    for n in (1, 2):
+        with mp.get_context("spawn").Pool(n) as pool:
+            pool.map(_spin, [1] * n)  # started
+            t0 = time.perf_counter()
+            pool.map(_spin, [size] * (units * n))
+            rates.append(units * n / (time.perf_counter() - t0))
+    return rates[1] / rates[0]
+
+
 def measure_campaigns(*, quick: bool = False) -> list[CampaignThroughput]:
     """Measure the campaign paths (module docstring).
 
@@ -173,6 +198,7 @@ def measure_campaigns(*, quick: bool = False) -> list[CampaignThroughput]:
         spec = parse_spec({**_BASE, "backend": "inprocess", "samples": 24 * n,
                            "chunk_size": 48})  # fmt: skip
         runs: dict[int, list[Any]] = {1: [], 2: []}
+        machine = [_machine_parallel()]
         for r in range(_DASK_ROUNDS):
             for w in (1, 2):
                 runs[w].append(run_campaign(spec, Path(tmp) / f"dask{w}-{r}", workers=w,
@@ -186,9 +212,12 @@ def measure_campaigns(*, quick: bool = False) -> list[CampaignThroughput]:
                 1e6 * run.wall_time / (periods * run.ran) * w,
                 f"best of {_DASK_ROUNDS} runs: wall {run.wall_time:.2f} s for {run.ran} walks "
                 f"in tasks of {spec.chunk_size}"))  # fmt: skip
+        machine.append(_machine_parallel())
         cores = os.cpu_count() or 1
         rows.append(CampaignThroughput(
             "2 workers vs 1", rates[2] / rates[1], float("nan"),
             f"{rates[2] / rates[1]:.2f}x, efficiency {rates[2] / rates[1] / 2:.0%} on {cores} "
-            "cores; target >= 1.7x on 2 cores"))  # fmt: skip
+            f"cores (the machine itself gave {min(machine):.2f}x and {max(machine):.2f}x "
+            "for 2 processes vs 1 on pure-Python work, before and after); target >= 1.7x "
+            "on 2 cores"))  # fmt: skip
     return rows
