@@ -61,6 +61,33 @@ def test_map_through_a_pluggable_map_and_equal_to_the_direct_search(tmp_path: Pa
     assert len(data["points"]) == 2
 
 
+def test_map_on_dask_workers_equals_the_map_in_process() -> None:
+    """The cases through two Dask workers (verification.campaign.dask_map, what
+    ``cpwalk push-map`` runs) give the points of the builtin map, in case order."""
+    from functools import partial
+
+    from verification.campaign.dask_map import dask_map
+
+    cases = push_map_cases(("lip",), ("cps",), (0,), angles=(0.0, 180.0, 270.0), onsets=(0.5,))
+    here = push_map(cases, SETTINGS)
+    there = push_map(cases, SETTINGS, map_fn=partial(dask_map, workers=2))
+    assert [replace(p, wall_time=0.0) for p in there.points] == [
+        replace(p, wall_time=0.0) for p in here.points]  # every field but the wall time
+    assert [p.case for p in there.points] == cases
+
+
+def test_dask_map_keeps_the_order_and_raises_a_jobs_error() -> None:
+    from verification.campaign.dask_map import dask_map
+
+    assert dask_map(abs, [-3, 2, -1], workers=2) == [3, 2, 1]
+    assert dask_map(abs, [-3], workers=1) == [3]  # in this process
+    assert dask_map(abs, []) == []
+    with pytest.raises(TypeError):
+        dask_map(abs, [1, "x"], workers=2)
+    with pytest.raises(InvalidParameterError, match="workers"):
+        dask_map(abs, [1], workers=0)
+
+
 def test_report_sentence_follows_the_numbers(tmp_path: Path) -> None:
     # a map whose limits are swapped reports the other direction as the weakest
     cases = push_map_cases(("lip",), ("cpt",), (0,), angles=(0.0, 90.0), onsets=(0.5,))

@@ -24,9 +24,11 @@ Subcommands
 ``cpwalk render [--out DIR] [--controller cpt|cps|preview] [--camera NAME]``
     GIF and key-frame PNGs of the walking biped, rendered offscreen (EGL or OSMesa).
 ``cpwalk push-map [--out DIR] [--quick] [--plant P ...] [--controller C ...] [--adjustment A ...]``
+``    [--workers N] [--scheduler ADDRESS]``
     Push-recovery maps: the largest survivable 0.1 s push over 8 directions x push onsets,
-    per plant, controller and step adjustment; ``push_map.md`` (table), ``push_map.json``,
-    polar plots and heat maps.
+    per plant, controller and step adjustment, the cases on Dask (an embedded cluster, or any
+    scheduler by address); ``push_map.md`` (table), ``push_map.json``, polar plots and heat
+    maps.
 ``cpwalk cosim --controller cpt|cps|preview --plant lip|biped [options]``
     The benchmark through the FMUs with the fmpy master: CSV, ``metrics.json``, figures.
 ``cpwalk campaign SPEC.toml --out DIR [--scheduler ADDRESS] [--workers N] [--resume]``
@@ -118,6 +120,11 @@ def _parser() -> argparse.ArgumentParser:
     pm.add_argument("--onsets", nargs="+", type=float, default=None,
                     help="push onsets as fractions of the pushed step (default 0 .25 .5 .75)")
     pm.add_argument("--no-figures", action="store_true", help="skip the figures")
+    pm.add_argument("--workers", type=int, default=None,
+                    help="Dask workers of the embedded cluster (default: the cores; 1: this "
+                         "process)")
+    pm.add_argument("--scheduler", default=None,
+                    help="address of a Dask scheduler (tcp://host:8786) to run the cases on")
     pm.add_argument("--quiet", action="store_true", help="no progress display")
 
     rd = sub.add_parser("render", help="GIF and key frames of the walking biped (offscreen)")
@@ -359,8 +366,10 @@ def _cmd_biped(args: argparse.Namespace) -> int:
 
 def _cmd_push_map(args: argparse.Namespace) -> int:
     import time
+    from functools import partial
 
     from cpmodel.gait import GaitPlan
+    from verification.campaign.dask_map import dask_map
     from verification.push_map import (
         ONSETS,
         PushMapSettings,
@@ -377,7 +386,9 @@ def _cmd_push_map(args: argparse.Namespace) -> int:
     cases = push_map_cases(args.plant, args.controller, args.adjustment,
                            onsets=ONSETS if args.onsets is None else args.onsets)  # fmt: skip
     t0 = time.perf_counter()
-    pm = push_map(cases, settings, progress=not args.quiet)
+    run_on = partial(dask_map, workers=args.workers, scheduler=args.scheduler,
+                     progress=not args.quiet, desc="push map")  # fmt: skip
+    pm = push_map(cases, settings, map_fn=run_on)
     path = write_push_map(pm, args.out, figures=not args.no_figures)
     print(f"cpwalk push-map: {len(cases)} cases in {time.perf_counter() - t0:.1f} s; "
           f"report in {path}")  # fmt: skip

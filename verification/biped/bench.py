@@ -67,6 +67,7 @@ import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 from tqdm import tqdm
@@ -88,6 +89,7 @@ from verification.biped.push import PUSH_CASES, PushCase, push_case, push_recove
 from verification.biped.render import render_biped
 from verification.biped.report import biped_findings, write_biped_report
 from verification.biped.results import BipedBenchResult, jsonable
+from verification.campaign.dask_map import dask_map
 from verification.metrics import compute_metrics
 from verification.push_map import (
     DIRECTIONS,
@@ -280,7 +282,8 @@ def run_biped_bench(
         map_cases = push_map_cases(("biped",), map_ctrls, (0,),
                                    angles=DIRECTIONS[::2] if quick else DIRECTIONS,
                                    onsets=(0.5,) if quick else ONSETS)  # fmt: skip
-        res = replace(res, push_map=compute_push_map(map_cases, settings, progress=progress))
+        run_on = partial(dask_map, progress=progress, desc="push map")  # one Dask worker per core
+        res = replace(res, push_map=compute_push_map(map_cases, settings, map_fn=run_on))
         res.timings["push_map"] = time.perf_counter() - t0
 
     if render and out is not None:

@@ -3,16 +3,12 @@ response of every controller to one common push."""
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from tqdm import tqdm
 
 from cpmodel._validation import check_positive, check_positive_int
 from cpmodel.biped import BipedParameters, simulate_biped
@@ -21,6 +17,7 @@ from cpmodel.gait import GaitParameters, GaitPlan, Support, default_gait
 from cpmodel.simulation import PushProfile
 from verification.biped.common import CONTROLLERS, ControllerName, check_controllers
 from verification.biped.impact import zmp_at_edge
+from verification.campaign.dask_map import dask_map
 
 __all__ = [
     "PUSH_CASES",
@@ -231,8 +228,8 @@ def push_recovery(
     high : float
         Upper end of the search [N] (the lower end is 0 N).
     workers : int, optional
-        Parallel processes (default: the number of CPUs, at most the number of searches);
-        1 runs in this process.
+        Dask workers of an embedded cluster (:func:`verification.campaign.dask_map.dask_map`;
+        default: the number of CPUs, at most the number of searches); 1 runs in this process.
     progress : bool
         tqdm progress bar.
     """
@@ -242,28 +239,16 @@ def push_recovery(
     tol = check_positive(tolerance, "tolerance", "N")
     hi = check_positive(high, "high", "N")
     jobs = [(c, k) for k in cs for c in ctrls]
-    n_work = min(len(jobs), os.cpu_count() or 1) if workers is None else workers
-    check_positive_int(n_work, "workers")
-    bar = tqdm(total=len(jobs), desc="push recovery", unit="search", disable=not progress)
-    out: dict[tuple[str, str], PushRecovery] = {}
-    try:
-        if n_work == 1:
-            for c, k in jobs:
-                bar.set_postfix_str(f"{c}/{k.name}")
-                out[(c, k.name)] = _push_job(plan.params, c, k, tol, hi)
-                bar.update()
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=n_work, mp_context=ctx) as pool:
-                futs = {pool.submit(_push_job, plan.params, c, k, tol, hi): (c, k.name)
-                        for c, k in jobs}  # fmt: skip
-                for fut in as_completed(futs):
-                    out[futs[fut]] = fut.result()
-                    bar.set_postfix_str("/".join(futs[fut]))
-                    bar.update()
-    finally:
-        bar.close()
-    return [out[(c, k.name)] for c, k in jobs]
+    if workers is not None:
+        check_positive_int(workers, "workers")
+    results = dask_map(_push_star, [(plan.params, c, k, tol, hi) for c, k in jobs],
+                       workers=workers, progress=progress, desc="push recovery")  # fmt: skip
+    return results
+
+
+def _push_star(args: tuple[GaitParameters, str, PushCase, float, float]) -> PushRecovery:
+    """:func:`_push_job` of one job's arguments (the Dask task)."""
+    return _push_job(*args)
 
 
 @dataclass(frozen=True)

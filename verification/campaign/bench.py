@@ -19,7 +19,7 @@
 * the same in-process campaign on the embedded Dask cluster with 1 and 2 workers: throughput
   ratio and parallel efficiency (wall time from the first submission to the last result;
   the best of :data:`_DASK_ROUNDS` interleaved runs each), next to what the machine's two
-  cores give 2 processes vs 1 on pure-Python work before and after (a shared machine's
+  cores give 2 Dask workers vs 1 on pure-Python work before and after (a shared machine's
   second core is sometimes much less than a core).
 """
 
@@ -165,16 +165,19 @@ def _spin(n: int) -> int:
 
 
 def _machine_parallel(units: int = 2, size: int = 3_000_000) -> float:
-    """Throughput of 2 processes vs 1 on the same pure-Python work, now: what this machine's
-    two cores give (a shared machine's second core is not always a whole core)."""
-    import multiprocessing as mp
+    """Throughput of 2 Dask workers vs 1 on the same pure-Python work (:func:`_spin`), now:
+    what this machine's two cores give any two processes (a shared machine's second core is
+    not always a whole core), against which the campaign's ratio is to be read."""
+    from distributed import Client, LocalCluster
 
     rates = []
     for n in (1, 2):
-        with mp.get_context("spawn").Pool(n) as pool:
-            pool.map(_spin, [1] * n)  # started
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None)  # fmt: skip
+        with cluster, Client(cluster) as client:
+            client.gather(client.map(_spin, [1] * n, pure=False))  # the workers are up
             t0 = time.perf_counter()
-            pool.map(_spin, [size] * (units * n))
+            client.gather(client.map(_spin, [size] * (units * n), pure=False))
             rates.append(units * n / (time.perf_counter() - t0))
     return rates[1] / rates[0]
 
@@ -217,7 +220,7 @@ def measure_campaigns(*, quick: bool = False) -> list[CampaignThroughput]:
         rows.append(CampaignThroughput(
             "2 workers vs 1", rates[2] / rates[1], float("nan"),
             f"{rates[2] / rates[1]:.2f}x, efficiency {rates[2] / rates[1] / 2:.0%} on {cores} "
-            f"cores (the machine itself gave {min(machine):.2f}x and {max(machine):.2f}x "
-            "for 2 processes vs 1 on pure-Python work, before and after); target >= 1.7x "
-            "on 2 cores"))  # fmt: skip
+            f"cores (the machine itself gave {machine[0]:.2f}x before and {machine[1]:.2f}x "
+            "after for 2 Dask workers vs 1 on pure-Python work); target >= 1.7x on 2 "
+            "cores"))  # fmt: skip
     return rows
