@@ -3,11 +3,15 @@
 :func:`write_ssp` writes an ``.ssp`` (a zip with ``SystemStructure.ssd`` and the FMUs under
 ``resources/``) describing named components, their connectors, the connections and, per
 component, the parameter values (inline ``ssd:ParameterBindings``). Any SSP importer can then
-run the system: tests run it in ``fmpy.ssp`` and in libcosim (libcosimpy).
+run the system: tests run it in ``fmpy.ssp``, in libcosim (libcosimpy) and in the project's
+master: :func:`read_ssp` reads a package this module writes (components, inline parameter
+values, connections, default experiment) and :func:`run_ssp` runs it in
+:class:`fmu.master.CoSimulation`, recording every output of every component.
 """
 
 from __future__ import annotations
 
+import tempfile
 import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -16,9 +20,10 @@ from xml.etree import ElementTree as ET
 
 from fmpy import read_model_description
 
-from fmu.master import Connection
+from cpmodel.errors import InvalidParameterError
+from fmu.master import Connection, CoSimResult, CoSimulation, Ordering
 
-__all__ = ["SspComponent", "write_ssp"]
+__all__ = ["SspComponent", "SspSystem", "read_ssp", "run_ssp", "write_ssp"]
 
 _NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -93,8 +98,6 @@ def write_ssp(
             for pname, value in comp.parameters.items():
                 typ = types.get(pname)
                 if typ is None:
-                    from cpmodel.errors import InvalidParameterError
-
                     raise InvalidParameterError(
                         f"{comp.name}.{pname}", value, "a variable of " + md.modelName
                     )
@@ -118,3 +121,108 @@ def write_ssp(
         for comp in components:
             zf.write(comp.fmu, f"resources/{Path(comp.fmu).name}")
     return path
+
+
+@dataclass(frozen=True)
+class SspSystem:
+    """A system read from an ``.ssp``: its components (FMU paths in the extraction folder),
+    connections and the stop time of its default experiment [s]."""
+
+    name: str
+    components: tuple[SspComponent, ...]
+    connections: tuple[Connection, ...]
+    stop_time: float
+
+
+_PARSE = {"Real": float, "Integer": int, "Boolean": lambda t: t.strip().lower() == "true"}
+
+
+def read_ssp(path: str | Path, directory: str | Path) -> SspSystem:
+    """Read an SSP 1.0 package (the subset :func:`write_ssp` writes: FMU components with
+    inline Real/Integer/Boolean parameter values) and extract its FMUs into ``directory``.
+
+    Raises
+    ------
+    InvalidParameterError
+        Not a zip with ``SystemStructure.ssd``, a component without its FMU in the package,
+        a parameter of another type or a binding from a file.
+    """
+    path = Path(path)
+    if not zipfile.is_zipfile(path):
+        raise InvalidParameterError("path", str(path), "an .ssp file (a zip)")
+    out = Path(directory)
+    with zipfile.ZipFile(path) as zf:
+        names = set(zf.namelist())
+        if "SystemStructure.ssd" not in names:
+            raise InvalidParameterError("path", str(path), "an .ssp with SystemStructure.ssd")
+        root = ET.fromstring(zf.read("SystemStructure.ssd"))
+        system = root.find("ssd:System", _NS)
+        if system is None:
+            raise InvalidParameterError("path", str(path), "an SSD with a System")
+        comps = []
+        for el in system.findall("ssd:Elements/ssd:Component", _NS):
+            name, source = el.get("name", ""), el.get("source", "")
+            if source not in names:
+                raise InvalidParameterError(f"{name}.source", source,
+                                            "an FMU inside the package")  # fmt: skip
+            fmu = Path(zf.extract(source, out))
+            params: dict[str, float | int | bool] = {}
+            for pb in el.findall("ssd:ParameterBindings/ssd:ParameterBinding", _NS):
+                if pb.get("source"):
+                    raise InvalidParameterError(f"{name}.ParameterBinding", pb.get("source"),
+                                                "inline parameter values")  # fmt: skip
+                for p in pb.findall("ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/"
+                                    "ssv:Parameter", _NS):  # fmt: skip
+                    (value,) = list(p)
+                    typ = value.tag.rsplit("}", 1)[-1]
+                    if typ not in _PARSE:
+                        raise InvalidParameterError(f"{name}.{p.get('name')}", typ,
+                                                    "Real, Integer or Boolean")  # fmt: skip
+                    params[p.get("name", "")] = _PARSE[typ](value.get("value", ""))
+            comps.append(SspComponent(name, fmu, params))
+        conns = tuple(Connection(c.get("startElement", ""), c.get("startConnector", ""),
+                                 c.get("endElement", ""), c.get("endConnector", ""))
+                      for c in system.findall("ssd:Connections/ssd:Connection", _NS))  # fmt: skip
+        exp = root.find("ssd:DefaultExperiment", _NS)
+        stop = float(exp.get("stopTime", "nan")) if exp is not None else float("nan")
+    return SspSystem(root.get("name", path.stem), tuple(comps), conns, stop)
+
+
+def run_ssp(
+    path: str | Path,
+    *,
+    step_size: float = 0.001,
+    stop_time: float | None = None,
+    ordering: Ordering = "gauss-seidel",
+) -> CoSimResult:
+    """Run an ``.ssp`` (:func:`read_ssp`) in the project's master.
+
+    Every output of every component is recorded as the column ``component.variable``; the
+    components' roles (controllers step first in Gauss-Seidel order) come from their model
+    names (:class:`fmu.master.FmuInstance`).
+
+    Parameters
+    ----------
+    path : path
+        The ``.ssp`` file.
+    step_size : float
+        Communication step [s] (SSP 1.0 has none; the benchmark's is 1 ms).
+    stop_time : float, optional
+        [s]; default the package's default experiment.
+    ordering : {"gauss-seidel", "jacobi"}
+        As :class:`fmu.master.CoSimulation`.
+    """
+    with tempfile.TemporaryDirectory(prefix="cpwalk-ssp-") as tmp:
+        sys_ = read_ssp(path, tmp)
+        stop = sys_.stop_time if stop_time is None else stop_time
+        sim = CoSimulation(step_size, ordering)
+        for comp in sys_.components:
+            sim.add(comp.name, comp.fmu, comp.parameters)
+        for c in sys_.connections:
+            sim.connect(c.source, c.output, c.target, c.input)
+        sim.record([(f"{name}.{v}", name, v) for name, inst in sim.instances.items()
+                    for v in inst.names("output")])  # fmt: skip
+        try:
+            return sim.run(stop)
+        finally:
+            sim.close()

@@ -2,22 +2,27 @@
 
 Each system has two components, ``controller`` and ``plant``, connected by equal variable
 names (every output of one that is an input of the other), with the parameters of the
-default benchmark plan and the nominal plant bound inline. libcosim and ``fmpy.ssp`` run
-them unchanged.
+default benchmark plan and the nominal plant (the LIP's defaults, or the biped matching the
+plan, :meth:`cpmodel.biped.BipedParameters.for_plan`) bound inline. libcosim, ``fmpy.ssp``
+and the project's master (:func:`fmu.ssp.run_ssp`) run them unchanged.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from fmpy import read_model_description
 
 from cpmodel.gait import default_gait
 from cpmodel.plant import LipPlantParameters
-from fmu.cosim import CONTROLLER_FMU, controller_parameters, plant_parameters
+from fmu.cosim import CONTROLLER_FMU, PLANT_FMU, controller_parameters, plant_parameters
 from fmu.master import Connection
 from fmu.ssp import SspComponent, write_ssp
+
+if TYPE_CHECKING:
+    from cpmodel.biped import BipedParameters
 
 __all__ = ["connections_by_name", "system_components", "write_system_ssps"]
 
@@ -43,25 +48,44 @@ def connections_by_name(fmus: Mapping[str, Path]) -> list[Connection]:
 
 
 def system_components(
-    controller: str, fmus: Mapping[str, Path], plant: LipPlantParameters | None = None
+    controller: str,
+    fmus: Mapping[str, Path],
+    plant: LipPlantParameters | BipedParameters | None = None,
+    *,
+    plant_name: str = "lip",
 ) -> list[SspComponent]:
-    """The two components of a benchmark system with their parameters."""
+    """The two components of a benchmark system with their parameters (``plant`` default:
+    the nominal LIP, or the biped for the default plan)."""
     plan = default_gait()
     model = CONTROLLER_FMU[controller][0]
-    pp = plant if plant is not None else LipPlantParameters()
+    if plant is None:
+        if plant_name == "biped":
+            from cpmodel.biped import BipedParameters
+
+            plant = BipedParameters.for_plan(plan)
+        else:
+            plant = LipPlantParameters()
     return [
         SspComponent("controller", Path(fmus[model]), controller_parameters(controller,
                                                                           plan.params)),
-        SspComponent("plant", Path(fmus["LipPlant"]), plant_parameters(pp)),
+        SspComponent("plant", Path(fmus[PLANT_FMU[plant_name]]), plant_parameters(plant)),
     ]  # fmt: skip
 
 
 def write_system_ssps(out_dir: str | Path, fmus: Mapping[str, Path]) -> list[Path]:
-    """Write ``<controller>_lip.ssp`` for cpt, cps and preview into ``out_dir``."""
+    """Write ``<controller>_<plant>.ssp`` into ``out_dir`` for cpt, cps and preview and
+    every plant whose FMU is in ``fmus`` (``lip``: ``LipPlant``, ``biped``: ``BipedPlant``),
+    for the controllers whose FMU is there too."""
     out = []
-    for controller in CONTROLLER_FMU:
-        comps = system_components(controller, fmus)
-        conns = connections_by_name({c.name: c.fmu for c in comps})
-        out.append(write_ssp(Path(out_dir) / f"{controller}_lip.ssp", f"{controller}_lip", comps,
-                             conns, stop_time=STOP_TIME))  # fmt: skip
+    for plant_name, plant_model in PLANT_FMU.items():
+        if plant_model not in fmus:
+            continue
+        for controller, (model, _fixed) in CONTROLLER_FMU.items():
+            if model not in fmus:
+                continue
+            comps = system_components(controller, fmus, plant_name=plant_name)
+            conns = connections_by_name({c.name: c.fmu for c in comps})
+            name = f"{controller}_{plant_name}"
+            out.append(write_ssp(Path(out_dir) / f"{name}.ssp", name, comps, conns,
+                                 stop_time=STOP_TIME))  # fmt: skip
     return out

@@ -30,6 +30,9 @@ def test_build_writes_fmus_and_ssps(built: Path) -> None:
         assert (built / f"{name}.fmu").is_file()
     for name in ("cpt_lip", "cps_lip", "preview_lip"):
         assert (built / f"{name}.ssp").is_file()
+    assert (built / "BipedPlant.fmu").is_file()  # and its systems
+    for name in ("cpt_biped", "cps_biped", "preview_biped"):
+        assert (built / f"{name}.ssp").is_file()
 
 
 def test_cosim_writes_the_schema_and_matches_in_process(built: Path, tmp_path: Path) -> None:

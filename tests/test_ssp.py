@@ -23,6 +23,11 @@ bindings. Here:
   initial 5.9 mm, whose effect on the CP is one kick :math:`(e^{\omega h}-1)|u_0|` = 2.05e-5
   m, removed by the CP feedback (<= 1e-12 at the end).
 
+The project's master runs every package too (:func:`fmu.ssp.run_ssp`: the SSD read back),
+equal to the co-simulation the master builds directly, bit for bit; ``cpwalk build --native``
+writes the native LIP systems (run in libcosim and the master) and, with ``BipedPlant.fmu``,
+the biped systems (run in the master).
+
 Time axes: libcosim's sample *n* (after *n* steps) is the master's Jacobi row *n*
 (:mod:`fmu.libcosim`); fmpy.ssp's row *j* (stamped with the start of step *j*) holds the
 values after that step: master row *j* + 1.
@@ -372,3 +377,82 @@ def test_fmpy_ssp_agrees_with_master_in_jacobi_order(
         assert max(float(d.max()) for d in diff.values()) <= 1e-9
     else:
         assert kick > 1e-5  # CPT/CPS start with a 5.9 mm command: the pulse exists
+
+
+# ------------------------------------------------------------------- the project's master
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_master_runs_the_ssp_as_the_cosimulation(
+    fmus: dict[str, Path], ssps: dict[str, Path], controller: str
+) -> None:
+    """fmu.ssp.run_ssp (the SSD read back: components, inline parameters, connections) in
+    Gauss-Seidel order equals build_system's co-simulation of the same system bit for bit."""
+    from fmu.ssp import run_ssp
+
+    got = run_ssp(ssps[controller], stop_time=default_gait().duration)
+    ref = _master(fmus, controller, ordering="gauss-seidel")
+    for n in _PLANT_OUT:
+        np.testing.assert_array_equal(got.columns[f"plant.{n}"], ref.columns[f"plant.{n}"])
+    for n in CSV_COLUMNS[7:]:
+        np.testing.assert_array_equal(got.columns[f"controller.{n}"], ref.columns[n], err_msg=n)
+
+
+@pytest.mark.fmu
+def test_native_ssps_run_in_libcosim_and_the_master(
+    native_fmu_dir: Path, tmp_path: Path
+) -> None:
+    """`cpwalk build --native` writes native/<controller>_lip.ssp: libcosim and the master
+    (Jacobi order) agree on them as on the pythonfmu ones."""
+    from fmu.native_build import NATIVE_MODELS
+    from fmu.ssp import run_ssp
+
+    native = {m: native_fmu_dir / f"{m}.fmu" for m in NATIVE_MODELS}
+    paths = {p.stem: p for p in write_system_ssps(tmp_path, native)}
+    assert set(paths) == {f"{c}_lip" for c in CONTROLLER_FMU}
+    for name in ("cps_lip", "preview_lip"):
+        lc = _libcosim(paths[name])
+        got = run_ssp(paths[name], ordering="jacobi", stop_time=default_gait().duration)
+        for key in lc:
+            if key != "time":
+                err = float(np.max(np.abs(lc[key] - got.columns[key])))
+                assert err <= LIBCOSIM_TOL, (name, key, err)
+
+
+@pytest.mark.fmu
+@pytest.mark.mujoco
+def test_biped_ssps_are_written_and_run_in_the_master(fmu_dir: Path, tmp_path: Path) -> None:
+    """With BipedPlant.fmu, write_system_ssps adds <controller>_biped.ssp (the plant for the
+    default plan); the master runs it as build_system runs the biped pair, bit for bit."""
+    from cpmodel.biped import BipedParameters
+    from fmu.ssp import read_ssp, run_ssp
+
+    models = ("CapturePointController", "PreviewController", "LipPlant", "BipedPlant")
+    paths = {p.stem: p for p in write_system_ssps(tmp_path, {m: fmu_dir / f"{m}.fmu"
+                                                             for m in models})}  # fmt: skip
+    assert set(paths) == {f"{c}_{p}" for c in CONTROLLER_FMU for p in ("lip", "biped")}
+    sys_ = read_ssp(paths["cps_biped"], tmp_path / "x")
+    assert [c.name for c in sys_.components] == ["controller", "plant"]
+    assert sys_.components[1].fmu.name == "BipedPlant.fmu"
+    plan = default_gait()
+    stop = 0.3
+    got = run_ssp(paths["cps_biped"], stop_time=stop)
+    sim = build_system("cps", fmu_dir, plan=plan, plant=BipedParameters.for_plan(plan),
+                       plant_name="biped")  # fmt: skip
+    sim.record([(f"plant.{n}", "plant", n) for n in (*_PLANT_OUT, "fallen")])
+    try:
+        ref = sim.run(stop)
+    finally:
+        sim.close()
+    for n in (*_PLANT_OUT, "fallen"):
+        np.testing.assert_array_equal(got.columns[f"plant.{n}"], ref.columns[f"plant.{n}"])
+
+
+def test_read_ssp_refuses_what_it_cannot_read(tmp_path: Path) -> None:
+    from fmu.ssp import read_ssp
+
+    (tmp_path / "a.ssp").write_text("not a zip")
+    with pytest.raises(InvalidParameterError, match="zip"):
+        read_ssp(tmp_path / "a.ssp", tmp_path / "x")
+    with zipfile.ZipFile(tmp_path / "b.ssp", "w") as zf:
+        zf.writestr("other.txt", "")
+    with pytest.raises(InvalidParameterError, match=r"SystemStructure\.ssd"):
+        read_ssp(tmp_path / "b.ssp", tmp_path / "x")

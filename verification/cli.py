@@ -278,9 +278,12 @@ def _cmd_build(args: argparse.Namespace) -> int:
     if args.native:
         from fmu.native_build import build_native_fmus
 
-        for model, path in build_native_fmus(args.out).items():
+        native = build_native_fmus(args.out)
+        for model, path in native.items():
             print(f"  native {model}: {path} (validated)")
             n += 1
+        for path in write_system_ssps(Path(args.out) / "native", native):
+            print(f"  SSP: {path}")
     print(f"cpwalk build: {n} FMUs in {args.out}")
     return 0
 
