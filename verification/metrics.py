@@ -175,12 +175,11 @@ class RunOutcome:
 
 
 def _cp_error(result: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
-    cp_err = result.xy("cp") - result.xy("cp_ref")
-    return cp_err, np.linalg.norm(cp_err, axis=1)
+    return result.xy("cp") - result.xy("cp_ref"), _cp_error_norm(result)
 
 
 def _cp_error_norm(result: SimulationResult) -> np.ndarray:
-    """The norm of :func:`_cp_error` (the same arithmetic, without the (N, 2) array)."""
+    """The norm of the CP error per sample (without the (N, 2) array)."""
     dx = result["cp_x"] - result["cp_ref_x"]
     dy = result["cp_y"] - result["cp_ref_y"]
     return np.sqrt(dx * dx + dy * dy)

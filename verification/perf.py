@@ -52,6 +52,7 @@ from __future__ import annotations
 import json
 import tempfile
 import time
+import timeit
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -365,15 +366,9 @@ def _machine_row(when: str) -> PerfRow:
     runs before comparing their absolute times."""
     from verification.campaign.bench import _spin
 
-    best = min(_time_once(lambda: _spin(3_000_000)) for _ in range(3))
+    best = min(timeit.repeat(lambda: _spin(3_000_000), number=1, repeat=3))
     return PerfRow("machine reference (pure-Python loop, 3e6 additions)", when, 1e6 * best,
                    note="lower is a faster machine phase")
-
-
-def _time_once(fn: Callable[[], object]) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
 
 
 def _write(out: Path, rows: list[PerfRow]) -> None:

@@ -290,7 +290,6 @@ static int compute(cpw_instance *c, double t) {
     ctrl_t *m = (ctrl_t *)c->model;
     double com[2], vel[2], cp[2], p_d[2], p_p[2], pcase, cp_des[2], cp_ref[2], dT;
     double fl[4], fr[4], support, step_index, done, hold = 0.0;
-    const double *next;
     double *outs[12];
     char v[48];
     int j;
@@ -325,11 +324,10 @@ static int compute(cpw_instance *c, double t) {
         for (j = 0; j < 12; ++j) m->res[1 + j] = outs[j];
         cp_controller(m->arg, m->res, m->iw, m->w, 0);
     }
-    next = hold != 0.0 ? m->x : m->xn;
     if (hold == 0.0) { /* the plan advances one phase per period: t past the next phase too
                         * is refused (a held period was not due for the next phase) */
         double due = 0.0;
-        m->arg[0] = next;
+        m->arg[0] = m->xn;
         m->arg[1] = &t;
         m->res[0] = &due;
         cp_advance_due(m->arg, m->res, m->iw, m->w, 0);
@@ -337,7 +335,7 @@ static int compute(cpw_instance *c, double t) {
             cpw_log_error(c, "%s: the controller was stepped at t = %s s, past the end of phase "
                           "%d: the plan advances one phase per control period, so the period "
                           "(the communication step) must not exceed a phase; step refused",
-                          CPW_MODEL_NAME, cpw_repr(t, v, sizeof v), (int)next[0]);
+                          CPW_MODEL_NAME, cpw_repr(t, v, sizeof v), (int)m->xn[0]);
             return 1;
         }
     }

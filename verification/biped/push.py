@@ -10,7 +10,7 @@ from typing import Literal
 
 import numpy as np
 
-from cpmodel._validation import check_positive, check_positive_int
+from cpmodel._validation import check_positive
 from cpmodel.biped import BipedParameters, simulate_biped
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitParameters, GaitPlan, Support, default_gait
@@ -238,12 +238,9 @@ def push_recovery(
     cs = [push_case(c) for c in cases]
     tol = check_positive(tolerance, "tolerance", "N")
     hi = check_positive(high, "high", "N")
-    jobs = [(c, k) for k in cs for c in ctrls]
-    if workers is not None:
-        check_positive_int(workers, "workers")
-    results = dask_map(_push_star, [(plan.params, c, k, tol, hi) for c, k in jobs],
-                       workers=workers, progress=progress, desc="push recovery")  # fmt: skip
-    return results
+    jobs = [(plan.params, c, k, tol, hi) for k in cs for c in ctrls]
+    return dask_map(_push_star, jobs, workers=workers, progress=progress,
+                    desc="push recovery")  # fmt: skip
 
 
 def _push_star(args: tuple[GaitParameters, str, PushCase, float, float]) -> PushRecovery:
