@@ -35,6 +35,12 @@ report) and ``perf.json``:
    benchmark walk and a walk with step adjustment and a push: median and worst period, and
    the plan advance alone, warm.
 
+A separate callgrind count of the native pair in the C host (``tests/c_host``, benchmark
+walk, 2026-12-17): ~3100 instructions per controller ``fmi2DoStep``, of which
+``cp_control_output`` ~1860 (its targets, ``cp_period_targets``, ~1190) and the rest the FMU's
+state and value checks; plus ~540 for ``fmi2GetReal`` of all 19 outputs and ~320 for
+``fmi2SetReal`` of the inputs.
+
 A machine reference (a fixed pure-Python loop, :func:`_machine_row`) is timed at the start
 and at the end: this machine is shared and its speed drifts by ~2x between quiet and busy
 phases, so compare that row before comparing the absolute times of two runs.
@@ -427,15 +433,11 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
                      f"cp_controller {w.us_per_call:.1f} µs ({w.name.split(':')[0]}, {w.note})")
     lines += ["", "What dominates: in the pythonfmu pair, the Python slaves (about 2 µs per FMI "
               "call inside pythonfmu's wrapper plus the controller period itself, see the FMI "
-              "call costs); in the native pair, the controller's generated arithmetic and "
-              "the FMI layer's checks (a separate callgrind count of the C host, "
-              "tests/c_host, benchmark walk: ~3100 instructions per controller "
-              "fmi2DoStep, of which cp_control_output ~1860 (its targets, "
-              "cp_period_targets, ~1190), the rest the FMU's state and value checks; plus "
-              "~540 for fmi2GetReal of all 19 outputs and ~320 for fmi2SetReal of the "
-              "inputs; not remeasured here); in the Python loop "
-              "of the master, the ctypes calls and the Python bookkeeping per macro step; in "
-              "the biped co-simulation, the plant's whole-body layer (IK Newton step ~43 µs, "
+              "call costs); in the native pair, the controller's generated arithmetic "
+              "(the controller period rows) and the FMU layer's checks (a separate callgrind "
+              "count, not remeasured here: see the docstring of verification.perf); in the "
+              "Python loop of the master, the ctypes calls and the Python bookkeeping per "
+              "macro step; in the biped co-simulation, the plant's whole-body layer (IK Newton step ~43 µs, "
               "state estimation ~39 µs, two MuJoCo steps of 0.5 ms ~25 µs, Python bookkeeping "
               "~25 µs per 1 ms period: a separate cProfile of BipedPlant.step, not "
               "remeasured here).", ""]  # fmt: skip
