@@ -437,10 +437,10 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
               "(the controller period rows) and the FMU layer's checks (a separate callgrind "
               "count, not remeasured here: see the docstring of verification.perf); in the "
               "Python loop of the master, the ctypes calls and the Python bookkeeping per "
-              "macro step; in the biped co-simulation, the plant's whole-body layer (IK Newton step ~43 µs, "
-              "state estimation ~39 µs, two MuJoCo steps of 0.5 ms ~25 µs, Python bookkeeping "
-              "~25 µs per 1 ms period: a separate cProfile of BipedPlant.step, not "
-              "remeasured here).", ""]  # fmt: skip
+              "macro step; in the biped co-simulation, the plant's whole-body layer (IK "
+              "Newton step ~43 µs, state estimation ~39 µs, two MuJoCo steps of 0.5 ms "
+              "~25 µs, Python bookkeeping ~25 µs per 1 ms period: a separate cProfile of "
+              "BipedPlant.step, not remeasured here).", ""]  # fmt: skip
     (out / "perf.md").write_text("\n".join(lines))
     (out / "perf.json").write_text(json.dumps([asdict(r) for r in rows], indent=2))
 
