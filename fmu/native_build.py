@@ -87,6 +87,12 @@ macOS: the same with ``-o ../binaries/darwin64/<Model>.dylib``. Windows (MSVC)::
     cl /O2 /fp:precise /LD /I. fmi2_cosim.c <model>.c cpw_functions.c cpw_params.c ^
        /Fe..\binaries\win64\<Model>.dll
 
+Windows from Linux (mingw-w64, :mod:`fmu.win64`; how ``binaries/win64/`` is built when
+the cross compiler is installed)::
+
+    x86_64-w64-mingw32-gcc -O2 -std=c99 -ffp-contract=off -shared -static-libgcc -I. \
+       -o ../binaries/win64/<Model>.dll fmi2_cosim.c <model>.c cpw_functions.c cpw_params.c -lm
+
 ``-ffp-contract=off`` (``/fp:precise``) keeps the compiler from fusing multiply-adds (the
 default on ARM and with ``-march=native``), so the results stay identical to the Python
 reference to round-off.
@@ -147,6 +153,13 @@ from fmu.footsteps_codegen import write_footsteps_sources
 from fmu.interface import Variable, variables_of
 from fmu.model_description import model_description as write_model_description
 from fmu.param_codegen import HEADER_NAME, SOURCE_NAME, validation_sources
+from fmu.win64 import (
+    WIN64_COMPILER,
+    check_win64_binary,
+    win64_command,
+    win64_compile_line,
+    win64_compiler,
+)
 
 __all__ = [
     "COMPILE_FLAGS",
@@ -160,6 +173,7 @@ __all__ = [
     "generate_sources",
     "model_description",
     "model_functions",
+    "win64_compile_command",
 ]
 
 #: Models with a native FMU.
@@ -373,7 +387,7 @@ def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]
     out.mkdir(parents=True, exist_ok=True)
     fns = model_functions(model)
     _generate_functions(fns, out)
-    validation = _validation(model, out)
+    _validation(model, out)  # cpw_params.c and its header
     for name in (*_COMMON_SOURCES, MODEL_SOURCES[model]):
         shutil.copyfile(NATIVE_SOURCE_DIR / name, out / name)
     if model in _PLAN_MODELS:  # the `footsteps` parser (fmu.footsteps_codegen)
@@ -390,25 +404,36 @@ def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]
     digest.update(_model_header(model, "", fns).encode())
     guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
     (out / "cpw_model.h").write_text(_model_header(model, guid, fns))
-    c_files = ["fmi2_cosim.c", MODEL_SOURCES[model], "cpw_functions.c", *validation,
-               *(["cpw_footsteps.c"] if model in _PLAN_MODELS else [])]
+    c_files = _c_files(model)
     (out / "BUILD.txt").write_text(
         f"Native FMU {model} (cpwalk): compile the binary for your platform from here with\n\n"
         f"  {compile_command(model)}\n\n"
         "(macOS: -o ../binaries/darwin64/" + model + ".dylib; Windows/MSVC: cl /O2 /fp:precise "
-        "/LD /I. " + " ".join(c_files) + " /Fe..\\binaries\\win64\\" + model + ".dll)\n"
+        "/LD /I. " + " ".join(c_files) + " /Fe..\\binaries\\win64\\" + model + ".dll)\n\n"
+        "Windows from Linux (mingw-w64; how binaries/win64/ was built, if the FMU has it):\n\n"
+        f"  {win64_compile_line(model, c_files)}\n"
     )
     return c_files, guid
+
+
+def _c_files(model: str) -> list[str]:
+    """The C files of ``model``'s ``sources/``, in compile order."""
+    return ["fmi2_cosim.c", MODEL_SOURCES[model], "cpw_functions.c", SOURCE_NAME,
+            *(["cpw_footsteps.c"] if model in _PLAN_MODELS else [])]  # fmt: skip
 
 
 def compile_command(model: str, output: str | None = None) -> str:
     """The shell command that compiles ``model``'s sources (run in ``sources/``)."""
     _check_model(model)
     target = output or f"../binaries/linux64/{model}.so"
-    files = f"fmi2_cosim.c {MODEL_SOURCES[model]} cpw_functions.c {SOURCE_NAME}"
-    if model in _PLAN_MODELS:
-        files += " cpw_footsteps.c"
-    return f"cc {' '.join(COMPILE_FLAGS[:-1])} -I. -o {target} {files} -lm"
+    return f"cc {' '.join(COMPILE_FLAGS[:-1])} -I. -o {target} {' '.join(_c_files(model))} -lm"
+
+
+def win64_compile_command(model: str) -> str:
+    """The shell command that cross-compiles ``model``'s win64 DLL with mingw-w64 (run in
+    ``sources/``; :mod:`fmu.win64`)."""
+    _check_model(model)
+    return win64_compile_line(model, _c_files(model))
 
 
 # ------------------------------------------------------------------------------ XML
@@ -478,7 +503,25 @@ def _binary_key(cmd: list[str], src: Path) -> str:
     return h.hexdigest()[:16]
 
 
-def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None) -> Path:
+def _compile_cached(cmd: list[str], src: Path, lib: Path, name: str, what: str) -> None:
+    """Run ``cmd`` (which writes ``lib`` from the files of ``src``), or copy its earlier result
+    from the cache: ``cache_dir()/<name>_<key><suffix>`` (:func:`_binary_key`)."""
+    cached = cache_dir() / f"{name}_{_binary_key(cmd, src)}{lib.suffix}"
+    if cached.is_file():
+        shutil.copyfile(cached, lib)
+        return
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise CompilerUnavailableError(
+            f"compiling {what} failed:\n{' '.join(cmd)}\n{proc.stderr[-4000:]}"
+        )
+    part = cached.with_name(f".{cached.name}.{uuid.uuid4().hex}")
+    shutil.copyfile(lib, part)
+    os.replace(part, cached)  # atomic publish: builds may run concurrently
+
+
+def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None,
+                     win64: bool | None = None) -> Path:  # fmt: skip
     """Build the native FMU of ``model`` as ``out_dir/<model>.fmu``; returns its path.
 
     The compiled binary is cached in :func:`cpmodel.codegen.cache_dir` (``$CPWALK_CACHE`` or
@@ -487,15 +530,34 @@ def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None) 
     instead of running the compiler again (gcc needs about a minute for the controller's
     generated ``cpw_functions.c``).
 
+    Parameters
+    ----------
+    model : str
+        One of :data:`NATIVE_MODELS`.
+    out_dir : path
+        Output folder.
+    cc : str, optional
+        C compiler (default ``$CC``, else ``cc``, else ``gcc``).
+    win64 : bool, optional
+        Also cross-compile ``binaries/win64/<model>.dll`` with mingw-w64 (:mod:`fmu.win64`,
+        checked for its exports): None (default) if the cross compiler is installed, True
+        always (an error without it), False never.
+
     Raises
     ------
     InvalidParameterError
         ``model`` is not one of :data:`NATIVE_MODELS`.
     CompilerUnavailableError
-        No C compiler, or compiling failed (the compiler's message is included).
+        No C compiler (or ``win64=True`` without the cross compiler), or compiling failed
+        (the compiler's message is included).
     """
     _check_model(model)
     compiler = _compiler(cc)
+    cross = win64_compiler() if win64 is not False else None
+    if win64 and cross is None:
+        raise CompilerUnavailableError(
+            f"win64=True needs the mingw-w64 cross compiler {WIN64_COMPILER} (Debian package "
+            "gcc-mingw-w64-x86-64)")  # fmt: skip
     plat, suffix = _binary_dir()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -510,19 +572,13 @@ def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None) 
                *(str(src / f) for f in c_files), "-lm"]  # fmt: skip
         if sys.platform.startswith("linux"):
             cmd.insert(-1, "-Wl,--no-undefined")
-        cached = cache_dir() / f"cpwalk_native_{model}_{_binary_key(cmd, src)}{suffix}"
-        if cached.is_file():
-            shutil.copyfile(cached, lib)
-        else:
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            if proc.returncode != 0:
-                raise CompilerUnavailableError(
-                    f"compiling the native {model} FMU failed:\n{' '.join(cmd)}\n"
-                    f"{proc.stderr[-4000:]}"
-                )
-            part = cached.with_name(f".{cached.name}.{uuid.uuid4().hex}")
-            shutil.copyfile(lib, part)
-            os.replace(part, cached)  # atomic publish: builds may run concurrently
+        _compile_cached(cmd, src, lib, f"cpwalk_native_{model}", f"the native {model} FMU")
+        if cross is not None:
+            dll = root / "binaries" / "win64" / f"{model}.dll"
+            dll.parent.mkdir(parents=True)
+            _compile_cached(win64_command(cross, src, c_files, dll), src, dll,
+                            f"cpwalk_native_{model}_win64", f"the win64 {model} DLL")
+            check_win64_binary(dll, cross)
         (root / "modelDescription.xml").write_text(model_description(model, guid, c_files))
         target = out / f"{model}.fmu"
         tmp_fmu = out / f".{model}.fmu.tmp"
@@ -535,7 +591,8 @@ def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None) 
 
 
 def build_native_fmus(
-    out_dir: str | Path, models: Iterable[str] | None = None, *, cc: str | None = None
+    out_dir: str | Path, models: Iterable[str] | None = None, *, cc: str | None = None,
+    win64: bool | None = None,
 ) -> dict[str, Path]:
     """Build the native FMUs into ``out_dir/native/<Model>.fmu``.
 
@@ -548,6 +605,8 @@ def build_native_fmus(
         Subset of :data:`NATIVE_MODELS` (default: all).
     cc : str, optional
         C compiler (default ``$CC``, else ``cc``, else ``gcc``).
+    win64 : bool, optional
+        As :func:`build_native_fmu`.
 
     Returns
     -------
@@ -558,4 +617,4 @@ def build_native_fmus(
     for name in names:
         _check_model(name)
     target = Path(out_dir) / "native"
-    return {name: build_native_fmu(name, target, cc=cc) for name in names}
+    return {name: build_native_fmu(name, target, cc=cc, win64=win64) for name in names}

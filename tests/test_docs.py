@@ -42,3 +42,11 @@ def test_readme_has_the_exact_compile_line_of_every_native_fmu() -> None:
     readme = (ROOT / "README.md").read_text()
     for model in NATIVE_MODELS:
         assert compile_command(model) in readme.splitlines(), model
+
+
+def test_readme_has_the_exact_win64_line_of_every_native_fmu() -> None:
+    from fmu.native_build import NATIVE_MODELS, win64_compile_command
+
+    readme = (ROOT / "README.md").read_text()
+    for model in NATIVE_MODELS:
+        assert win64_compile_command(model) in readme.splitlines(), model

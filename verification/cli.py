@@ -13,9 +13,10 @@ Subcommands
 ``cpwalk bench-perf [--out DIR] [--quick]``
     The performance suite: controller evaluation paths, macro steps of every co-simulation
     path, scaling; ``perf.md`` and ``perf.json``.
-``cpwalk build [--out DIR] [--native]``
+``cpwalk build [--out DIR] [--native] [--win64 auto|yes|no]``
     Build and validate the FMUs (default ``build/fmus/``) and an ``.ssp`` per
-    (controller, plant) system.
+    (controller, plant) system; the native FMUs also carry win64 DLLs when the mingw-w64
+    cross compiler is installed (``--win64 auto``), always (``yes``) or never (``no``).
 ``cpwalk biped [--out DIR] [--quick] [--no-push] [--no-render]``
     The benchmark on the multibody biped next to the LIP (Fig. 14 vs. Fig. 13): metrics,
     swing-leg impact, identified ZMP lag -> analysis -> LipPlant prediction, push recovery,
@@ -98,6 +99,9 @@ def _parser() -> argparse.ArgumentParser:
     bu.add_argument("--native", action="store_true",
                     help="also build the Python-free native FMUs (CasADi-generated C) into "
                     "OUT/native")  # fmt: skip
+    bu.add_argument("--win64", choices=("auto", "yes", "no"), default="auto",
+                    help="native FMUs: also cross-compile binaries/win64 with mingw-w64 (auto: "
+                    "if x86_64-w64-mingw32-gcc is installed)")  # fmt: skip
 
     bp = sub.add_parser("biped", help="multibody biped benchmark (Sec. V, Fig. 14 vs. 13)")
     bp.add_argument("--out", type=Path, default=Path("build/biped"), help="output directory")
@@ -278,7 +282,8 @@ def _cmd_build(args: argparse.Namespace) -> int:
     if args.native:
         from fmu.native_build import build_native_fmus
 
-        native = build_native_fmus(args.out)
+        win64 = {"auto": None, "yes": True, "no": False}[args.win64]
+        native = build_native_fmus(args.out, win64=win64)
         for model, path in native.items():
             print(f"  native {model}: {path} (validated)")
             n += 1

@@ -2,7 +2,8 @@
  * cpw_host: a minimal FMI 2.0 co-simulation host in C (no Python anywhere), used by
  * tests/test_native_fmu.py to prove that the native FMUs run on their own, to check them
  * for memory errors and leaks under valgrind, and to time them without any Python overhead.
- * Not part of the FMUs. Build: cc -O2 -std=c99 -o cpw_host cpw_host.c -ldl
+ * Not part of the FMUs. Build: cc -O2 -std=c99 -o cpw_host cpw_host.c -ldl (Windows, from
+ * Linux: x86_64-w64-mingw32-gcc -O2 -std=c99 -o cpw_host.exe cpw_host.c).
  *
  *   cpw_host run <ctrl.so> <ctrl_guid> <plant.so> <plant_guid> <stop> <step> [setting ...]
  *       Closed loop in the DESIGN.md macro-step order (Gauss-Seidel): plant outputs ->
@@ -22,7 +23,11 @@
  * fmu/interface.py (com_x, com_y, com_vx, com_vy, zmp_x, zmp_y; zmp_cmd_x, zmp_cmd_y).
  */
 #define _POSIX_C_SOURCE 200809L
+#ifdef _WIN32 /* cross-compiled with mingw-w64 and run under wine (tests/test_win64.py) */
+#include <windows.h>
+#else
 #include <dlfcn.h>
+#endif
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -76,6 +81,18 @@ static void die(const char *fmt, ...) {
     exit(2);
 }
 
+#ifdef _WIN32
+#define dlclose(lib) FreeLibrary((HMODULE)(lib))
+static void *sym(void *lib, const char *name) {
+    void *p = (void *)GetProcAddress((HMODULE)lib, name);
+    if (p == NULL) die("missing symbol %s", name);
+    return p;
+}
+
+static void load(fmu_t *f, const char *path) {
+    f->lib = (void *)LoadLibraryA(path);
+    if (f->lib == NULL) die("LoadLibrary %s: error %lu", path, (unsigned long)GetLastError());
+#else
 static void *sym(void *lib, const char *name) {
     void *p = dlsym(lib, name);
     if (p == NULL) die("missing symbol %s", name);
@@ -85,6 +102,7 @@ static void *sym(void *lib, const char *name) {
 static void load(fmu_t *f, const char *path) {
     f->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (f->lib == NULL) die("dlopen %s: %s", path, dlerror());
+#endif
 #define LOAD(name) *(void **)(&f->name) = sym(f->lib, "fmi2" #name)
     LOAD(Instantiate);
     LOAD(FreeInstance);
@@ -148,9 +166,16 @@ static const fmi2ValueReference PLANT_IN[2] = {6, 7};                  /* zmp_cm
 static const fmi2ValueReference CTRL_CMD[2] = {6, 7};                  /* zmp_cmd_x/y */
 
 static double now(void) {
+#ifdef _WIN32
+    LARGE_INTEGER c, f;
+    QueryPerformanceCounter(&c);
+    QueryPerformanceFrequency(&f);
+    return (double)c.QuadPart / (double)f.QuadPart;
+#else
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+#endif
 }
 
 static int run(int argc, char **argv) {
