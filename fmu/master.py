@@ -1,7 +1,8 @@
-"""A fixed-step co-simulation master for FMI 2.0 co-simulation FMUs, built on fmpy.
+"""A fixed-step co-simulation master for FMI 2.0 and FMI 3.0 co-simulation FMUs, built on fmpy.
 
 :class:`CoSimulation` holds named FMU instances (:class:`FmuInstance`, a thin wrapper of
-``fmpy.fmi2.FMU2Slave``), connections declared by variable names, start values per
+``fmpy.fmi2.FMU2Slave`` or ``fmpy.fmi3.FMU3Slave``, by the FMU's ``fmiVersion``; FMI 2.0 and
+FMI 3.0 instances mix in one system), connections declared by variable names, start values per
 instance, and the variables to record. All FMI calls go through :meth:`FmuInstance._call`,
 the one place that checks status codes: any status other than OK/warning raises
 :class:`~cpmodel.errors.FMUCallError` naming the instance, the call, the communication time,
@@ -29,6 +30,12 @@ Initialisation: plants are initialised first (parameters, then
 ``exitInitializationMode``), then each controller gets its inputs from the plants' initial
 outputs before its own ``exitInitializationMode``, so every output is valid at :math:`t_0`.
 Roles are taken from the FMU's model name (``fmu.interface.CONTROLLER_MODELS``), or given.
+
+FMI 3.0: variables are addressed by the same names; a ``Float64`` is handled as a Real, an
+``Int32`` as an Integer, an ``Enumeration`` (a choice parameter) as an Integer set with
+``fmi3SetInt64``; the start time goes to ``fmi3EnterInitializationMode`` (FMI 2.0:
+``fmi2SetupExperiment``). Both stepping loops call the FMI 3.0 functions with their own
+signatures, so the macro steps are the same for both versions, value for value.
 """
 
 from __future__ import annotations
@@ -55,13 +62,14 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi2 import calloc as _calloc
 from fmpy.fmi2 import free as _free
+from fmpy.fmi3 import FMU3Slave
 
 from cpmodel.codegen import compile_source, have_compiler
 from cpmodel.errors import FMUCallError, InvalidParameterError
 from fmu.interface import CONTROLLER_MODELS
 
 __all__ = ["CoSimResult", "CoSimulation", "Connection", "FmuInstance", "InstancePool",
-           "RawFmi2Calls", "ValueBatch"]
+           "RawFmi2Calls", "RawFmiCalls", "ValueBatch"]
 
 Role = Literal["controller", "plant"]
 Loop = Literal["auto", "python", "compiled"]
@@ -80,8 +88,13 @@ _LOG_ROUTES: dict[int, FmuInstance] = {}
 _ROUTE_LOG = fmi2CallbackLoggerTYPE(_route_log)
 
 
+#: FMI 3.0 variable type -> the master's type (the FMI 2.0 name).
+_FMI3_TYPES = {"Float64": "Real", "Int32": "Integer", "Enumeration": "Integer",
+               "Boolean": "Boolean", "String": "String"}  # fmt: skip
+
+
 class FmuInstance:
-    """One instance of an FMU (FMI 2.0 co-simulation) with name-based access.
+    """One instance of an FMU (FMI 2.0 or FMI 3.0 co-simulation) with name-based access.
 
     Parameters
     ----------
@@ -119,12 +132,18 @@ class FmuInstance:
         self.role: Role = role or (
             "controller" if self.model_name in CONTROLLER_MODELS else "plant"
         )
-        self.variables = {v.name: v for v in md.modelVariables}
+        #: 2 or 3 (the FMU's ``fmiVersion``).
+        self.fmi_version = 3 if md.fmiVersion.startswith("3") else 2
+        self.variables = {v.name: v for v in md.modelVariables
+                          if v.causality != "independent"}  # fmt: skip
+        #: Variable name -> "Real", "Integer", "Boolean" or "String" (FMI 3.0 types mapped).
+        self.types = {n: (_FMI3_TYPES.get(v.type, v.type) if self.fmi_version == 3 else v.type)
+                      for n, v in self.variables.items()}  # fmt: skip
         self.set_start_values(start_values)
         self.log: list[str] = []
         self._logging = logging
         self._unzipdir = extract(str(self.path))
-        self._slave: FMU2Slave | None = None
+        self._slave: FMU2Slave | FMU3Slave | None = None
         self.time = 0.0
 
     def set_start_values(self, values: Mapping[str, float | int | bool | str] | None) -> None:
@@ -173,24 +192,33 @@ class FmuInstance:
         text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
         self.log.append(f"[{label[status] if 0 <= status < 6 else status}] {text}")
 
+    def _fn(self, name: str) -> str:
+        """The FMI name of a call of this instance's version ("DoStep" -> "fmi3DoStep")."""
+        return f"fmi{self.fmi_version}{name}"
+
     def instantiate(self) -> None:
         """Load, instantiate and set up the experiment (start time 0).
 
-        An instance kept from an earlier run (:meth:`end`) is reset instead (``fmi2Reset``:
-        the state right after instantiation, every variable at its start value); if the FMU
-        refuses the reset it is freed and instantiated anew.
+        An instance kept from an earlier run (:meth:`end`) is reset instead (``fmi2Reset``,
+        ``fmi3Reset``: the state right after instantiation, every variable at its start
+        value); if the FMU refuses the reset it is freed and instantiated anew.
         """
         if self._slave is not None:
             self.log.clear()
             try:
-                self._call("fmi2Reset", self._slave.reset)
+                self._call(self._fn("Reset"), self._slave.reset)
             except FMUCallError:
                 self.terminate()
             else:
                 self.time = 0.0
-                self._call("fmi2SetupExperiment", self._slave.setupExperiment, startTime=0.0)
+                if self.fmi_version == 2:
+                    self._call("fmi2SetupExperiment", self._slave.setupExperiment,
+                               startTime=0.0)  # fmt: skip
                 return
         md = self.model_description
+        if self.fmi_version == 3:
+            self._instantiate3()
+            return
         self._slave = FMU2Slave(
             guid=md.guid,
             unzipDirectory=self._unzipdir,
@@ -219,16 +247,39 @@ class FmuInstance:
             raise FMUCallError(self.name, "fmi2Instantiate", 0.0, 3, str(exc)) from None
         self._call("fmi2SetupExperiment", self._slave.setupExperiment, startTime=0.0)
 
+    def _instantiate3(self) -> None:
+        md = self.model_description
+        self._slave = FMU3Slave(
+            guid=md.guid,
+            unzipDirectory=self._unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=self.name,
+        )
+
+        def log3(env, status, category, message):  # type: ignore[no-untyped-def]
+            self._logger(env, self.name, status, category, message)
+
+        try:
+            self._slave.instantiate(loggingOn=self._logging, logMessage=log3)
+        except Exception as exc:  # fmpy raises a bare Exception here
+            log = " | ".join(self.log[-5:])
+            raise FMUCallError(self.name, "fmi3InstantiateCoSimulation", 0.0, 3,
+                               log or str(exc)) from None  # fmt: skip
+
     def enter_initialization(self) -> None:
-        """Enter initialization mode and apply the start values."""
+        """Enter initialization mode (FMI 3.0: with the start time 0) and apply the start
+        values."""
         s = self._require()
-        self._call("fmi2EnterInitializationMode", s.enterInitializationMode)
+        if self.fmi_version == 3:
+            self._call("fmi3EnterInitializationMode", s.enterInitializationMode, startTime=0.0)
+        else:
+            self._call("fmi2EnterInitializationMode", s.enterInitializationMode)
         if self.start_values:
             self.set(self.start_values)  # one fmi2Set* call per type
 
     def exit_initialization(self) -> None:
         """Leave initialization mode (parameters are read here)."""
-        self._call("fmi2ExitInitializationMode", self._require().exitInitializationMode)
+        self._call(self._fn("ExitInitializationMode"), self._require().exitInitializationMode)
 
     def set(self, values: Mapping[str, float | int | bool | str]) -> None:
         """Set variables by name (any type)."""
@@ -236,9 +287,13 @@ class FmuInstance:
         groups: dict[str, tuple[list[int], list]] = {}
         for name, value in values.items():
             v = self._variable(name)
-            vrs, vals = groups.setdefault(v.type, ([], []))
+            typ = "Enumeration" if v.type == "Enumeration" else self.types[name]
+            vrs, vals = groups.setdefault(typ, ([], []))
             vrs.append(v.valueReference)
             vals.append(value)
+        if self.fmi_version == 3:
+            self._set3(s, groups)
+            return
         for typ, (vrs, vals) in groups.items():
             if typ == "Real":
                 self._call("fmi2SetReal", s.setReal, vrs, [float(x) for x in vals])
@@ -251,10 +306,29 @@ class FmuInstance:
             else:
                 raise InvalidParameterError("type", typ, "Real, Integer, Boolean or String")
 
+    def _set3(self, s: FMU3Slave, groups: dict[str, tuple[list[int], list]]) -> None:
+        calls = {"Real": ("fmi3SetFloat64", s.setFloat64, float),
+                 "Integer": ("fmi3SetInt32", s.setInt32, int),
+                 "Enumeration": ("fmi3SetInt64", s.setInt64, int),
+                 "Boolean": ("fmi3SetBoolean", s.setBoolean, bool),
+                 "String": ("fmi3SetString", s.setString, str)}  # fmt: skip
+        for typ, (vrs, vals) in groups.items():
+            call, fn, conv = calls[typ]
+            self._call(call, fn, vrs, [conv(x) for x in vals])
+
     def get(self, names: Sequence[str]) -> list[float]:
         """Get variables by name (returned as floats)."""
         s = self._require()
         out = []
+        if self.fmi_version == 3:
+            for name in names:
+                v = self._variable(name)
+                call, fn = {"Float64": ("fmi3GetFloat64", s.getFloat64),
+                            "Int32": ("fmi3GetInt32", s.getInt32),
+                            "Enumeration": ("fmi3GetInt64", s.getInt64),
+                            "Boolean": ("fmi3GetBoolean", s.getBoolean)}[v.type]  # fmt: skip
+                out.append(float(self._call(call, fn, [v.valueReference])[0]))
+            return out
         for name in names:
             v = self._variable(name)
             if v.type == "Real":
@@ -268,15 +342,16 @@ class FmuInstance:
         return out
 
     def do_step(self, t: float, h: float) -> None:
-        """``fmi2DoStep(t, h)``."""
+        """``fmi2DoStep(t, h)`` (``fmi3DoStep``)."""
         self.time = t
-        self._call("fmi2DoStep", self._require().doStep, currentCommunicationPoint=t,
+        self._call(self._fn("DoStep"), self._require().doStep, currentCommunicationPoint=t,
                    communicationStepSize=h)  # fmt: skip
         self.time = t + h
 
     def end(self) -> None:
-        """``fmi2Terminate`` and keep the instance for the next :meth:`instantiate` (which
-        resets it); an instance the FMU does not let terminate is freed."""
+        """``fmi2Terminate`` (``fmi3Terminate``) and keep the instance for the next
+        :meth:`instantiate` (which resets it); an instance the FMU does not let terminate is
+        freed."""
         if self._slave is None:
             return
         try:
@@ -296,7 +371,10 @@ class FmuInstance:
         # binary holds static Python state that must outlive the instance (its exit-time
         # use-after-free is handled by the status shim, fmu/build.py); the mapping is
         # released at process exit.
-        self._slave.fmi2FreeInstance(self._slave.component)
+        if self.fmi_version == 3:
+            self._slave.fmi3FreeInstance(self._slave.component)
+        else:
+            self._slave.fmi2FreeInstance(self._slave.component)
         self._slave = None
 
     def close(self) -> None:
@@ -305,7 +383,7 @@ class FmuInstance:
         _LOG_ROUTES.pop(id(self), None)
         shutil.rmtree(self._unzipdir, ignore_errors=True)
 
-    def _require(self) -> FMU2Slave:
+    def _require(self) -> FMU2Slave | FMU3Slave:
         if self._slave is None:
             raise FMUCallError(self.name, "(not instantiated)", self.time, 4)
         return self._slave
@@ -588,7 +666,7 @@ class CoSimulation:
         key = (
             self.ordering,
             tuple((i.name, id(i), i.role, i._require().component,
-                   ctypes.cast(i._require().dll.fmi2DoStep, ctypes.c_void_p).value)
+                   ctypes.cast(i._require().dll[i._fn("DoStep")], ctypes.c_void_p).value)
                   for i in insts),  # the same instances in the same loaded libraries
             tuple((c.source, c.output, c.target, c.input) for c in self.connections),
             tuple((i, v) for i, v, _fn in self.drivers),
@@ -597,7 +675,7 @@ class CoSimulation:
         loops = self.pool.loops if self.pool is not None else {}
         loop = loops.get(key)
         if loop is None:
-            loop = _CompiledLoop(self, {i.name: RawFmi2Calls(i) for i in insts})
+            loop = _CompiledLoop(self, {i.name: RawFmiCalls(i) for i in insts})
             if self.pool is not None:
                 loops.clear()  # one system per pool at a time: keep the newest
                 loops[key] = loop
@@ -621,7 +699,7 @@ class CoSimulation:
 class InstancePool:
     """FMU instances kept across runs: each FMU is extracted, its model description read and
     an instance created once; a :class:`CoSimulation` with ``pool=`` takes them from here and
-    every run resets them (``fmi2Reset``) instead of instantiating anew.
+    every run resets them (``fmi2Reset``, ``fmi3Reset``) instead of instantiating anew.
 
     For campaigns: a worker runs thousands of samples of the same system. A run that fails
     leaves its instance here; the next run resets it (or, if the FMU refuses the reset,
@@ -675,34 +753,58 @@ class InstancePool:
 
 
 _CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+#: FMI 3.0 buffers: fmi3Boolean is a C bool.
+_CTYPE3 = {"Real": ctypes.c_double, "Integer": ctypes.c_int32, "Boolean": ctypes.c_bool}
+_DTYPE = {"Real": np.float64, "Integer": np.intc, "Boolean": np.intc}
+_DTYPE3 = {"Real": np.float64, "Integer": np.int32, "Boolean": np.bool_}
+#: The master's type -> the FMI 3.0 name in the get/set functions.
+_FMI3_CALL_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 _STATUS = ("OK", "warning", "discard", "error", "fatal", "pending")
 
 
-class RawFmi2Calls:
-    """Direct ctypes entry points of one instance (no per-call argument conversion).
+class RawFmiCalls:
+    """Direct ctypes entry points of one instance (no per-call argument conversion), FMI 2.0
+    or FMI 3.0 (:attr:`FmuInstance.fmi_version`).
 
-    The status of every call is checked in :meth:`check`, which raises the same
-    :class:`~cpmodel.errors.FMUCallError` as :meth:`FmuInstance._call`.
+    ``fn["GetReal"]`` etc. are the FMU's own functions of its version (FMI 3.0:
+    ``fmi3GetFloat64``, ``fmi3GetInt32``, ``fmi3GetBoolean``, called with the extra
+    ``nValues`` argument). The status of every call is checked in :meth:`check`, which raises
+    the same :class:`~cpmodel.errors.FMUCallError` as :meth:`FmuInstance._call`.
     """
 
     def __init__(self, inst: FmuInstance) -> None:
         slave = inst._require()
         self.inst = inst
+        self.fmi_version = inst.fmi_version
         self.component = slave.component
         dll = slave.dll
+        v3 = self.fmi_version == 3
         vr_p = ctypes.POINTER(ctypes.c_uint)
         self.fn: dict[str, object] = {}
-        for name, val_t in (("Real", ctypes.c_double), ("Integer", ctypes.c_int),
-                            ("Boolean", ctypes.c_int)):  # fmt: skip
+        self.names: dict[str, str] = {}
+        for name, val_t in (_CTYPE3 if v3 else _CTYPE).items():
             for op in ("Get", "Set"):
-                f = dll[f"fmi2{op}{name}"]
-                f.argtypes = [ctypes.c_void_p, vr_p, ctypes.c_size_t, ctypes.POINTER(val_t)]
+                fname = f"fmi3{op}{_FMI3_CALL_TYPES[name]}" if v3 else f"fmi2{op}{name}"
+                f = dll[fname]
+                f.argtypes = [ctypes.c_void_p, vr_p, ctypes.c_size_t, ctypes.POINTER(val_t),
+                              *([ctypes.c_size_t] if v3 else [])]  # fmt: skip
                 f.restype = ctypes.c_int
                 self.fn[f"{op}{name}"] = f
-        f = dll["fmi2DoStep"]
-        f.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+                self.names[f"{op}{name}"] = fname
+        f = dll[inst._fn("DoStep")]
+        if v3:
+            b_p = ctypes.POINTER(ctypes.c_bool)
+            f.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_bool,
+                          b_p, b_p, b_p, ctypes.POINTER(ctypes.c_double)]  # fmt: skip
+            self._flags = [ctypes.c_bool() for _ in range(3)]
+            self._last = ctypes.c_double()
+            self._out = (*(ctypes.byref(b) for b in self._flags), ctypes.byref(self._last))
+        else:
+            f.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+            self._out = (1,)
         f.restype = ctypes.c_int
         self.do_step_fn = f
+        self._step_name = inst._fn("DoStep")
 
     def check(self, status: int, call: str) -> None:
         if status > 1:
@@ -711,30 +813,38 @@ class RawFmi2Calls:
 
     def do_step(self, t: float, h: float) -> None:
         self.inst.time = t
-        self.check(self.do_step_fn(self.component, t, h, 1), "fmi2DoStep")
+        self.check(self.do_step_fn(self.component, t, h, True, *self._out)
+                   if self.fmi_version == 3 else self.do_step_fn(self.component, t, h, 1),
+                   self._step_name)  # fmt: skip
         self.inst.time = t + h
+
+
+#: The former name (FMI 2.0 only), kept for existing callers.
+RawFmi2Calls = RawFmiCalls
 
 
 class ValueBatch:
     """A fixed list of value references of one type of one instance, with its buffer."""
 
-    def __init__(self, raw: RawFmi2Calls, typ: str, vrs: list[int]) -> None:
+    def __init__(self, raw: RawFmiCalls, typ: str, vrs: list[int]) -> None:
         self.raw = raw
         self.typ = typ
         self.n = len(vrs)
+        v3 = raw.fmi_version == 3
         self.vr = (ctypes.c_uint * self.n)(*vrs)
-        self.buf = (_CTYPE[typ] * self.n)()
-        self.view = np.frombuffer(self.buf, dtype=np.float64 if typ == "Real" else np.intc)
+        self.buf = ((_CTYPE3 if v3 else _CTYPE)[typ] * self.n)()
+        self.view = np.frombuffer(self.buf, dtype=(_DTYPE3 if v3 else _DTYPE)[typ])
         self._get = raw.fn[f"Get{typ}"]
         self._set = raw.fn[f"Set{typ}"]
-        self._get_name = f"fmi2Get{typ}"
-        self._set_name = f"fmi2Set{typ}"
+        self._args = (raw.component, self.vr, self.n, self.buf, *([self.n] if v3 else []))
+        self._get_name = raw.names[f"Get{typ}"]
+        self._set_name = raw.names[f"Set{typ}"]
 
     def read(self) -> None:
-        self.raw.check(self._get(self.raw.component, self.vr, self.n, self.buf), self._get_name)
+        self.raw.check(self._get(*self._args), self._get_name)
 
     def write(self) -> None:
-        self.raw.check(self._set(self.raw.component, self.vr, self.n, self.buf), self._set_name)
+        self.raw.check(self._set(*self._args), self._set_name)
 
 
 class _SteppingPlan:
@@ -751,14 +861,14 @@ class _SteppingPlan:
         insts = list(sim.instances.values())
         self.controllers = [i for i in insts if i.role == "controller"]
         self.plants = [i for i in insts if i.role == "plant"]
-        self.raw = {i.name: RawFmi2Calls(i) for i in insts}
+        self.raw = {i.name: RawFmiCalls(i) for i in insts}
         self.out: dict[str, list[ValueBatch]] = {}
         where: dict[tuple[str, str], tuple[ValueBatch, int]] = {}
         for inst in insts:
             batches = []
             for typ in ("Real", "Integer", "Boolean"):
                 names = [v.name for v in inst.variables.values()
-                         if v.causality == "output" and v.type == typ]  # fmt: skip
+                         if v.causality == "output" and inst.types[v.name] == typ]  # fmt: skip
                 if names:
                     b = ValueBatch(self.raw[inst.name], typ,
                                [inst.variables[n].valueReference for n in names])  # fmt: skip
@@ -774,7 +884,7 @@ class _SteppingPlan:
             conns = [c for c in sim.connections if c.target == inst.name]
             entries = []
             for typ in ("Real", "Integer", "Boolean"):
-                sel = [c for c in conns if inst.variables[c.input].type == typ]
+                sel = [c for c in conns if inst.types[c.input] == typ]
                 if not sel:
                     continue
                 b = ValueBatch(self.raw[inst.name], typ,
@@ -794,7 +904,7 @@ class _SteppingPlan:
         self.drivers = []
         for iname, var, fn in sim.drivers:
             v = sim.instances[iname].variables[var]
-            b = ValueBatch(self.raw[iname], v.type, [v.valueReference])
+            b = ValueBatch(self.raw[iname], sim.instances[iname].types[var], [v.valueReference])
             written[(iname, var)] = (b, 0)
             self.drivers.append((b, fn))
         # recording: (source view, positions in it, columns in the row)
@@ -808,7 +918,8 @@ class _SteppingPlan:
                 b, pos = written[key]
             else:  # an unconnected input or a parameter: read it each step
                 v = sim.instances[iname].variables[var]
-                b, pos = ValueBatch(self.raw[iname], v.type, [v.valueReference]), 0
+                typ = sim.instances[iname].types[var]
+                b, pos = ValueBatch(self.raw[iname], typ, [v.valueReference]), 0
                 self.extra.append((b, 0))
             g = rec.setdefault(id(b), (b, [], []))
             g[1].append(pos)
@@ -844,7 +955,7 @@ class _SteppingPlan:
 
 
 _TYPES = ("Real", "Integer", "Boolean")
-_CALLS = ("fmi2DoStep", "fmi2Get*", "fmi2Set*")
+_CALLS = ("DoStep", "Get*", "Set*")
 
 
 class _CsInst(ctypes.Structure):
@@ -862,6 +973,8 @@ class _CsInst(ctypes.Structure):
         ("in_val", ctypes.c_void_p * 3),
         ("in_src", ctypes.POINTER(ctypes.c_int) * 3),
         ("in_pos", ctypes.POINTER(ctypes.c_int) * 3),
+        ("kind", ctypes.c_int),
+        ("bbuf", ctypes.POINTER(ctypes.c_bool)),
     ]
 
 
@@ -881,7 +994,7 @@ def _loop_library() -> ctypes.CDLL:
 class _CompiledLoop:
     """Marshal a :class:`CoSimulation` into ``cosim_run`` of ``fmu/csrc/cosim_loop.c``."""
 
-    def __init__(self, sim: CoSimulation, raws: dict[str, RawFmi2Calls]) -> None:
+    def __init__(self, sim: CoSimulation, raws: dict[str, RawFmiCalls]) -> None:
         insts = list(sim.instances.values())
         index = {inst.name: i for i, inst in enumerate(insts)}
         self._keep: list[object] = []  # arrays referenced by pointers
@@ -901,9 +1014,10 @@ class _CompiledLoop:
                 f = raw.do_step_fn if name == "DoStep" else raw.fn[name]
                 st.fn[j] = ctypes.cast(f, ctypes.c_void_p).value
             st.role = 0 if inst.role == "controller" else 1
+            st.kind = 1 if raw.fmi_version == 3 else 0
             for t, typ in enumerate(_TYPES):
                 outs = [v for v in inst.variables.values()
-                        if v.causality == "output" and v.type == typ
+                        if v.causality == "output" and inst.types[v.name] == typ
                         and (inst.name, v.name) in needed]  # fmt: skip
                 for p, v in enumerate(outs):
                     out_pos[(inst.name, v.name)] = (t, p)
@@ -914,9 +1028,9 @@ class _CompiledLoop:
             st = self.structs[i]
             conns = {c.input: c for c in sim.connections if c.target == inst.name}
             for t, typ in enumerate(_TYPES):
-                names = [n for n in conns if inst.variables[n].type == typ]
+                names = [n for n in conns if inst.types[n] == typ]
                 names += [var for (iname, var) in drivers if iname == inst.name
-                          and inst.variables[var].type == typ]  # fmt: skip
+                          and inst.types[var] == typ]  # fmt: skip
                 src, pos = [], []
                 for p, n in enumerate(names):
                     in_pos[(inst.name, n)] = (t, p)
@@ -938,6 +1052,10 @@ class _CompiledLoop:
                 st.in_val[t] = self._buffer(t, len(names))
                 st.in_src[t] = self._ints(src)
                 st.in_pos[t] = self._ints(pos)
+            n_bool = max(st.n_out[2], st.n_in[2], 1)  # FMI 3.0 Boolean scratch
+            bbuf = (ctypes.c_bool * n_bool)()
+            self._keep.append(bbuf)
+            st.bbuf = ctypes.cast(bbuf, ctypes.POINTER(ctypes.c_bool))
         ri, rt, rk, rp = [], [], [], []
         self.constant_keys: list[tuple[str, str]] = []  # recorded unconnected inputs/parameters
         for _col, iname, var in sim.recorded:
@@ -1002,5 +1120,6 @@ class _CompiledLoop:
             step, i, call, status = (int(x) for x in err)
             inst = self.insts[i]
             t = max(step, 0) * h
-            raise FMUCallError(inst.name, _CALLS[call], t, status, " | ".join(inst.log[-5:]))
+            raise FMUCallError(inst.name, inst._fn(_CALLS[call]), t, status,
+                               " | ".join(inst.log[-5:]))  # fmt: skip
         return data[:, : len(sim.recorded)]

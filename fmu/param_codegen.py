@@ -90,7 +90,7 @@ def _single_check(p: Parameter, model: str) -> list[str]:
             "    }",
         ]
     if p.type == "String":
-        return [f"    /* {p.name}: String, length bounded by fmi2SetString; its content is "
+        return [f"    /* {p.name}: String, length bounded by the FMI setString; its content is "
                 "checked where the model reads it */"]
     return [f"    /* {p.name}: Boolean, 0 or 1 by the FMI layer */"]
 
@@ -150,7 +150,7 @@ def validation_sources(model: str) -> dict[str, str]:
         "",
         "#include <stddef.h>",
         "",
-        '#include "fmi2_cosim.h"',
+        '#include "cpw_core.h"',
         "",
         f"/* Validate the parameters of {model} (cpmodel.parameters.check_parameters):",
         " * 0 if valid, else 1 with \"`name` must be <allowed>, got <value>\" in err",

@@ -1,7 +1,7 @@
 /* Compiled stepping loop of cpwalk's co-simulation master (fmu/master.py).
  *
- * The FMUs are loaded, instantiated and initialised by fmpy (FMU2Slave); this loop only
- * performs the macro steps through the FMUs' own fmi2 function pointers, with the same
+ * The FMUs are loaded, instantiated and initialised by fmpy (FMU2Slave, FMU3Slave); this loop
+ * only performs the macro steps through the FMUs' own function pointers, with the same
  * ordering, connections, drivers and recording as the Python loop of the master:
  *   gauss-seidel: controllers (all set inputs, all doStep, all get outputs), then plants
  *                 (all set inputs, record, all doStep, all get outputs);
@@ -11,7 +11,14 @@
  * gathered from the caches of their sources or from the driver table (time-only inputs
  * sampled by the master beforehand). The first FMI status > fmi2Warning stops the loop and
  * is reported in err[] = {step, instance, call, status}.
+ *
+ * FMI 2.0 and FMI 3.0 instances mix freely (kind 0 / 1 per instance): an FMI 3.0 instance's
+ * pointers are fmi3DoStep, fmi3Get/SetFloat64, fmi3Get/SetInt32, fmi3Get/SetBoolean, called
+ * with their FMI 3.0 signatures (nValues, the doStep out-arguments); its Boolean values pass
+ * through a byte buffer (fmi3Boolean is a C bool), the caches hold every Integer and Boolean
+ * as int whatever the version. Both versions number their statuses alike (OK 0 .. Error 3).
  */
+#include <stdbool.h>
 #include <stddef.h>
 
 typedef int (*do_step_t)(void *, double, double, int);
@@ -19,6 +26,13 @@ typedef int (*get_real_t)(void *, const unsigned *, size_t, double *);
 typedef int (*set_real_t)(void *, const unsigned *, size_t, const double *);
 typedef int (*get_int_t)(void *, const unsigned *, size_t, int *);
 typedef int (*set_int_t)(void *, const unsigned *, size_t, const int *);
+typedef int (*do_step3_t)(void *, double, double, bool, bool *, bool *, bool *, double *);
+typedef int (*get_real3_t)(void *, const unsigned *, size_t, double *, size_t);
+typedef int (*set_real3_t)(void *, const unsigned *, size_t, const double *, size_t);
+typedef int (*get_int3_t)(void *, const unsigned *, size_t, int *, size_t);
+typedef int (*set_int3_t)(void *, const unsigned *, size_t, const int *, size_t);
+typedef int (*get_bool3_t)(void *, const unsigned *, size_t, bool *, size_t);
+typedef int (*set_bool3_t)(void *, const unsigned *, size_t, const bool *, size_t);
 
 enum { T_REAL = 0, T_INT = 1, T_BOOL = 2 };
 enum { C_DOSTEP = 0, C_GET = 1, C_SET = 2 };
@@ -35,15 +49,48 @@ typedef struct {
     void *in_val[3];
     int *in_src[3];       /* source instance, or -1: driver column */
     int *in_pos[3];       /* index in the source's out_val[t], or the driver column */
+    int kind;             /* 0 FMI 2.0, 1 FMI 3.0 */
+    bool *bbuf;           /* FMI 3.0: max(n_out, n_in) Booleans */
 } cs_inst;
+
+static int do_step(cs_inst *in, double t, double h) {
+    bool event = false, terminate = false, early = false;
+    double last = t;
+    if (in->kind == 0) return ((do_step_t)in->fn[0])(in->component, t, h, 1);
+    return ((do_step3_t)in->fn[0])(in->component, t, h, true, &event, &terminate, &early, &last);
+}
+
+static int get_vals(cs_inst *in, int t, const unsigned *vr, int n, void *val) {
+    size_t m = (size_t)n;
+    int s, j;
+    if (in->kind == 0) {
+        if (t == T_REAL) return ((get_real_t)in->fn[1])(in->component, vr, m, (double *)val);
+        return ((get_int_t)in->fn[t == T_INT ? 3 : 5])(in->component, vr, m, (int *)val);
+    }
+    if (t == T_REAL) return ((get_real3_t)in->fn[1])(in->component, vr, m, (double *)val, m);
+    if (t == T_INT) return ((get_int3_t)in->fn[3])(in->component, vr, m, (int *)val, m);
+    s = ((get_bool3_t)in->fn[5])(in->component, vr, m, in->bbuf, m);
+    for (j = 0; j < n; ++j) ((int *)val)[j] = in->bbuf[j] ? 1 : 0;
+    return s;
+}
+
+static int set_vals(cs_inst *in, int t, const unsigned *vr, int n, const void *val) {
+    size_t m = (size_t)n;
+    int j;
+    if (in->kind == 0) {
+        if (t == T_REAL) return ((set_real_t)in->fn[2])(in->component, vr, m, (const double *)val);
+        return ((set_int_t)in->fn[t == T_INT ? 4 : 6])(in->component, vr, m, (const int *)val);
+    }
+    if (t == T_REAL) return ((set_real3_t)in->fn[2])(in->component, vr, m, (const double *)val, m);
+    if (t == T_INT) return ((set_int3_t)in->fn[4])(in->component, vr, m, (const int *)val, m);
+    for (j = 0; j < n; ++j) in->bbuf[j] = ((const int *)val)[j] != 0;
+    return ((set_bool3_t)in->fn[6])(in->component, vr, m, in->bbuf, m);
+}
 
 static int get_outputs(cs_inst *in) {
     int s = 0;
-    if (in->n_out[T_REAL]) s = ((get_real_t)in->fn[1])(in->component, in->out_vr[T_REAL], (size_t)in->n_out[T_REAL], (double *)in->out_val[T_REAL]);
-    if (s > 1) return s;
-    if (in->n_out[T_INT]) s = ((get_int_t)in->fn[3])(in->component, in->out_vr[T_INT], (size_t)in->n_out[T_INT], (int *)in->out_val[T_INT]);
-    if (s > 1) return s;
-    if (in->n_out[T_BOOL]) s = ((get_int_t)in->fn[5])(in->component, in->out_vr[T_BOOL], (size_t)in->n_out[T_BOOL], (int *)in->out_val[T_BOOL]);
+    for (int t = 0; t < 3 && s <= 1; ++t)
+        if (in->n_out[t]) s = get_vals(in, t, in->out_vr[t], in->n_out[t], in->out_val[t]);
     return s;
 }
 
@@ -62,10 +109,7 @@ static int set_inputs(cs_inst *all, cs_inst *in, const double *drv) {
                 ((int *)in->in_val[t])[j] = v;
             }
         }
-        if (t == T_REAL)
-            s = ((set_real_t)in->fn[2])(in->component, in->in_vr[t], (size_t)n, (const double *)in->in_val[t]);
-        else
-            s = ((set_int_t)in->fn[t == T_INT ? 4 : 6])(in->component, in->in_vr[t], (size_t)n, (const int *)in->in_val[t]);
+        s = set_vals(in, t, in->in_vr[t], n, in->in_val[t]);
         if (s > 1) return s;
     }
     return s;
@@ -107,8 +151,7 @@ int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
                         FAIL(k, i, C_SET, s);
                 if (pass == 1) record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row);
                 for (int i = 0; i < n_inst; ++i)
-                    if (inst[i].role == pass &&
-                        (s = ((do_step_t)inst[i].fn[0])(inst[i].component, t, h, 1)) > 1)
+                    if (inst[i].role == pass && (s = do_step(&inst[i], t, h)) > 1)
                         FAIL(k, i, C_DOSTEP, s);
                 for (int i = 0; i < n_inst; ++i)
                     if (inst[i].role == pass && (s = get_outputs(&inst[i])) > 1)
@@ -119,7 +162,7 @@ int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
                 if ((s = set_inputs(inst, &inst[i], drv)) > 1) FAIL(k, i, C_SET, s);
             record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row);
             for (int i = 0; i < n_inst; ++i)
-                if ((s = ((do_step_t)inst[i].fn[0])(inst[i].component, t, h, 1)) > 1) FAIL(k, i, C_DOSTEP, s);
+                if ((s = do_step(&inst[i], t, h)) > 1) FAIL(k, i, C_DOSTEP, s);
             for (int i = 0; i < n_inst; ++i)
                 if ((s = get_outputs(&inst[i])) > 1) FAIL(k, i, C_GET, s);
         }

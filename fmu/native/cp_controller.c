@@ -42,7 +42,7 @@
 #include "cpw_footsteps.h"
 #include "cpw_functions.h"
 #include "cpw_params.h"
-#include "fmi2_cosim.h"
+#include "cpw_core.h"
 
 typedef struct {
     double p[CPW_P_COUNT];     /* parameter vector of cp_controller */

@@ -1,6 +1,8 @@
 /*
  * cpwalk: the FMI 2.0 co-simulation state machine and the communication-step checks, the ONE
- * definition shared by both kinds of cpwalk FMU: the native FMI layer (fmi2_cosim.c) and the
+ * definition shared by both kinds of cpwalk FMU: the native FMI layers (cpw_core.c with its FMI
+ * 2.0 and FMI 3.0 adapters fmi2_cosim.c, fmi3_cosim.c; fmi3_states.h maps the FMI 3.0 calls
+ * onto the rules below) and the
  * status shim around pythonfmu (fmu/csrc/status_shim.c). Header-only (static functions), C99.
  *
  * States (FMI 2.0 standard, section 4.2.4, co-simulation; cpwalk has no asynchronous steps,
@@ -46,40 +48,54 @@
 /* relative tolerance on the communication point, as a fraction of the step size [-] */
 #define CPW_TIME_RTOL 1e-6
 
-/* the calls that depend on the state, with the states that allow them */
+/* the rules: which states allow a kind of call (the FMI 2.0 table; fmi3_states.h maps the FMI
+ * 3.0 calls onto the same rules, so a rule is written once for both versions) */
+#define CPW_M_ANY CPW_ST_ANY
+#define CPW_M_CONFIGURE CPW_ST_INSTANTIATED /* setupExperiment, enterInitializationMode */
+#define CPW_M_INIT CPW_ST_INIT_MODE         /* exitInitializationMode */
+#define CPW_M_TERMINATE (CPW_ST_ANY & ~CPW_ST_TERMINATED)
+#define CPW_M_GET CPW_ST_ANY
+#define CPW_M_SET (CPW_ST_INSTANTIATED | CPW_ST_INIT_MODE | CPW_ST_STEP_COMPLETE)
+#define CPW_M_STATE CPW_ST_ANY /* get/set/free/serialize FMU state */
+#define CPW_M_DERIVATIVE \
+    (CPW_ST_INIT_MODE | CPW_ST_STEP_COMPLETE | CPW_ST_TERMINATED | CPW_ST_ERROR)
+#define CPW_M_AFTER_STEP (CPW_ST_STEP_COMPLETE | CPW_ST_TERMINATED | CPW_ST_ERROR)
+#define CPW_M_STEP CPW_ST_STEP_COMPLETE
+#define CPW_M_NEVER 0u
+
+/* the FMI 2.0 calls that depend on the state, with the states that allow them */
 #define CPW_CALLS(X)                                                                        \
-    X(SetDebugLogging, CPW_ST_ANY)                                                          \
-    X(FreeInstance, CPW_ST_ANY)                                                             \
-    X(SetupExperiment, CPW_ST_INSTANTIATED)                                                 \
-    X(EnterInitializationMode, CPW_ST_INSTANTIATED)                                         \
-    X(ExitInitializationMode, CPW_ST_INIT_MODE)                                             \
-    X(Terminate, CPW_ST_ANY & ~CPW_ST_TERMINATED)                                           \
-    X(Reset, CPW_ST_ANY)                                                                    \
-    X(GetReal, CPW_ST_ANY) \
-    X(GetInteger, CPW_ST_ANY) \
-    X(GetBoolean, CPW_ST_ANY) \
-    X(GetString, CPW_ST_ANY) \
-    X(SetReal, CPW_ST_INSTANTIATED | CPW_ST_INIT_MODE | CPW_ST_STEP_COMPLETE)               \
-    X(SetInteger, CPW_ST_INSTANTIATED | CPW_ST_INIT_MODE | CPW_ST_STEP_COMPLETE)            \
-    X(SetBoolean, CPW_ST_INSTANTIATED | CPW_ST_INIT_MODE | CPW_ST_STEP_COMPLETE)            \
-    X(SetString, CPW_ST_INSTANTIATED | CPW_ST_INIT_MODE | CPW_ST_STEP_COMPLETE)             \
-    X(GetFMUstate, CPW_ST_ANY)                                                              \
-    X(SetFMUstate, CPW_ST_ANY)                                                              \
-    X(FreeFMUstate, CPW_ST_ANY)                                                             \
-    X(SerializedFMUstateSize, CPW_ST_ANY)                                                   \
-    X(SerializeFMUstate, CPW_ST_ANY)                                                        \
-    X(DeSerializeFMUstate, CPW_ST_ANY)                                                      \
-    X(GetDirectionalDerivative,                                                             \
-      CPW_ST_INIT_MODE | CPW_ST_STEP_COMPLETE | CPW_ST_TERMINATED | CPW_ST_ERROR)           \
-    X(SetRealInputDerivatives, CPW_ST_INSTANTIATED | CPW_ST_INIT_MODE | CPW_ST_STEP_COMPLETE) \
-    X(GetRealOutputDerivatives, CPW_ST_STEP_COMPLETE | CPW_ST_TERMINATED | CPW_ST_ERROR)    \
-    X(DoStep, CPW_ST_STEP_COMPLETE)                                                         \
-    X(CancelStep, 0u)                                                                       \
-    X(GetStatus, CPW_ST_STEP_COMPLETE | CPW_ST_TERMINATED | CPW_ST_ERROR)                   \
-    X(GetRealStatus, CPW_ST_STEP_COMPLETE | CPW_ST_TERMINATED | CPW_ST_ERROR)               \
-    X(GetIntegerStatus, CPW_ST_STEP_COMPLETE | CPW_ST_TERMINATED | CPW_ST_ERROR)            \
-    X(GetBooleanStatus, CPW_ST_STEP_COMPLETE | CPW_ST_TERMINATED | CPW_ST_ERROR)            \
-    X(GetStringStatus, CPW_ST_STEP_COMPLETE | CPW_ST_TERMINATED | CPW_ST_ERROR)
+    X(SetDebugLogging, CPW_M_ANY)                                                           \
+    X(FreeInstance, CPW_M_ANY)                                                              \
+    X(SetupExperiment, CPW_M_CONFIGURE)                                                     \
+    X(EnterInitializationMode, CPW_M_CONFIGURE)                                             \
+    X(ExitInitializationMode, CPW_M_INIT)                                                   \
+    X(Terminate, CPW_M_TERMINATE)                                                           \
+    X(Reset, CPW_M_ANY)                                                                     \
+    X(GetReal, CPW_M_GET)                                                                   \
+    X(GetInteger, CPW_M_GET)                                                                \
+    X(GetBoolean, CPW_M_GET)                                                                \
+    X(GetString, CPW_M_GET)                                                                 \
+    X(SetReal, CPW_M_SET)                                                                   \
+    X(SetInteger, CPW_M_SET)                                                                \
+    X(SetBoolean, CPW_M_SET)                                                                \
+    X(SetString, CPW_M_SET)                                                                 \
+    X(GetFMUstate, CPW_M_STATE)                                                             \
+    X(SetFMUstate, CPW_M_STATE)                                                             \
+    X(FreeFMUstate, CPW_M_STATE)                                                            \
+    X(SerializedFMUstateSize, CPW_M_STATE)                                                  \
+    X(SerializeFMUstate, CPW_M_STATE)                                                       \
+    X(DeSerializeFMUstate, CPW_M_STATE)                                                     \
+    X(GetDirectionalDerivative, CPW_M_DERIVATIVE)                                           \
+    X(SetRealInputDerivatives, CPW_M_SET)                                                   \
+    X(GetRealOutputDerivatives, CPW_M_AFTER_STEP)                                           \
+    X(DoStep, CPW_M_STEP)                                                                   \
+    X(CancelStep, CPW_M_NEVER)                                                              \
+    X(GetStatus, CPW_M_AFTER_STEP)                                                          \
+    X(GetRealStatus, CPW_M_AFTER_STEP)                                                      \
+    X(GetIntegerStatus, CPW_M_AFTER_STEP)                                                   \
+    X(GetBooleanStatus, CPW_M_AFTER_STEP)                                                   \
+    X(GetStringStatus, CPW_M_AFTER_STEP)
 
 typedef enum {
 #define CPW_CALL_ENUM(name, mask) CPW_CALL_##name,
@@ -111,24 +127,38 @@ static inline const char *cpw_state_name(unsigned state) {
     }
 }
 
-/* 1 if `call` is allowed in `state`; else 0 with the message in msg ("<model>: fmi2DoStep is
- * not allowed in state Terminated (allowed in: StepComplete); call refused"). */
-static inline int cpw_call_allowed(cpw_call call, unsigned state, const char *model, char *msg,
-                            size_t n) {
-    unsigned mask = cpw_call_masks[call], bit;
+/* 1 if a call allowed in the states `mask` may be made in `state`; else 0 with the message
+ * in msg ("<model>: fmi2DoStep is not allowed in state Terminated (allowed in: StepComplete);
+ * call refused"). `name`: the call's FMI name; `names`: the 5 state names in bit order (NULL:
+ * the FMI 2.0 names of cpw_state_name). */
+static inline int cpw_mask_allows(unsigned mask, const char *name, unsigned state,
+                                  const char *model, const char *const *names, char *msg,
+                                  size_t n) {
+    unsigned bit, k;
     size_t len;
     int first = 1;
+    const char *state_name = cpw_state_name(state);
     if (mask & state) return 1;
+    if (names != NULL)
+        for (k = 0; k < 5; ++k)
+            if (state == 1u << k) state_name = names[k];
     len = (size_t)snprintf(msg, n, "%s: %s is not allowed in state %s (allowed in: ", model,
-                           cpw_call_names[call], cpw_state_name(state));
-    for (bit = 1u; bit <= CPW_ST_ERROR && len < n; bit <<= 1) {
+                           name, state_name);
+    for (bit = 1u, k = 0; bit <= CPW_ST_ERROR && len < n; bit <<= 1, ++k) {
         if (!(mask & bit)) continue;
         len += (size_t)snprintf(msg + len, n - len, "%s%s", first ? "" : ", ",
-                                cpw_state_name(bit));
+                                names != NULL ? names[k] : cpw_state_name(bit));
         first = 0;
     }
     if (len < n) snprintf(msg + len, n - len, "%s); call refused", first ? "no state" : "");
     return 0;
+}
+
+/* 1 if the FMI 2.0 `call` is allowed in `state`; else 0 with the message in msg. */
+static inline int cpw_call_allowed(cpw_call call, unsigned state, const char *model, char *msg,
+                            size_t n) {
+    return cpw_mask_allows(cpw_call_masks[call], cpw_call_names[call], state, model, NULL,
+                           msg, n);
 }
 
 /* Format a double with the fewest %g digits that read back exactly (2.001, not
@@ -144,37 +174,45 @@ static inline const char *cpw_g17(double x, char *buf, size_t n) {
 }
 
 /* Check one communication step: 0 if fine, else 1 with the message in msg.
- * fmu_time: the FMU's current time; t, h: the doStep arguments; max_step: the largest step
- * the model accepts [s] (INFINITY for none). */
-static inline int cpw_check_step(const char *model, double fmu_time, double t, double h,
-                          double max_step, char *msg, size_t n) {
+ * call: the FMI name of the step call (fmi2DoStep, fmi3DoStep); fmu_time: the FMU's current
+ * time; t, h: the doStep arguments; max_step: the largest step the model accepts [s] (INFINITY
+ * for none). */
+static inline int cpw_check_step_of(const char *call, const char *model, double fmu_time,
+                                    double t, double h, double max_step, char *msg,
+                                    size_t n) {
     char a[40], b[40], d[40];
     double tol;
     if (!isfinite(h) || !(h > 0.0)) {
-        snprintf(msg, n, "%s: fmi2DoStep: communicationStepSize must be finite and > 0 s, "
-                 "got %s; step refused", model, cpw_g17(h, a, sizeof a));
+        snprintf(msg, n, "%s: %s: communicationStepSize must be finite and > 0 s, "
+                 "got %s; step refused", model, call, cpw_g17(h, a, sizeof a));
         return 1;
     }
     if (h > max_step) {
-        snprintf(msg, n, "%s: fmi2DoStep: communicationStepSize must be <= %s s (the model's "
-                 "maximum step), got %s; step refused", model, cpw_g17(max_step, b, sizeof b),
-                 cpw_g17(h, a, sizeof a));
+        snprintf(msg, n, "%s: %s: communicationStepSize must be <= %s s (the model's "
+                 "maximum step), got %s; step refused", model, call,
+                 cpw_g17(max_step, b, sizeof b), cpw_g17(h, a, sizeof a));
         return 1;
     }
     if (!isfinite(t)) {
-        snprintf(msg, n, "%s: fmi2DoStep: currentCommunicationPoint must be finite, got %s; "
-                 "step refused", model, cpw_g17(t, a, sizeof a));
+        snprintf(msg, n, "%s: %s: currentCommunicationPoint must be finite, got %s; "
+                 "step refused", model, call, cpw_g17(t, a, sizeof a));
         return 1;
     }
     tol = CPW_TIME_RTOL * h + 4.0 * DBL_EPSILON * fabs(fmu_time);
     if (fabs(t - fmu_time) > tol) {
-        snprintf(msg, n, "%s: fmi2DoStep: currentCommunicationPoint = %s s but the FMU is at "
-                 "t = %s s (tolerance %s s = %g x step size); step refused", model,
+        snprintf(msg, n, "%s: %s: currentCommunicationPoint = %s s but the FMU is at "
+                 "t = %s s (tolerance %s s = %g x step size); step refused", model, call,
                  cpw_g17(t, a, sizeof a), cpw_g17(fmu_time, b, sizeof b),
                  cpw_g17(tol, d, sizeof d), CPW_TIME_RTOL);
         return 1;
     }
     return 0;
+}
+
+/* cpw_check_step_of for fmi2DoStep. */
+static inline int cpw_check_step(const char *model, double fmu_time, double t, double h,
+                                 double max_step, char *msg, size_t n) {
+    return cpw_check_step_of("fmi2DoStep", model, fmu_time, t, h, max_step, msg, n);
 }
 
 /* CRC-32 (IEEE 802.3, reflected, as zlib.crc32) of n bytes, continuing from crc (start 0). */

@@ -27,7 +27,7 @@
 
 #include "cpw_functions.h"
 #include "cpw_params.h"
-#include "fmi2_cosim.h"
+#include "cpw_core.h"
 
 #define NOMINAL_STEP 0.001 /* [s] fmu/slaves/cpwalk_lip_plant.py NOMINAL_STEP */
 #define TIME_TOLERANCE 1e-9 /* fmu._slave_common.TIME_TOLERANCE */

@@ -31,7 +31,7 @@
  * (the pattern only runs forward), the plan runs its period (cp_controller.c's compute),
  * then the law. A refused step changes neither state nor outputs.
  */
-#include "fmi2_cosim.h"
+#include "cpw_core.h"
 
 #define cpw_model_private_bytes cp_model_private_bytes
 #define cpw_model_state_bytes cp_model_state_bytes
