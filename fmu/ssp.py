@@ -7,6 +7,13 @@ run the system: tests run it in ``fmpy.ssp``, in libcosim (libcosimpy) and in th
 master: :func:`read_ssp` reads a package this module writes (components, inline parameter
 values, connections, default experiment) and :func:`run_ssp` runs it in
 :class:`fmu.master.CoSimulation`, recording every output of every component.
+
+FMI 3.0 components: SSP 1.0 predates FMI 3.0 and knows only the FMI 2.0 types, so a
+``Float64`` connector is written as ``ssc:Real``, an ``Int32`` as ``ssc:Integer``, and an
+``Enumeration`` parameter is bound by its Integer code (``ssv:Integer``; the master sets it
+with ``fmi3SetInt64``). The project's master reads and runs such packages, FMI 2.0 and FMI 3.0
+components alike; neither ``fmpy.ssp`` nor libcosim (libcosimpy 0.0.6) imports FMI 3.0 FMUs
+today.
 """
 
 from __future__ import annotations
@@ -23,7 +30,12 @@ from fmpy import read_model_description
 from cpmodel.errors import InvalidParameterError
 from fmu.master import Connection, CoSimResult, CoSimulation, Ordering
 
-__all__ = ["SspComponent", "SspSystem", "read_ssp", "run_ssp", "write_ssp"]
+__all__ = ["SSP_TYPES", "SspComponent", "SspSystem", "read_ssp", "run_ssp", "write_ssp"]
+
+#: Variable type of an FMU (FMI 2.0 or 3.0) -> its SSP 1.0 type.
+SSP_TYPES: dict[str, str] = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean",
+                             "String": "String", "Float64": "Real", "Int32": "Integer",
+                             "Enumeration": "Integer"}  # fmt: skip
 
 _NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -83,11 +95,17 @@ def write_ssp(
         conns = ET.SubElement(el, _q("ssd", "Connectors"))
         types = {}
         for v in md.modelVariables:
-            types[v.name] = v.type
+            if v.causality == "independent":
+                continue
+            if v.type not in SSP_TYPES:
+                raise InvalidParameterError(f"{comp.name}.{v.name}", v.type,
+                                            "a variable type of SSP 1.0: "
+                                            + ", ".join(sorted(SSP_TYPES)))  # fmt: skip
+            types[v.name] = SSP_TYPES[v.type]
             if v.causality in ("input", "output"):
                 c = ET.SubElement(conns, _q("ssd", "Connector"),
                                   {"name": v.name, "kind": v.causality})  # fmt: skip
-                ET.SubElement(c, _q("ssc", v.type))
+                ET.SubElement(c, _q("ssc", types[v.name]))
         if comp.parameters:
             pb = ET.SubElement(ET.SubElement(el, _q("ssd", "ParameterBindings")),
                                _q("ssd", "ParameterBinding"))  # fmt: skip

@@ -4,7 +4,10 @@ Each system has two components, ``controller`` and ``plant``, connected by equal
 names (every output of one that is an input of the other), with the parameters of the
 default benchmark plan and the nominal plant (the LIP's defaults, or the biped matching the
 plan, :meth:`cpmodel.biped.BipedParameters.for_plan`) bound inline. libcosim, ``fmpy.ssp``
-and the project's master (:func:`fmu.ssp.run_ssp`) run them unchanged.
+and the project's master (:func:`fmu.ssp.run_ssp`) run them unchanged. The same functions
+write the systems of the FMI 3.0 native FMUs (``cpwalk build --native --fmi-version 3``:
+``native3/cpt_lip.ssp`` ...); only the project's master runs those (neither ``fmpy.ssp`` nor
+libcosim imports FMI 3.0 today).
 """
 
 from __future__ import annotations

@@ -511,3 +511,56 @@ def test_build_rejects_unknown_fmi_version(tmp_path: Path) -> None:
     for bad in (1, 4, True):
         with pytest.raises(InvalidParameterError, match="`fmi_version` must be 2 or 3"):
             build_native_fmus(tmp_path, fmi_version=bad)
+
+
+# ---------------------------------------------------------------------------------- SSP, CLI
+def test_cli_build_fmi3_writes_fmus_and_ssps_the_master_runs(
+    fmi2_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`cpwalk build --native --fmi-version 3` writes native3/<Model>.fmu and the SSPs of the
+    FMI 3.0 pairs; the master runs an SSP equal to the FMI 2.0 one bit for bit, and `cpwalk
+    cosim --fmi-version 3` writes the CSV of the FMI 2.0 pair."""
+    import csv
+
+    import fmu.build
+    from fmpy.ssp.ssd import read_ssd
+
+    from fmu.ssp import run_ssp
+    from fmu.systems import write_system_ssps
+    from verification.cli import main
+
+    monkeypatch.setattr(fmu.build, "build_fmus", lambda out: {})  # the pythonfmu FMUs: not here
+    out = tmp_path / "fmus"
+    assert main(["build", "--out", str(out), "--native", "--fmi-version", "3"]) == 0
+    fmi3 = out / "native3"
+    assert sorted(p.name for p in fmi3.glob("*.fmu")) == sorted(f"{m}.fmu" for m in NATIVE_MODELS)
+    assert not (out / "native").exists()  # FMI 2.0 only when asked for
+    ssps = {p.stem: p for p in fmi3.glob("*.ssp")}
+    assert set(ssps) == {"cpt_lip", "cps_lip", "preview_lip"}
+    ssd = read_ssd(str(ssps["cps_lip"]), validate=True)  # SSP 1.0 schema
+    assert {e.name for e in ssd.system.elements} == {"controller", "plant"}
+    with zipfile.ZipFile(ssps["cps_lip"]) as zf:
+        text = zf.read("SystemStructure.ssd").decode()
+    types = set(re.findall(r"<ssc:(\w+) */>", text))
+    assert types == {"Real", "Integer", "Boolean"}  # FMI 3.0 types as SSP 1.0 types
+    assert '<ssv:Integer value="1"' in text  # the Enumeration `mode` (CPS) by its code
+    ref_ssp = {p.stem: p for p in write_system_ssps(
+        tmp_path / "fmi2_ssp", {m: fmi2_dir / f"{m}.fmu" for m in NATIVE_MODELS})}
+    for name in ("cps_lip", "preview_lip"):
+        ref = run_ssp(ref_ssp[name], stop_time=2.0)
+        got = run_ssp(ssps[name], stop_time=2.0)
+        assert list(got.columns) == list(ref.columns) and len(ref.time) == 2001
+        for col in ref.columns:
+            np.testing.assert_array_equal(got.columns[col], ref.columns[col], f"{name}: {col}")
+    assert main(["build", "--out", str(out), "--fmi-version", "3"]) == 2  # needs --native
+    csvs = {}
+    for version, fmu_dir in ((3, out), (2, fmi2_dir)):
+        d = tmp_path / f"cosim{version}"
+        assert main(["cosim", "--controller", "cps", "--fmi-version", str(version),
+                     "--fmu-dir", str(fmu_dir), "--out", str(d), "--quiet"]) == 0  # fmt: skip
+        (path,) = d.glob("*.csv")
+        with path.open() as fh:
+            csvs[version] = list(csv.reader(fh))
+    assert len(csvs[3]) > 6000 and csvs[3] == csvs[2]
+    assert main(["cosim", "--controller", "cps", "--plant", "biped", "--fmi-version", "3",
+                 "--fmu-dir", str(out), "--out", str(tmp_path / "x")]) == 2  # fmt: skip

@@ -13,9 +13,10 @@ Subcommands
 ``cpwalk bench-perf [--out DIR] [--quick]``
     The performance suite: controller evaluation paths, macro steps of every co-simulation
     path, scaling; ``perf.md`` and ``perf.json``.
-``cpwalk build [--out DIR] [--native]``
+``cpwalk build [--out DIR] [--native [--fmi-version 2|3 ...]]``
     Build and validate the FMUs (default ``build/fmus/``) and an ``.ssp`` per
-    (controller, plant) system.
+    (controller, plant) system; ``--native``: also the native FMUs, FMI 2.0 into
+    ``OUT/native`` (default) and/or FMI 3.0 into ``OUT/native3``, each folder with its SSPs.
 ``cpwalk biped [--out DIR] [--quick] [--no-push] [--no-render]``
     The benchmark on the multibody biped next to the LIP (Fig. 14 vs. Fig. 13): metrics,
     swing-leg impact, identified ZMP lag -> analysis -> LipPlant prediction, push recovery,
@@ -30,7 +31,8 @@ Subcommands
     scheduler by address); ``push_map.md`` (table), ``push_map.json``, polar plots and heat
     maps.
 ``cpwalk cosim --controller cpt|cps|preview --plant lip|biped [options]``
-    The benchmark through the FMUs with the fmpy master: CSV, ``metrics.json``, figures.
+    The benchmark through the FMUs with the fmpy master: CSV, ``metrics.json``, figures
+    (``--fmi-version 3``: the native FMI 3.0 FMUs of ``FMU_DIR/native3``).
 ``cpwalk campaign SPEC.toml --out DIR [--scheduler ADDRESS] [--workers N] [--resume]``
     A robustness campaign on Dask distributed (:mod:`verification.campaign`):
     ``results.parquet`` (one row per sample) and ``report.md`` with figures.
@@ -97,7 +99,10 @@ def _parser() -> argparse.ArgumentParser:
     bu.add_argument("--out", type=Path, default=Path("build/fmus"), help="output directory")
     bu.add_argument("--native", action="store_true",
                     help="also build the Python-free native FMUs (CasADi-generated C) into "
-                    "OUT/native")  # fmt: skip
+                    "OUT/native (FMI 2.0) or OUT/native3 (FMI 3.0)")  # fmt: skip
+    bu.add_argument("--fmi-version", type=int, nargs="+", choices=(2, 3), default=None,
+                    metavar="{2,3}",
+                    help="FMI version(s) of the native FMUs (default 2; `2 3` builds both)")
 
     bp = sub.add_parser("biped", help="multibody biped benchmark (Sec. V, Fig. 14 vs. 13)")
     bp.add_argument("--out", type=Path, default=Path("build/biped"), help="output directory")
@@ -150,6 +155,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--ordering", default="gauss-seidel", choices=("gauss-seidel", "jacobi"))
     c.add_argument("--fmu-dir", type=Path, default=Path("build/fmus"),
                    help="where the FMUs are (built there if missing)")  # fmt: skip
+    c.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                   help="3: the native FMI 3.0 FMUs in FMU_DIR/native3 (built there if "
+                        "missing; LIP plant only); 2 (default): the FMUs in FMU_DIR")
     c.add_argument("--out", type=Path, default=Path("build/cosim"), help="output directory")
     c.add_argument("--quiet", action="store_true", help="no progress display")
 
@@ -266,23 +274,33 @@ def _cmd_bench_perf(args: argparse.Namespace) -> int:
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
+    from cpmodel.errors import InvalidParameterError
     from fmu.build import build_fmus
     from fmu.systems import write_system_ssps
 
+    if args.fmi_version is not None and not args.native:
+        raise InvalidParameterError("--fmi-version", args.fmi_version, "used with --native",
+                                    "it selects the version of the native FMUs")  # fmt: skip
     fmus = build_fmus(args.out)
     for model, path in fmus.items():
         print(f"  {model}: {path} (validated)")
     for path in write_system_ssps(args.out, fmus):
         print(f"  SSP: {path}")
     n = len(fmus)
-    if args.native:
-        from fmu.native_build import build_native_fmus
+    for version in sorted(set(args.fmi_version or [2])) if args.native else []:
+        from fmpy.validation import validate_fmu
 
-        native = build_native_fmus(args.out)
+        from fmu.native_build import build_native_fmus, native_dir
+
+        native = build_native_fmus(args.out, fmi_version=version)
         for model, path in native.items():
-            print(f"  native {model}: {path} (validated)")
+            problems = validate_fmu(str(path))
+            if problems:
+                raise InvalidParameterError(f"{model}.fmu", str(path), "a valid FMU",
+                                            "; ".join(problems))  # fmt: skip
+            print(f"  native FMI {version}.0 {model}: {path} (validated)")
             n += 1
-        for path in write_system_ssps(Path(args.out) / "native", native):
+        for path in write_system_ssps(native_dir(args.out, version), native):
             print(f"  SSP: {path}")
     print(f"cpwalk build: {n} FMUs in {args.out}")
     return 0
@@ -325,10 +343,22 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
         plant_fmu = "BipedPlant"
     needed = ("CapturePointController" if args.controller != "preview" else "PreviewController",
               plant_fmu)  # fmt: skip
-    if not all((args.fmu_dir / f"{m}.fmu").is_file() for m in needed):
-        print(f"building the FMUs into {args.fmu_dir}")
-        build_fmus(args.fmu_dir)
-    res = run_cosim(args.controller, args.fmu_dir, plan=plan, plant=plant, push=sc.push,
+    fmu_dir = args.fmu_dir
+    if args.fmi_version == 3:
+        from cpmodel.errors import InvalidParameterError
+        from fmu.native_build import NATIVE_MODELS, build_native_fmus, native_dir
+
+        if plant_fmu not in NATIVE_MODELS:
+            raise InvalidParameterError("--plant", args.plant, "lip with --fmi-version 3",
+                                        "there is no native BipedPlant")  # fmt: skip
+        fmu_dir = native_dir(args.fmu_dir, 3)
+        if not all((fmu_dir / f"{m}.fmu").is_file() for m in needed):
+            print(f"building the native FMI 3.0 FMUs into {fmu_dir}")
+            build_native_fmus(args.fmu_dir, needed, fmi_version=3)
+    elif not all((fmu_dir / f"{m}.fmu").is_file() for m in needed):
+        print(f"building the FMUs into {fmu_dir}")
+        build_fmus(fmu_dir)
+    res = run_cosim(args.controller, fmu_dir, plan=plan, plant=plant, push=sc.push,
                     plant_name=args.plant, ordering=args.ordering,
                     progress=not args.quiet)  # fmt: skip
     out = args.out
