@@ -522,9 +522,9 @@ def test_cli_build_fmi3_writes_fmus_and_ssps_the_master_runs(
     cosim --fmi-version 3` writes the CSV of the FMI 2.0 pair."""
     import csv
 
-    import fmu.build
     from fmpy.ssp.ssd import read_ssd
 
+    import fmu.build
     from fmu.ssp import run_ssp
     from fmu.systems import write_system_ssps
     from verification.cli import main
