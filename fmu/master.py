@@ -763,13 +763,13 @@ _STATUS = ("OK", "warning", "discard", "error", "fatal", "pending")
 
 
 class RawFmiCalls:
-    """Direct ctypes entry points of one instance (no per-call argument conversion), FMI 2.0
-    or FMI 3.0 (:attr:`FmuInstance.fmi_version`).
+    """Direct ctypes entry points of one FMI 2.0 or FMI 3.0 instance (no per-call conversion).
 
-    ``fn["GetReal"]`` etc. are the FMU's own functions of its version (FMI 3.0:
-    ``fmi3GetFloat64``, ``fmi3GetInt32``, ``fmi3GetBoolean``, called with the extra
-    ``nValues`` argument). The status of every call is checked in :meth:`check`, which raises
-    the same :class:`~cpmodel.errors.FMUCallError` as :meth:`FmuInstance._call`.
+    The version is :attr:`FmuInstance.fmi_version`. ``fn["GetReal"]`` etc. are the FMU's own
+    functions of its version (FMI 3.0: ``fmi3GetFloat64``, ``fmi3GetInt32``,
+    ``fmi3GetBoolean``, called with the extra ``nValues`` argument). The status of every call
+    is checked in :meth:`check`, which raises the same :class:`~cpmodel.errors.FMUCallError`
+    as :meth:`FmuInstance._call`.
     """
 
     def __init__(self, inst: FmuInstance) -> None:

@@ -1,4 +1,4 @@
-r"""Python-free native FMI 2.0 co-simulation FMUs from CasADi-generated C.
+r"""Python-free native FMI 2.0 and FMI 3.0 co-simulation FMUs from CasADi-generated C.
 
 :func:`build_native_fmus` builds ``CapturePointController`` (CPT/CPS, parameter ``mode``),
 ``PreviewController`` (Kajita 2003 preview control with the COM/ZMP stabiliser) and
@@ -54,8 +54,11 @@ from the one parameter table :mod:`cpmodel.parameters` by :mod:`fmu.param_codege
 byte-identical to the Python API's); ``modelDescription.xml`` is written by
 :mod:`fmu.model_description`, the writer of the pythonfmu FMUs too.
 
-Hand-written C (``fmu/native/``) is bookkeeping only: the generic FMI 2.0 co-simulation layer
-(``fmi2_cosim.c``: life cycle, get/set, FMU state, logging), and per model the calls of the
+Hand-written C (``fmu/native/``) is bookkeeping only: the version-neutral instance core
+(``cpw_core.c``: life cycle and state rules of ``fmi2_states.h``, get/set checks, FMU state
+and its serialization, logging), two thin adapters mapping the FMI calls onto it
+(``fmi2_cosim.c`` for FMI 2.0; ``fmi3_cosim.c`` for FMI 3.0, whose calls take the state
+rules of their FMI 2.0 counterparts in ``fmi3_states.h``), and per model the calls of the
 generated code (``cp_controller.c``: gathers the parameter vector from the variables by the
 generated index table, keeps the controller state ``x``, which is the FMU's dynamic state;
 ``lip_plant.c``: the step-size cache and time check of the plant; ``preview_controller.c``:
@@ -71,20 +74,26 @@ the Python plant and the pythonfmu slave evaluate too (derivation in its docstri
 
 Compiling the sources for another platform
 ------------------------------------------
-Each FMU carries ``sources/`` (the generated and hand-written C and the FMI 2.0 headers vendored
-in ``fmu/native/fmi2/``) and lists the files in ``modelDescription.xml`` (``<SourceFiles>``), so
-``fmpy``'s ``build_platform_binary`` (CMake) works too. By hand, in the unzipped FMU
+Each FMU carries ``sources/`` (the generated and hand-written C and the FMI standard headers
+vendored in ``fmu/native/fmi2/``, ``fmu/native/fmi3/``) and lists the files (FMI 2.0: in
+``modelDescription.xml``, ``<SourceFiles>``, so ``fmpy``'s ``build_platform_binary`` (CMake)
+works too; FMI 3.0: in ``sources/buildDescription.xml``, :func:`build_description`). By hand,
+in the unzipped FMU
 (``<Model>`` = ``CapturePointController``, ``PreviewController`` or ``LipPlant``,
 ``<model>.c`` = ``cp_controller.c``, ``preview_controller.c`` or ``lip_plant.c``; the
 controllers also compile ``cpw_footsteps.c``; ``sources/BUILD.txt`` has each FMU's line)::
 
     cd sources
     cc -O2 -std=c99 -ffp-contract=off -fPIC -shared -fvisibility=hidden -I. \
-       -o ../binaries/linux64/<Model>.so fmi2_cosim.c <model>.c cpw_functions.c cpw_params.c -lm
+       -o ../binaries/linux64/<Model>.so fmi2_cosim.c cpw_core.c <model>.c cpw_functions.c \
+       cpw_params.c -lm
 
-macOS: the same with ``-o ../binaries/darwin64/<Model>.dylib``. Windows (MSVC)::
+(FMI 3.0: ``fmi3_cosim.c`` instead of ``fmi2_cosim.c`` and
+``-o ../binaries/x86_64-linux/<Model>.so``; :func:`compile_command`.) macOS: the same with
+``-o ../binaries/darwin64/<Model>.dylib`` (FMI 3.0: ``aarch64-darwin`` or ``x86_64-darwin``).
+Windows (MSVC)::
 
-    cl /O2 /fp:precise /LD /I. fmi2_cosim.c <model>.c cpw_functions.c cpw_params.c ^
+    cl /O2 /fp:precise /LD /I. fmi2_cosim.c cpw_core.c <model>.c cpw_functions.c cpw_params.c ^
        /Fe..\binaries\win64\<Model>.dll
 
 ``-ffp-contract=off`` (``/fp:precise``) keeps the compiler from fusing multiply-adds (the
@@ -484,9 +493,11 @@ def compile_command(model: str, output: str | None = None, *, fmi_version: int =
 
 
 def build_description(model: str) -> bytes:
-    """``sources/buildDescription.xml`` of the FMI 3.0 FMU of ``model`` (FMI 3.0 standard,
-    section 2.5.1: the source files, include directory and compiler options of
-    :func:`compile_command`; no preprocessor definitions are needed).
+    """``sources/buildDescription.xml`` of the FMI 3.0 FMU of ``model``.
+
+    The FMI 3.0 build description (standard, section 2.5.1): the source files, include
+    directory and compiler options of :func:`compile_command`; no preprocessor definitions
+    are needed.
 
     Parameters
     ----------
@@ -699,7 +710,8 @@ def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None,
         bindir.mkdir(parents=True)
         lib = bindir / f"{model}{suffix}"
         objects = {f: _cached_object(compiler, src, f, model) for f in c_files
-                   if f in _CACHED_OBJECTS}  # fmt: skip
+                   if f in _CACHED_OBJECTS and '#include "' not in (src / f).read_text()
+                   }  # fmt: skip (a file with local headers is compiled with the others)
         cmd = [compiler, *COMPILE_FLAGS, "-I", str(src), "-o", str(lib),
                *(str(objects.get(f, src / f)) for f in c_files), "-lm"]  # fmt: skip
         if sys.platform.startswith("linux"):
@@ -723,7 +735,8 @@ def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None,
 
 
 def native_dir(out_dir: str | Path, fmi_version: int = 2) -> Path:
-    """The folder :func:`build_native_fmus` writes the FMUs of ``fmi_version`` to:
+    """The folder of the native FMUs of ``fmi_version`` (:func:`build_native_fmus`).
+
     ``out_dir/native`` (FMI 2.0) or ``out_dir/native3`` (FMI 3.0).
 
     Parameters
@@ -741,8 +754,9 @@ def build_native_fmus(
     out_dir: str | Path, models: Iterable[str] | None = None, *, cc: str | None = None,
     fmi_version: int = 2,
 ) -> dict[str, Path]:  # fmt: skip
-    """Build the native FMUs into ``out_dir/native/<Model>.fmu`` (FMI 2.0) or
-    ``out_dir/native3/<Model>.fmu`` (FMI 3.0).
+    """Build the native FMUs into ``out_dir/native`` (FMI 2.0) or ``out_dir/native3`` (3.0).
+
+    Each FMU is ``<Model>.fmu`` in that folder (:func:`native_dir`).
 
     Parameters
     ----------

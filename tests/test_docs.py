@@ -41,4 +41,5 @@ def test_readme_has_the_exact_compile_line_of_every_native_fmu() -> None:
 
     readme = (ROOT / "README.md").read_text()
     for model in NATIVE_MODELS:
-        assert compile_command(model) in readme.splitlines(), model
+        for version in (2, 3):
+            assert compile_command(model, fmi_version=version) in readme.splitlines(), model

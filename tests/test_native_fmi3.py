@@ -358,10 +358,16 @@ def test_calls_out_of_order_and_unsupported_are_errors(fmi3_dir: Path) -> None:
         with pytest.raises(FMICallException):
             s.fmu.enterInitializationMode(startTime=0.0)
         assert "not allowed in state StepMode" in s.errors()[-1]
+        s.set(zmp_cmd_x=math.nan)
+        with pytest.raises(FMICallException):
+            s.fmu.doStep(0.0, H)
+        assert "non-finite input at t = 0.0 s: zmp_cmd_x = nan" in s.errors()[-1]
+        s.set(zmp_cmd_x=0.03)
         n_errors = len(s.errors())
         s.fmu.doStep(0.0, H)  # the refused calls changed nothing
         assert len(s.errors()) == n_errors
         assert s.fmu.getFloat64([time_value_reference(PLANT)]) == [H]  # the independent var
+        assert s.get("zmp_x") == [0.03] and s.get("com_x")[0] < 0.02  # it stepped
         s.fmu.terminate()
         with pytest.raises(FMICallException):
             s.fmu.doStep(H, H)
@@ -505,6 +511,13 @@ def test_every_fmi3_function_is_exported(fmi3_dir: Path, tmp_path: Path) -> None
         exported = sorted(line.split()[-1] for line in table.splitlines()
                           if " T " in line)  # fmt: skip
         assert exported == wanted, model
+        readelf = shutil.which("readelf")
+        if readelf is not None:  # Python-free: libc and libm only
+            dyn = subprocess.run([readelf, "-d", str(lib)], capture_output=True, text=True,
+                                 check=True).stdout  # fmt: skip
+            needed = {line.split("[")[1].split("]")[0] for line in dyn.splitlines()
+                      if "(NEEDED)" in line}  # fmt: skip
+            assert needed <= {"libc.so.6", "libm.so.6"} and "libc.so.6" in needed, needed
 
 
 def test_build_rejects_unknown_fmi_version(tmp_path: Path) -> None:

@@ -857,9 +857,13 @@ def test_build_reuses_the_cached_binary_only_for_equal_sources(
 
     monkeypatch.setattr(nb.subprocess, "run", counting_run)
     first = build_native_fmus(tmp_path / "a", models=[PLANT])[PLANT]
-    assert len(compiles) == 1
+    assert len(compiles) == 2  # the object of the generated cpw_functions.c, then the binary
+    assert "-c" in compiles[0] and "-shared" not in compiles[0]
     second = build_native_fmus(tmp_path / "b", models=[PLANT])[PLANT]
-    assert len(compiles) == 1  # from the cache
+    assert len(compiles) == 2  # both from the cache
+    build_native_fmus(tmp_path / "c", models=[PLANT], fmi_version=3)
+    assert len(compiles) == 3  # FMI 3.0: another binary, the same cached object
+    assert len(list((tmp_path / "cache").glob("cpwalk_native_obj_cpw_functions_*.o"))) == 1
     binary = f"binaries/linux64/{PLANT}.so"
     a, b = (zipfile.ZipFile(p) for p in (first, second))
     assert a.read(binary) == b.read(binary)

@@ -19,6 +19,7 @@ _PACKAGES = (
     "cpmodel.perturbed",
     "fmu.interface",
     "fmu.model_description",
+    "fmu.model_description3",
     "fmu.param_codegen",
     "fmu.master",
     "fmu.cosim",
