@@ -577,3 +577,40 @@ def test_cli_build_fmi3_writes_fmus_and_ssps_the_master_runs(
     assert len(csvs[3]) > 6000 and csvs[3] == csvs[2]
     assert main(["cosim", "--controller", "cps", "--plant", "biped", "--fmi-version", "3",
                  "--fmu-dir", str(out), "--out", str(tmp_path / "x")]) == 2  # fmt: skip
+
+
+def test_c_host_without_python(fmi3_dir: Path, tmp_path: Path) -> None:
+    """tests/c_host/cpw_host3.c, in an empty environment (no Python in the process): every
+    fmi3Functions.h function resolves with dlsym, model exchange is refused, the FMU steps,
+    and a serialized state restores a continuation bit for bit; the numbers are fmpy's."""
+    host = tmp_path / "cpw_host3"
+    cmd = ["cc", "-O2", "-std=c99", "-Wall", "-I", str(NATIVE_SOURCE_DIR / "fmi3"), "-o",
+           str(host), str(Path(__file__).parent / "c_host" / "cpw_host3.c"), "-ldl"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    names = _fmi3_function_names()
+    for model, out, setting, value in ((PLANT, "com_x", "com_vx0", 0.3),
+                                       (CTRL, "cp_ref_x", "step_length", 0.12)):  # fmt: skip
+        vr = {v.name: i for i, (v, _) in enumerate(variables_of(model))}
+        with zipfile.ZipFile(fmi3_dir / f"{model}.fmu") as zf:
+            lib = Path(zf.extract(f"binaries/x86_64-linux/{model}.so", tmp_path / model))
+        token = read_model_description(str(fmi3_dir / f"{model}.fmu")).guid
+        run = subprocess.run([str(host), str(lib), token, "1000", str(vr[out]), str(vr[setting]),
+                              repr(value), *names], capture_output=True, text=True, env={},
+                             check=False)  # fmt: skip
+        assert run.returncode == 0, (run.stdout, run.stderr[-2000:])
+        y = [float(x) for x in run.stdout.split()]
+        s = Slave3(fmi3_dir / f"{model}.fmu")
+        try:
+            s.init(**{setting: value})
+            for k in range(2000):
+                s.fmu.doStep(k * H, H)
+                if k == 999:
+                    first = s.get(out)[0]
+            assert [first, s.get(out)[0]] == y[:2] and y[1] == y[2] and y[0] != y[1]
+        finally:
+            s.free()
+    bad = subprocess.run([str(host), str(lib), token, "1", "0", "0", "0", "fmi3DoStep",
+                          "fmi3NoSuchFunction"], capture_output=True, text=True, env={},
+                         check=False)  # fmt: skip
+    assert bad.returncode == 2 and "missing fmi3NoSuchFunction" in bad.stdout

@@ -861,14 +861,14 @@ def test_build_reuses_the_cached_binary_only_for_equal_sources(
     assert "-c" in compiles[0] and "-shared" not in compiles[0]
     second = build_native_fmus(tmp_path / "b", models=[PLANT])[PLANT]
     assert len(compiles) == 2  # both from the cache
-    build_native_fmus(tmp_path / "c", models=[PLANT], fmi_version=3)
-    assert len(compiles) == 3  # FMI 3.0: another binary, the same cached object
-    assert len(list((tmp_path / "cache").glob("cpwalk_native_obj_cpw_functions_*.o"))) == 1
     binary = f"binaries/linux64/{PLANT}.so"
     a, b = (zipfile.ZipFile(p) for p in (first, second))
     assert a.read(binary) == b.read(binary)
     (cached,) = (tmp_path / "cache").glob(f"cpwalk_native_{PLANT}_*.so")
     assert cached.read_bytes() == a.read(binary)
+    build_native_fmus(tmp_path / "c", models=[PLANT], fmi_version=3)
+    assert len(compiles) == 3  # FMI 3.0: another binary, the same cached object
+    assert len(list((tmp_path / "cache").glob("cpwalk_native_obj_cpw_functions_*.o"))) == 1
     # the key
     src = tmp_path / "t1" / "sources"
     generate_sources(PLANT, src)
