@@ -135,8 +135,9 @@ def run_ssp_libcosim(
     Raises
     ------
     InvalidParameterError
-        Bad ``stop_time``/``step_size``, a missing file, an unknown component or variable
-        (the message lists the valid ones), a Boolean or String variable.
+        Bad ``stop_time``/``step_size``, a missing file, an FMI 3.0 FMU in the package
+        (libcosim imports FMI 1.0/2.0 only), an unknown component or variable (the message
+        lists the valid ones), a Boolean or String variable.
     SimulationError
         libcosim could not load the system or a step failed (with libcosim's message), or
         (``isolate=True``) the child process died.
@@ -144,6 +145,7 @@ def run_ssp_libcosim(
     path = Path(ssp_path)
     if not path.is_file():
         raise InvalidParameterError("ssp_path", str(ssp_path), "an existing .ssp file")
+    _check_fmi_versions(path)
     stop_time = check_positive(stop_time, "stop_time", "s")
     step_size = check_positive(step_size, "step_size", "s")
     step_ns = round(step_size * _NS_PER_S)
@@ -166,6 +168,29 @@ def run_ssp_libcosim(
 
     log_output_level(CosimLogLevel[log_level.upper()])
     return _run(path, n, step_ns, step_size, pairs)
+
+
+def _check_fmi_versions(path: Path) -> None:
+    """Refuse an SSP with an FMI 3.0 FMU: libcosim (libcosimpy 0.0.6) imports FMI 1.0/2.0 only."""
+    import zipfile
+
+    from fmpy import read_model_description
+
+    if not zipfile.is_zipfile(path):
+        return  # libcosim reports what it cannot read
+    with zipfile.ZipFile(path) as zf:
+        for name in zf.namelist():
+            if not name.endswith(".fmu"):
+                continue
+            with tempfile.TemporaryDirectory(prefix="cpwalk_libcosim_md_") as tmp:
+                fmu = zf.extract(name, tmp)
+                version = read_model_description(fmu).fmiVersion
+            if version.startswith("3"):
+                raise InvalidParameterError(
+                    "ssp_path", str(path), "an SSP of FMI 1.0/2.0 FMUs",
+                    f"{name} is FMI {version}, which libcosim does not import; run the package "
+                    "with fmu.ssp.run_ssp (the project's master)",
+                )  # fmt: skip
 
 
 _CHILD = """

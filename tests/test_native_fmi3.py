@@ -31,7 +31,8 @@ from fmpy.validation import validate_fmu  # noqa: E402
 
 from cpmodel.codegen import have_compiler  # noqa: E402
 from cpmodel.errors import InvalidParameterError  # noqa: E402
-from cpmodel.gait import default_gait  # noqa: E402
+from cpmodel.footsteps import arc  # noqa: E402
+from cpmodel.gait import GaitPlan, default_gait  # noqa: E402
 from cpmodel.parameters import parameter  # noqa: E402
 from cpmodel.plant import LipPlantParameters  # noqa: E402
 from fmu.cosim import build_system  # noqa: E402
@@ -217,9 +218,10 @@ def test_fmu3slave_and_simulate_fmu_equal_fmi2(fmi2_dir: Path, fmi3_dir: Path) -
     assert r3["com_x"][-1] != r3["com_x"][0]  # it moved
 
 
-def _benchmark(directory: Path, controller: str, loop: str) -> dict[str, np.ndarray]:
+def _benchmark(directory: Path, controller: str, loop: str, plan: GaitPlan | None = None
+               ) -> dict[str, np.ndarray]:  # fmt: skip
     """The benchmark system of fmu.cosim (the one `cpwalk cosim` runs) from `directory`."""
-    plan = default_gait()
+    plan = plan or default_gait()
     sim = build_system(controller, directory, plan=plan, plant=LipPlantParameters(zmp_lag=0.02))
     try:
         res = sim.run(plan.duration, loop=loop)  # type: ignore[arg-type]
@@ -260,6 +262,28 @@ def test_benchmark_fmi3_pair_equals_fmi2_pair(fmi2_dir: Path, fmi3_dir: Path, tm
         assert list(cols) == list(ref)
         for name in ref:
             np.testing.assert_array_equal(cols[name], ref[name], f"{label}: {name}")
+
+
+def test_footstep_plan_string_parameter(fmi2_dir: Path, fmi3_dir: Path) -> None:
+    """The String parameter `footsteps` (a turning plan as JSON): FMI 3.0 equals FMI 2.0 bit
+    for bit; a malformed text is an fmi3Error naming the parameter."""
+    plan = GaitPlan.from_footsteps(arc(1.0, 4))
+    assert plan.footsteps
+    ref = _benchmark(fmi2_dir, "cpt", "compiled", plan)
+    got = _benchmark(fmi3_dir, "cpt", "compiled", plan)
+    assert abs(ref["foot_left_yaw"]).max() > 0.1  # it turned
+    for name in ref:
+        np.testing.assert_array_equal(got[name], ref[name], name)
+    s = Slave3(fmi3_dir / f"{CTRL}.fmu")
+    try:
+        s.fmu.enterInitializationMode(startTime=0.0)
+        s.set(footsteps='{"steps": [')
+        assert s.fmu.getString([s.var["footsteps"].valueReference]) == ['{"steps": [']
+        with pytest.raises(FMICallException):
+            s.fmu.exitInitializationMode()
+        assert "footsteps" in s.errors()[-1]
+    finally:
+        s.free()
 
 
 def test_state_roundtrip_and_serialization_continue_bit_for_bit(fmi3_dir: Path) -> None:
@@ -565,6 +589,10 @@ def test_cli_build_fmi3_writes_fmus_and_ssps_the_master_runs(
         assert list(got.columns) == list(ref.columns) and len(ref.time) == 2001
         for col in ref.columns:
             np.testing.assert_array_equal(got.columns[col], ref.columns[col], f"{name}: {col}")
+    from fmu.libcosim import run_ssp_libcosim
+
+    with pytest.raises(InvalidParameterError, match="libcosim does not import"):
+        run_ssp_libcosim(ssps["cps_lip"], 1.0, H, [("plant", "com_x")])
     assert main(["build", "--out", str(out), "--fmi-version", "3"]) == 2  # needs --native
     csvs = {}
     for version, fmu_dir in ((3, out), (2, fmi2_dir)):

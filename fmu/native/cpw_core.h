@@ -100,7 +100,7 @@ typedef struct cpw_instance {
     int logging_on;
     int error_logged;         /* an error was logged during the current call */
     cpw_phase phase;
-    int initialized;          /* fmi2ExitInitializationMode succeeded */
+    int initialized;          /* exitInitializationMode succeeded */
     int failed;               /* initialization failed: every step is refused until reset */
     char failed_msg[CPW_MSG_LEN];
     double time;              /* communication time of the outputs [s] */
