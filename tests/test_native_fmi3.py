@@ -264,6 +264,35 @@ def test_benchmark_fmi3_pair_equals_fmi2_pair(fmi2_dir: Path, fmi3_dir: Path, tm
             np.testing.assert_array_equal(cols[name], ref[name], f"{label}: {name}")
 
 
+def test_pooled_fmi3_instances_reset_between_runs(fmi2_dir: Path, fmi3_dir: Path) -> None:
+    """An InstancePool keeps FMI 3.0 instances (fmi3Reset between runs): a second run with
+    other parameters, and a third with the first ones again, equal fresh runs bit for bit."""
+    from fmu.master import InstancePool
+
+    plan = default_gait()
+    pool = InstancePool()
+    try:
+        runs = []
+        for lag in (0.02, 0.05, 0.02):
+            sim = build_system("cps", fmi3_dir, plan=plan, plant=LipPlantParameters(zmp_lag=lag),
+                               pool=pool)  # fmt: skip
+            runs.append(sim.run(2.0, loop="compiled").columns)
+        assert len(pool) == 2
+    finally:
+        pool.close()
+    for lag, got in zip((0.02, 0.05), runs, strict=False):
+        sim = build_system("cps", fmi2_dir, plan=plan, plant=LipPlantParameters(zmp_lag=lag))
+        try:
+            ref = sim.run(2.0, loop="compiled").columns
+        finally:
+            sim.close()
+        for name in ref:
+            np.testing.assert_array_equal(got[name], ref[name], name)
+    for name in runs[0]:
+        np.testing.assert_array_equal(runs[2][name], runs[0][name], name)
+    assert not np.array_equal(runs[1]["zmp_x"], runs[0]["zmp_x"])
+
+
 def test_footstep_plan_string_parameter(fmi2_dir: Path, fmi3_dir: Path) -> None:
     """The String parameter `footsteps` (a turning plan as JSON): FMI 3.0 equals FMI 2.0 bit
     for bit; a malformed text is an fmi3Error naming the parameter."""

@@ -1,5 +1,5 @@
 /*
- * cpwalk native FMU model "CapturePointController" (CPT / CPS), FMI 2.0 co-simulation.
+ * cpwalk native FMU model "CapturePointController" (CPT / CPS), FMI 2.0 and 3.0 co-simulation.
  *
  * The controller is the discrete-time system (x+, y) = F(x, u, p) of cpmodel.cp_system,
  * generated as C by CasADi (cpw_functions.c):
@@ -30,10 +30,10 @@
  * interface renamed, for the same plan: nothing here may assume the CP law's parameters exist
  * as variables (they are read from p, which holds the table defaults for a model without them).
  *
- * fmi2DoStep(t, h) runs one control period at t (the outputs are computed from the inputs at
+ * doStep(t, h) runs one control period at t (the outputs are computed from the inputs at
  * t and held over the step): the control period is the communication step, whatever h is;
  * the plan advances at most one phase per period, so a step whose t is past the end of the
- * next phase too (h longer than a phase) is refused with fmi2Error.
+ * next phase too (h longer than a phase) is refused with an error status.
  */
 #include <math.h>
 #include <stdio.h>

@@ -1,6 +1,6 @@
 /*
  * cpwalk native FMU model "LipPlant": LIP (eq. 2) + first-order ZMP lag (eq. 24) + COM
- * measurement bias (eq. 16) + push force, FMI 2.0 co-simulation.
+ * measurement bias (eq. 16) + push force, FMI 2.0 and 3.0 co-simulation.
  *
  * Per axis, state [x, v, p], inputs [p_cmd, F] held over the step (zero-order hold):
  *     x' = v,  v' = omega^2 (x - p) + F / m,  p' = (p_cmd - p) / T   (T = 0: p = p_cmd).
@@ -18,7 +18,7 @@
  *  - this file: the time check, the step-size cache.
  *
  * FMI semantics as the pythonfmu LipPlant: outputs at t_k are those of the state at t_k;
- * doStep(t_k, h) must start at the plant's current time (else fmi2Error) and is exact for any
+ * doStep(t_k, h) must start at the plant's current time (else an error status) and is exact for any
  * h > 0 (the matrices are recomputed, without allocation, when h changes).
  */
 #include <math.h>

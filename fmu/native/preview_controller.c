@@ -1,6 +1,6 @@
 /*
  * cpwalk native FMU model "PreviewController" (Kajita 2003 preview control + COM/ZMP
- * stabiliser), FMI 2.0 co-simulation.
+ * stabiliser), FMI 2.0 and 3.0 co-simulation.
  *
  * The controller is the discrete-time system of cpmodel.preview_system, generated as C by
  * CasADi (cpw_functions.c):
@@ -27,7 +27,7 @@
  * the layout of cpmodel.preview.PreviewState) next to the plan state, and writes outputs.
  * No equation and no validation rule is written here.
  *
- * fmi2DoStep(t, h) runs one control period at t: the pattern advances to the sample of t
+ * doStep(t, h) runs one control period at t: the pattern advances to the sample of t
  * (the pattern only runs forward), the plan runs its period (cp_controller.c's compute),
  * then the law. A refused step changes neither state nor outputs.
  */
