@@ -545,7 +545,7 @@ def model_description(model: str, guid: str, source_files: Iterable[str], *,
         return write_model_description3(
             model, header={
                 "modelName": model, "instantiationToken": guid,
-                "description": _DESCRIPTIONS[model].replace("native C", "native C, FMI 3.0"),
+                "description": _DESCRIPTIONS[model].replace("; cpwalk", ", FMI 3.0; cpwalk"),
                 "author": "cpwalk", "version": "0.1.0",
                 "generationTool": f"cpwalk fmu.native_build (CasADi {ca.__version__} "
                                   "CodeGenerator)",
