@@ -1,4 +1,4 @@
-r"""Python-free native FMI 2.0 co-simulation FMUs from CasADi-generated C.
+r"""Python-free native FMI 2.0 and FMI 3.0 co-simulation FMUs from CasADi-generated C.
 
 :func:`build_native_fmus` builds ``CapturePointController`` (CPT/CPS, parameter ``mode``),
 ``PreviewController`` (Kajita 2003 preview control with the COM/ZMP stabiliser) and
@@ -54,8 +54,11 @@ from the one parameter table :mod:`cpmodel.parameters` by :mod:`fmu.param_codege
 byte-identical to the Python API's); ``modelDescription.xml`` is written by
 :mod:`fmu.model_description`, the writer of the pythonfmu FMUs too.
 
-Hand-written C (``fmu/native/``) is bookkeeping only: the generic FMI 2.0 co-simulation layer
-(``fmi2_cosim.c``: life cycle, get/set, FMU state, logging), and per model the calls of the
+Hand-written C (``fmu/native/``) is bookkeeping only: the version-neutral instance core
+(``cpw_core.c``: life cycle and state rules of ``fmi2_states.h``, get/set checks, FMU state
+and its serialization, logging), two thin adapters mapping the FMI calls onto it
+(``fmi2_cosim.c`` for FMI 2.0; ``fmi3_cosim.c`` for FMI 3.0, whose calls take the state
+rules of their FMI 2.0 counterparts in ``fmi3_states.h``), and per model the calls of the
 generated code (``cp_controller.c``: gathers the parameter vector from the variables by the
 generated index table, keeps the controller state ``x``, which is the FMU's dynamic state;
 ``lip_plant.c``: the step-size cache and time check of the plant; ``preview_controller.c``:
@@ -71,27 +74,35 @@ the Python plant and the pythonfmu slave evaluate too (derivation in its docstri
 
 Compiling the sources for another platform
 ------------------------------------------
-Each FMU carries ``sources/`` (the generated and hand-written C and the FMI 2.0 headers vendored
-in ``fmu/native/fmi2/``) and lists the files in ``modelDescription.xml`` (``<SourceFiles>``), so
-``fmpy``'s ``build_platform_binary`` (CMake) works too. By hand, in the unzipped FMU
+Each FMU carries ``sources/`` (the generated and hand-written C and the FMI standard headers
+vendored in ``fmu/native/fmi2/``, ``fmu/native/fmi3/``) and lists the files (FMI 2.0: in
+``modelDescription.xml``, ``<SourceFiles>``, so ``fmpy``'s ``build_platform_binary`` (CMake)
+works too; FMI 3.0: in ``sources/buildDescription.xml``, :func:`build_description`). By hand,
+in the unzipped FMU
 (``<Model>`` = ``CapturePointController``, ``PreviewController`` or ``LipPlant``,
 ``<model>.c`` = ``cp_controller.c``, ``preview_controller.c`` or ``lip_plant.c``; the
 controllers also compile ``cpw_footsteps.c``; ``sources/BUILD.txt`` has each FMU's line)::
 
     cd sources
     cc -O2 -std=c99 -ffp-contract=off -fPIC -shared -fvisibility=hidden -I. \
-       -o ../binaries/linux64/<Model>.so fmi2_cosim.c <model>.c cpw_functions.c cpw_params.c -lm
+       -o ../binaries/linux64/<Model>.so fmi2_cosim.c cpw_core.c <model>.c cpw_functions.c \
+       cpw_params.c -lm
 
-macOS: the same with ``-o ../binaries/darwin64/<Model>.dylib``. Windows (MSVC)::
+(FMI 3.0: ``fmi3_cosim.c`` instead of ``fmi2_cosim.c`` and
+``-o ../binaries/x86_64-linux/<Model>.so``; :func:`compile_command`.) macOS: the same with
+``-o ../binaries/darwin64/<Model>.dylib`` (FMI 3.0: ``aarch64-darwin`` or ``x86_64-darwin``).
+Windows (MSVC)::
 
-    cl /O2 /fp:precise /LD /I. fmi2_cosim.c <model>.c cpw_functions.c cpw_params.c ^
+    cl /O2 /fp:precise /LD /I. fmi2_cosim.c cpw_core.c <model>.c cpw_functions.c cpw_params.c ^
        /Fe..\binaries\win64\<Model>.dll
 
-Windows from Linux (mingw-w64, :mod:`fmu.win64`; how ``binaries/win64/`` is built when
-the cross compiler is installed)::
+Windows from Linux (mingw-w64, :mod:`fmu.win64`; how ``binaries/win64/`` (FMI 3.0:
+``binaries/x86_64-windows/``) is built when the cross compiler is installed;
+:func:`win64_compile_command`)::
 
     x86_64-w64-mingw32-gcc -O2 -std=c99 -ffp-contract=off -shared -static-libgcc -I. \
-       -o ../binaries/win64/<Model>.dll fmi2_cosim.c <model>.c cpw_functions.c cpw_params.c -lm
+       -o ../binaries/win64/<Model>.dll fmi2_cosim.c cpw_core.c <model>.c cpw_functions.c \
+       cpw_params.c -lm
 
 ``-ffp-contract=off`` (``/fp:precise``) keeps the compiler from fusing multiply-adds (the
 default on ARM and with ``-march=native``), so the results stay identical to the Python
@@ -112,6 +123,7 @@ import warnings
 import zipfile
 from collections.abc import Iterable
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
 import casadi as ca
 
@@ -133,7 +145,7 @@ from cpmodel.cp_system import layout as cp_layout
 from cpmodel.errors import InvalidParameterError
 from cpmodel.footsteps import LIMIT_NAMES, RULE_NAMES, build_footstep_rules
 from cpmodel.gait import GaitParameters, controller_parameter_values
-from cpmodel.parameters import MAX_TEXT_LENGTH
+from cpmodel.parameters import MAX_TEXT_LENGTH, parameter
 from cpmodel.plant import build_lip_discretization as _build_lip_discretization
 from cpmodel.plant import build_lip_plant_output, build_lip_plant_step
 from cpmodel.preview import DEFAULT_WEIGHTS, PATTERN_DT
@@ -152,27 +164,34 @@ from cpmodel.preview_system import (
 from fmu.footsteps_codegen import write_footsteps_sources
 from fmu.interface import Variable, variables_of
 from fmu.model_description import model_description as write_model_description
-from fmu.param_codegen import HEADER_NAME, SOURCE_NAME, validation_sources
+from fmu.model_description3 import model_description3 as write_model_description3
+from fmu.param_codegen import SOURCE_NAME, validation_sources
 from fmu.win64 import (
     WIN64_COMPILER,
+    WIN64_FLAGS,
     check_win64_binary,
     win64_command,
     win64_compile_line,
     win64_compiler,
+    win64_platform,
 )
 
 __all__ = [
     "COMPILE_FLAGS",
+    "FMI_VERSIONS",
     "MODEL_SOURCES",
     "NATIVE_MODELS",
     "NATIVE_SOURCE_DIR",
     "PREVIEW_RESIDUAL_MAX",
+    "build_description",
     "build_native_fmu",
     "build_native_fmus",
+    "c_sources",
     "compile_command",
     "generate_sources",
     "model_description",
     "model_functions",
+    "native_dir",
     "win64_compile_command",
 ]
 
@@ -198,10 +217,21 @@ COMPILE_FLAGS: tuple[str, ...] = (
     "-Wall",
 )  # fmt: skip
 
-_COMMON_SOURCES = ("fmi2_cosim.c", "fmi2_cosim.h", "fmi2_states.h")
-_GENERATED = ("cpw_functions.c", "cpw_functions.h", "cpw_model.h", SOURCE_NAME,
-              HEADER_NAME)
-_FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: FMI versions of the native FMUs (``fmi_version`` of the build functions).
+FMI_VERSIONS: tuple[int, ...] = (2, 3)
+#: The version-neutral instance core, in every FMU (fmu/native/cpw_core.h).
+_CORE_SOURCES = ("cpw_core.c", "cpw_core.h", "fmi2_states.h")
+#: Per FMI version: the adapter's C file, its other hand-written files, the standard headers
+#: (vendored in fmu/native/fmi2, fmu/native/fmi3) and the subfolder of ``build_native_fmus``.
+_ADAPTERS: dict[int, tuple[str, tuple[str, ...], tuple[str, ...], str]] = {
+    2: ("fmi2_cosim.c", ("fmi2_cosim.h",),
+        ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"), "native"),
+    3: ("fmi3_cosim.c", ("fmi3_cosim.h", "fmi3_states.h"),
+        ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"), "native3"),
+}  # fmt: skip
+#: Generated C files compiled to a cached object of their own (the slow part of a build; the
+#: object is the same for both FMI versions).
+_CACHED_OBJECTS = ("cpw_functions.c",)
 
 _DESCRIPTIONS = {
     "CapturePointController": (
@@ -220,6 +250,8 @@ _DESCRIPTIONS = {
         "native C generated by CasADi; cpwalk"
     ),
 }
+_LOG_CATEGORIES = [("logStatusError", "errors (always logged)"),
+                   ("logAll", "informational messages")]  # fmt: skip
 _REAL_OUTPUT_VARIABILITY = {"CapturePointController": "discrete", "PreviewController": "discrete",
                              "LipPlant": "continuous"}  # fmt: skip
 
@@ -257,9 +289,31 @@ def _check_model(model: str) -> None:
         raise InvalidParameterError("model", model, "one of " + ", ".join(NATIVE_MODELS))
 
 
-def _fmi_header_dir() -> Path:
-    # the FMI 2.0 standard headers, vendored as package data (licence: fmu/native/fmi2/LICENSE.txt)
-    return NATIVE_SOURCE_DIR / "fmi2"
+def _check_version(fmi_version: int) -> None:
+    if fmi_version not in FMI_VERSIONS or isinstance(fmi_version, bool):
+        raise InvalidParameterError("fmi_version", fmi_version, "2 or 3")
+
+
+def _fmi_header_dir(fmi_version: int = 2) -> Path:
+    # the FMI standard headers, vendored as package data (licences: fmu/native/fmi2/LICENSE.txt,
+    # fmu/native/fmi3/LICENSE.txt)
+    return NATIVE_SOURCE_DIR / f"fmi{fmi_version}"
+
+
+def c_sources(model: str, fmi_version: int = 2) -> list[str]:
+    """The C files of the native FMU of ``model`` (in ``sources/``), in compile order.
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`NATIVE_MODELS`.
+    fmi_version : {2, 3}
+        FMI version of the FMU.
+    """
+    _check_model(model)
+    _check_version(fmi_version)
+    return [_ADAPTERS[fmi_version][0], "cpw_core.c", MODEL_SOURCES[model], "cpw_functions.c",
+            SOURCE_NAME, *(["cpw_footsteps.c"] if model in _PLAN_MODELS else [])]
 
 
 def _c_string(text: str) -> str:
@@ -286,7 +340,7 @@ def _model_header(model: str, guid: str, functions: Iterable[ca.Function]) -> st
     causes = {"input": "CPW_INPUT", "output": "CPW_OUTPUT", "parameter": "CPW_PARAMETER"}
     rows = [
         f"    {{{_c_string(v.name)}, {types[v.type]}, {causes[cz]}, "
-        f"{float(v.start) if v.type != 'String' else 0.0!r}}}"
+        f"{float(v.start) if v.type != 'String' else 0.0!r}, {int(_is_choice(v, cz))}}}"
         for v, cz in variables
     ]
     lines.append("#define CPW_VARIABLE_TABLE { \\")
@@ -301,6 +355,11 @@ def _model_header(model: str, guid: str, functions: Iterable[ca.Function]) -> st
         lines.append(f"#define CPW_SZ_{what} {max(int(getattr(f, get)()) for f in fns)}")
     lines += ["#endif", ""]
     return "\n".join(lines)
+
+
+def _is_choice(var: Variable, causality: str) -> bool:
+    """An Integer parameter with a fixed set of values (FMI 3.0: an Enumeration)."""
+    return causality == "parameter" and parameter(var.name).choices is not None
 
 
 def _controller_header_lines(variables: list[tuple[Variable, str]]) -> list[str]:
@@ -376,27 +435,40 @@ def _validation(model: str, out: Path) -> list[str]:
     return [SOURCE_NAME]
 
 
-def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]:
+def generate_sources(model: str, directory: str | Path, fmi_version: int = 2
+                     ) -> tuple[list[str], str]:  # fmt: skip
     """Write everything ``sources/`` of the FMU of ``model`` holds into ``directory``.
 
-    Returns the names of the C files to compile and the GUID (a hash of the sources and the
-    variable table, so equal inputs give equal FMUs).
+    Returns the names of the C files to compile and the GUID (FMI 3.0: instantiation token; a
+    hash of the sources and the variable table, so equal inputs give equal FMUs).
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`NATIVE_MODELS`.
+    directory : path
+        Output folder (created).
+    fmi_version : {2, 3}
+        FMI version: the adapter (``fmi2_cosim.c`` or ``fmi3_cosim.c``) and the standard
+        headers; the model files, the generated code and the core are the same for both.
     """
     _check_model(model)
+    _check_version(fmi_version)
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     fns = model_functions(model)
     _generate_functions(fns, out)
-    _validation(model, out)  # cpw_params.c and its header
-    for name in (*_COMMON_SOURCES, MODEL_SOURCES[model]):
+    _validation(model, out)
+    adapter, adapter_files, fmi_headers, _sub = _ADAPTERS[fmi_version]
+    for name in (*_CORE_SOURCES, adapter, *adapter_files, MODEL_SOURCES[model]):
         shutil.copyfile(NATIVE_SOURCE_DIR / name, out / name)
     if model in _PLAN_MODELS:  # the `footsteps` parser (fmu.footsteps_codegen)
         write_footsteps_sources(out)
     if model == "PreviewController":  # the plan part, included by preview_controller.c
         shutil.copyfile(NATIVE_SOURCE_DIR / MODEL_SOURCES["CapturePointController"],
                         out / MODEL_SOURCES["CapturePointController"])  # fmt: skip
-    headers = _fmi_header_dir()
-    for name in _FMI_HEADERS:
+    headers = _fmi_header_dir(fmi_version)
+    for name in fmi_headers:
         shutil.copyfile(headers / name, out / name)
     digest = hashlib.sha256(model.encode())
     for name in sorted(p.name for p in out.iterdir()):
@@ -404,42 +476,129 @@ def generate_sources(model: str, directory: str | Path) -> tuple[list[str], str]
     digest.update(_model_header(model, "", fns).encode())
     guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
     (out / "cpw_model.h").write_text(_model_header(model, guid, fns))
-    c_files = _c_files(model)
+    c_files = c_sources(model, fmi_version)
+    plat = "darwin64" if fmi_version == 2 else f"{_fmi3_arch()}-darwin"
+    win = "win64" if fmi_version == 2 else "x86_64-windows"
     (out / "BUILD.txt").write_text(
-        f"Native FMU {model} (cpwalk): compile the binary for your platform from here with\n\n"
-        f"  {compile_command(model)}\n\n"
-        "(macOS: -o ../binaries/darwin64/" + model + ".dylib; Windows/MSVC: cl /O2 /fp:precise "
-        "/LD /I. " + " ".join(c_files) + " /Fe..\\binaries\\win64\\" + model + ".dll)\n\n"
-        "Windows from Linux (mingw-w64; how binaries/win64/ was built, if the FMU has it):\n\n"
-        f"  {win64_compile_line(model, c_files)}\n"
+        f"Native FMI {fmi_version}.0 FMU {model} (cpwalk): compile the binary for your platform "
+        f"from here with\n\n  {compile_command(model, fmi_version=fmi_version)}\n\n"
+        f"(macOS: -o ../binaries/{plat}/{model}.dylib; Windows/MSVC: cl /O2 /fp:precise "
+        "/LD /I. " + " ".join(c_files) + f" /Fe..\\binaries\\{win}\\{model}.dll)\n\n"
+        f"Windows from Linux (mingw-w64; how binaries/{win}/ was built, if the FMU has it):\n\n"
+        f"  {win64_compile_command(model, fmi_version=fmi_version)}\n"
     )
+    if fmi_version == 3:
+        (out / "buildDescription.xml").write_bytes(build_description(model))
     return c_files, guid
 
 
-def _c_files(model: str) -> list[str]:
-    """The C files of ``model``'s ``sources/``, in compile order."""
-    return ["fmi2_cosim.c", MODEL_SOURCES[model], "cpw_functions.c", SOURCE_NAME,
-            *(["cpw_footsteps.c"] if model in _PLAN_MODELS else [])]  # fmt: skip
+def compile_command(model: str, output: str | None = None, *, fmi_version: int = 2) -> str:
+    """The shell command that compiles ``model``'s sources (run in ``sources/``).
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`NATIVE_MODELS`.
+    output : str, optional
+        The shared library to write (default: the FMU's binary for x86-64 Linux,
+        ``../binaries/linux64/<Model>.so`` for FMI 2.0, ``../binaries/x86_64-linux/<Model>.so``
+        for FMI 3.0).
+    fmi_version : {2, 3}
+        FMI version of the FMU.
+    """
+    files = " ".join(c_sources(model, fmi_version))
+    plat = "linux64" if fmi_version == 2 else "x86_64-linux"
+    target = output or f"../binaries/{plat}/{model}.so"
+    return f"cc {' '.join(COMPILE_FLAGS[:-1])} -I. -o {target} {files} -lm"
 
 
-def compile_command(model: str, output: str | None = None) -> str:
-    """The shell command that compiles ``model``'s sources (run in ``sources/``)."""
-    _check_model(model)
-    target = output or f"../binaries/linux64/{model}.so"
-    return f"cc {' '.join(COMPILE_FLAGS[:-1])} -I. -o {target} {' '.join(_c_files(model))} -lm"
+def win64_compile_command(model: str, *, fmi_version: int = 2) -> str:
+    """The shell command that cross-compiles ``model``'s Windows DLL with mingw-w64 (run in
+    ``sources/``; :mod:`fmu.win64`).
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`NATIVE_MODELS`.
+    fmi_version : {2, 3}
+        FMI version of the FMU (``binaries/win64`` or ``binaries/x86_64-windows``).
+    """
+    return win64_compile_line(model, c_sources(model, fmi_version), fmi_version)
 
 
-def win64_compile_command(model: str) -> str:
-    """The shell command that cross-compiles ``model``'s win64 DLL with mingw-w64 (run in
-    ``sources/``; :mod:`fmu.win64`)."""
-    _check_model(model)
-    return win64_compile_line(model, _c_files(model))
+def build_description(model: str) -> bytes:
+    """``sources/buildDescription.xml`` of the FMI 3.0 FMU of ``model``.
+
+    The FMI 3.0 build description (standard, section 2.5.1): the source files, include
+    directory and compiler options of :func:`compile_command`; no preprocessor definitions
+    are needed.
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`NATIVE_MODELS`.
+    """
+    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    cfg = ET.SubElement(root, "BuildConfiguration", {
+        "modelIdentifier": model,
+        "description": f"{model}: the FMI 3.0 adapter, the instance core, the model and its "
+                       "CasADi-generated code (fmu.native_build.compile_command)",
+    })  # fmt: skip
+    fs = ET.SubElement(cfg, "SourceFileSet", {
+        "language": "C99", "compilerOptions": " ".join(COMPILE_FLAGS[:3]),
+    })  # fmt: skip
+    for name in c_sources(model, 3):
+        ET.SubElement(fs, "SourceFile", {"name": name})
+    ET.SubElement(fs, "IncludeDirectory", {"name": "."})
+    ET.SubElement(cfg, "Library", {"name": "m", "external": "true",
+                                   "description": "the C math library (-lm)"})  # fmt: skip
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
 # ------------------------------------------------------------------------------ XML
-def model_description(model: str, guid: str, source_files: Iterable[str]) -> str:
-    """``modelDescription.xml`` of the native FMU of ``model`` (:mod:`fmu.model_description`)."""
+def model_description(model: str, guid: str, source_files: Iterable[str], *,
+                      fmi_version: int = 2) -> str:  # fmt: skip
+    """``modelDescription.xml`` of the native FMU of ``model``.
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`NATIVE_MODELS`.
+    guid : str
+        GUID (FMI 3.0: instantiation token) of :func:`generate_sources`.
+    source_files : iterable of str
+        The C files (FMI 2.0: ``<SourceFiles>``; FMI 3.0 lists them in
+        ``sources/buildDescription.xml`` instead).
+    fmi_version : {2, 3}
+        FMI 2.0 (:mod:`fmu.model_description`) or FMI 3.0 (:mod:`fmu.model_description3`).
+    """
     _check_model(model)
+    _check_version(fmi_version)
+    if fmi_version == 3:
+        return write_model_description3(
+            model, header={
+                "modelName": model, "instantiationToken": guid,
+                "description": _DESCRIPTIONS[model].replace("; cpwalk", ", FMI 3.0; cpwalk"),
+                "author": "cpwalk", "version": "0.1.0",
+                "generationTool": f"cpwalk fmu.native_build (CasADi {ca.__version__} "
+                                  "CodeGenerator)",
+                "variableNamingConvention": "flat",
+            },
+            cosimulation={
+                "modelIdentifier": model, "needsExecutionTool": "false",
+                "canBeInstantiatedOnlyOncePerProcess": "false",
+                "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
+                "providesDirectionalDerivatives": "false",
+                "providesAdjointDerivatives": "false",
+                "canHandleVariableCommunicationStepSize": "true",
+                "maxOutputDerivativeOrder": "0", "providesIntermediateUpdate": "false",
+                "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false",
+                "providesEvaluateDiscreteStates": "false",
+            },
+            log_categories=_LOG_CATEGORIES,
+            real_output_variability=_REAL_OUTPUT_VARIABILITY[model],
+        ).decode()  # fmt: skip
     header = {
         "modelName": model, "guid": guid, "description": _DESCRIPTIONS[model],
         "author": "cpwalk", "version": "0.1.0",
@@ -454,9 +613,8 @@ def model_description(model: str, guid: str, source_files: Iterable[str]) -> str
         "canNotUseMemoryManagementFunctions": "false", "canGetAndSetFMUstate": "true",
         "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false",
     }  # fmt: skip
-    cats = [("logStatusError", "errors (always logged)"), ("logAll", "informational messages")]
     return write_model_description(
-        model, header=header, cosimulation=cosimulation, log_categories=cats,
+        model, header=header, cosimulation=cosimulation, log_categories=_LOG_CATEGORIES,
         real_output_variability=_REAL_OUTPUT_VARIABILITY[model], source_files=source_files,
     ).decode()
 
@@ -474,17 +632,59 @@ def _compiler(cc: str | None) -> str:
     return found
 
 
-def _binary_dir() -> tuple[str, str]:
-    """FMI 2.0 platform folder and shared-library suffix of this machine."""
+def _fmi3_arch() -> str:
+    """The architecture part of an FMI 3.0 platform tuple (``x86_64``, ``aarch64``, ...)."""
+    machine = platform.machine().lower()
+    return {"amd64": "x86_64", "arm64": "aarch64", "i686": "x86", "i386": "x86"}.get(machine,
+                                                                                   machine)
+
+
+def _binary_dir(fmi_version: int = 2) -> tuple[str, str]:
+    """Platform folder (FMI 2.0 ``linux64``, FMI 3.0 ``x86_64-linux``) and shared-library
+    suffix of this machine."""
     bits = "64" if sys.maxsize > 2**32 else "32"
     if sys.platform.startswith("linux"):
-        return f"linux{bits}", ".so"
+        return (f"linux{bits}" if fmi_version == 2 else f"{_fmi3_arch()}-linux"), ".so"
     if sys.platform == "darwin":
-        return f"darwin{bits}", ".dylib"
+        return (f"darwin{bits}" if fmi_version == 2 else f"{_fmi3_arch()}-darwin"), ".dylib"
     raise CompilerUnavailableError(
         f"native FMUs are built with a cc-compatible compiler on Linux or macOS, not on "
         f"{sys.platform} ({platform.machine()}); compile sources/ by hand (fmu.native_build)"
     )
+
+
+def _run(cmd: list[str], model: str) -> None:
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise CompilerUnavailableError(
+            f"compiling the native {model} FMU failed:\n{' '.join(cmd)}\n{proc.stderr[-4000:]}"
+        )
+
+
+def _publish(built: Path, cached: Path) -> None:
+    part = cached.with_name(f".{cached.name}.{uuid.uuid4().hex}")
+    shutil.copyfile(built, part)
+    os.replace(part, cached)  # atomic publish: builds may run concurrently
+
+
+def _cached_object(compiler: str, src: Path, name: str, model: str,
+                   link_flags: Iterable[str] = COMPILE_FLAGS) -> Path:  # fmt: skip
+    """``name`` (a self-contained generated C file of ``src``: it includes only system
+    headers) compiled to an object in :func:`cpmodel.codegen.cache_dir`, keyed by the
+    compiler, the flags (``link_flags`` without ``-shared``) and the file's bytes: the same
+    object serves both FMI versions."""
+    flags = [f for f in link_flags if f != "-shared"]
+    h = hashlib.sha256()
+    version = subprocess.run([compiler, "--version"], capture_output=True, text=True,
+                             check=False).stdout  # fmt: skip
+    h.update(f"{compiler}\0{version}\0{platform.machine()}\0{' '.join(flags)}\0".encode())
+    h.update((src / name).read_bytes())
+    cached = cache_dir() / f"cpwalk_native_obj_{Path(name).stem}_{h.hexdigest()[:16]}.o"
+    if not cached.is_file():
+        obj = src.parent / f"{Path(name).stem}.o"
+        _run([compiler, *flags, "-c", "-o", str(obj), str(src / name)], model)
+        _publish(obj, cached)
+    return cached
 
 
 def _binary_key(cmd: list[str], src: Path) -> str:
@@ -503,32 +703,16 @@ def _binary_key(cmd: list[str], src: Path) -> str:
     return h.hexdigest()[:16]
 
 
-def _compile_cached(cmd: list[str], src: Path, lib: Path, name: str, what: str) -> None:
-    """Run ``cmd`` (which writes ``lib`` from the files of ``src``), or copy its earlier result
-    from the cache: ``cache_dir()/<name>_<key><suffix>`` (:func:`_binary_key`)."""
-    cached = cache_dir() / f"{name}_{_binary_key(cmd, src)}{lib.suffix}"
-    if cached.is_file():
-        shutil.copyfile(cached, lib)
-        return
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        raise CompilerUnavailableError(
-            f"compiling {what} failed:\n{' '.join(cmd)}\n{proc.stderr[-4000:]}"
-        )
-    part = cached.with_name(f".{cached.name}.{uuid.uuid4().hex}")
-    shutil.copyfile(lib, part)
-    os.replace(part, cached)  # atomic publish: builds may run concurrently
-
-
 def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None,
-                     win64: bool | None = None) -> Path:  # fmt: skip
+                     fmi_version: int = 2, win64: bool | None = None) -> Path:  # fmt: skip
     """Build the native FMU of ``model`` as ``out_dir/<model>.fmu``; returns its path.
 
     The compiled binary is cached in :func:`cpmodel.codegen.cache_dir` (``$CPWALK_CACHE`` or
     ``~/.cache/cpwalk``), keyed by the compiler (path and version), the flags and the bytes of
     every source file (:func:`_binary_key`): a rebuild from identical sources copies it
-    instead of running the compiler again (gcc needs about a minute for the controller's
-    generated ``cpw_functions.c``).
+    instead of running the compiler again. The generated ``cpw_functions.c`` (gcc needs about
+    a minute for the controller's) is compiled to a cached object of its own, shared by the
+    FMI 2.0 and FMI 3.0 builds.
 
     Parameters
     ----------
@@ -538,73 +722,123 @@ def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None,
         Output folder.
     cc : str, optional
         C compiler (default ``$CC``, else ``cc``, else ``gcc``).
+    fmi_version : {2, 3}
+        FMI 2.0 or FMI 3.0 co-simulation (same model code, adapter of that version).
     win64 : bool, optional
-        Also cross-compile ``binaries/win64/<model>.dll`` with mingw-w64 (:mod:`fmu.win64`,
-        checked for its exports): None (default) if the cross compiler is installed, True
-        always (an error without it), False never.
+        Also cross-compile the Windows DLL (``binaries/win64/<model>.dll``; FMI 3.0:
+        ``binaries/x86_64-windows/``) with mingw-w64 (:mod:`fmu.win64`, checked for its
+        exports and imports): None (default) if the cross compiler is installed, True always
+        (an error without it), False never.
 
     Raises
     ------
     InvalidParameterError
-        ``model`` is not one of :data:`NATIVE_MODELS`.
+        ``model`` is not one of :data:`NATIVE_MODELS`, or ``fmi_version`` not 2 or 3.
     CompilerUnavailableError
         No C compiler (or ``win64=True`` without the cross compiler), or compiling failed
         (the compiler's message is included).
     """
     _check_model(model)
+    _check_version(fmi_version)
     compiler = _compiler(cc)
     cross = win64_compiler() if win64 is not False else None
     if win64 and cross is None:
         raise CompilerUnavailableError(
             f"win64=True needs the mingw-w64 cross compiler {WIN64_COMPILER} (Debian package "
             "gcc-mingw-w64-x86-64)")  # fmt: skip
-    plat, suffix = _binary_dir()
+    plat, suffix = _binary_dir(fmi_version)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"cpwalk_native_{model}_") as tmp:
         root = Path(tmp)
         src = root / "sources"
-        c_files, guid = generate_sources(model, src)
+        c_files, guid = generate_sources(model, src, fmi_version)
         bindir = root / "binaries" / plat
         bindir.mkdir(parents=True)
         lib = bindir / f"{model}{suffix}"
+        objects = {f: _cached_object(compiler, src, f, model) for f in c_files
+                   if f in _CACHED_OBJECTS and '#include "' not in (src / f).read_text()
+                   }  # fmt: skip (a file with local headers is compiled with the others)
         cmd = [compiler, *COMPILE_FLAGS, "-I", str(src), "-o", str(lib),
-               *(str(src / f) for f in c_files), "-lm"]  # fmt: skip
+               *(str(objects.get(f, src / f)) for f in c_files), "-lm"]  # fmt: skip
         if sys.platform.startswith("linux"):
             cmd.insert(-1, "-Wl,--no-undefined")
-        _compile_cached(cmd, src, lib, f"cpwalk_native_{model}", f"the native {model} FMU")
+        cached = cache_dir() / f"cpwalk_native_{model}_{_binary_key(cmd, src)}{suffix}"
+        if cached.is_file():
+            shutil.copyfile(cached, lib)
+        else:
+            _run(cmd, model)
+            _publish(lib, cached)
         if cross is not None:
-            dll = root / "binaries" / "win64" / f"{model}.dll"
-            dll.parent.mkdir(parents=True)
-            _compile_cached(win64_command(cross, src, c_files, dll), src, dll,
-                            f"cpwalk_native_{model}_win64", f"the win64 {model} DLL")
-            check_win64_binary(dll, cross)
-        (root / "modelDescription.xml").write_text(model_description(model, guid, c_files))
+            _build_win64(cross, model, src, c_files, root / "binaries", fmi_version)
+        (root / "modelDescription.xml").write_text(
+            model_description(model, guid, c_files, fmi_version=fmi_version))
         target = out / f"{model}.fmu"
         tmp_fmu = out / f".{model}.fmu.tmp"
         with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as zf:
             for path in sorted(root.rglob("*")):
-                if path.is_file():
+                if path.is_file() and path.suffix != ".o":
                     zf.write(path, path.relative_to(root).as_posix())
         os.replace(tmp_fmu, target)  # atomic publish
     return target
 
 
-def build_native_fmus(
-    out_dir: str | Path, models: Iterable[str] | None = None, *, cc: str | None = None,
-    win64: bool | None = None,
-) -> dict[str, Path]:
-    """Build the native FMUs into ``out_dir/native/<Model>.fmu``.
+def _build_win64(cross: str, model: str, src: Path, c_files: list[str], binaries: Path,
+                 fmi_version: int) -> None:  # fmt: skip
+    """Cross-compile ``model``'s DLL into ``binaries/<win64 platform>/`` (cached like the
+    native library) and check its export and import tables
+    (:func:`fmu.win64.check_win64_binary`)."""
+    dll = binaries / win64_platform(fmi_version) / f"{model}.dll"
+    dll.parent.mkdir(parents=True)
+    objects = {f: _cached_object(cross, src, f, model, WIN64_FLAGS) for f in c_files
+               if f in _CACHED_OBJECTS and '#include "' not in (src / f).read_text()
+               }  # fmt: skip
+    cmd = win64_command(cross, src, [objects.get(f, src / f) for f in c_files], dll)
+    cached = cache_dir() / f"cpwalk_native_{model}_win64_{_binary_key(cmd, src)}.dll"
+    if cached.is_file():
+        shutil.copyfile(cached, dll)
+    else:
+        _run(cmd, model)
+        _publish(dll, cached)
+    check_win64_binary(dll, cross, fmi_version)
+
+
+def native_dir(out_dir: str | Path, fmi_version: int = 2) -> Path:
+    """The folder of the native FMUs of ``fmi_version`` (:func:`build_native_fmus`).
+
+    ``out_dir/native`` (FMI 2.0) or ``out_dir/native3`` (FMI 3.0).
 
     Parameters
     ----------
     out_dir : path
-        Output folder; the FMUs go to its ``native`` subfolder (so that
-        :func:`fmu.cosim.run_cosim` can be pointed at ``out_dir/native``).
+        The build folder (``cpwalk build --out``).
+    fmi_version : {2, 3}
+        FMI version.
+    """
+    _check_version(fmi_version)
+    return Path(out_dir) / _ADAPTERS[fmi_version][3]
+
+
+def build_native_fmus(
+    out_dir: str | Path, models: Iterable[str] | None = None, *, cc: str | None = None,
+    fmi_version: int = 2, win64: bool | None = None,
+) -> dict[str, Path]:  # fmt: skip
+    """Build the native FMUs into ``out_dir/native`` (FMI 2.0) or ``out_dir/native3`` (3.0).
+
+    Each FMU is ``<Model>.fmu`` in that folder (:func:`native_dir`).
+
+    Parameters
+    ----------
+    out_dir : path
+        Output folder; the FMUs go to its ``native`` (FMI 2.0) or ``native3`` (FMI 3.0)
+        subfolder (:func:`native_dir`; so that :func:`fmu.cosim.run_cosim` can be pointed at
+        it).
     models : iterable of str, optional
         Subset of :data:`NATIVE_MODELS` (default: all).
     cc : str, optional
         C compiler (default ``$CC``, else ``cc``, else ``gcc``).
+    fmi_version : {2, 3}
+        FMI 2.0 (default) or FMI 3.0 co-simulation.
     win64 : bool, optional
         As :func:`build_native_fmu`.
 
@@ -616,5 +850,6 @@ def build_native_fmus(
     names = list(NATIVE_MODELS if models is None else models)
     for name in names:
         _check_model(name)
-    target = Path(out_dir) / "native"
-    return {name: build_native_fmu(name, target, cc=cc, win64=win64) for name in names}
+    target = native_dir(out_dir, fmi_version)
+    return {name: build_native_fmu(name, target, cc=cc, fmi_version=fmi_version, win64=win64)
+            for name in names}  # fmt: skip

@@ -1,14 +1,16 @@
 """Windows (win64) binaries of the native FMUs, cross-compiled here with mingw-w64.
 
-A native FMU built on Linux carries ``binaries/linux64/<Model>.so``; when the mingw-w64 cross
-compiler is installed (Debian/Ubuntu: ``apt-get install gcc-mingw-w64-x86-64``) it also
-carries ``binaries/win64/<Model>.dll``, compiled from the same ``sources/`` with the same
-optimisation and floating-point flags (:data:`WIN64_FLAGS`). The DLL links libgcc
-statically and imports only Windows system libraries (``KERNEL32.dll``, ``msvcrt.dll``), so
-it loads on a Windows machine without any mingw runtime. Its exports are checked when it is
-built (:func:`check_win64_binary`): every FMI 2.0 function of the common and co-simulation
-interfaces (:data:`FMI2_CS_FUNCTIONS`, read from the vendored ``fmi2Functions.h``) and no
-other symbol.
+A native FMU built on Linux carries ``binaries/linux64/<Model>.so`` (FMI 3.0:
+``binaries/x86_64-linux/``); when the mingw-w64 cross compiler is installed (Debian/Ubuntu:
+``apt-get install gcc-mingw-w64-x86-64``) it also carries ``binaries/win64/<Model>.dll``
+(FMI 3.0: ``binaries/x86_64-windows/``, :func:`win64_platform`), compiled from the same
+``sources/`` with the same optimisation and floating-point flags (:data:`WIN64_FLAGS`). The
+DLL links libgcc statically and imports only Windows system libraries (``KERNEL32.dll``,
+``msvcrt.dll``), so it loads on a Windows machine without any mingw runtime. Its exports are
+checked when it is built (:func:`check_win64_binary`): exactly the FMI functions of the
+vendored standard header (:func:`fmi_functions`: FMI 2.0's common and co-simulation
+functions, :data:`FMI2_CS_FUNCTIONS`; FMI 3.0: every function ``fmi3Functions.h`` declares,
+as the FMI 3.0 adapter exports them all).
 
 The biped plant has no native FMU with a Windows build here (its MuJoCo library exists in
 this machine's wheel for Linux only).
@@ -23,6 +25,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from cpmodel.codegen import CompilerUnavailableError
+from cpmodel.errors import InvalidParameterError
 
 __all__ = [
     "FMI2_CS_FUNCTIONS",
@@ -30,11 +33,13 @@ __all__ = [
     "WIN64_FLAGS",
     "WIN64_SYSTEM_DLLS",
     "check_win64_binary",
+    "fmi_functions",
     "pe_exports",
     "pe_imports",
     "win64_command",
     "win64_compile_line",
     "win64_compiler",
+    "win64_platform",
 ]
 
 #: The mingw-w64 cross compiler (Debian package ``gcc-mingw-w64-x86-64``).
@@ -48,6 +53,7 @@ WIN64_FLAGS: tuple[str, ...] = ("-O2", "-std=c99", "-ffp-contract=off", "-shared
 WIN64_SYSTEM_DLLS = frozenset({"kernel32.dll", "msvcrt.dll"})
 
 _HEADER = Path(__file__).parent / "native" / "fmi2" / "fmi2Functions.h"
+_HEADER3 = Path(__file__).parent / "native" / "fmi3" / "fmi3Functions.h"
 
 
 def _fmi2_cs_functions() -> tuple[str, ...]:
@@ -64,30 +70,59 @@ def _fmi2_cs_functions() -> tuple[str, ...]:
 FMI2_CS_FUNCTIONS: tuple[str, ...] = _fmi2_cs_functions()
 
 
+def fmi_functions(fmi_version: int = 2) -> tuple[str, ...]:
+    """The functions a native FMU of ``fmi_version`` exports: :data:`FMI2_CS_FUNCTIONS`, or
+    every function ``fmi3Functions.h`` declares.
+
+    Parameters
+    ----------
+    fmi_version : {2, 3}
+    """
+    if fmi_version == 2:
+        return FMI2_CS_FUNCTIONS
+    if fmi_version == 3:
+        text = _HEADER3.read_text()
+        return tuple(re.findall(r"FMI3_Export\s+\w+TYPE\s+(fmi3\w+);", text))
+    raise InvalidParameterError("fmi_version", fmi_version, "2 or 3")
+
+
+def win64_platform(fmi_version: int = 2) -> str:
+    """The FMU's folder of the Windows binary: ``win64`` (FMI 2.0) or ``x86_64-windows``.
+
+    Parameters
+    ----------
+    fmi_version : {2, 3}
+    """
+    if fmi_version not in (2, 3):
+        raise InvalidParameterError("fmi_version", fmi_version, "2 or 3")
+    return "win64" if fmi_version == 2 else "x86_64-windows"
+
+
 def win64_compiler() -> str | None:
     """Path of the mingw-w64 cross compiler, or None if it is not installed."""
     return shutil.which(WIN64_COMPILER)
 
 
-def win64_command(compiler: str, src: Path, c_files: Iterable[str], lib: Path) -> list[str]:
-    """The cross-compile command of the files ``c_files`` of ``src`` into ``lib``.
+def win64_command(compiler: str, src: Path, files: Iterable[str | Path],
+                  lib: Path) -> list[str]:  # fmt: skip
+    """The cross-compile command of ``files`` (with the headers of ``src``) into ``lib``.
 
     Parameters
     ----------
     compiler : str
         Path of the cross compiler (:func:`win64_compiler`).
     src : Path
-        The FMU's ``sources/`` folder.
-    c_files : iterable of str
-        The C files to compile (names in ``src``).
+        The FMU's ``sources/`` folder (the include directory).
+    files : iterable of path
+        The C files (and cached objects) to compile and link.
     lib : Path
         The DLL to write.
     """
-    return [compiler, *WIN64_FLAGS, "-I", str(src), "-o", str(lib),
-            *(str(src / f) for f in c_files), "-lm"]  # fmt: skip
+    return [compiler, *WIN64_FLAGS, "-I", str(src), "-o", str(lib), *(str(f) for f in files),
+            "-lm"]  # fmt: skip
 
 
-def win64_compile_line(model: str, c_files: Iterable[str]) -> str:
+def win64_compile_line(model: str, c_files: Iterable[str], fmi_version: int = 2) -> str:
     """The shell line that cross-compiles ``model``'s DLL in the unzipped FMU's ``sources/``.
 
     Parameters
@@ -96,8 +131,11 @@ def win64_compile_line(model: str, c_files: Iterable[str]) -> str:
         The model identifier (the DLL's name).
     c_files : iterable of str
         The C files of the model's ``sources/``.
+    fmi_version : {2, 3}
+        The FMU's FMI version (the binary's folder, :func:`win64_platform`).
     """
-    return (f"{WIN64_COMPILER} {' '.join(WIN64_FLAGS[:-1])} -I. -o ../binaries/win64/{model}.dll "
+    target = f"../binaries/{win64_platform(fmi_version)}/{model}.dll"
+    return (f"{WIN64_COMPILER} {' '.join(WIN64_FLAGS[:-1])} -I. -o {target} "
             f"{' '.join(c_files)} -lm")
 
 
@@ -156,9 +194,10 @@ def pe_imports(path: str | Path, compiler: str | None = None) -> list[str]:
     return re.findall(r"DLL Name:\s*(\S+)", text)
 
 
-def check_win64_binary(path: str | Path, compiler: str | None = None) -> None:
+def check_win64_binary(path: str | Path, compiler: str | None = None,
+                       fmi_version: int = 2) -> None:  # fmt: skip
     """Check a cross-compiled FMU binary: a PE32+ x86-64 DLL that exports exactly
-    :data:`FMI2_CS_FUNCTIONS` and imports only :data:`WIN64_SYSTEM_DLLS`.
+    :func:`fmi_functions` of ``fmi_version`` and imports only :data:`WIN64_SYSTEM_DLLS`.
 
     Parameters
     ----------
@@ -166,6 +205,8 @@ def check_win64_binary(path: str | Path, compiler: str | None = None) -> None:
         The DLL.
     compiler : str, optional
         As :func:`pe_exports`.
+    fmi_version : {2, 3}
+        The FMU's FMI version.
 
     Raises
     ------
@@ -175,12 +216,12 @@ def check_win64_binary(path: str | Path, compiler: str | None = None) -> None:
     text = _private_headers(Path(path), compiler)
     if "file format pei-x86-64" not in text:
         raise CompilerUnavailableError(f"{path} is not a PE32+ x86-64 file")
+    want = set(fmi_functions(fmi_version))
     exports = set(pe_exports(path, compiler))
-    missing = sorted(set(FMI2_CS_FUNCTIONS) - exports)
-    extra = sorted(exports - set(FMI2_CS_FUNCTIONS))
+    missing, extra = sorted(want - exports), sorted(exports - want)
     if missing or extra:
         raise CompilerUnavailableError(
-            f"{path}: the exports differ from the FMI 2.0 co-simulation interface (missing "
+            f"{path}: the exports differ from the FMI {fmi_version}.0 interface (missing "
             f"{missing}, unexpected {extra})")  # fmt: skip
     foreign = sorted(d for d in pe_imports(path, compiler) if d.lower() not in WIN64_SYSTEM_DLLS)
     if foreign:

@@ -856,15 +856,20 @@ def test_build_reuses_the_cached_binary_only_for_equal_sources(
         return real_run(cmd, *args, **kwargs)
 
     monkeypatch.setattr(nb.subprocess, "run", counting_run)
-    first = build_native_fmus(tmp_path / "a", models=[PLANT])[PLANT]
-    assert len(compiles) == 1
-    second = build_native_fmus(tmp_path / "b", models=[PLANT])[PLANT]
-    assert len(compiles) == 1  # from the cache
+    # the Linux binaries only (the win64 DLLs' cache: tests/test_win64.py)
+    first = build_native_fmus(tmp_path / "a", models=[PLANT], win64=False)[PLANT]
+    assert len(compiles) == 2  # the object of the generated cpw_functions.c, then the binary
+    assert "-c" in compiles[0] and "-shared" not in compiles[0]
+    second = build_native_fmus(tmp_path / "b", models=[PLANT], win64=False)[PLANT]
+    assert len(compiles) == 2  # both from the cache
     binary = f"binaries/linux64/{PLANT}.so"
     a, b = (zipfile.ZipFile(p) for p in (first, second))
     assert a.read(binary) == b.read(binary)
     (cached,) = (tmp_path / "cache").glob(f"cpwalk_native_{PLANT}_*.so")
     assert cached.read_bytes() == a.read(binary)
+    build_native_fmus(tmp_path / "c", models=[PLANT], fmi_version=3, win64=False)
+    assert len(compiles) == 3  # FMI 3.0: another binary, the same cached object
+    assert len(list((tmp_path / "cache").glob("cpwalk_native_obj_cpw_functions_*.o"))) == 1
     # the key
     src = tmp_path / "t1" / "sources"
     generate_sources(PLANT, src)
