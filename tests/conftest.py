@@ -54,6 +54,21 @@ JacobianPairs = Callable[
 ]
 
 
+#: Test files that run in the serial part of the suite (``-m serial``, after the parallel part
+#: ``-n auto -m "not serial"``; README): they start Dask clusters of their own or hold
+#: samples and fuzz cases to wall-clock limits, which a second test process on the same cores
+#: would make flaky.
+SERIAL_FILES: frozenset[str] = frozenset({"test_campaign.py", "test_push_map.py",
+                                          "test_fmu_hardening.py"})  # fmt: skip
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark the tests of :data:`SERIAL_FILES` ``serial``."""
+    for item in items:
+        if item.path.name in SERIAL_FILES:
+            item.add_marker(pytest.mark.serial)
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     """A freshly seeded generator per test (tests do not depend on their order)."""
