@@ -19,6 +19,7 @@ from cpmodel.errors import InvalidParameterError, InvalidPolygonError
 
 __all__ = [
     "MAX_VERTICES",
+    "EdgeTable",
     "closest_point",
     "convex_hull",
     "normalize_polygon",
@@ -192,12 +193,8 @@ def padded_margins(
     inside, the distance to the nearest edge line (> 0); outside, minus the Euclidean distance
     to the polygon. Not validated (for metrics over long runs): ``vertices[k, :n_vertices[k]]``
     must be a normalised CCW polygon (:func:`normalize_polygon`), the rest padding.
-
-    The distance to an edge line is taken in its normal form u.x - c (u the unit outward
-    normal, c = u.a for the edge's start a), one pass over all points per edge
-    slot, the coefficients of each point's polygon repeated along the runs of equal ``index``
-    (a walk's points come phase by phase); slots past a polygon's last edge repeat its first
-    edge (no effect on the maximum). Points outside get the distance to the nearest segment.
+    ``padded_margins(p, v, n, k)`` is ``EdgeTable(v, n, k).margins(p)``; keep the
+    :class:`EdgeTable` to measure many point sets with the same polygons and ``index``.
 
     Parameters
     ----------
@@ -210,45 +207,92 @@ def padded_margins(
     index : ndarray of int, shape (N,)
         The polygon of each point.
     """
-    n_poly, m = vertices.shape[0], vertices.shape[1]
-    nv = np.asarray(n_vertices).reshape(n_poly, 1)
-    j = np.arange(m)[None, :]
-    valid = j < nv  # (P, M): edge j is real
-    rows = np.arange(n_poly)[:, None]
-    nxt = np.where(j + 1 < nv, j + 1, 0)  # the last real edge closes to vertex 0
-    a = vertices
-    e = vertices[rows, nxt] - a
-    length2 = e[..., 0] * e[..., 0] + e[..., 1] * e[..., 1]
-    inv_len = 1.0 / np.fmax(np.sqrt(length2), 1e-300)
-    slot = np.where(valid, j, 0)  # past the last edge: the first edge again
-    ux, uy = (e[..., 1] * inv_len)[rows, slot], (-e[..., 0] * inv_len)[rows, slot]
-    c = ux * a[rows, slot, 0] + uy * a[rows, slot, 1]
-    k = np.asarray(index)
-    n_pts = len(points)
-    if not n_pts:
-        return np.empty(0)
-    x, y = np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1])
-    cuts = np.flatnonzero(k[1:] != k[:-1]) + 1
-    starts = np.r_[0, cuts]
-    counts = np.diff(np.r_[starts, n_pts])
-    run_poly = k[starts]
-    d_line = np.full(n_pts, -np.inf)
-    for i in range(int(np.max(nv[run_poly]))):
-        np.maximum(d_line, np.repeat(ux[run_poly, i], counts) * x
-                   + np.repeat(uy[run_poly, i], counts) * y
-                   - np.repeat(c[run_poly, i], counts), out=d_line)  # fmt: skip
-    margin = -d_line
-    out = np.flatnonzero(d_line > 0.0)  # outside: the distance to the nearest segment
-    if out.size:
-        ko = k[out]
-        px = x[out, None] - a[ko, :, 0]  # (n_out, M)
-        py = y[out, None] - a[ko, :, 1]
-        ex, ey = e[ko, :, 0], e[ko, :, 1]
-        t = np.fmin(np.fmax((px * ex + py * ey) / np.fmax(length2[ko], 1e-300), 0.0), 1.0)
-        qx, qy = px - t * ex, py - t * ey
-        dist = np.where(valid[ko], np.sqrt(qx * qx + qy * qy), np.inf)
-        margin[out] = -np.min(dist, axis=1)
-    return margin
+    return EdgeTable(vertices, n_vertices, index).margins(points)
+
+
+class EdgeTable:
+    """The edges of the polygon of each of N points, laid out for :meth:`margins`.
+
+    The distance to an edge line is taken in its normal form u.x - c (u the unit outward
+    normal, c = u.a for the edge's start a): per edge slot, the coefficients of each point's
+    polygon, repeated along the runs of equal ``index`` (a walk's points come phase by
+    phase) once, so that :meth:`margins` is a few passes of arithmetic over the points; slots
+    past a polygon's last edge repeat its first edge (no effect on the maximum). Points
+    outside get the distance to the nearest segment.
+
+    Parameters
+    ----------
+    vertices, n_vertices, index
+        As :func:`padded_margins`.
+    """
+
+    def __init__(self, vertices: np.ndarray, n_vertices: np.ndarray, index: np.ndarray) -> None:
+        n_poly, m = vertices.shape[0], vertices.shape[1]
+        nv = np.asarray(n_vertices).reshape(n_poly, 1)
+        j = np.arange(m)[None, :]
+        self._valid = j < nv  # (P, M): edge j is real
+        rows = np.arange(n_poly)[:, None]
+        nxt = np.where(j + 1 < nv, j + 1, 0)  # the last real edge closes to vertex 0
+        self._a = a = vertices
+        self._e = e = vertices[rows, nxt] - a
+        self._length2 = length2 = e[..., 0] * e[..., 0] + e[..., 1] * e[..., 1]
+        inv_len = 1.0 / np.fmax(np.sqrt(length2), 1e-300)
+        slot = np.where(self._valid, j, 0)  # past the last edge: the first edge again
+        ux, uy = (e[..., 1] * inv_len)[rows, slot], (-e[..., 0] * inv_len)[rows, slot]
+        c = ux * a[rows, slot, 0] + uy * a[rows, slot, 1]
+        self._k = k = np.asarray(index)
+        self.n_points = n_pts = len(k)
+        if not n_pts:
+            self._coef = np.empty((0, 3, 0))
+            return
+        cuts = np.flatnonzero(k[1:] != k[:-1]) + 1
+        starts = np.r_[0, cuts]
+        counts = np.diff(np.r_[starts, n_pts])
+        run_poly = k[starts]
+        n_slots = int(np.max(nv[run_poly]))
+        # (slots, 3, N): ux, uy, c of each point's polygon per edge slot
+        self._coef = np.empty((n_slots, 3, n_pts))
+        for i in range(n_slots):
+            for row, f in enumerate((ux, uy, c)):
+                self._coef[i, row] = np.repeat(f[run_poly, i], counts)
+
+    def margins(self, points: np.ndarray) -> np.ndarray:
+        """Signed distances [m] of ``points`` (shape (N, 2), N = :attr:`n_points`) to their
+        polygons (:func:`padded_margins`).
+
+        Parameters
+        ----------
+        points : ndarray, shape (N, 2)
+            Points [m].
+        """
+        n_pts = self.n_points
+        if len(points) != n_pts:
+            raise InvalidParameterError("points", f"{len(points)} points",
+                                        f"{n_pts} points (one per index of the table)")
+        if not n_pts:
+            return np.empty(0)
+        x, y = np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1])
+        d_line = np.full(n_pts, -np.inf)
+        tmp = np.empty(n_pts)
+        for ux, uy, c in self._coef:
+            np.multiply(ux, x, out=tmp)
+            tmp += uy * y
+            tmp -= c
+            np.maximum(d_line, tmp, out=d_line)
+        margin = -d_line
+        out = np.flatnonzero(d_line > 0.0)  # outside: the distance to the nearest segment
+        if out.size:
+            a, e = self._a, self._e
+            ko = self._k[out]
+            px = x[out, None] - a[ko, :, 0]  # (n_out, M)
+            py = y[out, None] - a[ko, :, 1]
+            ex, ey = e[ko, :, 0], e[ko, :, 1]
+            t = np.fmin(np.fmax((px * ex + py * ey) / np.fmax(self._length2[ko], 1e-300), 0.0),
+                        1.0)  # fmt: skip
+            qx, qy = px - t * ex, py - t * ey
+            dist = np.where(self._valid[ko], np.sqrt(qx * qx + qy * qy), np.inf)
+            margin[out] = -np.min(dist, axis=1)
+        return margin
 
 
 def point_in_polygon(point: np.ndarray, polygon: np.ndarray, tol: float = 1e-12) -> bool:

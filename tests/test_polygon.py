@@ -450,3 +450,43 @@ def test_padded_margins_of_many_polygons_vs_casadi(rng: np.random.Generator) -> 
     for k, poly in enumerate(polys):
         sel = index == k
         np.testing.assert_array_equal(polygon_margin(points[sel], poly), got[sel])
+
+
+def test_edge_table_reused_for_many_point_sets(rng: np.random.Generator) -> None:
+    """One EdgeTable measures many point sets (a campaign's walks on one plan and time grid)
+    exactly as padded_margins does with each; a wrong number of points is refused."""
+    from cpmodel.polygon import EdgeTable, padded_margins
+
+    polys = [convex_hull(_feet((0.0, 0.1), (0.1, -0.1), 0.2, -0.1)),
+             rectangle((0.05, -0.1), FOOT_LENGTH, FOOT_WIDTH, 0.4)]  # fmt: skip
+    padded = [pad_polygon(p) for p in polys]
+    verts = np.stack([v for v, _ in padded])
+    nv = np.array([k for _, k in padded])
+    index = np.repeat([0, 1, 0], [100, 150, 50])  # runs of phases, as a walk's samples come
+    table = EdgeTable(verts, nv, index)
+    for _ in range(3):
+        points = rng.uniform(-0.3, 0.4, size=(300, 2))
+        got = table.margins(points)
+        assert np.any(got > 0) and np.any(got < 0)
+        np.testing.assert_array_equal(got, padded_margins(points, verts, nv, index))
+    with pytest.raises(InvalidParameterError, match="points"):
+        table.margins(np.zeros((299, 2)))
+
+
+def test_phase_margins_reuse_the_table_only_for_the_same_plan_and_times() -> None:
+    from cpmodel.gait import default_gait
+    from cpmodel.polygon import padded_margins
+    from verification import metrics
+
+    plan, other = default_gait(), default_gait(step_length=0.15)
+    t = np.arange(0.0, plan.duration, 1e-3)
+    first = metrics._edge_table(plan, t)
+    assert metrics._edge_table(plan, t.copy()) is first  # equal times, same plan
+    assert metrics._edge_table(plan, t + 1e-3) is not first  # other times
+    assert metrics._edge_table(other, t) is not first  # another plan
+    zmp = plan.zmp_ideal[plan.phase_index(t)][:, :2]
+    for p in (plan, other):
+        verts, nv = p.padded_polygons
+        np.testing.assert_array_equal(
+            metrics.phase_polygon_margins(p, t, zmp),
+            padded_margins(zmp, verts, nv, p.phase_index(t)))

@@ -47,7 +47,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from cpmodel.gait import GaitPlan
-from cpmodel.polygon import padded_margins
+from cpmodel.polygon import EdgeTable
 from cpmodel.simulation import SimulationResult
 
 __all__ = ["RUN_OUTCOME_COLUMNS", "RunMetrics", "RunOutcome", "com_lag", "compute_metrics",
@@ -101,8 +101,26 @@ def phase_polygon_margins(plan: GaitPlan, t: np.ndarray, points: np.ndarray) -> 
     points : ndarray, shape (N, 2)
         Points [m].
     """
+    return _edge_table(plan, np.asarray(t, dtype=float)).margins(np.asarray(points, dtype=float))
+
+
+#: Edge tables kept (:func:`_edge_table`): a campaign's samples share the plan and time grid.
+_EDGE_TABLES_KEPT = 4
+_EDGE_TABLES: list[tuple[GaitPlan, np.ndarray, EdgeTable]] = []
+
+
+def _edge_table(plan: GaitPlan, t: np.ndarray) -> EdgeTable:
+    """The :class:`~cpmodel.polygon.EdgeTable` of the plan's phase polygons at the times
+    ``t``, reused while the same plan object and equal times come again (the walks of a
+    campaign that varies only plant quantities)."""
+    for entry in _EDGE_TABLES:
+        if entry[0] is plan and entry[1].shape == t.shape and np.array_equal(entry[1], t):
+            return entry[2]
     verts, nv = plan.padded_polygons
-    return padded_margins(np.asarray(points, dtype=float), verts, nv, plan.phase_index(t))
+    table = EdgeTable(verts, nv, plan.phase_index(t))
+    _EDGE_TABLES.insert(0, (plan, t.copy(), table))
+    del _EDGE_TABLES[_EDGE_TABLES_KEPT:]
+    return table
 
 
 def _margins(points: np.ndarray, result: SimulationResult, rows: slice) -> np.ndarray:
