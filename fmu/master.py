@@ -32,10 +32,13 @@ outputs before its own ``exitInitializationMode``, so every output is valid at :
 Roles are taken from the FMU's model name (``fmu.interface.CONTROLLER_MODELS``), or given.
 
 FMI 3.0: variables are addressed by the same names; a ``Float64`` is handled as a Real, an
-``Int32`` as an Integer, an ``Enumeration`` (a choice parameter) as an Integer set with
-``fmi3SetInt64``; the start time goes to ``fmi3EnterInitializationMode`` (FMI 2.0:
-``fmi2SetupExperiment``). Both stepping loops call the FMI 3.0 functions with their own
-signatures, so the macro steps are the same for both versions, value for value.
+``Int32`` as an Integer, an ``Enumeration`` (a choice parameter) as an Integer read and set
+with ``fmi3GetInt64``/``fmi3SetInt64`` (:meth:`FmuInstance.batch_type`); the start time goes
+to ``fmi3EnterInitializationMode`` (FMI 2.0: ``fmi2SetupExperiment``). Both stepping loops
+call the FMI 3.0 functions with their own signatures, so the macro steps are the same for
+both versions, value for value. A ``fmi3DoStep`` that returns with ``terminateSimulation`` or
+``earlyReturn`` set stops the run with :class:`~cpmodel.errors.FMUCallError`
+(:data:`FMI3_STOP`: this is a fixed-step master).
 """
 
 from __future__ import annotations
@@ -67,6 +70,7 @@ from fmpy.fmi3 import FMU3Slave
 from cpmodel.codegen import compile_source, have_compiler
 from cpmodel.errors import FMUCallError, InvalidParameterError
 from fmu.interface import CONTROLLER_MODELS
+from fmu.model_description3 import FMI2_TYPES, FMI3_TYPES
 
 __all__ = ["CoSimResult", "CoSimulation", "Connection", "FmuInstance", "InstancePool",
            "RawFmi2Calls", "RawFmiCalls", "ValueBatch"]
@@ -89,8 +93,7 @@ _ROUTE_LOG = fmi2CallbackLoggerTYPE(_route_log)
 
 
 #: FMI 3.0 variable type -> the master's type (the FMI 2.0 name).
-_FMI3_TYPES = {"Float64": "Real", "Int32": "Integer", "Enumeration": "Integer",
-               "Boolean": "Boolean", "String": "String"}  # fmt: skip
+_FMI3_TYPES = FMI2_TYPES
 
 
 class FmuInstance:
@@ -281,14 +284,24 @@ class FmuInstance:
         """Leave initialization mode (parameters are read here)."""
         self._call(self._fn("ExitInitializationMode"), self._require().exitInitializationMode)
 
+    def batch_type(self, name: str) -> str:
+        """The type by which variable ``name`` is read and written: :attr:`types`, except an
+        FMI 3.0 Enumeration (``Int64`` calls), which is ``"Enumeration"``.
+
+        Parameters
+        ----------
+        name : str
+            Variable name.
+        """
+        return "Enumeration" if self._variable(name).type == "Enumeration" else self.types[name]
+
     def set(self, values: Mapping[str, float | int | bool | str]) -> None:
         """Set variables by name (any type)."""
         s = self._require()
         groups: dict[str, tuple[list[int], list]] = {}
         for name, value in values.items():
             v = self._variable(name)
-            typ = "Enumeration" if v.type == "Enumeration" else self.types[name]
-            vrs, vals = groups.setdefault(typ, ([], []))
+            vrs, vals = groups.setdefault(self.batch_type(name), ([], []))
             vrs.append(v.valueReference)
             vals.append(value)
         if self.fmi_version == 3:
@@ -344,8 +357,10 @@ class FmuInstance:
     def do_step(self, t: float, h: float) -> None:
         """``fmi2DoStep(t, h)`` (``fmi3DoStep``)."""
         self.time = t
-        self._call(self._fn("DoStep"), self._require().doStep, currentCommunicationPoint=t,
-                   communicationStepSize=h)  # fmt: skip
+        out = self._call(self._fn("DoStep"), self._require().doStep,
+                         currentCommunicationPoint=t, communicationStepSize=h)  # fmt: skip
+        if self.fmi_version == 3 and (out[1] or out[2]):  # terminateSimulation, earlyReturn
+            raise _call_error(self, self._fn("DoStep"), t, 7 if out[1] else 8)
         self.time = t + h
 
     def end(self) -> None:
@@ -754,12 +769,29 @@ class InstancePool:
 
 _CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
 #: FMI 3.0 buffers: fmi3Boolean is a C bool.
-_CTYPE3 = {"Real": ctypes.c_double, "Integer": ctypes.c_int32, "Boolean": ctypes.c_bool}
+_CTYPE3 = {"Real": ctypes.c_double, "Integer": ctypes.c_int32, "Boolean": ctypes.c_bool,
+           "Enumeration": ctypes.c_int64}  # fmt: skip
 _DTYPE = {"Real": np.float64, "Integer": np.intc, "Boolean": np.intc}
-_DTYPE3 = {"Real": np.float64, "Integer": np.int32, "Boolean": np.bool_}
+_DTYPE3 = {"Real": np.float64, "Integer": np.int32, "Boolean": np.bool_,
+           "Enumeration": np.int64}  # fmt: skip
 #: The master's type -> the FMI 3.0 name in the get/set functions.
-_FMI3_CALL_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+_FMI3_CALL_TYPES = {**{t: FMI3_TYPES[t] for t in ("Real", "Integer", "Boolean")},
+                    "Enumeration": "Int64"}  # fmt: skip
 _STATUS = ("OK", "warning", "discard", "error", "fatal", "pending")
+#: Outcomes of ``fmi3DoStep`` this fixed-step master does not continue from (an OK status with
+#: ``terminateSimulation`` or ``earlyReturn`` set), reported as these statuses (the compiled
+#: loop's ST_TERMINATE, ST_EARLY in fmu/csrc/cosim_loop.c).
+FMI3_STOP = {7: "the FMU asked to terminate the simulation (fmi3DoStep terminateSimulation)",
+             8: "the FMU returned early from fmi3DoStep (earlyReturn), which this fixed-step "
+                "master does not allow"}  # fmt: skip
+
+
+def _call_error(inst: FmuInstance, call: str, t: float, status: int) -> FMUCallError:
+    """The error of a failed call (an :data:`FMI3_STOP` outcome: its reason before the log)."""
+    log = " | ".join(inst.log[-5:])
+    if status in FMI3_STOP:
+        log = FMI3_STOP[status] + (f"; {log}" if log else "")
+    return FMUCallError(inst.name, call, t, status, log)
 
 
 class RawFmiCalls:
@@ -808,14 +840,17 @@ class RawFmiCalls:
 
     def check(self, status: int, call: str) -> None:
         if status > 1:
-            inst = self.inst
-            raise FMUCallError(inst.name, call, inst.time, status, " | ".join(inst.log[-5:]))
+            raise _call_error(self.inst, call, self.inst.time, status)
 
     def do_step(self, t: float, h: float) -> None:
         self.inst.time = t
-        self.check(self.do_step_fn(self.component, t, h, True, *self._out)
-                   if self.fmi_version == 3 else self.do_step_fn(self.component, t, h, 1),
-                   self._step_name)  # fmt: skip
+        if self.fmi_version == 3:
+            status = self.do_step_fn(self.component, t, h, True, *self._out)
+            if status <= 1 and (self._flags[1].value or self._flags[2].value):
+                status = 7 if self._flags[1].value else 8
+        else:
+            status = self.do_step_fn(self.component, t, h, 1)
+        self.check(status, self._step_name)
         self.inst.time = t + h
 
 
@@ -904,7 +939,8 @@ class _SteppingPlan:
         self.drivers = []
         for iname, var, fn in sim.drivers:
             v = sim.instances[iname].variables[var]
-            b = ValueBatch(self.raw[iname], sim.instances[iname].types[var], [v.valueReference])
+            b = ValueBatch(self.raw[iname], sim.instances[iname].batch_type(var),
+                           [v.valueReference])  # fmt: skip
             written[(iname, var)] = (b, 0)
             self.drivers.append((b, fn))
         # recording: (source view, positions in it, columns in the row)
@@ -918,7 +954,7 @@ class _SteppingPlan:
                 b, pos = written[key]
             else:  # an unconnected input or a parameter: read it each step
                 v = sim.instances[iname].variables[var]
-                typ = sim.instances[iname].types[var]
+                typ = sim.instances[iname].batch_type(var)
                 b, pos = ValueBatch(self.raw[iname], typ, [v.valueReference]), 0
                 self.extra.append((b, 0))
             g = rec.setdefault(id(b), (b, [], []))
@@ -1119,7 +1155,5 @@ class _CompiledLoop:
         if rc != 0:
             step, i, call, status = (int(x) for x in err)
             inst = self.insts[i]
-            t = max(step, 0) * h
-            raise FMUCallError(inst.name, inst._fn(_CALLS[call]), t, status,
-                               " | ".join(inst.log[-5:]))  # fmt: skip
+            raise _call_error(inst, inst._fn(_CALLS[call]), max(step, 0) * h, status)
         return data[:, : len(sim.recorded)]

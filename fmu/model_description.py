@@ -29,6 +29,7 @@ __all__ = [
     "default_experiment",
     "model_description",
     "parameter_bounds",
+    "start_text",
 ]
 
 #: Standing time after the default plan in the default experiment [s].
@@ -67,7 +68,13 @@ def parameter_bounds(p: Parameter, model: str) -> dict[str, str]:
     return out
 
 
-def _start(var: Variable) -> str:
+def start_text(var: Variable) -> str:
+    """The ``start`` attribute text of ``var``'s start value (both FMI versions' writers).
+
+    Parameters
+    ----------
+    var : Variable
+    """
     if var.type == "Real":
         return repr(float(var.start))
     if var.type == "Integer":
@@ -146,7 +153,7 @@ def model_description(
         if var.type == "Real":
             typed["unit"] = var.unit
         if causality != "output":
-            typed["start"] = (start_values or {}).get(var.name, _start(var))
+            typed["start"] = (start_values or {}).get(var.name, start_text(var))
         ET.SubElement(sv, var.type, typed)
     structure = ET.SubElement(root, "ModelStructure")
     if outputs:

@@ -14,8 +14,10 @@ value references, descriptions, units and start values:
   reads and sets it with ``fmi3GetInt64``/``fmi3SetInt64``);
 * the independent variable ``time`` (FMI 3.0 needs exactly one) with the value reference
   after the table's (:func:`time_value_reference`), so the table's stay those of FMI 2.0;
-* ``<ModelStructure>``: every output as ``<Output>`` and ``<InitialUnknown>``, with no
-  direct dependency on the inputs (an output changes only in ``doStep``).
+* ``<ModelStructure>``: every output as ``<Output>`` with no direct dependency on the inputs
+  (``dependencies=""``: in Step Mode an output changes only in ``doStep``) and as
+  ``<InitialUnknown>`` without a dependency list (it depends on all: in Initialization Mode
+  the outputs are computed from the current parameters and inputs).
 """
 
 from __future__ import annotations
@@ -24,14 +26,23 @@ from collections.abc import Mapping, Sequence
 from xml.etree import ElementTree as ET
 
 from cpmodel.parameters import Parameter, parameters_of
-from fmu.interface import UNITS, Variable, variables_of
-from fmu.model_description import BASE_UNITS, default_experiment, parameter_bounds
+from fmu.interface import UNITS, variables_of
+from fmu.model_description import (
+    BASE_UNITS,
+    default_experiment,
+    parameter_bounds,
+    start_text,
+)
 
-__all__ = ["FMI3_TYPES", "enumeration_type_name", "model_description3", "time_value_reference"]
+__all__ = ["FMI2_TYPES", "FMI3_TYPES", "enumeration_type_name", "model_description3",
+           "time_value_reference"]
 
 #: FMI 2.0 type -> FMI 3.0 element of a non-choice variable.
 FMI3_TYPES: dict[str, str] = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean",
                               "String": "String"}  # fmt: skip
+#: FMI 3.0 element -> FMI 2.0 type (the inverse, and a choice parameter's Enumeration is an
+#: Integer): how the master and the SSP writer treat an FMI 3.0 variable.
+FMI2_TYPES: dict[str, str] = {**{v: k for k, v in FMI3_TYPES.items()}, "Enumeration": "Integer"}
 
 
 def time_value_reference(model: str) -> int:
@@ -47,20 +58,18 @@ def time_value_reference(model: str) -> int:
 
 
 def enumeration_type_name(p: Parameter) -> str:
-    """Name of the ``<EnumerationType>`` of the choice parameter ``p``."""
+    """Name of the ``<EnumerationType>`` of the choice parameter ``p``.
+
+    Parameters
+    ----------
+    p : Parameter
+        A parameter of the table with ``choices``.
+    """
     return f"{p.name}_choice"
 
 
 def _item_name(meaning: str) -> str:
     return meaning.replace(" ", "_")
-
-
-def _start(var: Variable) -> str:
-    if var.type == "Real":
-        return repr(float(var.start))
-    if var.type == "Boolean":
-        return "true" if var.start else "false"
-    return str(int(var.start))
 
 
 def model_description3(
@@ -134,7 +143,7 @@ def model_description3(
         if var.type == "Real":
             attrs["unit"] = var.unit
         if causality != "output" and var.type != "String":
-            attrs["start"] = _start(var)
+            attrs["start"] = start_text(var)
         el = ET.SubElement(mv, element, attrs)
         if causality != "output" and var.type == "String":
             ET.SubElement(el, "Start", {"value": str(var.start)})
@@ -147,9 +156,7 @@ def model_description3(
     for vr in outputs:
         ET.SubElement(structure, "Output", {"valueReference": str(vr), "dependencies": "",
                                             "dependenciesKind": ""})  # fmt: skip
-    for vr in outputs:
-        ET.SubElement(structure, "InitialUnknown", {"valueReference": str(vr),
-                                                    "dependencies": "",
-                                                    "dependenciesKind": ""})  # fmt: skip
+    for vr in outputs:  # no dependencies attribute: an initial output depends on all
+        ET.SubElement(structure, "InitialUnknown", {"valueReference": str(vr)})
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"

@@ -478,7 +478,7 @@ def generate_sources(model: str, directory: str | Path, fmi_version: int = 2
     (out / "cpw_model.h").write_text(_model_header(model, guid, fns))
     c_files = c_sources(model, fmi_version)
     plat = "darwin64" if fmi_version == 2 else f"{_fmi3_arch()}-darwin"
-    win = "win64" if fmi_version == 2 else "x86_64-windows"
+    win = win64_platform(fmi_version)
     (out / "BUILD.txt").write_text(
         f"Native FMI {fmi_version}.0 FMU {model} (cpwalk): compile the binary for your platform "
         f"from here with\n\n  {compile_command(model, fmi_version=fmi_version)}\n\n"
@@ -545,7 +545,7 @@ def build_description(model: str) -> bytes:
                        "CasADi-generated code (fmu.native_build.compile_command)",
     })  # fmt: skip
     fs = ET.SubElement(cfg, "SourceFileSet", {
-        "language": "C99", "compilerOptions": " ".join(COMPILE_FLAGS[:3]),
+        "language": "C99", "compiler": "gcc", "compilerOptions": " ".join(COMPILE_FLAGS[:3]),
     })  # fmt: skip
     for name in c_sources(model, 3):
         ET.SubElement(fs, "SourceFile", {"name": name})

@@ -29,13 +29,12 @@ from fmpy import read_model_description
 
 from cpmodel.errors import InvalidParameterError
 from fmu.master import Connection, CoSimResult, CoSimulation, Ordering
+from fmu.model_description3 import FMI2_TYPES, FMI3_TYPES
 
 __all__ = ["SSP_TYPES", "SspComponent", "SspSystem", "read_ssp", "run_ssp", "write_ssp"]
 
 #: Variable type of an FMU (FMI 2.0 or 3.0) -> its SSP 1.0 type.
-SSP_TYPES: dict[str, str] = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean",
-                             "String": "String", "Float64": "Real", "Int32": "Integer",
-                             "Enumeration": "Integer"}  # fmt: skip
+SSP_TYPES: dict[str, str] = {**{t: t for t in FMI3_TYPES}, **FMI2_TYPES}
 
 _NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -77,6 +77,7 @@ def fmi_functions(fmi_version: int = 2) -> tuple[str, ...]:
     Parameters
     ----------
     fmi_version : {2, 3}
+        The FMU's FMI version.
     """
     if fmi_version == 2:
         return FMI2_CS_FUNCTIONS
@@ -92,6 +93,7 @@ def win64_platform(fmi_version: int = 2) -> str:
     Parameters
     ----------
     fmi_version : {2, 3}
+        The FMU's FMI version.
     """
     if fmi_version not in (2, 3):
         raise InvalidParameterError("fmi_version", fmi_version, "2 or 3")

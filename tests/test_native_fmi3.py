@@ -671,3 +671,128 @@ def test_c_host_without_python(fmi3_dir: Path, tmp_path: Path) -> None:
                           "fmi3NoSuchFunction"], capture_output=True, text=True, env={},
                          check=False)  # fmt: skip
     assert bad.returncode == 2 and "missing fmi3NoSuchFunction" in bad.stdout
+
+
+@pytest.mark.parametrize("loop", ["python", "compiled"])
+def test_recorded_enumeration_parameter_in_both_loops(fmi3_dir: Path, loop: str) -> None:
+    """A recorded choice parameter (an FMI 3.0 Enumeration) is read with fmi3GetInt64 in both
+    loops of the master (the Python loop used to call fmi3GetInt32, which the FMU refuses)."""
+    plan = default_gait()
+    sim = build_system("cps", fmi3_dir, plan=plan, plant=LipPlantParameters())
+    sim.record([("mode_rec", "controller", "mode"), ("adj", "controller", "step_adjustment")])
+    try:
+        res = sim.run(0.05, loop=loop)  # type: ignore[arg-type]
+    finally:
+        sim.close()
+    assert res.meta["loop"] == loop
+    assert np.all(res.columns["mode_rec"] == 1) and np.all(res.columns["adj"] == 0)
+
+
+def test_model_structure_initial_unknowns_depend_on_all(fmi3_dir: Path) -> None:
+    """<InitialUnknown>s carry no dependency list (they depend on all: in Initialization Mode
+    the outputs follow the parameters, checked here), <Output>s have none on the inputs; the
+    per-element dependency functions are refused (providesPerElementDependencies=false)."""
+    import xml.etree.ElementTree as ET
+
+    with zipfile.ZipFile(fmi3_dir / f"{PLANT}.fmu") as zf:
+        root = ET.fromstring(zf.read("modelDescription.xml"))
+    structure = root.find("ModelStructure")
+    assert structure is not None
+    initial = structure.findall("InitialUnknown")
+    assert initial and all("dependencies" not in e.attrib for e in initial)
+    assert all(e.get("dependencies") == "" for e in structure.findall("Output"))
+    assert root.find("CoSimulation").get("providesPerElementDependencies") in (None, "false")
+    s = Slave3(fmi3_dir / f"{PLANT}.fmu")
+    try:
+        s.fmu.enterInitializationMode(startTime=0.0)
+        before = s.get("com_x")[0]
+        s.set(com0_x=0.25)
+        assert s.get("com_x")[0] == 0.25 != before  # an initial unknown follows a parameter
+        lib = s.fmu.dll
+        n = ctypes.c_size_t(99)
+        fn = lib.fmi3GetNumberOfVariableDependencies
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_uint, ctypes.POINTER(ctypes.c_size_t)]
+        fn.restype = ctypes.c_int
+        assert fn(s.fmu.component, 0, ctypes.byref(n)) == 3
+        assert "per-element dependencies" in s.errors()[-1]
+    finally:
+        s.free()
+
+
+def test_null_arrays_are_errors_with_a_message(fmi3_dir: Path) -> None:
+    """Get/set calls with nvr > 0 and a NULL array (Binary included, which crashed) return
+    fmi3Error and log which array is NULL."""
+    s = Slave3(fmi3_dir / f"{PLANT}.fmu")
+    try:
+        s.init()
+        lib = s.fmu.dll
+        for name, extra in (("fmi3GetFloat64", ()), ("fmi3SetInt32", ()),
+                            ("fmi3GetBinary", (None,)), ("fmi3SetBinary", (None,)),
+                            ("fmi3GetString", ())):  # fmt: skip
+            fn = getattr(lib, name)
+            fn.restype = ctypes.c_int
+            n_log = len(s.log)
+            if extra:  # (instance, vr, nvr, valueSizes, values, nValues)
+                status = fn(s.fmu.component, None, ctypes.c_size_t(1), None, None,
+                            ctypes.c_size_t(1))  # fmt: skip
+            else:
+                status = fn(s.fmu.component, None, ctypes.c_size_t(1), None, ctypes.c_size_t(1))
+            assert status == 3, name
+            assert len(s.log) > n_log and "is NULL with nvr = 1" in s.log[-1][1], name
+    finally:
+        s.free()
+
+
+def test_state_refused_into_an_instance_with_other_strings(fmi3_dir: Path) -> None:
+    """The state keeps a checksum of the String values: restored into an instance with another
+    footstep plan it is refused with a message (not silently mixed with the other plan); with
+    the same plan it restores."""
+    text = GaitPlan.from_footsteps(arc(1.0, 4)).footsteps
+    assert text
+    a = Slave3(fmi3_dir / f"{CTRL}.fmu", "a")
+    try:
+        a.init()
+        for k in range(10):
+            a.fmu.doStep(k * H, H)
+        state = a.fmu.getFMUState()
+        a.fmu.reset()
+        a.fmu.enterInitializationMode(startTime=0.0)
+        a.set(footsteps=text)
+        a.fmu.exitInitializationMode()
+        with pytest.raises(FMICallException):
+            a.fmu.setFMUState(state)
+        assert "other String values" in a.errors()[-1]
+        a.fmu.reset()
+        a.init()
+        a.fmu.setFMUState(state)  # the same (empty) footsteps: restored
+        assert a.fmu.getFloat64([time_value_reference(CTRL)])[0] == pytest.approx(10 * H)
+        a.fmu.freeFMUState(state)
+    finally:
+        a.free()
+
+
+@pytest.mark.parametrize(("flag", "status", "reason"), [(1, 7, "terminate the simulation"),
+                                                         (2, 8, "returned early")])
+def test_do_step_stop_flags_end_the_run(flag: int, status: int, reason: str) -> None:
+    """An OK fmi3DoStep with terminateSimulation or earlyReturn set is an FMUCallError naming
+    the reason (this fixed-step master cannot continue from either)."""
+    from types import SimpleNamespace
+
+    from cpmodel.errors import FMUCallError
+    from fmu.master import FMI3_STOP, RawFmiCalls
+
+    raw = RawFmiCalls.__new__(RawFmiCalls)  # the stepping part only, on a stand-in FMU
+    raw.fmi_version, raw.component, raw._step_name = 3, None, "fmi3DoStep"
+    raw.inst = SimpleNamespace(name="ctrl", log=["[OK] stepped"], time=0.0)
+    raw._flags = [ctypes.c_bool() for _ in range(3)]
+    raw._out = ()
+
+    def do_step(*args: object) -> int:
+        raw._flags[flag].value = True
+        return 0
+
+    raw.do_step_fn = do_step
+    with pytest.raises(FMUCallError, match=reason) as info:
+        raw.do_step(0.5, H)
+    assert info.value.status == status and status in FMI3_STOP
+    assert info.value.time == 0.5

@@ -290,3 +290,9 @@ def test_rebuild_takes_the_dll_from_the_cache(tmp_path: Path, monkeypatch: pytes
     assert len(crosses) == 2
     a, b = (zipfile.ZipFile(p) for p in (first, second))
     assert a.read(dll) == b.read(dll)
+
+
+def test_cli_win64_needs_native(tmp_path: Path) -> None:
+    from verification.cli import main
+
+    assert main(["build", "--out", str(tmp_path), "--win64", "yes"]) == 2

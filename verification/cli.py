@@ -286,6 +286,9 @@ def _cmd_build(args: argparse.Namespace) -> int:
     if args.fmi_version is not None and not args.native:
         raise InvalidParameterError("--fmi-version", args.fmi_version, "used with --native",
                                     "it selects the version of the native FMUs")  # fmt: skip
+    if args.win64 != "auto" and not args.native:
+        raise InvalidParameterError("--win64", args.win64, "used with --native",
+                                    "it selects the Windows DLLs of the native FMUs")  # fmt: skip
     fmus = build_fmus(args.out)
     for model, path in fmus.items():
         print(f"  {model}: {path} (validated)")

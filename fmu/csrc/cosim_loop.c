@@ -53,11 +53,20 @@ typedef struct {
     bool *bbuf;           /* FMI 3.0: max(n_out, n_in) Booleans */
 } cs_inst;
 
+/* FMI 3.0 doStep outcomes this fixed-step master cannot continue from, reported as statuses
+ * past the standard's (fmu/master.py FMI3_STOP names them) */
+#define ST_TERMINATE 7 /* terminateSimulation requested */
+#define ST_EARLY 8     /* earlyReturn (an early return was not allowed) */
+
 static int do_step(cs_inst *in, double t, double h) {
     bool event = false, terminate = false, early = false;
     double last = t;
+    int s;
     if (in->kind == 0) return ((do_step_t)in->fn[0])(in->component, t, h, 1);
-    return ((do_step3_t)in->fn[0])(in->component, t, h, true, &event, &terminate, &early, &last);
+    s = ((do_step3_t)in->fn[0])(in->component, t, h, true, &event, &terminate, &early, &last);
+    if (s <= 1 && terminate) return ST_TERMINATE;
+    if (s <= 1 && early) return ST_EARLY;
+    return s;
 }
 
 static int get_vals(cs_inst *in, int t, const unsigned *vr, int n, void *val) {

@@ -15,7 +15,7 @@
 const cpw_variable cpw_variables[CPW_N_VARS] = CPW_VARIABLE_TABLE;
 
 #define CPW_SNAPSHOT_MAGIC 0x53575043u /* "CPWS" */
-#define CPW_SNAPSHOT_VERSION 2u       /* 2: version, CRC-32 and ERROR phase added */
+#define CPW_SNAPSHOT_VERSION 3u /* 2: version, CRC-32, ERROR phase; 3: String values' CRC */
 
 /* An FMU state (fmi2FMUstate, fmi3FMUState): a flat, position-independent block
  * (memcpy-serialisable),
@@ -36,6 +36,8 @@ typedef struct {
     double start_time;
     double r[CPW_N_VARS];
     int i[CPW_N_VARS];
+    unsigned int strings_crc; /* CRC-32 of the String values (strings_crc): a String may be
+                               * megabytes long, so the state holds its checksum, not its text */
 } cpw_snapshot;
 
 
@@ -459,6 +461,15 @@ static void list_vrs(char *out, size_t n, const unsigned vr[], size_t nvr) {
     snprintf(out + len, n - len, "]");
 }
 
+int cpw_check_arrays(cpw_instance *c, const char *call, size_t nvr, const void *vr,
+                     const void *values) {
+    if (nvr == 0 || (vr != NULL && values != NULL)) return 1;
+    cpw_log_error(c, "%s: %s: %s is NULL with nvr = %lu; nothing was read or written",
+                  CPW_MODEL_NAME, call, vr == NULL ? "the value-reference array" : "the value array",
+                  (unsigned long)nvr);
+    return 0;
+}
+
 static int of_type(unsigned vr, int type, int choice) {
     if (vr >= CPW_N_VARS || cpw_variables[vr].type != type) return 0;
     return choice < 0 || cpw_variables[vr].choice == choice;
@@ -564,6 +575,20 @@ void cpw_set_strings(cpw_instance *c, const unsigned vr[], size_t nvr,
 
 static size_t snapshot_bytes(void) { return sizeof(cpw_snapshot) + cpw_model_state_bytes; }
 
+/* CRC-32 of every String variable's value reference and text (with its NUL) */
+static unsigned int strings_crc(const cpw_instance *c) {
+    unsigned long crc = 0;
+    int k;
+    for (k = 0; k < CPW_N_VARS; ++k) {
+        const char *text;
+        if (cpw_variables[k].type != CPW_STRING) continue;
+        text = cpw_string(c, k);
+        crc = cpw_crc32(crc, (const unsigned char *)&k, sizeof k);
+        crc = cpw_crc32(crc, (const unsigned char *)text, strlen(text) + 1);
+    }
+    return (unsigned int)crc;
+}
+
 static void save(const cpw_instance *c, cpw_snapshot *s) {
     memset(s, 0, snapshot_bytes());
     s->magic = CPW_SNAPSHOT_MAGIC;
@@ -579,6 +604,7 @@ static void save(const cpw_instance *c, cpw_snapshot *s) {
     s->start_time = c->start_time;
     memcpy(s->r, c->r, sizeof s->r);
     memcpy(s->i, c->i, sizeof s->i);
+    s->strings_crc = strings_crc(c);
     if (c->initialized && cpw_model_state_bytes > 0) cpw_model_save(c, (char *)s + sizeof *s);
     s->crc = (unsigned int)cpw_crc32(0, (const unsigned char *)s, snapshot_bytes());
 }
@@ -644,6 +670,12 @@ void cpw_state_set(cpw_instance *c, const void *state, const char *what) {
     if (why != NULL) {
         cpw_log_error(c, "%s: %s failed: not a state saved by a %s instance: %s; instance "
                       "unchanged", CPW_MODEL_NAME, what, CPW_MODEL_NAME, why);
+        return;
+    }
+    if (s->strings_crc != strings_crc(c)) {
+        cpw_log_error(c, "%s: %s failed: the state was saved with other String values (e.g. "
+                      "footsteps) than this instance has; set them to the saved values first; "
+                      "instance unchanged", CPW_MODEL_NAME, what);
         return;
     }
     memcpy(c->r, s->r, sizeof c->r);

@@ -28,9 +28,12 @@
  *    call changes nothing.
  *  - Controllers are sampled-data systems: one doStep computes the outputs from the inputs at
  *    t (one control period) and holds them over the whole communication step, whatever h is.
- *  - Getting / setting the FMU state and serialization save the whole instance: all values,
- *    the time, the life-cycle flags and the model's dynamic state (cpw_model_save); the plan
- *    derived from the parameters is rebuilt on restore only if the parameters differ. A
+ *  - Getting / setting the FMU state and serialization save the whole instance: all numeric
+ *    values, the time, the life-cycle flags and the model's dynamic state (cpw_model_save),
+ *    and a CRC-32 of the String values (which may be megabytes long): a state restores only
+ *    into an instance whose String values equal the saved ones (else an error, the instance
+ *    unchanged); the plan derived from the parameters is rebuilt on restore only if the
+ *    parameters differ. A
  *    state is a versioned block with the model's GUID (FMI 3.0: instantiation token) and a
  *    CRC-32; a malformed, truncated, foreign or corrupted one is refused with an error and
  *    leaves the instance unchanged.
@@ -192,6 +195,10 @@ int cpw_check_get(cpw_instance *c, int type, int choice, const unsigned vr[], si
                   const char *label, long time_vr);
 int cpw_check_set(cpw_instance *c, int type, int choice, const unsigned vr[], size_t nvr,
                   const char *label);
+/* the arrays of a get/set call: logs an error naming `call` and returns 0 if nvr > 0 and vr
+ * or values is NULL (nothing is read or written then); 1 if they can be used */
+int cpw_check_arrays(cpw_instance *c, const char *call, size_t nvr, const void *vr,
+                     const void *values);
 /* before reading outputs in initialization mode: compute them from the current values */
 void cpw_before_get(cpw_instance *c);
 /* set String values (validated, copied; nothing set if one is refused); label as above */

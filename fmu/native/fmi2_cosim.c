@@ -120,7 +120,7 @@ fmi2Status fmi2Reset(fmi2Component comp) {
                           ctype value[]) {                                                 \
         size_t k;                                                                          \
         BEGIN(comp, call);                                                                 \
-        if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;                    \
+        if (!cpw_check_arrays(c, "fmi2" #call, nvr, vr, value)) END();                     \
         cpw_before_get(c);                                                                 \
         if (!cpw_check_get(c, TYPE, -1, vr, nvr, label, -1)) {                             \
             for (k = 0; k < nvr; ++k) value[k] = 0;                                        \
@@ -134,7 +134,7 @@ fmi2Status fmi2Reset(fmi2Component comp) {
                           const ctype value[]) {                                           \
         size_t k;                                                                          \
         BEGIN(comp, call);                                                                 \
-        if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;                    \
+        if (!cpw_check_arrays(c, "fmi2" #call, nvr, vr, value)) END();                     \
         if (cpw_check_set(c, TYPE, -1, vr, nvr, label))                                    \
             for (k = 0; k < nvr; ++k) expr;                                                \
         END();                                                                             \
@@ -151,7 +151,7 @@ fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size
                          fmi2String value[]) {
     size_t k;
     BEGIN(comp, GetString);
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
+    if (!cpw_check_arrays(c, "fmi2GetString", nvr, vr, value)) END();
     if (!cpw_check_get(c, CPW_STRING, -1, vr, nvr, "String", -1)) {
         for (k = 0; k < nvr; ++k) value[k] = "";
         END();
@@ -163,7 +163,7 @@ fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size
 fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[]) {
     BEGIN(comp, SetString);
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
+    if (!cpw_check_arrays(c, "fmi2SetString", nvr, vr, value)) END();
     cpw_set_strings(c, vr, nvr, value, "String");
     END();
 }

@@ -174,7 +174,7 @@ static int scalar_counts(cpw_instance *c, const char *call, size_t nvr, size_t n
                           ctype values[], size_t nValues) {                                \
         size_t k;                                                                          \
         BEGIN3(instance, rule, "fmi3" #call);                                              \
-        if (nvr > 0 && (vr == NULL || values == NULL)) return fmi3Error;                   \
+        if (!cpw_check_arrays(c, "fmi3" #call, nvr, vr, values)) END();                    \
         if (!scalar_counts(c, "fmi3" #call, nvr, nValues)) END();                          \
         cpw_before_get(c);                                                                 \
         if (!cpw_check_get(c, TYPE, choice, vr, nvr, label, time_vr)) {                    \
@@ -189,7 +189,7 @@ static int scalar_counts(cpw_instance *c, const char *call, size_t nvr, size_t n
                           const ctype values[], size_t nValues) {                          \
         size_t k;                                                                          \
         BEGIN3(instance, rule, "fmi3" #call);                                              \
-        if (nvr > 0 && (vr == NULL || values == NULL)) return fmi3Error;                   \
+        if (!cpw_check_arrays(c, "fmi3" #call, nvr, vr, values)) END();                    \
         if (!scalar_counts(c, "fmi3" #call, nvr, nValues)) END();                          \
         if (!cpw_check_set(c, TYPE, choice, vr, nvr, label)) END();                        \
         for (k = 0; k < nvr; ++k)                                                          \
@@ -237,7 +237,7 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], s
                          fmi3String values[], size_t nValues) {
     size_t k;
     BEGIN(instance, GetString);
-    if (nvr > 0 && (vr == NULL || values == NULL)) return fmi3Error;
+    if (!cpw_check_arrays(c, "fmi3GetString", nvr, vr, values)) END();
     if (!scalar_counts(c, "fmi3GetString", nvr, nValues)) END();
     if (!cpw_check_get(c, CPW_STRING, -1, vr, nvr, "String", -1)) {
         for (k = 0; k < nvr; ++k) values[k] = "";
@@ -250,7 +250,7 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                          const fmi3String values[], size_t nValues) {
     BEGIN(instance, SetString);
-    if (nvr > 0 && (vr == NULL || values == NULL)) return fmi3Error;
+    if (!cpw_check_arrays(c, "fmi3SetString", nvr, vr, values)) END();
     if (!scalar_counts(c, "fmi3SetString", nvr, nValues)) END();
     cpw_set_strings(c, vr, nvr, values, "String");
     END();
@@ -259,7 +259,8 @@ fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                          size_t valueSizes[], fmi3Binary values[], size_t nValues) {
     BEGIN3(instance, GetOther, "fmi3GetBinary");
-    (void)valueSizes, (void)values;
+    (void)valueSizes;
+    if (!cpw_check_arrays(c, "fmi3GetBinary", nvr, vr, values)) END();
     if (scalar_counts(c, "fmi3GetBinary", nvr, nValues))
         (void)cpw_check_get(c, -1, -1, vr, nvr, "Binary", -1);
     END();
@@ -268,7 +269,8 @@ fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                          const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
     BEGIN3(instance, SetOther, "fmi3SetBinary");
-    (void)valueSizes, (void)values;
+    (void)valueSizes;
+    if (!cpw_check_arrays(c, "fmi3SetBinary", nvr, vr, values)) END();
     if (scalar_counts(c, "fmi3SetBinary", nvr, nValues))
         (void)cpw_check_set(c, -1, -1, vr, nvr, "Binary");
     END();
@@ -288,21 +290,18 @@ fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], si
 
 /* ====================================================================== dependencies */
 
-/* No output depends directly on an input (an output changes only in doStep), as the
- * modelDescription's <ModelStructure> says (dependencies=""). */
+/* Per-element dependency information is not provided (providesPerElementDependencies is
+ * false in the modelDescription, the default): the dependencies are those of <ModelStructure>
+ * (outputs: none on the inputs in Step Mode; initial unknowns: all). Both calls are refused. */
+#define NO_DEPENDENCIES "this FMU does not provide per-element dependencies " \
+    "(providesPerElementDependencies=false); read <ModelStructure>"
+
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance,
                                                fmi3ValueReference valueReference,
                                                size_t *nDependencies) {
-    BEGIN(instance, GetNumberOfVariableDependencies);
-    if (nDependencies == NULL || (valueReference >= CPW_N_VARS &&
-                                  valueReference != CPW_VR_TIME)) {
-        cpw_log_error(c, "%s: fmi3GetNumberOfVariableDependencies: %u is not a value reference "
-                      "of this FMU (or nDependencies is NULL)", CPW_MODEL_NAME,
-                      (unsigned)valueReference);
-        END();
-    }
-    *nDependencies = 0;
-    END();
+    (void)valueReference;
+    if (nDependencies != NULL) *nDependencies = 0;
+    return unsupported(instance, "fmi3GetNumberOfVariableDependencies", NO_DEPENDENCIES);
 }
 
 fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
@@ -311,14 +310,9 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
                                        size_t elementIndicesOfIndependents[],
                                        fmi3DependencyKind dependencyKinds[],
                                        size_t nDependencies) {
-    BEGIN(instance, GetVariableDependencies);
-    (void)elementIndicesOfDependent, (void)independents, (void)elementIndicesOfIndependents;
-    (void)dependencyKinds;
-    if (nDependencies != 0 || (dependent >= CPW_N_VARS && dependent != CPW_VR_TIME))
-        cpw_log_error(c, "%s: fmi3GetVariableDependencies: variable %u has no dependencies "
-                      "(nDependencies must be 0, got %u)", CPW_MODEL_NAME, (unsigned)dependent,
-                      (unsigned)nDependencies);
-    END();
+    (void)dependent, (void)elementIndicesOfDependent, (void)independents;
+    (void)elementIndicesOfIndependents, (void)dependencyKinds, (void)nDependencies;
+    return unsupported(instance, "fmi3GetVariableDependencies", NO_DEPENDENCIES);
 }
 
 /* ====================================================================== FMI: FMU state */
