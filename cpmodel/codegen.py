@@ -23,7 +23,7 @@ from typing import Any
 
 import casadi as ca
 
-from cpmodel.errors import CPWalkError, InvalidParameterError
+from cpmodel.errors import CompilerUnavailableError, InvalidParameterError
 
 __all__ = [
     "CompiledEventLoop",
@@ -34,10 +34,6 @@ __all__ = [
     "compile_source",
     "have_compiler",
 ]
-
-
-class CompilerUnavailableError(CPWalkError, RuntimeError):
-    """No working C compiler was found (set ``$CC``)."""
 
 
 def cache_dir() -> Path:

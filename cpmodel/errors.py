@@ -7,10 +7,14 @@ cpwalk.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 __all__ = [
     "CPWalkError",
+    "CampaignEnvironmentError",
+    "CompilerUnavailableError",
+    "FMUBuildError",
     "FMUCallError",
     "InvalidParameterError",
     "InvalidPlanError",
@@ -58,6 +62,32 @@ class InvalidPlanError(InvalidParameterError):
 
 class SimulationError(CPWalkError, RuntimeError):
     """A simulation could not be carried out (e.g. it produced non-finite values)."""
+
+
+class CompilerUnavailableError(CPWalkError, RuntimeError):
+    """No working C compiler was found (set ``$CC``), or compiling failed."""
+
+
+class FMUBuildError(CPWalkError, RuntimeError):
+    """Building, post-processing or validating an FMU failed.
+
+    Parameters
+    ----------
+    model : str
+        The FMU model.
+    problems : sequence of str
+        What went wrong (e.g. fmpy's validation problems), kept as ``.problems``.
+    """
+
+    def __init__(self, model: str, problems: Sequence[str]) -> None:
+        self.model = model
+        self.problems = list(problems)
+        super().__init__(f"FMU {model}: " + "; ".join(self.problems))
+
+
+class CampaignEnvironmentError(CPWalkError, RuntimeError):
+    """A worker cannot run the campaign as the client would (version, sources, compiler), or
+    no worker is left to run it."""
 
 
 class FMUCallError(CPWalkError, RuntimeError):

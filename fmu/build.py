@@ -58,13 +58,13 @@ import subprocess
 import sys
 import tempfile
 import zipfile
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree as ET
 
-from cpmodel.errors import CPWalkError, InvalidParameterError
+from cpmodel.errors import CPWalkError, FMUBuildError, InvalidParameterError
 from fmu.interface import UNITS, variables_of
 from fmu.model_description import BASE_UNITS as _BASE_UNITS
 from fmu.model_description import (
@@ -108,23 +108,6 @@ _CAPABILITIES = {
 _SHIM_PLATFORM = "linux64"
 _FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _REAL_SUFFIX = "_pythonfmu"
-
-
-class FMUBuildError(CPWalkError, RuntimeError):
-    """Building, post-processing or validating an FMU failed.
-
-    Parameters
-    ----------
-    model : str
-        The FMU model.
-    problems : sequence of str
-        What went wrong (e.g. fmpy's validation problems), kept as ``.problems``.
-    """
-
-    def __init__(self, model: str, problems: Sequence[str]) -> None:
-        self.model = model
-        self.problems = list(problems)
-        super().__init__(f"FMU {model}: " + "; ".join(self.problems))
 
 
 def _check_model(model: str) -> str:

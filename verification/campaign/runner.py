@@ -55,7 +55,7 @@ import dask
 from distributed import Client, Future, KilledWorker, LocalCluster, as_completed, wait
 from tqdm import tqdm
 
-from cpmodel.errors import CPWalkError
+from cpmodel.errors import CampaignEnvironmentError
 from verification.campaign.report import write_report
 from verification.campaign.results import (
     done_samples,
@@ -74,10 +74,6 @@ __all__ = ["EMBEDDED_CONFIG", "CampaignEnvironmentError", "CampaignRun", "build_
 #: sampling the stack every 10 ms, a debugging aid that costs the samples' Python parts).
 EMBEDDED_CONFIG = {"distributed.scheduler.allowed-failures": 0,
                    "distributed.worker.profile.enabled": False}
-
-
-class CampaignEnvironmentError(CPWalkError, RuntimeError):
-    """A worker cannot run the campaign as the client would (version, sources, compiler)."""
 
 
 @dataclass(frozen=True)
