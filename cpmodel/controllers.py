@@ -65,6 +65,11 @@ class ControllerOutput:
     projection_case: int
     foot_left_yaw: float = 0.0
     foot_right_yaw: float = 0.0
+    #: Landing (x, y) [m] and duration [s] of the step being swung (in double support: of
+    #: the next step), as adjusted online (``next_foot_x/y``, ``step_duration``); None for
+    #: a controller without them.
+    next_foot: np.ndarray | None = None
+    step_duration: float | None = None
 
 
 @cache
@@ -220,6 +225,8 @@ class CapturePointController:
             projection_case=round(float(out[4][0])),
             foot_left_yaw=float(fl[3]),
             foot_right_yaw=float(fr[3]),
+            next_foot=out[13].copy(),
+            step_duration=float(out[14][0]),
         )
 
 

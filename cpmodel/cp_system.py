@@ -89,6 +89,7 @@ __all__ = [
     "PARAMETER_NAMES",
     "RECORD_FIELDS",
     "STATE_SIZE",
+    "SWING_RETARGET_BANDWIDTH",
     "TIME_EPS",
     "WINDOW",
     "StateLayout",
@@ -112,6 +113,12 @@ __all__ = [
 ]
 
 TIME_EPS = 1e-9  # [s] a time within this of a phase start belongs to the new phase
+#: Bandwidth [rad/s] of the critically damped filter the re-targeted landing follows the step
+#: adjuster's target with (:func:`build_cp_step_adjust`; speed and acceleration bounded by
+#: ``adjust_max_foot_speed`` and ``adjust_max_foot_accel``).
+SWING_RETARGET_BANDWIDTH = 30.0
+#: Longest time step [s] of that filter (a longer gap since its last update is cut to it).
+_MAX_FILTER_STEP = 0.01
 #: Number of phases held in the controller state (the current one and W - 1 upcoming).
 WINDOW = 8
 #: Relative tolerance of repeated / collinear hull vertices (as cpmodel.polygon).
@@ -126,7 +133,8 @@ PARAMETER_NAMES: tuple[str, ...] = (
     # step adjustment (cpmodel.step_adjust)
     "step_adjustment", "max_step_length", "min_step_width", "max_step_width", "min_step_time",
     "max_step_time", "adjust_weight_step", "adjust_weight_offset", "adjust_weight_time",
-    "adjust_deadband", "adjust_lock_time",
+    "adjust_deadband", "adjust_lock_time", "adjust_zmp_margin", "adjust_max_foot_speed",
+    "adjust_max_foot_accel",
 )  # fmt: skip
 
 #: Fields of a phase record (what a plan source provides per phase).
@@ -142,7 +150,8 @@ DERIVED_FIELDS: tuple[str, ...] = (
 #: Outputs of ``cp_controller`` after ``x_next``, in order.
 OUTPUT_NAMES: tuple[str, ...] = (
     "cp", "zmp_desired", "zmp_cmd", "projection_case", "cp_desired", "cp_ref", "dT",
-    "foot_left", "foot_right", "support", "step_index", "walking_done",
+    "foot_left", "foot_right", "support", "step_index", "walking_done", "next_foot",
+    "step_duration",
 )  # fmt: skip
 
 _NR, _ND = len(RECORD_FIELDS), len(DERIVED_FIELDS)
@@ -199,9 +208,11 @@ class StateLayout:
     def adjust(self) -> slice:
         """Step adjustment (:func:`build_cp_step_adjust`): the shift of the plan's later
         footholds (2), and the current phase's planned landing of the swing foot (2),
-        duration (1) and end-of-step CP (2), as the phase started."""
+        duration (1) and end-of-step CP (2), as the phase started, and the velocity of the
+        re-targeted landing (2, zero at the phase start) and the time of its last update (1,
+        the phase's start time at its start)."""
         start = self.vertices.stop + 2
-        return slice(start, start + 7)
+        return slice(start, start + 10)
 
     @property
     def edges(self) -> slice:
@@ -622,7 +633,8 @@ def _pack(
 ) -> ca.SX:  # fmt: skip
     rows = _derive(records, feet_start, t_start0, cp_start0, p)
     rec0 = records[0]
-    nominal = ca.vertcat(shift, _landing(rec0), rec0[_R["duration"]], rows[0][3:5])
+    nominal = ca.vertcat(shift, _landing(rec0), rec0[_R["duration"]], rows[0][3:5],
+                         ca.SX.zeros(2), t_start0)
     verts, nv = build_support_polygon(lay.max_vertices)(
         rec0[_R["support"]], feet_start[0:3], feet_start[3:6], p[_P["foot_length"]],
         p[_P["foot_width"]],
@@ -779,12 +791,17 @@ def build_cp_period_targets(window: int = WINDOW) -> ca.Function:
     feet_start = x[lay.feet_start]
     fl, fr = build_swing_feet()(rec0[_R["support"]], tau, T0, feet_start, rec0[2:8],
                                 rec0[_R["swing_height"]])  # fmt: skip
+    # the step of the swing: this phase's in single support, else the next phase's
+    double0 = rec0[_R["support"]] < 0.5
+    rec1 = records[1]
+    next_foot = _sel(double0, _landing(rec1), _landing(rec0))
+    step_duration = _sel(double0, rec1[_R["duration"]], T0)
     outs = [cp_des, dT, w, cp_ref, fl, fr, rec0[_R["support"]], x[lay.phase],
-            _sel(final0, 1.0, 0.0)]  # fmt: skip
+            _sel(final0, 1.0, 0.0), next_foot, step_duration]  # fmt: skip
     return ca.Function(
         "cp_period_targets", [x, t, p], outs, ["x", "t", "p"],
         ["cp_desired", "dT", "omega", "cp_ref", "foot_left", "foot_right", "support",
-         "step_index", "walking_done"], {"cse": True},
+         "step_index", "walking_done", "next_foot", "step_duration"], {"cse": True},
     )  # fmt: skip
 
 
@@ -802,12 +819,14 @@ def build_cp_control_output(window: int = WINDOW) -> ca.Function:
     x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
     com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
     p = ca.MX.sym("p", len(PARAMETER_NAMES))
-    cp_des, dT, w, cp_ref, fl, fr, support, k, done = build_cp_period_targets(window)(x, t, p)
+    cp_des, dT, w, cp_ref, fl, fr, support, k, done, foot_next, t_step = (
+        build_cp_period_targets(window)(x, t, p))
     verts = ca.reshape(x[lay.vertices], 2, m)
     edges = x[lay.edges]  # the polygon's per-phase constants
     cp, p_d, p_p, case = _law_and_projection(com, vel, cp_des, dT, w, verts, x[lay.n_vertices],
                                              ca.reshape(edges[: 2 * m], 2, m), edges[2 * m])
-    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done]
+    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done, foot_next,
+            t_step]
     return ca.Function(
         "cp_control_output", [x, t, com, vel, p], outs, ["x", "t", "com", "com_vel", "p"],
         list(OUTPUT_NAMES),
@@ -900,13 +919,14 @@ def _step_adjust_zmp_expr(
     lay: StateLayout, x: ca.SX, t: ca.SX, com: ca.SX, vel: ca.SX, p: ca.SX
 ) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
     """``(omega, cp, tau, zmp_desired)`` of :func:`build_cp_step_adjust`: the ZMP the ankle
-    can hold is CPS's ZMP (12) for the planned end-of-step CP (before its projection)."""
+    can hold is CPS's ZMP (12) for the planned end-of-step CP (before its projection), with
+    the remaining time of the step as adjusted so far."""
     w = _omega(p)
-    adj = x[lay.adjust]
-    t_n, eos_n = adj[4], adj[5:7]
+    eos_n = x[lay.adjust][5:7]
+    t_now = _unpack_records(lay, x)[0][_R["duration"]]
     cp = build_capture_point()(com, vel, w)
     tau = t - _unpack_derived(lay, x)[0][_D["t_start"]]
-    dT = ca.fmax(t_n - tau, p[_P["dT_min"]])
+    dT = ca.fmax(t_now - tau, p[_P["dT_min"]])
     return w, cp, tau, build_cp_control_law()(cp, eos_n, w, dT)
 
 
@@ -955,12 +975,31 @@ def _build_cp_step_adjust_core(window: int) -> ca.Function:
     weights = ca.vertcat(*(p[_P[n]] for n in ("adjust_weight_step", "adjust_weight_offset",
                                                "adjust_weight_time")))  # fmt: skip
     verts, nv = x[lay.vertices], x[lay.n_vertices]
-    landing, duration, _ = build_step_adjuster()(
-        stance, swing_left, landing_n, eos_n, p_c, cp, tau, t_n, w,
+    # the ankle's ZMP: within the stance sole shrunk by adjust_zmp_margin (its frame)
+    rel = _rot(-stance[2], p_c - stance[:2])
+    margin = p[_P["adjust_zmp_margin"]]
+    half = ca.vertcat(ca.fmax(0.5 * p[_P["foot_length"]] - margin, 0.0),
+                      ca.fmax(0.5 * p[_P["foot_width"]] - margin, 0.0))  # fmt: skip
+    p_a = stance[:2] + _rot(stance[2], ca.fmin(ca.fmax(rel, -half), half))
+    target, duration_q, _ = build_step_adjuster()(
+        stance, swing_left, landing_n, eos_n, p_a, cp, tau, t_n, w,
         _sel(p[_P["step_adjustment"]] > 1.5, 1.0, 0.0), limits, weights,
         p[_P["adjust_deadband"]], p[_P["adjust_lock_time"]],
     )  # fmt: skip
-    delta = landing - _landing(rec0)
+    # the landing follows the adjuster's target critically damped (bandwidth
+    # SWING_RETARGET_BANDWIDTH), its acceleration and speed bounded
+    landing0, v0 = _landing(rec0), adj[7:9]
+    ts = ca.fmin(ca.fmax(t - adj[9], 0.0), _MAX_FILTER_STEP)  # time since the last update
+    wf = SWING_RETARGET_BANDWIDTH
+    acc = wf * wf * (target - landing0) - 2.0 * wf * v0
+    acc = acc * ca.fmin(1.0, p[_P["adjust_max_foot_accel"]] / ca.fmax(ca.norm_2(acc), 1e-300))
+    v1 = v0 + ts * acc
+    v1 = v1 * ca.fmin(1.0, p[_P["adjust_max_foot_speed"]] / ca.fmax(ca.norm_2(v1), 1e-300))
+    landing = landing0 + ts * v1
+    # the step's end moves at most as fast as time: the swing's phase tau / T never goes back
+    t_cur = rec0[_R["duration"]]
+    duration = t_cur + ca.fmin(ca.fmax(duration_q - t_cur, -ts), ts)
+    delta = landing - landing0
     # the landing foot: x/y of the right foot (stance left) or of the left foot
     new0 = ca.vertcat(rec0[0], duration,
                       _sel(stance_left, rec0[2:4], landing), rec0[4],
@@ -981,7 +1020,7 @@ def _build_cp_step_adjust_core(window: int) -> ca.Function:
     new_rows = _derive(new_records, feet_start, row0[_D["t_start"]], row0[1:3], p)
     margin = build_polygon_margin(m)(new_rows[0][5:7], ca.reshape(verts, 2, m), nv)
     x_next = ca.vertcat(x[lay.phase], feet_start, *new_records, *new_rows, verts, nv, margin,
-                        shift + delta, adj[2:], x[lay.edges])  # fmt: skip
+                        shift + delta, adj[2:7], v1, t, x[lay.edges])  # fmt: skip
     return ca.Function("cp_step_adjust_core", [x, t, com, vel, p, p_c], [x_next],
                        ["x", "t", "com", "com_vel", "p", "zmp_ankle"], ["x_next"],
                        {"cse": True})  # fmt: skip

@@ -173,6 +173,10 @@ class GaitParameters:
         Predicted CP error below which nothing moves [m].
     adjust_lock_time : float
         Last part of a swing with the foothold frozen [s].
+    adjust_zmp_margin : float
+        The ankle's ZMP assumed this far inside the stance sole's edges [m].
+    adjust_max_foot_speed, adjust_max_foot_accel : float
+        Bounds on the re-targeted landing's speed [m/s] and acceleration [m/s^2].
     """
 
     n_steps: int = 5
@@ -204,6 +208,9 @@ class GaitParameters:
     adjust_weight_time: float = 0.1
     adjust_deadband: float = 0.005
     adjust_lock_time: float = 0.1
+    adjust_zmp_margin: float = 0.04
+    adjust_max_foot_speed: float = 1.0
+    adjust_max_foot_accel: float = 10.0
 
     def __post_init__(self) -> None:
         # every range and cross rule: the one parameter table (cpmodel.parameters)
@@ -278,7 +285,9 @@ _ADJUST_CODES = {"fixed": 0, "location": 1, "timing": 2}
 _SWING_CODES = {"right": 0, "left": 1}
 _ADJUST_FIELDS = ("max_step_length", "min_step_width", "max_step_width", "min_step_time",
                   "max_step_time", "adjust_weight_step", "adjust_weight_offset",
-                  "adjust_weight_time", "adjust_deadband", "adjust_lock_time")  # fmt: skip
+                  "adjust_weight_time", "adjust_deadband", "adjust_lock_time",
+                  "adjust_zmp_margin", "adjust_max_foot_speed",
+                  "adjust_max_foot_accel")  # fmt: skip
 
 
 def controller_parameter_values(

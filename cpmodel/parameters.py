@@ -327,6 +327,16 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("adjust_lock_time", "Real", "s", 0.1, "step adjuster: the last part of a swing "
               "in which the foothold is frozen, and the shortest remaining swing", _ADJ,
               Range(0.0, 10.0)),
+    # --- appended (issue 10, the biped): what the ankle holds and how fast a swing re-targets
+    Parameter("adjust_zmp_margin", "Real", "m", 0.04, "step adjuster: the ZMP the ankle is "
+              "assumed to hold stays this far inside the stance sole's edges (a ZMP at the "
+              "edge tips the foot)", _ADJ, Range(0.0, 1.0)),
+    Parameter("adjust_max_foot_speed", "Real", "m/s", 1.0, "step adjuster: largest speed of "
+              "the re-targeted landing (the swing foot's extra speed)", _ADJ,
+              Range(0.0, 100.0, low_inclusive=False)),
+    Parameter("adjust_max_foot_accel", "Real", "m/s2", 10.0, "step adjuster: largest "
+              "acceleration of the re-targeted landing", _ADJ,
+              Range(0.0, 1000.0, low_inclusive=False)),
     # --- dataclass-only -------------------------------------------------------------------
     Parameter("Ts", "Real", "s", 0.001, "control period of the in-process plant (the FMUs "
               "take the communication step instead)", ("LipPlantParameters",), _DURATION),

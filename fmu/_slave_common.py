@@ -71,6 +71,7 @@ from fmu.interface import CONTROLLER_MODELS, Variable, variables_of
 
 __all__ = [
     "CONTROLLER_OUTPUT_NAMES",
+    "STEP_OUTPUT_NAMES",
     "TIME_TOLERANCE",
     "CPWalkSlave",
     "ControllerSlave",
@@ -92,6 +93,11 @@ CONTROLLER_OUTPUT_NAMES: tuple[str, ...] = (
     "foot_left_x", "foot_left_y", "foot_left_z", "foot_right_x", "foot_right_y", "foot_right_z",
     "support", "step_index", "walking_done", "projection_case", "foot_left_yaw", "foot_right_yaw",
 )  # fmt: skip
+
+
+#: Outputs of the adjusted step (:attr:`~cpmodel.controllers.ControllerOutput.next_foot`,
+#: ``step_duration``), CapturePointController only.
+STEP_OUTPUT_NAMES: tuple[str, ...] = ("next_foot_x", "next_foot_y", "step_duration")
 
 
 def value_references(model: str) -> dict[str, int]:
@@ -593,6 +599,9 @@ class ControllerSlave(CPWalkSlave):
         self._in_com = (vr["com_x"], vr["com_y"], vr["com_vx"], vr["com_vy"])
         self._in_all = (*self._in_com, vr["zmp_x"], vr["zmp_y"])
         self._write_outputs = output_writer(vr, CONTROLLER_OUTPUT_NAMES)
+        # the adjusted step (issue 10): outputs of the controllers that have them
+        self._step_vrs = (tuple(vr[n] for n in STEP_OUTPUT_NAMES)
+                          if all(n in vr for n in STEP_OUTPUT_NAMES) else None)  # fmt: skip
 
     def _compute(self, t: float) -> bool:
         """Outputs at ``t`` from the current inputs; False (logged) if refused."""
@@ -604,11 +613,16 @@ class ControllerSlave(CPWalkSlave):
             return False
         com, vel = self._com, self._vel
         com[0], com[1], vel[0], vel[1] = cx, cy, vx, vy
-        out = controller_output_values(self._ctrl.step(t, com, vel))
+        o = self._ctrl.step(t, com, vel)
+        out = controller_output_values(o)
         s = sum(out)
         if s - s != 0.0:
             return self._reject_nonfinite_outputs(t)
         self._write_outputs(v, out)
+        if self._step_vrs is not None and o.next_foot is not None:
+            i_x, i_y, i_t = self._step_vrs
+            v[i_x], v[i_y] = o.next_foot.tolist()
+            v[i_t] = float(o.step_duration)
         self._time = t
         return True
 

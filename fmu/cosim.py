@@ -59,8 +59,11 @@ _EXTRAS = ("walking_done", "projection_case", "foot_left_yaw", "foot_right_yaw")
 _CP_ONLY = ("mode", "cpt_reference", "dT", "dT_min")
 #: Step adjustment (issue 10): CP controller only.
 _ADJUST_ONLY = ("step_adjustment", "adjust_weight_step", "adjust_weight_offset",
-                "adjust_weight_time", "adjust_deadband", "adjust_lock_time")  # fmt: skip
-_BIPED_EXTRAS = ("fallen", "torso_tilt")
+                "adjust_weight_time", "adjust_deadband", "adjust_lock_time",
+                "adjust_zmp_margin", "adjust_max_foot_speed", "adjust_max_foot_accel")  # fmt: skip
+_BIPED_EXTRAS = ("fallen", "torso_tilt", "contact_left", "contact_right")
+#: The CP controller's adjusted step (issue 10).
+_CP_EXTRAS = ("next_foot_x", "next_foot_y", "step_duration")
 #: BipedParameters fields -> BipedPlant FMU parameters (the other fields keep their defaults).
 _BIPED_FMU_PARAMETERS = {"com_height": "com_height", "gravity": "gravity",
                          "foot_length": "foot_length", "foot_width": "foot_width",
@@ -220,6 +223,8 @@ def build_system(
     rec = [(c, "plant", c) for c in _PLANT_OUT]
     rec += [(c, "controller", c) for c in CSV_COLUMNS[7:]]
     rec += [(c, "controller", c) for c in _EXTRAS]
+    if model == "CapturePointController" and columns is not None:  # on request only
+        rec += [(c, "controller", c) for c in _CP_EXTRAS if c in columns]
     rec += [(c, "plant", c) for c in ("push_force_x", "push_force_y")]
     if plant_name == "biped":
         rec += [(c, "plant", c) for c in _BIPED_EXTRAS]

@@ -164,6 +164,22 @@ VARIABLES: tuple[Variable, ...] = (
                  _both("output", "input", plants=("BipedPlant",)))
         for side in ("left", "right")
     ),
+    # --- appended (issue 10, the biped): the adjusted step and the plant's touchdown -------
+    Variable("next_foot_x", "Real", "m", "landing x of the step being swung (in double "
+             "support: of the next step), as adjusted online", {"CapturePointController":
+                                                               "output"}),
+    Variable("next_foot_y", "Real", "m", "landing y of the step being swung (in double "
+             "support: of the next step), as adjusted online", {"CapturePointController":
+                                                               "output"}),
+    Variable("step_duration", "Real", "s", "duration of the step being swung (in double "
+             "support: of the next step), as adjusted online", {"CapturePointController":
+                                                               "output"}),
+    *(
+        Variable(f"contact_{side}", "Boolean", "1", f"the {side} sole touches the ground: "
+                 "normal force of its force-torque sensor above contact_force (off below half "
+                 "of it)", {"BipedPlant": "output"})
+        for side in ("left", "right")
+    ),
 )  # fmt: skip
 
 

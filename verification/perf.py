@@ -623,12 +623,14 @@ def _period_before() -> ca.Function:
     x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
     com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
     p = ca.SX.sym("p", f.numel_in(4))
-    cp_des, dT, w, cp_ref, fl, fr, support, k, done = build_cp_period_targets()(x, t, p)
+    cp_des, dT, w, cp_ref, fl, fr, support, k, done, foot_next, t_step = (
+        build_cp_period_targets()(x, t, p))
     cp = build_capture_point()(com, vel, w)
     p_d = build_cp_control_law()(cp, cp_des, w, dT)
     verts = ca.reshape(x[lay.vertices], 2, lay.max_vertices)
     p_p, case = build_projection()(p_d, cp, cp_des, verts, x[lay.n_vertices])
-    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done]
+    outs = [cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done, foot_next,
+            t_step]
     return ca.Function("cp_control_output_before", [x, t, com, vel, p], outs,
                        f.name_in(), f.name_out(), {"cse": True})  # fmt: skip
 

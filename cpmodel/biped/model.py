@@ -121,6 +121,7 @@ BIPED_INPUT_NAMES: tuple[str, ...] = (
 #: DESIGN.md output names of the plant.
 BIPED_OUTPUT_NAMES: tuple[str, ...] = (
     "com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y", "cp_x", "cp_y", "fallen",
+    "contact_left", "contact_right",
 )  # fmt: skip
 
 #: Largest push force the plant accepts, per axis [N].
@@ -197,6 +198,11 @@ class BipedParameters:
         A true COM height below this fraction of ``com_height`` counts as a fall, in (0, 1).
     min_normal_force : float
         A foot whose normal force is below it is unloaded for the ZMP [N].
+    contact_force : float
+        Touchdown threshold of the ``contact_left``/``contact_right`` outputs [N]: a sole is
+        in contact once the normal force of its FT sensor (period mean, foot mass
+        compensated) exceeds it, and until it drops below half of it (hysteresis against
+        the swing foot's inertial spikes).
     """
 
     com_height: float = 0.80
@@ -214,6 +220,7 @@ class BipedParameters:
     fall_tilt: float = math.radians(30.0)
     fall_height_ratio: float = 0.5
     min_normal_force: float = 10.0
+    contact_force: float = 50.0
 
     def __post_init__(self) -> None:
         check_in_range(self.com_height, "com_height", *COM_HEIGHT_RANGE, "m")
@@ -247,6 +254,7 @@ class BipedParameters:
         check_in_range(self.fall_height_ratio, "fall_height_ratio", 0.0, 1.0,
                        low_inclusive=False, high_inclusive=False)  # fmt: skip
         check_nonnegative(self.min_normal_force, "min_normal_force", "N")
+        check_positive(self.contact_force, "contact_force", "N")
 
     @property
     def omega(self) -> float:
@@ -367,6 +375,8 @@ class BipedOutputs:
     zmp: np.ndarray  # (2,) from the FT sensors [m]
     cp: np.ndarray  # (2,) com + com_vel / omega [m]
     fallen: bool
+    contact_left: bool = False  # touchdown from the left FT sensor (BipedParameters)
+    contact_right: bool = False
 
     def as_dict(self) -> dict[str, float | bool]:
         """``{name: value}`` for :data:`BIPED_OUTPUT_NAMES`."""
@@ -376,6 +386,7 @@ class BipedOutputs:
             "zmp_x": float(self.zmp[0]), "zmp_y": float(self.zmp[1]),
             "cp_x": float(self.cp[0]), "cp_y": float(self.cp[1]),
             "fallen": bool(self.fallen),
+            "contact_left": bool(self.contact_left), "contact_right": bool(self.contact_right),
         }  # fmt: skip
 
 

@@ -77,6 +77,12 @@ tool-chain user who steps the FMU with nothing connected sees it stand, and one 
 a controller gets exactly what the controller commands. The flag is part of the state
 (:meth:`BipedPlant.stance_hold`).
 
+Touchdown: ``contact_left``/``contact_right`` (:attr:`BipedOutputs.contact_left`) come from the
+FT sensors alone: a sole is in contact once its normal force (the period mean, the foot's
+mass below the sensor compensated) exceeds ``contact_force`` (default 50 N, a tenth of the
+robot's weight) and until it drops below half of it; a controller can compare them with its
+planned support to see an early or a late touchdown.
+
 Falls: ``fallen`` latches when the torso tilt exceeds ``fall_tilt`` (default 30°) or the true
 COM drops below ``fall_height_ratio`` × ``com_height`` (default 0.5) (both independent of the
 feet's and the torso's yaw; the measured ZMP and the ground truth use the soles' actual
@@ -87,7 +93,8 @@ then frozen and the simulation goes on without NaN. A numerically unstable physi
 State (:meth:`BipedPlant.get_state`): MuJoCo's full integration state (``mjSTATE_INTEGRATION``:
 time, qpos, qvel, act, warm start, ctrl, applied forces, ...), the IK warm start, the ZMP
 controller state, the current and previous IK joint angles, the last sensor sample and
-estimate, the COM-height correction, the fall flag and the stance-hold flag: restoring it
+estimate, the COM-height correction, the fall flag, the stance-hold flag and the contact
+flags: restoring it
 continues bitwise identically.
 """
 
@@ -183,6 +190,7 @@ class BipedPlant:
                ("l_ft_force", "l_ft_torque", "r_ft_force", "r_ft_torque")]  # fmt: skip
         self._wrench_index = np.concatenate([np.arange(a, a + 3) for a in adr])
         self._fallen = False
+        self._contact = np.zeros(2, dtype=bool)  # touchdown from the FT sensors (left, right)
         self._bad_qacc = 0
         half = 0.5 * p.stance_width
         self._anchors0 = (np.array([0.0, half, 0.0]), np.array([0.0, -half, 0.0]))
@@ -269,6 +277,10 @@ class BipedPlant:
         self._meas[:] = self._estimator.measure(
             self._wrench, d.qpos[3:7], d.qvel[3:6], d.qpos[7:], d.qvel[6:], support, anchors
         )
+        # touchdown: on above contact_force, off below half of it
+        fz, on = self._meas[8:10], self.params.contact_force
+        c = self._contact
+        c[:] = np.where(c, fz >= 0.5 * on, fz > on)
 
     def _check_physics(self) -> None:
         d = self.data
@@ -342,6 +354,7 @@ class BipedPlant:
             com=com, com_vel=vel, zmp=self._meas[6:8].copy(),
             cp=self._capture_point(com, vel),
             fallen=self._fallen,
+            contact_left=bool(self._contact[0]), contact_right=bool(self._contact[1]),
         )  # fmt: skip
 
     def estimate(self) -> dict[str, np.ndarray]:
@@ -473,7 +486,7 @@ class BipedPlant:
     def state_size(self) -> int:
         """Length of :meth:`get_state`."""
         m = self.model
-        return self._mj_state_size + m.nq + ZmpController.STATE_SIZE + 3 * m.nu + 12 + 10 + 3
+        return self._mj_state_size + m.nq + ZmpController.STATE_SIZE + 3 * m.nu + 12 + 10 + 5
 
     def get_state(self) -> np.ndarray:
         """The full plant state as a flat float64 array (see module docstring)."""
@@ -484,6 +497,7 @@ class BipedPlant:
             mj, self._ik.data.qpos, self._zmp_ctrl.get_state(), self._q_des, self._q_des_prev,
             self._ff_prev, self._wrench, self._meas,
             [self._com_z, 1.0 if self._fallen else 0.0, 1.0 if self._hold else 0.0],
+            self._contact.astype(float),
         ])  # fmt: skip
 
     def set_state(self, state: np.ndarray) -> None:
@@ -514,6 +528,7 @@ class BipedPlant:
         self._com_z = float(s[k + 10])
         self._fallen = bool(s[k + 11] > 0.5)
         self._hold = bool(s[k + 12] > 0.5)
+        self._contact[:] = s[k + 13 : k + 15] > 0.5
         self._bad_qacc = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
 
     def reset(self) -> None:

@@ -3,6 +3,7 @@ r"""Closed loop of a step-wise controller and the multibody biped, in process.""
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -48,13 +49,18 @@ def simulate_biped(
     """Closed loop of a step-wise controller and :class:`BipedPlant`, in process.
 
     Per 1 ms macro step (DESIGN.md order): read the plant outputs, ``controller.step``, plant
-    step with the commands (and the push) held. Columns: the DESIGN.md schema of
+    step with the commands (and the push) held. The feet, ``support`` and ``step_index``
+    columns are the plan's (bit for bit the controller's with fixed footholds) or, with
+    ``step_adjustment``, the controller's adjusted commands. Columns: the DESIGN.md schema of
     :mod:`cpmodel.simulation` (built by its ``schema_columns``), plus ``projection_case``,
     ``push_force_x/y``, ``walking_done``, ``fallen``, the true COM ``com_true_x/y/z``, the
     true torso tilt ``torso_tilt`` [rad], the true sole centres
     ``sole_left_x/y/z``, ``sole_right_x/y/z`` and yaws ``sole_left_yaw``, ``sole_right_yaw``
-    [rad] (:func:`~cpmodel.biped.soles.sole_yaw`), and the commanded sole yaws
-    ``foot_left_yaw``, ``foot_right_yaw`` [rad] (the controller's outputs, plant inputs).
+    [rad] (:func:`~cpmodel.biped.soles.sole_yaw`), the commanded sole yaws
+    ``foot_left_yaw``, ``foot_right_yaw`` [rad] (the controller's outputs, plant inputs),
+    the CP controller's adjusted step ``next_foot_x/y`` [m] and ``step_duration`` [s] (NaN
+    for the preview controller) and the plant's touchdown flags ``contact_left``,
+    ``contact_right`` (0/1, from its FT sensors).
 
     Parameters
     ----------
@@ -94,8 +100,11 @@ def simulate_biped(
     cpd, cpr = np.zeros((n, 2)), np.zeros((n, 2))
     dts = np.zeros(n)
     case = np.zeros(n, dtype=int)
-    # fallen, com_true (3), tilt, sole_left (3), sole_right (3), sole yaws (2), foot yaws (2)
-    extra = np.zeros((n, 15))
+    # fallen, com_true (3), tilt, sole_left (3), sole_right (3), sole yaws (2), foot yaws (2),
+    # next foot (2), step duration, contacts (2)
+    extra = np.zeros((n, 20))
+    # the controller's feet (x, y, z, yaw each) and support, step index, walking_done
+    feet, phase = np.zeros((n, 8)), np.zeros((n, 3), dtype=int)
     qpos = np.zeros((n, plant.model.nq)) if record_qpos else None
     d = plant.data
     torso, (sole_left, sole_right) = plant.torso_body, plant.sole_sites
@@ -117,6 +126,14 @@ def simulate_biped(
         extra[k, 11] = sole_yaw(d.site_xmat[sole_left])
         extra[k, 12] = sole_yaw(d.site_xmat[sole_right])
         extra[k, 13], extra[k, 14] = o.foot_left_yaw, o.foot_right_yaw
+        if o.next_foot is not None:
+            extra[k, 15:17], extra[k, 17] = o.next_foot, o.step_duration
+        else:
+            extra[k, 15:18] = np.nan
+        extra[k, 18], extra[k, 19] = y.contact_left, y.contact_right
+        feet[k, 0:3], feet[k, 3], feet[k, 4:7], feet[k, 7] = (o.foot_left, o.foot_left_yaw,
+                                                              o.foot_right, o.foot_right_yaw)
+        phase[k] = o.support, o.step_index, o.walking_done
         if qpos is not None:
             qpos[k] = d.qpos
         if y.fallen and fall_row is None:
@@ -135,6 +152,11 @@ def simulate_biped(
     sl = slice(0, last)
     t, rec, forces = t[sl], rec[sl], forces[sl]
     samples = plan.sample(t)
+    if plan.params.step_adjustment != "fixed":  # the adjusted feet and support, as commanded
+        f, ph = feet[sl], phase[sl]
+        samples = replace(samples, foot_left=f[:, 0:3], foot_left_yaw=f[:, 3],
+                          foot_right=f[:, 4:7], foot_right_yaw=f[:, 7], support=ph[:, 0],
+                          step_index=ph[:, 1], walking_done=ph[:, 2].astype(bool))  # fmt: skip
     cols = schema_columns(t, rec[:, 0:2].T, rec[:, 2:4].T, rec[:, 4:6].T, rec[:, 6:8].T,
                     rec[:, 8:10].T, rec[:, 10:12].T, cpd[sl], cpr[sl], dts[sl], samples,
                     forces)  # fmt: skip
@@ -149,6 +171,10 @@ def simulate_biped(
     for i, name in enumerate(("sole_left_yaw", "sole_right_yaw", "foot_left_yaw",
                               "foot_right_yaw")):  # fmt: skip
         cols[name] = ex[:, 11 + i].copy()
+    for i, name in enumerate(("next_foot_x", "next_foot_y", "step_duration")):
+        cols[name] = ex[:, 15 + i].copy()
+    cols["contact_left"] = ex[:, 18].astype(int)
+    cols["contact_right"] = ex[:, 19].astype(int)
     name = {"cpt": "CPT", "cps": "CPS", "preview": "PREVIEW"}[controller.lower()]
     return SimulationResult(
         controller=name, columns=cols, plan=plan, Ts=ts,

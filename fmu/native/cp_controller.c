@@ -289,8 +289,8 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
 static int compute(cpw_instance *c, double t) {
     ctrl_t *m = (ctrl_t *)c->model;
     double com[2], vel[2], cp[2], p_d[2], p_p[2], pcase, cp_des[2], cp_ref[2], dT;
-    double fl[4], fr[4], support, step_index, done, hold = 0.0;
-    double *outs[12];
+    double fl[4], fr[4], support, step_index, done, foot_next[2], t_step, hold = 0.0;
+    double *outs[14];
     char v[48];
     int j;
     if (!isfinite(t)) {
@@ -315,13 +315,13 @@ static int compute(cpw_instance *c, double t) {
     m->arg[5] = plan_row(m, m->x[0]);
     outs[0] = cp, outs[1] = p_d, outs[2] = p_p, outs[3] = &pcase, outs[4] = cp_des;
     outs[5] = cp_ref, outs[6] = &dT, outs[7] = fl, outs[8] = fr, outs[9] = &support;
-    outs[10] = &step_index, outs[11] = &done;
+    outs[10] = &step_index, outs[11] = &done, outs[12] = foot_next, outs[13] = &t_step;
     if (hold != 0.0) { /* x' = x: the outputs alone, (x, t, com, com_vel, p) */
-        for (j = 0; j < 12; ++j) m->res[j] = outs[j];
+        for (j = 0; j < 14; ++j) m->res[j] = outs[j];
         cp_control_output(m->arg, m->res, m->iw, m->w, 0);
     } else {
         m->res[0] = m->xn;
-        for (j = 0; j < 12; ++j) m->res[1 + j] = outs[j];
+        for (j = 0; j < 14; ++j) m->res[1 + j] = outs[j];
         cp_controller(m->arg, m->res, m->iw, m->w, 0);
     }
     if (hold == 0.0) { /* the plan advances one phase per period: t past the next phase too
@@ -362,6 +362,10 @@ static int compute(cpw_instance *c, double t) {
     c->r[VR_foot_right_x] = fr[0], c->r[VR_foot_right_y] = fr[1], c->r[VR_foot_right_z] = fr[2];
 #ifdef VR_foot_left_yaw
     c->r[VR_foot_left_yaw] = fl[3], c->r[VR_foot_right_yaw] = fr[3];
+#endif
+#ifdef VR_next_foot_x
+    c->r[VR_next_foot_x] = foot_next[0], c->r[VR_next_foot_y] = foot_next[1];
+    c->r[VR_step_duration] = t_step;
 #endif
     c->i[VR_support] = (int)lround(support);
     c->i[VR_step_index] = (int)lround(step_index);

@@ -84,6 +84,7 @@ _COM_VX, _COM_VY = _VR["com_vx"], _VR["com_vy"]
 _ZMP_X, _ZMP_Y = _VR["zmp_x"], _VR["zmp_y"]
 _CP_X, _CP_Y = _VR["cp_x"], _VR["cp_y"]
 _FALLEN, _TILT = _VR["fallen"], _VR["torso_tilt"]
+_CONTACT_L, _CONTACT_R = _VR["contact_left"], _VR["contact_right"]
 #: Value references of the inputs in :data:`cpmodel.biped.BIPED_INPUT_NAMES` order.
 _INPUTS = tuple(_VR[n] for n in _biped.BIPED_INPUT_NAMES)
 _SUPPORT_INDEX = _biped.BIPED_INPUT_NAMES.index("support")
@@ -183,6 +184,7 @@ class BipedPlant(CPWalkSlave):
         v[_ZMP_X], v[_ZMP_Y] = y.zmp.tolist()
         v[_CP_X], v[_CP_Y] = y.cp.tolist()
         v[_FALLEN] = bool(y.fallen)
+        v[_CONTACT_L], v[_CONTACT_R] = bool(y.contact_left), bool(y.contact_right)
         v[_TILT] = math.acos(min(1.0, max(-1.0, float(self._xmat[self._torso, 8]))))
 
     def _periods(self, h: float) -> int:
