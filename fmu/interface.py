@@ -30,6 +30,10 @@ __all__ = [
     "variables_of",
 ]
 
+#: Parameters of the table appended after the signals of issue 10 (the biped): registered
+#: after them, so that the value references of every earlier variable stay as they were.
+_LATE_PARAMETERS = ("adjust_zmp_margin", "adjust_max_foot_speed", "adjust_max_foot_accel")
+
 Causality = Literal["input", "output", "parameter"]
 VarType = Literal["Real", "Integer", "Boolean", "String"]
 
@@ -155,6 +159,7 @@ VARIABLES: tuple[Variable, ...] = (
         Variable(p.name, p.type, p.unit, p.description,
                  {m: "parameter" for m in MODEL_NAMES if m in p.models}, p.default)
         for p in PARAMETERS if any(m in p.models for m in MODEL_NAMES)
+        and p.name not in _LATE_PARAMETERS
     ),
     # --- signals appended after the parameters (issue 15; value references stay stable) ---
     *(
@@ -179,6 +184,12 @@ VARIABLES: tuple[Variable, ...] = (
                  "normal force of its force-torque sensor above contact_force (off below half "
                  "of it)", {"BipedPlant": "output"})
         for side in ("left", "right")
+    ),
+    # parameters appended after the signals above (value references stay stable)
+    *(
+        Variable(p.name, p.type, p.unit, p.description,
+                 {m: "parameter" for m in MODEL_NAMES if m in p.models}, p.default)
+        for p in PARAMETERS if p.name in _LATE_PARAMETERS
     ),
 )  # fmt: skip
 

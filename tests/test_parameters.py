@@ -107,12 +107,16 @@ def test_interface_parameters_come_from_the_table() -> None:
     assert names[first:first + 5] == ["first_swing", "cp_offset_forward", "cp_offset_inward",
                              "zmp_anchor_forward", "zmp_anchor_inward"]  # fmt: skip
     # then, in this order, appended: issue 15's footstep limits and `footsteps`, issue 10's
-    # step adjustment, and the signals appended after the parameters (the foot yaws)
+    # step adjustment, the signals appended after the parameters (the foot yaws), and
+    # issue 10's biped part
     groups = [["max_step_length", "min_step_width", "max_step_width", "min_step_time",
                "max_step_time", "max_step_yaw", "footsteps"],
               ["step_adjustment", "adjust_weight_step", "adjust_weight_offset",
                "adjust_weight_time", "adjust_deadband", "adjust_lock_time"],
-              ["foot_left_yaw", "foot_right_yaw"]]  # fmt: skip
+              ["foot_left_yaw", "foot_right_yaw"],
+              # issue 10, the biped: the adjusted step's outputs, then its parameters
+              ["next_foot_x", "next_foot_y", "step_duration", "adjust_zmp_margin",
+               "adjust_max_foot_speed", "adjust_max_foot_accel"]]  # fmt: skip
     start = names.index("zmp_anchor_inward") + 1
     assert names[start:] == [n for g in groups for n in g]
     assert names.index("com_height") == 27 and names.index("eos_method") == 42  # as at e9e7fa2
