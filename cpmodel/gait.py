@@ -175,8 +175,10 @@ class GaitParameters:
         Last part of a swing with the foothold frozen [s].
     adjust_zmp_margin : float
         The ankle's ZMP assumed this far inside the stance sole's edges [m].
-    adjust_max_foot_speed, adjust_max_foot_accel : float
-        Bounds on the re-targeted landing's speed [m/s] and acceleration [m/s^2].
+    adjust_max_foot_speed, adjust_max_foot_accel, adjust_max_time_rate : float
+        Bounds on the re-targeted landing's speed [m/s] and acceleration [m/s^2] per axis
+        and on the step duration's rate of change [1] (defaults: unbounded for a LIP;
+        the biped's legs: :data:`cpmodel.biped.BIPED_RETARGET_LIMITS`).
     """
 
     n_steps: int = 5
@@ -209,8 +211,9 @@ class GaitParameters:
     adjust_deadband: float = 0.005
     adjust_lock_time: float = 0.1
     adjust_zmp_margin: float = 0.04
-    adjust_max_foot_speed: float = 1.0
-    adjust_max_foot_accel: float = 10.0
+    adjust_max_foot_speed: float = 1000.0
+    adjust_max_foot_accel: float = 1e6
+    adjust_max_time_rate: float = 1000.0
 
     def __post_init__(self) -> None:
         # every range and cross rule: the one parameter table (cpmodel.parameters)
@@ -287,7 +290,7 @@ _ADJUST_FIELDS = ("max_step_length", "min_step_width", "max_step_width", "min_st
                   "max_step_time", "adjust_weight_step", "adjust_weight_offset",
                   "adjust_weight_time", "adjust_deadband", "adjust_lock_time",
                   "adjust_zmp_margin", "adjust_max_foot_speed",
-                  "adjust_max_foot_accel")  # fmt: skip
+                  "adjust_max_foot_accel", "adjust_max_time_rate")  # fmt: skip
 
 
 def controller_parameter_values(

@@ -37,6 +37,7 @@ import numpy as np
 from tqdm import tqdm
 
 from cpmodel._validation import check_in_range, check_positive, check_positive_int
+from cpmodel.biped import biped_gait
 from cpmodel.cp_control import ControlMode
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitParameters, GaitPlan, Support
@@ -232,7 +233,8 @@ def _check_phase(plan: GaitPlan, phase: int) -> None:
 def evaluate_push_case(case: PushMapCase, settings: PushMapSettings) -> PushMapPoint:
     """Search the largest survivable push of one case (module docstring)."""
     wall = time.perf_counter()
-    plan = adjusted_plan(GaitPlan.from_parameters(settings.gait), case.adjustment)
+    gait = biped_gait(settings.gait) if case.plant == "biped" else settings.gait
+    plan = adjusted_plan(GaitPlan.from_parameters(gait), case.adjustment)
     _check_phase(plan, settings.phase)
     ph = plan.phases[settings.phase]
     t0 = ph.t_start + case.onset * ph.duration

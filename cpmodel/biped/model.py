@@ -58,7 +58,7 @@ from __future__ import annotations
 import importlib.resources
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import cache
 
 import mujoco
@@ -74,13 +74,14 @@ from cpmodel._validation import (
 from cpmodel.biped.ik import WholeBodyIK, yaw_difference
 from cpmodel.biped.zmp import ZmpControllerGains
 from cpmodel.errors import InvalidParameterError
-from cpmodel.gait import GaitPlan
+from cpmodel.gait import GaitParameters, GaitPlan
 from cpmodel.lip import omega
 
 __all__ = [
     "BIPED_INPUT_NAMES",
     "BIPED_INPUT_START",
     "BIPED_OUTPUT_NAMES",
+    "BIPED_RETARGET_LIMITS",
     "COM_HEIGHT_RANGE",
     "DEFAULT_STANCE_WIDTH",
     "JOINT_MARGIN",
@@ -95,6 +96,7 @@ __all__ = [
     "BipedTruth",
     "StanceReach",
     "StepBox",
+    "biped_gait",
     "biped_xml",
     "load_biped_model",
     "reachable_step_box",
@@ -123,6 +125,16 @@ BIPED_OUTPUT_NAMES: tuple[str, ...] = (
     "com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y", "cp_x", "cp_y", "fallen",
     "contact_left", "contact_right",
 )  # fmt: skip
+
+#: The step adjuster's re-targeting bounds for the biped's legs (controller parameters of
+#: :mod:`cpmodel.step_adjust` / :func:`cpmodel.cp_system.build_cp_step_adjust`; their table
+#: defaults are unbounded, for a LIP): the re-targeted landing at most 1 m/s and 10 m/s^2
+#: faster than planned per axis (a swing re-targeted by 0.1 m needs about 0.2 s), and the step
+#: duration changing at most as fast as time (the swing's phase never goes back). Apply them
+#: with :func:`biped_gait`.
+BIPED_RETARGET_LIMITS: dict[str, float] = {
+    "adjust_max_foot_speed": 1.0, "adjust_max_foot_accel": 10.0, "adjust_max_time_rate": 1.0,
+}
 
 #: Largest push force the plant accepts, per axis [N].
 MAX_PUSH_FORCE = 1e4
@@ -652,3 +664,9 @@ def reachable_step_box(
         max_step_width=_bisect(width_ok, w, 2.0 * step_limits().leg_length, res),
         resolution=res,
     )  # fmt: skip
+
+
+def biped_gait(params: GaitParameters) -> GaitParameters:
+    """``params`` with the step adjuster's re-targeting bounds of the biped's legs
+    (:data:`BIPED_RETARGET_LIMITS`)."""
+    return replace(params, **BIPED_RETARGET_LIMITS)  # type: ignore[arg-type]
