@@ -112,8 +112,8 @@ __all__ = [
 ]
 
 TIME_EPS = 1e-9  # [s] a time within this of a phase start belongs to the new phase
-#: Longest time step [s] of the re-targeted landing's rate limiter (a longer gap since its
-#: last update is cut to it).
+#: Longest time step [s] of the re-targeted landing's filter (a longer gap since its last
+#: update is cut to it).
 _MAX_FILTER_STEP = 0.01
 #: Number of phases held in the controller state (the current one and W - 1 upcoming).
 WINDOW = 8
@@ -130,7 +130,7 @@ PARAMETER_NAMES: tuple[str, ...] = (
     "step_adjustment", "max_step_length", "min_step_width", "max_step_width", "min_step_time",
     "max_step_time", "adjust_weight_step", "adjust_weight_offset", "adjust_weight_time",
     "adjust_deadband", "adjust_lock_time", "adjust_zmp_margin", "adjust_max_foot_speed",
-    "adjust_max_foot_accel", "adjust_max_time_rate",
+    "adjust_max_foot_accel", "adjust_max_time_rate", "adjust_retarget_bandwidth",
 )  # fmt: skip
 
 #: Fields of a phase record (what a plan source provides per phase).
@@ -982,19 +982,18 @@ def _build_cp_step_adjust_core(window: int) -> ca.Function:
         _sel(p[_P["step_adjustment"]] > 1.5, 1.0, 0.0), limits, weights,
         p[_P["adjust_deadband"]], p[_P["adjust_lock_time"]],
     )  # fmt: skip
-    # the landing follows the adjuster's target with bounded acceleration and speed (per
-    # axis, braking in time: v_des = min(v_max, sqrt(2 a_max |e|), |e| / dt)); unbounded
-    # limits give the target itself
+    # the landing follows the adjuster's target critically damped (adjust_retarget_bandwidth;
+    # its acceleration and speed bounded), or is the target itself (bandwidth 0)
     landing0, v0 = _landing(rec0), adj[7:9]
     ts = ca.fmin(ca.fmax(t - adj[9], 0.0), _MAX_FILTER_STEP)  # time since the last update
-    v_max, a_max = p[_P["adjust_max_foot_speed"]], p[_P["adjust_max_foot_accel"]]
-    err = target - landing0
-    dt = ca.fmax(ts, 1e-12)
-    v_des = ca.sign(err) * ca.fmin(ca.fmin(v_max, ca.sqrt(2.0 * a_max * ca.fabs(err))),
-                                   ca.fabs(err) / dt)  # fmt: skip
-    acc = ca.fmin(ca.fmax((v_des - v0) / dt, -a_max), a_max)
-    v1 = ca.fmin(ca.fmax(v0 + ts * acc, -v_max), v_max)
-    landing = landing0 + ts * v1
+    wf = p[_P["adjust_retarget_bandwidth"]]
+    acc = wf * wf * (target - landing0) - 2.0 * wf * v0
+    acc = acc * ca.fmin(1.0, p[_P["adjust_max_foot_accel"]] / ca.fmax(ca.norm_2(acc), 1e-300))
+    v1 = v0 + ts * acc
+    v1 = v1 * ca.fmin(1.0, p[_P["adjust_max_foot_speed"]] / ca.fmax(ca.norm_2(v1), 1e-300))
+    filtered = wf > 0.0
+    landing = _sel(filtered, landing0 + ts * v1, target)
+    v1 = _sel(filtered, v1, ca.SX.zeros(2))
     # the step's end moves at most adjust_max_time_rate times as fast as time (1: the
     # swing's phase tau / T never goes back while the step grows, d(tau/T)/dt >= 0)
     t_cur = rec0[_R["duration"]]

@@ -179,6 +179,8 @@ class GaitParameters:
         Bounds on the re-targeted landing's speed [m/s] and acceleration [m/s^2] per axis
         and on the step duration's rate of change [1] (defaults: unbounded for a LIP;
         the biped's legs: :data:`cpmodel.biped.BIPED_RETARGET_LIMITS`).
+    adjust_retarget_bandwidth : float
+        Bandwidth of the critically damped filter of the re-targeted landing [1/s] (0: none).
     """
 
     n_steps: int = 5
@@ -214,6 +216,7 @@ class GaitParameters:
     adjust_max_foot_speed: float = 1000.0
     adjust_max_foot_accel: float = 1e6
     adjust_max_time_rate: float = 1000.0
+    adjust_retarget_bandwidth: float = 0.0
 
     def __post_init__(self) -> None:
         # every range and cross rule: the one parameter table (cpmodel.parameters)
@@ -290,7 +293,8 @@ _ADJUST_FIELDS = ("max_step_length", "min_step_width", "max_step_width", "min_st
                   "max_step_time", "adjust_weight_step", "adjust_weight_offset",
                   "adjust_weight_time", "adjust_deadband", "adjust_lock_time",
                   "adjust_zmp_margin", "adjust_max_foot_speed",
-                  "adjust_max_foot_accel", "adjust_max_time_rate")  # fmt: skip
+                  "adjust_max_foot_accel", "adjust_max_time_rate",
+                  "adjust_retarget_bandwidth")  # fmt: skip
 
 
 def controller_parameter_values(

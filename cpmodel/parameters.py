@@ -332,15 +332,18 @@ PARAMETERS: tuple[Parameter, ...] = (
               "assumed to hold stays this far inside the stance sole's edges (a ZMP at the "
               "edge tips the foot)", _ADJ, Range(0.0, 1.0)),
     Parameter("adjust_max_foot_speed", "Real", "m/s", 1000.0, "step adjuster: largest speed "
-              "of the re-targeted landing per axis (the swing foot's extra speed; the "
-              "biped's legs: cpmodel.biped.BIPED_RETARGET_LIMITS)", _ADJ,
+              "of the re-targeted landing (the swing foot's extra speed; the biped's legs: "
+              "cpmodel.biped.BIPED_RETARGET_LIMITS)", _ADJ,
               Range(0.0, 1e6, low_inclusive=False)),
     Parameter("adjust_max_foot_accel", "Real", "m/s2", 1e6, "step adjuster: largest "
-              "acceleration of the re-targeted landing per axis", _ADJ,
+              "acceleration of the re-targeted landing", _ADJ,
               Range(0.0, 1e9, low_inclusive=False)),
     Parameter("adjust_max_time_rate", "Real", "1", 1000.0, "step adjuster: largest rate of "
               "change of the step duration (1: the swing's phase never goes back)", _ADJ,
               Range(0.0, 1e6, low_inclusive=False)),
+    Parameter("adjust_retarget_bandwidth", "Real", "1/s", 0.0, "step adjuster: bandwidth of "
+              "the critically damped filter the re-targeted landing follows the adjuster's "
+              "target with (0: no filter, the target itself)", _ADJ, Range(0.0, 1e4)),
     # --- dataclass-only -------------------------------------------------------------------
     Parameter("Ts", "Real", "s", 0.001, "control period of the in-process plant (the FMUs "
               "take the communication step instead)", ("LipPlantParameters",), _DURATION),

@@ -33,7 +33,7 @@ __all__ = [
 #: Parameters of the table appended after the signals of issue 10 (the biped): registered
 #: after them, so that the value references of every earlier variable stay as they were.
 _LATE_PARAMETERS = ("adjust_zmp_margin", "adjust_max_foot_speed", "adjust_max_foot_accel",
-                    "adjust_max_time_rate")
+                    "adjust_max_time_rate", "adjust_retarget_bandwidth")
 
 Causality = Literal["input", "output", "parameter"]
 VarType = Literal["Real", "Integer", "Boolean", "String"]

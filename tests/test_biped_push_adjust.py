@@ -21,6 +21,19 @@ from cpmodel.simulation import PushProfile, SimulationResult
 
 pytestmark = [pytest.mark.mujoco]
 
+
+def test_interface_carries_the_adjusted_step_and_the_contacts() -> None:
+    """The one variable table: the CP controller outputs its adjusted step, the biped plant
+    its FT touchdown flags."""
+    from fmu.interface import variables_of
+
+    cp = {v.name: (v.type, c) for v, c in variables_of("CapturePointController")}
+    plant = {v.name: (v.type, c) for v, c in variables_of("BipedPlant")}
+    for name in ("next_foot_x", "next_foot_y", "step_duration"):
+        assert cp[name] == ("Real", "output"), name
+    for name in ("contact_left", "contact_right"):
+        assert plant[name] == ("Boolean", "output"), name
+
 #: Undisturbed walk: largest foothold move of the adjuster [m] (the issue's bound).
 MAX_UNDISTURBED_SHIFT = 0.010
 #: Touchdown seen by the FT sensors vs. the plan's support switch [s]: the new stance foot is
@@ -29,8 +42,15 @@ MAX_UNDISTURBED_SHIFT = 0.010
 TOUCHDOWN_TOLERANCE = 0.010
 
 
-def _plan(adjust: str) -> GaitPlan:
-    return GaitPlan.from_parameters(replace(default_gait().params, step_adjustment=adjust))
+def _plan(adjust: str, *, legs: bool = True) -> GaitPlan:
+    """The benchmark plan with ``adjust``; ``legs``: with the biped's re-targeting bounds
+    (:data:`cpmodel.biped.BIPED_RETARGET_LIMITS`)."""
+    params = default_gait().params
+    if legs:
+        from cpmodel.biped import biped_gait
+
+        params = biped_gait(params)
+    return GaitPlan.from_parameters(replace(params, step_adjustment=adjust))
 
 
 @cache
@@ -138,7 +158,7 @@ def test_fmus_output_the_adjusted_step(fmu_dir, native_fmu_dir) -> None:  # type
     from cpmodel.plant import LipPlantParameters
     from fmu.cosim import run_cosim
 
-    plan = _plan("timing")
+    plan = _plan("timing", legs=False)
     push = PushProfile((300.0, 60.0), plan.phases[2].t_start + 0.3, 0.1)
     names = ("com_x", "com_y", "com_vx", "com_vy", "next_foot_x", "next_foot_y",
              "step_duration")  # fmt: skip

@@ -117,7 +117,7 @@ def test_interface_parameters_come_from_the_table() -> None:
               # issue 10, the biped: the adjusted step's outputs, then its parameters
               ["next_foot_x", "next_foot_y", "step_duration", "adjust_zmp_margin",
                "adjust_max_foot_speed", "adjust_max_foot_accel",
-               "adjust_max_time_rate"]]  # fmt: skip
+               "adjust_max_time_rate", "adjust_retarget_bandwidth"]]  # fmt: skip
     start = names.index("zmp_anchor_inward") + 1
     assert names[start:] == [n for g in groups for n in g]
     assert names.index("com_height") == 27 and names.index("eos_method") == 42  # as at e9e7fa2

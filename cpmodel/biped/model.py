@@ -128,12 +128,13 @@ BIPED_OUTPUT_NAMES: tuple[str, ...] = (
 
 #: The step adjuster's re-targeting bounds for the biped's legs (controller parameters of
 #: :mod:`cpmodel.step_adjust` / :func:`cpmodel.cp_system.build_cp_step_adjust`; their table
-#: defaults are unbounded, for a LIP): the re-targeted landing at most 1 m/s and 10 m/s^2
-#: faster than planned per axis (a swing re-targeted by 0.1 m needs about 0.2 s), and the step
-#: duration changing at most as fast as time (the swing's phase never goes back). Apply them
-#: with :func:`biped_gait`.
+#: defaults are unbounded, for a LIP): the re-targeted landing follows the adjuster's target
+#: critically damped at 30 rad/s, at most 1 m/s and 10 m/s^2 faster than planned (a swing
+#: re-targeted by 0.1 m needs about 0.2 s), and the step duration changes at most as fast as
+#: time (the swing's phase never goes back). Apply them with :func:`biped_gait`.
 BIPED_RETARGET_LIMITS: dict[str, float] = {
     "adjust_max_foot_speed": 1.0, "adjust_max_foot_accel": 10.0, "adjust_max_time_rate": 1.0,
+    "adjust_retarget_bandwidth": 30.0,
 }
 
 #: Largest push force the plant accepts, per axis [N].
