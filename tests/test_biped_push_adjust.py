@@ -36,10 +36,15 @@ def test_interface_carries_the_adjusted_step_and_the_contacts() -> None:
 
 #: Undisturbed walk: largest foothold move of the adjuster [m] (the issue's bound).
 MAX_UNDISTURBED_SHIFT = 0.010
-#: Touchdown seen by the FT sensors vs. the plan's support switch [s]: the new stance foot is
-#: loaded over the switch (the ZMP moves to it then), so its normal force crosses
-#: ``contact_force`` within a few control periods of the planned time.
+#: Touchdown seen by the FT sensors after the sole's true height reaches the ground [s] (the
+#: simulator's ground truth; a loaded sole rests 0.2-0.3 mm below z = 0): the normal force
+#: ramps up at about 6 N/ms and crosses ``contact_force`` = 50 N 7-9 ms later (measured).
 TOUCHDOWN_TOLERANCE = 0.010
+#: How much earlier than the plan's support switch the swing sole touches down [s]: the
+#: planned lift 64 h (s (1 - s))^3 is below 0.35 mm in the last 40 ms of a 0.8 s step, so the
+#: sole is on the ground then and takes load (up to about half the weight) before the switch
+#: (measured 33-42 ms).
+EARLY_TOUCHDOWN = 0.045
 
 
 def _plan(adjust: str, *, legs: bool = True) -> GaitPlan:
@@ -110,27 +115,32 @@ def test_undisturbed_walk_moves_no_foothold(controller: str) -> None:
 @pytest.mark.slow
 def test_contacts_agree_with_the_planned_support() -> None:
     """Undisturbed walk (CPS, adjustment on): the FT touchdown flags agree with the plan's
-    support: the swing foot is off the ground in the middle of each step, the stance foot on
-    it, and each landing foot's contact starts within :data:`TOUCHDOWN_TOLERANCE` of the
-    planned touchdown."""
+    support (the swing foot off the ground in the middle of each step, the stance foot on
+    it), each landing's contact starts when the true sole reaches the ground (within
+    :data:`TOUCHDOWN_TOLERANCE`), and that is at most :data:`EARLY_TOUCHDOWN` before the
+    planned support switch, never after it."""
     run = _walk("cps", "timing")
     plan, c = run.plan, run.columns
     t = c["time"]
-    contact = {Support.LEFT: c["contact_left"], Support.RIGHT: c["contact_right"]}
+    side = {Support.LEFT: "left", Support.RIGHT: "right"}
     other = {Support.LEFT: Support.RIGHT, Support.RIGHT: Support.LEFT}
-    errors = []
+    early, lag = [], []
     for ph in plan.phases:
         if ph.support == Support.DOUBLE:
             continue
         mid = int(np.searchsorted(t, ph.t_start + 0.5 * ph.duration))
-        swing = other[Support(ph.support)]
-        assert contact[Support(ph.support)][mid] == 1, (ph, "stance foot off the ground")
-        assert contact[swing][mid] == 0, (ph, "swing foot on the ground")
-        # the swing foot's first contact after mid-swing: its touchdown
-        later = np.flatnonzero(contact[swing][mid:] == 1)
-        assert later.size, (ph, "no touchdown")
-        errors.append(float(t[mid + later[0]]) - ph.t_end)
-    assert max(abs(e) for e in errors) <= TOUCHDOWN_TOLERANCE, errors
+        stance, swing = side[Support(ph.support)], side[other[Support(ph.support)]]
+        assert c[f"contact_{stance}"][mid] == 1, (ph.index, "stance foot off the ground")
+        assert c[f"contact_{swing}"][mid] == 0, (ph.index, "swing foot on the ground")
+        # the swing foot's first contact after mid-swing (its touchdown), and the first
+        # sample with its true sole on the ground
+        on = np.flatnonzero(c[f"contact_{swing}"][mid:] == 1)
+        down = np.flatnonzero(c[f"sole_{swing}_z"][mid:] <= 0.0)
+        assert on.size and down.size, (ph.index, "no touchdown")
+        early.append(ph.t_end - float(t[mid + on[0]]))
+        lag.append(float(t[mid + on[0]] - t[mid + down[0]]))
+    assert 0.0 <= min(lag) and max(lag) <= TOUCHDOWN_TOLERANCE, lag
+    assert 0.0 <= min(early) and max(early) <= EARLY_TOUCHDOWN, early
 
 
 @pytest.mark.slow
