@@ -656,7 +656,7 @@ def test_cli_cosim_runs_the_biped(fmu_dir: Path, tmp_path: Path) -> None:
                  "--out", str(out), "--quiet"]) == 0  # fmt: skip
     header = (out / "cps_biped_nominal.csv").read_text().splitlines()[0].split(",")
     assert header[: len(CSV_COLUMNS)] == list(CSV_COLUMNS)  # "time" first, then DESIGN.md
-    assert header[-2:] == ["fallen", "torso_tilt"]
+    assert header[-4:] == ["fallen", "torso_tilt", "contact_left", "contact_right"]
     assert (out / "metrics.json").is_file() and (out / "top_cps_biped_nominal.png").is_file()
     # a ZMP lag is a LIP parameter: refused before anything runs
     assert main(["cosim", "--controller", "cpt", "--plant", "biped", "--scenario", "lag",
