@@ -178,7 +178,7 @@ class GaitParameters:
     adjust_max_foot_speed, adjust_max_foot_accel, adjust_max_time_rate : float
         Bounds on the re-targeted landing's speed [m/s] and acceleration [m/s^2] per axis
         and on the step duration's rate of change [1] (defaults: unbounded for a LIP;
-        the biped's legs: :data:`cpmodel.biped.BIPED_RETARGET_LIMITS`).
+        the biped's legs: :data:`cpmodel.biped.BIPED_ADJUST_PARAMETERS`).
     adjust_retarget_bandwidth : float
         Bandwidth of the critically damped filter of the re-targeted landing [1/s] (0: none).
     """
@@ -212,7 +212,7 @@ class GaitParameters:
     adjust_weight_time: float = 0.1
     adjust_deadband: float = 0.005
     adjust_lock_time: float = 0.1
-    adjust_zmp_margin: float = 0.04
+    adjust_zmp_margin: float = 0.0
     adjust_max_foot_speed: float = 1000.0
     adjust_max_foot_accel: float = 1e6
     adjust_max_time_rate: float = 1000.0

@@ -328,12 +328,13 @@ PARAMETERS: tuple[Parameter, ...] = (
               "in which the foothold is frozen, and the shortest remaining swing", _ADJ,
               Range(0.0, 10.0)),
     # --- appended (issue 10, the biped): what the ankle holds and how fast a swing re-targets
-    Parameter("adjust_zmp_margin", "Real", "m", 0.04, "step adjuster: the ZMP the ankle is "
-              "assumed to hold stays this far inside the stance sole's edges (a ZMP at the "
-              "edge tips the foot)", _ADJ, Range(0.0, 1.0)),
+    Parameter("adjust_zmp_margin", "Real", "m", 0.0, "step adjuster: the ZMP the ankle is "
+              "assumed to hold stays this far inside the stance sole's edges (a real foot "
+              "tips at the edge; the biped: cpmodel.biped.BIPED_ADJUST_PARAMETERS)", _ADJ,
+              Range(0.0, 1.0)),
     Parameter("adjust_max_foot_speed", "Real", "m/s", 1000.0, "step adjuster: largest speed "
               "of the re-targeted landing (the swing foot's extra speed; the biped's legs: "
-              "cpmodel.biped.BIPED_RETARGET_LIMITS)", _ADJ,
+              "cpmodel.biped.BIPED_ADJUST_PARAMETERS)", _ADJ,
               Range(0.0, 1e6, low_inclusive=False)),
     Parameter("adjust_max_foot_accel", "Real", "m/s2", 1e6, "step adjuster: largest "
               "acceleration of the re-targeted landing", _ADJ,

@@ -49,7 +49,7 @@ EARLY_TOUCHDOWN = 0.045
 
 def _plan(adjust: str, *, legs: bool = True) -> GaitPlan:
     """The benchmark plan with ``adjust``; ``legs``: with the biped's re-targeting bounds
-    (:data:`cpmodel.biped.BIPED_RETARGET_LIMITS`)."""
+    (:data:`cpmodel.biped.BIPED_ADJUST_PARAMETERS`)."""
     params = default_gait().params
     if legs:
         from cpmodel.biped import biped_gait

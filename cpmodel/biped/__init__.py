@@ -31,10 +31,10 @@ from cpmodel.biped.ik import (
     yaw_difference,
 )
 from cpmodel.biped.model import (
+    BIPED_ADJUST_PARAMETERS,
     BIPED_INPUT_NAMES,
     BIPED_INPUT_START,
     BIPED_OUTPUT_NAMES,
-    BIPED_RETARGET_LIMITS,
     COM_HEIGHT_RANGE,
     DEFAULT_STANCE_WIDTH,
     JOINT_MARGIN,
@@ -68,10 +68,10 @@ from cpmodel.biped.zmp import (
 )
 
 __all__ = [
+    "BIPED_ADJUST_PARAMETERS",
     "BIPED_INPUT_NAMES",
     "BIPED_INPUT_START",
     "BIPED_OUTPUT_NAMES",
-    "BIPED_RETARGET_LIMITS",
     "COM_HEIGHT_RANGE",
     "DEFAULT_STANCE_WIDTH",
     "IK_DAMPING",

@@ -78,10 +78,10 @@ from cpmodel.gait import GaitParameters, GaitPlan
 from cpmodel.lip import omega
 
 __all__ = [
+    "BIPED_ADJUST_PARAMETERS",
     "BIPED_INPUT_NAMES",
     "BIPED_INPUT_START",
     "BIPED_OUTPUT_NAMES",
-    "BIPED_RETARGET_LIMITS",
     "COM_HEIGHT_RANGE",
     "DEFAULT_STANCE_WIDTH",
     "JOINT_MARGIN",
@@ -126,15 +126,17 @@ BIPED_OUTPUT_NAMES: tuple[str, ...] = (
     "contact_left", "contact_right",
 )  # fmt: skip
 
-#: The step adjuster's re-targeting bounds for the biped's legs (controller parameters of
+#: The step adjuster's parameters for the biped (controller parameters of
 #: :mod:`cpmodel.step_adjust` / :func:`cpmodel.cp_system.build_cp_step_adjust`; their table
-#: defaults are unbounded, for a LIP): the re-targeted landing follows the adjuster's target
-#: critically damped at 30 rad/s, at most 1 m/s and 10 m/s^2 faster than planned (a swing
-#: re-targeted by 0.1 m needs about 0.2 s), and the step duration changes at most as fast as
-#: time (the swing's phase never goes back). Apply them with :func:`biped_gait`.
-BIPED_RETARGET_LIMITS: dict[str, float] = {
-    "adjust_max_foot_speed": 1.0, "adjust_max_foot_accel": 10.0, "adjust_max_time_rate": 1.0,
-    "adjust_retarget_bandwidth": 30.0,
+#: defaults suit a LIP, whose ankle holds any ZMP on the sole and whose "foot" lands at once):
+#: the ankle's ZMP assumed 0.04 m inside the sole's edges (at the edge the foot tips), the
+#: re-targeted landing following the adjuster's target critically damped at 30 rad/s, at most
+#: 1 m/s and 10 m/s^2 faster than planned (a swing re-targeted by 0.1 m needs about 0.2 s),
+#: and the step duration changing at most as fast as time (the swing's phase never goes
+#: back). Apply them with :func:`biped_gait`.
+BIPED_ADJUST_PARAMETERS: dict[str, float] = {
+    "adjust_zmp_margin": 0.04, "adjust_max_foot_speed": 1.0, "adjust_max_foot_accel": 10.0,
+    "adjust_max_time_rate": 1.0, "adjust_retarget_bandwidth": 30.0,
 }
 
 #: Largest push force the plant accepts, per axis [N].
@@ -668,6 +670,6 @@ def reachable_step_box(
 
 
 def biped_gait(params: GaitParameters) -> GaitParameters:
-    """``params`` with the step adjuster's re-targeting bounds of the biped's legs
-    (:data:`BIPED_RETARGET_LIMITS`)."""
-    return replace(params, **BIPED_RETARGET_LIMITS)  # type: ignore[arg-type]
+    """``params`` with the step adjuster's parameters for the biped
+    (:data:`BIPED_ADJUST_PARAMETERS`)."""
+    return replace(params, **BIPED_ADJUST_PARAMETERS)  # type: ignore[arg-type]
