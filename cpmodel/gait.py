@@ -173,6 +173,14 @@ class GaitParameters:
         Predicted CP error below which nothing moves [m].
     adjust_lock_time : float
         Last part of a swing with the foothold frozen [s].
+    adjust_zmp_margin : float
+        The ankle's ZMP assumed this far inside the stance sole's edges [m].
+    adjust_max_foot_speed, adjust_max_foot_accel, adjust_max_time_rate : float
+        Bounds on the re-targeted landing's speed [m/s] and acceleration [m/s^2] per axis
+        and on the step duration's rate of change [1] (defaults: unbounded for a LIP;
+        the biped's legs: :data:`cpmodel.biped.BIPED_ADJUST_PARAMETERS`).
+    adjust_retarget_bandwidth : float
+        Bandwidth of the critically damped filter of the re-targeted landing [1/s] (0: none).
     """
 
     n_steps: int = 5
@@ -204,6 +212,11 @@ class GaitParameters:
     adjust_weight_time: float = 0.1
     adjust_deadband: float = 0.005
     adjust_lock_time: float = 0.1
+    adjust_zmp_margin: float = 0.0
+    adjust_max_foot_speed: float = 1000.0
+    adjust_max_foot_accel: float = 1e6
+    adjust_max_time_rate: float = 1000.0
+    adjust_retarget_bandwidth: float = 0.0
 
     def __post_init__(self) -> None:
         # every range and cross rule: the one parameter table (cpmodel.parameters)
@@ -278,7 +291,10 @@ _ADJUST_CODES = {"fixed": 0, "location": 1, "timing": 2}
 _SWING_CODES = {"right": 0, "left": 1}
 _ADJUST_FIELDS = ("max_step_length", "min_step_width", "max_step_width", "min_step_time",
                   "max_step_time", "adjust_weight_step", "adjust_weight_offset",
-                  "adjust_weight_time", "adjust_deadband", "adjust_lock_time")  # fmt: skip
+                  "adjust_weight_time", "adjust_deadband", "adjust_lock_time",
+                  "adjust_zmp_margin", "adjust_max_foot_speed",
+                  "adjust_max_foot_accel", "adjust_max_time_rate",
+                  "adjust_retarget_bandwidth")  # fmt: skip
 
 
 def controller_parameter_values(

@@ -327,6 +327,24 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("adjust_lock_time", "Real", "s", 0.1, "step adjuster: the last part of a swing "
               "in which the foothold is frozen, and the shortest remaining swing", _ADJ,
               Range(0.0, 10.0)),
+    # --- appended (issue 10, the biped): what the ankle holds and how fast a swing re-targets
+    Parameter("adjust_zmp_margin", "Real", "m", 0.0, "step adjuster: the ZMP the ankle is "
+              "assumed to hold stays this far inside the stance sole's edges (a real foot "
+              "tips at the edge; the biped: cpmodel.biped.BIPED_ADJUST_PARAMETERS)", _ADJ,
+              Range(0.0, 1.0)),
+    Parameter("adjust_max_foot_speed", "Real", "m/s", 1000.0, "step adjuster: largest speed "
+              "of the re-targeted landing (the swing foot's extra speed; the biped's legs: "
+              "cpmodel.biped.BIPED_ADJUST_PARAMETERS)", _ADJ,
+              Range(0.0, 1e6, low_inclusive=False)),
+    Parameter("adjust_max_foot_accel", "Real", "m/s2", 1e6, "step adjuster: largest "
+              "acceleration of the re-targeted landing", _ADJ,
+              Range(0.0, 1e9, low_inclusive=False)),
+    Parameter("adjust_max_time_rate", "Real", "1", 1000.0, "step adjuster: largest rate of "
+              "change of the step duration (1: the swing's phase never goes back)", _ADJ,
+              Range(0.0, 1e6, low_inclusive=False)),
+    Parameter("adjust_retarget_bandwidth", "Real", "1/s", 0.0, "step adjuster: bandwidth of "
+              "the critically damped filter the re-targeted landing follows the adjuster's "
+              "target with (0: no filter, the target itself)", _ADJ, Range(0.0, 1e4)),
     # --- dataclass-only -------------------------------------------------------------------
     Parameter("Ts", "Real", "s", 0.001, "control period of the in-process plant (the FMUs "
               "take the communication step instead)", ("LipPlantParameters",), _DURATION),

@@ -30,6 +30,11 @@ __all__ = [
     "variables_of",
 ]
 
+#: Parameters of the table appended after the signals of issue 10 (the biped): registered
+#: after them, so that the value references of every earlier variable stay as they were.
+_LATE_PARAMETERS = ("adjust_zmp_margin", "adjust_max_foot_speed", "adjust_max_foot_accel",
+                    "adjust_max_time_rate", "adjust_retarget_bandwidth")
+
 Causality = Literal["input", "output", "parameter"]
 VarType = Literal["Real", "Integer", "Boolean", "String"]
 
@@ -155,6 +160,7 @@ VARIABLES: tuple[Variable, ...] = (
         Variable(p.name, p.type, p.unit, p.description,
                  {m: "parameter" for m in MODEL_NAMES if m in p.models}, p.default)
         for p in PARAMETERS if any(m in p.models for m in MODEL_NAMES)
+        and p.name not in _LATE_PARAMETERS
     ),
     # --- signals appended after the parameters (issue 15; value references stay stable) ---
     *(
@@ -163,6 +169,28 @@ VARIABLES: tuple[Variable, ...] = (
                  "sole x axis along world x; the biped's torso turns to the mean of both feet)",
                  _both("output", "input", plants=("BipedPlant",)))
         for side in ("left", "right")
+    ),
+    # --- appended (issue 10, the biped): the adjusted step and the plant's touchdown -------
+    Variable("next_foot_x", "Real", "m", "landing x of the step being swung (in double "
+             "support: of the next step), as adjusted online", {"CapturePointController":
+                                                               "output"}),
+    Variable("next_foot_y", "Real", "m", "landing y of the step being swung (in double "
+             "support: of the next step), as adjusted online", {"CapturePointController":
+                                                               "output"}),
+    Variable("step_duration", "Real", "s", "duration of the step being swung (in double "
+             "support: of the next step), as adjusted online", {"CapturePointController":
+                                                               "output"}),
+    *(
+        Variable(f"contact_{side}", "Boolean", "1", f"the {side} sole touches the ground: "
+                 "normal force of its force-torque sensor above contact_force (off below half "
+                 "of it)", {"BipedPlant": "output"})
+        for side in ("left", "right")
+    ),
+    # parameters appended after the signals above (value references stay stable)
+    *(
+        Variable(p.name, p.type, p.unit, p.description,
+                 {m: "parameter" for m in MODEL_NAMES if m in p.models}, p.default)
+        for p in PARAMETERS if p.name in _LATE_PARAMETERS
     ),
 )  # fmt: skip
 

@@ -31,6 +31,7 @@ from cpmodel.biped.ik import (
     yaw_difference,
 )
 from cpmodel.biped.model import (
+    BIPED_ADJUST_PARAMETERS,
     BIPED_INPUT_NAMES,
     BIPED_INPUT_START,
     BIPED_OUTPUT_NAMES,
@@ -48,6 +49,7 @@ from cpmodel.biped.model import (
     BipedTruth,
     StanceReach,
     StepBox,
+    biped_gait,
     biped_xml,
     load_biped_model,
     reachable_step_box,
@@ -66,6 +68,7 @@ from cpmodel.biped.zmp import (
 )
 
 __all__ = [
+    "BIPED_ADJUST_PARAMETERS",
     "BIPED_INPUT_NAMES",
     "BIPED_INPUT_START",
     "BIPED_OUTPUT_NAMES",
@@ -92,6 +95,7 @@ __all__ = [
     "WholeBodyIK",
     "ZmpController",
     "ZmpControllerGains",
+    "biped_gait",
     "biped_xml",
     "combine_cops",
     "foot_cop",

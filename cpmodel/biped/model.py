@@ -58,7 +58,7 @@ from __future__ import annotations
 import importlib.resources
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import cache
 
 import mujoco
@@ -74,10 +74,11 @@ from cpmodel._validation import (
 from cpmodel.biped.ik import WholeBodyIK, yaw_difference
 from cpmodel.biped.zmp import ZmpControllerGains
 from cpmodel.errors import InvalidParameterError
-from cpmodel.gait import GaitPlan
+from cpmodel.gait import GaitParameters, GaitPlan
 from cpmodel.lip import omega
 
 __all__ = [
+    "BIPED_ADJUST_PARAMETERS",
     "BIPED_INPUT_NAMES",
     "BIPED_INPUT_START",
     "BIPED_OUTPUT_NAMES",
@@ -95,6 +96,7 @@ __all__ = [
     "BipedTruth",
     "StanceReach",
     "StepBox",
+    "biped_gait",
     "biped_xml",
     "load_biped_model",
     "reachable_step_box",
@@ -121,7 +123,21 @@ BIPED_INPUT_NAMES: tuple[str, ...] = (
 #: DESIGN.md output names of the plant.
 BIPED_OUTPUT_NAMES: tuple[str, ...] = (
     "com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y", "cp_x", "cp_y", "fallen",
+    "contact_left", "contact_right",
 )  # fmt: skip
+
+#: The step adjuster's parameters for the biped (controller parameters of
+#: :mod:`cpmodel.step_adjust` / :func:`cpmodel.cp_system.build_cp_step_adjust`; their table
+#: defaults suit a LIP, whose ankle holds any ZMP on the sole and whose "foot" lands at once):
+#: the ankle's ZMP assumed 0.04 m inside the sole's edges (at the edge the foot tips), the
+#: re-targeted landing following the adjuster's target critically damped at 30 rad/s, at most
+#: 1 m/s and 10 m/s^2 faster than planned (a swing re-targeted by 0.1 m needs about 0.2 s),
+#: and the step duration changing at most as fast as time (the swing's phase never goes
+#: back). Apply them with :func:`biped_gait`.
+BIPED_ADJUST_PARAMETERS: dict[str, float] = {
+    "adjust_zmp_margin": 0.04, "adjust_max_foot_speed": 1.0, "adjust_max_foot_accel": 10.0,
+    "adjust_max_time_rate": 1.0, "adjust_retarget_bandwidth": 30.0,
+}
 
 #: Largest push force the plant accepts, per axis [N].
 MAX_PUSH_FORCE = 1e4
@@ -197,6 +213,11 @@ class BipedParameters:
         A true COM height below this fraction of ``com_height`` counts as a fall, in (0, 1).
     min_normal_force : float
         A foot whose normal force is below it is unloaded for the ZMP [N].
+    contact_force : float
+        Touchdown threshold of the ``contact_left``/``contact_right`` outputs [N]: a sole is
+        in contact once the normal force of its FT sensor (period mean, foot mass
+        compensated) exceeds it, and until it drops below half of it (hysteresis against
+        the swing foot's inertial spikes).
     """
 
     com_height: float = 0.80
@@ -214,6 +235,7 @@ class BipedParameters:
     fall_tilt: float = math.radians(30.0)
     fall_height_ratio: float = 0.5
     min_normal_force: float = 10.0
+    contact_force: float = 50.0
 
     def __post_init__(self) -> None:
         check_in_range(self.com_height, "com_height", *COM_HEIGHT_RANGE, "m")
@@ -247,6 +269,7 @@ class BipedParameters:
         check_in_range(self.fall_height_ratio, "fall_height_ratio", 0.0, 1.0,
                        low_inclusive=False, high_inclusive=False)  # fmt: skip
         check_nonnegative(self.min_normal_force, "min_normal_force", "N")
+        check_positive(self.contact_force, "contact_force", "N")
 
     @property
     def omega(self) -> float:
@@ -367,6 +390,8 @@ class BipedOutputs:
     zmp: np.ndarray  # (2,) from the FT sensors [m]
     cp: np.ndarray  # (2,) com + com_vel / omega [m]
     fallen: bool
+    contact_left: bool = False  # touchdown from the left FT sensor (BipedParameters)
+    contact_right: bool = False
 
     def as_dict(self) -> dict[str, float | bool]:
         """``{name: value}`` for :data:`BIPED_OUTPUT_NAMES`."""
@@ -376,6 +401,7 @@ class BipedOutputs:
             "zmp_x": float(self.zmp[0]), "zmp_y": float(self.zmp[1]),
             "cp_x": float(self.cp[0]), "cp_y": float(self.cp[1]),
             "fallen": bool(self.fallen),
+            "contact_left": bool(self.contact_left), "contact_right": bool(self.contact_right),
         }  # fmt: skip
 
 
@@ -641,3 +667,9 @@ def reachable_step_box(
         max_step_width=_bisect(width_ok, w, 2.0 * step_limits().leg_length, res),
         resolution=res,
     )  # fmt: skip
+
+
+def biped_gait(params: GaitParameters) -> GaitParameters:
+    """``params`` with the step adjuster's parameters for the biped
+    (:data:`BIPED_ADJUST_PARAMETERS`)."""
+    return replace(params, **BIPED_ADJUST_PARAMETERS)  # type: ignore[arg-type]
