@@ -85,6 +85,7 @@ from cpmodel.step_adjust import build_step_adjuster
 
 __all__ = [
     "DERIVED_FIELDS",
+    "N_LOOP_OUTPUTS",
     "OUTPUT_NAMES",
     "PARAMETER_NAMES",
     "RECORD_FIELDS",
@@ -149,6 +150,9 @@ OUTPUT_NAMES: tuple[str, ...] = (
     "foot_left", "foot_right", "support", "step_index", "walking_done", "next_foot",
     "step_duration",
 )  # fmt: skip
+#: The outputs the LIP closed loops record (``cp`` .. ``walking_done``, the paper's signals;
+#: the adjusted step ``next_foot``, ``step_duration`` follows them).
+N_LOOP_OUTPUTS: int = OUTPUT_NAMES.index("walking_done") + 1
 
 _NR, _ND = len(RECORD_FIELDS), len(DERIVED_FIELDS)
 _R = {name: i for i, name in enumerate(RECORD_FIELDS)}

@@ -38,6 +38,7 @@ import numpy as np
 from cpmodel.codegen import CompiledEventLoop, CompilerUnavailableError, have_compiler
 from cpmodel.cp_control import ControlMode, CptReference, control_mode
 from cpmodel.cp_system import (
+    N_LOOP_OUTPUTS,
     PARAMETER_NAMES,
     WINDOW,
     build_cp_adjust_due,
@@ -147,7 +148,7 @@ def build_cp_perturbed_body(delay: int = 0, window: int = WINDOW) -> ca.Function
     com, vel, zmp, _cp_meas = build_lip_plant_output()(plant, bias, w)
     com, vel = com + noise[:2], vel + noise[2:]
     y = build_cp_control_output(window)(state[nf:], t, com, vel, p)
-    cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done = y
+    cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done = y[:N_LOOP_OUTPUTS]
     if delay:
         fifo = state[6:nf]
         applied, fifo_next = fifo[:2], ca.vertcat(fifo[2:], p_p)

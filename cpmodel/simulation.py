@@ -37,6 +37,7 @@ from cpmodel.codegen import CompiledEventLoop, CompilerUnavailableError, have_co
 from cpmodel.controllers import CapturePointController
 from cpmodel.cp_control import ControlMode, CptReference, control_mode, cpt_reference_option
 from cpmodel.cp_system import (
+    N_LOOP_OUTPUTS,
     PARAMETER_NAMES,
     RECORD_FIELDS,
     WINDOW,
@@ -230,7 +231,7 @@ def build_cp_closed_loop_body(window: int = WINDOW) -> ca.Function:
     plant = ca.reshape(state[:6], 3, 2)
     com, vel, zmp, _cp_meas = build_lip_plant_output()(plant, bias, w)
     y = build_cp_control_output(window)(state[6:], t, com, vel, p)
-    cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done = y[:12]
+    cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k, done = y[:N_LOOP_OUTPUTS]
     nxt = build_lip_plant_step()(plant, p_p, push, ad, bd)
     record = ca.vertcat(com, vel, zmp, cp, p_d, p_p, case, cp_des, cp_ref, dT, fl, fr, support, k,
                         done)  # fmt: skip
