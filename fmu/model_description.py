@@ -14,7 +14,7 @@ kind: the header and ``<CoSimulation>`` attributes, the log categories, the sour
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from functools import cache
 from xml.etree import ElementTree as ET
 
@@ -26,10 +26,12 @@ __all__ = [
     "BASE_UNITS",
     "DEFAULT_STEP_SIZE",
     "FINAL_REST_TIME",
+    "add_common_elements",
     "default_experiment",
     "model_description",
     "parameter_bounds",
     "start_text",
+    "variability_attributes",
 ]
 
 #: Standing time after the default plan in the default experiment [s].
@@ -66,6 +68,56 @@ def parameter_bounds(p: Parameter, model: str) -> dict[str, str]:
     if r is not None and r.high_inclusive:
         out["max"] = _number(p, r.high)
     return out
+
+
+def add_common_elements(root: ET.Element, log_categories: Sequence[tuple[str, str]],
+                        between: Callable[[ET.Element], None] | None = None) -> None:
+    """Append ``<UnitDefinitions>`` (:data:`fmu.interface.UNITS`), then what ``between``
+    adds (FMI 3.0: the ``<TypeDefinitions>``), ``<LogCategories>`` and the
+    ``<DefaultExperiment>`` to ``root`` (both FMI versions' writers).
+
+    Parameters
+    ----------
+    root : Element
+        ``<fmiModelDescription>``.
+    log_categories : sequence of (str, str)
+        ``(name, description)`` of each ``<Category>``.
+    between : callable, optional
+        Adds the elements that come after the units.
+    """
+    units = ET.SubElement(root, "UnitDefinitions")
+    for name, exponents in UNITS.items():
+        unit = ET.SubElement(units, "Unit", {"name": name})
+        ET.SubElement(unit, "BaseUnit", {k: str(exponents[k]) for k in BASE_UNITS
+                                         if exponents.get(k, 0) != 0})  # fmt: skip
+    if between is not None:
+        between(root)
+    cats = ET.SubElement(root, "LogCategories")
+    for name, text in log_categories:
+        ET.SubElement(cats, "Category", {"name": name, "description": text})
+    start, stop, step = default_experiment()
+    ET.SubElement(root, "DefaultExperiment", {"startTime": repr(start), "stopTime": repr(stop),
+                                              "stepSize": repr(step)})  # fmt: skip
+
+
+def variability_attributes(var: Variable, causality: str,
+                           real_output_variability: str) -> dict[str, str]:  # fmt: skip
+    """``variability`` (and ``initial`` of an output) of ``var`` in both FMI versions: fixed
+    parameters, continuous Real inputs, outputs ``real_output_variability`` (Real) or
+    discrete, calculated.
+
+    Parameters
+    ----------
+    var : Variable
+    causality : {"parameter", "input", "output"}
+    real_output_variability : {"discrete", "continuous"}
+    """
+    if causality == "parameter":
+        return {"variability": "fixed"}
+    if causality == "input":
+        return {"variability": "continuous" if var.type == "Real" else "discrete"}
+    return {"variability": real_output_variability if var.type == "Real" else "discrete",
+            "initial": "calculated"}
 
 
 def start_text(var: Variable) -> str:
@@ -122,32 +174,18 @@ def model_description(
         src = ET.SubElement(cs, "SourceFiles")
         for name in files:
             ET.SubElement(src, "File", {"name": name})
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name, exponents in UNITS.items():
-        unit = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(unit, "BaseUnit", {k: str(exponents[k]) for k in BASE_UNITS
-                                         if exponents.get(k, 0) != 0})  # fmt: skip
-    cats = ET.SubElement(root, "LogCategories")
-    for name, text in log_categories:
-        ET.SubElement(cats, "Category", {"name": name, "description": text})
-    start, stop, step = default_experiment()
-    ET.SubElement(root, "DefaultExperiment", {"startTime": repr(start), "stopTime": repr(stop),
-                                              "stepSize": repr(step)})  # fmt: skip
+    add_common_elements(root, log_categories)
     table = {p.name: p for p in parameters_of(model)}
     mv = ET.SubElement(root, "ModelVariables")
     outputs: list[int] = []
     for vr, (var, causality) in enumerate(variables_of(model)):
         attrs = {"name": var.name, "valueReference": str(vr), "description": var.description,
                  "causality": causality}  # fmt: skip
+        attrs.update(variability_attributes(var, causality, real_output_variability))
         typed: dict[str, str] = {}
         if causality == "parameter":
-            attrs["variability"] = "fixed"
             typed.update(parameter_bounds(table[var.name], model))
-        elif causality == "input":
-            attrs["variability"] = "continuous" if var.type == "Real" else "discrete"
-        else:
-            attrs["variability"] = real_output_variability if var.type == "Real" else "discrete"
-            attrs["initial"] = "calculated"
+        elif causality == "output":
             outputs.append(vr + 1)
         sv = ET.SubElement(mv, "ScalarVariable", attrs)
         if var.type == "Real":

@@ -26,12 +26,12 @@ from collections.abc import Mapping, Sequence
 from xml.etree import ElementTree as ET
 
 from cpmodel.parameters import Parameter, parameters_of
-from fmu.interface import UNITS, variables_of
+from fmu.interface import variables_of
 from fmu.model_description import (
-    BASE_UNITS,
-    default_experiment,
+    add_common_elements,
     parameter_bounds,
     start_text,
+    variability_attributes,
 )
 
 __all__ = ["FMI2_TYPES", "FMI3_TYPES", "enumeration_type_name", "model_description3",
@@ -102,24 +102,18 @@ def model_description3(
                if cz == "parameter" and table[v.name].choices is not None]  # fmt: skip
     root = ET.Element("fmiModelDescription", {"fmiVersion": "3.0", **header})
     ET.SubElement(root, "CoSimulation", dict(cosimulation))
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name, exponents in UNITS.items():
-        unit = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(unit, "BaseUnit", {k: str(exponents[k]) for k in BASE_UNITS
-                                         if exponents.get(k, 0) != 0})  # fmt: skip
-    if choices:
-        types = ET.SubElement(root, "TypeDefinitions")
+
+    def type_definitions(parent: ET.Element) -> None:
+        if not choices:
+            return
+        types = ET.SubElement(parent, "TypeDefinitions")
         for p in choices:
             et = ET.SubElement(types, "EnumerationType", {"name": enumeration_type_name(p),
                                                           "description": p.description})
             for code, meaning in p.choices or ():
                 ET.SubElement(et, "Item", {"name": _item_name(meaning), "value": str(code)})
-    cats = ET.SubElement(root, "LogCategories")
-    for name, text in log_categories:
-        ET.SubElement(cats, "Category", {"name": name, "description": text})
-    start, stop, step = default_experiment()
-    ET.SubElement(root, "DefaultExperiment", {"startTime": repr(start), "stopTime": repr(stop),
-                                              "stepSize": repr(step)})  # fmt: skip
+
+    add_common_elements(root, log_categories, type_definitions)
     mv = ET.SubElement(root, "ModelVariables")
     outputs: list[int] = []
     for vr, (var, causality) in enumerate(variables):
@@ -130,15 +124,10 @@ def model_description3(
                  "causality": causality}  # fmt: skip
         if is_choice:
             attrs["declaredType"] = enumeration_type_name(p)  # type: ignore[arg-type]
-        if causality == "parameter":
-            attrs["variability"] = "fixed"
-            if not is_choice:
-                attrs.update(parameter_bounds(p, model))  # type: ignore[arg-type]
-        elif causality == "input":
-            attrs["variability"] = "continuous" if var.type == "Real" else "discrete"
-        else:
-            attrs["variability"] = real_output_variability if var.type == "Real" else "discrete"
-            attrs["initial"] = "calculated"
+        attrs.update(variability_attributes(var, causality, real_output_variability))
+        if causality == "parameter" and not is_choice:
+            attrs.update(parameter_bounds(p, model))  # type: ignore[arg-type]
+        elif causality == "output":
             outputs.append(vr)
         if var.type == "Real":
             attrs["unit"] = var.unit

@@ -121,7 +121,7 @@ import tempfile
 import uuid
 import warnings
 import zipfile
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
@@ -756,19 +756,10 @@ def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None,
         bindir = root / "binaries" / plat
         bindir.mkdir(parents=True)
         lib = bindir / f"{model}{suffix}"
-        objects = {f: _cached_object(compiler, src, f, model) for f in c_files
-                   if f in _CACHED_OBJECTS and '#include "' not in (src / f).read_text()
-                   }  # fmt: skip (a file with local headers is compiled with the others)
-        cmd = [compiler, *COMPILE_FLAGS, "-I", str(src), "-o", str(lib),
-               *(str(objects.get(f, src / f)) for f in c_files), "-lm"]  # fmt: skip
-        if sys.platform.startswith("linux"):
-            cmd.insert(-1, "-Wl,--no-undefined")
-        cached = cache_dir() / f"cpwalk_native_{model}_{_binary_key(cmd, src)}{suffix}"
-        if cached.is_file():
-            shutil.copyfile(cached, lib)
-        else:
-            _run(cmd, model)
-            _publish(lib, cached)
+        no_undefined = ["-Wl,--no-undefined"] if sys.platform.startswith("linux") else []
+        _link_cached(compiler, COMPILE_FLAGS, src, c_files, model, lib, f"cpwalk_native_{model}",
+                     lambda files: [compiler, *COMPILE_FLAGS, "-I", str(src), "-o", str(lib),
+                                    *(str(f) for f in files), *no_undefined, "-lm"])  # fmt: skip
         if cross is not None:
             _build_win64(cross, model, src, c_files, root / "binaries", fmi_version)
         (root / "modelDescription.xml").write_text(
@@ -790,17 +781,28 @@ def _build_win64(cross: str, model: str, src: Path, c_files: list[str], binaries
     (:func:`fmu.win64.check_win64_binary`)."""
     dll = binaries / win64_platform(fmi_version) / f"{model}.dll"
     dll.parent.mkdir(parents=True)
-    objects = {f: _cached_object(cross, src, f, model, WIN64_FLAGS) for f in c_files
+    _link_cached(cross, WIN64_FLAGS, src, c_files, model, dll, f"cpwalk_native_{model}_win64",
+                 lambda files: win64_command(cross, src, files, dll))
+    check_win64_binary(dll, cross, fmi_version)
+
+
+def _link_cached(compiler: str, flags: Iterable[str], src: Path, c_files: list[str], model: str,
+                 lib: Path, name: str,
+                 command: Callable[[list[Path]], list[str]]) -> None:  # fmt: skip
+    """Write ``lib`` from ``c_files`` of ``src``: ``command(files)`` links them, the generated
+    code first compiled to a cached object (:func:`_cached_object`, with ``flags``); the
+    result is cached as ``cache_dir()/<name>_<key><suffix>`` (:func:`_binary_key`) and copied
+    from there when the command and the sources are the same."""
+    objects = {f: _cached_object(compiler, src, f, model, flags) for f in c_files
                if f in _CACHED_OBJECTS and '#include "' not in (src / f).read_text()
-               }  # fmt: skip
-    cmd = win64_command(cross, src, [objects.get(f, src / f) for f in c_files], dll)
-    cached = cache_dir() / f"cpwalk_native_{model}_win64_{_binary_key(cmd, src)}.dll"
+               }  # fmt: skip (a file with local headers is compiled with the others)
+    cmd = command([objects.get(f, src / f) for f in c_files])
+    cached = cache_dir() / f"{name}_{_binary_key(cmd, src)}{lib.suffix}"
     if cached.is_file():
-        shutil.copyfile(cached, dll)
+        shutil.copyfile(cached, lib)
     else:
         _run(cmd, model)
-        _publish(dll, cached)
-    check_win64_binary(dll, cross, fmi_version)
+        _publish(lib, cached)
 
 
 def native_dir(out_dir: str | Path, fmi_version: int = 2) -> Path:

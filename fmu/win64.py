@@ -169,7 +169,11 @@ def pe_exports(path: str | Path, compiler: str | None = None) -> list[str]:
     compiler : str, optional
         The cross compiler whose ``objdump`` reads the table (default :func:`win64_compiler`).
     """
-    text = _private_headers(Path(path), compiler)
+    return _exports(_private_headers(Path(path), compiler))
+
+
+def _exports(text: str) -> list[str]:
+    """The export table's names in ``objdump -p`` output."""
     start = text.find("[Ordinal/Name Pointer] Table")
     if start < 0:
         return []
@@ -182,6 +186,11 @@ def pe_exports(path: str | Path, compiler: str | None = None) -> list[str]:
     return names
 
 
+def _imports(text: str) -> list[str]:
+    """The imported DLLs' names in ``objdump -p`` output."""
+    return re.findall(r"DLL Name:\s*(\S+)", text)
+
+
 def pe_imports(path: str | Path, compiler: str | None = None) -> list[str]:
     """The DLLs a PE file imports (names as the import table spells them).
 
@@ -192,8 +201,7 @@ def pe_imports(path: str | Path, compiler: str | None = None) -> list[str]:
     compiler : str, optional
         As :func:`pe_exports`.
     """
-    text = _private_headers(Path(path), compiler)
-    return re.findall(r"DLL Name:\s*(\S+)", text)
+    return _imports(_private_headers(Path(path), compiler))
 
 
 def check_win64_binary(path: str | Path, compiler: str | None = None,
@@ -219,13 +227,13 @@ def check_win64_binary(path: str | Path, compiler: str | None = None,
     if "file format pei-x86-64" not in text:
         raise CompilerUnavailableError(f"{path} is not a PE32+ x86-64 file")
     want = set(fmi_functions(fmi_version))
-    exports = set(pe_exports(path, compiler))
+    exports = set(_exports(text))
     missing, extra = sorted(want - exports), sorted(exports - want)
     if missing or extra:
         raise CompilerUnavailableError(
             f"{path}: the exports differ from the FMI {fmi_version}.0 interface (missing "
             f"{missing}, unexpected {extra})")  # fmt: skip
-    foreign = sorted(d for d in pe_imports(path, compiler) if d.lower() not in WIN64_SYSTEM_DLLS)
+    foreign = sorted(d for d in _imports(text) if d.lower() not in WIN64_SYSTEM_DLLS)
     if foreign:
         raise CompilerUnavailableError(
             f"{path} imports {foreign}, which a plain Windows installation lacks (allowed: "

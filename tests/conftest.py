@@ -173,6 +173,29 @@ def native_fmu_dir(fmu_dir: Path) -> Path:
     return native
 
 
+def unzip_fmus(directory: Path, tmp: pytest.TempPathFactory, tag: str) -> dict[str, Path]:
+    """Every native FMU of ``directory`` (:data:`fmu.native_build.NATIVE_MODELS`) unzipped into
+    a folder of its own; model -> folder."""
+    import zipfile
+
+    from fmu.native_build import NATIVE_MODELS
+
+    out = {}
+    for model in NATIVE_MODELS:
+        d = tmp.mktemp(f"{tag}_{model}")
+        with zipfile.ZipFile(directory / f"{model}.fmu") as zf:
+            zf.extractall(d)
+        out[model] = d
+    return out
+
+
+@pytest.fixture(scope="session")
+def native_unzipped(native_fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory
+                    ) -> dict[str, Path]:  # fmt: skip
+    """The session's native FMUs, unzipped once (:func:`unzip_fmus`)."""
+    return unzip_fmus(native_fmu_dir, tmp_path_factory, "unzipped")
+
+
 @pytest.fixture(scope="session")
 def fmu_build_dir(fmu_dir: Path, native_fmu_dir: Path) -> Path:
     """The folder as ``cpwalk build --native`` writes it: pythonfmu FMUs, native in native/."""

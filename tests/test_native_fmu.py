@@ -85,14 +85,9 @@ def python_dir(fmu_dir: Path) -> Path:
 
 
 @pytest.fixture(scope="session")
-def unzipped(native_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    out = {}
-    for model in NATIVE_MODELS:
-        d = tmp_path_factory.mktemp(f"unzipped_{model}")
-        with zipfile.ZipFile(native_dir / f"{model}.fmu") as zf:
-            zf.extractall(d)
-        out[model] = d
-    return out
+def unzipped(native_unzipped: dict[str, Path]) -> dict[str, Path]:
+    """The session's native FMUs, unzipped (tests/conftest.py)."""
+    return native_unzipped
 
 
 @pytest.fixture(scope="session")

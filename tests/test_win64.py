@@ -38,6 +38,7 @@ from fmu.win64 import (
     win64_compiler,
     win64_platform,
 )
+from tests.conftest import unzip_fmus
 
 pytestmark = [
     pytest.mark.fmu,
@@ -58,20 +59,10 @@ def _wine() -> str | None:
         None)  # fmt: skip
 
 
-def _unzip(directory: Path, tmp: pytest.TempPathFactory, tag: str) -> dict[str, Path]:
-    out = {}
-    for model in NATIVE_MODELS:
-        d = tmp.mktemp(f"{tag}_{model}")
-        with zipfile.ZipFile(directory / f"{model}.fmu") as zf:
-            zf.extractall(d)
-        out[model] = d
-    return out
-
-
 @pytest.fixture(scope="module")
-def unzipped(native_fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+def unzipped(native_unzipped: dict[str, Path]) -> dict[str, Path]:
     """The session's FMI 2.0 native FMUs (built with win64 when the cross compiler exists)."""
-    return _unzip(native_fmu_dir, tmp_path_factory, "win64")
+    return native_unzipped
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +71,7 @@ def unzipped3(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     come from the cache of the FMI 2.0 builds)."""
     out = tmp_path_factory.mktemp("fmi3_win")
     build_native_fmus(out, fmi_version=3, win64=True)
-    return _unzip(out / "native3", tmp_path_factory, "win64_fmi3")
+    return unzip_fmus(out / "native3", tmp_path_factory, "win64_fmi3")
 
 
 def _linux_exports(lib: Path) -> set[str]:
