@@ -916,3 +916,26 @@ def test_outputs_in_initialization_mode_are_computed(native_dir: Path, model: st
     finally:
         slave.terminate()
         slave.freeInstance()
+
+
+def test_null_arrays_are_errors_with_a_message(native_dir: Path) -> None:
+    """fmi2Get*/fmi2Set* with nvr > 0 and a NULL array return fmi2Error and log which array is
+    NULL (before: fmi2Error without a message); the instance keeps working."""
+    import ctypes
+
+    s = Slave(native_dir / f"{PLANT}.fmu")
+    try:
+        s.init()
+        lib = s.fmu.dll
+        vr = (ctypes.c_uint * 1)(0)
+        for name, refs in (("fmi2GetReal", None), ("fmi2SetInteger", None),
+                           ("fmi2GetString", None), ("fmi2SetReal", vr)):  # fmt: skip
+            fn = getattr(lib, name)
+            fn.restype = ctypes.c_int
+            n_log = len(s.log)
+            assert fn(s.fmu.component, refs, ctypes.c_size_t(1), None) == 3, name
+            assert len(s.log) > n_log and "is NULL with nvr = 1" in s.log[-1][1], name
+        assert "the value array" in s.log[-1][1]  # the last call had the references
+        s.fmu.doStep(0.0, H)  # nothing was read or written: the instance steps on
+    finally:
+        s.free()
