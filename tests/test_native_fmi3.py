@@ -796,3 +796,22 @@ def test_do_step_stop_flags_end_the_run(flag: int, status: int, reason: str) -> 
         raw.do_step(0.5, H)
     assert info.value.status == status and status in FMI3_STOP
     assert info.value.time == 0.5
+
+
+@pytest.mark.parametrize("model", NATIVE_MODELS)
+def test_bad_step_sizes_and_times_are_fmi3_errors(fmi3_dir: Path, model: str) -> None:
+    """fmi3DoStep with a zero, negative or non-finite step size, or a non-finite time, is
+    refused with fmi3Error and a message naming the argument; the FMU then steps on."""
+    s = Slave3(fmi3_dir / f"{model}.fmu")
+    try:
+        s.init()
+        for t, h, what in ((0.0, 0.0, "communicationStepSize"), (0.0, -H, "communicationStepSize"),
+                           (0.0, math.nan, "communicationStepSize"),
+                           (math.inf, H, "currentCommunicationPoint")):  # fmt: skip
+            with pytest.raises(FMICallException):
+                s.fmu.doStep(t, h)
+            assert what in s.errors()[-1] and "step refused" in s.errors()[-1]
+        s.fmu.doStep(0.0, H)  # the refused calls changed nothing
+        assert s.fmu.getFloat64([time_value_reference(model)])[0] == H
+    finally:
+        s.free()
