@@ -13,10 +13,11 @@ Two files are generated here, from their one source:
 
 * ``cpw_biped_config.h``: the defaults of :class:`~cpmodel.biped.BipedParameters`, the input
   names and start values (:data:`~cpmodel.biped.BIPED_INPUT_START`), ``MAX_STEP`` and the
-  damping of the IK, the sensor height, the largest push and the stance hold's ``dT``;
+  damping of the IK, the largest ZMP feedback gain, the sensor height, the largest push and
+  the stance hold's ``dT``;
 * ``cpw_biped_functions.c``: eq. (7) (:func:`cpmodel.lip.build_capture_point`) and eq. (12)
-  (:func:`cpmodel.cp_control.build_cp_control_law`) as C by CasADi's code generator (symbols
-  prefixed ``cpwb_``).
+  (:func:`cpmodel.cp_control.build_cp_control_law`) as C by CasADi's code generator (the
+  Functions ``capture_point`` and ``cp_control_law``).
 
 The library is compiled once per source into the cache (:func:`cpmodel.codegen.cache_dir`),
 linked to the wheel's ``libmujoco.so`` (the one the ``mujoco`` module has loaded, so both
@@ -98,6 +99,7 @@ def config_header() -> str:
         BipedParameters,
     )
     from cpmodel.biped.plant import STANCE_HOLD_DT
+    from cpmodel.biped.zmp import MAX_ZMP_FEEDBACK
 
     p = BipedParameters()
     order = ("com_height", "gravity", "com_bias", "stance_width", "control_period",
@@ -127,6 +129,7 @@ def config_header() -> str:
         f"#define CPW_INPUT_START {{{start}}}",
         f"#define CPW_MAX_STEP {_c_float(MAX_STEP)}",
         f"#define CPW_IK_DAMPING {_c_float(IK_DAMPING)}",
+        f"#define CPW_MAX_ZMP_FEEDBACK {_c_float(MAX_ZMP_FEEDBACK)}",
         f"#define CPW_SENSOR_HEIGHT {_c_float(SENSOR_HEIGHT)}",
         f"#define CPW_MAX_PUSH_FORCE {_c_float(MAX_PUSH_FORCE)}",
         f"#define CPW_STANCE_HOLD_DT {_c_float(STANCE_HOLD_DT)}",
@@ -142,8 +145,7 @@ def functions_source() -> str:
 
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator("cpw_biped_functions.c", {
-            "with_header": False, "casadi_real": "double", "casadi_int": "long long",
-            "prefix": "cpwb_"})  # fmt: skip
+            "with_header": False, "casadi_real": "double", "casadi_int": "long long"})
         gen.add(build_capture_point())
         gen.add(build_cp_control_law())
         gen.generate(tmp + os.sep)

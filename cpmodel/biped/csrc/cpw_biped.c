@@ -81,7 +81,7 @@ int cpw_combine_cops(const double cop_left[3], const double cop_right[3], double
 /* ================================================================== ZMP controller */
 int cpw_zmp_init(cpw_zmp *z, double omega, double ts, double zmp_feedback, double filter_time) {
     if (!(omega > 0.0) || !(ts > 0.0) || !(filter_time > 0.0) || !(zmp_feedback >= 0.0) ||
-        !(zmp_feedback <= 10.0) || !isfinite(omega) || !isfinite(ts) || !isfinite(filter_time))
+        !(zmp_feedback <= CPW_MAX_ZMP_FEEDBACK) || !isfinite(omega) || !isfinite(ts) || !isfinite(filter_time))
         return 1;
     memset(z, 0, sizeof *z);
     z->w2 = pow(omega, 2.0);
