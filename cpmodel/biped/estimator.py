@@ -32,33 +32,42 @@ whole-body layer uses the unbiased estimate.
 
 from __future__ import annotations
 
+import ctypes
+
 import mujoco
 import numpy as np
 
-from cpmodel.biped.model import SENSOR_HEIGHT, BipedParameters
-from cpmodel.biped.zmp import combine_cops, foot_cop
-from cpmodel.gait import Support
+from cpmodel.biped import native
+from cpmodel.biped.model import BipedParameters
 
 __all__ = ["Estimator"]
 
 
 class Estimator:
-    """COM position/velocity and ZMP from IMU, encoders and FT sensors (module docstring)."""
+    """COM position/velocity and ZMP from IMU, encoders and FT sensors (module docstring).
+
+    The computation is the C ``cpw_estimate`` of :mod:`cpmodel.biped.native` (the one
+    implementation, run by the plant and the native FMU as well), on a private ``MjData``.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The biped model (:func:`cpmodel.biped.model.load_biped_model`).
+    params : BipedParameters
+        For ``gravity`` and ``min_normal_force``.
+    """
 
     def __init__(self, model: mujoco.MjModel, params: BipedParameters) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
         self.params = params
-        self.torso = model.body("torso").id
-        self.soles = (model.site("l_sole").id, model.site("r_sole").id)
-        self.fts = (model.site("l_ft").id, model.site("r_ft").id)
-        foot = model.body("l_foot").id
-        self.foot_mass = float(model.body_mass[foot])
-        self.foot_com = tuple(float(x) for x in model.body_ipos[foot])  # foot (= sensor) frame
-        self.jac_com = np.zeros((3, model.nv))
-        self.jac_sole = np.zeros((3, model.nv))
-        self.jac_sole2 = np.zeros((3, model.nv))
-        self.qvel = np.zeros(model.nv)
+        self._lib = native.library()
+        self._c = ctypes.create_string_buffer(native.struct_sizes()[2])
+        err = ctypes.create_string_buffer(512)
+        if self._lib.cpw_estimator_init(self._c, model._address, self.data._address,
+                                        params.gravity, params.min_normal_force, err,
+                                        len(err)):  # fmt: skip
+            raise ValueError(err.value.decode())
         self.out = np.zeros(10)  # com (3), com_vel (3), zmp (2), fz_left, fz_right
 
     def measure(
@@ -73,49 +82,25 @@ class Estimator:
     ) -> np.ndarray:
         """Return ``[com (3), com_vel (3), zmp (2), fz_left, fz_right]`` (a view, reused).
 
-        ``wrenches`` is ``[f_L, tau_L, f_R, tau_R]`` (12,) of the FT sensors.
+        Parameters
+        ----------
+        wrenches : ndarray, shape (12,)
+            ``[f_L, tau_L, f_R, tau_R]`` of the FT sensors (sensor frames) [N, N m].
+        imu_quat : ndarray, shape (4,)
+            Torso orientation (w, x, y, z).
+        imu_gyro : ndarray, shape (3,)
+            Torso angular rate, body frame [rad/s].
+        joint_pos, joint_vel : ndarray, shape (12,)
+            Encoders [rad, rad/s].
+        support : int
+            0 double, 1 left, 2 right (the soles the estimate is anchored to).
+        anchors : pair of ndarray, shape (3,)
+            Planned sole centres (left, right) [m].
         """
-        m, d, p = self.model, self.data, self.params
-        d.qpos[0:3] = 0.0
-        d.qpos[3:7] = imu_quat
-        d.qpos[7:] = joint_pos
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        self.qvel[3:6] = imu_gyro
-        self.qvel[6:] = joint_vel
-        mujoco.mj_jacSubtreeCom(m, d, self.jac_com, self.torso)
-        c_kin = d.subtree_com[self.torso]
-        v_com = self.jac_com @ self.qvel
-        xpos = d.site_xpos
-        jac = self.jac_sole
-        if support == Support.DOUBLE:
-            shift = 0.5 * (anchors[0] + anchors[1] - xpos[self.soles[0]] - xpos[self.soles[1]])
-            mujoco.mj_jacSite(m, d, jac, None, self.soles[0])
-            mujoco.mj_jacSite(m, d, self.jac_sole2, None, self.soles[1])
-            jac += self.jac_sole2
-            jac *= 0.5
-        else:
-            i = 0 if support == Support.LEFT else 1
-            shift = anchors[i] - xpos[self.soles[i]]
-            mujoco.mj_jacSite(m, d, jac, None, self.soles[i])
-        o = self.out
-        o[0:3] = c_kin + shift
-        o[3:6] = v_com - jac @ self.qvel
-        # ZMP: the feet poses follow from the same kinematics and anchoring
-        cops, fzs = [], []
-        for i in (0, 1):
-            cop, fz = foot_cop(
-                wrenches[6 * i : 6 * i + 3],
-                wrenches[6 * i + 3 : 6 * i + 6],
-                d.site_xmat[self.fts[i]],
-                xpos[self.fts[i]] + shift,
-                sensor_height=SENSOR_HEIGHT,
-                foot_mass=self.foot_mass,
-                foot_com=self.foot_com,
-                gravity=p.gravity,
-            )
-            cops.append(cop)
-            fzs.append(fz)
-        zmp, _valid = combine_cops((cops[0], cops[1]), (fzs[0], fzs[1]), p.min_normal_force)
-        o[6:8], o[8], o[9] = zmp, fzs[0], fzs[1]
-        return o
+        p = native.pointer
+        args = [np.ascontiguousarray(v, dtype=float)
+                for v in (wrenches, imu_quat, imu_gyro, joint_pos, joint_vel)]  # fmt: skip
+        anc = np.ascontiguousarray(np.concatenate([anchors[0], anchors[1]]), dtype=float)
+        self._lib.cpw_estimate(self._c, *(p(a) for a in args), int(support), p(anc),
+                               p(self.out))  # fmt: skip
+        return self.out

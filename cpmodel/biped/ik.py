@@ -44,6 +44,7 @@ which is what :func:`cpmodel.biped.model.step_limits` bounds.
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 
@@ -51,6 +52,7 @@ import mujoco
 import numpy as np
 
 from cpmodel._validation import check_finite, check_positive, check_positive_int
+from cpmodel.biped import native
 from cpmodel.errors import InvalidParameterError
 
 __all__ = ["IK_DAMPING", "MAX_STEP", "IKResult", "WholeBodyIK", "torso_yaw", "yaw_difference"]
@@ -80,7 +82,7 @@ def torso_yaw(foot_left_yaw: float, foot_right_yaw: float) -> float:
     foot_left_yaw, foot_right_yaw : float
         Sole yaws about the vertical [rad].
     """
-    return foot_right_yaw + 0.5 * yaw_difference(foot_left_yaw, foot_right_yaw)
+    return float(native.library().cpw_torso_yaw(foot_left_yaw, foot_right_yaw))
 
 
 @dataclass(frozen=True)
@@ -100,6 +102,10 @@ class IKResult:
 class WholeBodyIK:
     """Damped-Newton whole-body IK on a private ``MjData`` of ``model``.
 
+    The solver is the C of :mod:`cpmodel.biped.native` (``cpw_ik_*`` in
+    ``cpmodel/biped/csrc/cpw_biped.c``, the one implementation, which the plant and the native
+    ``BipedPlant`` FMU run too); this class holds its ``MjData`` and its C state.
+
     Parameters
     ----------
     model : mujoco.MjModel
@@ -112,17 +118,19 @@ class WholeBodyIK:
         self.model = model
         self.data = mujoco.MjData(model)
         self.damping = check_positive(damping, "damping")
-        self._torso = model.body("torso").id
-        self._soles = (model.site("l_sole").id, model.site("r_sole").id)
-        self._cols = np.r_[0:3, 6 : model.nv]
-        self._jac = np.zeros((15, model.nv))
-        self._err = np.zeros(15)
-        self._jnt_lo = model.jnt_range[1:, 0].copy()
-        self._jnt_hi = model.jnt_range[1:, 1].copy()
-        self._eye = np.eye(15) * self.damping**2
-        self._yaw_cs = [1.0, 0.0, 1.0, 0.0]  # cos, sin of the left and right sole yaw targets
+        self._lib = native.library()
+        self._c = ctypes.create_string_buffer(native.struct_sizes()[1])
+        err = ctypes.create_string_buffer(512)
+        if self._lib.cpw_ik_init(self._c, model._address, self.data._address, self.damping,
+                                 err, len(err)):  # fmt: skip
+            raise InvalidParameterError("model", model.nq, "the reference biped",
+                                        err.value.decode())  # fmt: skip
         self._torso_yaw = 0.0
-        self.data.qpos[:] = model.qpos0
+
+    @property
+    def handle(self) -> ctypes.Array:
+        """The solver's C state (``cpw_ik``), for :class:`~cpmodel.biped.BipedPlant`."""
+        return self._c
 
     @property
     def qpos(self) -> np.ndarray:
@@ -137,43 +145,17 @@ class WholeBodyIK:
     def set_qpos(self, qpos: np.ndarray) -> None:
         """Set the warm start (the base orientation is forced upright, at the torso yaw of the
         current yaw targets)."""
-        self.data.qpos[:] = qpos
-        self._set_base_orientation()
-
-    def _set_base_orientation(self) -> None:
-        half = 0.5 * self._torso_yaw
-        self.data.qpos[3:7] = (math.cos(half), 0.0, 0.0, math.sin(half))
+        q = np.ascontiguousarray(qpos, dtype=float)
+        if q.shape != (self.model.nq,):
+            raise InvalidParameterError("qpos", q.shape, f"an array of shape ({self.model.nq},)")
+        self._lib.cpw_ik_set_qpos(self._c, native.pointer(q))
 
     def set_yaw_targets(self, foot_left_yaw: float, foot_right_yaw: float) -> None:
         """Sole yaw targets [rad] of the following :meth:`solve_unchecked` calls; the warm
         start's torso turns to their mean (:func:`torso_yaw`), its joint angles are kept
         (a state-free setter: the targets follow from the arguments alone)."""
-        cs = self._yaw_cs
-        cs[0], cs[1] = math.cos(foot_left_yaw), math.sin(foot_left_yaw)
-        cs[2], cs[3] = math.cos(foot_right_yaw), math.sin(foot_right_yaw)
+        self._lib.cpw_ik_set_yaw_targets(self._c, foot_left_yaw, foot_right_yaw)
         self._torso_yaw = torso_yaw(foot_left_yaw, foot_right_yaw)
-        self._set_base_orientation()
-
-    def _residual(self, com: np.ndarray, feet: tuple[np.ndarray, np.ndarray]) -> float:
-        """Kinematics at the current qpos, fill error and Jacobian; return max |e|."""
-        m, d, jac, e = self.model, self.data, self._jac, self._err
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_jacSubtreeCom(m, d, jac[0:3], self._torso)
-        e[0:3] = com - d.subtree_com[self._torso]
-        r = 3
-        cs = self._yaw_cs
-        for i, (site, target) in enumerate(zip(self._soles, feet, strict=True)):
-            mujoco.mj_jacSite(m, d, jac[r : r + 3], jac[r + 3 : r + 6], site)
-            rot = d.site_xmat[site]  # R row-major: rot[3 i + j] = R[i, j]
-            c, s = cs[2 * i], cs[2 * i + 1]
-            e[r : r + 3] = target - d.site_xpos[site]
-            # vee(E - E^T) / 2 of E = Rz(yaw) R^T (for yaw = 0: R^T, the former expression)
-            e[r + 3] = 0.5 * (rot[5] - (s * rot[6] + c * rot[7]))
-            e[r + 4] = 0.5 * ((c * rot[6] - s * rot[7]) - rot[2])
-            e[r + 5] = 0.5 * ((s * rot[0] + c * rot[1]) - (c * rot[3] - s * rot[4]))
-            r += 6
-        return float(np.max(np.abs(e)))
 
     def solve(
         self,
@@ -228,16 +210,13 @@ class WholeBodyIK:
         tolerance: float = 1e-7,
     ) -> IKResult:
         """:meth:`solve` without input validation (yaw targets: :meth:`set_yaw_targets`)."""
-        feet = (foot_left, foot_right)
-        res = self._residual(com, feet)
-        it = 0
-        while res > tolerance and it < max_iterations:
-            self._newton_step()
-            it += 1
-            res = self._residual(com, feet)
-        return IKResult(
-            qpos=self.data.qpos.copy(), residual=res, iterations=it, converged=res <= tolerance
-        )
+        it = ctypes.c_int(0)
+        args = [np.ascontiguousarray(v, dtype=float) for v in (com, foot_left, foot_right)]
+        res = self._lib.cpw_ik_solve(self._c, *(native.pointer(a) for a in args),
+                                     int(max_iterations), float(tolerance),
+                                     ctypes.byref(it))  # fmt: skip
+        return IKResult(qpos=self.data.qpos.copy(), residual=float(res), iterations=it.value,
+                        converged=bool(res <= tolerance))  # fmt: skip
 
     def track(
         self,
@@ -251,25 +230,8 @@ class WholeBodyIK:
         """The 1 ms hot path: ``iterations`` Newton steps from the warm start towards the
         targets (sole yaws [rad] included), no convergence check; returns the joint angles
         (12,) (a view of the solver's configuration)."""
-        self.set_yaw_targets(foot_left_yaw, foot_right_yaw)
-        feet = (foot_left, foot_right)
-        for _ in range(iterations):
-            self._residual(com, feet)
-            self._newton_step()
+        args = [np.ascontiguousarray(v, dtype=float) for v in (com, foot_left, foot_right)]
+        self._lib.cpw_ik_track(self._c, *(native.pointer(a) for a in args), int(iterations),
+                               float(foot_left_yaw), float(foot_right_yaw))  # fmt: skip
+        self._torso_yaw = torso_yaw(foot_left_yaw, foot_right_yaw)
         return self.data.qpos[7:]
-
-    def _newton_step(self) -> None:
-        d = self.data
-        a = self._jac[:, self._cols]
-        try:  # square and well-conditioned away from singularities: plain Newton step
-            dq = np.linalg.solve(a, self._err)
-            ok = bool(np.max(np.abs(dq)) < MAX_STEP)
-        except np.linalg.LinAlgError:
-            ok = False
-        if not ok:  # near a singularity (e.g. straight knee): damped, bounded step
-            dq = np.linalg.solve(a.T @ a + self._eye, a.T @ self._err)
-            np.clip(dq, -MAX_STEP, MAX_STEP, out=dq)
-        d.qpos[0:3] += dq[0:3]
-        q = d.qpos[7:] + dq[3:]
-        np.clip(q, self._jnt_lo, self._jnt_hi, out=q)
-        d.qpos[7:] = q

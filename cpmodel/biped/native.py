@@ -45,12 +45,12 @@ from cpmodel.codegen import _compiler, cache_dir
 from cpmodel.errors import CompilerUnavailableError
 
 __all__ = [
-    "C_SOURCE_DIR",
     "COMPILE_FLAGS",
+    "C_SOURCE_DIR",
     "HAND_WRITTEN",
     "MUJOCO_LIBRARY",
-    "mujoco_include_dir",
     "library",
+    "mujoco_include_dir",
     "write_sources",
 ]
 
@@ -245,6 +245,8 @@ _PROTOTYPES: dict[str, tuple[object, list[object]]] = {
     "cpw_biped_get_state": (None, [_P, _D]),
     "cpw_biped_set_state": (ctypes.c_int, [_P, _D]),
     "cpw_biped_struct_sizes": (None, [ctypes.POINTER(ctypes.c_size_t)]),
+    "cpw_biped_profile": (None, [_P, ctypes.c_int, _D]),
+    "cpw_biped_set_refresh_kinematics": (None, [_P, ctypes.c_int]),
 }
 
 
@@ -276,3 +278,25 @@ def struct_sizes() -> tuple[int, int, int, int]:
 def pointer(array: object) -> ctypes._Pointer:
     """``double *`` of a contiguous float64 NumPy array (no copy)."""
     return array.ctypes.data_as(_D)  # type: ignore[attr-defined]
+
+
+class BipedParamsC(ctypes.Structure):
+    """``cpw_biped_params`` of ``cpw_biped.h`` (the field order is the C struct's)."""
+
+    _fields_ = [(name, ctypes.c_double) for name in ("com_height", "gravity")] + [
+        ("com_bias", ctypes.c_double * 2)] + [(name, ctypes.c_double) for name in (
+            "stance_width", "control_period", "physics_timestep", "zmp_feedback",
+            "zmp_filter_time", "settle_time", "fall_tilt", "fall_height_ratio",
+            "min_normal_force", "contact_force")] + [("ik_iterations", ctypes.c_int)]  # fmt: skip
+
+
+def c_params(params: object) -> BipedParamsC:
+    """The C parameter struct of a :class:`~cpmodel.biped.BipedParameters`."""
+    c = BipedParamsC()
+    for name, _ in BipedParamsC._fields_:
+        value = getattr(params, name)
+        if name == "com_bias":
+            c.com_bias[0], c.com_bias[1] = (float(v) for v in value)
+        else:
+            setattr(c, name, value)
+    return c

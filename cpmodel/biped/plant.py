@@ -100,17 +100,17 @@ continues bitwise identically.
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Mapping
 
 import mujoco
 import numpy as np
 
-from cpmodel.biped.estimator import Estimator
+from cpmodel.biped import native
 from cpmodel.biped.ik import WholeBodyIK
 from cpmodel.biped.model import (
     BIPED_INPUT_NAMES,
-    BIPED_INPUT_START,
     MAX_PUSH_FORCE,
     BipedInputs,
     BipedOutputs,
@@ -118,12 +118,7 @@ from cpmodel.biped.model import (
     BipedTruth,
     load_biped_model,
 )
-from cpmodel.biped.zmp import ZmpController, ZmpControllerGains
-from cpmodel.cp_control import build_cp_control_law
 from cpmodel.errors import InvalidParameterError, SimulationError
-from cpmodel.fast import BufferedFunction
-from cpmodel.gait import Support
-from cpmodel.lip import build_capture_point
 from cpmodel.parameters import parameter
 
 __all__ = ["STANCE_HOLD_DT", "BipedPlant"]
@@ -131,20 +126,29 @@ __all__ = ["STANCE_HOLD_DT", "BipedPlant"]
 #: :math:`dT` of the stance hold's CP law (eq. 12) [s]: the CPT default ``dT`` of the parameter
 #: table (module docstring, "Stance hold").
 STANCE_HOLD_DT: float = float(parameter("dT").default)
-#: Controller inputs (all but the pushes) at their start values: the stance-hold condition.
-#: The controller's inputs (all but the pushes) and their start values.
-_CONTROLLER_INPUTS = np.array([i for i, n in enumerate(BIPED_INPUT_NAMES)
-                               if not n.startswith("push_force")])  # fmt: skip
-_CONTROLLER_START = np.array(BIPED_INPUT_START)[_CONTROLLER_INPUTS]
+
+_ERR_LEN = 512
 
 
 class BipedPlant:
     """The MuJoCo biped with sensors, estimator and whole-body layer (module docstring).
 
+    Everything a control period does runs in the C of :mod:`cpmodel.biped.native`
+    (``cpw_biped_step``, the one implementation, which the native ``BipedPlant`` FMU runs
+    too) on this object's ``MjModel``/``MjData``; Python validates, holds the MuJoCo objects
+    and reads the ground truth.
+
     Parameters
     ----------
     params : BipedParameters, optional
         Read once at construction (defaults: DESIGN.md).
+
+    Raises
+    ------
+    SimulationError
+        If the robot cannot be settled (initial pose IK or physics).
+    CompilerUnavailableError
+        If the whole-body layer's C cannot be compiled (first use on a machine).
 
     Notes
     -----
@@ -159,145 +163,31 @@ class BipedPlant:
         self.model = m = load_biped_model(gravity=p.gravity, physics_timestep=p.physics_timestep)
         self.data = mujoco.MjData(m)
         self._scratch = mujoco.MjData(m)
+        self._est_data = mujoco.MjData(m)
         self.omega = p.omega
-        # eq. (7), cpmodel.lip.build_capture_point, through a buffer (a plain Function call
-        # per period would cost ~30 us)
-        self._cp_fn = BufferedFunction(build_capture_point())
-        self._cp_fn.inputs[2][0] = self.omega
-        # stance hold: eq. (12) towards the stance midpoint, cpmodel.cp_control
-        self._hold_fn = BufferedFunction(build_cp_control_law())
-        self._hold_fn.inputs[2][0] = self.omega
-        self._hold_fn.inputs[3][0] = STANCE_HOLD_DT
-        self._hold = True
-        self._bias = np.asarray(p.com_bias, dtype=float)
         self._torso = m.body("torso").id
         self._soles = (m.site("l_sole").id, m.site("r_sole").id)
         self._floor = m.geom("floor").id
-        self._kv_over_kp = m.actuator_biasprm[:, 2] / m.actuator_biasprm[:, 1]  # kv/kp (both <0)
-        self._substeps = p.substeps
-        self._estimator = Estimator(m, p)
-        self._ik = WholeBodyIK(m)
-        self._zmp_ctrl = ZmpController(
-            self.omega, p.control_period, ZmpControllerGains(p.zmp_feedback, p.zmp_filter_time)
-        )
         self._mj_state_size = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION)
-        self._q_des = np.zeros(m.nu)
-        self._q_des_prev = np.zeros(m.nu)
-        self._ff_prev = np.zeros(m.nu)  # velocity feedforward (kv/kp) qdot_d of the last period
-        self._meas = np.zeros(10)
-        self._wrench = np.zeros(12)
-        adr = [int(m.sensor_adr[m.sensor(name).id]) for name in
-               ("l_ft_force", "l_ft_torque", "r_ft_force", "r_ft_torque")]  # fmt: skip
-        self._wrench_index = np.concatenate([np.arange(a, a + 3) for a in adr])
-        self._fallen = False
-        self._contact = np.zeros(2, dtype=bool)  # touchdown from the FT sensors (left, right)
-        self._bad_qacc = 0
-        half = 0.5 * p.stance_width
-        self._anchors0 = (np.array([0.0, half, 0.0]), np.array([0.0, -half, 0.0]))
-        self._hold_fn.inputs[1][:] = 0.5 * (self._anchors0[0][:2] + self._anchors0[1][:2])
-        self._settle()
+        self._ik = WholeBodyIK(m)
+        self._lib = lib = native.library()
+        self._c = ctypes.create_string_buffer(native.struct_sizes()[3])
+        self._err = ctypes.create_string_buffer(_ERR_LEN)
+        self._out = np.zeros(12)
+        self._cparams = native.c_params(p)
+        rc = lib.cpw_biped_init(self._c, m._address, self.data._address, self._ik.handle,
+                                self._est_data._address, ctypes.byref(self._cparams), self._err,
+                                _ERR_LEN)  # fmt: skip
+        if rc == 1:
+            raise InvalidParameterError("model", m.nq, "the reference biped",
+                                        self._err.value.decode())  # fmt: skip
+        if rc != 0:
+            raise SimulationError(self._err.value.decode())
+        # the simulation's kinematics (xpos, subtree_com, site frames) after every step, for
+        # the readers of ``self.data`` (simulate_biped's truth columns, rendering, analyses)
+        lib.cpw_biped_set_refresh_kinematics(self._c, 1)
+        self._state_size = int(lib.cpw_biped_state_size(self._c))
         self._initial_state = self.get_state()
-
-    # ------------------------------------------------------------------ construction
-    def _initial_pose(self) -> np.ndarray:
-        """IK pose standing at rest (cold start from a bent-knee guess)."""
-        m, ik = self.model, self._ik
-        q = m.qpos0.copy()
-        q[2] = self.params.com_height + 0.05
-        for side in (0, 6):
-            q[7 + side + 2], q[7 + side + 3], q[7 + side + 4] = -0.5, 1.0, -0.5
-        ik.set_qpos(q)
-        target = np.array([0.0, 0.0, self.params.com_height])
-        res = ik.solve(target, *self._anchors0, max_iterations=50, tolerance=1e-12)
-        if not res.residual < 1e-9:
-            raise SimulationError(f"initial pose IK did not converge (residual {res.residual:g})")
-        return res.qpos
-
-    def _settle(self) -> None:
-        p, m, d = self.params, self.model, self.data
-        mujoco.mj_resetData(m, d)
-        d.qpos[:] = self._initial_pose()
-        d.ctrl[:] = d.qpos[7:]
-        self._q_des[:] = d.ctrl
-        self._q_des_prev[:] = d.ctrl
-        self._ff_prev[:] = 0.0
-        target = np.array([0.0, 0.0, p.com_height])
-        ik_target = target.copy()
-        n = max(1, round(p.settle_time / p.control_period))
-        no_push = np.zeros(2)
-        for rnd in range(4):
-            for _ in range(n):
-                self._physics_period(no_push)
-            self._check_physics()
-            self._measure(Support.DOUBLE, self._anchors0)
-            if rnd == 3:
-                break
-            ik_target += target - self._meas[0:3]
-            res = self._ik.solve(ik_target, *self._anchors0, max_iterations=20,
-                                 tolerance=1e-12)  # fmt: skip
-            self._q_des[:] = res.qpos[7:]
-            self._q_des_prev[:] = res.qpos[7:]
-        d.time = 0.0
-        self._com_z = float(ik_target[2])
-        self._zmp_ctrl.reset(ik_target[:2], self._meas[6:8])
-        self._fallen = False
-        self._hold = True
-
-    # ------------------------------------------------------------------ measurement
-    def _physics_period(self, push: np.ndarray) -> None:
-        """One control period of physics: set points interpolated linearly at the physics
-        rate from the previous to the new IK solution (first-order hold), the velocity
-        feedforward ``(kv/kp) qdot_d`` likewise from the previous to the new difference
-        quotient (else each change of qdot_d is a torque step of kv * delta qdot_d), push force
-        held, FT wrenches averaged over the substeps."""
-        m, d = self.model, self.data
-        n = self._substeps
-        q0, q1 = self._q_des_prev, self._q_des
-        ff0 = self._ff_prev
-        ff1 = self._kv_over_kp * (q1 - q0) / self.params.control_period
-        d.xfrc_applied[self._torso, 0:2] = push[0:2]
-        acc = self._wrench
-        acc[:] = 0.0
-        sd = d.sensordata
-        for j in range(n):
-            s = (j + 1) / n
-            d.ctrl[:] = q0 + s * (q1 - q0) + ff0 + s * (ff1 - ff0)
-            mujoco.mj_step(m, d)
-            acc += sd[self._wrench_index]
-        acc /= n
-        ff0[:] = ff1
-        # kinematics of the current state (sensors read now; also for truth() and falls)
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-
-    def _measure(self, support: int, anchors: tuple[np.ndarray, np.ndarray]) -> None:
-        """Sample the sensors: FT wrenches (period average), IMU (torso orientation and
-        body-frame angular rate), encoders; update the estimate ``_meas``."""
-        d = self.data
-        self._meas[:] = self._estimator.measure(
-            self._wrench, d.qpos[3:7], d.qvel[3:6], d.qpos[7:], d.qvel[6:], support, anchors
-        )
-        # touchdown: on above contact_force, off below half of it
-        fz, on = self._meas[8:10], self.params.contact_force
-        c = self._contact
-        c[:] = np.where(c, fz >= 0.5 * on, fz > on)
-
-    def _check_physics(self) -> None:
-        d = self.data
-        n_bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
-        if n_bad != self._bad_qacc or not math.isfinite(float(d.qpos.sum())):
-            self._bad_qacc = n_bad
-            raise SimulationError(
-                f"the MuJoCo simulation became unstable at t = {d.time:.6g} s "
-                "(bad acceleration or non-finite state)"
-            )
-
-    def _check_fall(self) -> None:
-        d, p = self.data, self.params
-        tilt = self.torso_tilt()
-        height = float(d.subtree_com[self._torso][2])
-        if tilt > p.fall_tilt or height < p.fall_height_ratio * p.com_height:
-            self._fallen = True
 
     # ------------------------------------------------------------------ public API
     @property
@@ -313,54 +203,43 @@ class BipedPlant:
     def torso_tilt(self, data: mujoco.MjData | None = None) -> float:
         """True angle of the torso z axis to the vertical [rad] (of ``data``, default the
         simulation's current kinematics)."""
-        d = self.data if data is None else data
-        return math.acos(min(1.0, max(-1.0, float(d.xmat[self._torso][8]))))
+        if data is None:
+            return float(self._lib.cpw_biped_torso_tilt(self._c))
+        return math.acos(min(1.0, max(-1.0, float(data.xmat[self._torso][8]))))
 
     @property
     def time(self) -> float:
         """Simulation time [s] (0 after construction / reset)."""
         return float(self.data.time)
 
+    def _read_outputs(self) -> np.ndarray:
+        self._lib.cpw_biped_outputs(self._c, native.pointer(self._out))
+        return self._out
+
     @property
     def fallen(self) -> bool:
         """Latched fall flag (the ``fallen`` output)."""
-        return self._fallen
+        return bool(self._read_outputs()[8] > 0.5)
 
     @property
     def stance_hold(self) -> bool:
         """True while the plant holds its stance by itself: every step so far had the start
         controller inputs (module docstring, "Stance hold")."""
-        return self._hold
-
-    def _stance_zmp(self) -> np.ndarray:
-        """Eq. (12) from the measured CP (eq. 7, unbiased estimate) to the stance midpoint."""
-        f = self._hold_fn
-        f.inputs[0][:] = self._capture_point(self._meas[0:2], self._meas[3:5])
-        f.evaluate()
-        return f.outputs[0]
-
-    def _capture_point(self, com: np.ndarray, vel: np.ndarray) -> np.ndarray:
-        f = self._cp_fn
-        f.inputs[0][:] = com
-        f.inputs[1][:] = vel
-        f.evaluate()
-        return f.outputs[0].copy()
+        return bool(self.get_state()[-3] > 0.5)
 
     def outputs(self) -> BipedOutputs:
         """Measured outputs at the current time (from the last sensor sample)."""
-        com = self._meas[0:2] + self._bias
-        vel = self._meas[3:5].copy()
+        o = self._read_outputs()
         return BipedOutputs(
-            com=com, com_vel=vel, zmp=self._meas[6:8].copy(),
-            cp=self._capture_point(com, vel),
-            fallen=self._fallen,
-            contact_left=bool(self._contact[0]), contact_right=bool(self._contact[1]),
+            com=o[0:2].copy(), com_vel=o[2:4].copy(), zmp=o[4:6].copy(), cp=o[6:8].copy(),
+            fallen=bool(o[8] > 0.5), contact_left=bool(o[9] > 0.5),
+            contact_right=bool(o[10] > 0.5),
         )  # fmt: skip
 
     def estimate(self) -> dict[str, np.ndarray]:
         """Full last estimate (no bias): ``com`` (3,), ``com_vel`` (3,), ``zmp`` (2,),
         ``normal_force`` (2,) (left, right) [SI]."""
-        s = self._meas
+        s = self.get_state()[-15:-5]
         return {"com": s[0:3].copy(), "com_vel": s[3:6].copy(), "zmp": s[6:8].copy(),
                 "normal_force": s[8:10].copy()}  # fmt: skip
 
@@ -452,84 +331,38 @@ class BipedPlant:
 
     def step_array(self, n_periods: int, u: np.ndarray) -> None:
         """:meth:`step` over ``n_periods`` control periods from a validated input array
-        (:data:`BIPED_INPUT_NAMES` order); the in-process hot path."""
-        p = self.params
-        hold = self._hold = self._hold and bool(
-            np.array_equal(u[_CONTROLLER_INPUTS], _CONTROLLER_START)
-        )
-        zmp_cmd = u[0:2]
-        anchors = (u[2:5], u[5:8])
-        support = int(u[8])
-        yaw_left, yaw_right = float(u[11]), float(u[12])
-        if hold:  # no controller: the plant's own CP law, soles at the initial stance
-            anchors = self._anchors0
-            support = Support.DOUBLE
-        target = np.empty(3)
-        target[2] = self._com_z
-        for _ in range(n_periods):
-            self._q_des_prev[:] = self._q_des
-            if not self._fallen:
-                if hold:
-                    zmp_cmd = self._stance_zmp()
-                x_d, _v_d = self._zmp_ctrl.update(zmp_cmd, self._meas[0:2], self._meas[6:8])
-                target[0:2] = x_d
-                self._q_des[:] = self._ik.track(target, anchors[0], anchors[1], p.ik_iterations,
-                                                yaw_left, yaw_right)  # fmt: skip
-            self._physics_period(u[9:11])
-            self._check_physics()
-            self._measure(support, anchors)
-            if not self._fallen:
-                self._check_fall()
+        (:data:`BIPED_INPUT_NAMES` order); the in-process hot path (one C call).
+
+        Raises
+        ------
+        SimulationError
+            If the physics becomes numerically unstable.
+        """
+        ua = np.ascontiguousarray(u, dtype=float)
+        if self._lib.cpw_biped_step(self._c, int(n_periods), native.pointer(ua), self._err,
+                                    _ERR_LEN):  # fmt: skip
+            raise SimulationError(self._err.value.decode())
 
     # ------------------------------------------------------------------ state
     @property
     def state_size(self) -> int:
         """Length of :meth:`get_state`."""
-        m = self.model
-        return self._mj_state_size + m.nq + ZmpController.STATE_SIZE + 3 * m.nu + 12 + 10 + 5
+        return self._state_size
 
     def get_state(self) -> np.ndarray:
         """The full plant state as a flat float64 array (see module docstring)."""
-        m, d = self.model, self.data
-        mj = np.empty(self._mj_state_size)
-        mujoco.mj_getState(m, d, mj, mujoco.mjtState.mjSTATE_INTEGRATION)
-        return np.concatenate([
-            mj, self._ik.data.qpos, self._zmp_ctrl.get_state(), self._q_des, self._q_des_prev,
-            self._ff_prev, self._wrench, self._meas,
-            [self._com_z, 1.0 if self._fallen else 0.0, 1.0 if self._hold else 0.0],
-            self._contact.astype(float),
-        ])  # fmt: skip
+        s = np.empty(self._state_size)
+        self._lib.cpw_biped_get_state(self._c, native.pointer(s))
+        return s
 
     def set_state(self, state: np.ndarray) -> None:
         """Restore a state from :meth:`get_state` (of a plant with the same parameters)."""
-        s = np.asarray(state, dtype=float)
+        s = np.ascontiguousarray(state, dtype=float)
         if s.shape != (self.state_size,) or not np.all(np.isfinite(s)):
             raise InvalidParameterError(
                 "state", s.shape, f"a finite array of shape ({self.state_size},)"
             )
-        m, d = self.model, self.data
-        k = self._mj_state_size
-        mujoco.mj_setState(m, d, s[:k], mujoco.mjtState.mjSTATE_INTEGRATION)
-        mujoco.mj_kinematics(m, d)  # derived quantities for truth() and the fall check
-        mujoco.mj_comPos(m, d)
-        self._ik.data.qpos[:] = s[k : k + m.nq]
-        k += m.nq
-        self._zmp_ctrl.set_state(s[k : k + ZmpController.STATE_SIZE])
-        k += ZmpController.STATE_SIZE
-        self._q_des[:] = s[k : k + m.nu]
-        k += m.nu
-        self._q_des_prev[:] = s[k : k + m.nu]
-        k += m.nu
-        self._ff_prev[:] = s[k : k + m.nu]
-        k += m.nu
-        self._wrench[:] = s[k : k + 12]
-        k += 12
-        self._meas[:] = s[k : k + 10]
-        self._com_z = float(s[k + 10])
-        self._fallen = bool(s[k + 11] > 0.5)
-        self._hold = bool(s[k + 12] > 0.5)
-        self._contact[:] = s[k + 13 : k + 15] > 0.5
-        self._bad_qacc = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+        self._lib.cpw_biped_set_state(self._c, native.pointer(s))
 
     def reset(self) -> None:
         """Back to the settled initial standing state at t = 0."""

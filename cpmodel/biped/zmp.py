@@ -75,6 +75,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpmodel._validation import check_nonnegative, check_positive
+from cpmodel.biped import native
 from cpmodel.errors import InvalidParameterError
 
 __all__ = ["MAX_ZMP_FEEDBACK", "ZmpController", "ZmpControllerGains", "combine_cops", "foot_cop"]
@@ -120,19 +121,16 @@ def foot_cop(
     fz : float
         Normal force of the ground on the foot, sole-normal component [N].
     """
-    rot = np.reshape(rotation, (3, 3))
-    # scalar arithmetic: this runs twice per 1 ms control period
-    wx, wy, wz = (-gravity * foot_mass) * rot[2]  # m_f R^T (0, 0, -g)
-    fs, ts = force_sensor, torque_sensor
-    rx, ry, rz = foot_com
-    fx, fy, fz = -fs[0] - wx, -fs[1] - wy, -fs[2] - wz
-    tx = -ts[0] - (ry * wz - rz * wy)
-    ty = -ts[1] - (rz * wx - rx * wz)
-    d = sensor_height
-    if abs(fz) < 1e-9:
-        return np.asarray(sensor_position, dtype=float) - rot[:, 2] * d, float(fz)
-    local = np.array([(-ty - fx * d) / fz, (tx - fy * d) / fz, -d])
-    return sensor_position + rot @ local, float(fz)
+    f = np.ascontiguousarray(force_sensor, dtype=float).reshape(3)
+    t = np.ascontiguousarray(torque_sensor, dtype=float).reshape(3)
+    rot = np.ascontiguousarray(rotation, dtype=float).reshape(9)
+    pos = np.ascontiguousarray(sensor_position, dtype=float).reshape(3)
+    com = np.ascontiguousarray(foot_com, dtype=float).reshape(3)
+    cop = np.empty(3)
+    p = native.pointer
+    fz = native.library().cpw_foot_cop(p(f), p(t), p(rot), p(pos), float(sensor_height),
+                                       float(foot_mass), p(com), float(gravity), p(cop))
+    return cop, float(fz)
 
 
 def combine_cops(
@@ -143,15 +141,15 @@ def combine_cops(
     Returns ``(zmp (2,), valid)``; ``valid`` is False (and the ZMP the plain mean of the
     COPs) when no foot is loaded, e.g. in flight or after a fall.
     """
-    num = np.zeros(2)
-    den = 0.0
-    for cop, fz in zip(cops, forces, strict=True):
-        if fz > min_normal_force:
-            num += fz * cop[:2]
-            den += fz
-    if den <= 0.0:
-        return 0.5 * (cops[0][:2] + cops[1][:2]), False
-    return num / den, True
+    c0 = np.ascontiguousarray(cops[0], dtype=float)[:3].copy()
+    c1 = np.ascontiguousarray(cops[1], dtype=float)[:3].copy()
+    if c0.shape != (3,) or c1.shape != (3,):  # (2,) COPs: the z is not used
+        c0, c1 = np.resize(c0, 3), np.resize(c1, 3)
+    zmp = np.empty(2)
+    p = native.pointer
+    ok = native.library().cpw_combine_cops(p(c0), p(c1), float(forces[0]), float(forces[1]),
+                                           float(min_normal_force), p(zmp))  # fmt: skip
+    return zmp, bool(ok)
 
 
 @dataclass(frozen=True)
@@ -197,39 +195,51 @@ class ZmpController:
         self.omega = check_positive(omega, "omega", "1/s")
         self.Ts = check_positive(Ts, "Ts", "s")
         self.gains = gains
-        self._w2 = self.omega**2
-        self._alpha = 1.0 - np.exp(-self.Ts / gains.filter_time)
-        self.com = np.zeros(2)
-        self.com_vel = np.zeros(2)
-        self.zmp_filtered = np.zeros(2)
+        self._lib = native.library()
+        # the C struct cpw_zmp: w2, alpha, kz, ts, com (2), com_vel (2), zmp_filtered (2)
+        if native.struct_sizes()[0] != 10 * 8:
+            raise RuntimeError("cpw_zmp is not 10 doubles: cpw_biped.h changed")
+        self._c = np.zeros(10)
+        if self._lib.cpw_zmp_init(native.pointer(self._c), self.omega, self.Ts,
+                                  gains.zmp_feedback, gains.filter_time):  # fmt: skip
+            raise InvalidParameterError("gains", gains, "valid ZmpControllerGains")
+        self._ptr = native.pointer(self._c)
+
+    @property
+    def com(self) -> np.ndarray:
+        """Desired COM :math:`x_d` (2,) [m] (a view of the state)."""
+        return self._c[4:6]
+
+    @property
+    def com_vel(self) -> np.ndarray:
+        """Desired COM velocity :math:`\\dot x_d` (2,) [m/s] (a view of the state)."""
+        return self._c[6:8]
+
+    @property
+    def zmp_filtered(self) -> np.ndarray:
+        """Low-passed measured ZMP :math:`\\bar p_m` (2,) [m] (a view of the state)."""
+        return self._c[8:10]
 
     def reset(self, com: np.ndarray, zmp: np.ndarray) -> None:
         """At rest at ``com`` with the measured ZMP ``zmp`` (both (2,)) [m]."""
-        self.com = np.array(com, dtype=float)
-        self.com_vel = np.zeros(2)
-        self.zmp_filtered = np.array(zmp, dtype=float)
+        c = np.ascontiguousarray(com, dtype=float).reshape(2)
+        z = np.ascontiguousarray(zmp, dtype=float).reshape(2)
+        self._lib.cpw_zmp_reset(self._ptr, native.pointer(c), native.pointer(z))
 
     def update(
         self, zmp_cmd: np.ndarray, com_measured: np.ndarray, zmp_measured: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """One control period: returns the desired COM ``(x_d, xdot_d)`` at the period's end."""
-        self.zmp_filtered += self._alpha * (zmp_measured - self.zmp_filtered)
-        acc = self._w2 * (com_measured - zmp_cmd)
-        kz = self.gains.zmp_feedback
-        if kz != 0.0:
-            acc += kz * self._w2 * (self.zmp_filtered - zmp_cmd)
-        h = self.Ts
-        self.com += self.com_vel * h + 0.5 * h * h * acc
-        self.com_vel += acc * h
-        return self.com, self.com_vel
+        """One control period: returns the desired COM ``(x_d, xdot_d)`` at the period's end
+        (copies)."""
+        args = [np.ascontiguousarray(v, dtype=float).reshape(2)
+                for v in (zmp_cmd, com_measured, zmp_measured)]  # fmt: skip
+        self._lib.cpw_zmp_update(self._ptr, *(native.pointer(a) for a in args))
+        return self.com.copy(), self.com_vel.copy()
 
     def get_state(self) -> np.ndarray:
         """``[x_d (2), xdot_d (2), p_filtered (2)]``."""
-        return np.concatenate([self.com, self.com_vel, self.zmp_filtered])
+        return self._c[4:10].copy()
 
     def set_state(self, state: np.ndarray) -> None:
         """Restore :meth:`get_state`."""
-        s = np.asarray(state, dtype=float)
-        self.com = s[0:2].copy()
-        self.com_vel = s[2:4].copy()
-        self.zmp_filtered = s[4:6].copy()
+        self._c[4:10] = np.asarray(state, dtype=float).reshape(6)

@@ -3,9 +3,11 @@
  * are documented in cpmodel.biped.zmp, cpmodel.biped.ik, cpmodel.biped.estimator and
  * cpmodel.biped.plant, which call this file through ctypes).
  */
+#define _POSIX_C_SOURCE 199309L /* clock_gettime of the optional profile */
 #include "cpw_biped.h"
 
 #include <math.h>
+#include <time.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -378,6 +380,22 @@ void cpw_estimate(cpw_estimator *e, const double wrenches[12], const double imu_
 }
 
 /* ================================================================== the plant */
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void cpw_biped_profile(cpw_biped *b, int on, double out[CPW_N_PROFILE]) {
+    if (out) {
+        for (int i = 0; i < CPW_N_PROFILE - 1; i++) out[i] = b->prof_time[i];
+        out[CPW_N_PROFILE - 1] = (double)b->prof_periods;
+    }
+    b->profile = on;
+    for (int i = 0; i < CPW_N_PROFILE - 1; i++) b->prof_time[i] = 0.0;
+    b->prof_periods = 0;
+}
+
 void cpw_biped_default_params(cpw_biped_params *p) {
     static const cpw_biped_params defaults = CPW_BIPED_DEFAULTS;
     *p = defaults;
@@ -423,14 +441,21 @@ static void physics_period(cpw_biped *b, const double push[2]) {
         double s = (double)(k + 1) / n;
         for (int j = 0; j < CPW_NU; j++)
             d->ctrl[j] = q0[j] + s * (q1[j] - q0[j]) + ff0[j] + s * (ff1[j] - ff0[j]);
-        mj_step(m, d);
+        if (b->profile) {
+            double t0 = now();
+            mj_step(m, d);
+            b->prof_time[0] += now() - t0;
+        } else {
+            mj_step(m, d);
+        }
         for (int i = 0; i < 12; i++) acc[i] += d->sensordata[b->wrench_adr[i]];
     }
     for (int i = 0; i < 12; i++) acc[i] /= n;
     for (int j = 0; j < CPW_NU; j++) ff0[j] = ff1[j];
-    /* kinematics of the current state (sensors read now; also for the fall check) */
-    mj_kinematics(m, d);
-    mj_comPos(m, d);
+    /* The simulation's kinematics (xpos, subtree_com, ...) are not recomputed here: the
+     * sensors are qpos/qvel and the period's wrenches, the fall check uses the estimator's
+     * kinematics (check_fall); cpw_biped_step refreshes them once at its end for a host that
+     * reads them (refresh_kinematics). */
 }
 
 static void measure(cpw_biped *b, int support, const double anchors[6]) {
@@ -461,14 +486,21 @@ static int check_physics(cpw_biped *b, char *err, size_t n) {
     return 0;
 }
 
+/* The torso is the free-floating root: its orientation is the free joint's quaternion, whose
+ * rotation matrix has R_22 = w^2 - x^2 - y^2 + z^2 (normalised; MuJoCo's mju_quat2Mat). */
 double cpw_biped_torso_tilt(const cpw_biped *b) {
-    double z = b->d->xmat[9 * b->torso + 8];
+    const double *q = b->d->qpos + 3;
+    double n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+    double z = (q[0] * q[0] - q[1] * q[1] - q[2] * q[2] + q[3] * q[3]) / n2;
     return acos(z < -1.0 ? -1.0 : z > 1.0 ? 1.0 : z);
 }
 
+/* Fall (simulation status, ground truth): the torso tilt, and the true COM height = the base
+ * height plus the COM above the base from the estimator's kinematics of the same (sensed =
+ * true) orientation and joint angles, computed this period (measure() runs first). */
 static void check_fall(cpw_biped *b) {
     double tilt = cpw_biped_torso_tilt(b);
-    double height = b->d->subtree_com[3 * b->torso + 2];
+    double height = b->d->qpos[2] + b->est.d->subtree_com[3 * b->est.torso + 2];
     if (tilt > b->p.fall_tilt || height < b->p.fall_height_ratio * b->p.com_height)
         b->fallen = 1;
 }
@@ -565,7 +597,10 @@ int cpw_biped_init(cpw_biped *b, const mjModel *m, mjData *d, cpw_ik *ik, mjData
     b->stance_mid[0] = 0.5 * (anchors[0] + anchors[3]);
     b->stance_mid[1] = 0.5 * (anchors[1] + anchors[4]);
     b->bad_qacc = d->warning[mjWARN_BADQACC].number;
-    return settle(b, err, n) ? 2 : 0;
+    if (settle(b, err, n)) return 2;
+    mj_kinematics(m, d); /* the settled state's kinematics, for a host that reads them */
+    mj_comPos(m, d);
+    return 0;
 }
 
 int cpw_biped_check_inputs(const double u[CPW_N_INPUTS], char *err, size_t n) {
@@ -610,6 +645,8 @@ int cpw_biped_step(cpw_biped *b, int n_periods, const double u[CPW_N_INPUTS], ch
     }
     double target[3];
     target[2] = b->com_z;
+    int profile = b->profile;
+    double t0 = profile ? now() : 0.0, t1 = 0.0, t2 = 0.0;
     for (int k = 0; k < n_periods; k++) {
         memcpy(b->q_des_prev, b->q_des, sizeof b->q_des);
         if (!b->fallen) {
@@ -617,13 +654,25 @@ int cpw_biped_step(cpw_biped *b, int n_periods, const double u[CPW_N_INPUTS], ch
             cpw_zmp_update(&b->zmp, zmp_cmd, b->meas, b->meas + 6);
             target[0] = b->zmp.com[0];
             target[1] = b->zmp.com[1];
+            if (profile) t1 = now();
             cpw_ik_track(b->ik, target, anchors, anchors + 3, b->p.ik_iterations, u[11], u[12]);
+            if (profile) b->prof_time[1] += now() - t1;
             memcpy(b->q_des, b->ik->d->qpos + 7, sizeof b->q_des);
         }
         physics_period(b, u + 9);
         if (check_physics(b, err, n)) return 1;
+        if (profile) t2 = now();
         measure(b, support, anchors);
+        if (profile) b->prof_time[2] += now() - t2;
         if (!b->fallen) check_fall(b);
+    }
+    if (b->refresh_kinematics) {
+        mj_kinematics(b->m, b->d);
+        mj_comPos(b->m, b->d);
+    }
+    if (profile) {
+        b->prof_time[3] += now() - t0;
+        b->prof_periods += n_periods;
     }
     return 0;
 }
@@ -719,3 +768,5 @@ void cpw_biped_struct_sizes(size_t out[4]) {
     out[2] = sizeof(cpw_estimator);
     out[3] = sizeof(cpw_biped);
 }
+
+void cpw_biped_set_refresh_kinematics(cpw_biped *b, int on) { b->refresh_kinematics = on; }

@@ -34,6 +34,8 @@
 #define CPW_N_OUTPUTS 12 /* com (2), com_vel (2), zmp (2), cp (2), fallen, contact_l, contact_r,
                           * torso_tilt */
 
+#define CPW_N_PROFILE 5 /* cpw_biped_profile: mj_step, IK, estimator, total [s], periods */
+
 /* support codes (cpmodel.gait.Support) */
 #define CPW_DOUBLE 0
 #define CPW_LEFT 1
@@ -132,6 +134,14 @@ typedef struct {
     double q_des[CPW_NU], q_des_prev[CPW_NU], ff_prev[CPW_NU], wrench[12], meas[CPW_N_MEAS];
     double com_z;
     int fallen, hold, contact[2], bad_qacc;
+    /* optional profile (cpw_biped_profile): wall time [s] of the MuJoCo steps, the IK, the
+     * estimator and the whole of cpw_biped_step, and the periods stepped */
+    int profile;
+    /* 1: cpw_biped_step ends with mj_kinematics + mj_comPos of the simulation (for a host that
+     * reads d's kinematics, e.g. the Python plant); 0 (the FMU): not needed, not computed */
+    int refresh_kinematics;
+    double prof_time[CPW_N_PROFILE - 1];
+    long prof_periods;
 } cpw_biped;
 
 /* Check the model, then settle the robot standing (cpmodel.biped.plant "Initial state"): 0 ok,
@@ -156,11 +166,16 @@ int cpw_biped_step(cpw_biped *b, int n_periods, const double u[CPW_N_INPUTS], ch
  *  torso_tilt] */
 void cpw_biped_outputs(const cpw_biped *b, double out[CPW_N_OUTPUTS]);
 double cpw_biped_torso_tilt(const cpw_biped *b);
+void cpw_biped_set_refresh_kinematics(cpw_biped *b, int on);
 /* Length of the state (cpmodel.biped.plant.BipedPlant.get_state layout) in doubles. */
 int cpw_biped_state_size(const cpw_biped *b);
 void cpw_biped_get_state(const cpw_biped *b, double *state);
 /* 0, or 1 if a value is not finite (nothing changed) */
 int cpw_biped_set_state(cpw_biped *b, const double *state);
+/* Read the profile into out (if not NULL: wall time [s] of mj_step, IK, estimator, the whole
+ * of cpw_biped_step, and the periods stepped since the last call), reset it, and switch timing
+ * on or off (off by default: two clock reads per MuJoCo step and per part when on). */
+void cpw_biped_profile(cpw_biped *b, int on, double out[CPW_N_PROFILE]);
 /* sizeof cpw_zmp, cpw_ik, cpw_estimator, cpw_biped (for a host that allocates them) */
 void cpw_biped_struct_sizes(size_t out[4]);
 
