@@ -3,6 +3,9 @@ r"""The multibody reference biped (MuJoCo), FMI-free; needs the ``biped`` extra.
 One subject per module, dependencies pointing down the list:
 
 =================================  ==========================================================
+:mod:`cpmodel.biped.native`        the whole-body layer's C (``csrc/cpw_biped.c``, the one
+                                   implementation of the modules below and of the native FMU),
+                                   built and loaded through ctypes
 :mod:`cpmodel.biped.zmp`           ZMP from the ankle FT sensors, position-based ZMP control
 :mod:`cpmodel.biped.ik`            whole-body inverse kinematics (COM, feet with yaw, upright
                                    torso at the feet's mean yaw)

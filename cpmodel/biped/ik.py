@@ -34,6 +34,14 @@ or a component of :math:`\Delta q` exceeds ``MAX_STEP`` = 0.2, the step is the L
 warm-started from its last solution: during the benchmark walk one Newton step per 1 ms
 control period (:meth:`WholeBodyIK.track`) leaves a residual below 2e-7 m.
 
+Implementation: the C ``cpw_ik_*`` of ``cpmodel/biped/csrc/cpw_biped.c``
+(:mod:`cpmodel.biped.native`), the one solver of the plant, of this class and of the native
+``BipedPlant`` FMU. Both linear systems are solved by LU with partial pivoting (the first
+largest pivot, as LAPACK's ``dgetrf``; an exactly zero pivot counts as singular). Against the
+NumPy/LAPACK solver it replaced, the benchmark walks of the golden baseline
+(``tests/test_golden.py``) moved by at most 7.5e-12 m on the COM and 2.7e-10 m on the
+measured ZMP, the round-off floor of those runs.
+
 Yaw. A flat foot's yaw relative to the torso is its hip yaw joint angle (the other five joints
 of the leg are roll and pitch axes, and a roll-pitch-roll product that maps the vertical to
 itself is the identity within the joint ranges), so the torso yaw fixes the hip yaws:

@@ -1,5 +1,9 @@
 r"""The multibody biped plant (MuJoCo), FMI-free: physics, sensors and whole-body layer.
 
+Everything below runs in C (``cpmodel/biped/csrc/cpw_biped.c`` through :mod:`ctypes`,
+:mod:`cpmodel.biped.native`): the one implementation, shared with the native ``BipedPlant``
+FMU. This module validates, owns the MuJoCo objects and reads the ground truth.
+
 Model and parameters: :mod:`cpmodel.biped.model`; estimator: :mod:`cpmodel.biped.estimator`.
 
 Whole-body layer (paper Fig. 10, after the CP controller), every control period
@@ -84,7 +88,10 @@ robot's weight) and until it drops below half of it; a controller can compare th
 planned support to see an early or a late touchdown.
 
 Falls: ``fallen`` latches when the torso tilt exceeds ``fall_tilt`` (default 30°) or the true
-COM drops below ``fall_height_ratio`` × ``com_height`` (default 0.5) (both independent of the
+COM drops below ``fall_height_ratio`` × ``com_height`` (default 0.5) (the tilt from the
+free joint's quaternion, the COM height from the true base height and the estimator's
+kinematics of the same configuration, so a period needs no second kinematics pass; both
+independent of the
 feet's and the torso's yaw; the measured ZMP and the ground truth use the soles' actual
 frames, any yaw: :mod:`cpmodel.biped.soles`); the servo set points are
 then frozen and the simulation goes on without NaN. A numerically unstable physics step
