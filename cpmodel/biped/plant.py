@@ -350,6 +350,25 @@ class BipedPlant:
                                     _ERR_LEN):  # fmt: skip
             raise SimulationError(self._err.value.decode())
 
+    def profile(self, on: bool) -> np.ndarray:
+        """Read and restart the C layer's timing of :meth:`step_array`, and switch it on/off.
+
+        Parameters
+        ----------
+        on : bool
+            Time the following periods (two clock reads per MuJoCo step and per part; off by
+            default).
+
+        Returns
+        -------
+        ndarray, shape (5,)
+            Since the last call: wall time [s] of the MuJoCo steps, the IK, the estimator and
+            the whole of the periods, and the number of periods.
+        """
+        out = np.zeros(5)
+        self._lib.cpw_biped_profile(self._c, 1 if on else 0, native.pointer(out))
+        return out
+
     # ------------------------------------------------------------------ state
     @property
     def state_size(self) -> int:
