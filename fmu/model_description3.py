@@ -79,6 +79,7 @@ def model_description3(
     cosimulation: Mapping[str, str],
     log_categories: Sequence[tuple[str, str]],
     real_output_variability: str,
+    start_values: Mapping[str, str] | None = None,
 ) -> bytes:
     """FMI 3.0 ``modelDescription.xml`` (UTF-8) of ``model``.
 
@@ -95,6 +96,10 @@ def model_description3(
         ``(name, description)`` of each ``<Category>``.
     real_output_variability : {"discrete", "continuous"}
         Variability of the Float64 outputs (sampled-data controllers: discrete).
+    start_values : mapping, optional
+        Name -> ``start`` attribute of inputs whose start is not the table's (the
+        BipedPlant's foot inputs at its initial stance), as in
+        :func:`fmu.model_description.model_description`.
     """
     variables = variables_of(model)
     table = {p.name: p for p in parameters_of(model)}
@@ -132,7 +137,7 @@ def model_description3(
         if var.type == "Real":
             attrs["unit"] = var.unit
         if causality != "output" and var.type != "String":
-            attrs["start"] = start_text(var)
+            attrs["start"] = (start_values or {}).get(var.name, start_text(var))
         el = ET.SubElement(mv, element, attrs)
         if causality != "output" and var.type == "String":
             ET.SubElement(el, "Start", {"value": str(var.start)})

@@ -217,6 +217,56 @@ int cpw_reject_nonfinite(cpw_instance *c, double t, const int *vrs, int n) {
 
 /* ====================================================================== instance helpers */
 
+const char *cpw_resources(const cpw_instance *c) { return c->resources; }
+
+static int hex_digit(char ch) {
+    if (ch >= '0' && ch <= '9') return ch - '0';
+    if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
+    if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
+    return -1;
+}
+
+int cpw_resource_path(const char *location, int uri, char *out, size_t n) {
+    const char *p = location;
+    size_t len = 0;
+    if (location == NULL || n == 0) return 1;
+    if (uri) {
+        /* RFC 8089: file:///path, file:/path, file://localhost/path (case-insensitive scheme) */
+        if (strncmp(p, "file:", 5) != 0 && strncmp(p, "FILE:", 5) != 0) return 1;
+        p += 5;
+        if (p[0] == '/' && p[1] == '/') {
+            p += 2;
+            if (strncmp(p, "localhost", 9) == 0) p += 9;
+            if (*p != '/') return 1; /* file://host/...: not a local file */
+        }
+        if (*p != '/') return 1;
+        /* file:///C:/x (Windows): the drive letter starts the path */
+        if (((p[1] >= 'A' && p[1] <= 'Z') || (p[1] >= 'a' && p[1] <= 'z')) && p[2] == ':')
+            ++p;
+        for (; *p != '\0'; ++p) {
+            char ch = *p;
+            if (ch == '%') {
+                int hi = hex_digit(p[1]), lo = hi < 0 ? -1 : hex_digit(p[2]);
+                if (hi < 0 || lo < 0) return 1;
+                ch = (char)(hi * 16 + lo);
+                if (ch == '\0') return 1;
+                p += 2;
+            }
+            if (len + 1 >= n) return 1;
+            out[len++] = ch;
+        }
+    } else {
+        for (; *p != '\0'; ++p) {
+            if (len + 1 >= n) return 1;
+            out[len++] = *p;
+        }
+    }
+    while (len > 1 && (out[len - 1] == '/' || out[len - 1] == '\\')) --len;
+    if (len == 0) return 1;
+    out[len] = '\0';
+    return 0;
+}
+
 const char *cpw_string(const cpw_instance *c, int vr) {
     return (vr >= 0 && vr < CPW_N_VARS && c->s[vr] != NULL) ? c->s[vr] : "";
 }
@@ -268,8 +318,10 @@ static int params_changed(const cpw_instance *c) {
 }
 
 static int build(cpw_instance *c, char *err, size_t n) {
+    int rc;
     c->built = 0;
-    if (cpw_model_build(c, err, n)) return 1;
+    rc = cpw_model_build(c, err, n);
+    if (rc) return rc;
     c->s_changed = 0;
     memcpy(c->built_r, c->r, sizeof c->r);
     memcpy(c->built_i, c->i, sizeof c->i);
@@ -312,9 +364,11 @@ void cpw_host_error(const cpw_host *host, const char *instance_name, const char 
 }
 
 cpw_instance *cpw_instantiate(const cpw_host *host, const char *call, const char *name,
-                              const char *token, int logging_on) {
+                              const char *token, int logging_on, const char *resources,
+                              int uri) {
     cpw_instance *c;
     size_t len;
+    char path[4096];
     if (host == NULL || host->alloc == NULL || host->release == NULL) return NULL;
     if (name == NULL || name[0] == '\0') {
         cpw_host_error(host, name, "%s: %s: instanceName must be a non-empty string",
@@ -343,6 +397,10 @@ cpw_instance *cpw_instantiate(const cpw_host *host, const char *call, const char
     }
     memcpy(c->name, name, len + 1);
     memset(c->model, 0, cpw_model_private_bytes);
+    if (cpw_resource_path(resources, uri, path, sizeof path) == 0) {
+        c->resources = (char *)host->alloc(strlen(path) + 1, 1);
+        if (c->resources != NULL) memcpy(c->resources, path, strlen(path) + 1);
+    }
     c->logging_on = logging_on != 0;
     c->phase = CPW_INSTANTIATED;
     set_start_values(c);
@@ -356,6 +414,7 @@ void cpw_free_instance(cpw_instance *c) {
     free_strings(c);
     release_memory = c->host.release;
     release_memory(c->model);
+    if (c->resources != NULL) release_memory(c->resources);
     release_memory(c->name);
     release_memory(c);
 }
@@ -396,7 +455,14 @@ void cpw_exit_initialization(cpw_instance *c) {
         c->phase = CPW_ERROR;
         return;
     }
-    if (build(c, err, sizeof err)) {
+    switch (build(c, err, sizeof err)) {
+    case 0:
+        break;
+    case 2: /* not a parameter: e.g. a resource that cannot be loaded */
+        fail(c, "%s: initialization failed: %s", err);
+        c->phase = CPW_ERROR;
+        return;
+    default:
         fail(c, "%s: invalid parameter: %s", err);
         c->phase = CPW_ERROR;
         return;
@@ -416,8 +482,12 @@ void cpw_exit_initialization(cpw_instance *c) {
 void cpw_terminate(cpw_instance *c) { c->phase = CPW_TERMINATED; }
 
 void cpw_reset(cpw_instance *c) {
+#ifdef CPW_MODEL_KEEPS_BUILD
+    c->built = 0; /* the model keeps its private data; cpw_model_build starts from it */
+#else
     release(c);
     memset(c->model, 0, cpw_model_private_bytes);
+#endif
     c->phase = CPW_INSTANTIATED;
     c->initialized = 0;
     c->failed = 0;
@@ -430,8 +500,14 @@ void cpw_reset(cpw_instance *c) {
 void cpw_do_step(cpw_instance *c, double t, double h, const char *call) {
     char v[48], msg[CPW_MSG_LEN];
     /* the native models are exact for any step (LipPlant: closed-form discretisation) or
-     * sampled-data (controllers: outputs held over the step), so no maximum step: INFINITY */
-    if (cpw_check_step_of(call, CPW_MODEL_NAME, c->time, t, h, INFINITY, msg, sizeof msg)) {
+     * sampled-data (controllers: outputs held over the step), so no maximum step: INFINITY;
+     * a model with a maximum defines CPW_MODEL_MAX_STEP (BipedPlant: 1 s) */
+#ifdef CPW_MODEL_MAX_STEP
+    const double max_step = CPW_MODEL_MAX_STEP;
+#else
+    const double max_step = INFINITY;
+#endif
+    if (cpw_check_step_of(call, CPW_MODEL_NAME, c->time, t, h, max_step, msg, sizeof msg)) {
         cpw_log_error(c, "%s", msg);
         return;
     }

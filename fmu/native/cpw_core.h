@@ -25,7 +25,8 @@
  *    rules): every call is checked against the instance's state, once, before any model code
  *    runs; doStep(t, h) needs a finite h > 0 and t equal to the FMU's time (within 1e-6 h);
  *    the time is advanced to t + h by the core after a successful cpw_model_step. A refused
- *    call changes nothing.
+ *    call changes nothing. A model whose cpw_model.h defines CPW_MODEL_MAX_STEP [s] refuses
+ *    larger steps (the check of fmi2_states.h; default: no maximum).
  *  - Controllers are sampled-data systems: one doStep computes the outputs from the inputs at
  *    t (one control period) and holds them over the whole communication step, whatever h is.
  *  - Getting / setting the FMU state and serialization save the whole instance: all numeric
@@ -113,6 +114,8 @@ typedef struct cpw_instance {
     char *s[CPW_N_VARS];      /* String values (owned copies; NULL = ""), by value reference */
     int s_changed;            /* a String parameter was set since the last build */
     int built;                /* the model was built from the parameter values below */
+    char *resources;          /* the FMU's resources folder as a local path (owned; NULL if
+                               * the importer gave none or not a local file:// URI) */
     double built_r[CPW_N_VARS];
     int built_i[CPW_N_VARS];
     void *model;              /* the model's private data (cpw_model_private_bytes) */
@@ -134,6 +137,10 @@ void cpw_log_info(cpw_instance *c, const char *fmt, ...)
     ;
 /* The value of a String variable ("" if unset). */
 const char *cpw_string(const cpw_instance *c, int vr);
+/* The FMU's resources folder as a local path without a trailing '/' (FMI 2.0: decoded from
+ * the file:// URI fmuResourceLocation; FMI 3.0: resourcePath), or NULL if the importer gave
+ * none (or a URI that is not a local file). */
+const char *cpw_resources(const cpw_instance *c);
 /* Zero-initialised memory from the importer's allocator (NULL if it fails). */
 void *cpw_calloc(cpw_instance *c, size_t n, size_t size);
 void cpw_free(cpw_instance *c, void *p);
@@ -168,9 +175,16 @@ void cpw_host_error(const cpw_host *host, const char *instance_name, const char 
 #endif
     ;
 /* A new instance in state Instantiated with the start values, or NULL (reason logged).
- * call: the FMI name of the instantiate call; token: the GUID / instantiation token given. */
+ * call: the FMI name of the instantiate call; token: the GUID / instantiation token given;
+ * resources: the importer's resource location (may be NULL), a file:// URI if uri is 1
+ * (FMI 2.0 fmuResourceLocation: "file:///a/b%20c/resources/", "file:/a/b/resources",
+ * "file://localhost/a/b"; percent-escapes decoded), else a path (FMI 3.0 resourcePath). */
 cpw_instance *cpw_instantiate(const cpw_host *host, const char *call, const char *name,
-                              const char *token, int logging_on);
+                              const char *token, int logging_on, const char *resources,
+                              int uri);
+/* The local path of a resource location (see cpw_instantiate) written into out (at most n
+ * bytes, no trailing '/'); 0 ok, 1 if it is not a local file location or too long. */
+int cpw_resource_path(const char *location, int uri, char *out, size_t n);
 void cpw_free_instance(cpw_instance *c);
 /* Start of a call: clear the error flag, check the state against `mask` (fmi2_states.h
  * CPW_M_*); 1 if allowed, else 0 with the message logged. names: state names (NULL: FMI 2). */
@@ -221,8 +235,13 @@ extern const size_t cpw_model_private_bytes; /* size of the private data (c->mod
 extern const size_t cpw_model_state_bytes;   /* size of the dynamic state blob */
 
 /* Build the model from the parameter values (validate them, build the plan / matrices).
- * Returns 0, or 1 with "`name` must be ..., got ..." in err (nothing logged). May be called
- * again (rebuild): must release what an earlier build allocated. */
+ * Returns 0, or 1 with "`name` must be ..., got ..." in err (nothing logged), or 2 if the
+ * build failed for another reason than a parameter (err says why, e.g. a resource that cannot
+ * be loaded). May be called again (rebuild): must release what an earlier build allocated.
+ * A model whose cpw_model.h defines CPW_MODEL_KEEPS_BUILD keeps its private data over a
+ * reset (the core does not release and clear it; e.g. the biped's settled plant, so that a
+ * rebuild with equal parameters is cheap); its cpw_model_build must then start from any
+ * earlier state. */
 int cpw_model_build(cpw_instance *c, char *err, size_t n);
 /* Outputs at c->start_time from the current inputs; 0 ok, else 1 (reason logged). */
 int cpw_model_publish_initial(cpw_instance *c);

@@ -55,7 +55,6 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                               fmi2Boolean loggingOn) {
     cpw_host host;
-    (void)fmuResourceLocation;
     (void)visible;
     if (functions == NULL || functions->allocateMemory == NULL || functions->freeMemory == NULL)
         return NULL;
@@ -70,8 +69,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                        "co-simulation only", CPW_MODEL_NAME);
         return NULL;
     }
+    /* fmuResourceLocation: a file:// URI (decoded by the core, cpw_resources) */
     return cpw_instantiate(&host, "fmi2Instantiate", instanceName, fmuGUID,
-                           loggingOn != fmi2False);
+                           loggingOn != fmi2False, fmuResourceLocation, 1);
 }
 
 void fmi2FreeInstance(fmi2Component comp) { cpw_free_instance((cpw_instance *)comp); }

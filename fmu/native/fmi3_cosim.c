@@ -77,7 +77,6 @@ fmi3Instance fmi3InstantiateCoSimulation(
     size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
     fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
     cpw_host host = host3(instanceEnvironment, logMessage);
-    (void)resourcePath;
     (void)visible;
     (void)earlyReturnAllowed; /* allowed, never used: doStep always completes */
     (void)requiredIntermediateVariables;
@@ -89,8 +88,10 @@ fmi3Instance fmi3InstantiateCoSimulation(
                        "true, but %s", CPW_MODEL_NAME, NO_EVENTS);
         return NULL;
     }
+    /* resourcePath: a path (the core copies it, cpw_resources) */
     return (fmi3Instance)cpw_instantiate(&host, "fmi3InstantiateCoSimulation", instanceName,
-                                         instantiationToken, loggingOn ? 1 : 0);
+                                         instantiationToken, loggingOn ? 1 : 0, resourcePath,
+                                         0);
 }
 
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
