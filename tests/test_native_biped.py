@@ -1,0 +1,796 @@
+"""The native (Python-free) BipedPlant FMU, FMI 2.0 and FMI 3.0 (fmu/native/biped_plant.c).
+
+Independent computations compared:
+
+* the native FMU run by a host that has **only fmpy and NumPy** (``python -I`` with a
+  ``sys.path`` of the standard library and fmpy's own dependencies; ``mujoco``, ``casadi`` and
+  ``cpmodel`` cannot be imported there) against the same C (``cpw_biped.c``) called in
+  process through ctypes on the ``mujoco`` bindings' model (:mod:`cpmodel.biped.native`):
+  bit for bit, FMI 2.0 and FMI 3.0 alike;
+* the same runs against the Python plant :class:`cpmodel.biped.BipedPlant` stepped with the
+  recorded inputs, and against the pythonfmu ``BipedPlant`` FMU. Until the Python plant calls
+  the C itself these are two implementations of the same equations (NumPy vs. C), whose
+  round-off differences the walk's contacts amplify; measured on this machine (2026-12-17):
+  stance 2 s <= 1.3e-9 (ZMP, m), walk 3.2 s <= 6.4e-7 (COM velocity, m/s). The tolerances
+  below (STANCE_TOL, WALK_TOL) leave about an order of magnitude; once BipedPlant runs the C
+  the differences are 0.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.metadata as metadata
+import json
+import re
+import shutil
+import subprocess
+import sys
+import time
+import zipfile
+import zlib
+from pathlib import Path
+from typing import Any
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+mujoco = pytest.importorskip("mujoco")
+
+from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.fmi2 import (  # noqa: E402
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+from fmpy.fmi2 import calloc as _calloc  # noqa: E402
+from fmpy.fmi2 import free as _free  # noqa: E402
+from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from cpmodel.biped import (  # noqa: E402
+    BIPED_INPUT_NAMES,
+    BIPED_INPUT_START,
+    BipedParameters,
+    BipedPlant,
+    native,
+)
+from cpmodel.biped.model import biped_xml, load_biped_model  # noqa: E402
+from cpmodel.codegen import have_compiler  # noqa: E402
+from cpmodel.gait import default_gait  # noqa: E402
+from fmu.cosim import controller_parameters, plant_parameters  # noqa: E402
+from fmu.native_build import (  # noqa: E402
+    biped_state_sizes,
+    build_native_fmus,
+    compile_command,
+    start_values,
+)
+
+pytestmark = [
+    pytest.mark.fmu,
+    pytest.mark.mujoco,
+    pytest.mark.skipif(not have_compiler(), reason="needs a C compiler"),
+]
+
+MODEL = "BipedPlant"
+H = 0.001  # [s]
+#: Native FMU vs. the Python (NumPy) plant, see the module docstring [m, m/s].
+STANCE_TOL = 1e-8
+WALK_TOL = 1e-5
+#: libcosim vs. the master on the same SSP (tests/test_ssp.py's bound) [m, m/s].
+LIBCOSIM_TOL = 1e-9
+#: The recorded plant outputs (DESIGN.md names; the Booleans as 0/1).
+OUTPUTS = ("com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y", "cp_x", "cp_y",
+           "torso_tilt", "fallen", "contact_left", "contact_right")  # fmt: skip
+#: A walk of three steps of the default plan (0.8 s initial double support + 3 x 0.8 s).
+WALK_TIME = 3.2
+STANCE_TIME = 2.0
+
+
+# ---------------------------------------------------------------------------------- fixtures
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[int, dict[str, Path]]:
+    """FMI version -> {model: FMU} of the native BipedPlant and CapturePointController."""
+    out = tmp_path_factory.mktemp("native_biped")
+    t0 = time.perf_counter()
+    built = {v: build_native_fmus(out, ["CapturePointController", MODEL], fmi_version=v,
+                                  win64=False) for v in (2, 3)}  # fmt: skip
+    print(f"native BipedPlant + CapturePointController, FMI 2 and 3: built in "
+          f"{time.perf_counter() - t0:.1f} s (cached objects reused)")
+    return built
+
+
+@pytest.fixture(scope="module")
+def unzipped(fmus: dict[int, dict[str, Path]], tmp_path_factory: pytest.TempPathFactory
+             ) -> dict[int, Path]:  # fmt: skip
+    out = {}
+    for v, paths in fmus.items():
+        d = tmp_path_factory.mktemp(f"biped_unzipped{v}")
+        with zipfile.ZipFile(paths[MODEL]) as zf:
+            zf.extractall(d)
+        out[v] = d
+    return out
+
+
+@pytest.fixture(scope="module")
+def pythonfmu_biped(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    pytest.importorskip("pythonfmu")
+    from fmu.build import build_fmu
+
+    return build_fmu(MODEL, tmp_path_factory.mktemp("pythonfmu_biped"), smoke_test=False)
+
+
+def _plan_parameters() -> dict[str, float]:
+    return plant_parameters(BipedParameters.for_plan(default_gait()))
+
+
+class Slave:
+    """One instance through fmpy (FMI 2.0 or 3.0), log captured, by variable names."""
+
+    def __init__(self, path: Path, version: int, name: str = "plant", *,
+                 unzipdir: str | None = None) -> None:  # fmt: skip
+        self.md = read_model_description(str(path))
+        self.version = version
+        self.var = {v.name: v for v in self.md.modelVariables}
+        self.log: list[str] = []
+        cls = FMU2Slave if version == 2 else FMU3Slave
+        uid = self.md.guid if version == 2 else self.md.instantiationToken
+        self.fmu = cls(guid=uid, unzipDirectory=unzipdir or extract(str(path)),
+                       modelIdentifier=MODEL, instanceName=name)  # fmt: skip
+        if version == 2:
+
+            def log2(env: Any, inst: Any, status: int, cat: Any, msg: bytes) -> None:
+                self.log.append(msg.decode())
+
+            cbs = fmi2CallbackFunctions()
+            cbs.logger = fmi2CallbackLoggerTYPE(log2)
+            cbs.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
+            cbs.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(cbs))  # formats printf-style messages (pythonfmu's)
+            self._cbs = cbs
+            self.fmu.instantiate(callbacks=cbs)
+        else:
+
+            def log3(env: Any, status: int, cat: Any, msg: bytes) -> None:
+                self.log.append(msg.decode())
+
+            self._cb = fmi3LogMessageCallback(log3)
+            self.fmu.instantiate(logMessage=self._cb)
+
+    def init(self, params: dict[str, float] | None = None) -> None:
+        if self.version == 2:
+            self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
+        else:
+            self.fmu.enterInitializationMode(startTime=0.0)
+        self.set(params or {})
+        self.fmu.exitInitializationMode()
+
+    def set(self, values: dict[str, float]) -> None:
+        for name, value in values.items():
+            vr = [self.var[name].valueReference]
+            t = self.var[name].type
+            if t in ("Real", "Float64"):
+                (self.fmu.setReal if self.version == 2 else self.fmu.setFloat64)(vr, [value])
+            elif t in ("Integer", "Int32"):
+                (self.fmu.setInteger if self.version == 2 else self.fmu.setInt32)(
+                    vr, [int(value)])
+            else:
+                self.fmu.setBoolean(vr, [bool(value)])
+
+    def get(self, names: tuple[str, ...] | list[str]) -> np.ndarray:
+        out = []
+        for name in names:
+            vr = [self.var[name].valueReference]
+            t = self.var[name].type
+            if t in ("Real", "Float64"):
+                fn = self.fmu.getReal if self.version == 2 else self.fmu.getFloat64
+            elif t in ("Integer", "Int32"):
+                fn = self.fmu.getInteger if self.version == 2 else self.fmu.getInt32
+            else:
+                fn = self.fmu.getBoolean
+            out.append(float(fn(vr)[0]))
+        return np.array(out)
+
+    def step(self, t: float, h: float = H) -> None:
+        self.fmu.doStep(t, h)
+
+    # FMU state (FMI 2.0 and 3.0 names)
+    def get_state(self) -> Any:
+        return self.fmu.getFMUState() if self.version == 3 else self.fmu.getFMUstate()
+
+    def set_state(self, state: Any) -> None:
+        (self.fmu.setFMUState if self.version == 3 else self.fmu.setFMUstate)(state)
+
+    def serialize(self, state: Any) -> bytes:
+        f = self.fmu
+        return bytes(f.serializeFMUState(state) if self.version == 3
+                     else f.serializeFMUstate(state))  # fmt: skip
+
+    def deserialize(self, blob: bytes) -> Any:
+        f = self.fmu
+        return f.deserializeFMUState(blob) if self.version == 3 else f.deSerializeFMUstate(blob)
+
+    def close(self) -> None:
+        try:
+            self.fmu.terminate()
+        except FMICallException:
+            pass
+        self.fmu.freeInstance()
+
+
+# ---------------------------------------------------------------------------------- C in process
+_PARAM_FIELDS = ("com_height", "gravity", "bias_x", "bias_y", "stance_width", "control_period",
+                 "physics_timestep", "zmp_feedback", "zmp_filter_time", "settle_time",
+                 "fall_tilt", "fall_height_ratio", "min_normal_force", "contact_force")
+
+
+class _Params(ctypes.Structure):
+    """cpw_biped_params (cpw_biped.h)."""
+
+    _fields_ = [*((n, ctypes.c_double) for n in _PARAM_FIELDS), ("ik_iterations", ctypes.c_int)]
+
+
+class CBiped:
+    """cpw_biped.c in process through ctypes (cpmodel.biped.native) on the mujoco bindings'
+    model: the reference the FMU must equal bit for bit."""
+
+    def __init__(self, p: BipedParameters) -> None:
+        from cpmodel.biped.ik import IK_DAMPING
+
+        lib = self.lib = native.library()
+        self.m = load_biped_model(gravity=p.gravity, physics_timestep=p.physics_timestep)
+        self.data = [mujoco.MjData(self.m) for _ in range(3)]
+        sizes = native.struct_sizes()
+        self.ik = ctypes.create_string_buffer(sizes[1])
+        self.b = ctypes.create_string_buffer(sizes[3])
+        self.err = ctypes.create_string_buffer(1024)
+        prm = _Params(p.com_height, p.gravity, p.com_bias[0], p.com_bias[1], p.stance_width,
+                      p.control_period, p.physics_timestep, p.zmp_feedback, p.zmp_filter_time,
+                      p.settle_time, p.fall_tilt, p.fall_height_ratio, p.min_normal_force,
+                      p.contact_force, p.ik_iterations)  # fmt: skip
+        d, dik, dest = (x._address for x in self.data)
+        assert lib.cpw_ik_init(self.ik, self.m._address, dik, IK_DAMPING, self.err, 1024) == 0
+        assert lib.cpw_biped_init(self.b, self.m._address, d, self.ik, dest,
+                                  ctypes.addressof(prm), self.err, 1024) == 0, self.err.value
+        self.u = np.zeros(len(BIPED_INPUT_NAMES))
+        self.y = np.zeros(12)
+
+    def outputs(self) -> np.ndarray:
+        self.lib.cpw_biped_outputs(self.b, native.pointer(self.y))
+        # FMU order: com, com_v, zmp, cp, torso_tilt, fallen, contacts
+        y = self.y
+        return np.array([*y[:8], y[11], y[8], y[9], y[10]])
+
+    def step(self, u: np.ndarray) -> np.ndarray:
+        self.u[:] = u
+        assert self.lib.cpw_biped_step(self.b, 1, native.pointer(self.u), self.err, 1024) == 0
+        return self.outputs()
+
+
+# ---------------------------------------------------------------------------------- fmpy-only env
+def _fmpy_only_site(directory: Path) -> Path:
+    """A folder of symlinks to fmpy, NumPy and fmpy's own (non-extra) dependencies, found from
+    the distributions' metadata."""
+    from packaging.requirements import Requirement
+
+    site = directory / "site"
+    site.mkdir()
+    seen: set[str] = set()
+    todo = ["fmpy", "numpy"]
+    while todo:
+        name = todo.pop()
+        key = re.sub(r"[-_.]+", "-", name).lower()
+        if key in seen:
+            continue
+        seen.add(key)
+        dist = metadata.distribution(name)
+        for f in dist.files or []:
+            top = f.parts[0]
+            if top == ".." or top.endswith(".pth") or top == "bin":
+                continue
+            src, dst = Path(str(dist.locate_file(top))), site / top
+            if src.exists() and not dst.exists():
+                dst.symlink_to(src)
+        for r in dist.requires or []:
+            req = Requirement(r)
+            if req.marker is None or req.marker.evaluate({"extra": ""}):
+                todo.append(req.name)
+    return site
+
+
+_ISOLATED = """
+import sys
+sys.path[:] = [p for p in sys.path if 'site-packages' not in p and 'dist-packages' not in p]
+sys.path.append({site!r})
+blocked = []
+for name in ('mujoco', 'casadi', 'cpmodel', 'fmu', 'pythonfmu'):
+    try:
+        __import__(name)
+    except ImportError:
+        blocked.append(name)
+print('BLOCKED', ','.join(blocked))
+import runpy
+sys.argv = ['fmpy_only_host.py', {spec!r}, {out!r}]
+runpy.run_path({host!r}, run_name='__main__')
+"""
+
+
+@pytest.fixture(scope="module")
+def isolated_runs(fmus: dict[int, dict[str, Path]], tmp_path_factory: pytest.TempPathFactory
+                  ) -> dict[tuple[str, int], dict[str, Any]]:  # fmt: skip
+    """(stance | walk, FMI version) -> the plant inputs ``u`` and outputs ``y`` of the native
+    FMUs run in a host with only fmpy and NumPy (tests/fmpy_only_host.py), the modules that
+    could not be imported there, and the wall time per macro step."""
+    tmp = tmp_path_factory.mktemp("fmpy_only")
+    site = _fmpy_only_site(tmp)
+    plan = default_gait()
+    runs = {}
+    for mode, stop in (("stance", STANCE_TIME), ("walk", WALK_TIME)):
+        for v in (2, 3):
+            spec = {"fmi_version": v, "plant": str(fmus[v][MODEL]),
+                    "plant_parameters": _plan_parameters(),
+                    "controller": str(fmus[v]["CapturePointController"]) if mode == "walk"
+                    else None,
+                    "controller_parameters": controller_parameters("cpt", plan.params),
+                    "inputs": list(BIPED_INPUT_NAMES), "outputs": list(OUTPUTS),
+                    "step": H, "stop": stop}  # fmt: skip
+            spec_path, out = tmp / f"{mode}{v}.json", tmp / f"{mode}{v}.npz"
+            spec_path.write_text(json.dumps(spec))
+            code = _ISOLATED.format(site=str(site), spec=str(spec_path), out=str(out),
+                                    host=str(Path(__file__).parent / "fmpy_only_host.py"))
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-I", "-c", code], capture_output=True,
+                                  text=True, cwd=tmp, check=False)  # fmt: skip
+            wall = time.perf_counter() - t0
+            assert proc.returncode == 0, proc.stderr[-3000:]
+            blocked = proc.stdout.split("BLOCKED", 1)[1].split()[0].split(",")
+            data = np.load(out)
+            runs[mode, v] = {"u": data["u"], "y": data["y"], "blocked": blocked, "wall": wall}
+    return runs
+
+
+@pytest.mark.slow
+def test_fmpy_only_environment_cannot_import_mujoco_casadi_cpmodel(
+    isolated_runs: dict[tuple[str, int], dict[str, Any]],
+) -> None:
+    for run in isolated_runs.values():
+        assert {"mujoco", "casadi", "cpmodel", "pythonfmu"} <= set(run["blocked"])
+
+
+@pytest.mark.slow
+def test_stance_without_controller_stands(
+    isolated_runs: dict[tuple[str, int], dict[str, Any]],
+) -> None:
+    y = isolated_runs["stance", 2]["y"]
+    assert y.shape == (round(STANCE_TIME / H) + 1, len(OUTPUTS))
+    col = {n: y[:, k] for k, n in enumerate(OUTPUTS)}
+    assert not col["fallen"].any() and col["contact_left"].all() and col["contact_right"].all()
+    # standing at rest, the estimated COM at the stance midpoint (0, 0)
+    assert np.max(np.abs(col["com_x"])) < 1e-6 and np.max(np.abs(col["com_y"])) < 1e-6
+    assert np.max(np.abs(col["com_vx"])) < 1e-6 and np.max(np.abs(col["torso_tilt"])) < 0.01
+
+
+@pytest.mark.slow
+def test_cp_controller_walks_the_native_biped(
+    isolated_runs: dict[tuple[str, int], dict[str, Any]],
+) -> None:
+    run = isolated_runs["walk", 2]
+    col = {n: run["y"][:, k] for k, n in enumerate(OUTPUTS)}
+    u = {n: run["u"][:, k] for k, n in enumerate(BIPED_INPUT_NAMES)}
+    assert not col["fallen"].any()
+    assert set(np.unique(u["support"])) == {0.0, 1.0, 2.0}  # double support and both feet
+    # three steps of 0.1 m: the COM has moved forward with the plan (about 0.25 m at 3.2 s)
+    assert 0.15 < col["com_x"][-1] < 0.35
+    assert (~col["contact_left"].astype(bool)).any() and (~col["contact_right"].astype(bool)).any()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["stance", "walk"])
+def test_fmi3_equals_fmi2_bit_for_bit(isolated_runs: dict[tuple[str, int], dict[str, Any]],
+                                      mode: str) -> None:  # fmt: skip
+    a, b = isolated_runs[mode, 2], isolated_runs[mode, 3]
+    np.testing.assert_array_equal(a["u"], b["u"])
+    np.testing.assert_array_equal(a["y"], b["y"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["stance", "walk"])
+def test_native_fmu_equals_the_c_in_process_bit_for_bit(
+    isolated_runs: dict[tuple[str, int], dict[str, Any]], mode: str
+) -> None:
+    run = isolated_runs[mode, 2]
+    ref = CBiped(BipedParameters.for_plan(default_gait()))
+    got = [ref.outputs()] + [ref.step(u) for u in run["u"]]
+    np.testing.assert_array_equal(np.array(got), run["y"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("mode", "tol"), [("stance", STANCE_TOL), ("walk", WALK_TOL)])
+def test_native_fmu_agrees_with_the_python_plant(
+    isolated_runs: dict[tuple[str, int], dict[str, Any]], mode: str, tol: float
+) -> None:
+    run = isolated_runs[mode, 2]
+    plant = BipedPlant(BipedParameters.for_plan(default_gait()))
+    rows = []
+    for u in run["u"]:
+        o = plant.step(H, dict(zip(BIPED_INPUT_NAMES, u, strict=True)))
+        rows.append([*o.com, *o.com_vel, *o.zmp, *o.cp, o.fallen, o.contact_left,
+                     o.contact_right])  # fmt: skip
+    ref = np.array(rows)
+    got = run["y"][1:][:, [0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11]]
+    err = float(np.max(np.abs(ref - got)))
+    print(f"{mode}: native FMU vs cpmodel.biped.BipedPlant max |diff| = {err:.3g}")
+    assert err <= tol
+
+
+@pytest.mark.slow
+def test_wall_time_per_period_is_reported(
+    isolated_runs: dict[tuple[str, int], dict[str, Any]],
+) -> None:
+    for (mode, v), run in isolated_runs.items():
+        n = run["u"].shape[0]
+        print(f"{mode} FMI {v}: {run['wall'] / n * 1e6:.0f} us per 1 ms period (whole "
+              f"process, incl. start-up and settling)")
+    assert all(run["wall"] > 0 for run in isolated_runs.values())
+
+
+# ---------------------------------------------------------------------------------- the FMU files
+@pytest.mark.parametrize("version", [2, 3])
+def test_validate_fmu_clean(fmus: dict[int, dict[str, Path]], version: int) -> None:
+    path = fmus[version][MODEL]
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    cs = md.coSimulation
+    assert cs.needsExecutionTool is False
+    assert cs.canGetAndSetFMUstate is True and cs.canSerializeFMUstate is True
+    if version == 2:
+        from fmu.build import model_description_problems
+
+        xml = zipfile.ZipFile(path).read("modelDescription.xml")
+        assert model_description_problems(xml, MODEL) == []
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmu_layout_resources_licences_sources(unzipped: dict[int, Path], version: int) -> None:
+    root = unzipped[version]
+    plat = "linux64" if version == 2 else "x86_64-linux"
+    assert (root / "resources" / "biped.xml").read_text() == biped_xml()
+    lib = native.mujoco_library()
+    assert (root / "binaries" / plat / lib.name).read_bytes() == lib.read_bytes()
+    lic = root / "documentation" / "licenses"
+    assert "Apache License" in (lic / "mujoco-LICENSE").read_text()
+    assert (lic / "mujoco-LICENSES_THIRD_PARTY.md").is_file()
+    assert sorted(p.name for p in (root / "binaries").iterdir()) == [plat]  # no win64
+    src = root / "sources"
+    for name in ("cpw_biped.c", "cpw_biped.h", "cpw_biped_config.h", "cpw_biped_functions.c",
+                 "biped_plant.c", "cpw_core.c", "mujoco/mujoco.h"):  # fmt: skip
+        assert (src / name).is_file(), name
+    assert compile_command(MODEL, fmi_version=version) in (src / "BUILD.txt").read_text()
+    if version == 3:
+        bd = ET.parse(src / "buildDescription.xml").getroot()
+        libs = [e.get("name") for e in bd.iter("Library")]
+        assert "mujoco" in libs and [e.get("name") for e in bd.iter("IncludeDirectory")] == ["."]
+
+
+def test_start_values_and_variables_equal_the_pythonfmu_fmu(
+    fmus: dict[int, dict[str, Path]], pythonfmu_biped: Path
+) -> None:
+    native_md = read_model_description(str(fmus[2][MODEL]))
+    python_md = read_model_description(str(pythonfmu_biped))
+
+    def rows(md: Any) -> list[tuple[Any, ...]]:
+        return [(v.name, v.valueReference, v.causality, v.type, v.unit, v.description,
+                 None if v.start is None else float(v.start == "true" if v.type == "Boolean"
+                                                    else v.start))
+                for v in md.modelVariables]  # fmt: skip
+
+    assert rows(native_md) == rows(python_md)
+    md3 = read_model_description(str(fmus[3][MODEL]))
+    starts3 = {v.name: float(v.start) for v in md3.modelVariables if v.name in start_values(MODEL)}
+    assert starts3 == start_values(MODEL) and starts3  # the foot inputs at the stance
+    feet = [(n, v) for n, v in zip(BIPED_INPUT_NAMES, BIPED_INPUT_START, strict=True)
+            if n.startswith("foot")]  # fmt: skip
+    assert [starts3.get(n, 0.0) for n, _ in feet] == [v for _, v in feet]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_binary_needs_only_mujoco_libc_libm_runpath_origin(unzipped: dict[int, Path],
+                                                            version: int) -> None:  # fmt: skip
+    readelf = shutil.which("readelf")
+    if readelf is None:
+        pytest.skip("readelf not installed")
+    plat = "linux64" if version == 2 else "x86_64-linux"
+    lib = unzipped[version] / "binaries" / plat / f"{MODEL}.so"
+    dyn = subprocess.run([readelf, "-d", str(lib)], capture_output=True, text=True,
+                         check=True).stdout  # fmt: skip
+    needed = {line.split("[")[1].split("]")[0] for line in dyn.splitlines() if "(NEEDED)" in line}
+    assert needed == {native.mujoco_library().name, "libc.so.6", "libm.so.6"}
+    runpath = [line.split("[")[1].split("]")[0] for line in dyn.splitlines()
+               if "(RUNPATH)" in line or "(RPATH)" in line]  # fmt: skip
+    assert runpath == ["$ORIGIN"]
+    table = subprocess.run(["nm", "-D", "--defined-only", str(lib)], capture_output=True,
+                           text=True, check=True).stdout  # fmt: skip
+    exported = [line.split()[-1] for line in table.splitlines() if line.strip()]
+    assert exported and all(n.startswith(f"fmi{version}") for n in exported), exported
+
+
+def test_state_size_is_generated_from_the_model(unzipped: dict[int, Path]) -> None:
+    header = (unzipped[2] / "sources" / "cpw_model.h").read_text()
+    mj, total = biped_state_sizes()
+    assert f"#define CPW_BIPED_MJ_STATE_SIZE {mj}\n" in header
+    assert f"#define CPW_BIPED_STATE_SIZE {total}\n" in header
+    assert total == BipedPlant(BipedParameters()).state_size
+
+
+@pytest.mark.slow
+def test_documented_compile_command_rebuilds_the_binary(unzipped: dict[int, Path],
+                                                        tmp_path: Path) -> None:  # fmt: skip
+    for version in (2, 3):
+        root = tmp_path / f"v{version}"
+        shutil.copytree(unzipped[version], root)
+        plat = "linux64" if version == 2 else "x86_64-linux"
+        (root / "binaries" / plat / f"{MODEL}.so").unlink()
+        proc = subprocess.run(compile_command(MODEL, fmi_version=version), shell=True,
+                              cwd=root / "sources", capture_output=True, text=True,
+                              check=False)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        assert (root / "binaries" / plat / f"{MODEL}.so").is_file()
+
+
+# ---------------------------------------------------------------------------------- FMI behaviour
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmu_state_round_trip_continues_bit_for_bit(fmus: dict[int, dict[str, Path]],
+                                                    version: int) -> None:  # fmt: skip
+    s = Slave(fmus[version][MODEL], version)
+    s.init(_plan_parameters())
+    t = 0.0
+    s.set({"push_force_y": 40.0})
+    for _ in range(150):
+        s.step(t)
+        t += H
+    blob = s.serialize(s.get_state())
+    ref = []
+    for _ in range(100):
+        s.step(t)
+        t += H
+        ref.append(s.get(OUTPUTS))
+    # restore the deserialized state and continue: the same outputs bit for bit
+    s.set_state(s.deserialize(blob))
+    t = 150 * H
+    got = []
+    for _ in range(100):
+        s.step(t)
+        t += H
+        got.append(s.get(OUTPUTS))
+    np.testing.assert_array_equal(np.array(got), np.array(ref))
+    # into a second instance with the same parameters
+    s2 = Slave(fmus[version][MODEL], version, "second")
+    s2.init(_plan_parameters())
+    s2.set_state(s2.deserialize(blob))
+    t = 150 * H
+    got2 = []
+    for _ in range(100):
+        s2.step(t)
+        t += H
+        got2.append(s2.get(OUTPUTS))
+    np.testing.assert_array_equal(np.array(got2), np.array(ref))
+    s.close()
+    s2.close()
+
+
+def _crc_fix(blob: bytes) -> bytes:
+    """The CRC-32 of a cpwalk state (cpw_core.c: offset 12, computed with crc = 0)."""
+    b = bytearray(blob)
+    b[12:16] = b"\0\0\0\0"
+    b[12:16] = (zlib.crc32(bytes(b)) & 0xFFFFFFFF).to_bytes(4, sys.byteorder)
+    return bytes(b)
+
+
+BAD_PARAMETERS = [
+    ("com_height", 0.5), ("com_height", float("nan")), ("gravity", 0.0), ("gravity", 31.0),
+    ("com_bias_x", 0.6), ("com_bias_y", -0.7), ("foot_length", 0.3), ("foot_width", -0.1),
+    ("step_width", 0.5), ("step_width", 0.1),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("name", "value"), BAD_PARAMETERS, ids=[f"{n}={v}" for n, v in
+                                                                  BAD_PARAMETERS])  # fmt: skip
+def test_bad_parameter_is_an_error_with_the_pythonfmu_message(
+    fmus: dict[int, dict[str, Path]], pythonfmu_biped: Path, name: str, value: float
+) -> None:
+    logs = {}
+    for key, (path, version) in {"python": (pythonfmu_biped, 2), "native2": (fmus[2][MODEL], 2),
+                                 "native3": (fmus[3][MODEL], 3)}.items():  # fmt: skip
+        s = Slave(path, version, key)
+        with pytest.raises(FMICallException) as exc:
+            s.init({name: value})
+        assert "status 3" in str(exc.value), exc.value  # fmi2Error / fmi3Error
+        logs[key] = [m for m in s.log if "invalid parameter" in m]
+        assert logs[key] and f"`{name}`" in logs[key][0], s.log
+        s.close()
+    assert logs["native2"] == logs["native3"] == logs["python"]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_bad_inputs_are_errors_outputs_kept(fmus: dict[int, dict[str, Path]],
+                                            version: int) -> None:  # fmt: skip
+    s = Slave(fmus[version][MODEL], version)
+    s.init()
+    s.step(0.0)
+    before = s.get(OUTPUTS)
+    for bad, word in (({"zmp_cmd_x": float("nan")}, "zmp_cmd_x = nan"),
+                      ({"foot_left_yaw": float("inf")}, "foot_left_yaw = inf"),
+                      ({"support": 3}, "`support`"), ({"push_force_x": 2e4}, "push_force")):
+        start = {n: v for n, v in zip(BIPED_INPUT_NAMES, BIPED_INPUT_START, strict=True)}
+        s.set(bad)
+        s.log.clear()
+        with pytest.raises(FMICallException):
+            s.step(H)
+        assert any(word in m and "step refused" in m for m in s.log), s.log
+        np.testing.assert_array_equal(s.get(OUTPUTS), before)
+        s.set({k: start[k] for k in bad})
+    s.step(H)  # finite inputs again: the step runs
+    s.close()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_bad_step_sizes_are_refused(fmus: dict[int, dict[str, Path]], version: int) -> None:
+    s = Slave(fmus[version][MODEL], version)
+    s.init()
+    for h, word in ((0.0015, "positive multiple of the control period"),
+                    (2.0, "maximum step")):  # fmt: skip
+        s.log.clear()
+        with pytest.raises(FMICallException):
+            s.step(0.0, h)
+        assert any(word in m for m in s.log), s.log
+    s.step(0.0, 0.005)  # 5 periods
+    s.close()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_unstable_physics_refuses_later_steps_until_a_state_is_restored(
+    fmus: dict[int, dict[str, Path]], version: int
+) -> None:
+    s = Slave(fmus[version][MODEL], version)
+    s.init()
+    good = s.get_state()
+    blob = bytearray(s.serialize(good))
+    # a plant state with an absurd joint velocity: MuJoCo's bad-acceleration check trips
+    _, total = biped_state_sizes()
+    # biped_plant.c's blob at the end of the state: double plant[total]; int; char[512]
+    start = len(blob) - (total * 8 + 520)
+    q = np.frombuffer(bytes(blob[start:start + total * 8]), dtype=np.float64).copy()
+    # mjSTATE_INTEGRATION: time, qpos (19), qvel; 1e9 rad/s: below MuJoCo's mjMAXVAL (1e10,
+    # above which mj_checkVel resets the data with mjWARN_BADQVEL), the accelerations blow up
+    q[1 + 19 + 7] = 1e9
+    blob[start:start + total * 8] = q.tobytes()
+    s.set_state(s.deserialize(_crc_fix(bytes(blob))))
+    s.log.clear()
+    with pytest.raises(FMICallException):
+        s.step(0.0)
+    assert any("unstable" in m for m in s.log), s.log
+    s.log.clear()
+    with pytest.raises(FMICallException):
+        s.step(0.0)
+    assert any("restore an FMU state or reset" in m for m in s.log), s.log
+    s.set_state(good)
+    s.step(0.0)  # a good state restored: stepping again
+    s.close()
+
+
+def test_missing_or_unloadable_resources_are_errors_not_crashes(
+    fmus: dict[int, dict[str, Path]], tmp_path: Path
+) -> None:
+    for version in (2, 3):
+        d = tmp_path / f"no_mjcf{version}"
+        with zipfile.ZipFile(fmus[version][MODEL]) as zf:
+            zf.extractall(d)
+        (d / "resources" / "biped.xml").unlink()
+        s = Slave(fmus[version][MODEL], version, unzipdir=str(d))
+        with pytest.raises(FMICallException):
+            s.init()
+        assert any("cannot load the MJCF" in m and "biped.xml" in m for m in s.log), s.log
+        with pytest.raises(FMICallException):
+            s.step(0.0)
+        s.close()
+        (d / "resources" / "biped.xml").write_text("<mujoco><worldbody>")  # not MJCF
+        s = Slave(fmus[version][MODEL], version, unzipdir=str(d))
+        with pytest.raises(FMICallException):
+            s.init()
+        assert any("cannot load the MJCF" in m for m in s.log), s.log
+        s.close()
+
+
+def test_resource_uri_with_escapes_is_decoded(fmus: dict[int, dict[str, Path]],
+                                             tmp_path: Path) -> None:  # fmt: skip
+    """fmpy passes file:///.../with%20space%25/resources: the core decodes it."""
+    for version in (2, 3):
+        d = tmp_path / f"with space% é {version}"
+        with zipfile.ZipFile(fmus[version][MODEL]) as zf:
+            zf.extractall(d)
+        s = Slave(fmus[version][MODEL], version, unzipdir=str(d))
+        s.init()
+        s.step(0.0)
+        s.close()
+
+
+def test_rebuild_with_equal_parameters_and_reset_are_cheap_and_exact(
+    fmus: dict[int, dict[str, Path]],
+) -> None:
+    s = Slave(fmus[2][MODEL], 2)
+    f = s.fmu
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    s.set(_plan_parameters())
+    init_outputs = s.get(OUTPUTS)  # builds (settles) in Initialization Mode
+    t0 = time.perf_counter()
+    f.exitInitializationMode()  # equal parameters: the kept settled state
+    rebuild = time.perf_counter() - t0
+    np.testing.assert_array_equal(s.get(OUTPUTS), init_outputs)
+    for k in range(50):
+        s.step(k * H)
+    f.reset()
+    t0 = time.perf_counter()
+    s.init(_plan_parameters())
+    after_reset = time.perf_counter() - t0
+    np.testing.assert_array_equal(s.get(OUTPUTS), init_outputs)
+    print(f"rebuild with equal parameters {rebuild * 1e3:.2f} ms, after reset "
+          f"{after_reset * 1e3:.2f} ms")
+    assert rebuild < 0.05 and after_reset < 0.05  # settling takes ~0.4 s
+    s.close()
+
+
+@pytest.mark.slow
+def test_pythonfmu_and_native_biped_agree(fmus: dict[int, dict[str, Path]],
+                                          pythonfmu_biped: Path) -> None:  # fmt: skip
+    """0.5 s with a push: the pythonfmu slave (NumPy plant) vs. the native FMU (C)."""
+    runs = []
+    for path in (pythonfmu_biped, fmus[2][MODEL]):
+        s = Slave(path, 2)
+        s.init(_plan_parameters())
+        s.set({"push_force_x": 30.0})
+        rows = [s.get(OUTPUTS)]
+        for k in range(500):
+            s.step(k * H)
+            rows.append(s.get(OUTPUTS))
+        s.close()
+        runs.append(np.array(rows))
+    err = float(np.max(np.abs(runs[0] - runs[1])))
+    print(f"pythonfmu vs native BipedPlant, 0.5 s with a 30 N push: max |diff| = {err:.3g}")
+    assert err <= STANCE_TOL
+
+
+@pytest.mark.slow
+def test_native_biped_ssps_run_in_libcosim_and_the_master(
+    fmus: dict[int, dict[str, Path]], tmp_path: Path
+) -> None:
+    pytest.importorskip("libcosimpy")
+    from fmu.libcosim import run_ssp_libcosim
+    from fmu.ssp import run_ssp
+    from fmu.systems import write_system_ssps
+
+    paths = {p.stem: p for p in write_system_ssps(tmp_path, fmus[2])}
+    assert set(paths) == {"cpt_biped", "cps_biped"}  # (no PreviewController FMU here)
+    stop = 0.5
+    names = [("plant", n) for n in OUTPUTS[:9]]
+    lc = run_ssp_libcosim(paths["cpt_biped"], stop, H, names)
+    got = run_ssp(paths["cpt_biped"], ordering="jacobi", stop_time=stop)
+    paths3 = {p.stem: p for p in write_system_ssps(tmp_path / "v3", fmus[3])}
+    got3 = run_ssp(paths3["cpt_biped"], ordering="jacobi", stop_time=stop)
+    errs = {}
+    for key in lc:
+        if key != "time":
+            errs[key] = float(np.max(np.abs(lc[key] - got.columns[key])))
+            # FMI 3.0 system in the master: the same numbers as the FMI 2.0 one
+            np.testing.assert_array_equal(got3.columns[key], got.columns[key], err_msg=key)
+    print(f"cpt_biped (native): libcosim vs master (Jacobi) max |diff| = {max(errs.values()):.3g}")
+    # libcosim vs. the master: measured 1.2e-11 over 0.5 s here (the walk amplifies the
+    # round-off of the exchanged values); the bound of tests/test_ssp.py
+    assert max(errs.values()) <= LIBCOSIM_TOL, errs
