@@ -177,12 +177,16 @@ from fmu.win64 import (
 )
 
 __all__ = [
+    "BIPED_RESOURCE",
     "COMPILE_FLAGS",
     "FMI_VERSIONS",
+    "LIBC_MODELS",
     "MODEL_SOURCES",
+    "MUJOCO_MODELS",
     "NATIVE_MODELS",
     "NATIVE_SOURCE_DIR",
     "PREVIEW_RESIDUAL_MAX",
+    "biped_state_sizes",
     "build_description",
     "build_native_fmu",
     "build_native_fmus",
@@ -192,6 +196,7 @@ __all__ = [
     "model_description",
     "model_functions",
     "native_dir",
+    "start_values",
     "win64_compile_command",
 ]
 
@@ -202,6 +207,8 @@ NATIVE_MODELS: tuple[str, ...] = ("CapturePointController", "PreviewController",
 #: ``RUNPATH $ORIGIN``) besides libc and libm; they have no Windows binary (no Windows
 #: MuJoCo here): :func:`build_native_fmu` skips it for them.
 MUJOCO_MODELS: tuple[str, ...] = ("BipedPlant",)
+#: Native models whose binary links only libc and libm (and that have a Windows binary).
+LIBC_MODELS: tuple[str, ...] = tuple(m for m in NATIVE_MODELS if m not in MUJOCO_MODELS)
 #: Model -> its hand-written model file in :data:`NATIVE_SOURCE_DIR`.
 MODEL_SOURCES: dict[str, str] = {
     "CapturePointController": "cp_controller.c",

@@ -46,8 +46,8 @@ def test_readme_has_the_exact_compile_line_of_every_native_fmu() -> None:
 
 
 def test_readme_has_the_exact_win64_line_of_every_native_fmu() -> None:
-    from fmu.native_build import NATIVE_MODELS, win64_compile_command
+    from fmu.native_build import LIBC_MODELS, win64_compile_command
 
     readme = (ROOT / "README.md").read_text()
-    for model in NATIVE_MODELS:
+    for model in LIBC_MODELS:  # the BipedPlant has no Windows binary (links MuJoCo)
         assert win64_compile_command(model) in readme.splitlines(), model

@@ -39,6 +39,7 @@ from fmu.cosim import build_system  # noqa: E402
 from fmu.interface import variables_of  # noqa: E402
 from fmu.model_description3 import time_value_reference  # noqa: E402
 from fmu.native_build import (  # noqa: E402
+    LIBC_MODELS,
     NATIVE_MODELS,
     NATIVE_SOURCE_DIR,
     build_native_fmus,
@@ -501,7 +502,7 @@ def test_build_description_and_recompile_from_sources(fmi3_dir: Path, tmp_path: 
     (LipPlant: the controller's line differs only in its model file, compiled the same)."""
     from xml.etree import ElementTree as ET
 
-    for model in NATIVE_MODELS:
+    for model in LIBC_MODELS:  # BipedPlant (links MuJoCo): tests/test_native_biped.py
         with zipfile.ZipFile(fmi3_dir / f"{model}.fmu") as zf:
             root = ET.fromstring(zf.read("sources/buildDescription.xml"))
             names = set(zf.namelist())
@@ -565,7 +566,7 @@ def test_every_fmi3_function_is_exported(fmi3_dir: Path, tmp_path: Path) -> None
                           if " T " in line)  # fmt: skip
         assert exported == wanted, model
         readelf = shutil.which("readelf")
-        if readelf is not None:  # Python-free: libc and libm only
+        if readelf is not None and model in LIBC_MODELS:  # Python-free: libc and libm only
             dyn = subprocess.run([readelf, "-d", str(lib)], capture_output=True, text=True,
                                  check=True).stdout  # fmt: skip
             needed = {line.split("[")[1].split("]")[0] for line in dyn.splitlines()
@@ -602,7 +603,7 @@ def test_cli_build_fmi3_writes_fmus_and_ssps_the_master_runs(
     assert sorted(p.name for p in fmi3.glob("*.fmu")) == sorted(f"{m}.fmu" for m in NATIVE_MODELS)
     assert not (out / "native").exists()  # FMI 2.0 only when asked for
     ssps = {p.stem: p for p in fmi3.glob("*.ssp")}
-    assert set(ssps) == {"cpt_lip", "cps_lip", "preview_lip"}
+    assert set(ssps) == {f"{c}_{p}" for c in ("cpt", "cps", "preview") for p in ("lip", "biped")}
     ssd = read_ssd(str(ssps["cps_lip"]), validate=True)  # SSP 1.0 schema
     assert {e.name for e in ssd.system.elements} == {"controller", "plant"}
     with zipfile.ZipFile(ssps["cps_lip"]) as zf:

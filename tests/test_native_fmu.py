@@ -52,11 +52,13 @@ from fmu.interface import UNITS, variables_of  # noqa: E402
 from fmu.master import FmuInstance  # noqa: E402
 from fmu.native_build import (  # noqa: E402
     COMPILE_FLAGS,
+    LIBC_MODELS,
     NATIVE_MODELS,
     NATIVE_SOURCE_DIR,
     build_native_fmus,
     compile_command,
     generate_sources,
+    start_values,
 )
 from verification.scenarios import SCENARIOS  # noqa: E402
 
@@ -266,7 +268,8 @@ def test_xml_units_descriptions_and_table(native_dir: Path, model: str) -> None:
             assert typed.get("start") == var.start
         else:
             assert float(typed.get("start") == "true" if var.type == "Boolean"
-                         else typed.get("start")) == var.start  # fmt: skip
+                         else typed.get("start")) == start_values(model).get(
+                             var.name, var.start)  # fmt: skip (BipedPlant: feet at the stance)
     cs = root.find("CoSimulation")
     assert cs.get("needsExecutionTool") == "false"
     assert cs.get("canGetAndSetFMUstate") == cs.get("canSerializeFMUstate") == "true"
@@ -301,7 +304,7 @@ def test_xml_matches_pythonfmu(native_dir: Path, python_dir: Path, model: str) -
 
 
 # ---------------------------------------------------------------------------------- binaries
-@pytest.mark.parametrize("model", NATIVE_MODELS)
+@pytest.mark.parametrize("model", LIBC_MODELS)  # BipedPlant: tests/test_native_biped.py
 def test_binary_needs_only_libc_and_libm(unzipped: dict[str, Path], model: str) -> None:
     lib = unzipped[model] / "binaries" / "linux64" / f"{model}.so"
     readelf = shutil.which("readelf")
@@ -380,7 +383,7 @@ def test_documented_compile_command_rebuilds_the_binary(
     ``cpw_functions.c`` for nothing new.
     """
     rebuilt = dict(unzipped)
-    for model in NATIVE_MODELS:
+    for model in LIBC_MODELS:  # BipedPlant (links MuJoCo): tests/test_native_biped.py
         cmd = compile_command(model)
         assert f"-o ../binaries/linux64/{model}.so" in cmd
         assert cmd.startswith(f"cc {' '.join(COMPILE_FLAGS[:-1])} -I. ")
@@ -419,7 +422,7 @@ def test_fmpy_builds_the_binary_from_sources(unzipped: dict[str, Path], tmp_path
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
-@pytest.mark.parametrize("model", NATIVE_MODELS)
+@pytest.mark.parametrize("model", LIBC_MODELS)
 def test_valgrind_no_leak_over_repeated_instances(
     c_host: Path, unzipped: dict[str, Path], model: str
 ) -> None:

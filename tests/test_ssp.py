@@ -407,8 +407,8 @@ def test_native_ssps_run_in_libcosim_and_the_master(
 
     native = {m: native_fmu_dir / f"{m}.fmu" for m in NATIVE_MODELS}
     paths = {p.stem: p for p in write_system_ssps(tmp_path, native)}
-    assert set(paths) == {f"{c}_lip" for c in CONTROLLER_FMU}
-    for name in ("cps_lip", "preview_lip"):
+    assert set(paths) == {f"{c}_{p}" for c in CONTROLLER_FMU for p in ("lip", "biped")}
+    for name in ("cps_lip", "preview_lip"):  # the native biped pairs: tests/test_native_biped.py
         lc = _libcosim(paths[name])
         got = run_ssp(paths[name], ordering="jacobi", stop_time=default_gait().duration)
         for key in lc:

@@ -27,7 +27,7 @@ import pytest
 from cpmodel.codegen import CompilerUnavailableError
 from fmu import native_build
 from fmu.interface import variables_of
-from fmu.native_build import NATIVE_MODELS, NATIVE_SOURCE_DIR, build_native_fmus
+from fmu.native_build import LIBC_MODELS, NATIVE_SOURCE_DIR, build_native_fmus
 from fmu.win64 import (
     FMI2_CS_FUNCTIONS,
     WIN64_COMPILER,
@@ -80,7 +80,7 @@ def _linux_exports(lib: Path) -> set[str]:
     return {line.split()[-1] for line in proc.stdout.splitlines() if line.split()}
 
 
-@pytest.mark.parametrize("model", NATIVE_MODELS)
+@pytest.mark.parametrize("model", LIBC_MODELS)  # BipedPlant: Linux only (links MuJoCo)
 def test_dll_exports_the_fmi2_interface_of_the_linux_library(
     unzipped: dict[str, Path], model: str
 ) -> None:
@@ -95,7 +95,7 @@ def test_dll_exports_the_fmi2_interface_of_the_linux_library(
     assert {d.lower() for d in pe_imports(dll)} <= {"kernel32.dll", "msvcrt.dll"}
 
 
-@pytest.mark.parametrize("model", NATIVE_MODELS)
+@pytest.mark.parametrize("model", LIBC_MODELS)
 def test_fmi3_dll_exports_every_fmi3_function_as_the_linux_library(
     unzipped3: dict[str, Path], model: str
 ) -> None:
