@@ -67,6 +67,21 @@ table of reference segments, the preview window and the pattern state). The para
 validation of all is generated from the parameter table (``cpw_params.c``,
 :mod:`fmu.param_codegen`).
 
+The native BipedPlant
+---------------------
+``BipedPlant`` (:data:`MUJOCO_MODELS`) is not CasADi-generated as a whole: its physics is
+MuJoCo and its whole-body layer the one C implementation ``cpmodel/biped/csrc/cpw_biped.c``
+(with the generated ``cpw_biped_config.h`` and ``cpw_biped_functions.c``, eqs. 7 and 12, of
+:func:`cpmodel.biped.native.write_sources`); ``fmu/native/biped_plant.c`` is its FMI
+bookkeeping on the same core. Its FMU ships MuJoCo's C library ``libmujoco.so.<version>`` of
+the ``mujoco`` wheel next to the binary (linked by soname, ``RUNPATH $ORIGIN``), MuJoCo's C
+headers in ``sources/mujoco/``, its licence in ``documentation/licenses/`` and the MJCF in
+``resources/biped.xml`` (loaded with ``mj_loadXML`` from the importer's resource location when
+initialization ends). ``cpw_model.h`` gets the plant-state size computed from the model
+(:func:`biped_state_sizes`), checked against ``cpw_biped_state_size`` at run time. Linux x86-64
+only: no Windows binary is built for it (:func:`build_native_fmu` skips it), and its
+:func:`compile_command` links the shipped library.
+
 Discretisation of the plant
 ---------------------------
 ``lip_discretization`` is :func:`cpmodel.plant.build_lip_discretization`, the closed form
@@ -890,7 +905,8 @@ def build_native_fmu(model: str, out_dir: str | Path, *, cc: str | None = None,
         Also cross-compile the Windows DLL (``binaries/win64/<model>.dll``; FMI 3.0:
         ``binaries/x86_64-windows/``) with mingw-w64 (:mod:`fmu.win64`, checked for its
         exports and imports): None (default) if the cross compiler is installed, True always
-        (an error without it), False never.
+        (an error without it), False never. Ignored for :data:`MUJOCO_MODELS` (BipedPlant:
+        Linux only, no Windows MuJoCo).
 
     Raises
     ------

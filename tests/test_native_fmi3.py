@@ -187,7 +187,7 @@ def test_same_variables_as_fmi2(fmi2_dir: Path, fmi3_dir: Path, model: str) -> N
                 ("true", "true"), ("false", "false"), ("", ""))
     assert n_enum == sum(1 for v, c in variables_of(model)
                          if c == "parameter" and parameter(v.name).choices is not None)
-    assert (n_enum > 0) == (model != PLANT)
+    assert (n_enum > 0) == (model in ("CapturePointController", "PreviewController"))
     outputs = {v.name for v in md2.modelVariables if v.causality == "output"}
     assert {u.variable.name for u in md3.outputs} == outputs
     assert {u.variable.name for u in md3.initialUnknowns} == outputs
@@ -633,8 +633,8 @@ def test_cli_build_fmi3_writes_fmus_and_ssps_the_master_runs(
         with path.open() as fh:
             csvs[version] = list(csv.reader(fh))
     assert len(csvs[3]) > 6000 and csvs[3] == csvs[2]
-    assert main(["cosim", "--controller", "cps", "--plant", "biped", "--fmi-version", "3",
-                 "--fmu-dir", str(out), "--out", str(tmp_path / "x")]) == 2  # fmt: skip
+    # (`--plant biped --fmi-version 3` runs the native BipedPlant of native3/ since it exists;
+    # its pairs are tested in tests/test_native_biped.py)
 
 
 def test_c_host_without_python(fmi3_dir: Path, tmp_path: Path) -> None:
