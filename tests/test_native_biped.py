@@ -656,8 +656,10 @@ def test_bad_step_sizes_are_refused(fmus: dict[int, dict[str, Path]], version: i
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_unstable_physics_refuses_later_steps_until_a_state_is_restored(
-    fmus: dict[int, dict[str, Path]], version: int
+    fmus: dict[int, dict[str, Path]], version: int, tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    monkeypatch.chdir(tmp_path)  # MuJoCo's warning handler appends to ./MUJOCO_LOG.TXT
     s = Slave(fmus[version][MODEL], version)
     s.init()
     good = s.get_state()
