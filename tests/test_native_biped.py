@@ -521,6 +521,17 @@ def test_binary_needs_only_mujoco_libc_libm_runpath_origin(unzipped: dict[int, P
     assert exported and all(n.startswith(f"fmi{version}") for n in exported), exported
 
 
+def test_win64_is_skipped_for_the_biped(tmp_path: Path) -> None:
+    """win64=True (an error without the cross compiler for the other models) builds the
+    BipedPlant without a Windows binary: there is no Windows MuJoCo here."""
+    from fmu.native_build import build_native_fmu
+
+    path = build_native_fmu(MODEL, tmp_path, win64=True)
+    names = zipfile.ZipFile(path).namelist()
+    assert f"binaries/linux64/{MODEL}.so" in names
+    assert not any(n.startswith("binaries/win64") for n in names)
+
+
 def test_state_size_is_generated_from_the_model(unzipped: dict[int, Path]) -> None:
     header = (unzipped[2] / "sources" / "cpw_model.h").read_text()
     mj, total = biped_state_sizes()

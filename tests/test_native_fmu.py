@@ -815,7 +815,7 @@ def test_plant_exact_for_any_step_size(native_dir: Path, step: float) -> None:
 # ---------------------------------------------------------------------------------- build API
 def test_build_rejects_unknown_models_and_compilers(tmp_path: Path) -> None:
     with pytest.raises(InvalidParameterError, match="`model` must be one of"):
-        build_native_fmus(tmp_path, models=["BipedPlant"])  # no native BipedPlant (yet)
+        build_native_fmus(tmp_path, models=["Walker"])  # not a model
     with pytest.raises(CompilerUnavailableError, match="not found"):
         build_native_fmus(tmp_path, models=[PLANT], cc="no-such-cc-cpwalk")
     assert not (tmp_path / "native" / f"{PLANT}.fmu").exists()
