@@ -555,6 +555,39 @@ def test_documented_compile_command_rebuilds_the_binary(unzipped: dict[int, Path
         assert (root / "binaries" / plat / f"{MODEL}.so").is_file()
 
 
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
+def test_valgrind_c_host_no_leak_no_error_in_the_fmu(unzipped: dict[int, Path],
+                                                     tmp_path: Path) -> None:  # fmt: skip
+    """tests/c_host/biped_host.c (no Python in the process): instantiate, settle, step, FMU
+    state round trip, reset, step again, free; memcheck finds no block lost and no error
+    in the FMU or MuJoCo. (glibc's loader reads the RUNPATH string "$ORIGIN" with a word-wide
+    strncmp that memcheck reports inside ld.so, dl-load.c; those reports are not ours.)"""
+    host = tmp_path / "biped_host"
+    src = Path(__file__).parent / "c_host" / "biped_host.c"
+    from fmu.native_build import NATIVE_SOURCE_DIR
+
+    subprocess.run(["cc", "-O1", "-g", "-std=c99", "-Wall", "-I", str(NATIVE_SOURCE_DIR / "fmi2"),
+                    "-o", str(host), str(src), "-ldl"], check=True)  # fmt: skip
+    root = unzipped[2]
+    md = read_model_description(str(root / "modelDescription.xml"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    cmd = ["valgrind", "--leak-check=full", "--errors-for-leak-kinds=definite",
+           str(host), str(root / "binaries" / "linux64" / f"{MODEL}.so"), md.guid,
+           (root / "resources").as_uri(), "1", "30", str(vr["com_x"]),
+           str(vr["push_force_x"])]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, env={}, check=False,
+                          timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    com = [float(x) for x in proc.stdout.split()]
+    assert len(com) == 2 and com[0] == com[1]  # after reset: the same run bit for bit
+    assert "definitely lost: 0 bytes" in proc.stderr and "indirectly lost: 0 bytes" in proc.stderr
+    records = re.split(r"\n==\d+== *\n", proc.stderr)
+    errors = [r for r in records if re.search(r"== (Invalid|Conditional|Use of uninitialised|"
+                                              r"Syscall param|Mismatched|Source and dest)", r)]
+    assert len(errors) <= 8 and not [r for r in errors if "dl-load.c" not in r], errors
+
+
 # ---------------------------------------------------------------------------------- FMI behaviour
 @pytest.mark.parametrize("version", [2, 3])
 def test_fmu_state_round_trip_continues_bit_for_bit(fmus: dict[int, dict[str, Path]],
