@@ -39,6 +39,7 @@ from fmu.cosim import build_system  # noqa: E402
 from fmu.interface import variables_of  # noqa: E402
 from fmu.model_description3 import time_value_reference  # noqa: E402
 from fmu.native_build import (  # noqa: E402
+    LIBC_MODELS,
     NATIVE_MODELS,
     NATIVE_SOURCE_DIR,
     build_native_fmus,
@@ -186,7 +187,7 @@ def test_same_variables_as_fmi2(fmi2_dir: Path, fmi3_dir: Path, model: str) -> N
                 ("true", "true"), ("false", "false"), ("", ""))
     assert n_enum == sum(1 for v, c in variables_of(model)
                          if c == "parameter" and parameter(v.name).choices is not None)
-    assert (n_enum > 0) == (model != PLANT)
+    assert (n_enum > 0) == (model in ("CapturePointController", "PreviewController"))
     outputs = {v.name for v in md2.modelVariables if v.causality == "output"}
     assert {u.variable.name for u in md3.outputs} == outputs
     assert {u.variable.name for u in md3.initialUnknowns} == outputs
@@ -501,7 +502,7 @@ def test_build_description_and_recompile_from_sources(fmi3_dir: Path, tmp_path: 
     (LipPlant: the controller's line differs only in its model file, compiled the same)."""
     from xml.etree import ElementTree as ET
 
-    for model in NATIVE_MODELS:
+    for model in LIBC_MODELS:  # BipedPlant (links MuJoCo): tests/test_native_biped.py
         with zipfile.ZipFile(fmi3_dir / f"{model}.fmu") as zf:
             root = ET.fromstring(zf.read("sources/buildDescription.xml"))
             names = set(zf.namelist())
@@ -565,7 +566,7 @@ def test_every_fmi3_function_is_exported(fmi3_dir: Path, tmp_path: Path) -> None
                           if " T " in line)  # fmt: skip
         assert exported == wanted, model
         readelf = shutil.which("readelf")
-        if readelf is not None:  # Python-free: libc and libm only
+        if readelf is not None and model in LIBC_MODELS:  # Python-free: libc and libm only
             dyn = subprocess.run([readelf, "-d", str(lib)], capture_output=True, text=True,
                                  check=True).stdout  # fmt: skip
             needed = {line.split("[")[1].split("]")[0] for line in dyn.splitlines()
@@ -602,7 +603,7 @@ def test_cli_build_fmi3_writes_fmus_and_ssps_the_master_runs(
     assert sorted(p.name for p in fmi3.glob("*.fmu")) == sorted(f"{m}.fmu" for m in NATIVE_MODELS)
     assert not (out / "native").exists()  # FMI 2.0 only when asked for
     ssps = {p.stem: p for p in fmi3.glob("*.ssp")}
-    assert set(ssps) == {"cpt_lip", "cps_lip", "preview_lip"}
+    assert set(ssps) == {f"{c}_{p}" for c in ("cpt", "cps", "preview") for p in ("lip", "biped")}
     ssd = read_ssd(str(ssps["cps_lip"]), validate=True)  # SSP 1.0 schema
     assert {e.name for e in ssd.system.elements} == {"controller", "plant"}
     with zipfile.ZipFile(ssps["cps_lip"]) as zf:
@@ -632,8 +633,8 @@ def test_cli_build_fmi3_writes_fmus_and_ssps_the_master_runs(
         with path.open() as fh:
             csvs[version] = list(csv.reader(fh))
     assert len(csvs[3]) > 6000 and csvs[3] == csvs[2]
-    assert main(["cosim", "--controller", "cps", "--plant", "biped", "--fmi-version", "3",
-                 "--fmu-dir", str(out), "--out", str(tmp_path / "x")]) == 2  # fmt: skip
+    # (`--plant biped --fmi-version 3` runs the native BipedPlant of native3/ since it exists;
+    # its pairs are tested in tests/test_native_biped.py)
 
 
 def test_c_host_without_python(fmi3_dir: Path, tmp_path: Path) -> None:
