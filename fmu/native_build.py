@@ -478,17 +478,15 @@ def _slave_max_step() -> float:
 def biped_state_sizes() -> tuple[int, int]:
     """``(mj, total)``: MuJoCo's ``mjSTATE_INTEGRATION`` size of the reference biped and the
     length of the plant state (:attr:`cpmodel.biped.BipedPlant.state_size`) [doubles]."""
-    from types import SimpleNamespace
-
     import mujoco
 
+    from cpmodel.biped import native
     from cpmodel.biped.model import load_biped_model
-    from cpmodel.biped.plant import BipedPlant
 
     m = load_biped_model()
     mj = int(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
-    # the property's own formula on the model, without settling a plant
-    total = BipedPlant.state_size.fget(SimpleNamespace(model=m, _mj_state_size=mj))  # type: ignore[attr-defined]
+    # the C layer's own layout (cpw_biped_state_size_of), without settling a plant
+    total = native.library().cpw_biped_state_size_of(m._address)
     return mj, int(total)
 
 

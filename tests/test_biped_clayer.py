@@ -43,13 +43,14 @@ def test_struct_sizes_match_the_python_views() -> None:
 
 
 def test_torso_tilt_from_the_quaternion_equals_mujocos_xmat(pushed_plant: BipedPlant) -> None:
-    """The C tilt (R_22 of the free joint's quaternion) equals acos of MuJoCo's xmat[8]
-    (computed by mj_kinematics) to 1e-12 rad (measured ~1e-16), on a tilted torso."""
+    """The C tilt (2 atan2(|(x, y)|, |(w, z)|) of the free joint's quaternion) equals acos of
+    MuJoCo's xmat[8] (computed by mj_kinematics) to 1e-11 rad on a torso tilted by 9e-4 rad
+    (acos near 1 amplifies xmat's round-off 1e-16 by 1 / sin(tilt) ~ 1e3)."""
     d = pushed_plant.data
     mujoco.mj_kinematics(pushed_plant.model, d)
     from_xmat = math.acos(min(1.0, max(-1.0, float(d.xmat[pushed_plant.torso_body][8]))))
     assert from_xmat > 1e-4  # really tilted (9e-4 rad)
-    assert abs(pushed_plant.torso_tilt() - from_xmat) < 1e-12
+    assert abs(pushed_plant.torso_tilt() - from_xmat) < 1e-11
 
 
 def test_fall_height_equals_the_true_subtree_com(pushed_plant: BipedPlant) -> None:

@@ -8,12 +8,10 @@ Independent computations compared:
   process through ctypes on the ``mujoco`` bindings' model (:mod:`cpmodel.biped.native`):
   bit for bit, FMI 2.0 and FMI 3.0 alike;
 * the same runs against the Python plant :class:`cpmodel.biped.BipedPlant` stepped with the
-  recorded inputs, and against the pythonfmu ``BipedPlant`` FMU. Until the Python plant calls
-  the C itself these are two implementations of the same equations (NumPy vs. C), whose
-  round-off differences the walk's contacts amplify; measured on this machine (2026-12-17):
-  stance 2 s <= 1.3e-9 (ZMP, m), walk 3.2 s <= 6.4e-7 (COM velocity, m/s). The tolerances
-  below (STANCE_TOL, WALK_TOL) leave about an order of magnitude; once BipedPlant runs the C
-  the differences are 0.
+  recorded inputs, and against the pythonfmu ``BipedPlant`` FMU: all three run the one C
+  layer on the same libmujoco, so they agree bit for bit (the Python plant's agreement with
+  the former NumPy implementation is the golden baseline's, tests/test_golden.py: COM within
+  7.5e-12 m).
 """
 
 from __future__ import annotations
@@ -59,7 +57,7 @@ from cpmodel.biped import (  # noqa: E402
     BipedPlant,
     native,
 )
-from cpmodel.biped.model import biped_xml, load_biped_model  # noqa: E402
+from cpmodel.biped.model import biped_xml  # noqa: E402
 from cpmodel.codegen import have_compiler  # noqa: E402
 from cpmodel.gait import default_gait  # noqa: E402
 from fmu.cosim import controller_parameters, plant_parameters  # noqa: E402
@@ -78,9 +76,6 @@ pytestmark = [
 
 MODEL = "BipedPlant"
 H = 0.001  # [s]
-#: Native FMU vs. the Python (NumPy) plant, see the module docstring [m, m/s].
-STANCE_TOL = 1e-8
-WALK_TOL = 1e-5
 #: libcosim vs. the master on the same SSP (tests/test_ssp.py's bound) [m, m/s].
 LIBCOSIM_TOL = 1e-9
 #: The recorded plant outputs (DESIGN.md names; the Booleans as 0/1).
@@ -226,54 +221,6 @@ class Slave:
 
 
 # ---------------------------------------------------------------------------------- C in process
-_PARAM_FIELDS = ("com_height", "gravity", "bias_x", "bias_y", "stance_width", "control_period",
-                 "physics_timestep", "zmp_feedback", "zmp_filter_time", "settle_time",
-                 "fall_tilt", "fall_height_ratio", "min_normal_force", "contact_force")
-
-
-class _Params(ctypes.Structure):
-    """cpw_biped_params (cpw_biped.h)."""
-
-    _fields_ = [*((n, ctypes.c_double) for n in _PARAM_FIELDS), ("ik_iterations", ctypes.c_int)]
-
-
-class CBiped:
-    """cpw_biped.c in process through ctypes (cpmodel.biped.native) on the mujoco bindings'
-    model: the reference the FMU must equal bit for bit."""
-
-    def __init__(self, p: BipedParameters) -> None:
-        from cpmodel.biped.ik import IK_DAMPING
-
-        lib = self.lib = native.library()
-        self.m = load_biped_model(gravity=p.gravity, physics_timestep=p.physics_timestep)
-        self.data = [mujoco.MjData(self.m) for _ in range(3)]
-        sizes = native.struct_sizes()
-        self.ik = ctypes.create_string_buffer(sizes[1])
-        self.b = ctypes.create_string_buffer(sizes[3])
-        self.err = ctypes.create_string_buffer(1024)
-        prm = _Params(p.com_height, p.gravity, p.com_bias[0], p.com_bias[1], p.stance_width,
-                      p.control_period, p.physics_timestep, p.zmp_feedback, p.zmp_filter_time,
-                      p.settle_time, p.fall_tilt, p.fall_height_ratio, p.min_normal_force,
-                      p.contact_force, p.ik_iterations)  # fmt: skip
-        d, dik, dest = (x._address for x in self.data)
-        assert lib.cpw_ik_init(self.ik, self.m._address, dik, IK_DAMPING, self.err, 1024) == 0
-        assert lib.cpw_biped_init(self.b, self.m._address, d, self.ik, dest,
-                                  ctypes.addressof(prm), self.err, 1024) == 0, self.err.value
-        self.u = np.zeros(len(BIPED_INPUT_NAMES))
-        self.y = np.zeros(12)
-
-    def outputs(self) -> np.ndarray:
-        self.lib.cpw_biped_outputs(self.b, native.pointer(self.y))
-        # FMU order: com, com_v, zmp, cp, torso_tilt, fallen, contacts
-        y = self.y
-        return np.array([*y[:8], y[11], y[8], y[9], y[10]])
-
-    def step(self, u: np.ndarray) -> np.ndarray:
-        self.u[:] = u
-        assert self.lib.cpw_biped_step(self.b, 1, native.pointer(self.u), self.err, 1024) == 0
-        return self.outputs()
-
-
 # ---------------------------------------------------------------------------------- fmpy-only env
 def _fmpy_only_site(directory: Path) -> Path:
     """A folder of symlinks to fmpy, NumPy and fmpy's own (non-extra) dependencies, found from
@@ -400,34 +347,32 @@ def test_fmi3_equals_fmi2_bit_for_bit(isolated_runs: dict[tuple[str, int], dict[
     np.testing.assert_array_equal(a["y"], b["y"])
 
 
+def _plant_run(inputs: np.ndarray) -> np.ndarray:
+    """The in-process :class:`BipedPlant` (the same C through ctypes) stepped with the FMU
+    run's inputs; rows in the FMU's output order."""
+    plant = BipedPlant(BipedParameters.for_plan(default_gait()))
+
+    def row() -> list[float]:
+        o = plant.outputs()
+        return [*o.com, *o.com_vel, *o.zmp, *o.cp, plant.torso_tilt(), o.fallen,
+                o.contact_left, o.contact_right]  # fmt: skip
+
+    rows = [row()]
+    for u in inputs:
+        plant.step(H, dict(zip(BIPED_INPUT_NAMES, u, strict=True)))
+        rows.append(row())
+    return np.array(rows, dtype=float)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", ["stance", "walk"])
-def test_native_fmu_equals_the_c_in_process_bit_for_bit(
+def test_native_fmu_equals_the_python_plant_bit_for_bit(
     isolated_runs: dict[tuple[str, int], dict[str, Any]], mode: str
 ) -> None:
+    """The FMU in the fmpy-only host and cpmodel.biped.BipedPlant in this process run the same
+    C on the same libmujoco: every output, every period, bit for bit."""
     run = isolated_runs[mode, 2]
-    ref = CBiped(BipedParameters.for_plan(default_gait()))
-    got = [ref.outputs()] + [ref.step(u) for u in run["u"]]
-    np.testing.assert_array_equal(np.array(got), run["y"])
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize(("mode", "tol"), [("stance", STANCE_TOL), ("walk", WALK_TOL)])
-def test_native_fmu_agrees_with_the_python_plant(
-    isolated_runs: dict[tuple[str, int], dict[str, Any]], mode: str, tol: float
-) -> None:
-    run = isolated_runs[mode, 2]
-    plant = BipedPlant(BipedParameters.for_plan(default_gait()))
-    rows = []
-    for u in run["u"]:
-        o = plant.step(H, dict(zip(BIPED_INPUT_NAMES, u, strict=True)))
-        rows.append([*o.com, *o.com_vel, *o.zmp, *o.cp, o.fallen, o.contact_left,
-                     o.contact_right])  # fmt: skip
-    ref = np.array(rows)
-    got = run["y"][1:][:, [0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11]]
-    err = float(np.max(np.abs(ref - got)))
-    print(f"{mode}: native FMU vs cpmodel.biped.BipedPlant max |diff| = {err:.3g}")
-    assert err <= tol
+    np.testing.assert_array_equal(_plant_run(run["u"]), run["y"])
 
 
 @pytest.mark.slow
@@ -796,7 +741,8 @@ def test_rebuild_with_equal_parameters_and_reset_are_cheap_and_exact(
 @pytest.mark.slow
 def test_pythonfmu_and_native_biped_agree(fmus: dict[int, dict[str, Path]],
                                           pythonfmu_biped: Path) -> None:  # fmt: skip
-    """0.5 s with a push: the pythonfmu slave (NumPy plant) vs. the native FMU (C)."""
+    """0.5 s with a push: the pythonfmu slave (Python plant on the C layer) and the native FMU
+    (the same C, no Python) agree bit for bit."""
     runs = []
     for path in (pythonfmu_biped, fmus[2][MODEL]):
         s = Slave(path, 2)
@@ -808,9 +754,7 @@ def test_pythonfmu_and_native_biped_agree(fmus: dict[int, dict[str, Path]],
             rows.append(s.get(OUTPUTS))
         s.close()
         runs.append(np.array(rows))
-    err = float(np.max(np.abs(runs[0] - runs[1])))
-    print(f"pythonfmu vs native BipedPlant, 0.5 s with a 30 N push: max |diff| = {err:.3g}")
-    assert err <= STANCE_TOL
+    np.testing.assert_array_equal(runs[0], runs[1])
 
 
 @pytest.mark.slow

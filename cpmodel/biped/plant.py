@@ -209,10 +209,13 @@ class BipedPlant:
 
     def torso_tilt(self, data: mujoco.MjData | None = None) -> float:
         """True angle of the torso z axis to the vertical [rad] (of ``data``, default the
-        simulation's current kinematics)."""
+        simulation's current state), from the free joint's quaternion (the C
+        ``cpw_tilt_of_quat``: :math:`2\\,\\mathrm{atan2}(|(x, y)|, |(w, z)|)`, well
+        conditioned near 0, unlike :math:`\\arccos R_{22}`)."""
         if data is None:
             return float(self._lib.cpw_biped_torso_tilt(self._c))
-        return math.acos(min(1.0, max(-1.0, float(data.xmat[self._torso][8]))))
+        q = np.ascontiguousarray(data.qpos[3:7], dtype=float)
+        return float(self._lib.cpw_tilt_of_quat(native.pointer(q)))
 
     @property
     def time(self) -> float:

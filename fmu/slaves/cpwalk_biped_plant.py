@@ -121,8 +121,6 @@ class BipedPlant(CPWalkSlave):
             self._v[self._vr[name]] = value
         self._plant: _biped.BipedPlant | None = None
         self._u = np.zeros(len(_biped.BIPED_INPUT_NAMES))
-        self._xmat: np.ndarray = np.eye(3).reshape(1, 9)
-        self._torso = 0
         self._ts = 0.001
         self._broken: str | None = None
 
@@ -148,8 +146,6 @@ class BipedPlant(CPWalkSlave):
             plant = _biped.BipedPlant(params)
         self._plant = plant
         self._ts = params.control_period
-        self._xmat = plant.data.xmat  # a view: current after every step and state restore
-        self._torso = plant.model.body("torso").id
         self._broken = None
 
     def _publish_initial(self) -> bool:
@@ -185,7 +181,7 @@ class BipedPlant(CPWalkSlave):
         v[_CP_X], v[_CP_Y] = y.cp.tolist()
         v[_FALLEN] = bool(y.fallen)
         v[_CONTACT_L], v[_CONTACT_R] = bool(y.contact_left), bool(y.contact_right)
-        v[_TILT] = math.acos(min(1.0, max(-1.0, float(self._xmat[self._torso, 8]))))
+        v[_TILT] = self._plant.torso_tilt()
 
     def _periods(self, h: float) -> int:
         """Number of control periods in ``h``; 0 (logged) if ``h`` is not a multiple."""

@@ -470,30 +470,39 @@ static void measure(cpw_biped *b, int support, const double anchors[6]) {
     }
 }
 
+/* MuJoCo's instability warnings: a bad qacc, or |qpos| / |qvel| beyond 1e10 or NaN, after which
+ * MuJoCo resets the data to the model's default pose (a finite state that must not pass) */
+static int bad_count(const mjData *d) {
+    return d->warning[mjWARN_BADQACC].number + d->warning[mjWARN_BADQPOS].number +
+           d->warning[mjWARN_BADQVEL].number;
+}
+
 static int check_physics(cpw_biped *b, char *err, size_t n) {
     mjData *d = b->d;
-    int n_bad = d->warning[mjWARN_BADQACC].number;
+    int n_bad = bad_count(d);
     int finite = 1;
     for (int i = 0; i < CPW_NQ; i++) finite &= isfinite(d->qpos[i]) ? 1 : 0;
     if (n_bad != b->bad_qacc || !finite) {
         b->bad_qacc = n_bad;
         snprintf(err, n,
                  "the MuJoCo simulation became unstable at t = %.6g s "
-                 "(bad acceleration or non-finite state)",
+                 "(bad acceleration, position or velocity, or non-finite state)",
                  d->time);
         return 1;
     }
     return 0;
 }
 
-/* The torso is the free-floating root: its orientation is the free joint's quaternion, whose
- * rotation matrix has R_22 = w^2 - x^2 - y^2 + z^2 (normalised; MuJoCo's mju_quat2Mat). */
-double cpw_biped_torso_tilt(const cpw_biped *b) {
-    const double *q = b->d->qpos + 3;
-    double n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
-    double z = (q[0] * q[0] - q[1] * q[1] - q[2] * q[2] + q[3] * q[3]) / n2;
-    return acos(z < -1.0 ? -1.0 : z > 1.0 ? 1.0 : z);
+/* Angle of a body's z axis to the vertical for its orientation quaternion (w, x, y, z), any
+ * norm: R_22 = (w^2 + z^2) - (x^2 + y^2) = cos(tilt) for the unit quaternion, so
+ * tilt = 2 atan2(|(x, y)|, |(w, z)|), well conditioned also near 0 (acos(R_22) loses half the
+ * digits there). */
+double cpw_tilt_of_quat(const double q[4]) {
+    return 2.0 * atan2(sqrt(q[1] * q[1] + q[2] * q[2]), sqrt(q[0] * q[0] + q[3] * q[3]));
 }
+
+/* The torso is the free-floating root: its orientation is the free joint's quaternion. */
+double cpw_biped_torso_tilt(const cpw_biped *b) { return cpw_tilt_of_quat(b->d->qpos + 3); }
 
 /* Fall (simulation status, ground truth): the torso tilt, and the true COM height = the base
  * height plus the COM above the base from the estimator's kinematics of the same (sensed =
@@ -596,7 +605,7 @@ int cpw_biped_init(cpw_biped *b, const mjModel *m, mjData *d, cpw_ik *ik, mjData
     memcpy(b->anchors0, anchors, sizeof anchors);
     b->stance_mid[0] = 0.5 * (anchors[0] + anchors[3]);
     b->stance_mid[1] = 0.5 * (anchors[1] + anchors[4]);
-    b->bad_qacc = d->warning[mjWARN_BADQACC].number;
+    b->bad_qacc = bad_count(d);
     if (settle(b, err, n)) return 2;
     mj_kinematics(m, d); /* the settled state's kinematics, for a host that reads them */
     mj_comPos(m, d);
@@ -697,9 +706,11 @@ void cpw_biped_outputs(const cpw_biped *b, double out[CPW_N_OUTPUTS]) {
 /* layout (cpmodel.biped.plant.BipedPlant.get_state): MuJoCo's mjSTATE_INTEGRATION, IK qpos,
  * ZMP controller (com, com_vel, zmp_filtered), q_des, q_des_prev, ff_prev, wrench, meas, com_z,
  * fallen, hold, contact (2) */
-int cpw_biped_state_size(const cpw_biped *b) {
-    return b->state_mj + CPW_NQ + 6 + 3 * CPW_NU + 12 + CPW_N_MEAS + 5;
+int cpw_biped_state_size_of(const mjModel *m) {
+    return mj_stateSize(m, mjSTATE_INTEGRATION) + CPW_NQ + 6 + 3 * CPW_NU + 12 + CPW_N_MEAS + 5;
 }
+
+int cpw_biped_state_size(const cpw_biped *b) { return cpw_biped_state_size_of(b->m); }
 
 void cpw_biped_get_state(const cpw_biped *b, double *s) {
     mj_getState(b->m, b->d, s, mjSTATE_INTEGRATION);
@@ -758,7 +769,7 @@ int cpw_biped_set_state(cpw_biped *b, const double *s) {
     b->hold = s[2] > 0.5;
     b->contact[0] = s[3] > 0.5;
     b->contact[1] = s[4] > 0.5;
-    b->bad_qacc = d->warning[mjWARN_BADQACC].number;
+    b->bad_qacc = bad_count(d);
     return 0;
 }
 

@@ -165,10 +165,15 @@ int cpw_biped_step(cpw_biped *b, int n_periods, const double u[CPW_N_INPUTS], ch
 /* [com + bias (2), com_vel (2), zmp (2), cp (2), fallen, contact_left, contact_right,
  *  torso_tilt] */
 void cpw_biped_outputs(const cpw_biped *b, double out[CPW_N_OUTPUTS]);
+/* angle of the torso z axis to the vertical [rad] (cpw_tilt_of_quat of the free joint) */
 double cpw_biped_torso_tilt(const cpw_biped *b);
+/* angle of a body z axis to the vertical for its orientation quaternion (w, x, y, z) [rad] */
+double cpw_tilt_of_quat(const double q[4]);
 void cpw_biped_set_refresh_kinematics(cpw_biped *b, int on);
 /* Length of the state (cpmodel.biped.plant.BipedPlant.get_state layout) in doubles. */
 int cpw_biped_state_size(const cpw_biped *b);
+/* the same for a model, before any plant exists */
+int cpw_biped_state_size_of(const mjModel *m);
 void cpw_biped_get_state(const cpw_biped *b, double *state);
 /* 0, or 1 if a value is not finite (nothing changed) */
 int cpw_biped_set_state(cpw_biped *b, const double *state);
