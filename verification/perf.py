@@ -12,7 +12,8 @@ report) and ``perf.json``:
    through the fmpy master (compiled stepping loop and Python loop), and the native pair in
    libcosim (libcosimpy) when its runner is available;
 3. the biped co-simulation (controller FMU + ``BipedPlant``), pythonfmu and native
-   controller;
+   controller with the pythonfmu plant, and the all-native pair with its period broken down
+   (:mod:`verification.biped.speed`: MuJoCo's steps, IK, estimator, the rest);
 4. scaling: wall time against simulated duration (1x, 10x, 100x the benchmark) for the
    in-process fast path and the native pair, with the ratio wall/simulated, which is flat
    for a linear cost;
@@ -255,7 +256,7 @@ def _biped_rows(fmu_dir: Path, native_dir: Path) -> list[PerfRow]:
     for name, controller, where in (
         ("CPT (pythonfmu) + BipedPlant", "cpt", fmu_dir),
         ("preview (pythonfmu) + BipedPlant", "preview", fmu_dir),
-        ("CPT (native) + BipedPlant", "cpt", mixed),
+        ("CPT (native) + BipedPlant (pythonfmu)", "cpt", mixed),
     ):
         t0 = time.perf_counter()
         res = run_cosim(controller, where, plan=plan, plant=bp, plant_name="biped")
@@ -264,6 +265,24 @@ def _biped_rows(fmu_dir: Path, native_dir: Path) -> list[PerfRow]:
         rows.append(PerfRow("macro step (controller + MuJoCo biped, 1 ms)", name,
                             1e6 * wall / steps, plan.duration / wall,
                             note="incl. instantiation, settling and initialisation"))  # fmt: skip
+    return rows
+
+
+def _native_biped_rows(native_dir: Path, rounds: int) -> list[PerfRow]:
+    """The native pair (controller + BipedPlant, no Python) through the compiled master, and
+    the plant's period broken down by the C profile of a replay
+    (:func:`verification.biped.speed.measure_native_biped`)."""
+    from verification.biped.speed import measure_native_biped
+
+    rows = []
+    for r in measure_native_biped(native_dir, rounds=rounds):
+        name = f"{r.controller.upper()} (native) + BipedPlant (native)"
+        rows.append(PerfRow("native biped period (1 ms)", name, r.cosim_us, r.real_time_factor,
+                            note=(f"{r.ratio_to_mujoco:.2f}x MuJoCo's steps alone "
+                                  f"({r.mujoco_us:.1f} us; target <= 1.3x, >= 30x real time); "
+                                  f"IK {r.ik_us:.1f}, estimator {r.estimator_us:.1f}, whole "
+                                  f"plant {r.plant_us:.1f} us; replay equal: "
+                                  f"{r.max_com_difference == 0.0}")))  # fmt: skip
     return rows
 
 
@@ -354,6 +373,7 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
     if lc is not None:
         rows.append(lc)
     rows += _biped_rows(fmu_dir, native)
+    rows += _native_biped_rows(native, 2 if quick else 5)
     rows += _scaling_rows(native, (1, 10) if quick else (1, 10, 100))
     rows += _campaign_rows(quick)
     rows += period_rows(repeat)
@@ -437,10 +457,11 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
               "(the controller period rows) and the FMU layer's checks (a separate callgrind "
               "count, not remeasured here: see the docstring of verification.perf); in the "
               "Python loop of the master, the ctypes calls and the Python bookkeeping per "
-              "macro step; in the biped co-simulation, the plant's whole-body layer (IK "
-              "Newton step ~43 µs, state estimation ~39 µs, two MuJoCo steps of 0.5 ms "
-              "~25 µs, Python bookkeeping ~25 µs per 1 ms period: a separate cProfile of "
-              "BipedPlant.step, not remeasured here).", ""]  # fmt: skip
+              "macro step; in the biped co-simulation, MuJoCo's two 0.5 ms physics steps "
+              "per period, then the whole-body layer in C (one IK Newton step with its "
+              "kinematics and Jacobians, the estimator's kinematics, Jacobians and FT-sensor "
+              "ZMP: the 'native biped period' rows, measured by the C layer's own profile), "
+              "and with pythonfmu the Python slave around it.", ""]  # fmt: skip
     (out / "perf.md").write_text("\n".join(lines))
     (out / "perf.json").write_text(json.dumps([asdict(r) for r in rows], indent=2))
 

@@ -105,9 +105,13 @@ def profile_replay(
 
 def measure_native_biped(
     native_dir: str | Path, controllers: tuple[str, ...] = ("cpt", "cps", "preview"), *,
-    plan: GaitPlan | None = None,
+    plan: GaitPlan | None = None, rounds: int = 3,
 ) -> list[BipedSpeed]:
     """Time the native pair through the master and break a period down (module docstring).
+
+    Per controller, ``rounds`` interleaved rounds of (co-simulation, replay); every time is the
+    minimum over the rounds (this machine is shared: a slow phase is not the code's cost), so
+    the ratio compares the co-simulation and MuJoCo's steps each at their quietest.
 
     Parameters
     ----------
@@ -118,6 +122,8 @@ def measure_native_biped(
         Controllers to run.
     plan : GaitPlan, optional
         Default: the benchmark plan.
+    rounds : int
+        Interleaved repetitions (>= 1).
     """
     from fmu.cosim import run_cosim
 
@@ -125,24 +131,27 @@ def measure_native_biped(
     params = BipedParameters.for_plan(plan)
     out = []
     for controller in controllers:
-        t0 = time.perf_counter()
-        res = run_cosim(controller, native_dir, plan=plan, plant=params, plant_name="biped")
-        wall = time.perf_counter() - t0
-        step_time = float(res.meta.get("step_time") or wall)
-        n = len(res.time) - 1  # the last row is not stepped
-        inputs = np.column_stack([
-            np.asarray(res[name], dtype=float) if name in res.columns else np.zeros(len(res.time))
-            for name in BIPED_INPUT_NAMES
-        ])[:n]  # fmt: skip
-        prof, com = profile_replay(inputs, params)
-        fmu_com = np.column_stack([res["com_x"], res["com_y"]])[: n + 1]
-        periods = int(prof[4])
-        mj, ik, est, plant = (float(1e6 * x / periods) for x in prof[:4])
-        cosim = 1e6 * step_time / n
+        cosim, parts, diff, n = np.inf, np.full(4, np.inf), 0.0, 0
+        for _ in range(max(1, rounds)):
+            t0 = time.perf_counter()
+            res = run_cosim(controller, native_dir, plan=plan, plant=params,
+                            plant_name="biped")  # fmt: skip
+            step_time = float(res.meta.get("step_time") or time.perf_counter() - t0)
+            n = len(res.time) - 1  # the last row is not stepped
+            inputs = np.column_stack([
+                np.asarray(res[name], dtype=float) if name in res.columns
+                else np.zeros(len(res.time)) for name in BIPED_INPUT_NAMES
+            ])[:n]  # fmt: skip
+            prof, com = profile_replay(inputs, params)
+            fmu_com = np.column_stack([res["com_x"], res["com_y"]])[: n + 1]
+            diff = max(diff, float(np.max(np.abs(com - fmu_com))))
+            cosim = min(cosim, 1e6 * step_time / n)
+            parts = np.minimum(parts, 1e6 * prof[:4] / prof[4])
+        mj, ik, est, plant = (float(x) for x in parts)
         out.append(BipedSpeed(
             controller=controller, periods=n, cosim_us=cosim,
-            real_time_factor=n * params.control_period / step_time, mujoco_us=mj, ik_us=ik,
+            real_time_factor=1e6 * params.control_period / cosim, mujoco_us=mj, ik_us=ik,
             estimator_us=est, plant_us=plant, ratio_to_mujoco=cosim / mj,
-            max_com_difference=float(np.max(np.abs(com - fmu_com))),
+            max_com_difference=diff,
         ))  # fmt: skip
     return out
