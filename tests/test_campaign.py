@@ -381,3 +381,20 @@ def test_native_preview_campaign_agrees_with_inprocess(native_fmu_dir: Path) -> 
         ra, rb = run_sample(a, i), run_sample(b, i, native_fmu_dir)
         assert ra["error"] == rb["error"] == "" and ra["fell"] == rb["fell"]
         assert rb["max_cp_error"] == pytest.approx(ra["max_cp_error"], rel=2e-8)
+
+
+@pytest.mark.mujoco
+@pytest.mark.slow
+def test_native_biped_campaign_equals_the_pythonfmu_one(fmu_dir: Path,
+                                                        native_fmu_dir: Path) -> None:  # fmt: skip
+    """The biped runs in campaigns on the native BipedPlant too: a pushed sample through the
+    native FMUs gives the pythonfmu backend's row (both plants run the one C layer, the
+    controllers the same generated C): fall flag and outcomes bit for bit."""
+    data = {**BASE, "controller": "cps", "plant": "biped", "samples": 1,
+            "vary": {"push_fx": {"uniform": [20.0, 60.0]}},
+            "fixed": {"push_t0": 2.0, "push_duration": 0.1}}  # fmt: skip
+    a = run_sample(parse_spec({**data, "backend": "fmu"}), 0, fmu_dir)
+    b = run_sample(parse_spec({**data, "backend": "native"}), 0, native_fmu_dir)
+    assert a["error"] == b["error"] == ""
+    for key in ("fell", "fall_time", "max_cp_error", "final_com_error", "min_zmp_margin"):
+        assert a[key] == b[key] or (a[key] != a[key] and b[key] != b[key]), key

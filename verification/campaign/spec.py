@@ -4,7 +4,7 @@ Top-level keys::
 
     controller = "cpt"          # cpt | cps | preview
     plant = "lip"               # lip | biped
-    backend = "inprocess"       # inprocess | fmu | native (the LIP: all three; the biped: fmu)
+    backend = "inprocess"       # inprocess | fmu | native (the biped: fmu or native)
     samples = 100               # random draws per grid point (>= 1)
     seed = 1                    # sample i draws from numpy.random.default_rng((seed, i))
     support_polygon = true      # false: the ideal LIP without the support polygon
@@ -331,8 +331,8 @@ def parse_spec(
     controller = _choose("controller", data["controller"], CONTROLLERS)
     plant = _choose("plant", data["plant"], PLANTS)
     backend = _choose("backend", data["backend"], BACKENDS)
-    if plant == "biped" and backend != "fmu":
-        raise InvalidParameterError("backend", backend, "'fmu' for the plant 'biped'")
+    if plant == "biped" and backend == "inprocess":
+        raise InvalidParameterError("backend", backend, "'fmu' or 'native' for the plant 'biped'")
     polygon = data.get("support_polygon", True)
     if not isinstance(polygon, bool):
         raise InvalidParameterError("support_polygon", polygon, "true or false")
