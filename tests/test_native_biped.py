@@ -83,18 +83,20 @@ OUTPUTS = ("com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y", "cp_x", "cp_y
            "torso_tilt", "fallen", "contact_left", "contact_right")  # fmt: skip
 #: A walk of three steps of the default plan (0.8 s initial double support + 3 x 0.8 s).
 WALK_TIME = 3.2
+#: Walks run in the fmpy-only host: mode -> controller (native controller FMU, same FMI version)
+WALKS = {"walk": "cpt", "walk_cps": "cps", "walk_preview": "preview"}
 STANCE_TIME = 2.0
 
 
 # ---------------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[int, dict[str, Path]]:
-    """FMI version -> {model: FMU} of the native BipedPlant and CapturePointController."""
+    """FMI version -> {model: FMU} of the native BipedPlant and controllers."""
     out = tmp_path_factory.mktemp("native_biped")
     t0 = time.perf_counter()
-    built = {v: build_native_fmus(out, ["CapturePointController", MODEL], fmi_version=v,
-                                  win64=False) for v in (2, 3)}  # fmt: skip
-    print(f"native BipedPlant + CapturePointController, FMI 2 and 3: built in "
+    built = {v: build_native_fmus(out, ["CapturePointController", "PreviewController", MODEL],
+                                  fmi_version=v, win64=False) for v in (2, 3)}  # fmt: skip
+    print(f"native BipedPlant + the controllers, FMI 2 and 3: built in "
           f"{time.perf_counter() - t0:.1f} s (cached objects reused)")
     return built
 
@@ -272,20 +274,21 @@ runpy.run_path({host!r}, run_name='__main__')
 @pytest.fixture(scope="module")
 def isolated_runs(fmus: dict[int, dict[str, Path]], tmp_path_factory: pytest.TempPathFactory
                   ) -> dict[tuple[str, int], dict[str, Any]]:  # fmt: skip
-    """(stance | walk, FMI version) -> the plant inputs ``u`` and outputs ``y`` of the native
+    """(stance | walk | walk_cps | walk_preview, FMI version) -> the plant inputs ``u`` and outputs ``y`` of the native
     FMUs run in a host with only fmpy and NumPy (tests/fmpy_only_host.py), the modules that
     could not be imported there, and the wall time per macro step."""
     tmp = tmp_path_factory.mktemp("fmpy_only")
     site = _fmpy_only_site(tmp)
     plan = default_gait()
     runs = {}
-    for mode, stop in (("stance", STANCE_TIME), ("walk", WALK_TIME)):
+    for mode, stop in (("stance", STANCE_TIME), *((m, WALK_TIME) for m in WALKS)):
+        controller = WALKS.get(mode, "cpt")
+        model = "PreviewController" if controller == "preview" else "CapturePointController"
         for v in (2, 3):
             spec = {"fmi_version": v, "plant": str(fmus[v][MODEL]),
                     "plant_parameters": _plan_parameters(),
-                    "controller": str(fmus[v]["CapturePointController"]) if mode == "walk"
-                    else None,
-                    "controller_parameters": controller_parameters("cpt", plan.params),
+                    "controller": str(fmus[v][model]) if mode != "stance" else None,
+                    "controller_parameters": controller_parameters(controller, plan.params),
                     "inputs": list(BIPED_INPUT_NAMES), "outputs": list(OUTPUTS),
                     "step": H, "stop": stop}  # fmt: skip
             spec_path, out = tmp / f"{mode}{v}.json", tmp / f"{mode}{v}.npz"
@@ -325,10 +328,11 @@ def test_stance_without_controller_stands(
 
 
 @pytest.mark.slow
-def test_cp_controller_walks_the_native_biped(
-    isolated_runs: dict[tuple[str, int], dict[str, Any]],
+@pytest.mark.parametrize("mode", list(WALKS))
+def test_every_native_controller_walks_the_native_biped(
+    isolated_runs: dict[tuple[str, int], dict[str, Any]], mode: str
 ) -> None:
-    run = isolated_runs["walk", 2]
+    run = isolated_runs[mode, 2]
     col = {n: run["y"][:, k] for k, n in enumerate(OUTPUTS)}
     u = {n: run["u"][:, k] for k, n in enumerate(BIPED_INPUT_NAMES)}
     assert not col["fallen"].any()
@@ -339,7 +343,7 @@ def test_cp_controller_walks_the_native_biped(
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("mode", ["stance", "walk"])
+@pytest.mark.parametrize("mode", ["stance", *WALKS])
 def test_fmi3_equals_fmi2_bit_for_bit(isolated_runs: dict[tuple[str, int], dict[str, Any]],
                                       mode: str) -> None:  # fmt: skip
     a, b = isolated_runs[mode, 2], isolated_runs[mode, 3]
@@ -365,7 +369,7 @@ def _plant_run(inputs: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("mode", ["stance", "walk"])
+@pytest.mark.parametrize("mode", ["stance", *WALKS])
 def test_native_fmu_equals_the_python_plant_bit_for_bit(
     isolated_runs: dict[tuple[str, int], dict[str, Any]], mode: str
 ) -> None:
