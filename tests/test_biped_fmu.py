@@ -197,11 +197,10 @@ def fmu_loop(ctrl: Slave, plant: Slave, k0: int, n: int) -> np.ndarray:
 def inprocess_loop(ctrl: CapturePointController, plant: BipedPlant, n: int) -> np.ndarray:
     """The same macro steps with the cpmodel objects (same ordering, no FMI)."""
     rows = np.empty((n, len(PLANT_OUT) + 1 + len(CMD_REAL)))
-    torso = plant.model.body("torso").id
     for k in range(n):
         y = plant.outputs()
         o = ctrl.step(k * H, y.com, y.com_vel)
-        tilt = math.acos(min(1.0, max(-1.0, float(plant.data.xmat[torso, 8]))))
+        tilt = plant.torso_tilt()
         rows[k] = [*y.com, *y.com_vel, *y.zmp, *y.cp, tilt, float(y.fallen), *o.zmp_cmd,
                    *o.foot_left, *o.foot_right]  # fmt: skip
         plant.step(H, BipedInputs(o.zmp_cmd, o.foot_left, o.foot_right, o.support))
