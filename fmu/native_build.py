@@ -506,6 +506,7 @@ def _biped_header_lines(variables: list[tuple[Variable, str]]) -> list[str]:
     real = [n for n in BIPED_INPUT_NAMES if types[n] == "Real"]
     return [
         "#define CPW_MODEL_KEEPS_BUILD 1",
+        "#define CPW_MODEL_HAS_TERMINATE 1",
         f"#define CPW_MODEL_MAX_STEP {_slave_max_step()!r}",
         f"#define CPW_BIPED_RESOURCE {_c_string(BIPED_RESOURCE)}",
         f"#define CPW_BIPED_MJ_STATE_SIZE {mj}",

@@ -29,6 +29,10 @@
  *    size is the compile-time constant CPW_BIPED_STATE_SIZE generated from the model by
  *    fmu/native_build.py, checked against cpw_biped_state_size when the plant is built.
  *
+ * With logging on (at instantiation), the plant's periods are timed and fmi2Terminate /
+ * fmi3Terminate logs where a period's time went (MuJoCo steps, IK, estimator, the whole plant
+ * period: verification.biped.speed reads it).
+ *
  * MuJoCo allocates its model and data with its own allocator (mj_loadXML, mj_makeData), when
  * initialization ends; nothing is allocated in doStep.
  */
@@ -201,6 +205,26 @@ int cpw_model_build(cpw_instance *c, char *err, size_t n) {
     return 0;
 }
 
+/* With logging on, the plant's periods are timed (cpw_biped_profile: two clock reads per
+ * MuJoCo step and per part, ~0.2 us per period) and the profile is logged at terminate. */
+static void start_profile(cpw_instance *c) {
+    biped_t *m = (biped_t *)c->model;
+    if (m->settled) cpw_biped_profile(&m->b, c->logging_on, NULL);
+}
+
+void cpw_model_terminate(cpw_instance *c) {
+    biped_t *m = (biped_t *)c->model;
+    double prof[CPW_N_PROFILE];
+    if (!m->settled) return;
+    cpw_biped_profile(&m->b, 0, prof);
+    if (prof[4] > 0.0) {
+        double k = 1e6 / prof[4];
+        cpw_log_info(c, "profile over %.0f control periods (wall clock, per period): MuJoCo "
+                     "steps %.3f us, IK %.3f us, estimator %.3f us, whole plant period "
+                     "%.3f us", prof[4], prof[0] * k, prof[1] * k, prof[2] * k, prof[3] * k);
+    }
+}
+
 static void write_outputs(cpw_instance *c) {
     const biped_t *m = (const biped_t *)c->model;
     double y[CPW_N_OUTPUTS];
@@ -217,6 +241,7 @@ static void write_outputs(cpw_instance *c) {
 
 int cpw_model_publish_initial(cpw_instance *c) {
     write_outputs(c);
+    start_profile(c);
     return 0;
 }
 

@@ -479,7 +479,12 @@ void cpw_exit_initialization(cpw_instance *c) {
     c->phase = CPW_STEP_MODE;
 }
 
-void cpw_terminate(cpw_instance *c) { c->phase = CPW_TERMINATED; }
+void cpw_terminate(cpw_instance *c) {
+#ifdef CPW_MODEL_HAS_TERMINATE
+    cpw_model_terminate(c);
+#endif
+    c->phase = CPW_TERMINATED;
+}
 
 void cpw_reset(cpw_instance *c) {
 #ifdef CPW_MODEL_KEEPS_BUILD

@@ -252,5 +252,10 @@ void cpw_model_save(const cpw_instance *c, void *blob);
 void cpw_model_restore(cpw_instance *c, const void *blob);
 /* Release what cpw_model_build allocated (the private block itself is freed by the layer). */
 void cpw_model_release(cpw_instance *c);
+#ifdef CPW_MODEL_HAS_TERMINATE
+/* Called by terminate before the state changes (a model that defines CPW_MODEL_HAS_TERMINATE
+ * in its cpw_model.h), e.g. to log a summary. */
+void cpw_model_terminate(cpw_instance *c);
+#endif
 
 #endif /* CPW_CORE_H */

@@ -1,25 +1,29 @@
 """Speed of the native biped co-simulation, and where a control period's time goes.
 
 :func:`measure_native_biped` runs the benchmark walk with the native controller FMU and the
-native ``BipedPlant`` FMU through the project's master (compiled stepping loop), then replays
-the plant inputs the master recorded, period by period, into the in-process
-:class:`~cpmodel.biped.BipedPlant` with the C layer's profile on (``cpw_biped_profile``: wall
-time of the MuJoCo steps, the IK, the estimator and the whole period). Both run the same C
-(``cpmodel/biped/csrc/cpw_biped.c``) on the same ``libmujoco``, so the replay is the FMU's
-trajectory (its outputs are compared: ``max_com_difference``) and its MuJoCo time is the floor
-of the FMU run, measured in the same run on the same physics. The ratio of the co-simulation's
-period to that floor is the figure of issue 12 (≤ 1.3); the rest of the period is the IK, the
-estimator, the controller FMU and the master.
+native ``BipedPlant`` FMU through the project's master (compiled stepping loop). With logging
+on, the plant FMU times its own periods (``cpw_biped_profile`` of the C layer: wall time of
+the MuJoCo steps, the IK, the estimator and the whole plant period) and logs that profile
+when it terminates, so MuJoCo's steps alone, the floor of the period, are measured inside the
+same run as the co-simulation. The ratio of the co-simulation's period (controller + plant +
+master) to that floor is the figure of issue 12 (<= 1.3); the rest of the period is the IK,
+the estimator, the controller FMU and the master.
 
-Absolute times drift on a shared machine (MuJoCo's step on this 2-core machine took 20–45 µs
-at different times of one day); only ratios measured in one run mean anything.
+The recorded plant inputs are then replayed into the in-process
+:class:`~cpmodel.biped.BipedPlant` (:func:`profile_replay`): both run the same C
+(``cpmodel/biped/csrc/cpw_biped.c``) on the same ``libmujoco``, so the replay gives the FMU's
+trajectory (``max_com_difference`` is 0).
+
+Absolute times drift on a shared machine (MuJoCo's step on this 2-core machine took 24–48 µs
+within one hour); only ratios measured in one run mean anything.
 """
 
 from __future__ import annotations
 
-import time
+import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -103,15 +107,44 @@ def profile_replay(
     return plant.profile(False), com
 
 
+#: The native BipedPlant's profile message at terminate (fmu/native/biped_plant.c).
+_PROFILE = re.compile(r"profile over (\d+) control periods .*?MuJoCo steps ([\d.]+) us, IK "
+                      r"([\d.]+) us, estimator ([\d.]+) us, whole plant period ([\d.]+) us")
+
+
+def _cosim_round(controller: str, native_dir: str | Path, plan: GaitPlan,
+                 params: BipedParameters) -> tuple[float, np.ndarray, Any]:
+    """One walk through the master: (µs per period of the stepping loop, the plant FMU's own
+    profile [periods, MuJoCo, IK, estimator, plant µs per period], the result)."""
+    from fmu.cosim import build_system
+
+    sim = build_system(controller, native_dir, plan=plan, plant=params, plant_name="biped",
+                       step_size=params.control_period)  # fmt: skip
+    try:
+        res = sim.run(plan.duration)
+        plant = next(i for i in sim.instances.values() if i.role == "plant")
+    finally:
+        sim.close()  # terminate: the plant logs its profile
+    found = [m for m in map(_PROFILE.search, plant.log) if m]
+    if not found:
+        raise RuntimeError("the BipedPlant FMU logged no profile (a native FMU with logging "
+                           "on is needed): " + " | ".join(plant.log[-3:]))
+    prof = np.array([float(x) for x in found[-1].groups()])
+    n = len(res.time) - 1
+    return 1e6 * float(res.meta["step_time"]) / n, prof, res
+
+
 def measure_native_biped(
     native_dir: str | Path, controllers: tuple[str, ...] = ("cpt", "cps", "preview"), *,
     plan: GaitPlan | None = None, rounds: int = 3,
 ) -> list[BipedSpeed]:
     """Time the native pair through the master and break a period down (module docstring).
 
-    Per controller, ``rounds`` interleaved rounds of (co-simulation, replay); every time is the
-    minimum over the rounds (this machine is shared: a slow phase is not the code's cost), so
-    the ratio compares the co-simulation and MuJoCo's steps each at their quietest.
+    The plant FMU times its own periods (logging on) and logs the profile when it terminates:
+    the MuJoCo floor is measured inside the same run as the co-simulation. Per controller,
+    ``rounds`` walks; the figures are those of the fastest walk (this machine is shared: a slow
+    phase is not the code's cost). The last walk's plant inputs are replayed once into the
+    in-process plant (:func:`profile_replay`) to check that it gives the FMU's trajectory.
 
     Parameters
     ----------
@@ -123,35 +156,33 @@ def measure_native_biped(
     plan : GaitPlan, optional
         Default: the benchmark plan.
     rounds : int
-        Interleaved repetitions (>= 1).
+        Walks per controller (>= 1).
     """
-    from fmu.cosim import run_cosim
-
     plan = plan if plan is not None else default_gait()
     params = BipedParameters.for_plan(plan)
     out = []
     for controller in controllers:
-        cosim, parts, diff, n = np.inf, np.full(4, np.inf), 0.0, 0
+        best: tuple[float, np.ndarray] | None = None
+        res = None
         for _ in range(max(1, rounds)):
-            t0 = time.perf_counter()
-            res = run_cosim(controller, native_dir, plan=plan, plant=params,
-                            plant_name="biped")  # fmt: skip
-            step_time = float(res.meta.get("step_time") or time.perf_counter() - t0)
-            n = len(res.time) - 1  # the last row is not stepped
-            inputs = np.column_stack([
-                np.asarray(res[name], dtype=float) if name in res.columns
-                else np.zeros(len(res.time)) for name in BIPED_INPUT_NAMES
-            ])[:n]  # fmt: skip
-            prof, com = profile_replay(inputs, params)
-            fmu_com = np.column_stack([res["com_x"], res["com_y"]])[: n + 1]
-            diff = max(diff, float(np.max(np.abs(com - fmu_com))))
-            cosim = min(cosim, 1e6 * step_time / n)
-            parts = np.minimum(parts, 1e6 * prof[:4] / prof[4])
-        mj, ik, est, plant = (float(x) for x in parts)
+            cosim, prof, res = _cosim_round(controller, native_dir, plan, params)
+            if best is None or cosim < best[0]:
+                best = (cosim, prof)
+        assert best is not None and res is not None
+        n = len(res.time) - 1
+        cols = res.columns
+        inputs = np.column_stack([
+            np.asarray(cols[name], dtype=float) if name in cols else np.zeros(len(res.time))
+            for name in BIPED_INPUT_NAMES
+        ])[:n]  # fmt: skip
+        _, com = profile_replay(inputs, params)
+        fmu_com = np.column_stack([cols["com_x"], cols["com_y"]])[: n + 1]
+        cosim, prof = best
+        periods, mj, ik, est, plant = (float(x) for x in prof)
         out.append(BipedSpeed(
-            controller=controller, periods=n, cosim_us=cosim,
+            controller=controller, periods=int(periods), cosim_us=cosim,
             real_time_factor=1e6 * params.control_period / cosim, mujoco_us=mj, ik_us=ik,
             estimator_us=est, plant_us=plant, ratio_to_mujoco=cosim / mj,
-            max_com_difference=diff,
+            max_com_difference=float(np.max(np.abs(com - fmu_com))),
         ))  # fmt: skip
     return out
