@@ -275,8 +275,9 @@ runpy.run_path({host!r}, run_name='__main__')
 def isolated_runs(fmus: dict[int, dict[str, Path]], tmp_path_factory: pytest.TempPathFactory
                   ) -> dict[tuple[str, int], dict[str, Any]]:  # fmt: skip
     """(stance | walk | walk_cps | walk_preview, FMI version) -> the plant inputs ``u`` and
-    outputs ``y`` of the native FMUs run in a host with only fmpy and NumPy (tests/fmpy_only_host.py), the modules that
-    could not be imported there, and the wall time per macro step."""
+    outputs ``y`` of the native FMUs run in a host with only fmpy and NumPy
+    (tests/fmpy_only_host.py), the modules that could not be imported there, and the wall time
+    per macro step."""
     tmp = tmp_path_factory.mktemp("fmpy_only")
     site = _fmpy_only_site(tmp)
     plan = default_gait()
