@@ -772,7 +772,7 @@ def test_native_biped_ssps_run_in_libcosim_and_the_master(
     from fmu.systems import write_system_ssps
 
     paths = {p.stem: p for p in write_system_ssps(tmp_path, fmus[2])}
-    assert set(paths) == {"cpt_biped", "cps_biped"}  # (no PreviewController FMU here)
+    assert set(paths) == {"cpt_biped", "cps_biped", "preview_biped"}
     stop = 0.5
     names = [("plant", n) for n in OUTPUTS[:9]]
     lc = run_ssp_libcosim(paths["cpt_biped"], stop, H, names)
