@@ -12,8 +12,8 @@ vendored standard header (:func:`fmi_functions`: FMI 2.0's common and co-simulat
 functions, :data:`FMI2_CS_FUNCTIONS`; FMI 3.0: every function ``fmi3Functions.h`` declares,
 as the FMI 3.0 adapter exports them all).
 
-The biped plant has no native FMU with a Windows build here (its MuJoCo library exists in
-this machine's wheel for Linux only).
+The native ``BipedPlant`` is built for Linux only: it links MuJoCo's C library, which this
+machine's ``mujoco`` wheel has for Linux only (no Windows ``mujoco.dll`` to link or ship).
 """
 
 from __future__ import annotations

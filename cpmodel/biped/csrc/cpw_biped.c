@@ -624,10 +624,12 @@ int cpw_biped_check_inputs(const double u[CPW_N_INPUTS], char *err, size_t n) {
         snprintf(err, n, "`support` must be 0 (double), 1 (left) or 2 (right), got %g", u[8]);
         return 1;
     }
-    if (fabs(u[9]) > CPW_MAX_PUSH_FORCE || fabs(u[10]) > CPW_MAX_PUSH_FORCE) {
-        snprintf(err, n, "`push_force` must be |F| <= %g N per axis, got [%g, %g]",
-                 CPW_MAX_PUSH_FORCE, u[9], u[10]);
-        return 1;
+    for (int i = 9; i <= 10; i++) {
+        if (fabs(u[i]) > CPW_MAX_PUSH_FORCE) {
+            snprintf(err, n, "`%s` must be within +-%g N, got %.17g", names[i],
+                     CPW_MAX_PUSH_FORCE, u[i]);
+            return 1;
+        }
     }
     return 0;
 }
