@@ -18,6 +18,7 @@ import subprocess
 import sys
 import tempfile
 import uuid
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ __all__ = [
     "CompilerUnavailableError",
     "CtypesFunction",
     "cache_dir",
+    "cached_library",
     "compile_function",
     "compile_source",
     "have_compiler",
@@ -64,6 +66,54 @@ def generate_source(function: ca.Function) -> str:
         return Path(tmp, name).read_text()
 
 
+def cached_library(
+    name: str,
+    ident: Sequence[str],
+    command: Callable[[Path, Path], list[str]],
+    what: str,
+) -> Path:
+    """A shared library in the cache, built once per key and published atomically.
+
+    Parameters
+    ----------
+    name : str
+        File name stem (``<name>_<key>.so``).
+    ident : sequence of str
+        What the binary depends on (sources, flags, libraries); the key is the SHA-256 of
+        these and of the machine and platform (a cache directory shared by the workers of a
+        cluster, e.g. on NFS, must not hand one architecture another's binary).
+    command : callable
+        ``command(tmp_dir, out)``: writes the sources into the temporary folder ``tmp_dir``
+        and returns the compiler command that writes the library ``out``.
+    what : str
+        Names the library in the error message.
+
+    Raises
+    ------
+    CompilerUnavailableError
+        If compilation fails.
+    """
+    key_text = "\0".join([*ident, platform.machine(), sys.platform])
+    key = hashlib.sha256(key_text.encode()).hexdigest()[:16]
+    folder = cache_dir()
+    lib = folder / f"{name}_{key}.so"
+    if lib.exists():
+        return lib
+    with tempfile.TemporaryDirectory() as tmp:
+        # built beside its final name (same file system), then published atomically:
+        # concurrent processes may compile the same source; each renames a complete file
+        tmp_lib = folder / f".{lib.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
+        try:
+            cmd = command(Path(tmp), tmp_lib)
+            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            if proc.returncode != 0:
+                raise CompilerUnavailableError(f"compiling {what} failed: {proc.stderr[-2000:]}")
+            os.replace(tmp_lib, lib)
+        finally:
+            tmp_lib.unlink(missing_ok=True)
+    return lib
+
+
 def compile_source(source: str, name: str, *, opt: str = "-O2") -> Path:
     """Compile C ``source`` into a shared library in the cache (keyed by its SHA-256).
 
@@ -77,30 +127,13 @@ def compile_source(source: str, name: str, *, opt: str = "-O2") -> Path:
     cc = _compiler()
     if cc is None:
         raise CompilerUnavailableError("no C compiler found (install gcc or set $CC)")
-    # the key: the source, the flags and the machine (a cache directory shared by the
-    # workers of a cluster, e.g. on NFS, must not hand one architecture another's binary)
-    ident = "\0".join([source, opt, platform.machine(), sys.platform])
-    key = hashlib.sha256(ident.encode()).hexdigest()[:16]
-    folder = cache_dir()
-    lib = folder / f"{name}_{key}.so"
-    if not lib.exists():
-        with tempfile.TemporaryDirectory() as tmp:
-            c_file = Path(tmp, f"{name}.c")
-            c_file.write_text(source)
-            # built beside its final name (same file system), then published atomically:
-            # concurrent processes may compile the same source; each renames a complete file
-            tmp_lib = folder / f".{lib.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
-            cmd = [cc, opt, "-std=c99", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_file),
-                   "-lm"]  # fmt: skip
-            try:
-                proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-                if proc.returncode != 0:
-                    raise CompilerUnavailableError(
-                        f"compiling {name} failed: {proc.stderr[-2000:]}")
-                os.replace(tmp_lib, lib)
-            finally:
-                tmp_lib.unlink(missing_ok=True)
-    return lib
+
+    def command(tmp: Path, out: Path) -> list[str]:
+        c_file = tmp / f"{name}.c"
+        c_file.write_text(source)
+        return [cc, opt, "-std=c99", "-shared", "-fPIC", "-o", str(out), str(c_file), "-lm"]
+
+    return cached_library(name, [source, opt], command, name)
 
 
 def compile_function(function: ca.Function, *, opt: str = "-O2") -> ca.Function:

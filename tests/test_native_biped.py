@@ -550,31 +550,23 @@ def test_fmu_state_round_trip_continues_bit_for_bit(fmus: dict[int, dict[str, Pa
         s.step(t)
         t += H
     blob = s.serialize(s.get_state())
-    ref = []
-    for _ in range(100):
-        s.step(t)
-        t += H
-        ref.append(s.get(OUTPUTS))
+
+    def continue_from_150(slave: Slave) -> np.ndarray:
+        rows = []
+        for k in range(150, 250):
+            slave.step(k * H)
+            rows.append(slave.get(OUTPUTS))
+        return np.array(rows)
+
+    ref = continue_from_150(s)
     # restore the deserialized state and continue: the same outputs bit for bit
     s.set_state(s.deserialize(blob))
-    t = 150 * H
-    got = []
-    for _ in range(100):
-        s.step(t)
-        t += H
-        got.append(s.get(OUTPUTS))
-    np.testing.assert_array_equal(np.array(got), np.array(ref))
+    np.testing.assert_array_equal(continue_from_150(s), ref)
     # into a second instance with the same parameters
     s2 = Slave(fmus[version][MODEL], version, "second")
     s2.init(_plan_parameters())
     s2.set_state(s2.deserialize(blob))
-    t = 150 * H
-    got2 = []
-    for _ in range(100):
-        s2.step(t)
-        t += H
-        got2.append(s2.get(OUTPUTS))
-    np.testing.assert_array_equal(np.array(got2), np.array(ref))
+    np.testing.assert_array_equal(continue_from_150(s2), ref)
     s.close()
     s2.close()
 

@@ -27,13 +27,8 @@ share one MuJoCo).
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
-import platform
-import subprocess
-import sys
 import tempfile
-import uuid
 from dataclasses import fields
 from functools import cache
 from pathlib import Path
@@ -41,7 +36,7 @@ from pathlib import Path
 import casadi as ca
 import mujoco
 
-from cpmodel.codegen import _compiler, cache_dir
+from cpmodel.codegen import _compiler, cached_library
 from cpmodel.errors import CompilerUnavailableError
 
 __all__ = [
@@ -187,29 +182,16 @@ def _library_path() -> Path:
             "(install gcc or set $CC)")  # fmt: skip
     texts = [(C_SOURCE_DIR / n).read_text() for n in HAND_WRITTEN]
     texts += [config_header(), functions_source()]
-    ident = "\0".join([*texts, *COMPILE_FLAGS, str(mujoco_library()), platform.machine(),
-                       sys.platform])  # fmt: skip
-    key = hashlib.sha256(ident.encode()).hexdigest()[:16]
-    folder = cache_dir()
-    lib = folder / f"cpw_biped_{key}.so"
-    if lib.exists():
-        return lib
     mj = mujoco_dir()
-    with tempfile.TemporaryDirectory() as tmp:
+
+    def command(tmp: Path, out: Path) -> list[str]:
         write_sources(tmp)
-        tmp_lib = folder / f".{lib.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
-        cmd = [cc, *COMPILE_FLAGS, "-shared", "-o", str(tmp_lib),
-               *(str(Path(tmp, f)) for f in C_FILES), f"-I{tmp}", f"-I{mujoco_include_dir()}",
-               f"-L{mj}", f"-l:{MUJOCO_LIBRARY}", f"-Wl,-rpath,{mj}", "-lm"]  # fmt: skip
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            if proc.returncode != 0:
-                raise CompilerUnavailableError(
-                    f"compiling the biped's whole-body layer failed: {proc.stderr[-2000:]}")
-            os.replace(tmp_lib, lib)
-        finally:
-            tmp_lib.unlink(missing_ok=True)
-    return lib
+        return [cc, *COMPILE_FLAGS, "-shared", "-o", str(out),
+                *(str(tmp / f) for f in C_FILES), f"-I{tmp}", f"-I{mujoco_include_dir()}",
+                f"-L{mj}", f"-l:{MUJOCO_LIBRARY}", f"-Wl,-rpath,{mj}", "-lm"]  # fmt: skip
+
+    return cached_library("cpw_biped", [*texts, *COMPILE_FLAGS, str(mujoco_library())],
+                          command, "the biped's whole-body layer")  # fmt: skip
 
 
 _P = ctypes.c_void_p
