@@ -104,3 +104,20 @@ def test_state_round_trip_continues_bitwise() -> None:
     plant.set_state(s)
     plant.step_array(50, u)
     np.testing.assert_array_equal(plant.get_state(), a)
+
+
+def test_mujoco_reset_of_a_huge_velocity_is_an_error(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """A restored state with a finite but huge joint velocity (1e300 rad/s): MuJoCo resets the
+    data to its default pose with a bad-qvel warning (a finite state); the step must raise,
+    not continue silently from the reset pose."""
+    from cpmodel.errors import SimulationError
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo's warning handler writes MUJOCO_LOG.TXT into the cwd
+    plant = BipedPlant()
+    s = plant.get_state()
+    nv = plant.model.nv
+    # mjSTATE_INTEGRATION starts with time (1), qpos (nq), qvel (nv)
+    s[1 + plant.model.nq + nv - 1] = 1e300
+    plant.set_state(s)
+    with pytest.raises(SimulationError, match="unstable"):
+        plant.step_array(1, BipedInputs.start().to_array())

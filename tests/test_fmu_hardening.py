@@ -1,7 +1,7 @@
 """FMU hardening (issue 13): the FMI 2.0 state machine, doStep time and step checks, safe FMU
 state (de)serialization and instantiation checks, on every FMU ``cpwalk build --native``
 writes (pythonfmu: CapturePointController, PreviewController, LipPlant, BipedPlant; native:
-CapturePointController, PreviewController, LipPlant).
+CapturePointController, PreviewController, LipPlant, BipedPlant).
 
 The cases are those of the fuzz suite (:mod:`tests.fuzz.runner`, representative subset);
 each group of cases runs in its own worker process, relaunched after a crash or hang (30 s per
@@ -87,8 +87,11 @@ def test_refusals_name_the_call_and_the_state(fmu_build_dir: Path, fmu: str) -> 
     s.fmi2FreeInstance(s.component)
 
 
-@pytest.mark.parametrize("fmu", ["BipedPlant.fmu"])
-def test_biped_refuses_a_huge_step_at_once(fmu_build_dir: Path, fmu: str) -> None:
+@pytest.mark.parametrize(("fmu", "message"), [
+    ("BipedPlant.fmu", "must be <= 1.0 s (the plant's maximum step)"),
+    ("native/BipedPlant.fmu", "must be <= 1 s (the model's maximum step)"),
+])  # fmt: skip
+def test_biped_refuses_a_huge_step_at_once(fmu_build_dir: Path, fmu: str, message: str) -> None:
     inst = Inst(str(fmu_build_dir / fmu), "big")
     s = inst.slave
     s.setupExperiment(startTime=0.0)
@@ -96,6 +99,6 @@ def test_biped_refuses_a_huge_step_at_once(fmu_build_dir: Path, fmu: str) -> Non
     s.exitInitializationMode()
     for h in (1e6, 1e300, 1.001):
         inst.call("doStep", lambda h=h: s.doStep(0.0, h), expect="error")
-        assert "must be <= 1.0 s (the plant's maximum step)" in inst.log[-1][1]
+        assert message in inst.log[-1][1]
     inst.call("doStep", lambda: s.doStep(0.0, 1.0), expect="ok")  # the maximum is allowed
     s.fmi2FreeInstance(s.component)

@@ -40,7 +40,7 @@ BAD_REALS = ("nan", "inf", "-inf", 1e300, -1e300)
 #: FMU file -> kind; both kinds of `cpwalk build --native`
 FMU_FILES = ("CapturePointController.fmu", "PreviewController.fmu", "LipPlant.fmu",
              "BipedPlant.fmu", "native/CapturePointController.fmu",
-             "native/PreviewController.fmu", "native/LipPlant.fmu")
+             "native/PreviewController.fmu", "native/LipPlant.fmu", "native/BipedPlant.fmu")
 
 
 def _init(**kw: Any) -> dict[str, Any]:
