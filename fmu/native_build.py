@@ -350,9 +350,10 @@ def c_sources(model: str, fmi_version: int = 2) -> list[str]:
     """
     _check_model(model)
     _check_version(fmi_version)
-    if model in MUJOCO_MODELS:  # cpmodel.biped.native.C_FILES
-        return [_ADAPTERS[fmi_version][0], "cpw_core.c", MODEL_SOURCES[model], "cpw_biped.c",
-                "cpw_biped_functions.c"]
+    if model in MUJOCO_MODELS:
+        from cpmodel.biped.native import C_FILES
+
+        return [_ADAPTERS[fmi_version][0], "cpw_core.c", MODEL_SOURCES[model], *C_FILES]
     return [_ADAPTERS[fmi_version][0], "cpw_core.c", MODEL_SOURCES[model], "cpw_functions.c",
             SOURCE_NAME, *(["cpw_footsteps.c"] if model in _PLAN_MODELS else [])]
 

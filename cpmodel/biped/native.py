@@ -166,8 +166,7 @@ def write_sources(directory: str | Path) -> list[Path]:
         target = out / name
         target.write_text((C_SOURCE_DIR / name).read_text())
         written.append(target)
-    for name, text in (("cpw_biped_config.h", config_header()),
-                       ("cpw_biped_functions.c", functions_source())):  # fmt: skip
+    for name, text in zip(GENERATED, (config_header(), functions_source()), strict=True):
         target = out / name
         target.write_text(text)
         written.append(target)
