@@ -51,7 +51,11 @@ Per axis, the cart-table state :math:`x_k = [c, \dot c, \ddot c]`, the error sum
 
 The previewed references :math:`p^{ref}_{k+1..k+N_{max}}` are an input (the host looks them
 up in the plan's reference table, :func:`build_preview_reference`); gains past :math:`N` are
-0, so the window's tail does not count.
+0, so the window's tail does not count. The pattern sample also exists for the shorter
+windows of :func:`pattern_window_sizes` (one expression, built for each length): the native
+PreviewController runs the shortest that holds its horizon, so a sample does not sum the
+:math:`N_{max} - N` zero products of the full window (the sums of the longer windows add exact
+zeros, so every length gives the same numbers).
 
 One control period (``preview_output``)
 ---------------------------------------
@@ -97,6 +101,7 @@ __all__ = [
     "build_preview_sample",
     "build_preview_stabilizer",
     "max_preview_samples",
+    "pattern_window_sizes",
 ]
 
 #: Sample time of the pattern generator's cart-table model [s] (Kajita 2003: 5 ms).
@@ -204,6 +209,24 @@ def max_preview_samples(dt: float = PATTERN_DT) -> int:
     """Largest preview horizon in samples of ``dt``: the upper end of the parameter table's
     ``preview_horizon`` range over ``dt``."""
     return round(parameter("preview_horizon").range.high / dt)  # type: ignore[union-attr]
+
+
+#: Fractions of :func:`max_preview_samples` that :func:`pattern_window_sizes` offers.
+_WINDOW_FRACTIONS = (8, 4, 2, 1)
+
+
+def pattern_window_sizes(n_max: int | None = None) -> tuple[int, ...]:
+    """Window lengths of the pattern sample, ascending: :math:`N_{max}/8, N_{max}/4,
+    N_{max}/2, N_{max}` (module docstring; the native PreviewController runs the shortest
+    that is at least its horizon).
+
+    Parameters
+    ----------
+    n_max : int, optional
+        The longest window (default :func:`max_preview_samples`).
+    """
+    n_max = max_preview_samples() if n_max is None else int(n_max)
+    return tuple(sorted({max(1, n_max // f) for f in _WINDOW_FRACTIONS}))
 
 
 # ------------------------------------------------------------------------------ model
@@ -425,14 +448,25 @@ def build_preview_pattern_init(n_max: int | None = None) -> ca.Function:
 
 
 @cache
-def build_preview_pattern_advance(n_max: int | None = None) -> ca.Function:
+def build_preview_pattern_advance(n_max: int | None = None, *, sized_name: bool = False
+                                  ) -> ca.Function:  # fmt: skip
     r"""``(x, s, u, offset, ref, ref_window, Gd, Gi, Gx, com_height, gravity, dt) -> (x_next,
     s_next, u_next)``: one pattern sample, :math:`k \to k + 1` (module docstring).
 
     ``ref`` (1 x 2) is :math:`p^{ref}_{k+1}`, ``ref_window`` (``n_max`` x 2) the references
     of samples :math:`k+2 .. k+1+N_{max}`.
+
+    Parameters
+    ----------
+    n_max : int, optional
+        Window length (default :func:`max_preview_samples`).
+    sized_name : bool
+        Name the Function ``preview_pattern_advance_<n_max>`` (the windows of
+        :func:`pattern_window_sizes` side by side in one generated C file) instead of
+        ``preview_pattern_advance``.
     """
     n_max = max_preview_samples() if n_max is None else int(n_max)
+    name = f"preview_pattern_advance_{n_max}" if sized_name else "preview_pattern_advance"
     x, s, u = ca.MX.sym("x", 3, 2), ca.MX.sym("s", 1, 2), ca.MX.sym("u", 1, 2)
     offset, ref = ca.MX.sym("offset", 1, 2), ca.MX.sym("ref", 1, 2)
     window = ca.MX.sym("ref_window", n_max, 2)
@@ -442,7 +476,7 @@ def build_preview_pattern_advance(n_max: int | None = None) -> ca.Function:
     sn = s + (C @ xn - ref)
     un = offset - Gi * sn - Gx @ xn - ca.mtimes(Gd.T, window)
     return ca.Function(
-        "preview_pattern_advance", [x, s, u, offset, ref, window, Gd, Gi, Gx, zc, g, h],
+        name, [x, s, u, offset, ref, window, Gd, Gi, Gx, zc, g, h],
         [xn, sn, un],
         ["x", "s", "u", "offset", "ref", "ref_window", "Gd", "Gi", "Gx", "com_height",
          "gravity", "dt"], ["x_next", "s_next", "u_next"],

@@ -175,6 +175,7 @@ from cpmodel.preview_system import (
     build_preview_reference,
     build_preview_sample,
     max_preview_samples,
+    pattern_window_sizes,
 )
 from fmu.footsteps_codegen import write_footsteps_sources
 from fmu.interface import Variable, variables_of
@@ -316,7 +317,9 @@ def model_functions(model: str) -> tuple[ca.Function, ...]:
     if model == "PreviewController":
         return (*plan, build_footstep_zmp(), build_preview_gains(), build_default_stabilizer(),
                 build_preview_horizon(), build_preview_reference(), build_preview_sample(),
-                build_preview_pattern_init(), build_preview_pattern_advance(),
+                build_preview_pattern_init(),
+                *(build_preview_pattern_advance(n, sized_name=True)
+                  for n in pattern_window_sizes()),
                 build_preview_output())  # fmt: skip
     return (_build_lip_discretization(), build_lip_plant_step(), build_lip_plant_output())
 
@@ -527,9 +530,15 @@ def _preview_header_lines() -> list[str]:
     lay = cp_layout()
     d0 = lay.derived.start
     qe, qx, r = DEFAULT_WEIGHTS
+    windows = pattern_window_sizes(max_preview_samples(PATTERN_DT))
     return [
         f"#define CPW_PV_DT {PATTERN_DT!r}",
         f"#define CPW_PV_N_MAX {max_preview_samples(PATTERN_DT)}",
+        f"#define CPW_PV_N_WINDOWS {len(windows)}",
+        f"#define CPW_PV_WINDOWS {{{', '.join(str(n) for n in windows)}}}",
+        "#define CPW_PV_WINDOW_FUNCTIONS {"
+        + ", ".join(build_preview_pattern_advance(n, sized_name=True).name() for n in windows)
+        + "}",
         f"#define CPW_PV_WEIGHTS {{{qe!r}, {qx!r}, {r!r}}}",
         f"#define CPW_PV_STATE_SIZE {PATTERN_STATE_SIZE}",
         f"#define CPW_PV_RESIDUAL_MAX {PREVIEW_RESIDUAL_MAX!r}",

@@ -55,6 +55,7 @@ from cpmodel.preview_system import (
     build_preview_riccati,
     build_preview_sample,
     max_preview_samples,
+    pattern_window_sizes,
 )
 
 EPS = np.finfo(float).eps
@@ -149,6 +150,32 @@ def test_default_stabilizer_is_from_poles() -> None:
 
 
 # ------------------------------------------------------------------------------ pattern
+def test_pattern_windows_give_the_same_numbers() -> None:
+    """The native PreviewController runs the shortest window of pattern_window_sizes that
+    holds its horizon: every longer window, whose extra gains are 0, gives the same doubles
+    (the extra products are exact zeros), here for a 1.6 s horizon (320 samples) with
+    random finite references in the unused rows of the longer windows."""
+    sizes = pattern_window_sizes()
+    assert sizes == (250, 500, 1000, 2000)
+    g = compute_preview_gains(0.8, 9.81)
+    rng = np.random.default_rng(7)
+    x, s, u, off = (rng.normal(size=shape) for shape in ((3, 2), (1, 2), (1, 2), (1, 2)))
+    ref = rng.normal(size=(1, 2))
+    head = rng.normal(size=(g.n_preview, 2))
+    outs = []
+    for n in (m for m in sizes if m >= g.n_preview):
+        gd = np.concatenate([g.Gd, np.zeros(n - g.n_preview)])
+        window = np.vstack([head, rng.normal(size=(n - g.n_preview, 2))])
+        f = build_preview_pattern_advance(n, sized_name=True)
+        assert f.name() == f"preview_pattern_advance_{n}"
+        outs.append([np.array(v) for v in f(x, s, u, off, ref, window, gd, g.Gi,
+                                             g.Gx.reshape(1, 3), 0.8, 9.81, g.dt)])  # fmt: skip
+    assert len(outs) == 3
+    for other in outs[1:]:
+        for a, b in zip(outs[0], other, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
 def _symbolic_pattern(plan: GaitPlan, times: np.ndarray) -> dict[str, np.ndarray]:
     """The pattern of the symbolic system, hosted in Python as the FMU hosts it in C."""
     g = compute_preview_gains(plan.params.com_height, plan.params.gravity)
@@ -490,6 +517,10 @@ _VARIANTS = {
     "short_horizon": ({"n_steps": 4, "step_time": 0.6, "step_length": 0.15},
                       {"preview_horizon": 0.6}),
     "footsteps": ({}, {"footsteps": _FOOTSTEPS}),
+    # the pattern sample's window lengths (pattern_window_sizes: 250, 500, 1000, 2000): a
+    # horizon of exactly one (500 samples) and one that needs the longest (1200 samples)
+    "window_boundary": ({"n_steps": 3}, {"preview_horizon": 2.5}),
+    "long_horizon": ({"n_steps": 3}, {"preview_horizon": 6.0}),
 }  # fmt: skip
 
 

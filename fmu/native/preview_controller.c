@@ -11,7 +11,11 @@
  *   preview_default_stabilizer  the stabiliser gains (poles at -2 omega)
  *   preview_reference  the first pattern sample of every phase's reference segment;
  *                    footstep_zmp (cpmodel.cp_system) the segment's reference ZMP
- *   preview_pattern_init / preview_pattern_advance  the pattern at rest / one 5 ms sample
+ *   preview_pattern_init / preview_pattern_advance_<n>  the pattern at rest / one 5 ms
+ *                    sample, the latter for each window length n of CPW_PV_WINDOWS
+ *                    (cpmodel.preview_system.pattern_window_sizes): a sample runs the
+ *                    shortest window that holds the horizon (the gains past it are 0, so
+ *                    the longer windows' sums only add exact zeros)
  *   preview_sample   the pattern sample of a time and the time since it
  *   preview_output   one control period: the cart-table solution between samples, the
  *                    stabiliser, the CPs and the clamp to the support polygon
@@ -62,13 +66,20 @@ typedef struct {
     double offset[2]; /* jerk offset of the start at rest */
 } pattern_t;
 
+typedef int (*casadi_fn_t)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *,
+                           int);
+
 typedef struct {
     ctrl_t cp;               /* the plan (cp_controller.c): first, so it is c->model's head */
     pattern_t pat;           /* the pattern state */
     double gi, gx[3], gd[N_MAX], kx, kv, residual;
     double *breaks;          /* per phase: first pattern sample, reference x, y (cpw_calloc) */
     int n_seg;
-    double window[2 * N_MAX]; /* previewed references, N_MAX x 2 column-major */
+    int n_preview;           /* the horizon in samples (gd is 0 from here on) */
+    int n_window;            /* the window length of `advance` (>= n_preview) */
+    casadi_fn_t advance;     /* preview_pattern_advance_<n_window> */
+    double window_from;      /* the first sample in `window` (-1: none; see advance_window) */
+    double window[2 * N_MAX]; /* previewed references, n_window x 2 column-major */
     double first[2 * N_MAX];
 } prev_t;
 
@@ -92,26 +103,44 @@ static const double *reference(const prev_t *m, double i) {
     return m->breaks + 3 * j + 1;
 }
 
-/* references of samples from .. from + N_MAX - 1 into buf (N_MAX x 2, column-major) */
-static void fill_window(const prev_t *m, double from, double *buf) {
+/* references of samples from .. from + count - 1 into buf (n x 2, column-major), zeros in
+ * rows count .. n - 1 (rows whose gains are 0) */
+static void fill_window(const prev_t *m, double from, double *buf, int n, int count) {
     int j = 0, r;
-    for (r = 0; r < N_MAX; ++r) {
+    for (r = 0; r < count; ++r) {
         double i = from + r;
         while (j + 1 < m->n_seg && m->breaks[3 * (j + 1)] <= i) ++j;
         buf[r] = m->breaks[3 * j + 1];
-        buf[N_MAX + r] = m->breaks[3 * j + 2];
+        buf[n + r] = m->breaks[3 * j + 2];
     }
+    for (; r < n; ++r) buf[r] = buf[n + r] = 0.0;
 }
 
-static void call(ctrl_t *m, int (*f)(const casadi_real **, casadi_real **, casadi_int *,
-                                     casadi_real *, int)) {
-    f(m->arg, m->res, m->iw, m->w, 0);
+/* the window of samples from .. (n_window x 2, n_preview rows filled): the window of the
+ * sample before shifted by one row and its last row looked up (the same numbers as
+ * fill_window, which fills it when it holds anything else) */
+static void advance_window(prev_t *m, double from) {
+    const int n = m->n_window, count = m->n_preview;
+    double *buf = m->window;
+    if (from == m->window_from + 1.0 && count > 0) {
+        const double *r = reference(m, from + (count - 1));
+        memmove(buf, buf + 1, sizeof(double) * (size_t)(count - 1));
+        memmove(buf + n, buf + n + 1, sizeof(double) * (size_t)(count - 1));
+        buf[count - 1] = r[0], buf[n + count - 1] = r[1];
+    } else {
+        fill_window(m, from, buf, n, count);
+    }
+    m->window_from = from;
 }
+
+static void call(ctrl_t *m, casadi_fn_t f) { f(m->arg, m->res, m->iw, m->w, 0); }
 
 int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
     prev_t *m = (prev_t *)c->model;
     ctrl_t *cp = &m->cp;
     static const double W[3] = CPW_PV_WEIGHTS;
+    static const int WINDOWS[CPW_PV_N_WINDOWS] = CPW_PV_WINDOWS;
+    static const casadi_fn_t ADVANCE[CPW_PV_N_WINDOWS] = CPW_PV_WINDOW_FUNCTIONS;
     double n_preview, zmp[2], kb, horizon = c->r[VR_preview_horizon];
     char v[48];
     int j, q;
@@ -122,6 +151,12 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
     cp->arg[0] = &horizon, cp->arg[1] = &DT;
     cp->res[0] = &n_preview;
     call(cp, preview_horizon);
+    /* the shortest window that holds the horizon (the parameter range keeps it <= N_MAX) */
+    m->n_preview = (int)n_preview;
+    for (q = 0; q + 1 < CPW_PV_N_WINDOWS && WINDOWS[q] < m->n_preview; ++q) continue;
+    m->n_window = WINDOWS[q], m->advance = ADVANCE[q];
+    m->window_from = -1.0;
+    if (m->n_preview > m->n_window) m->n_preview = m->n_window;
     cp->arg[0] = &c->r[VR_com_height], cp->arg[1] = &c->r[VR_gravity], cp->arg[2] = &DT;
     cp->arg[3] = &n_preview, cp->arg[4] = &W[0], cp->arg[5] = &W[1], cp->arg[6] = &W[2];
     cp->res[0] = &m->gi, cp->res[1] = m->gx, cp->res[2] = m->gd, cp->res[3] = NULL;
@@ -180,8 +215,9 @@ static void pattern_init(cpw_instance *c, pattern_t *pat) {
     double com0[2];
     plan_init(cp, cp->x); /* the plan's start: com0 is its initial CP (GaitPlan.com_start) */
     com0[0] = cp->x[CPW_X_CP_START], com0[1] = cp->x[CPW_X_CP_START + 1];
-    fill_window(m, 0.0, m->first);
-    fill_window(m, 1.0, m->window);
+    fill_window(m, 0.0, m->first, N_MAX, N_MAX);
+    fill_window(m, 1.0, m->window, N_MAX, N_MAX);
+    m->window_from = -1.0; /* laid out for the init, not for advance_window */
     cp->arg[0] = com0, cp->arg[1] = m->first, cp->arg[2] = m->window, cp->arg[3] = m->gd;
     cp->arg[4] = &m->gi, cp->arg[5] = m->gx, cp->arg[6] = &c->r[VR_com_height];
     cp->arg[7] = &c->r[VR_gravity], cp->arg[8] = &DT;
@@ -197,13 +233,13 @@ static void pattern_advance(cpw_instance *c, pattern_t *pat) {
     double x[6], s[2], u[2], ref[2];
     const double *r = reference(m, pat->k + 1.0);
     ref[0] = r[0], ref[1] = r[1];
-    fill_window(m, pat->k + 2.0, m->window);
+    advance_window(m, pat->k + 2.0);
     cp->arg[0] = pat->x, cp->arg[1] = pat->s, cp->arg[2] = pat->u, cp->arg[3] = pat->offset;
     cp->arg[4] = ref, cp->arg[5] = m->window, cp->arg[6] = m->gd, cp->arg[7] = &m->gi;
     cp->arg[8] = m->gx, cp->arg[9] = &c->r[VR_com_height], cp->arg[10] = &c->r[VR_gravity];
     cp->arg[11] = &DT;
     cp->res[0] = x, cp->res[1] = s, cp->res[2] = u;
-    call(cp, preview_pattern_advance);
+    call(cp, m->advance);
     memcpy(pat->x, x, sizeof x), memcpy(pat->s, s, sizeof s), memcpy(pat->u, u, sizeof u);
     pat->k += 1.0;
 }
