@@ -48,7 +48,14 @@ def cache_dir() -> Path:
 
 def _compiler() -> str | None:
     cc = os.environ.get("CC", "cc")
-    return shutil.which(cc) or shutil.which("gcc")
+    key = (cc, os.environ.get("PATH", ""))
+    if key not in _COMPILERS:  # a PATH search per call costs a campaign walk ~0.1 ms
+        _COMPILERS[key] = shutil.which(cc) or shutil.which("gcc")
+    return _COMPILERS[key]
+
+
+#: The compiler found for (CC, PATH) (:func:`_compiler`).
+_COMPILERS: dict[tuple[str, str], str | None] = {}
 
 
 def have_compiler() -> bool:

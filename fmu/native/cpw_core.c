@@ -192,13 +192,10 @@ int cpw_check_in_range(double x, const char *name, double low, double high, cons
     return 1;
 }
 
-int cpw_reject_nonfinite(cpw_instance *c, double t, const int *vrs, int n) {
+int cpw_nonfinite_refused(cpw_instance *c, double t, const int *vrs, int n) {
     char msg[CPW_MSG_LEN], v[48];
     size_t len;
     int k, bad = 0;
-    for (k = 0; k < n; ++k) bad |= !isfinite(c->r[vrs[k]]);
-    if (!bad) return 0; /* the hot path: no formatting */
-    bad = 0;
     snprintf(msg, sizeof msg, "%s: non-finite input at t = %s s: ", CPW_MODEL_NAME,
              cpw_repr(t, v, sizeof v));
     for (k = 0; k < n; ++k) {
@@ -339,7 +336,7 @@ static void release(cpw_instance *c) {
  * pythonfmu slaves, fmu/_slave_common.py). Importers such as libcosim read them to propagate
  * initial values before initialization ends. Errors are left to exitInitializationMode,
  * which reports them; nothing is logged here. */
-static void initial_unknowns(cpw_instance *c) {
+void cpw_initial_unknowns(cpw_instance *c) {
     char err[CPW_MSG_LEN / 2];
     if (c->phase != CPW_INIT_MODE || c->failed) return;
     if (params_changed(c) && build(c, err, sizeof err)) return;
@@ -419,21 +416,17 @@ void cpw_free_instance(cpw_instance *c) {
     release_memory(c);
 }
 
-int cpw_begin(cpw_instance *c, unsigned mask, const char *call, const char *const *names) {
+int cpw_begin_refused(cpw_instance *c, unsigned mask, const char *call,
+                      const char *const *names) {
     char msg[CPW_MSG_LEN];
     unsigned state = (c->phase >= CPW_INSTANTIATED && c->phase <= CPW_ERROR)
                          ? 1u << (unsigned)c->phase : 0u;
-    c->error_logged = 0;
     if (cpw_mask_allows(mask, call, state, CPW_MODEL_NAME, names, msg, sizeof msg)) return 1;
     if (c->phase == CPW_ERROR && c->failed)
         cpw_log_error(c, "%s: initialization failed: %s", msg, c->failed_msg);
     else
         cpw_log_error(c, "%s", msg);
     return 0;
-}
-
-int cpw_status(const cpw_instance *c) {
-    return c->error_logged ? CPW_STATUS_ERROR : CPW_STATUS_OK;
 }
 
 void cpw_setup(cpw_instance *c, double start_time, const char *what) {
@@ -542,53 +535,28 @@ static void list_vrs(char *out, size_t n, const unsigned vr[], size_t nvr) {
     snprintf(out + len, n - len, "]");
 }
 
-int cpw_check_arrays(cpw_instance *c, const char *call, size_t nvr, const void *vr,
-                     const void *values) {
-    if (nvr == 0 || (vr != NULL && values != NULL)) return 1;
+int cpw_arrays_refused(cpw_instance *c, const char *call, size_t nvr, const void *vr) {
     cpw_log_error(c, "%s: %s: %s is NULL with nvr = %lu; nothing was read or written",
                   CPW_MODEL_NAME, call, vr == NULL ? "the value-reference array" : "the value array",
                   (unsigned long)nvr);
     return 0;
 }
 
-static int of_type(unsigned vr, int type, int choice) {
-    if (vr >= CPW_N_VARS || cpw_variables[vr].type != type) return 0;
-    return choice < 0 || cpw_variables[vr].choice == choice;
-}
-
-int cpw_check_get(cpw_instance *c, int type, int choice, const unsigned vr[], size_t nvr,
-                  const char *label, long time_vr) {
+int cpw_get_refused(cpw_instance *c, const unsigned vr[], size_t nvr, const char *label) {
     char list[CPW_MSG_LEN / 2];
-    size_t k;
-    for (k = 0; k < nvr; ++k)
-        if (!of_type(vr[k], type, choice) && !(time_vr >= 0 && vr[k] == (unsigned long)time_vr))
-            break;
-    if (k == nvr) return 1;
     list_vrs(list, sizeof list, vr, nvr);
     cpw_log_error(c, "%s: get%s: value references %s are not all %s variables", CPW_MODEL_NAME,
                   label, list, label);
     return 0;
 }
 
-static int settable(const cpw_instance *c, unsigned vr, int type, int choice) {
-    int causality;
-    if (!of_type(vr, type, choice)) return 0;
-    causality = cpw_variables[vr].causality;
-    if (causality == CPW_INPUT) return 1;
-    return causality == CPW_PARAMETER && !c->initialized;
-}
-
-int cpw_check_set(cpw_instance *c, int type, int choice, const unsigned vr[], size_t nvr,
-                  const char *label) {
+int cpw_set_refused(cpw_instance *c, int type, int choice, const unsigned vr[], size_t nvr,
+                    const char *label) {
     char list[CPW_MSG_LEN / 2];
     size_t k, len, nbad = 0;
-    for (k = 0; k < nvr; ++k)
-        if (!settable(c, vr[k], type, choice)) ++nbad;
-    if (nbad == 0) return 1;
     snprintf(list, sizeof list, "[");
-    nbad = 0;
     for (k = 0; k < nvr; ++k) {
-        if (settable(c, vr[k], type, choice)) continue;
+        if (cpw_settable(c, vr[k], type, choice)) continue;
         len = strlen(list);
         if (vr[k] < CPW_N_VARS)
             snprintf(list + len, sizeof list - len, "%s'%s'", nbad ? ", " : "",
@@ -602,10 +570,6 @@ int cpw_check_set(cpw_instance *c, int type, int choice, const unsigned vr[], si
     cpw_log_error(c, "%s: set%s refused for %s%s; nothing was set", CPW_MODEL_NAME, label, list,
                   c->initialized ? " after initialization (parameters are fixed)" : "");
     return 0;
-}
-
-void cpw_before_get(cpw_instance *c) {
-    if (c->phase == CPW_INIT_MODE) initial_unknowns(c);
 }
 
 void cpw_set_strings(cpw_instance *c, const unsigned vr[], size_t nvr,

@@ -46,6 +46,7 @@
 #ifndef CPW_CORE_H
 #define CPW_CORE_H
 
+#include <math.h>
 #include <stddef.h>
 
 /* variable types and causalities of the generated table */
@@ -147,10 +148,16 @@ void cpw_free(cpw_instance *c, void *p);
 /* Python's repr() of a float (shortest round-trip form: 0.1, 1e-05, 100.0, nan, inf). */
 const char *cpw_repr(double x, char *buf, size_t n);
 
-/* Log the non-finite values among the Real variables vrs[0..n-1] as one error
- * ("<model>: non-finite input at t = ... s: com_x = nan; step refused, outputs kept").
- * Returns 1 if one was found (the step must be refused), else 0. */
-int cpw_reject_nonfinite(cpw_instance *c, double t, const int *vrs, int n);
+/* cpw_reject_nonfinite: log the non-finite values among the Real variables vrs[0..n-1] as
+ * one error ("<model>: non-finite input at t = ... s: com_x = nan; step refused, outputs
+ * kept"). Returns 1 if one was found (the step must be refused), else 0. The message is
+ * formatted by cpw_nonfinite_refused, out of line. */
+int cpw_nonfinite_refused(cpw_instance *c, double t, const int *vrs, int n);
+static inline int cpw_reject_nonfinite(cpw_instance *c, double t, const int *vrs, int n) {
+    int k, bad = 0;
+    for (k = 0; k < n; ++k) bad |= !isfinite(c->r[vrs[k]]);
+    return bad ? cpw_nonfinite_refused(c, t, vrs, n) : 0; /* the hot path: no formatting */
+}
 
 /* Error helpers writing "`name` must be <allowed>, got <value>" (cpmodel.errors style). */
 void cpw_param_error(char *err, size_t n, const char *name, double value, const char *allowed,
@@ -186,11 +193,31 @@ cpw_instance *cpw_instantiate(const cpw_host *host, const char *call, const char
  * bytes, no trailing '/'); 0 ok, 1 if it is not a local file location or too long. */
 int cpw_resource_path(const char *location, int uri, char *out, size_t n);
 void cpw_free_instance(cpw_instance *c);
+/* The refusals behind the inline checks below (cpw_core.c): they format and log the message
+ * and return 0. The checks themselves are inline because every get, set and doStep of a
+ * co-simulation step runs them: a refused call is the only one that leaves its fast path. */
+int cpw_begin_refused(cpw_instance *c, unsigned mask, const char *call,
+                      const char *const *names);
+int cpw_get_refused(cpw_instance *c, const unsigned vr[], size_t nvr, const char *label);
+int cpw_set_refused(cpw_instance *c, int type, int choice, const unsigned vr[], size_t nvr,
+                    const char *label);
+int cpw_arrays_refused(cpw_instance *c, const char *call, size_t nvr, const void *vr);
+void cpw_initial_unknowns(cpw_instance *c);
+
 /* Start of a call: clear the error flag, check the state against `mask` (fmi2_states.h
  * CPW_M_*); 1 if allowed, else 0 with the message logged. names: state names (NULL: FMI 2). */
-int cpw_begin(cpw_instance *c, unsigned mask, const char *call, const char *const *names);
+static inline int cpw_begin(cpw_instance *c, unsigned mask, const char *call,
+                            const char *const *names) {
+    unsigned state = (c->phase >= CPW_INSTANTIATED && c->phase <= CPW_ERROR)
+                         ? 1u << (unsigned)c->phase : 0u;
+    c->error_logged = 0;
+    if (mask & state) return 1;
+    return cpw_begin_refused(c, mask, call, names);
+}
 /* CPW_STATUS_ERROR if an error was logged during the current call, else CPW_STATUS_OK. */
-int cpw_status(const cpw_instance *c);
+static inline int cpw_status(const cpw_instance *c) {
+    return c->error_logged ? CPW_STATUS_ERROR : CPW_STATUS_OK;
+}
 
 /* life cycle; `what` prefixes messages (e.g. "setupExperiment") */
 void cpw_setup(cpw_instance *c, double start_time, const char *what);
@@ -205,16 +232,45 @@ void cpw_do_step(cpw_instance *c, double t, double h, const char *call);
  * 1 a choice (FMI 3.0 Enumeration); label names the call in messages ("Real", "Float64").
  * time_vr: a value reference that reads the FMU's time (FMI 3.0 independent variable), or -1.
  * cpw_check_get logs and returns 0 if one is not readable; cpw_check_set likewise for set. */
-int cpw_check_get(cpw_instance *c, int type, int choice, const unsigned vr[], size_t nvr,
-                  const char *label, long time_vr);
-int cpw_check_set(cpw_instance *c, int type, int choice, const unsigned vr[], size_t nvr,
-                  const char *label);
+static inline int cpw_of_type(unsigned vr, int type, int choice) {
+    if (vr >= CPW_N_VARS || cpw_variables[vr].type != type) return 0;
+    return choice < 0 || cpw_variables[vr].choice == choice;
+}
+static inline int cpw_settable(const cpw_instance *c, unsigned vr, int type, int choice) {
+    int causality;
+    if (!cpw_of_type(vr, type, choice)) return 0;
+    causality = cpw_variables[vr].causality;
+    if (causality == CPW_INPUT) return 1;
+    return causality == CPW_PARAMETER && !c->initialized;
+}
+static inline int cpw_check_get(cpw_instance *c, int type, int choice, const unsigned vr[],
+                                size_t nvr, const char *label, long time_vr) {
+    size_t k;
+    for (k = 0; k < nvr; ++k)
+        if (!cpw_of_type(vr[k], type, choice) &&
+            !(time_vr >= 0 && vr[k] == (unsigned long)time_vr))
+            return cpw_get_refused(c, vr, nvr, label);
+    return 1;
+}
+static inline int cpw_check_set(cpw_instance *c, int type, int choice, const unsigned vr[],
+                                size_t nvr, const char *label) {
+    size_t k;
+    for (k = 0; k < nvr; ++k)
+        if (!cpw_settable(c, vr[k], type, choice))
+            return cpw_set_refused(c, type, choice, vr, nvr, label);
+    return 1;
+}
 /* the arrays of a get/set call: logs an error naming `call` and returns 0 if nvr > 0 and vr
  * or values is NULL (nothing is read or written then); 1 if they can be used */
-int cpw_check_arrays(cpw_instance *c, const char *call, size_t nvr, const void *vr,
-                     const void *values);
+static inline int cpw_check_arrays(cpw_instance *c, const char *call, size_t nvr,
+                                   const void *vr, const void *values) {
+    if (nvr == 0 || (vr != NULL && values != NULL)) return 1;
+    return cpw_arrays_refused(c, call, nvr, vr);
+}
 /* before reading outputs in initialization mode: compute them from the current values */
-void cpw_before_get(cpw_instance *c);
+static inline void cpw_before_get(cpw_instance *c) {
+    if (c->phase == CPW_INIT_MODE) cpw_initial_unknowns(c);
+}
 /* set String values (validated, copied; nothing set if one is refused); label as above */
 void cpw_set_strings(cpw_instance *c, const unsigned vr[], size_t nvr,
                      const char *const value[], const char *label);
