@@ -1139,7 +1139,7 @@ class _CompiledLoop:
         if self.constant_keys:
             drv[:, len(sim.drivers) : n_drv] = [sim.instances[i].get([v])[0]
                                                 for i, v in self.constant_keys]  # fmt: skip
-        data = np.zeros((n, max(1, len(sim.recorded))))
+        data = np.zeros((max(1, len(sim.recorded)), n))  # column-major: one row per column
         err = np.zeros(4, dtype=np.intc)
         lib = _loop_library()
         p_d = ctypes.POINTER(ctypes.c_double)
@@ -1156,4 +1156,4 @@ class _CompiledLoop:
             step, i, call, status = (int(x) for x in err)
             inst = self.insts[i]
             raise _call_error(inst, inst._fn(_CALLS[call]), max(step, 0) * h, status)
-        return data[:, : len(sim.recorded)]
+        return data[: len(sim.recorded)].T  # (n, columns), each column contiguous

@@ -9,7 +9,8 @@
  * The outputs of an instance the master needs (connected or recorded; fmu/master.py chooses
  * them) are read once after its doStep into its cache; inputs are
  * gathered from the caches of their sources or from the driver table (time-only inputs
- * sampled by the master beforehand). The first FMI status > fmi2Warning stops the loop and
+ * sampled by the master beforehand). The recording is column-major (n_rec columns of n_steps).
+ * The first FMI status > fmi2Warning stops the loop and
  * is reported in err[] = {step, instance, call, status}.
  *
  * FMI 2.0 and FMI 3.0 instances mix freely (kind 0 / 1 per instance): an FMI 3.0 instance's
@@ -124,17 +125,20 @@ static int set_inputs(cs_inst *all, cs_inst *in, const double *drv) {
     return s;
 }
 
-/* rec_kind: 0 output cache, 1 input buffer (last value written), 2 driver column */
+/* rec_kind: 0 output cache, 1 input buffer (last value written), 2 driver column; column c
+ * of the recording is data[c * n_steps ..] (column-major: each column one contiguous array
+ * for the host), row k at col[k * n_steps] */
 static void record(cs_inst *all, int n_rec, const int *ri, const int *rt, const int *rk,
-                   const int *rp, const double *drv, double *row) {
+                   const int *rp, const double *drv, double *col, size_t n_steps) {
     for (int c = 0; c < n_rec; ++c) {
+        double *out = col + (size_t)c * n_steps;
         if (rk[c] == 2) {
-            row[c] = drv[rp[c]];
+            *out = drv[rp[c]];
             continue;
         }
         cs_inst *in = &all[ri[c]];
         void *base = rk[c] ? in->in_val[rt[c]] : in->out_val[rt[c]];
-        row[c] = rt[c] == T_REAL ? ((double *)base)[rp[c]] : (double)((int *)base)[rp[c]];
+        *out = rt[c] == T_REAL ? ((double *)base)[rp[c]] : (double)((int *)base)[rp[c]];
     }
 }
 
@@ -150,7 +154,7 @@ int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
     for (int k = 0; k < n_steps; ++k) {
         double t = k * h;
         const double *drv = drivers + (size_t)k * (size_t)(n_drv ? n_drv : 1);
-        double *row = data + (size_t)k * (size_t)n_rec;
+        double *row = data + k; /* row k of the column-major recording */
         if (!jacobi) {
             /* controllers (pass 0), then plants (pass 1); within a pass, as in the Python loop:
                all inputs from the caches, (record), all doStep, all outputs */
@@ -158,7 +162,9 @@ int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
                 for (int i = 0; i < n_inst; ++i)
                     if (inst[i].role == pass && (s = set_inputs(inst, &inst[i], drv)) > 1)
                         FAIL(k, i, C_SET, s);
-                if (pass == 1) record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row);
+                if (pass == 1)
+                    record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row,
+                           (size_t)n_steps);
                 for (int i = 0; i < n_inst; ++i)
                     if (inst[i].role == pass && (s = do_step(&inst[i], t, h)) > 1)
                         FAIL(k, i, C_DOSTEP, s);
@@ -169,7 +175,7 @@ int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
         } else {
             for (int i = 0; i < n_inst; ++i)
                 if ((s = set_inputs(inst, &inst[i], drv)) > 1) FAIL(k, i, C_SET, s);
-            record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row);
+            record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row, (size_t)n_steps);
             for (int i = 0; i < n_inst; ++i)
                 if ((s = do_step(&inst[i], t, h)) > 1) FAIL(k, i, C_DOSTEP, s);
             for (int i = 0; i < n_inst; ++i)
