@@ -14,6 +14,15 @@ Plant parameters: a :class:`~cpmodel.plant.LipPlantParameters` for ``lip``, a
 ``gravity``, ``com_bias``, ``foot_length``/``foot_width`` and ``stance_width`` as
 ``step_width``; the other fields must keep their defaults, which the FMU uses). The
 communication step is the plant's control period (``Ts`` resp. ``control_period``).
+
+A :class:`~cpmodel.perturbed.PlantPerturbation` (``run_cosim(perturbation=...)``) is applied
+by the master on the connections (:meth:`fmu.master.CoSimulation.perturb`), with the numbers
+and the rule of the in-process perturbed loop (:mod:`cpmodel.perturbed`): the controller reads
+the plant's COM and COM velocity plus :func:`~cpmodel.perturbed.measurement_noise` of the
+run, and every command of the controller reaches the plant ``control_delay`` periods late
+(before the first one arrives the plant gets its own initial real ZMP as ZMP command, and the
+controller's initial outputs as its other commands). The result's COM columns are then the
+COM as the controller measured it, as in-process.
 """
 
 from __future__ import annotations
@@ -35,6 +44,7 @@ from fmu.master import CoSimulation, InstancePool, Ordering
 
 if TYPE_CHECKING:
     from cpmodel.biped import BipedParameters
+    from cpmodel.perturbed import PlantPerturbation
 
 __all__ = [
     "CONTROLLER_FMU",
@@ -241,6 +251,27 @@ def build_system(
     return sim
 
 
+#: The COM outputs the controller measures, in the column order of measurement_noise.
+_MEASURED = ("com_x", "com_y", "com_vx", "com_vy")
+
+
+def _perturb(sim: CoSimulation, perturbation: PlantPerturbation, n: int) -> None:
+    """Noise on the measured COM state and the delay of every command (module docstring)."""
+    from cpmodel.perturbed import measurement_noise
+
+    noise = measurement_noise(n, perturbation)
+    for j, name in enumerate(_MEASURED):
+        sim.perturb("controller", name, offset=noise[:, j])
+    if perturbation.control_delay:
+        for c in [c for c in sim.connections if c.source == "controller"]:
+            initial = ("plant", "zmp" + c.input[len("zmp_cmd"):]) if c.input in (
+                "zmp_cmd_x", "zmp_cmd_y") else None  # fmt: skip
+            sim.perturb("plant", c.input, delay=perturbation.control_delay, initial=initial)
+    # the COM columns as measured (the controller's inputs), as the in-process loop records
+    sim.recorded = [(col, "controller", var) if inst == "plant" and var in _MEASURED else
+                    (col, inst, var) for col, inst, var in sim.recorded]  # fmt: skip
+
+
 def run_cosim(
     controller: str,
     fmu_dir: str | Path,
@@ -254,6 +285,7 @@ def run_cosim(
     progress: bool = False,
     pool: InstancePool | None = None,
     columns: Sequence[str] | None = None,
+    perturbation: PlantPerturbation | None = None,
 ) -> SimulationResult:
     """Run the benchmark through the FMUs; the result has the in-process columns.
 
@@ -263,11 +295,14 @@ def run_cosim(
     wall time), like :func:`cpmodel.biped.simulate_biped`. ``meta`` also holds the master's
     ``instantiate_time``, ``initialize_time`` and ``step_time`` [s]. ``pool`` and
     ``columns`` (then the result has ``time`` and these): as :func:`build_system`.
+    ``perturbation``: measurement noise and computation delay (module docstring).
     """
     ts = _check_plant(plant, plant_name, plan)
     sim = build_system(controller, fmu_dir, plan=plan, plant=plant, push=push,
                        plant_name=plant_name, ordering=ordering, step_size=ts,
                        pool=pool, columns=columns)  # fmt: skip
+    if perturbation is not None and not perturbation.is_zero:
+        _perturb(sim, perturbation, round((plan.duration + extra_time) / ts) + 1)
     wall = time.perf_counter()
     try:
         res = sim.run(plan.duration + extra_time, progress=progress)

@@ -26,6 +26,13 @@ between two plants, or two controllers, has one step of delay), in both stepping
 :math:`t_k`, the row is recorded, then all instances step. The plant then sees the controller
 outputs of the previous step, :math:`u(t_{k-1})`: one step of delay in the loop.
 
+Perturbed connections (:meth:`CoSimulation.perturb`): a connected input may be delayed by
+:math:`d` macro steps (it gets at :math:`t_k` what its source gave at :math:`t_{k-d}`, and a
+given initial value before that: a computation delay of the controller) and a connected Real
+input may get a per-step value added after the delay (measurement noise on the plant's
+outputs as the controller reads them). Both loops apply them alike; a recorded perturbed input
+records what the master wrote.
+
 Initialisation: plants are initialised first (parameters, then
 ``exitInitializationMode``), then each controller gets its inputs from the plants' initial
 outputs before its own ``exitInitializationMode``, so every output is valid at :math:`t_0`.
@@ -72,8 +79,8 @@ from cpmodel.errors import FMUCallError, InvalidParameterError
 from fmu.interface import CONTROLLER_MODELS
 from fmu.model_description3 import FMI2_TYPES, FMI3_TYPES
 
-__all__ = ["CoSimResult", "CoSimulation", "Connection", "FmuInstance", "InstancePool",
-           "RawFmi2Calls", "RawFmiCalls", "ValueBatch"]
+__all__ = ["CoSimResult", "CoSimulation", "Connection", "FmuInstance", "InputPerturbation",
+           "InstancePool", "RawFmi2Calls", "RawFmiCalls", "ValueBatch"]
 
 Role = Literal["controller", "plant"]
 Loop = Literal["auto", "python", "compiled"]
@@ -414,6 +421,28 @@ class Connection:
     input: str
 
 
+@dataclass(frozen=True)
+class InputPerturbation:
+    """The perturbation of one connected input (:meth:`CoSimulation.perturb`).
+
+    Parameters
+    ----------
+    delay : int
+        Macro steps of delay (>= 0).
+    initial : float, (instance, variable) or None
+        The input's value before the first delayed value arrives: a number, the value of
+        that variable after initialization, or (None) the source's value after
+        initialization.
+    offset : ndarray or None
+        Added to the (delayed) value at step k: ``offset[k]`` (Real inputs; one value per
+        communication point of the run at least).
+    """
+
+    delay: int = 0
+    initial: float | tuple[str, str] | None = None
+    offset: np.ndarray | None = None
+
+
 @dataclass
 class CoSimResult:
     """Recorded columns of a co-simulation (one row per communication step).
@@ -473,6 +502,7 @@ class CoSimulation:
         self.recorded: list[tuple[str, str, str]] = []  # (column, instance, variable)
         self.drivers: list[tuple[str, str, Callable[[float], float]]] = []
         self.vectorized: dict[tuple[str, str], Callable[[np.ndarray], np.ndarray]] = {}
+        self.perturbations: dict[tuple[str, str], InputPerturbation] = {}
         self.pool = pool
         self.timing: dict[str, float] = {}
 
@@ -564,6 +594,67 @@ class CoSimulation:
         if vectorized is not None:
             self.vectorized[(instance, input)] = vectorized
 
+    def perturb(self, instance: str, input: str, *, delay: int = 0,
+                initial: float | tuple[str, str] | None = None,
+                offset: np.ndarray | None = None) -> None:  # fmt: skip
+        """Delay a connected input and/or add a per-step offset to it (module docstring).
+
+        Parameters
+        ----------
+        instance, input : str
+            A connected input (:meth:`connect`).
+        delay : int
+            Macro steps of delay, in [0, 100000].
+        initial : float, (instance, variable) or None
+            See :class:`InputPerturbation`.
+        offset : array_like, optional
+            Finite values, one per communication point at least; Real inputs only.
+        """
+        inst = self._inst(instance)
+        inst._variable(input)
+        if not any(c.target == instance and c.input == input for c in self.connections):
+            raise InvalidParameterError(f"{instance}.{input}", input, "a connected input",
+                                        "only a connection can be perturbed")  # fmt: skip
+        if isinstance(delay, bool) or not isinstance(delay, int | np.integer) or not (
+                0 <= delay <= 100_000):
+            raise InvalidParameterError("delay", delay, "an integer in [0, 100000] steps")
+        if isinstance(initial, tuple):
+            self._inst(initial[0])._variable(initial[1])
+        elif initial is not None and not np.isfinite(initial):
+            raise InvalidParameterError("initial", initial, "a finite number, (instance, "
+                                        "variable) or None")  # fmt: skip
+        arr = None
+        if offset is not None:
+            if inst.types[input] != "Real":
+                raise InvalidParameterError(f"{instance}.{input}", inst.types[input],
+                                            "a Real input for an offset")  # fmt: skip
+            arr = np.ascontiguousarray(offset, dtype=float).ravel()
+            if not np.all(np.isfinite(arr)):
+                raise InvalidParameterError("offset", "non-finite values", "finite values")
+        self.perturbations[(instance, input)] = InputPerturbation(
+            int(delay), initial if isinstance(initial, tuple) or initial is None
+            else float(initial), arr)  # fmt: skip
+
+    def _perturbation_inits(self) -> dict[tuple[str, str], float]:
+        """The initial value of every perturbed input, after initialization."""
+        out = {}
+        for (iname, var), pert in self.perturbations.items():
+            if isinstance(pert.initial, tuple):
+                out[(iname, var)] = float(self._inst(pert.initial[0]).get([pert.initial[1]])[0])
+            elif pert.initial is None:
+                c = next(c for c in self.connections if c.target == iname and c.input == var)
+                out[(iname, var)] = float(self._inst(c.source).get([c.output])[0])
+            else:
+                out[(iname, var)] = pert.initial
+        return out
+
+    def _check_offsets(self, n: int) -> None:
+        for (iname, var), pert in self.perturbations.items():
+            if pert.offset is not None and len(pert.offset) < n:
+                raise InvalidParameterError(f"offset of {iname}.{var}",
+                                            f"{len(pert.offset)} values",
+                                            f"at least {n} (one per communication point)")
+
     def record(self, spec: Iterable[str | tuple[str, str, str]]) -> None:
         """Record ``"instance.variable"`` (column = variable) or (column, instance, var)."""
         for item in spec:
@@ -633,14 +724,17 @@ class CoSimulation:
         try:
             t0 = time.perf_counter()
             self.timing = {}
+            self._check_offsets(n)
             self.initialize()
+            inits = self._perturbation_inits()
             if use_c:
                 self.timing["initialize_time"] = time.perf_counter() - t0
                 t0 = time.perf_counter()
-                data = self._compiled_loop().run(self, n, h)
+                data = self._compiled_loop().run(self, n, h, inits)
                 self.timing["step_time"] = time.perf_counter() - t0
                 return self._result(data, n, h, "compiled")
             plan = _SteppingPlan(self)
+            plan.prepare_perturbations(self, n, inits)
             self.timing["initialize_time"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             everyone = plan.controllers + plan.plants
@@ -653,15 +747,15 @@ class CoSimulation:
                 t = k * h
                 plan.drive(t)
                 if self.ordering == "gauss-seidel":
-                    plan.write_inputs(plan.controllers)
+                    plan.write_inputs(plan.controllers, k)
                     plan.step(plan.controllers, t, h)
                     plan.read_outputs(plan.controllers)
-                    plan.write_inputs(plan.plants)  # recorded plant inputs: those of this step
+                    plan.write_inputs(plan.plants, k)  # recorded plant inputs: this step's
                     plan.sample(data[k])
                     plan.step(plan.plants, t, h)
                     plan.read_outputs(plan.plants)
                 else:
-                    plan.write_inputs(everyone)
+                    plan.write_inputs(everyone, k)
                     plan.sample(data[k])
                     plan.step(everyone, t, h)
                     plan.read_outputs(everyone)
@@ -686,6 +780,7 @@ class CoSimulation:
             tuple((c.source, c.output, c.target, c.input) for c in self.connections),
             tuple((i, v) for i, v, _fn in self.drivers),
             tuple(self.recorded),
+            tuple((key, p.delay, p.offset is not None) for key, p in self.perturbations.items()),
         )  # fmt: skip
         loops = self.pool.loops if self.pool is not None else {}
         loop = loops.get(key)
@@ -936,6 +1031,9 @@ class _SteppingPlan:
                            for src, dst, pos in groups.values()]  # fmt: skip
                 entries.append((b, gathers))
             self.inputs[inst.name] = entries
+        self.written = written
+        #: per target instance: (batch, position, delay, offset, init, history)
+        self.perturbed: dict[str, list[list[object]]] = {}
         self.drivers = []
         for iname, var, fn in sim.drivers:
             v = sim.instances[iname].variables[var]
@@ -967,11 +1065,31 @@ class _SteppingPlan:
             for b in self.out[i.name]:
                 b.read()
 
-    def write_inputs(self, insts: Sequence[FmuInstance]) -> None:
+    def prepare_perturbations(self, sim: CoSimulation, n: int,
+                              inits: dict[tuple[str, str], float]) -> None:  # fmt: skip
+        """The perturbed inputs of a run of ``n`` steps (:meth:`CoSimulation.perturb`)."""
+        self.perturbed = {}
+        for (iname, var), pert in sim.perturbations.items():
+            b, j = self.written[(iname, var)]
+            self.perturbed.setdefault(iname, []).append(
+                [b, j, pert.delay, pert.offset, inits[(iname, var)], np.empty(n)])
+
+    def write_inputs(self, insts: Sequence[FmuInstance], k: int) -> None:
         for i in insts:
+            perturbed = self.perturbed.get(i.name, ())
             for b, gathers in self.inputs[i.name]:
                 for dst_view, dst, pos, src_view in gathers:
                     dst_view[dst] = src_view[pos]
+                for pb, j, d, off, init, hist in perturbed:  # as perturb() in cosim_loop.c
+                    if pb is not b:
+                        continue
+                    v = float(b.view[j])
+                    hist[k] = v
+                    if d:
+                        v = hist[k - d] if k >= d else init
+                    if off is not None:
+                        v += off[k]
+                    b.view[j] = v
                 b.write()
 
     def drive(self, t: float) -> None:
@@ -1011,6 +1129,22 @@ class _CsInst(ctypes.Structure):
         ("in_pos", ctypes.POINTER(ctypes.c_int) * 3),
         ("kind", ctypes.c_int),
         ("bbuf", ctypes.POINTER(ctypes.c_bool)),
+    ]
+
+
+class _CsPert(ctypes.Structure):
+    """Mirror of ``cs_pert`` in ``fmu/csrc/cosim_loop.c``."""
+
+    _fields_ = [
+        ("n", ctypes.c_int),
+        ("inst", ctypes.POINTER(ctypes.c_int)),
+        ("type", ctypes.POINTER(ctypes.c_int)),
+        ("pos", ctypes.POINTER(ctypes.c_int)),
+        ("off", ctypes.POINTER(ctypes.c_int)),
+        ("delay", ctypes.POINTER(ctypes.c_int)),
+        ("init", ctypes.POINTER(ctypes.c_double)),
+        ("hist", ctypes.POINTER(ctypes.c_double)),
+        ("n_steps", ctypes.c_int),
     ]
 
 
@@ -1111,6 +1245,18 @@ class _CompiledLoop:
             rp.append(p)
         self.rec = [np.array(a, dtype=np.intc) for a in (ri, rt, rk, rp)]
         self.insts = insts
+        # perturbed inputs: offsets are driver columns after the drivers and the constants
+        self.perturbed = list(sim.perturbations)
+        n_base = len(sim.drivers) + len(self.constant_keys)
+        self.offset_keys = [key for key in self.perturbed
+                            if sim.perturbations[key].offset is not None]  # fmt: skip
+        off_col = {key: n_base + m for m, key in enumerate(self.offset_keys)}
+        self.pert_arrays = [np.array(a, dtype=np.intc) for a in (
+            [index[iname] for iname, _v in self.perturbed],
+            [in_pos[key][0] for key in self.perturbed],
+            [in_pos[key][1] for key in self.perturbed],
+            [off_col.get(key, -1) for key in self.perturbed],
+            [sim.perturbations[key].delay for key in self.perturbed])]  # fmt: skip
 
     def _uints(self, values: list[int]) -> ctypes.Array:  # type: ignore[type-arg]
         arr = (ctypes.c_uint * max(1, len(values)))(*values)
@@ -1128,17 +1274,29 @@ class _CompiledLoop:
         self._keep.append(buf)
         return ctypes.cast(buf, ctypes.c_void_p).value  # type: ignore[return-value]
 
-    def run(self, sim: CoSimulation, n: int, h: float) -> np.ndarray:
-        """Step ``sim`` (the system this loop was marshalled from, initialized) ``n`` times."""
+    def run(self, sim: CoSimulation, n: int, h: float,
+            inits: dict[tuple[str, str], float] | None = None) -> np.ndarray:  # fmt: skip
+        """Step ``sim`` (the system this loop was marshalled from, initialized) ``n`` times;
+        ``inits``: the perturbed inputs' initial values (:meth:`CoSimulation.perturb`)."""
         times = np.arange(n) * h
-        n_drv = len(sim.drivers) + len(self.constant_keys)
+        n_base = len(sim.drivers) + len(self.constant_keys)
+        n_drv = n_base + len(self.offset_keys)
         drv = np.zeros((n, max(1, n_drv)))
+        for m, key in enumerate(self.offset_keys):
+            drv[:, n_base + m] = sim.perturbations[key].offset[:n]  # type: ignore[index]
         for j, (iname, var, fn) in enumerate(sim.drivers):
             vec = sim.vectorized.get((iname, var))
             drv[:, j] = vec(times) if vec is not None else [fn(float(t)) for t in times]
         if self.constant_keys:
-            drv[:, len(sim.drivers) : n_drv] = [sim.instances[i].get([v])[0]
-                                                for i, v in self.constant_keys]  # fmt: skip
+            drv[:, len(sim.drivers) : n_base] = [sim.instances[i].get([v])[0]
+                                                 for i, v in self.constant_keys]  # fmt: skip
+        inits = inits or {}
+        init = np.array([inits[key] for key in self.perturbed] or [0.0])
+        hist = np.zeros(max(1, len(self.perturbed) * n))
+        p_c = ctypes.POINTER(ctypes.c_int)
+        pert = _CsPert(len(self.perturbed), *(a.ctypes.data_as(p_c) for a in self.pert_arrays),
+                       init.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                       hist.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), n)  # fmt: skip
         data = np.zeros((max(1, len(sim.recorded)), n))  # column-major: one row per column
         err = np.zeros(4, dtype=np.intc)
         lib = _loop_library()
@@ -1150,7 +1308,7 @@ class _CompiledLoop:
             drv.ctypes.data_as(p_d), ctypes.c_int(n_drv),
             ctypes.c_int(len(sim.recorded)),
             *(a.ctypes.data_as(p_i) for a in self.rec),
-            data.ctypes.data_as(p_d), err.ctypes.data_as(p_i),
+            data.ctypes.data_as(p_d), ctypes.byref(pert), err.ctypes.data_as(p_i),
         )  # fmt: skip
         if rc != 0:
             step, i, call, status = (int(x) for x in err)

@@ -13,6 +13,11 @@
  * The first FMI status > fmi2Warning stops the loop and
  * is reported in err[] = {step, instance, call, status}.
  *
+ * Perturbed inputs (fmu/master.py CoSimulation.perturb): a connected input may be delayed by
+ * d macro steps (its value at step k is the value gathered at step k - d, or `init` before
+ * that; the gathered values are kept in a history row of n_steps) and a Real input may get a
+ * driver column added (measurement noise), after the delay.
+ *
  * FMI 2.0 and FMI 3.0 instances mix freely (kind 0 / 1 per instance): an FMI 3.0 instance's
  * pointers are fmi3DoStep, fmi3Get/SetFloat64, fmi3Get/SetInt32, fmi3Get/SetBoolean, called
  * with their FMI 3.0 signatures (nValues, the doStep out-arguments); its Boolean values pass
@@ -36,6 +41,17 @@ typedef int (*get_bool3_t)(void *, const unsigned *, size_t, bool *, size_t);
 typedef int (*set_bool3_t)(void *, const unsigned *, size_t, const bool *, size_t);
 
 enum { T_REAL = 0, T_INT = 1, T_BOOL = 2 };
+
+/* the perturbed inputs: entry e is input pos[e] of type type[e] of instance inst[e] */
+typedef struct {
+    int n;
+    const int *inst, *type, *pos;
+    const int *off;      /* driver column added (Real), or -1 */
+    const int *delay;    /* macro steps of delay (0: none) */
+    const double *init;  /* the value before the first delayed one arrives */
+    double *hist;        /* n x n_steps: the gathered values */
+    int n_steps;
+} cs_pert;
 enum { C_DOSTEP = 0, C_GET = 1, C_SET = 2 };
 
 typedef struct {
@@ -104,7 +120,26 @@ static int get_outputs(cs_inst *in) {
     return s;
 }
 
-static int set_inputs(cs_inst *all, cs_inst *in, const double *drv) {
+/* the perturbations of instance i's inputs of type t at step k (see the top) */
+static void perturb(const cs_pert *pt, int i, int t, cs_inst *in, int k, const double *drv) {
+    for (int e = 0; e < pt->n; ++e) {
+        if (pt->inst[e] != i || pt->type[e] != t) continue;
+        int j = pt->pos[e], d = pt->delay[e];
+        double v = t == T_REAL ? ((double *)in->in_val[t])[j] : (double)((int *)in->in_val[t])[j];
+        double *h = pt->hist + (size_t)e * (size_t)pt->n_steps;
+        h[k] = v;
+        if (d > 0) v = k >= d ? h[k - d] : pt->init[e];
+        if (t == T_REAL) {
+            if (pt->off[e] >= 0) v += drv[pt->off[e]];
+            ((double *)in->in_val[t])[j] = v;
+        } else {
+            ((int *)in->in_val[t])[j] = (int)v;
+        }
+    }
+}
+
+static int set_inputs(cs_inst *all, int i, const double *drv, const cs_pert *pt, int k) {
+    cs_inst *in = &all[i];
     int s = 0;
     for (int t = 0; t < 3; ++t) {
         int n = in->n_in[t];
@@ -119,6 +154,7 @@ static int set_inputs(cs_inst *all, cs_inst *in, const double *drv) {
                 ((int *)in->in_val[t])[j] = v;
             }
         }
+        if (pt->n) perturb(pt, i, t, in, k, drv);
         s = set_vals(in, t, in->in_vr[t], n, in->in_val[t]);
         if (s > 1) return s;
     }
@@ -147,7 +183,7 @@ static void record(cs_inst *all, int n_rec, const int *ri, const int *rt, const 
 int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
               const double *drivers, int n_drv, int n_rec, const int *rec_inst,
               const int *rec_type, const int *rec_kind, const int *rec_pos, double *data,
-              int *err) {
+              const cs_pert *pert, int *err) {
     int s;
     for (int i = 0; i < n_inst; ++i)
         if ((s = get_outputs(&inst[i])) > 1) FAIL(-1, i, C_GET, s);
@@ -160,7 +196,7 @@ int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
                all inputs from the caches, (record), all doStep, all outputs */
             for (int pass = 0; pass < 2; ++pass) {
                 for (int i = 0; i < n_inst; ++i)
-                    if (inst[i].role == pass && (s = set_inputs(inst, &inst[i], drv)) > 1)
+                    if (inst[i].role == pass && (s = set_inputs(inst, i, drv, pert, k)) > 1)
                         FAIL(k, i, C_SET, s);
                 if (pass == 1)
                     record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row,
@@ -174,7 +210,7 @@ int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
             }
         } else {
             for (int i = 0; i < n_inst; ++i)
-                if ((s = set_inputs(inst, &inst[i], drv)) > 1) FAIL(k, i, C_SET, s);
+                if ((s = set_inputs(inst, i, drv, pert, k)) > 1) FAIL(k, i, C_SET, s);
             record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row, (size_t)n_steps);
             for (int i = 0; i < n_inst; ++i)
                 if ((s = do_step(&inst[i], t, h)) > 1) FAIL(k, i, C_DOSTEP, s);

@@ -29,7 +29,9 @@ that the chosen system has: a plan parameter (:class:`~cpmodel.gait.GaitParamete
 alike), a plant parameter (LIP: :class:`~cpmodel.plant.LipPlantParameters`: ``zmp_lag``,
 ``com_bias_x``, ``mass``; biped: the ``BipedPlant`` parameters), a perturbation
 (:class:`~cpmodel.perturbed.PlantPerturbation`: ``com_noise_std``, ``com_vel_noise_std``,
-``noise_seed``, ``control_delay``; in-process LIP only), a push field (``push_fx``,
+``noise_seed``, ``control_delay``; every plant and backend but the in-process preview: the
+in-process CP loop models them (:mod:`cpmodel.perturbed`), the FMU backends apply them on the
+connections with the same numbers (:mod:`fmu.cosim`)), a push field (``push_fx``,
 ``push_fy`` [N], ``push_t0``, ``push_duration`` [s]), or ``plant.com_height`` /
 ``plant.gravity`` (model error; LIP only). With noise and no ``noise_seed`` given, each sample
 draws its own seed. Every bound and value is checked against the table before anything runs
@@ -218,10 +220,7 @@ def name_kind(name: str, plant: str, backend: str) -> Kind:
     plan_names = {p.name for p in parameters_of("GaitParameters")}
     plant_names = {p.name for p in parameters_of(_plant_model(plant))}
     perturb = {p.name for p in parameters_of("PlantPerturbation")}
-    if name in perturb:
-        if plant != "lip" or backend != "inprocess":
-            raise InvalidParameterError(name, f"{plant}/{backend}", "plant 'lip' with backend "
-                                        "'inprocess'", "no FMU models it yet")  # fmt: skip
+    if name in perturb:  # in-process: cpmodel.perturbed; FMUs: the master (fmu.cosim)
         return "perturbation"
     if name in plan_names:
         return "plan"

@@ -184,7 +184,8 @@ def simulate_sample(spec: CampaignSpec, system: SampleSystem,
         raise RuntimeError("the FMU backends need the shipped FMUs")
     return run_cosim(spec.controller, fmu_dir, plan=system.plan, plant=system.plant,
                      push=system.push, plant_name=spec.plant, extra_time=extra,
-                     pool=instance_pool(fmu_dir), columns=RUN_OUTCOME_COLUMNS)  # fmt: skip
+                     pool=instance_pool(fmu_dir), columns=RUN_OUTCOME_COLUMNS,
+                     perturbation=system.perturbation)  # fmt: skip
 
 
 def outcome(spec: CampaignSpec, res: SimulationResult) -> dict[str, Any]:
