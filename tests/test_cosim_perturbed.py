@@ -186,3 +186,32 @@ def test_preview_and_biped_take_noise_and_delay(native_fmu_dir: Path, controller
     assert 1e-5 < float(np.max(np.abs(a["cp_x"] - b["cp_x"]))) < 0.05
     if name == "biped":
         assert not a.meta["fallen"]
+
+
+def test_report_command_reruns_a_noisy_sample_through_the_fmus(fmu_dir: Path,
+                                                               tmp_path: Path) -> None:
+    """The report's `cpwalk cosim` line of a noisy, delayed, pushed in-process sample re-runs
+    it through the (pythonfmu) FMUs: the same max CP error and final COM error (to the
+    FMU-vs-in-process bound)."""
+    import json
+    import shlex
+
+    from verification.campaign.report import _rerun
+    from verification.campaign.sampling import sample_values
+    from verification.cli import main
+
+    spec = parse_spec({**_NOISY, "backend": "inprocess", "vary": {
+        **_NOISY["vary"], "push_fx": {"uniform": [10.0, 40.0]}}, "fixed": {
+        **_NOISY["fixed"], "push_t0": 2.0, "push_duration": 0.1}})  # fmt: skip
+    i = 1
+    row = run_sample(spec, i)
+    line = _rerun(spec, sample_values(spec, i), i)
+    assert line.startswith("`cpwalk cosim ")
+    argv = shlex.split(line[1:line.index("`", 1)])[1:]
+    for flag in ("--control-delay", "--com-noise", "--noise-seed", "--extra-time", "--push"):
+        assert flag in argv, flag
+    out = tmp_path / "rerun"
+    assert main([*argv, "--fmu-dir", str(fmu_dir), "--out", str(out), "--quiet"]) == 0
+    (m,) = json.loads((out / "metrics.json").read_text()).values()
+    assert abs(m["max_cp_error"] - row["max_cp_error"]) <= 1e-12
+    assert abs(m["final_com_error"] - row["final_com_error"]) <= 1e-12

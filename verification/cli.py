@@ -157,6 +157,16 @@ def _parser() -> argparse.ArgumentParser:
                    help="override the COM bias [m]")  # fmt: skip
     c.add_argument("--push", type=float, nargs=4, metavar=("FX", "FY", "T0", "DURATION"),
                    help="push force [N] from T0 for DURATION [s]")  # fmt: skip
+    c.add_argument("--com-noise", type=float, metavar="STD", default=0.0,
+                   help="measurement noise on the COM the controller reads, std per axis [m]")
+    c.add_argument("--com-vel-noise", type=float, metavar="STD", default=0.0,
+                   help="measurement noise on the COM velocity, std per axis [m/s]")
+    c.add_argument("--noise-seed", type=int, metavar="N", default=0,
+                   help="seed of the noise (cpmodel.perturbed.measurement_noise; default 0)")
+    c.add_argument("--control-delay", type=int, metavar="K", default=0,
+                   help="computation delay: every command reaches the plant K periods late")
+    c.add_argument("--extra-time", type=float, metavar="T", default=0.0,
+                   help="simulate T s past the plan's end (default 0)")
     c.add_argument("--ordering", default="gauss-seidel", choices=("gauss-seidel", "jacobi"))
     c.add_argument("--fmu-dir", type=Path, default=Path("build/fmus"),
                    help="where the FMUs are (built there if missing)")  # fmt: skip
@@ -340,6 +350,16 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
         fx, fy, t0, dur = args.push
         sc = replace(sc, push=PushProfile((fx, fy), t0, dur))
     plant = sc.plant(plan.params.com_height, plan.params.gravity)  # validates T and bias
+    from cpmodel.perturbed import PlantPerturbation
+
+    perturbation = PlantPerturbation(com_noise_std=args.com_noise,
+                                     com_vel_noise_std=args.com_vel_noise,
+                                     noise_seed=args.noise_seed,
+                                     control_delay=args.control_delay)  # validates the ranges
+    if not (0.0 <= args.extra_time <= 60.0):
+        from cpmodel.errors import InvalidParameterError
+
+        raise InvalidParameterError("--extra-time", args.extra_time, "in [0, 60] s")
     plant_fmu = "LipPlant"
     if args.plant == "biped":
         from cpmodel.biped import BipedParameters
@@ -368,8 +388,8 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
         print(f"building the FMUs into {fmu_dir}")
         build_fmus(fmu_dir)
     res = run_cosim(args.controller, fmu_dir, plan=plan, plant=plant, push=sc.push,
-                    plant_name=args.plant, ordering=args.ordering,
-                    progress=not args.quiet)  # fmt: skip
+                    plant_name=args.plant, ordering=args.ordering, progress=not args.quiet,
+                    extra_time=args.extra_time, perturbation=perturbation)  # fmt: skip
     out = args.out
     tag = f"{args.controller}_{args.plant}_{sc.name}"
     csv_path = res.to_csv(out / f"{tag}.csv")

@@ -50,7 +50,11 @@ __all__ = [
 RIDGE = 1e-3
 _Z95 = 1.959963984540054
 _COSIM_FLAGS = {"zmp_lag", "com_bias_x", "com_bias_y", "push_fx", "push_fy", "push_t0",
-                "push_duration"}  # fmt: skip
+                "push_duration", "com_noise_std", "com_vel_noise_std", "noise_seed",
+                "control_delay"}  # fmt: skip
+#: Perturbation names -> their `cpwalk cosim` flags.
+_PERTURBATION_FLAGS = {"com_noise_std": "--com-noise", "com_vel_noise_std": "--com-vel-noise",
+                       "noise_seed": "--noise-seed", "control_delay": "--control-delay"}
 
 
 def wilson_interval(k: int, n: int, z: float = _Z95) -> tuple[float, float]:
@@ -243,6 +247,12 @@ def _rerun(spec: CampaignSpec, values: dict[str, Any], i: int) -> str:
 
         p = [values.get(n, PUSH_FIELDS[n][0]) for n in PUSH_FIELDS]
         args.append("--push " + " ".join(f"{x:.17g}" for x in p))
+    for name, flag in _PERTURBATION_FLAGS.items():
+        if name in values:
+            v = values[name]
+            args.append(f"{flag} {v}" if isinstance(v, int) else f"{flag} {v:.17g}")
+    if spec.extra_time:
+        args.append(f"--extra-time {spec.extra_time:.17g}")
     return f"`cpwalk cosim {' '.join(args)}` or {py}"
 
 
@@ -333,8 +343,8 @@ def write_report(out: Path, spec: CampaignSpec, table: pa.Table) -> Path:
     for fig in _figures(spec, f, out / "figures"):
         lines += [f"![{fig}](figures/{fig})", ""]
     cols = f["columns"]
-    lines += ["**Worst samples** (fallen first, then by max CP error; `cpwalk cosim` runs the "
-              f"plan without the campaign's {spec.extra_time:g} s of extra time):", "",
+    lines += ["**Worst samples** (fallen first, then by max CP error; `cpwalk cosim` re-runs "
+              "one through the FMUs, the Python line on the campaign's backend):", "",
               "| sample | fell | max CP error [m] | values | re-run |", "|---|---|---|---|---|"]
     index = {int(s): j for j, s in enumerate(cols["sample"])}
     for i in f["worst"]:
