@@ -36,11 +36,13 @@ report) and ``perf.json``:
    benchmark walk and a walk with step adjustment and a push: median and worst period, and
    the plan advance alone, warm.
 
-A separate callgrind count of the native pair in the C host (``tests/c_host``, benchmark
-walk, 2026-12-17): ~3100 instructions per controller ``fmi2DoStep``, of which
-``cp_control_output`` ~1860 (its targets, ``cp_period_targets``, ~1190) and the rest the FMU's
-state and value checks; plus ~540 for ``fmi2GetReal`` of all 19 outputs and ~320 for
-``fmi2SetReal`` of the inputs.
+A separate callgrind count of the native CPT + LipPlant pair in the C host (``tests/c_host``,
+benchmark walk, 2026-12-17, after the FMU core's checks became inline fast paths): per control
+period ~3130 instructions in the two ``fmi2DoStep`` calls, of which the controller's period
+(``compute``) ~2570, its output function ``cp_control_output`` ~1990 and that function's
+targets (``cp_period_targets``) ~1300; ~500 more for ``fmi2GetReal`` of every output of both
+FMUs and ~240 for ``fmi2SetReal`` of the inputs (27.1M instructions in all FMI calls of the
+walk, 31.7M before the inline checks).
 
 A machine reference (a fixed pure-Python loop, :func:`_machine_row`) is timed at the start
 and at the end: this machine is shared and its speed drifts by ~2x between quiet and busy
