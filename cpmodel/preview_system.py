@@ -75,7 +75,7 @@ import casadi as ca
 from cpmodel.lip import build_capture_point
 from cpmodel.parameters import parameter
 from cpmodel.polygon import MAX_VERTICES
-from cpmodel.projection import build_projection
+from cpmodel.projection import projection_branch
 
 __all__ = [
     "DEFAULT_POLE_FACTOR",
@@ -489,13 +489,38 @@ def build_preview_clamp(max_vertices: int = MAX_VERTICES) -> ca.Function:
     the preview controller's ZMP to the support polygon, the projection of Sec. III-D
     (:func:`cpmodel.projection.build_projection`) with :math:`\xi = \xi_d = p_d`: the
     Euclidean closest point of the polygon (case 3), or :math:`p_d` when it is inside (case 1;
-    within the projection's relative tolerance of the boundary)."""
-    p_d = ca.SX.sym("zmp_desired", 2)
-    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
-    p_c, case = build_projection(max_vertices)(p_d, p_d, p_d, verts, nv)
+    within the projection's relative tolerance of the boundary).
+
+    An MX Function: the outside case is a short-circuit branch of the generated code
+    (:func:`cpmodel.projection.projection_branch`, the numbers of ``build_projection`` bit for
+    bit), so a period whose ZMP is inside does not compute it."""
+    p_d = ca.MX.sym("zmp_desired", 2)
+    verts, nv = ca.MX.sym("vertices", 2, max_vertices), ca.MX.sym("n_vertices")
+    p_c, case = projection_branch(p_d, p_d, p_d, verts, nv)
     return ca.Function("preview_clamp", [p_d, verts, nv], [p_c, case],
                        ["zmp_desired", "vertices", "n_vertices"],
                        ["zmp_cmd", "projection_case"])  # fmt: skip
+
+
+@cache
+def _build_preview_law() -> ca.Function:
+    """The SX part of :func:`build_preview_output` before the clamp: ``(x, u, tau, com,
+    com_vel, com_height, gravity, gain_position, gain_velocity) -> (com_ref, com_vel_ref,
+    zmp_ref, zmp_desired, cp, cp_desired)``."""
+    x, u, tau = ca.SX.sym("x", 3, 2), ca.SX.sym("u", 1, 2), ca.SX.sym("tau")
+    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
+    zc, g = ca.SX.sym("com_height"), ca.SX.sym("gravity")
+    kx, kv = ca.SX.sym("gain_position"), ca.SX.sym("gain_velocity")
+    pos, vel_ref, _, zmp_ref = build_pattern_point()(x, u, tau, zc, g)
+    omega = ca.sqrt(g / zc)
+    p_d, cp, cp_des = build_preview_control()(com, vel, pos, vel_ref, zmp_ref, kx, kv, omega)
+    return ca.Function(
+        "preview_law", [x, u, tau, com, vel, zc, g, kx, kv],
+        [pos, vel_ref, zmp_ref, p_d, cp, cp_des],
+        ["x", "u", "tau", "com", "com_vel", "com_height", "gravity", "gain_position",
+         "gain_velocity"], ["com_ref", "com_vel_ref", "zmp_ref", "zmp_desired", "cp",
+                            "cp_desired"], {"cse": True},
+    )  # fmt: skip
 
 
 @cache
@@ -507,16 +532,16 @@ def build_preview_output(max_vertices: int = MAX_VERTICES) -> ca.Function:
     The cart-table solution at :math:`\tau` past the sample of ``x`` (3 x 2) with the held
     jerk ``u`` (1 x 2), the stabiliser and the CPs (:func:`cpmodel.preview.
     build_preview_control`, :math:`\omega = \sqrt{g/z_c}`), the clamp to the support polygon
-    (``vertices`` 2 x ``max_vertices``, module docstring).
+    (``vertices`` 2 x ``max_vertices``, module docstring). An MX Function: the clamp's
+    outside case is a short-circuit branch (:func:`build_preview_clamp`).
     """
-    x, u, tau = ca.SX.sym("x", 3, 2), ca.SX.sym("u", 1, 2), ca.SX.sym("tau")
-    com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
-    zc, g = ca.SX.sym("com_height"), ca.SX.sym("gravity")
-    kx, kv = ca.SX.sym("gain_position"), ca.SX.sym("gain_velocity")
-    verts, nv = ca.SX.sym("vertices", 2, max_vertices), ca.SX.sym("n_vertices")
-    pos, vel_ref, _, zmp_ref = build_pattern_point()(x, u, tau, zc, g)
-    omega = ca.sqrt(g / zc)
-    p_d, cp, cp_des = build_preview_control()(com, vel, pos, vel_ref, zmp_ref, kx, kv, omega)
+    x, u, tau = ca.MX.sym("x", 3, 2), ca.MX.sym("u", 1, 2), ca.MX.sym("tau")
+    com, vel = ca.MX.sym("com", 2), ca.MX.sym("com_vel", 2)
+    zc, g = ca.MX.sym("com_height"), ca.MX.sym("gravity")
+    kx, kv = ca.MX.sym("gain_position"), ca.MX.sym("gain_velocity")
+    verts, nv = ca.MX.sym("vertices", 2, max_vertices), ca.MX.sym("n_vertices")
+    pos, vel_ref, zmp_ref, p_d, cp, cp_des = _build_preview_law()(x, u, tau, com, vel, zc, g,
+                                                                  kx, kv)  # fmt: skip
     p_c, case = build_preview_clamp(max_vertices)(p_d, verts, nv)
     return ca.Function(
         "preview_output", [x, u, tau, com, vel, zc, g, kx, kv, verts, nv],
@@ -524,5 +549,5 @@ def build_preview_output(max_vertices: int = MAX_VERTICES) -> ca.Function:
         ["x", "u", "tau", "com", "com_vel", "com_height", "gravity", "gain_position",
          "gain_velocity", "vertices", "n_vertices"],
         ["com_ref", "com_vel_ref", "zmp_ref", "zmp_desired", "cp", "cp_desired", "zmp_cmd",
-         "projection_case"], {"cse": True},
+         "projection_case"],
     )  # fmt: skip
