@@ -51,3 +51,15 @@ def test_readme_has_the_exact_win64_line_of_every_native_fmu() -> None:
     readme = (ROOT / "README.md").read_text()
     for model in LIBC_MODELS:  # the BipedPlant has no Windows binary (links MuJoCo)
         assert win64_compile_command(model) in readme.splitlines(), model
+
+
+def test_readme_states_the_controller_state_size() -> None:
+    # the README gives the size of the CP controller's state twice; both follow the code
+    import re
+
+    from cpmodel.cp_system import STATE_SIZE
+
+    readme = (ROOT / "README.md").read_text().replace("\n", " ")
+    sizes = [int(n) for n in re.findall(r"(\d+)[- ]number state", readme)]
+    sizes += [int(n) for n in re.findall(r"`STATE_SIZE` = (\d+) numbers", readme)]
+    assert len(sizes) == 2 and set(sizes) == {STATE_SIZE}, sizes
