@@ -37,9 +37,11 @@ is minimised on the integral-augmented (Katayama) system with state
     \tilde B = \begin{bmatrix}CB\\ B\end{bmatrix},\
     \tilde I = \begin{bmatrix}1\\ 0\end{bmatrix}.
 
-``control.dlqr`` (python-control; slycot's DARE solver where available) gives the Riccati
-solution :math:`\tilde P` and :math:`K = (R + \tilde B^T\tilde P\tilde B)^{-1}\tilde B^T\tilde
-P\tilde A = [G_i,\ G_x]` (the first column of :math:`\tilde A` is :math:`\tilde I`, the others
+The generated SDA doubling of :func:`cpmodel.preview_system.build_preview_gains` (the
+solver of every preview path, the native FMU's too; checked against python-control's
+``control.dlqr`` in ``tests/test_native_preview.py``) gives the Riccati solution
+:math:`\tilde P` and :math:`K = (R + \tilde B^T\tilde P\tilde B)^{-1}\tilde B^T\tilde P\tilde A
+= [G_i,\ G_x]` (the first column of :math:`\tilde A` is :math:`\tilde I`, the others
 :math:`\tilde F = [CA; A]`). The preview gains follow Kajita's recursion with the closed-loop
 matrix :math:`\tilde A_c = \tilde A - \tilde B K`:
 
@@ -159,11 +161,13 @@ from cpmodel.preview_system import (
     DEFAULT_WEIGHTS,
     GRID_TOL,
     PATTERN_DT,
+    RICCATI_RESIDUAL_MAX,
     build_augmented_system,
     build_cart_table,
     build_pattern_point,
     build_pole_placement,
     build_preview_control,
+    build_preview_gains,
     build_preview_pattern_advance,
     build_preview_pattern_init,
     build_preview_reference,
@@ -310,7 +314,7 @@ def compute_preview_gains(
     Qx: float = DEFAULT_WEIGHTS[1],
     R: float = DEFAULT_WEIGHTS[2],
 ) -> PreviewGains:
-    r"""Kajita 2003 preview gains from python-control's ``dlqr`` (DARE) and Kajita's recursion.
+    r"""Kajita 2003 preview gains: the generated DARE solution (SDA) and Kajita's recursion.
 
     Parameters
     ----------
@@ -360,34 +364,30 @@ def _compute_gains(
     z_c: float, g: float, dt: float, horizon: float, n: int, Qe: float, Qx: float, R: float
 ) -> PreviewGains:
     A, B, C = cart_table_matrices(z_c, g, dt)
-    At, Bt, Qt = _augmented(z_c, g, dt, Qe, Qx)
-    Rm = np.array([[R]])
-    try:
-        K, P, _ = control.dlqr(At, Bt, Qt, Rm)
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+    At, Bt, _ = _augmented(z_c, g, dt, Qe, Qx)
+    # the one gain computation of every preview path: the generated SDA solution of the DARE
+    # and Kajita's recursion (build_preview_gains; the native FMU runs its C), so in process,
+    # pythonfmu and native share the gains to round-off on any machine (no LAPACK in them);
+    # python-control's dlqr is the independent check (tests/test_native_preview.py)
+    Gi_dm, Gx_dm, Gd_dm, P_dm, res_dm = build_preview_gains(n)(z_c, g, dt, n, Qe, Qx, R)
+    P = np.array(P_dm, dtype=float)
+    residual = float(res_dm)
+    Gi = float(Gi_dm)
+    Gx = np.array(Gx_dm, dtype=float).ravel()
+    Gd = np.array(Gd_dm, dtype=float).ravel()
+    if not (np.all(np.isfinite(P)) and np.all(np.isfinite(Gd)) and np.isfinite(Gi)
+            and residual <= RICCATI_RESIDUAL_MAX):  # fmt: skip
         raise InvalidParameterError(
-            "R", R, "a weight for which the DARE has a stabilising solution", str(exc)
-        ) from None
-    K = np.asarray(K, dtype=float)
-    P = np.asarray(P, dtype=float)
-    Ac = At - Bt @ K
-    poles = np.linalg.eigvals(Ac)
-    if not (np.all(np.isfinite(P)) and np.max(np.abs(poles)) < 1.0):
+            "R", R, "a weight for which the DARE has a stabilising solution",
+            f"the relative Riccati residual of the solution is {residual:.3g} "
+            f"(at most {RICCATI_RESIDUAL_MAX:g})",
+        )
+    K = np.concatenate([[Gi], Gx]).reshape(1, 4)
+    poles = np.linalg.eigvals(At - Bt @ K)
+    if not np.max(np.abs(poles)) < 1.0:
         raise InvalidParameterError(
             "R", R, "a weight for which the DARE has a stabilising solution"
         )
-    S = float(R + (Bt.T @ P @ Bt)[0, 0])
-    Gi = float(K[0, 0])
-    Gx = K[0, 1:].copy()
-    It = np.zeros(4)
-    It[0] = 1.0
-    Gd = np.empty(n)
-    Gd[0] = -Gi
-    X = -Ac.T @ P @ It
-    bt = Bt[:, 0]
-    for j in range(1, n):
-        Gd[j] = bt @ X / S
-        X = Ac.T @ X
     return PreviewGains(
         com_height=z_c,
         gravity=g,

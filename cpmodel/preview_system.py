@@ -6,10 +6,9 @@ augmented system, one pattern sample, the cart-table solution between samples, t
 stabiliser and its pole placement, and the clamp. :mod:`cpmodel.preview` evaluates them
 through buffers (:class:`~cpmodel.preview.PreviewPatternGenerator`, the in-process and the
 pythonfmu paths), the native ``PreviewController`` FMU runs the C that CasADi generates from
-them (:mod:`fmu.native_build`). The gains are the exception that makes two computations:
-:func:`~cpmodel.preview.compute_preview_gains` takes the DARE solution from python-control
-(``control.dlqr``), the FMU computes it with :func:`build_preview_gains` below, and the tests
-compare the two.
+them (:mod:`fmu.native_build`). The gains too: :func:`~cpmodel.preview.compute_preview_gains`
+(in process, pythonfmu) evaluates :func:`build_preview_gains` below, the FMU its generated C;
+python-control's ``control.dlqr`` is the independent check (``tests/test_native_preview.py``).
 
 Gains at initialization (``preview_gains``)
 -------------------------------------------
@@ -113,6 +112,11 @@ DEFAULT_POLE_FACTOR = -2.0
 #: Fixed number of SDA doublings of ``preview_riccati`` (enough for spectral radii up to
 #: 1 - 1e-4: 2^40 samples of doubling; measured residuals in tests/test_native_preview.py).
 SDA_ITERATIONS = 40
+#: Largest relative Riccati residual of the generated preview gains that a preview path
+#: accepts (:func:`cpmodel.preview.compute_preview_gains` and the native PreviewController
+#: FMU): the SDA reaches <= 1e-12 on the tested grid; beyond 1e-6 the DARE is too badly
+#: conditioned for double precision, e.g. cond(P) ~ 1e17 at com_height 5 m, gravity 0.1.
+RICCATI_RESIDUAL_MAX = 1e-6
 #: Tolerance [in samples] when mapping a time onto the pattern grid (as cpmodel.preview).
 GRID_TOL = 1e-9
 #: Length of the pattern state: sample k, cart-table state (3 x 2, column-major), error sum

@@ -166,6 +166,7 @@ from cpmodel.plant import build_lip_plant_output, build_lip_plant_step
 from cpmodel.preview import DEFAULT_WEIGHTS, PATTERN_DT
 from cpmodel.preview_system import (
     PATTERN_STATE_SIZE,
+    RICCATI_RESIDUAL_MAX,
     build_default_stabilizer,
     build_preview_gains,
     build_preview_horizon,
@@ -237,9 +238,8 @@ BIPED_RESOURCE = "biped.xml"
 #: Controller models: the plan of cp_controller.c (the PreviewController includes it).
 _PLAN_MODELS = ("CapturePointController", "PreviewController")
 #: Largest relative Riccati residual of the generated preview gains the PreviewController FMU
-#: accepts (the SDA reaches <= 1e-12 on the tested grid; beyond 1e-6 the DARE is too badly
-#: conditioned for double precision, e.g. cond(P) ~ 1e17 at com_height 5 m, gravity 0.1).
-PREVIEW_RESIDUAL_MAX = 1e-6
+#: accepts (the model layer's bound, as in process).
+PREVIEW_RESIDUAL_MAX = RICCATI_RESIDUAL_MAX
 #: The hand-written C sources (this package's ``fmu/native`` folder).
 NATIVE_SOURCE_DIR: Path = Path(__file__).parent / "native"
 #: Flags of the shared library (see the module docstring for why ``-ffp-contract=off``).

@@ -373,6 +373,8 @@ def test_batched_outcomes_equal_the_recorded_runs() -> None:
 @pytest.mark.fmu
 def test_native_preview_campaign_agrees_with_inprocess(native_fmu_dir: Path) -> None:
     """The native PreviewController runs in campaigns: same fall flag as in process; the max
+    CP error to 1e-14 relative (measured 3.9e-16 and 0: both take their gains from the same
+    generated SDA solution, and the FMU runs the generated C of the in-process Functions)."""The native PreviewController runs in campaigns: same fall flag as in process; the max
     CP error within 2e-8 relative (measured 3e-9 and 4e-9: the FMU's generated SDA gains differ
     from control.dlqr's by ~1e-9 relative at the 5 ms pattern step)."""
     data = {**BASE, "controller": "preview", "samples": 2,
@@ -381,7 +383,7 @@ def test_native_preview_campaign_agrees_with_inprocess(native_fmu_dir: Path) -> 
     for i in range(2):
         ra, rb = run_sample(a, i), run_sample(b, i, native_fmu_dir)
         assert ra["error"] == rb["error"] == "" and ra["fell"] == rb["fell"]
-        assert rb["max_cp_error"] == pytest.approx(ra["max_cp_error"], rel=2e-8)
+        assert rb["max_cp_error"] == pytest.approx(ra["max_cp_error"], rel=1e-14)
 
 
 @pytest.mark.mujoco

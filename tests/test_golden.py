@@ -7,7 +7,8 @@ same public call, and compared at the stored rows (every ``stride``-th control p
 last row):
 
 * the LIP paths (in process, pythonfmu FMUs, native FMUs): every real column within
-  :data:`LIP_ATOL` (m, m/s, s), integer columns (``support``, ``step_index``) exactly;
+  :data:`LIP_ATOL` (m, m/s, s), integer columns (``support``, ``step_index``) exactly; the
+  preview runs within :data:`PREVIEW_ATOL` (their gains are no longer the recording's);
 * the MuJoCo biped (in process, controller FMU + ``BipedPlant`` FMU): see
   :data:`BIPED_ATOL_POS` for how its tolerance was measured.
 
@@ -52,6 +53,17 @@ LIP_ATOL = 1e-12
 BIPED_ATOL_POS = 2e-9
 #: Biped, COM velocity columns [m/s] (see :data:`BIPED_ATOL_POS`).
 BIPED_ATOL_VEL = 2e-10
+#: Every real column of the preview runs [m, m/s] (issue 12's bound for the preview
+#: trajectories). They were recorded with gains from ``control.dlqr`` (slycot's LAPACK DARE,
+#: on the recording machine); every preview path now takes its gains from the generated SDA
+#: solution (``cpmodel.preview_system.build_preview_gains``, as the native FMU), which differs
+#: from control's by 1.8e-10 relative (cond(P) = 1.4e9; control's residual 3.5e-12, the SDA's
+#: 1.3e-15). Measured against the recording: 6.3e-10 m (zmp_cmd_y, ``lag``), 4.3e-10 m/s
+#: (com_vy, ``lag``), biped 3.0e-10 m, 2.2e-10 m/s; the native FMU measured the same 6.3e-10 m
+#: on the recording machine (another CPU), because the SDA uses no LAPACK. control.dlqr's
+#: own digits depend on the CPU's BLAS kernel: on an AMD EPYC it moved these runs by up to
+#: 7.7e-10 m from the recording, which is why the gains are no longer LAPACK's.
+PREVIEW_ATOL = 1e-9
 #: Biped columns that depend on time and the plan only (no physics): the LIP tolerance.
 PLAN_COLUMNS = frozenset({"time", "cp_des_x", "cp_des_y", "cp_ref_x", "cp_ref_y", "dT_now",
                           "foot_left_x", "foot_left_y", "foot_left_z",
@@ -127,9 +139,12 @@ def _rerun(run: dict[str, Any], request: pytest.FixtureRequest) -> SimulationRes
                      plant=params, plant_name="biped", extra_time=BIPED_EXTRA_TIME)  # fmt: skip
 
 
-def _tolerance(path: str, column: str) -> float:
+def _tolerance(path: str, controller: str, column: str) -> float:
     if column in INT_COLUMNS:
         return 0.0
+    if controller == "preview":
+        return max(PREVIEW_ATOL, 0.0 if path.startswith("lip") or column in PLAN_COLUMNS
+                   or column.startswith("com_v") else BIPED_ATOL_POS)  # fmt: skip
     if path.startswith("lip") or column in PLAN_COLUMNS:
         return LIP_ATOL
     return BIPED_ATOL_VEL if column.startswith("com_v") else BIPED_ATOL_POS
@@ -154,7 +169,7 @@ def test_golden_trajectory(
     for c in columns:
         g = gold[f"{key}/{c}"]
         v = np.asarray(res[c])[rows]
-        tol = _tolerance(run["path"], c)
+        tol = _tolerance(run["path"], run["controller"], c)
         err = np.abs(v.astype(np.float64) - g.astype(np.float64))
         worst = int(np.argmax(err))
         if not err[worst] <= tol:  # also catches NaN

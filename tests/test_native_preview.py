@@ -3,15 +3,16 @@
 Independent computations compared here:
 
 * the generated gains (a fixed number of SDA doublings for the DARE, :func:`cpmodel.
-  preview_system.build_preview_gains`) against python-control (``control.dlqr``, slycot's
-  DARE solver, in :func:`cpmodel.preview.compute_preview_gains`) over a grid of COM heights
-  and sample times;
+  preview_system.build_preview_gains`, which every preview path uses) against python-control
+  (``control.dlqr``, slycot's DARE solver, with Kajita's recursion in NumPy: :func:`_dlqr_gains`
+  here) over a grid of COM heights and sample times;
 * the symbolic pattern (one sample, the cart-table solution between samples), hosted as the
   FMU hosts it and as :class:`cpmodel.preview.PreviewPatternGenerator` hosts it, against
   Kajita's recursion written out in NumPy in this file, with the same gains;
 * the native ``PreviewController`` FMU (C generated from those Functions, gains computed in
-  the FMU) against the golden trajectories of the pythonfmu preview FMU (gains from
-  ``control.dlqr``) on every benchmark scenario, and against the pythonfmu FMU on other plans.
+  the FMU) against the golden trajectories of the pythonfmu preview FMU (recorded with gains
+  from ``control.dlqr``) on every benchmark scenario, and against the in-process preview (the
+  same generated gains) on other plans.
 
 Tolerance of the gains (derived from the conditioning). A backward-stable DARE solver returns
 the exact solution of a problem perturbed by a few ulps, so the relative forward error of
@@ -39,6 +40,7 @@ from cpmodel.gait import GaitParameters, GaitPlan, default_gait
 from cpmodel.preview import (
     DEFAULT_WEIGHTS,
     PATTERN_DT,
+    PreviewGains,
     PreviewPatternGenerator,
     ZmpComStabilizer,
     compute_preview_gains,
@@ -81,6 +83,27 @@ def _gains(com_height: float, dt: float, horizon: float = 1.6) -> list[np.ndarra
     return [np.array(v) for v in f(com_height, 9.81, dt, n, *DEFAULT_WEIGHTS)]
 
 
+def _dlqr_gains(com_height: float, dt: float, horizon: float = 1.6) -> PreviewGains:
+    """The gains as the golden recording computed them: python-control's ``control.dlqr``
+    for the DARE, then Kajita's recursion (:mod:`cpmodel.preview`'s docstring) in NumPy."""
+    from dataclasses import replace
+
+    g = compute_preview_gains(com_height, 9.81, dt=dt, horizon=horizon)
+    At, Bt, Qt = g.augmented_system()
+    R = DEFAULT_WEIGHTS[2]
+    K, P, _ = control.dlqr(At, Bt, Qt, np.array([[R]]))
+    K, P = np.asarray(K, dtype=float), np.asarray(P, dtype=float)
+    Ac = At - Bt @ K
+    S = R + (Bt.T @ P @ Bt).item()
+    X = -Ac.T @ P @ np.array([1.0, 0.0, 0.0, 0.0])
+    Gd = np.empty(g.n_preview)
+    Gd[0] = -K[0, 0]
+    for j in range(1, g.n_preview):
+        Gd[j] = Bt[:, 0] @ X / S
+        X = Ac.T @ X
+    return replace(g, Gi=float(K[0, 0]), Gx=K[0, 1:].copy(), Gd=Gd, riccati=P)
+
+
 def _dare_residual(P: np.ndarray, com_height: float, dt: float) -> float:
     """Relative Riccati residual (Frobenius) of ``P`` on the augmented system, in NumPy."""
     g = compute_preview_gains(com_height, 9.81, dt=dt)
@@ -95,8 +118,12 @@ def _dare_residual(P: np.ndarray, com_height: float, dt: float) -> float:
 @pytest.mark.parametrize("dt", SAMPLE_TIMES, ids=lambda d: f"dt{d * 1e3:g}ms")
 @pytest.mark.parametrize("com_height", HEIGHTS, ids=lambda z: f"zc{z:g}")
 def test_generated_gains_match_python_control(com_height: float, dt: float) -> None:
-    ref = compute_preview_gains(com_height, 9.81, dt=dt)  # control.dlqr
+    ref = _dlqr_gains(com_height, dt)  # control.dlqr
     Gi, Gx, Gd, P, residual = _gains(com_height, dt)
+    # the in-process gains are these generated ones (another build of the same Function)
+    own = compute_preview_gains(com_height, 9.81, dt=dt)
+    assert own.Gi == Gi.item() and np.array_equal(own.Gx, Gx.ravel())
+    assert np.array_equal(own.Gd, Gd.ravel()[: own.n_preview])
     tol = np.linalg.cond(ref.riccati) * EPS  # see the module docstring
     assert np.linalg.norm(P - ref.riccati) <= tol * np.linalg.norm(ref.riccati)
     assert abs(Gi.item() - ref.Gi) <= tol * abs(ref.Gi)
@@ -343,11 +370,10 @@ def test_native_reproduces_golden_preview(native_fmu_dir: Path, key: str) -> Non
 def test_native_equals_in_process_with_the_generated_gains(
     native_fmu_dir: Path, scenario: str
 ) -> None:
-    """The golden difference is the gains' (control.dlqr vs. SDA, ~1e-9 relative at 5 ms):
-    with the FMU's own gains the in-process preview (NumPy pattern, python-control-free)
-    and the native FMU agree to round-off (measured <= 1.5e-14 m on every scenario)."""
-    from dataclasses import replace
-
+    """The in-process preview (NumPy pattern host, the same generated gains) and the native
+    FMU agree to round-off (measured <= 1.5e-14 m on every scenario); the golden difference
+    is the gains': with control.dlqr's (1.8e-10 relative from the SDA's at 5 ms) the walk
+    moves by far more."""
     from cpmodel.simulation import simulate_preview
     from fmu.cosim import run_cosim
     from verification.scenarios import get_scenario
@@ -355,12 +381,10 @@ def test_native_equals_in_process_with_the_generated_gains(
     plan = default_gait()
     sc = get_scenario(scenario)
     plant = sc.plant(plan.params.com_height, plan.params.gravity)
-    ref = compute_preview_gains(plan.params.com_height, plan.params.gravity)
-    Gi, Gx, Gd, _, _ = _gains(plan.params.com_height, PATTERN_DT)
-    sda = replace(ref, Gi=Gi.item(), Gx=Gx.ravel(), Gd=Gd.ravel()[: ref.n_preview])
+    dlqr = _dlqr_gains(plan.params.com_height, PATTERN_DT)
     a = run_cosim("preview", native_fmu_dir, plan=plan, plant=plant, push=sc.push)
-    b = simulate_preview(plan, plant=plant, push=sc.push, gains=sda)
-    c = simulate_preview(plan, plant=plant, push=sc.push, gains=ref)
+    b = simulate_preview(plan, plant=plant, push=sc.push)
+    c = simulate_preview(plan, plant=plant, push=sc.push, gains=dlqr)
     cols = [k for k in ("com_x", "com_y", "com_vx", "com_vy", "zmp_cmd_x", "zmp_cmd_y",
                         "zmp_des_x", "zmp_des_y", "cp_x", "cp_y", "cp_des_x", "cp_des_y")]
     err_sda = max(float(np.max(np.abs(np.asarray(a[k]) - np.asarray(b[k])))) for k in cols)
@@ -528,12 +552,8 @@ _VARIANTS = {
 @pytest.mark.parametrize("variant", list(_VARIANTS))
 def test_plan_variants_equal_in_process(native_fmu_dir: Path, variant: str) -> None:
     """The FMU's parameters (gait, ``preview_horizon``, the ``footsteps`` text) give the
-    in-process preview of the same plan with the FMU's gains (generated for that COM height
-    and horizon), to round-off; the pythonfmu FMU's control.dlqr gains differ from them by
-    ~1e-9 relative, which moves these walks by up to 1.0e-9 m (measured), so the comparison
-    with it is left to the benchmark scenarios (test_native_reproduces_golden_preview)."""
-    from dataclasses import replace
-
+    in-process preview of the same plan (the same generated gains for that COM height and
+    horizon), to round-off."""
     from cpmodel.plant import LipPlantParameters
     from cpmodel.simulation import simulate_preview
     from fmu.cosim import build_system
@@ -551,10 +571,8 @@ def test_plan_variants_equal_in_process(native_fmu_dir: Path, variant: str) -> N
         sim.close()
     horizon = extra.get("preview_horizon", 1.6)
     zc = plan.params.com_height
-    ref = compute_preview_gains(zc, plan.params.gravity, horizon=horizon)
-    Gi, Gx, Gd, _, _ = _gains(zc, PATTERN_DT, horizon)
-    sda = replace(ref, Gi=Gi.item(), Gx=Gx.ravel(), Gd=Gd.ravel()[: ref.n_preview])
-    b = simulate_preview(plan, plant=plant, gains=sda, extra_time=0.2)
+    gains = compute_preview_gains(zc, plan.params.gravity, horizon=horizon)
+    b = simulate_preview(plan, plant=plant, gains=gains, extra_time=0.2)
     assert len(a["time"]) == len(b.time)
     cols = ("com_x", "com_y", "com_vx", "com_vy", "zmp_cmd_x", "zmp_cmd_y", "zmp_des_x",
             "zmp_des_y", "cp_x", "cp_y", "cp_des_x", "cp_des_y", "cp_ref_x", "cp_ref_y",
