@@ -374,9 +374,7 @@ def test_batched_outcomes_equal_the_recorded_runs() -> None:
 def test_native_preview_campaign_agrees_with_inprocess(native_fmu_dir: Path) -> None:
     """The native PreviewController runs in campaigns: same fall flag as in process; the max
     CP error to 1e-14 relative (measured 3.9e-16 and 0: both take their gains from the same
-    generated SDA solution, and the FMU runs the generated C of the in-process Functions)."""The native PreviewController runs in campaigns: same fall flag as in process; the max
-    CP error within 2e-8 relative (measured 3e-9 and 4e-9: the FMU's generated SDA gains differ
-    from control.dlqr's by ~1e-9 relative at the 5 ms pattern step)."""
+    generated SDA solution, and the FMU runs the generated C of the in-process Functions)."""
     data = {**BASE, "controller": "preview", "samples": 2,
             "vary": {"zmp_lag": {"uniform": [0.0, 0.05]}}}  # fmt: skip
     a, b = parse_spec(data), parse_spec({**data, "backend": "native"})
@@ -401,3 +399,57 @@ def test_native_biped_campaign_equals_the_pythonfmu_one(fmu_dir: Path,
     assert a["error"] == b["error"] == ""
     for key in ("fell", "fall_time", "max_cp_error", "final_com_error", "min_zmp_margin"):
         assert a[key] == b[key] or (a[key] != a[key] and b[key] != b[key]), key
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("backend", ["native", "inprocess"])
+def test_report_python_lines_rerun_the_samples(tmp_path: Path, backend: str) -> None:
+    """The Python re-run line of every worst sample in report.md, run as printed from the
+    campaign's folder in a fresh interpreter, gives that sample's row of the table (the FMU
+    backends read the campaign's own FMUs in ``fmus/``)."""
+    import re
+    import subprocess
+    import sys
+
+    data = {**BASE, "backend": backend, "samples": 3,
+            "vary": {"push_fx": {"uniform": [60.0, 400.0]}, "zmp_lag": {"uniform": [0.0, 0.05]}},
+            "fixed": {"push_t0": 2.0, "push_duration": 0.1}}  # fmt: skip
+    out = tmp_path / backend
+    run_campaign(parse_spec(data), out, workers=1, progress=False, log=lambda s: None)
+    rows = {r["sample"]: r for r in _table(out)}
+    lines = re.findall(r"`python -c \"(.+?)\"`", (out / "report.md").read_text())
+    assert len(lines) == 3
+    for code in lines:
+        done = subprocess.run([sys.executable, "-c", code], cwd=out, capture_output=True,
+                              text=True, timeout=300, check=True)  # fmt: skip
+        row = eval(done.stdout, {"nan": math.nan})  # the printed dict
+        assert row["error"] == "", row["error"]
+        row.pop("wall_time")
+        assert _same([row], [rows[row["sample"]]])
+
+
+def test_report_cosim_line_only_for_the_system_cosim_runs() -> None:
+    """`cpwalk cosim` always has the support polygon: a campaign without it gets the Python
+    line only (its cosim line would re-run another system)."""
+    from verification.campaign.report import _rerun
+
+    data = {**BASE, "vary": {"zmp_lag": {"grid": [0.1, 0.2]}}}
+    for polygon, cosim in ((True, True), (False, False)):
+        spec = parse_spec({**data, "support_polygon": polygon})
+        line = _rerun(spec, sample_values(spec, 1), 1)
+        assert line.startswith("`cpwalk cosim") == cosim
+        assert "run_sample(load_spec('spec.toml'), 1)" in line
+
+
+def test_spec_given_as_a_mapping_has_its_toml_text() -> None:
+    """A spec parsed from a mapping (a campaign run from Python) gets a TOML text that parses
+    back to the same spec (``DIR/spec.toml``, which the report's re-run lines load)."""
+    import tomllib
+
+    data = {**BASE, "support_polygon": True, "extra_time": 1.5,
+            "vary": {"plant.com_height": {"uniform": [0.7, 0.9]},
+                     "zmp_lag": {"grid": [0.0, 0.05]}, "control_delay": {"choice": [0, 2]}},
+            "fixed": {"push_fx": 40.0, "push_t0": 2.0}}  # fmt: skip
+    spec = parse_spec(data)
+    assert tomllib.loads(spec.source) == data
+    assert parse_spec(tomllib.loads(spec.source)).digest == spec.digest

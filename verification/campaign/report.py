@@ -230,11 +230,19 @@ def _analytic_sentence(a: dict[str, Any]) -> str:
 
 
 def _rerun(spec: CampaignSpec, values: dict[str, Any], i: int) -> str:
-    """How to re-run sample ``i`` alone."""
+    """How to re-run sample ``i`` alone (from the campaign's folder): a `cpwalk cosim` line
+    where the sample's quantities have flags and its system is the one `cosim` runs, and a
+    Python line on the campaign's backend (its FMUs are in ``fmus/``, ``fmus/native/``)."""
     names = set(values)
-    py = (f"`python -c \"from verification.campaign import load_spec, run_sample; "
-          f"print(run_sample(load_spec('spec.toml'), {i}))\"`")
-    if not names <= _COSIM_FLAGS:
+    if spec.backend == "inprocess":
+        py = (f"`python -c \"from verification.campaign import load_spec, run_sample; "
+              f"print(run_sample(load_spec('spec.toml'), {i}))\"`")
+    else:
+        folder = "fmus/native" if spec.backend == "native" else "fmus"
+        py = (f"`python -c \"from pathlib import Path; from verification.campaign import "
+              f"load_spec, run_sample; print(run_sample(load_spec('spec.toml'), {i}, "
+              f"Path('{folder}')))\"`")
+    if not names <= _COSIM_FLAGS or not spec.support_polygon:  # cosim has the polygon
         return py
     args = [f"--controller {spec.controller}", f"--plant {spec.plant}"]
     if "zmp_lag" in values:

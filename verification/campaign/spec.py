@@ -73,6 +73,7 @@ __all__ = [
     "load_spec",
     "name_kind",
     "parse_spec",
+    "spec_toml",
 ]
 
 CONTROLLERS = ("cpt", "cps", "preview")
@@ -308,6 +309,51 @@ def _footstep_plan(value: Any, folder: Path | None) -> str:
     return text
 
 
+_BARE_KEY = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
+
+
+def _toml_key(key: str) -> str:
+    return key if key and set(key) <= _BARE_KEY else json.dumps(key)
+
+
+def _toml_value(key: str, value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)  # inf, -inf, nan
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # a TOML basic string
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(key, v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(k, v)}"
+                               for k, v in value.items()) + "}"  # fmt: skip
+    raise InvalidParameterError(key, value, "a TOML value (bool, number, string, array, table)")
+
+
+def spec_toml(data: Mapping[str, Any]) -> str:
+    """The TOML text of a spec given as a mapping (what ``DIR/spec.toml`` holds when a
+    campaign is run from Python): ``tomllib.loads(spec_toml(d))`` parses to ``d``.
+
+    Parameters
+    ----------
+    data : Mapping
+        A spec as :func:`parse_spec` takes it.
+    """
+    def table(prefix: str, d: Mapping[str, Any]) -> list[str]:
+        lines = [f"{_toml_key(k)} = {_toml_value(k, v)}" for k, v in d.items()
+                 if not isinstance(v, Mapping)]  # fmt: skip
+        for k, v in d.items():
+            if isinstance(v, Mapping):
+                name = f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k)
+                lines += ["", f"[{name}]", *table(name, v)]
+        return lines
+
+    return "\n".join(table("", data)).lstrip("\n") + "\n"
+
+
 def parse_spec(
     data: Mapping[str, Any], source: str = "", folder: Path | None = None
 ) -> CampaignSpec:
@@ -375,7 +421,7 @@ def parse_spec(
         max_tries=_int("max_tries", data.get("max_tries", 2), 1, 10),
         chunk_size=_int("chunk_size", data.get("chunk_size", 16), 1, 10**5),
         plan=plan,
-        source=source,
+        source=source or spec_toml(data),
     )  # fmt: skip
 
 

@@ -181,7 +181,8 @@ def simulate_sample(spec: CampaignSpec, system: SampleSystem,
     from fmu.cosim import run_cosim
 
     if fmu_dir is None:
-        raise RuntimeError("the FMU backends need the shipped FMUs")
+        raise RuntimeError(f"the {spec.backend} backend needs fmu_dir, the folder of the "
+                           "campaign's FMUs (DIR/fmus, DIR/fmus/native for native)")
     return run_cosim(spec.controller, fmu_dir, plan=system.plan, plant=system.plant,
                      push=system.push, plant_name=spec.plant, extra_time=extra,
                      pool=instance_pool(fmu_dir), columns=RUN_OUTCOME_COLUMNS,
