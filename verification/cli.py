@@ -172,7 +172,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="where the FMUs are (built there if missing)")  # fmt: skip
     c.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="3: the native FMI 3.0 FMUs in FMU_DIR/native3 (built there if "
-                        "missing; LIP plant only); 2 (default): the FMUs in FMU_DIR")
+                        "missing); 2 (default): the FMUs in FMU_DIR")
     c.add_argument("--out", type=Path, default=Path("build/cosim"), help="output directory")
     c.add_argument("--quiet", action="store_true", help="no progress display")
 
@@ -374,12 +374,8 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
               plant_fmu)  # fmt: skip
     fmu_dir = args.fmu_dir
     if args.fmi_version == 3:
-        from cpmodel.errors import InvalidParameterError
-        from fmu.native_build import NATIVE_MODELS, build_native_fmus, native_dir
+        from fmu.native_build import build_native_fmus, native_dir
 
-        if plant_fmu not in NATIVE_MODELS:
-            raise InvalidParameterError("--plant", args.plant, "lip with --fmi-version 3",
-                                        "there is no native BipedPlant")  # fmt: skip
         fmu_dir = native_dir(args.fmu_dir, 3)
         if not all((fmu_dir / f"{m}.fmu").is_file() for m in needed):
             print(f"building the native FMI 3.0 FMUs into {fmu_dir}")
