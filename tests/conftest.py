@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 
-# before NumPy loads, as cpmodel/__init__.py does (one OpenBLAS thread: tiny matrices)
+# before NumPy loads (one OpenBLAS thread: tiny matrices; the README recommends the same)
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from collections.abc import Callable
