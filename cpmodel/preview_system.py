@@ -362,10 +362,14 @@ def build_preview_gains(n_max: int | None = None, iterations: int = SDA_ITERATIO
                          [K, Ac, Bt, S, X1], {"cse": True})  # fmt: skip
     P, res = build_preview_riccati(iterations)(zc, g, h, qe, qx, r)
     K, Ac, b, S, X1 = closed(zc, g, h, qe, qx, r, P)
-    j = ca.DM(list(range(1, n_max))).T
-    _, gd = _preview_gain_step().mapaccum("preview_gain_loop", n_max - 1)(X1, Ac, b, S, j, n)
     Gi = K[0]
-    Gd = ca.vertcat(-Gi, gd.T)
+    if n_max > 1:
+        j = ca.DM(list(range(1, n_max))).T
+        _, gd = _preview_gain_step().mapaccum("preview_gain_loop", n_max - 1)(X1, Ac, b, S, j,
+                                                                              n)  # fmt: skip
+        Gd = ca.vertcat(-Gi, gd.T)
+    else:  # a horizon of one sample: Gd(1) = -Gi only
+        Gd = -Gi
     return ca.Function("preview_gains", [zc, g, h, n, qe, qx, r], [Gi, K[1:].T, Gd, P, res],
                        ["com_height", "gravity", "dt", "n_preview", "Qe", "Qx", "R"],
                        ["Gi", "Gx", "Gd", "P", "residual"])  # fmt: skip

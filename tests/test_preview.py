@@ -635,3 +635,13 @@ def test_pattern_runs_past_the_plan(gains: PreviewGains) -> None:
     com = np.array([gen.pattern(float(ti))[0] for ti in t])
     np.testing.assert_allclose(com, res.com, rtol=0, atol=1e-12)
     np.testing.assert_allclose(com[-1], [0.05, -0.02], rtol=0, atol=1e-9)
+
+
+def test_one_sample_horizon() -> None:
+    # the shortest horizon (one pattern sample): only Gd(1) = -Gi, as the longer horizons'
+    # first gain (the generated recursion has no loop then)
+    one = compute_preview_gains(Z_GAIT, horizon=0.005)
+    full = compute_preview_gains(Z_GAIT)
+    assert one.n_preview == 1
+    np.testing.assert_array_equal(one.Gd, [-one.Gi])
+    assert one.Gi == full.Gi and np.array_equal(one.Gx, full.Gx)
