@@ -121,6 +121,12 @@ def cached_library(
     return lib
 
 
+#: Flags of every in-process library besides the optimisation level: ``-ffp-contract=off``
+#: as the native FMUs (``fmu.native_build.COMPILE_FLAGS``), so that a compiler that fuses
+#: multiply-adds by default (GCC on aarch64) gives the in-process paths the FMUs' numbers.
+_FLAGS: tuple[str, ...] = ("-std=c99", "-ffp-contract=off", "-shared", "-fPIC")
+
+
 def compile_source(source: str, name: str, *, opt: str = "-O2") -> Path:
     """Compile C ``source`` into a shared library in the cache (keyed by its SHA-256).
 
@@ -138,9 +144,9 @@ def compile_source(source: str, name: str, *, opt: str = "-O2") -> Path:
     def command(tmp: Path, out: Path) -> list[str]:
         c_file = tmp / f"{name}.c"
         c_file.write_text(source)
-        return [cc, opt, "-std=c99", "-shared", "-fPIC", "-o", str(out), str(c_file), "-lm"]
+        return [cc, opt, *_FLAGS, "-o", str(out), str(c_file), "-lm"]
 
-    return cached_library(name, [source, opt], command, name)
+    return cached_library(name, [source, opt, *_FLAGS], command, name)
 
 
 def compile_function(function: ca.Function, *, opt: str = "-O2") -> ca.Function:
