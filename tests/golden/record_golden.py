@@ -36,6 +36,19 @@ What is recorded (the default gait plan, :func:`cpmodel.gait.default_gait`, ever
     ``run_cosim(controller, fmu_dir, plan=plan, plant=BipedParameters.for_plan(plan),
     plant_name="biped", extra_time=1.0)``.
 
+Named sets (``--name NAME --controllers ... --paths ...``)
+-------------------------------------------------------
+A part of the baseline recorded again on a later commit, because the behaviour changed on
+purpose, goes into its own files ``golden_<path>_<NAME>.npz`` and ``golden_<NAME>_meta.json``
+(with that commit), and ``tests/test_golden.py`` checks those runs against it instead of the
+main set. ``preview``: the preview runs recorded again when every preview path took its gains
+from the generated SDA solution instead of ``control.dlqr`` (the main set keeps the
+``control.dlqr`` runs, which ``tests/test_native_preview.py`` compares the native FMU with)::
+
+    PYTHONPATH=/tmp/golden_src .venv/bin/python tests/golden/record_golden.py --out tests/data \
+        --name preview --controllers preview \
+        --paths lip_inprocess lip_pythonfmu biped_inprocess biped_fmu
+
 Storage
 -------
 One ``golden_<path>.npz`` per path (``np.savez_compressed``), keys ``<controller>/<scenario>/
@@ -187,12 +200,12 @@ def run_path(path: str, controller: str, scenario: str, fmu_dir: Path) -> Any:
     raise ValueError(path)
 
 
-def runs_of(path: str) -> list[tuple[str, str]]:
-    """(controller, scenario) pairs of ``path``."""
+def runs_of(path: str, controllers: tuple[str, ...] = CONTROLLERS) -> list[tuple[str, str]]:
+    """(controller, scenario) pairs of ``path`` (of ``controllers`` only)."""
     if path.startswith("biped"):
-        return [(c, "nominal") for c in CONTROLLERS]
+        return [(c, "nominal") for c in CONTROLLERS if c in controllers]
     ctrls = NATIVE_CONTROLLERS if path == "lip_native" else CONTROLLERS
-    return [(c, s) for c in ctrls for s in SCENARIOS]
+    return [(c, s) for c in ctrls if c in controllers for s in SCENARIOS]
 
 
 def run_meta(path: str, controller: str, scenario: str, res: Any) -> dict[str, Any]:
@@ -234,6 +247,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--paths", nargs="+", choices=PATHS, default=list(PATHS))
     ap.add_argument("--fmu-dir", type=Path, default=None,
                     help="build the FMUs here (default: a temporary folder)")
+    ap.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=list(CONTROLLERS),
+                    help="record the runs of these controllers only")
+    ap.add_argument("--name", default="",
+                    help="a named baseline set: files golden_<path>_<NAME>.npz and its own "
+                         "golden_<NAME>_meta.json (re-recorded runs that supersede the main "
+                         "baseline's, see tests/test_golden.py)")
     ap.add_argument("--allow-dirty", action="store_true",
                     help="record an uncommitted checkout (experiments only)")
     args = ap.parse_args(argv)
@@ -272,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
         runs: dict[str, Any] = {}
         full[path] = {}
         cols = COLUMNS + (BIPED_COLUMNS if path.startswith("biped") else ())
-        for controller, scenario in runs_of(path):
+        for controller, scenario in runs_of(path, tuple(args.controllers)):
             t0 = time.perf_counter()
             res = run_path(path, controller, scenario, fmu_dir)
             full[path][(controller, scenario)] = res
@@ -287,7 +306,7 @@ def main(argv: list[str] | None = None) -> int:
             runs[key] = run_meta(path, controller, scenario, res)
             print(f"  {path} {key}: {len(res.time)} rows, {len(rows)} kept "
                   f"({time.perf_counter() - t0:.1f} s)")  # fmt: skip
-        name = f"golden_{path}.npz"
+        name = f"golden_{path}_{args.name}.npz" if args.name else f"golden_{path}.npz"
         fmeta = {**common, "path": path, "call": CALLS[path], "runs": runs}
         arrays["_meta"] = np.array(json.dumps(fmeta, sort_keys=True))
         np.savez_compressed(args.out / name, **arrays)
@@ -304,9 +323,9 @@ def main(argv: list[str] | None = None) -> int:
                 agreement[f"{a} vs {b}: {k[0]}/{k[1]}"] = {"max": d[worst], "column": worst,
                                                            "per_column": d}  # fmt: skip
                 print(f"  {a} vs {b} {k[0]}/{k[1]}: max |diff| {d[worst]:.3g} ({worst})")
-    meta_path = args.out / "golden_meta.json"
+    meta_path = args.out / (f"golden_{args.name}_meta.json" if args.name else "golden_meta.json")
     meta: dict[str, Any] = {}
-    if meta_path.is_file() and set(args.paths) != set(PATHS):
+    if meta_path.is_file() and (set(args.paths) != set(PATHS) or args.name):
         # a partial re-recording merges into the existing meta only on the same commit/stride
         old = json.loads(meta_path.read_text())
         if (old.get("source_commit"), old.get("stride")) == (commit, args.stride):
