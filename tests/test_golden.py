@@ -7,14 +7,21 @@ same public call, and compared at the stored rows (every ``stride``-th control p
 last row):
 
 * the LIP paths (in process, pythonfmu FMUs, native FMUs): every real column within
-  :data:`LIP_ATOL` (m, m/s, s), integer columns (``support``, ``step_index``) exactly; the
-  preview runs within :data:`PREVIEW_ATOL` (their gains are no longer the recording's);
+  :data:`LIP_ATOL` (m, m/s, s), integer columns (``support``, ``step_index``) exactly;
 * the MuJoCo biped (in process, controller FMU + ``BipedPlant`` FMU): see
   :data:`BIPED_ATOL_POS` for how its tolerance was measured.
 
 A failure names the path, run, column, the largest difference and where it occurs: either the
 change of behaviour is a bug, or it is intended and the baseline is recorded again (on the new
 commit, with a message saying why).
+
+The preview runs are checked against the named set ``preview`` (``golden_preview_meta.json``,
+``golden_<path>_preview.npz``), recorded again when every preview path took its gains from
+the generated SDA solution of the DARE instead of ``control.dlqr`` (whose digits depend on the
+CPU's LAPACK kernel: on an AMD EPYC the main set's preview runs, recorded elsewhere, were
+reproduced only to 7.7e-10 m; the SDA moves them by 6.3e-10 m from that recording on every
+CPU). The main set keeps its ``control.dlqr`` preview runs: the native PreviewController is
+compared with them to issue 12's 1e-9 m in ``tests/test_native_preview.py``.
 """
 
 from __future__ import annotations
@@ -33,6 +40,8 @@ from verification.scenarios import SCENARIOS, get_scenario
 
 DATA = Path(__file__).parent / "data"
 META: dict[str, Any] = json.loads((DATA / "golden_meta.json").read_text())
+#: The preview runs recorded again (module docstring); they supersede the main set's.
+PREVIEW_META: dict[str, Any] = json.loads((DATA / "golden_preview_meta.json").read_text())
 
 #: Max abs error of every real column of the LIP paths [m, m/s, s].
 LIP_ATOL = 1e-12
@@ -53,17 +62,6 @@ LIP_ATOL = 1e-12
 BIPED_ATOL_POS = 2e-9
 #: Biped, COM velocity columns [m/s] (see :data:`BIPED_ATOL_POS`).
 BIPED_ATOL_VEL = 2e-10
-#: Every real column of the preview runs [m, m/s] (issue 12's bound for the preview
-#: trajectories). They were recorded with gains from ``control.dlqr`` (slycot's LAPACK DARE,
-#: on the recording machine); every preview path now takes its gains from the generated SDA
-#: solution (``cpmodel.preview_system.build_preview_gains``, as the native FMU), which differs
-#: from control's by 1.8e-10 relative (cond(P) = 1.4e9; control's residual 3.5e-12, the SDA's
-#: 1.3e-15). Measured against the recording: 6.3e-10 m (zmp_cmd_y, ``lag``), 4.3e-10 m/s
-#: (com_vy, ``lag``), biped 3.0e-10 m, 2.2e-10 m/s; the native FMU measured the same 6.3e-10 m
-#: on the recording machine (another CPU), because the SDA uses no LAPACK. control.dlqr's
-#: own digits depend on the CPU's BLAS kernel: on an AMD EPYC it moved these runs by up to
-#: 7.7e-10 m from the recording, which is why the gains are no longer LAPACK's.
-PREVIEW_ATOL = 1e-9
 #: Biped columns that depend on time and the plan only (no physics): the LIP tolerance.
 PLAN_COLUMNS = frozenset({"time", "cp_des_x", "cp_des_y", "cp_ref_x", "cp_ref_y", "dT_now",
                           "foot_left_x", "foot_left_y", "foot_left_z",
@@ -80,12 +78,22 @@ _MARKS = {
 }
 
 
+def _superseded(run: dict[str, Any]) -> bool:
+    """A main-set run that the preview set recorded again."""
+    return any(run["path"] == f["path"] and run["controller"] == r["controller"]
+               for f in PREVIEW_META["files"].values() for r in f["runs"].values())  # fmt: skip
+
+
 def _cases() -> list[Any]:
     out = []
-    for name, f in sorted(META["files"].items(), key=lambda kv: list(_MARKS).index(kv[1]["path"])):
-        for key, run in f["runs"].items():
-            tag = f"{run['path']}-{run['controller']}-{run['scenario']}"
-            out.append(pytest.param(name, key, run, marks=_MARKS[run["path"]], id=tag))
+    for meta in (META, PREVIEW_META):
+        for name, f in sorted(meta["files"].items(),
+                              key=lambda kv: list(_MARKS).index(kv[1]["path"])):  # fmt: skip
+            for key, run in f["runs"].items():
+                if meta is META and _superseded(run):
+                    continue
+                tag = f"{run['path']}-{run['controller']}-{run['scenario']}"
+                out.append(pytest.param(name, key, run, marks=_MARKS[run["path"]], id=tag))
     return out
 
 
@@ -139,12 +147,9 @@ def _rerun(run: dict[str, Any], request: pytest.FixtureRequest) -> SimulationRes
                      plant=params, plant_name="biped", extra_time=BIPED_EXTRA_TIME)  # fmt: skip
 
 
-def _tolerance(path: str, controller: str, column: str) -> float:
+def _tolerance(path: str, column: str) -> float:
     if column in INT_COLUMNS:
         return 0.0
-    if controller == "preview":
-        return max(PREVIEW_ATOL, 0.0 if path.startswith("lip") or column in PLAN_COLUMNS
-                   or column.startswith("com_v") else BIPED_ATOL_POS)  # fmt: skip
     if path.startswith("lip") or column in PLAN_COLUMNS:
         return LIP_ATOL
     return BIPED_ATOL_VEL if column.startswith("com_v") else BIPED_ATOL_POS
@@ -169,14 +174,15 @@ def test_golden_trajectory(
     for c in columns:
         g = gold[f"{key}/{c}"]
         v = np.asarray(res[c])[rows]
-        tol = _tolerance(run["path"], run["controller"], c)
+        tol = _tolerance(run["path"], c)
         err = np.abs(v.astype(np.float64) - g.astype(np.float64))
         worst = int(np.argmax(err))
         if not err[worst] <= tol:  # also catches NaN
             failures.append(f"{c}: max |diff| {err[worst]:.3g} > {tol:g} at t = {t[worst]:.3f} s "
                             f"(now {v[worst].item()!r}, golden {g[worst].item()!r})")  # fmt: skip
-    assert not failures, (f"{run['path']} {key} differs from the golden of "
-                          f"{META['source_commit'][:7]}:\n  " + "\n  ".join(failures))  # fmt: skip
+    source = (PREVIEW_META if name in PREVIEW_META["files"] else META)["source_commit"]
+    assert not failures, (f"{run['path']} {key} differs from the golden of {source[:7]} "
+                          f"({name}):\n  " + "\n  ".join(failures))  # fmt: skip
     if run["path"].startswith("biped"):
         assert not res.meta["fallen"]
 
@@ -211,12 +217,19 @@ def test_golden_inputs_unchanged() -> None:
 
 
 def test_golden_files_consistent() -> None:
-    """Every file names the same commit and stride as golden_meta.json; rows are as stated."""
-    assert set(META["files"]) == {p.name for p in DATA.glob("golden_*.npz")}
-    for name, f in META["files"].items():
+    """Every file names the same commit and stride as its meta (golden_meta.json, or the
+    preview set's); rows are as stated; the preview set re-records only preview runs."""
+    assert (set(META["files"]) | set(PREVIEW_META["files"])
+            == {p.name for p in DATA.glob("golden_*.npz")})  # fmt: skip
+    # the same plan (fields added since the main recording keep their behaviour-free defaults)
+    assert all(PREVIEW_META["plan"][k] == v for k, v in META["plan"].items())
+    assert PREVIEW_META["stride"] == META["stride"]
+    assert {r["controller"] for f in PREVIEW_META["files"].values()
+            for r in f["runs"].values()} == {"preview"}  # fmt: skip
+    for top, name, f in [(m, n, f) for m in (META, PREVIEW_META) for n, f in m["files"].items()]:
         gold = _golden(name)
         meta = json.loads(str(gold["_meta"]))
-        assert (meta["source_commit"], meta["stride"]) == (META["source_commit"], META["stride"])
+        assert (meta["source_commit"], meta["stride"]) == (top["source_commit"], top["stride"])
         assert not meta["source_dirty"]
         for key, run in f["runs"].items():
             n = int(gold[f"{key}/_n_rows"])

@@ -68,7 +68,8 @@ SAMPLE_TIMES = (0.001, 0.002, 0.005, 0.01)
 RESIDUAL_MAX = 1e-12
 #: Native FMU vs. the golden pythonfmu trajectories [m, m/s] (the issue's bound). Measured:
 #: 2.0e-10 (com_vy) on five scenarios, 6.3e-10 m (zmp_des_y, ``lag``): the FMU's SDA gains
-#: and the golden's control.dlqr gains differ by 9.1e-10 relative at 5 ms (cond(P) = 1.4e9;
+#: and the golden's control.dlqr gains differ by 1.8e-10 relative at 5 ms (Gi; P: 8e-11;
+#: cond(P) = 1.4e9;
 #: control's solution is the less accurate one), which is all of the difference: with the
 #: FMU's gains the in-process path agrees to 1.5e-14 m
 #: (test_native_equals_in_process_with_the_generated_gains).
@@ -340,6 +341,9 @@ _PREVIEW_RUNS = sorted(k for k in _META["files"]["golden_lip_pythonfmu.npz"]["ru
 @pytest.mark.fmu
 @pytest.mark.parametrize("key", _PREVIEW_RUNS)
 def test_native_reproduces_golden_preview(native_fmu_dir: Path, key: str) -> None:
+    """Issue 12's check: the native FMU against the golden pythonfmu preview runs recorded
+    with control.dlqr's gains (the main golden set), to TRAJ_TOL on every column; and the
+    difference is the gains', not zero (the FMU does not reproduce them by accident)."""
     from fmu.cosim import run_cosim
     from verification.scenarios import get_scenario
 
@@ -362,6 +366,7 @@ def test_native_reproduces_golden_preview(native_fmu_dir: Path, key: str) -> Non
         err = float(np.max(np.abs(v - g)))
         assert err <= TRAJ_TOL, (col, err)
         worst = max(worst, err)
+    assert 1e-12 < worst  # measured 2.0e-10 .. 6.3e-10 m: the two DARE solutions
     assert res["walking_done"][-1] == 1
 
 

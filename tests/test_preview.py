@@ -638,10 +638,15 @@ def test_pattern_runs_past_the_plan(gains: PreviewGains) -> None:
 
 
 def test_one_sample_horizon() -> None:
-    # the shortest horizon (one pattern sample): only Gd(1) = -Gi, as the longer horizons'
-    # first gain (the generated recursion has no loop then)
+    # the shortest horizon (one pattern sample; the generated recursion has no loop then):
+    # Gd = [-Gi], with Gi and Gx those of python-control's dlqr to the DARE's conditioning
+    import control
+
     one = compute_preview_gains(Z_GAIT, horizon=0.005)
-    full = compute_preview_gains(Z_GAIT)
     assert one.n_preview == 1
     np.testing.assert_array_equal(one.Gd, [-one.Gi])
-    assert one.Gi == full.Gi and np.array_equal(one.Gx, full.Gx)
+    At, Bt, Qt = one.augmented_system()
+    K, P, _ = control.dlqr(At, Bt, Qt, np.array([[one.R]]))
+    tol = np.linalg.cond(P) * np.finfo(float).eps  # as tests/test_native_preview.py
+    assert one.Gi == pytest.approx(K[0, 0], rel=tol)
+    np.testing.assert_allclose(one.Gx, np.asarray(K)[0, 1:], rtol=tol)
