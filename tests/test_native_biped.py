@@ -1,17 +1,17 @@
 """The native (Python-free) BipedPlant FMU, FMI 2.0 and FMI 3.0 (fmu/native/biped_plant.c).
 
-Independent computations compared:
+What is compared here (the FMI boundary, not the physics):
 
 * the native FMU run by a host that has **only fmpy and NumPy** (``python -I`` with a
   ``sys.path`` of the standard library and fmpy's own dependencies; ``mujoco``, ``casadi`` and
-  ``cpmodel`` cannot be imported there) against the same C (``cpw_biped.c``) called in
-  process through ctypes on the ``mujoco`` bindings' model (:mod:`cpmodel.biped.native`):
-  bit for bit, FMI 2.0 and FMI 3.0 alike;
-* the same runs against the Python plant :class:`cpmodel.biped.BipedPlant` stepped with the
-  recorded inputs, and against the pythonfmu ``BipedPlant`` FMU: all three run the one C
-  layer on the same libmujoco, so they agree bit for bit (the Python plant's agreement with
-  the former NumPy implementation is the golden baseline's, tests/test_golden.py: COM within
-  7.5e-12 m).
+  ``cpmodel`` cannot be imported there), FMI 2.0 and FMI 3.0, against the Python plant
+  :class:`cpmodel.biped.BipedPlant` stepped with the recorded inputs and against the
+  pythonfmu ``BipedPlant`` FMU. All of them run the one C layer (``cpw_biped.c``) on the same
+  libmujoco, so they agree bit for bit, and that agreement checks the FMUs' packaging,
+  parameters, state, inputs and outputs, not the whole-body layer itself. The physics is
+  checked elsewhere: against the golden baseline of the former NumPy implementation
+  (tests/test_golden.py: COM within 7.5e-12 m) and part by part against MuJoCo's own
+  quantities (tests/test_biped_clayer.py).
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ class Slave:
     """One instance through fmpy (FMI 2.0 or 3.0), log captured, by variable names."""
 
     def __init__(self, path: Path, version: int, name: str = "plant", *,
-                 unzipdir: str | None = None) -> None:  # fmt: skip
+                 unzipdir: str | None = None, logging: bool = False) -> None:  # fmt: skip
         self.md = read_model_description(str(path))
         self.version = version
         self.var = {v.name: v for v in self.md.modelVariables}
@@ -151,14 +151,14 @@ class Slave:
 
             addLoggerProxy(ctypes.byref(cbs))  # formats printf-style messages (pythonfmu's)
             self._cbs = cbs
-            self.fmu.instantiate(callbacks=cbs)
+            self.fmu.instantiate(callbacks=cbs, loggingOn=logging)
         else:
 
             def log3(env: Any, status: int, cat: Any, msg: bytes) -> None:
                 self.log.append(msg.decode())
 
             self._cb = fmi3LogMessageCallback(log3)
-            self.fmu.instantiate(logMessage=self._cb)
+            self.fmu.instantiate(logMessage=self._cb, loggingOn=logging)
 
     def init(self, params: dict[str, float] | None = None) -> None:
         if self.version == 2:
@@ -222,7 +222,6 @@ class Slave:
         self.fmu.freeInstance()
 
 
-# ---------------------------------------------------------------------------------- C in process
 # ---------------------------------------------------------------------------------- fmpy-only env
 def _fmpy_only_site(directory: Path) -> Path:
     """A folder of symlinks to fmpy, NumPy and fmpy's own (non-extra) dependencies, found from
@@ -378,17 +377,6 @@ def test_native_fmu_equals_the_python_plant_bit_for_bit(
     C on the same libmujoco: every output, every period, bit for bit."""
     run = isolated_runs[mode, 2]
     np.testing.assert_array_equal(_plant_run(run["u"]), run["y"])
-
-
-@pytest.mark.slow
-def test_wall_time_per_period_is_reported(
-    isolated_runs: dict[tuple[str, int], dict[str, Any]],
-) -> None:
-    for (mode, v), run in isolated_runs.items():
-        n = run["u"].shape[0]
-        print(f"{mode} FMI {v}: {run['wall'] / n * 1e6:.0f} us per 1 ms period (whole "
-              f"process, incl. start-up and settling)")
-    assert all(run["wall"] > 0 for run in isolated_runs.values())
 
 
 # ---------------------------------------------------------------------------------- the FMU files
@@ -709,15 +697,21 @@ def test_resource_uri_with_escapes_is_decoded(fmus: dict[int, dict[str, Path]],
         s.close()
 
 
-def test_rebuild_with_equal_parameters_and_reset_are_cheap_and_exact(
+def test_rebuild_with_equal_parameters_and_reset_keep_the_settled_state(
     fmus: dict[int, dict[str, Path]],
 ) -> None:
-    s = Slave(fmus[2][MODEL], 2)
+    """A rebuild with equal parameters (leaving Initialization Mode after reading outputs in
+    it) and a re-initialization after fmi2Reset restore the kept settled state instead of
+    settling again (the FMU logs which, with logging on), to the bit; the times are printed
+    (settling takes ~0.2 s; the kept state ~0.1 ms)."""
+    s = Slave(fmus[2][MODEL], 2, logging=True)
     f = s.fmu
     f.setupExperiment(startTime=0.0)
     f.enterInitializationMode()
     s.set(_plan_parameters())
     init_outputs = s.get(OUTPUTS)  # builds (settles) in Initialization Mode
+    settled = [m for m in s.log if "settled the robot standing" in m]
+    assert len(settled) == 1, s.log
     t0 = time.perf_counter()
     f.exitInitializationMode()  # equal parameters: the kept settled state
     rebuild = time.perf_counter() - t0
@@ -729,9 +723,10 @@ def test_rebuild_with_equal_parameters_and_reset_are_cheap_and_exact(
     s.init(_plan_parameters())
     after_reset = time.perf_counter() - t0
     np.testing.assert_array_equal(s.get(OUTPUTS), init_outputs)
+    assert [m for m in s.log if "settled the robot standing" in m] == settled  # no re-settling
+    assert sum("the kept settled state (no settling)" in m for m in s.log) >= 2
     print(f"rebuild with equal parameters {rebuild * 1e3:.2f} ms, after reset "
           f"{after_reset * 1e3:.2f} ms")
-    assert rebuild < 0.05 and after_reset < 0.05  # settling takes ~0.4 s
     s.close()
 
 

@@ -155,6 +155,7 @@ int cpw_model_build(cpw_instance *c, char *err, size_t n) {
             snprintf(err, n, "the kept settled state is not finite");
             return 2;
         }
+        cpw_log_info(c, "BipedPlant: equal parameters, the kept settled state (no settling)");
         return 0;
     }
     free_mujoco(m);
@@ -202,6 +203,7 @@ int cpw_model_build(cpw_instance *c, char *err, size_t n) {
     cpw_biped_get_state(&m->b, m->initial);
     m->p = p;
     m->settled = 1;
+    cpw_log_info(c, "BipedPlant: loaded %s and settled the robot standing", path);
     return 0;
 }
 
