@@ -103,11 +103,15 @@ def test_undisturbed_walk_moves_no_foothold(controller: str) -> None:
     for ph in plan.phases:
         if ph.support == Support.DOUBLE:
             continue
-        k = int(np.searchsorted(t, ph.t_start + 0.5 * ph.duration))
+        # every period of the step (the last one hands over to the next phase)
+        k = (t >= ph.t_start - 1e-9) & (t < ph.t_start + ph.duration - 1e-3 - 1e-9)
+        assert np.count_nonzero(k) >= round(ph.duration / 1e-3) - 1
         landing = ph.foot_right_end if ph.support == Support.LEFT else ph.foot_left_end
-        shift = float(np.hypot(c["next_foot_x"][k] - landing[0], c["next_foot_y"][k] - landing[1]))
-        worst_shift = max(worst_shift, shift)
-        worst_time = max(worst_time, abs(float(c["step_duration"][k]) - ph.duration))
+        shift = np.hypot(c["next_foot_x"][k] - landing[0], c["next_foot_y"][k] - landing[1])
+        worst_shift = max(worst_shift, float(np.max(shift)))
+        worst_time = max(worst_time, float(np.max(np.abs(c["step_duration"][k] - ph.duration))))
+    print(f"{controller}: worst landing shift {worst_shift * 1e3:.3f} mm, step time change "
+          f"{worst_time * 1e3:.3f} ms")
     assert worst_shift <= MAX_UNDISTURBED_SHIFT, worst_shift
     assert worst_time <= 1e-3, worst_time
 
