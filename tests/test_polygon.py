@@ -453,9 +453,12 @@ def test_padded_margins_of_many_polygons_vs_casadi(rng: np.random.Generator) -> 
 
 
 def test_edge_table_reused_for_many_point_sets(rng: np.random.Generator) -> None:
-    """One EdgeTable measures many point sets (a campaign's walks on one plan and time grid)
-    exactly as padded_margins does with each; a wrong number of points is refused."""
-    from cpmodel.polygon import EdgeTable, padded_margins
+    """One EdgeTable measures many point sets (a campaign's walks on one plan and time grid):
+    each as the controller system's symbolic margin (cp_system.build_polygon_margin) point by
+    point, to 1e-15 m as above, and a set measured again after others gives the same numbers
+    (the table keeps nothing of a call); a wrong number of points is refused."""
+    from cpmodel.cp_system import build_polygon_margin
+    from cpmodel.polygon import EdgeTable
 
     polys = [convex_hull(_feet((0.0, 0.1), (0.1, -0.1), 0.2, -0.1)),
              rectangle((0.05, -0.1), FOOT_LENGTH, FOOT_WIDTH, 0.4)]  # fmt: skip
@@ -464,18 +467,22 @@ def test_edge_table_reused_for_many_point_sets(rng: np.random.Generator) -> None
     nv = np.array([k for _, k in padded])
     index = np.repeat([0, 1, 0], [100, 150, 50])  # runs of phases, as a walk's samples come
     table = EdgeTable(verts, nv, index)
-    for _ in range(3):
-        points = rng.uniform(-0.3, 0.4, size=(300, 2))
+    f = build_polygon_margin()
+    sets = [rng.uniform(-0.3, 0.4, size=(300, 2)) for _ in range(3)]
+    first = table.margins(sets[0])
+    for points in sets:
         got = table.margins(points)
         assert np.any(got > 0) and np.any(got < 0)
-        np.testing.assert_array_equal(got, padded_margins(points, verts, nv, index))
+        want = [float(f(q, verts[k].T, nv[k])) for q, k in zip(points, index, strict=True)]
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(table.margins(sets[0]), first)
     with pytest.raises(InvalidParameterError, match="points"):
         table.margins(np.zeros((299, 2)))
 
 
 def test_phase_margins_reuse_the_table_only_for_the_same_plan_and_times() -> None:
+    from cpmodel.cp_system import build_polygon_margin
     from cpmodel.gait import default_gait
-    from cpmodel.polygon import padded_margins
     from verification import metrics
 
     plan, other = default_gait(), default_gait(step_length=0.15)
@@ -484,9 +491,13 @@ def test_phase_margins_reuse_the_table_only_for_the_same_plan_and_times() -> Non
     assert metrics._edge_table(plan, t.copy()) is first  # equal times, same plan
     assert metrics._edge_table(plan, t + 1e-3) is not first  # other times
     assert metrics._edge_table(other, t) is not first  # another plan
-    zmp = plan.zmp_ideal[plan.phase_index(t)][:, :2]
+    # the margins (through the cached tables) are the symbolic margin's, every 7th sample
+    f = build_polygon_margin()
+    zmp = plan.zmp_ideal[plan.phase_index(t)][:, :2] + 0.15 * np.c_[np.sin(7 * t), np.cos(5 * t)]
     for p in (plan, other):
         verts, nv = p.padded_polygons
-        np.testing.assert_array_equal(
-            metrics.phase_polygon_margins(p, t, zmp),
-            padded_margins(zmp, verts, nv, p.phase_index(t)))
+        got = metrics.phase_polygon_margins(p, t, zmp)
+        ph = p.phase_index(t)
+        assert np.any(got > 0) and np.any(got < 0)
+        for j in range(0, len(t), 7):
+            assert abs(got[j] - float(f(zmp[j], verts[ph[j]].T, nv[ph[j]]))) <= 1e-15
