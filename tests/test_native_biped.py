@@ -76,8 +76,10 @@ pytestmark = [
 
 MODEL = "BipedPlant"
 H = 0.001  # [s]
-#: libcosim vs. the master on the same SSP (tests/test_ssp.py's bound) [m, m/s].
-LIBCOSIM_TOL = 1e-9
+#: libcosim vs. the master on the same biped SSP, 0.5 s [m, m/s]: measured 1.2e-11 (CPT),
+#: 1.5e-11 (CPS), 1.4e-11 (preview): the same binaries, the contact dynamics amplify the
+#: round-off of the exchanged values; about 7x that.
+BIPED_SSP_TOL = 1e-10
 #: The recorded plant outputs (DESIGN.md names; the Booleans as 0/1).
 OUTPUTS = ("com_x", "com_y", "com_vx", "com_vy", "zmp_x", "zmp_y", "cp_x", "cp_y",
            "torso_tilt", "fallen", "contact_left", "contact_right")  # fmt: skip
@@ -762,17 +764,17 @@ def test_native_biped_ssps_run_in_libcosim_and_the_master(
     assert set(paths) == {"cpt_biped", "cps_biped", "preview_biped"}
     stop = 0.5
     names = [("plant", n) for n in OUTPUTS[:9]]
-    lc = run_ssp_libcosim(paths["cpt_biped"], stop, H, names)
-    got = run_ssp(paths["cpt_biped"], ordering="jacobi", stop_time=stop)
     paths3 = {p.stem: p for p in write_system_ssps(tmp_path / "v3", fmus[3])}
-    got3 = run_ssp(paths3["cpt_biped"], ordering="jacobi", stop_time=stop)
-    errs = {}
-    for key in lc:
-        if key != "time":
-            errs[key] = float(np.max(np.abs(lc[key] - got.columns[key])))
-            # FMI 3.0 system in the master: the same numbers as the FMI 2.0 one
-            np.testing.assert_array_equal(got3.columns[key], got.columns[key], err_msg=key)
-    print(f"cpt_biped (native): libcosim vs master (Jacobi) max |diff| = {max(errs.values()):.3g}")
-    # libcosim vs. the master: measured 1.2e-11 over 0.5 s here (the walk amplifies the
-    # round-off of the exchanged values); the bound of tests/test_ssp.py
-    assert max(errs.values()) <= LIBCOSIM_TOL, errs
+    for system in sorted(paths):  # every controller against the native BipedPlant
+        lc = run_ssp_libcosim(paths[system], stop, H, names)
+        got = run_ssp(paths[system], ordering="jacobi", stop_time=stop)
+        got3 = run_ssp(paths3[system], ordering="jacobi", stop_time=stop)
+        errs = {}
+        for key in lc:
+            if key != "time":
+                errs[key] = float(np.max(np.abs(lc[key] - got.columns[key])))
+                # FMI 3.0 system in the master: the same numbers as the FMI 2.0 one
+                np.testing.assert_array_equal(got3.columns[key], got.columns[key], err_msg=key)
+        print(f"{system} (native): libcosim vs master (Jacobi) max |diff| = "
+              f"{max(errs.values()):.3g}")
+        assert max(errs.values()) <= BIPED_SSP_TOL, (system, errs)
