@@ -121,3 +121,21 @@ def test_mujoco_reset_of_a_huge_velocity_is_an_error(tmp_path, monkeypatch) -> N
     plant.set_state(s)
     with pytest.raises(SimulationError, match="unstable"):
         plant.step_array(1, BipedInputs.start().to_array())
+
+
+def test_fall_check_compares_the_true_com_height() -> None:
+    """The C fall check itself (not a re-derivation of its height): with ``fall_height_ratio``
+    2e-5 below the standing robot's true COM height over ``com_height`` it stands, 2e-5 above
+    it falls (the COM moves by ~1e-13 m over the 5 periods)."""
+    from dataclasses import replace
+
+    from cpmodel.biped import BipedParameters
+
+    base = BipedParameters()
+    ref = BipedPlant(base)
+    ratio = float(ref.data.subtree_com[ref.torso_body][2]) / base.com_height
+    u = BipedInputs.start().to_array()
+    for offset, falls in ((-2e-5, False), (2e-5, True)):
+        plant = BipedPlant(replace(base, fall_height_ratio=ratio + offset))
+        plant.step_array(5, u)
+        assert plant.fallen is falls, (offset, ratio)
