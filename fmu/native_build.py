@@ -202,7 +202,6 @@ __all__ = [
     "MUJOCO_MODELS",
     "NATIVE_MODELS",
     "NATIVE_SOURCE_DIR",
-    "PREVIEW_RESIDUAL_MAX",
     "biped_state_sizes",
     "build_description",
     "build_native_fmu",
@@ -237,9 +236,6 @@ MODEL_SOURCES: dict[str, str] = {
 BIPED_RESOURCE = "biped.xml"
 #: Controller models: the plan of cp_controller.c (the PreviewController includes it).
 _PLAN_MODELS = ("CapturePointController", "PreviewController")
-#: Largest relative Riccati residual of the generated preview gains the PreviewController FMU
-#: accepts (the model layer's bound, as in process).
-PREVIEW_RESIDUAL_MAX = RICCATI_RESIDUAL_MAX
 #: The hand-written C sources (this package's ``fmu/native`` folder).
 NATIVE_SOURCE_DIR: Path = Path(__file__).parent / "native"
 #: Flags of the shared library (see the module docstring for why ``-ffp-contract=off``).
@@ -530,7 +526,7 @@ def _preview_header_lines() -> list[str]:
     lay = cp_layout()
     d0 = lay.derived.start
     qe, qx, r = DEFAULT_WEIGHTS
-    windows = pattern_window_sizes(max_preview_samples(PATTERN_DT))
+    windows = pattern_window_sizes()
     return [
         f"#define CPW_PV_DT {PATTERN_DT!r}",
         f"#define CPW_PV_N_MAX {max_preview_samples(PATTERN_DT)}",
@@ -541,7 +537,7 @@ def _preview_header_lines() -> list[str]:
         + "}",
         f"#define CPW_PV_WEIGHTS {{{qe!r}, {qx!r}, {r!r}}}",
         f"#define CPW_PV_STATE_SIZE {PATTERN_STATE_SIZE}",
-        f"#define CPW_PV_RESIDUAL_MAX {PREVIEW_RESIDUAL_MAX!r}",
+        f"#define CPW_PV_RESIDUAL_MAX {RICCATI_RESIDUAL_MAX!r}",
         f"#define CPW_X_FEET {lay.feet_start.start}",
         f"#define CPW_X_SUPPORT {lay.records.start + RECORD_FIELDS.index('support')}",
         f"#define CPW_X_T_START {d0 + DERIVED_FIELDS.index('t_start')}",

@@ -66,8 +66,14 @@ def test_cosim_writes_the_schema_and_matches_in_process(built: Path, tmp_path: P
         (["--zmp-lag", "5"], "zmp_lag"),
         (["--com-bias", "0.9", "0"], "com_bias"),
         (["--scenario", "bogus"], "scenario"),
+        (["--com-noise", "-0.01"], "com_noise_std"),
+        (["--com-vel-noise", "nan"], "com_vel_noise_std"),
+        (["--control-delay", "-1"], "control_delay"),
+        (["--extra-time", "-1"], "--extra-time"),
+        (["--extra-time", "100"], "--extra-time"),
     ],
-    ids=["negative-lag", "huge-lag", "huge-bias", "unknown-scenario"],
+    ids=["negative-lag", "huge-lag", "huge-bias", "unknown-scenario", "negative-noise",
+         "nan-vel-noise", "negative-delay", "negative-extra-time", "huge-extra-time"],
 )
 def test_cosim_bad_arguments_fail_before_running(
     built: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], needle: str

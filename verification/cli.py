@@ -356,10 +356,13 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
                                      com_vel_noise_std=args.com_vel_noise,
                                      noise_seed=args.noise_seed,
                                      control_delay=args.control_delay)  # validates the ranges
-    if not (0.0 <= args.extra_time <= 60.0):
+    from verification.campaign.spec import MAX_EXTRA_TIME
+
+    if not (0.0 <= args.extra_time <= MAX_EXTRA_TIME):
         from cpmodel.errors import InvalidParameterError
 
-        raise InvalidParameterError("--extra-time", args.extra_time, "in [0, 60] s")
+        raise InvalidParameterError("--extra-time", args.extra_time,
+                                    f"in [0, {MAX_EXTRA_TIME:g}] s")  # fmt: skip
     plant_fmu = "LipPlant"
     if args.plant == "biped":
         from cpmodel.biped import BipedParameters

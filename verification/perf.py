@@ -682,7 +682,8 @@ def _body_before() -> ca.Function:
     com, vel, zmp, _cp = build_lip_plant_output()(plant, bias, w)
     y = _period_before()(state[6:], t, com, vel, p)
     nxt = build_lip_plant_step()(plant, y[2], push, ad, bd)
-    record = ca.vertcat(com, vel, zmp, *y[:12])  # the rows of CLOSED_LOOP_RECORD (to walking_done)
+    last = build_cp_control_output().index_out("walking_done")  # CLOSED_LOOP_RECORD's end
+    record = ca.vertcat(com, vel, zmp, *y[: last + 1])
     return ca.Function("cp_closed_loop_body_before", args, [ca.vec(nxt), record],
                        f.name_in(), f.name_out(), {"cse": True})  # fmt: skip
 

@@ -49,12 +49,12 @@ __all__ = [
 #: Ridge weight of the logistic regression (on standardised quantities).
 RIDGE = 1e-3
 _Z95 = 1.959963984540054
-_COSIM_FLAGS = {"zmp_lag", "com_bias_x", "com_bias_y", "push_fx", "push_fy", "push_t0",
-                "push_duration", "com_noise_std", "com_vel_noise_std", "noise_seed",
-                "control_delay"}  # fmt: skip
 #: Perturbation names -> their `cpwalk cosim` flags.
 _PERTURBATION_FLAGS = {"com_noise_std": "--com-noise", "com_vel_noise_std": "--com-vel-noise",
                        "noise_seed": "--noise-seed", "control_delay": "--control-delay"}
+#: The quantities a `cpwalk cosim` line can carry.
+_COSIM_FLAGS = {"zmp_lag", "com_bias_x", "com_bias_y", "push_fx", "push_fy", "push_t0",
+                "push_duration", *_PERTURBATION_FLAGS}  # fmt: skip
 
 
 def wilson_interval(k: int, n: int, z: float = _Z95) -> tuple[float, float]:

@@ -65,6 +65,7 @@ __all__ = [
     "BACKENDS",
     "CONTROLLERS",
     "DISTRIBUTIONS",
+    "MAX_EXTRA_TIME",
     "PLANTS",
     "PLAN_HOOK",
     "PUSH_FIELDS",
@@ -76,6 +77,9 @@ __all__ = [
     "spec_toml",
 ]
 
+#: Largest simulated time after the plan [s] (campaigns' ``extra_time``, ``cpwalk cosim
+#: --extra-time``).
+MAX_EXTRA_TIME = 60.0
 CONTROLLERS = ("cpt", "cps", "preview")
 PLANTS = ("lip", "biped")
 BACKENDS = ("inprocess", "fmu", "native")
@@ -415,7 +419,7 @@ def parse_spec(
         samples=_int("samples", data["samples"], 1, 10**7),
         seed=_int("seed", data["seed"], 0, 2**63 - 1),
         vary=vary, fixed=fixed, support_polygon=polygon,
-        extra_time=_real("extra_time", data.get("extra_time", 2.0), 0.0, 60.0),
+        extra_time=_real("extra_time", data.get("extra_time", 2.0), 0.0, MAX_EXTRA_TIME),
         time_limit=_real("time_limit", data.get("time_limit", 120.0), 0.0, 86400.0,
                          low_open=True),
         max_tries=_int("max_tries", data.get("max_tries", 2), 1, 10),
