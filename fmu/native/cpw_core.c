@@ -416,11 +416,9 @@ void cpw_free_instance(cpw_instance *c) {
     release_memory(c);
 }
 
-int cpw_begin_refused(cpw_instance *c, unsigned mask, const char *call,
+int cpw_begin_refused(cpw_instance *c, unsigned mask, unsigned state, const char *call,
                       const char *const *names) {
     char msg[CPW_MSG_LEN];
-    unsigned state = (c->phase >= CPW_INSTANTIATED && c->phase <= CPW_ERROR)
-                         ? 1u << (unsigned)c->phase : 0u;
     if (cpw_mask_allows(mask, call, state, CPW_MODEL_NAME, names, msg, sizeof msg)) return 1;
     if (c->phase == CPW_ERROR && c->failed)
         cpw_log_error(c, "%s: initialization failed: %s", msg, c->failed_msg);

@@ -196,7 +196,7 @@ void cpw_free_instance(cpw_instance *c);
 /* The refusals behind the inline checks below (cpw_core.c): they format and log the message
  * and return 0. The checks themselves are inline because every get, set and doStep of a
  * co-simulation step runs them: a refused call is the only one that leaves its fast path. */
-int cpw_begin_refused(cpw_instance *c, unsigned mask, const char *call,
+int cpw_begin_refused(cpw_instance *c, unsigned mask, unsigned state, const char *call,
                       const char *const *names);
 int cpw_get_refused(cpw_instance *c, const unsigned vr[], size_t nvr, const char *label);
 int cpw_set_refused(cpw_instance *c, int type, int choice, const unsigned vr[], size_t nvr,
@@ -212,7 +212,7 @@ static inline int cpw_begin(cpw_instance *c, unsigned mask, const char *call,
                          ? 1u << (unsigned)c->phase : 0u;
     c->error_logged = 0;
     if (mask & state) return 1;
-    return cpw_begin_refused(c, mask, call, names);
+    return cpw_begin_refused(c, mask, state, call, names);
 }
 /* CPW_STATUS_ERROR if an error was logged during the current call, else CPW_STATUS_OK. */
 static inline int cpw_status(const cpw_instance *c) {
