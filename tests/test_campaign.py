@@ -453,3 +453,7 @@ def test_spec_given_as_a_mapping_has_its_toml_text() -> None:
     spec = parse_spec(data)
     assert tomllib.loads(spec.source) == data
     assert parse_spec(tomllib.loads(spec.source)).digest == spec.digest
+    # values computed with NumPy (floats) are written as TOML numbers
+    numpy_data = {**data, "vary": {"zmp_lag": {"uniform": [np.float64(0.0), np.float64(0.05)]}}}
+    assert tomllib.loads(parse_spec(numpy_data).source)["vary"]["zmp_lag"]["uniform"] == [
+        0.0, 0.05]

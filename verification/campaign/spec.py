@@ -326,7 +326,8 @@ def _toml_value(key: str, value: Any) -> str:
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else str(value)  # inf, -inf, nan
+        x = float(value)  # NumPy floats too (their repr is "np.float64(...)")
+        return repr(x) if math.isfinite(x) else str(x)  # inf, -inf, nan
     if isinstance(value, str):
         return json.dumps(value, ensure_ascii=False)  # a TOML basic string
     if isinstance(value, list | tuple):
