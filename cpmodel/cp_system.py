@@ -329,6 +329,72 @@ def build_cp_controller_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
 
 
 # ------------------------------------------------------------------------------- geometry
+def _double_support_polygon(pts: list[ca.SX], m: int) -> tuple[ca.SX, ca.SX]:
+    """``(vertices (2, m), n_vertices)`` of the hull of the soles' corners ``pts`` by gift
+    wrapping (:func:`build_support_polygon`)."""
+    X = [q[0] for q in pts]
+    Y = [q[1] for q in pts]
+    scale = ca.fmax(1.0, ca.mmax(ca.fabs(ca.vertcat(*X, *Y))))
+    tol = _POLY_EPS * scale * scale
+    dup_tol2 = (_POLY_EPS * scale) ** 2
+
+    def dist2(ax: ca.SX, ay: ca.SX, bx: ca.SX, by: ca.SX) -> ca.SX:
+        dx, dy = bx - ax, by - ay
+        return dx * dx + dy * dy
+
+    # start: the lexicographically smallest corner, then the lowest-index corner coinciding
+    # with it (a duplicate counts once, by its lowest index)
+    sx, sy = X[0], Y[0]
+    for j in range(1, len(pts)):
+        less = ca.logic_or(X[j] < sx, ca.logic_and(X[j] == sx, Y[j] < sy))
+        sx, sy = _sel(less, X[j], sx), _sel(less, Y[j], sy)
+    for j in range(len(pts) - 1, -1, -1):
+        same = dist2(sx, sy, X[j], Y[j]) <= dup_tol2
+        sx, sy = _sel(same, X[j], sx), _sel(same, Y[j], sy)
+    hull = [ca.vertcat(sx, sy)]
+    cx, cy = sx, sy
+    count, done = ca.SX(1.0), ca.SX(0.0)
+    for _step in range(1, m):
+        # the next vertex b: no corner strictly right of c -> b, the farthest collinear one
+        bx, by, found = cx, cy, ca.SX(0.0)
+        for j in range(len(pts)):
+            dx, dy = X[j] - cx, Y[j] - cy
+            dj = dx * dx + dy * dy
+            ex, ey = bx - cx, by - cy
+            cross = ex * dy - ey * dx  # < 0: corner j right of c -> b
+            farther = ca.logic_and(dj > ex * ex + ey * ey,
+                                   dist2(bx, by, X[j], Y[j]) > dup_tol2)  # fmt: skip
+            better = ca.logic_or(cross < -tol, ca.logic_and(ca.fabs(cross) <= tol, farther))
+            take = ca.logic_and(dj > dup_tol2, ca.logic_or(found < 0.5, better))
+            bx, by = _sel(take, X[j], bx), _sel(take, Y[j], by)
+            found = ca.logic_or(found, take)
+        closed = ca.logic_or(done, ca.logic_and(bx == sx, by == sy))
+        cx, cy = _sel(closed, cx, bx), _sel(closed, cy, by)  # padded: the last vertex again
+        count = count + ca.if_else(closed, 0.0, 1.0)
+        done = closed
+        hull.append(ca.vertcat(cx, cy))
+    return ca.horzcat(*hull), count
+
+
+def _sole_corners(
+    left: ca.SX, right: ca.SX, length: ca.SX, width: ca.SX
+) -> tuple[list[ca.SX], list[ca.SX]]:
+    """The corners of the left and the right sole (CCW from the rear right one)."""
+    return (_rectangle(left[:2], left[2], length, width),
+            _rectangle(right[:2], right[2], length, width))  # fmt: skip
+
+
+def _single_support_polygon(
+    support: ca.SX, rect_l: list[ca.SX], rect_r: list[ca.SX], m: int
+) -> ca.SX:
+    """The stance sole's corners padded to ``m`` columns (:func:`build_support_polygon`)."""
+
+    def padded(rect: list[ca.SX]) -> ca.SX:
+        return ca.horzcat(*rect, *([rect[-1]] * (m - 4)))
+
+    return _sel(support == 1, padded(rect_l), padded(rect_r))
+
+
 @cache
 def build_support_polygon(max_vertices: int = MAX_VERTICES) -> ca.Function:
     r"""Support polygon: the stance sole, or the convex hull of both soles in double support.
@@ -337,79 +403,28 @@ def build_support_polygon(max_vertices: int = MAX_VERTICES) -> ca.Function:
     and ``right`` are the feet ``(x, y, yaw)``. The polygon is CCW, padded to
     ``max_vertices`` columns by repeating its last vertex (:func:`cpmodel.polygon.pad_polygon`).
     Single support: the stance sole's corners from its rear right one. Double support: the
-    hull of the 8 corners without repeated or collinear vertices (tolerance
-    :math:`10^{-12} s^2` on cross products, :math:`s = \max(1, \max |coordinate|)`, as
-    :func:`cpmodel.polygon.normalize_polygon`), from the lexicographically smallest vertex,
-    as Andrew's monotone chain (:func:`cpmodel.polygon.convex_hull`). Edge :math:`i \to j`
-    of the hull: every other corner lies strictly left of it, or on it strictly between
-    :math:`i` and :math:`j` (a duplicate counts once, by its lowest index).
+    hull of the 8 corners without repeated or collinear vertices, from the lexicographically
+    smallest vertex, as Andrew's monotone chain (:func:`cpmodel.polygon.convex_hull`) gives
+    it, by gift wrapping: from the current vertex :math:`c` the next one is the corner
+    :math:`b` with no corner strictly right of :math:`c \to b` (cross product below
+    :math:`-10^{-12} s^2`, :math:`s = \max(1, \max |coordinate|)`, the tolerance of
+    :func:`cpmodel.polygon.normalize_polygon`), of those collinear with it (within the
+    tolerance) the farthest, so that no collinear vertex is kept. Corners within
+    :math:`10^{-12} s` of each other count once, by their lowest index. The vertices are
+    copies of the corners' coordinates (no arithmetic on them): ``max_vertices - 1``
+    wrapping steps over the 8 corners (a hull of 8 corners has at most 8 vertices).
+
+    The controller's state uses the two cases as separate branches
+    (:func:`build_cp_plan_advance`): a single-support phase does not compute the hull.
     """
     m = max_vertices
     support = ca.SX.sym("support")
     left, right = ca.SX.sym("left", 3), ca.SX.sym("right", 3)
     length, width = ca.SX.sym("foot_length"), ca.SX.sym("foot_width")
-    pts = _rectangle(left[:2], left[2], length, width) + _rectangle(
-        right[:2], right[2], length, width
-    )
-    npts = len(pts)
-    X = ca.horzcat(*[q[0] for q in pts])  # (1, 8) corner coordinates
-    Y = ca.horzcat(*[q[1] for q in pts])
-    scale = ca.fmax(1.0, ca.mmax(ca.fmax(ca.fabs(X), ca.fabs(Y))))
-    tol = _POLY_EPS * scale * scale
-    dup_tol = _POLY_EPS * scale
-    ones = ca.DM.ones(npts, 1)
-    Dx = ca.repmat(X, npts, 1) - ca.repmat(X.T, 1, npts)  # Dx[i, j] = X[j] - X[i]
-    Dy = ca.repmat(Y, npts, 1) - ca.repmat(Y.T, 1, npts)
-    DD = Dx * Dx + Dy * Dy
-    same = ca.sqrt(DD) <= dup_tol  # corners i and j coincide
-    index = ca.DM(range(npts))
-    row_index = ca.repmat(index, 1, npts)  # [i, j] -> i
-    col_index = ca.repmat(index.T, npts, 1)  # [i, j] -> j
-    edge = ca.logic_not(same)  # candidate hull edges i -> j
-    for k in range(npts):
-        dkx = ca.repmat(Dx[:, k], 1, npts)  # X[k] - X[i]
-        dky = ca.repmat(Dy[:, k], 1, npts)
-        c = Dx * dky - Dy * dkx  # > 0: corner k strictly left of i -> j
-        e = dkx * Dx + dky * Dy  # position of k along i -> j (times |j - i|)
-        same_ik = ca.repmat(same[:, k], 1, npts)
-        same_jk = ca.repmat(same[:, k].T, npts, 1)
-        between = ca.logic_and(ca.logic_and(e > 0.0, e < DD),
-                               ca.logic_not(ca.logic_or(same_ik, same_jk)))  # fmt: skip
-        # a duplicate of i or j counts once, by its lowest index
-        duplicate = ca.logic_or(ca.logic_and(same_ik, row_index < k),
-                                ca.logic_and(same_jk, col_index < k))  # fmt: skip
-        allowed = ca.logic_or(c > tol, ca.logic_and(ca.fabs(c) <= tol,
-                                                    ca.logic_or(between, duplicate)))
-        involved = ca.logic_or(row_index == k, col_index == k)  # k is i or j: no test
-        edge = ca.logic_and(edge, ca.logic_or(allowed, involved))
-    edge = ca.logic_and(edge, row_index != col_index)
-    edge = ca.if_else(edge, 1.0, 0.0)
-    is_vertex = ca.mtimes(edge, ones) > 0.5  # (8, 1)
-    nxt = ca.mtimes(edge, index)  # the one successor of each vertex
-    count = ca.sum1(ca.if_else(is_vertex, 1.0, 0.0))
-    # start: the lexicographically smallest vertex
-    less = ca.logic_or(ca.repmat(X.T, 1, npts) < ca.repmat(X, npts, 1),
-                       ca.logic_and(ca.repmat(X.T, 1, npts) == ca.repmat(X, npts, 1),
-                                    ca.repmat(Y.T, 1, npts) < ca.repmat(Y, npts, 1)))  # fmt: skip
-    beaten = ca.logic_and(ca.repmat(is_vertex.T, npts, 1), ca.logic_not(less))
-    beaten = ca.logic_and(beaten, row_index != col_index)
-    smallest = ca.logic_and(is_vertex, ca.mtimes(ca.if_else(beaten, 1.0, 0.0), ones) < 0.5)
-    idx = ca.dot(ca.if_else(smallest, 1.0, 0.0), index)
-    hull = []
-    for step in range(m):
-        onehot = ca.if_else(index.T == idx, 1.0, 0.0)  # (1, 8)
-        hull.append(ca.vertcat(ca.dot(onehot, X), ca.dot(onehot, Y)))
-        if step + 1 < m:
-            idx = ca.if_else(step + 1 < count, ca.dot(onehot.T, nxt), idx)
-    double = ca.horzcat(*hull)
-    rect_l, rect_r = pts[:4], pts[4:]
-
-    def padded(rect: list[ca.SX]) -> ca.SX:
-        return ca.horzcat(*rect, *([rect[-1]] * (m - 4)))
-
-    single = _sel(support == 1, padded(rect_l), padded(rect_r))
+    rect_l, rect_r = _sole_corners(left, right, length, width)
+    double, count = _double_support_polygon(rect_l + rect_r, m)
     is_double = support == 0
-    vertices = ca.if_else(is_double, double, single)
+    vertices = ca.if_else(is_double, double, _single_support_polygon(support, rect_l, rect_r, m))
     n_vertices = ca.if_else(is_double, count, 4.0)
     return ca.Function(
         "support_polygon",
@@ -419,6 +434,30 @@ def build_support_polygon(max_vertices: int = MAX_VERTICES) -> ca.Function:
         ["vertices", "n_vertices"],
         {"cse": True},
     )
+
+
+@cache
+def _build_phase_polygon(max_vertices: int, double: bool) -> ca.Function:
+    """``(support, left, right, foot_length, foot_width, zmp) -> ([vec(vertices);
+    n_vertices; margin])``: one branch of the phase's polygon in the state
+    (:func:`_with_polygon`), the double-support hull or the stance sole, and the margin of
+    the phase's ideal ZMP ``zmp`` to it (:func:`build_polygon_margin`)."""
+    m = max_vertices
+    support = ca.SX.sym("support")
+    left, right = ca.SX.sym("left", 3), ca.SX.sym("right", 3)
+    length, width = ca.SX.sym("foot_length"), ca.SX.sym("foot_width")
+    zmp = ca.SX.sym("zmp", 2)
+    rect_l, rect_r = _sole_corners(left, right, length, width)
+    if double:
+        verts, nv = _double_support_polygon(rect_l + rect_r, m)
+    else:
+        verts, nv = _single_support_polygon(support, rect_l, rect_r, m), ca.SX(4.0)
+    margin = build_polygon_margin(m)(zmp, verts, nv)
+    name = "double_support_polygon" if double else "single_support_polygon"
+    return ca.Function(name, [support, left, right, length, width, zmp],
+                       [ca.vertcat(ca.vec(verts), nv, margin)],
+                       ["support", "left", "right", "foot_length", "foot_width", "zmp"],
+                       ["polygon"], {"cse": True})  # fmt: skip
 
 
 @cache
@@ -630,18 +669,13 @@ def _landing(record: ca.SX) -> ca.SX:
 def _pack(
     lay: StateLayout, k: ca.SX, feet_start: ca.SX, records: list[ca.SX], p: ca.SX,
     t_start0: ca.SX, cp_start0: ca.SX, shift: ca.SX,
-) -> ca.SX:  # fmt: skip
+) -> tuple[ca.SX, ca.SX]:  # fmt: skip
+    """The state's parts before and after its polygon (:func:`_with_polygon` adds it)."""
     rows = _derive(records, feet_start, t_start0, cp_start0, p)
     rec0 = records[0]
     nominal = ca.vertcat(shift, _landing(rec0), rec0[_R["duration"]], rows[0][3:5],
                          ca.SX.zeros(2), t_start0)
-    verts, nv = build_support_polygon(lay.max_vertices)(
-        rec0[_R["support"]], feet_start[0:3], feet_start[3:6], p[_P["foot_length"]],
-        p[_P["foot_width"]],
-    )  # fmt: skip
-    zmp0 = rows[0][5:7]
-    margin = build_polygon_margin(lay.max_vertices)(zmp0, verts, nv)
-    return ca.vertcat(k, feet_start, *records, *rows, ca.vec(verts), nv, margin, nominal)
+    return ca.vertcat(k, feet_start, *records, *rows), nominal
 
 
 def _unpack_records(lay: StateLayout, x: ca.SX) -> list[ca.SX]:
@@ -664,10 +698,20 @@ def plan_row_index(k: int, n_rows: int, window: int = WINDOW) -> int:
     return min(int(k) + window, n_rows - 1)
 
 
-def _with_edges(lay: StateLayout, x_core: ca.MX) -> ca.MX:
-    """The state from its part before :attr:`StateLayout.edges`: the edges of its polygon
-    appended (a Function call on the polygon's numbers, as the period would compute them)."""
+def _with_polygon(lay: StateLayout, head: ca.MX, nominal: ca.MX, p: ca.MX) -> ca.MX:
+    """The state from its parts before (``head``: phase, feet, records, derived rows) and
+    after (``nominal``) its polygon: the phase's support polygon and ideal-ZMP margin in a
+    short-circuit branch (the hull only in double support, :func:`_build_phase_polygon`),
+    then the polygon's edges (a Function call on the polygon's numbers, as the period would
+    compute them)."""
     m = lay.max_vertices
+    support = head[lay.records.start + _R["support"]]
+    feet = head[lay.feet_start]
+    zmp0 = head[lay.derived.start + _D["zmp_x"] : lay.derived.start + _D["zmp_y"] + 1]
+    args = (support, feet[0:3], feet[3:6], p[_P["foot_length"]], p[_P["foot_width"]], zmp0)
+    polygon = ca.if_else(support < 0.5, _build_phase_polygon(m, True)(*args),
+                         _build_phase_polygon(m, False)(*args), True)  # fmt: skip
+    x_core = ca.vertcat(head, polygon, nominal)
     directions, tolerance = build_polygon_edges(m)(ca.reshape(x_core[lay.vertices], 2, m),
                                                    x_core[lay.n_vertices])  # fmt: skip
     return ca.vertcat(x_core, ca.vec(directions), tolerance)
@@ -675,16 +719,18 @@ def _with_edges(lay: StateLayout, x_core: ca.MX) -> ca.MX:
 
 @cache
 def _build_cp_plan_init_core(window: int) -> ca.Function:
-    """SX part of :func:`build_cp_plan_init`: the state without its edges."""
+    """SX part of :func:`build_cp_plan_init`: the state's parts before and after its polygon
+    (:func:`_with_polygon` adds it)."""
     lay = layout(window)
     rec_in = ca.SX.sym("records", window * _NR)
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
     records = [rec_in[j * _NR : (j + 1) * _NR] for j in range(window)]
     feet_start = records[0][2:8]
     cp0 = 0.5 * (feet_start[0:2] + feet_start[3:5])
-    x0 = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0, ca.SX.zeros(2))
-    return ca.Function("cp_plan_init_core", [rec_in, p], [x0], ["records", "p"], ["x0"],
-                       {"cse": True})  # fmt: skip
+    head, nominal = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0,
+                          ca.SX.zeros(2))  # fmt: skip
+    return ca.Function("cp_plan_init_core", [rec_in, p], [head, nominal], ["records", "p"],
+                       ["head", "nominal"], {"cse": True})  # fmt: skip
 
 
 @cache
@@ -699,13 +745,14 @@ def build_cp_plan_init(window: int = WINDOW) -> ca.Function:
     lay = layout(window)
     rec_in = ca.MX.sym("records", window * _NR)
     p = ca.MX.sym("p", len(PARAMETER_NAMES))
-    x0 = _with_edges(lay, _build_cp_plan_init_core(window)(rec_in, p))
+    x0 = _with_polygon(lay, *_build_cp_plan_init_core(window)(rec_in, p), p)
     return ca.Function("cp_plan_init", [rec_in, p], [x0], ["records", "p"], ["x0"])
 
 
 @cache
 def _build_cp_plan_advance_core(window: int) -> ca.Function:
-    """SX part of :func:`build_cp_plan_advance`: the next state without its edges."""
+    """SX part of :func:`build_cp_plan_advance`: the next state's parts before and after its
+    polygon (:func:`_with_polygon` adds it)."""
     lay = layout(window)
     x, p = ca.SX.sym("x", lay.size), ca.SX.sym("p", len(PARAMETER_NAMES))
     incoming = ca.SX.sym("next_record", _NR)
@@ -721,9 +768,9 @@ def _build_cp_plan_advance_core(window: int) -> ca.Function:
     feet_start = records[0][2:8]
     t_next = rows[0][_D["t_start"]] + records[0][_R["duration"]]
     cp_next = rows[0][3:5]
-    x_next = _pack(lay, k + 1.0, feet_start, new_records, p, t_next, cp_next, shift)
-    return ca.Function("cp_plan_advance_core", [x, incoming, p], [x_next],
-                       ["x", "next_record", "p"], ["x_next"], {"cse": True})  # fmt: skip
+    head, nominal = _pack(lay, k + 1.0, feet_start, new_records, p, t_next, cp_next, shift)
+    return ca.Function("cp_plan_advance_core", [x, incoming, p], [head, nominal],
+                       ["x", "next_record", "p"], ["head", "nominal"], {"cse": True})  # fmt: skip
 
 
 @cache
@@ -738,7 +785,7 @@ def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
     lay = layout(window)
     x, p = ca.MX.sym("x", lay.size), ca.MX.sym("p", len(PARAMETER_NAMES))
     incoming = ca.MX.sym("next_record", _NR)
-    x_next = _with_edges(lay, _build_cp_plan_advance_core(window)(x, incoming, p))
+    x_next = _with_polygon(lay, *_build_cp_plan_advance_core(window)(x, incoming, p), p)
     return ca.Function("cp_plan_advance", [x, incoming, p], [x_next],
                        ["x", "next_record", "p"], ["x_next"])  # fmt: skip
 

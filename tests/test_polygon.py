@@ -229,6 +229,63 @@ def test_hull_drops_collinear_and_interior_points() -> None:
     _assert_same_cycle(convex_hull(grid), UNIT_SQUARE, atol=0)
 
 
+def _symbolic_polygons(feet: np.ndarray, length: float, width: float) -> tuple:
+    """The controller system's polygon (double support) of ``feet`` = (left, right) poses and
+    the corners it starts from (its single-support polygons: the soles)."""
+    from cpmodel.cp_system import build_support_polygon
+
+    f = build_support_polygon(MAX_VERTICES)
+    left, right = feet
+    verts, nv = (np.asarray(v) for v in f(0, left, right, length, width))
+    corners = np.vstack([np.asarray(f(s, left, right, length, width)[0]).T[:4] for s in (1, 2)])
+    return verts.T, int(nv.item()), corners
+
+
+def _random_feet(rng: np.random.Generator, kind: int) -> tuple[np.ndarray, float, float]:
+    length, width = rng.uniform(0.05, 0.3), rng.uniform(0.02, 0.15)
+    if kind == 0:  # anywhere, any yaws
+        feet = rng.uniform([-1, -1, -np.pi], [1, 1, np.pi], (2, 3))
+    elif kind == 1:  # walking: parallel soles side by side or staggered (collinear edges)
+        x, y = rng.choice([0.0, 0.1, 0.25]), rng.choice([0.1, 0.12, 0.2])
+        feet = np.array([[x, y / 2, 0.0], [x + rng.choice([0.0, 0.1, -0.1, 0.2]), -y / 2, 0.0]])
+    elif kind == 2:  # overlapping soles, crossed or of one yaw (up to 8 hull vertices)
+        yaw = rng.uniform(-np.pi, np.pi)
+        c = rng.uniform(-0.1, 0.1, 2)
+        turn = rng.choice([0.0, rng.uniform(0.3, 1.3)])
+        feet = np.array([[*c, yaw], [*(c + rng.uniform(-0.01, 0.01, 2)), yaw + turn]])
+    elif kind == 3:  # the same pose twice (every corner repeated)
+        pose = [*rng.uniform(-1, 1, 2), rng.choice([0.0, np.pi / 2, rng.uniform(-3, 3)])]
+        feet = np.array([pose, pose])
+    else:  # far from the origin (the tolerances scale), yaws of exact quarter turns
+        pose = [*rng.uniform(-50, 50, 2), rng.choice([0.0, np.pi / 2, np.pi])]
+        feet = np.array([pose, [pose[0] + rng.choice([0.0, 0.2]), pose[1] + 0.2, pose[2]]])
+    return feet, float(length), float(width)
+
+
+def test_symbolic_hull_equals_the_monotone_chain(rng: np.random.Generator) -> None:
+    """The controller system's double-support polygon (gift wrapping in CasADi,
+    ``cp_system.build_support_polygon``) is the NumPy monotone chain's hull of the same
+    corners bit for bit (the vertices are copies of corners), padded by repeating its last
+    vertex; scipy's Qhull gives the same vertex set. 5 kinds of configurations, among them
+    collinear edges, 8-vertex hulls and every corner repeated."""
+    n_by_size = {}
+    for i in range(500):
+        feet, length, width = _random_feet(rng, i % 5)
+        verts, nv, corners = _symbolic_polygons(feet, length, width)
+        ref = convex_hull(corners)
+        assert nv == len(ref) <= MAX_VERTICES, (feet, length, width)
+        _assert_same_cycle(verts[:nv], ref, atol=0)
+        # starts at the lexicographically smallest vertex, padded with the last one
+        assert min(range(nv), key=lambda k: (verts[k, 0], verts[k, 1])) == 0
+        np.testing.assert_array_equal(verts[nv:], np.repeat(verts[nv - 1 : nv], MAX_VERTICES - nv,
+                                                            axis=0))  # fmt: skip
+        unique = np.unique(corners, axis=0)
+        assert {tuple(v) for v in unique[ConvexHull(unique).vertices]} == {
+            tuple(v) for v in verts[:nv]}
+        n_by_size[nv] = n_by_size.get(nv, 0) + 1
+    assert set(n_by_size) >= {4, 6, 8}, n_by_size  # rectangles, staggered feet, overlaps
+
+
 @pytest.mark.parametrize(
     "points",
     [
