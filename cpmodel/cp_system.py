@@ -356,7 +356,9 @@ def _double_support_polygon(pts: list[ca.SX], m: int) -> tuple[ca.SX, ca.SX]:
     count, done = ca.SX(1.0), ca.SX(0.0)
     for _step in range(1, m):
         # the next vertex b: no corner strictly right of c -> b, the farthest collinear one
-        bx, by, found = cx, cy, ca.SX(0.0)
+        # (b starts at c itself, which the first corner apart from c replaces: collinear
+        # with c -> c and farther)
+        bx, by = cx, cy
         for j in range(len(pts)):
             dx, dy = X[j] - cx, Y[j] - cy
             dj = dx * dx + dy * dy
@@ -365,9 +367,8 @@ def _double_support_polygon(pts: list[ca.SX], m: int) -> tuple[ca.SX, ca.SX]:
             farther = ca.logic_and(dj > ex * ex + ey * ey,
                                    dist2(bx, by, X[j], Y[j]) > dup_tol2)  # fmt: skip
             better = ca.logic_or(cross < -tol, ca.logic_and(ca.fabs(cross) <= tol, farther))
-            take = ca.logic_and(dj > dup_tol2, ca.logic_or(found < 0.5, better))
+            take = ca.logic_and(dj > dup_tol2, better)
             bx, by = _sel(take, X[j], bx), _sel(take, Y[j], by)
-            found = ca.logic_or(found, take)
         closed = ca.logic_or(done, ca.logic_and(bx == sx, by == sy))
         cx, cy = _sel(closed, cx, bx), _sel(closed, cy, by)  # padded: the last vertex again
         count = count + ca.if_else(closed, 0.0, 1.0)
