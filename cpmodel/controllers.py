@@ -25,6 +25,7 @@ from cpmodel.cp_system import (
     build_cp_controller_step,
     build_cp_plan_advance,
     build_cp_plan_init,
+    build_cp_touchdown,
     plan_row_index,
 )
 from cpmodel.errors import InvalidParameterError, SimulationError
@@ -129,6 +130,10 @@ class CapturePointController:
         self._vel = self._f.inputs[3]
         self._f.inputs[4][:] = self.parameters
         self._next = self._f.inputs[5]  # the plan table's row that enters at a phase change
+        self.contact_timing = values["contact_timing"] > 0.5
+        self._touchdown = BufferedFunction(build_cp_touchdown()) if self.contact_timing else None
+        if self._touchdown is not None:
+            self._touchdown.inputs[3][:] = self.parameters
         self._records = plan.records
         self._window = initial_window(self._records)
         self.reset()
@@ -186,8 +191,35 @@ class CapturePointController:
         self._x[:] = arr
         self._sync_next()
 
-    def step(self, t: float, com: np.ndarray, com_vel: np.ndarray) -> ControllerOutput:
-        """One control period at time ``t`` [s] from the measured COM state."""
+    def step(
+        self, t: float, com: np.ndarray, com_vel: np.ndarray,
+        contact: tuple[bool, bool] | None = None,
+    ) -> ControllerOutput:  # fmt: skip
+        """One control period at time ``t`` [s] from the measured COM state.
+
+        Parameters
+        ----------
+        t : float
+            [s].
+        com, com_vel : ndarray, shape (2,)
+            Measured COM position [m] and velocity [m/s].
+        contact : pair of bool, optional
+            Touchdown of the (left, right) sole (e.g. :attr:`BipedOutputs.contact_left`):
+            with the plan's ``contact_timing`` on it ends or holds the step
+            (:func:`~cpmodel.cp_system.build_cp_touchdown`) before the period; None (the
+            default) is "no touchdown", like the FMU's unconnected inputs.
+        """
+        if self._touchdown is not None:
+            td = self._touchdown
+            td.inputs[0][:] = self._x
+            td.inputs[1][0] = t
+            td.inputs[2][:] = (0.0, 0.0) if contact is None else (float(contact[0]),
+                                                                   float(contact[1]))
+            td.evaluate()
+            before = self._x.copy()  # a refused step changes nothing
+            self._x[:] = td.outputs[0]
+        else:
+            before = None
         f = self._f
         self._t[0] = t
         self._com[:] = com
@@ -200,6 +232,8 @@ class CapturePointController:
             due.inputs[1][0] = t
             due.evaluate()
             if due.outputs[0][0] > 0.5:
+                if before is not None:
+                    self._x[:] = before
                 raise SimulationError(
                     f"the controller was stepped at t = {t!r} s, past the end of phase "
                     f"{int(out[0][0])}: the plan advances one phase per control period, so "

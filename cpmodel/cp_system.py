@@ -103,6 +103,8 @@ __all__ = [
     "build_cp_plan_init",
     "build_cp_state_hold",
     "build_cp_step_adjust",
+    "build_cp_touchdown",
+    "build_cp_touchdown_due",
     "build_footstep_zmp",
     "build_polygon_margin",
     "build_straight_plan_phase",
@@ -132,6 +134,8 @@ PARAMETER_NAMES: tuple[str, ...] = (
     "max_step_time", "adjust_weight_step", "adjust_weight_offset", "adjust_weight_time",
     "adjust_deadband", "adjust_lock_time", "adjust_zmp_margin", "adjust_max_foot_speed",
     "adjust_max_foot_accel", "adjust_max_time_rate", "adjust_retarget_bandwidth",
+    # contact timing (build_cp_touchdown)
+    "contact_timing", "contact_early_window", "contact_max_delay",
 )  # fmt: skip
 
 #: Fields of a phase record (what a plan source provides per phase).
@@ -1076,6 +1080,97 @@ def _build_cp_step_adjust_core(window: int) -> ca.Function:
     return ca.Function("cp_step_adjust_core", [x, t, com, vel, p, p_c], [x_next],
                        ["x", "t", "com", "com_vel", "p", "zmp_ankle"], ["x_next"],
                        {"cse": True})  # fmt: skip
+
+
+#: The hold of a step without touchdown ends this long after the current time [s]: the next
+#: period (any period longer than it) either holds again or, at touchdown, ends the step
+#: (:func:`build_cp_touchdown_due`).
+_HOLD_STEP = 10.0 * TIME_EPS
+
+
+@cache
+def build_cp_touchdown_due(window: int = WINDOW) -> ca.Function:
+    r"""``(x, t, contact, p) -> (due, duration)``: the contact rule of the step timing.
+
+    With ``contact_timing`` on, in a single-support phase that is not the final one, with
+    ``contact`` = (left, right) touchdown flags (1 = the sole is loaded) and :math:`\tau` the
+    time in the phase, :math:`T` its duration:
+
+    * **early (or on time) touchdown**: the swing foot is down and
+      :math:`\tau \ge T - \min(` ``contact_early_window`` :math:`, T/2)` (never in the
+      first half of the step, where the foot that just lifted may still read loaded), or
+      the step is being held: the step ends now, :math:`T := \tau` (the plan advances in
+      this period);
+    * **late touchdown**: the swing foot is not down at the step's end and :math:`T` is
+      below :math:`T_n +` ``contact_max_delay`` (:math:`T_n` the duration as the phase
+      started): the step is held, :math:`T := \min(\tau + 10^{-8}\,s, T_n +`
+      ``contact_max_delay``), so the next period looks again.
+
+    ``due`` is 1 if :math:`T` changes, ``duration`` the new :math:`T`. Times compare with
+    the plan's tolerance (:data:`TIME_EPS`). The swing foot is then at its landing (the swing
+    trajectory at its end), and the adjuster is not due in a held step (:math:`\tau > T -`
+    ``adjust_lock_time`` unless that is 0).
+    """
+    lay = layout(window)
+    x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
+    contact, p = ca.SX.sym("contact", 2), ca.SX.sym("p", len(PARAMETER_NAMES))
+    rec0, row0 = _unpack_records(lay, x)[0], _unpack_derived(lay, x)[0]
+    support = rec0[_R["support"]]
+    single = ca.logic_and(support > 0.5, rec0[_R["final"]] < 0.5)
+    on = ca.logic_and(p[_P["contact_timing"]] > 0.5, single)
+    down = _sel(support < 1.5, contact[1], contact[0]) > 0.5  # the swing foot's touchdown
+    tau = t - row0[_D["t_start"]]
+    T = rec0[_R["duration"]]
+    latest = x[lay.adjust][4] + p[_P["contact_max_delay"]]
+    early = ca.fmin(p[_P["contact_early_window"]], 0.5 * T)  # never in the first half
+    ends = ca.logic_and(down, ca.logic_and(tau + TIME_EPS >= T - early, tau != T))
+    holds = ca.logic_and(ca.logic_not(down),
+                         ca.logic_and(tau + TIME_EPS >= T, T < latest))  # fmt: skip
+    duration = _sel(ends, tau, _sel(holds, ca.fmin(tau + _HOLD_STEP, latest), T))
+    due = ca.logic_and(on, ca.logic_or(ends, holds))
+    return ca.Function("cp_touchdown_due", [x, t, contact, p], [due, _sel(due, duration, T)],
+                       ["x", "t", "contact", "p"], ["due", "duration"])  # fmt: skip
+
+
+@cache
+def _build_cp_retime(window: int) -> ca.Function:
+    """``(x, duration, p) -> (x_next)``: the current phase with a new duration, its derived
+    rows (later start times, end-of-step CPs, ideal ZMPs) and its ideal ZMP's margin
+    recomputed; the polygon does not change."""
+    lay = layout(window)
+    m = lay.max_vertices
+    x, duration = ca.SX.sym("x", lay.size), ca.SX.sym("duration")
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    records = _unpack_records(lay, x)
+    row0 = _unpack_derived(lay, x)[0]
+    rec0 = records[0]
+    new_records = [ca.vertcat(rec0[0], duration, rec0[2:]), *records[1:]]
+    feet_start = x[lay.feet_start]
+    new_rows = _derive(new_records, feet_start, row0[_D["t_start"]], row0[1:3], p)
+    verts, nv = x[lay.vertices], x[lay.n_vertices]
+    margin = build_polygon_margin(m)(new_rows[0][5:7], ca.reshape(verts, 2, m), nv)
+    x_next = ca.vertcat(x[lay.phase], feet_start, *new_records, *new_rows, verts, nv, margin,
+                        x[lay.adjust], x[lay.edges])  # fmt: skip
+    return ca.Function("cp_retime", [x, duration, p], [x_next], ["x", "duration", "p"],
+                       ["x_next"], {"cse": True})  # fmt: skip
+
+
+@cache
+def build_cp_touchdown(window: int = WINDOW) -> ca.Function:
+    """``(x, t, contact, p) -> (x_next)``: the contact rule of the step timing
+    (:func:`build_cp_touchdown_due`) applied to the state: the phase's duration changed and
+    its derived rows recomputed (a short-circuit branch that runs only when it is due), or
+    ``x`` itself. A host with touchdown inputs calls it before :func:`build_cp_controller`
+    in every period (the native and pythonfmu ``CapturePointController`` and
+    :class:`cpmodel.controllers.CapturePointController` do, with ``contact_timing`` on).
+    """
+    lay = layout(window)
+    x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
+    contact, p = ca.MX.sym("contact", 2), ca.MX.sym("p", len(PARAMETER_NAMES))
+    due, duration = build_cp_touchdown_due(window)(x, t, contact, p)
+    x_next = ca.if_else(due, _build_cp_retime(window)(x, duration, p), x, True)
+    return ca.Function("cp_touchdown", [x, t, contact, p], [x_next],
+                       ["x", "t", "contact", "p"], ["x_next"])  # fmt: skip
 
 
 @cache

@@ -181,6 +181,14 @@ class GaitParameters:
         the biped's legs: :data:`cpmodel.biped.BIPED_ADJUST_PARAMETERS`).
     adjust_retarget_bandwidth : float
         Bandwidth of the critically damped filter of the re-targeted landing [1/s] (0: none).
+    contact_timing : {"plan", "contact"}
+        Step timing: the plan's (and the adjuster's) durations, or closed by the swing foot's
+        measured touchdown (:func:`cpmodel.cp_system.build_cp_touchdown`; a plant with
+        touchdown outputs, e.g. the biped's ``contact_left/right``).
+    contact_early_window : float
+        A touchdown this long before a step's end ends it [s].
+    contact_max_delay : float
+        Longest hold of a step past its planned duration without touchdown [s].
     """
 
     n_steps: int = 5
@@ -217,6 +225,9 @@ class GaitParameters:
     adjust_max_foot_accel: float = 1e6
     adjust_max_time_rate: float = 1000.0
     adjust_retarget_bandwidth: float = 0.0
+    contact_timing: Literal["plan", "contact"] = "plan"
+    contact_early_window: float = 0.02
+    contact_max_delay: float = 0.1
 
     def __post_init__(self) -> None:
         # every range and cross rule: the one parameter table (cpmodel.parameters)
@@ -289,12 +300,14 @@ class PlanSamples:
 _EOS_CODES = {"offset": 0, "recursion": 1}
 _ADJUST_CODES = {"fixed": 0, "location": 1, "timing": 2}
 _SWING_CODES = {"right": 0, "left": 1}
+_CONTACT_CODES = {"plan": 0, "contact": 1}
 _ADJUST_FIELDS = ("max_step_length", "min_step_width", "max_step_width", "min_step_time",
                   "max_step_time", "adjust_weight_step", "adjust_weight_offset",
                   "adjust_weight_time", "adjust_deadband", "adjust_lock_time",
                   "adjust_zmp_margin", "adjust_max_foot_speed",
                   "adjust_max_foot_accel", "adjust_max_time_rate",
-                  "adjust_retarget_bandwidth")  # fmt: skip
+                  "adjust_retarget_bandwidth", "contact_early_window",
+                  "contact_max_delay")  # fmt: skip
 
 
 def controller_parameter_values(
@@ -334,6 +347,7 @@ def controller_parameter_values(
         "cp_offset_forward": float(params.cp_offset[0]),
         "cp_offset_inward": float(params.cp_offset[1]),
         "step_adjustment": float(_ADJUST_CODES[params.step_adjustment]),
+        "contact_timing": float(_CONTACT_CODES[params.contact_timing]),
         **{name: float(getattr(params, name)) for name in _ADJUST_FIELDS},
         "zmp_anchor_forward": float(params.zmp_anchor_offset[0]),
         "zmp_anchor_inward": float(params.zmp_anchor_offset[1]),

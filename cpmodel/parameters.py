@@ -345,6 +345,18 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("adjust_retarget_bandwidth", "Real", "1/s", 0.0, "step adjuster: bandwidth of "
               "the critically damped filter the re-targeted landing follows the adjuster's "
               "target with (0: no filter, the target itself)", _ADJ, Range(0.0, 1e4)),
+    # --- appended (issue 10, the biped): the measured touchdown closes the step timing ------
+    Parameter("contact_timing", "Integer", "1", 0, "step timing: 0 = the plan's (and the "
+              "adjuster's) step durations; 1 = the swing foot's touchdown (inputs "
+              "contact_left/right, e.g. BipedPlant's force-torque sensors) ends a step up to "
+              "contact_early_window before its end, and a step whose foot has not touched down "
+              "is held, at most contact_max_delay past its planned duration", _ADJ,
+              choices=((0, "plan"), (1, "contact"))),
+    Parameter("contact_early_window", "Real", "s", 0.02, "contact timing: a touchdown this "
+              "long before a step's end ends it", _ADJ, Range(0.0, 1.0)),
+    Parameter("contact_max_delay", "Real", "s", 0.1, "contact timing: longest hold of a step "
+              "past its planned duration while its foot has not touched down", _ADJ,
+              Range(0.0, 1.0)),
     # --- dataclass-only -------------------------------------------------------------------
     Parameter("Ts", "Real", "s", 0.001, "control period of the in-process plant (the FMUs "
               "take the communication step instead)", ("LipPlantParameters",), _DURATION),

@@ -602,6 +602,9 @@ class ControllerSlave(CPWalkSlave):
         # the adjusted step (issue 10): outputs of the controllers that have them
         self._step_vrs = (tuple(vr[n] for n in STEP_OUTPUT_NAMES)
                           if all(n in vr for n in STEP_OUTPUT_NAMES) else None)  # fmt: skip
+        # the touchdown inputs (issue 10, contact_timing): the controllers that have them
+        self._in_contact = ((vr["contact_left"], vr["contact_right"])
+                            if "contact_left" in vr else None)  # fmt: skip
 
     def _compute(self, t: float) -> bool:
         """Outputs at ``t`` from the current inputs; False (logged) if refused."""
@@ -613,7 +616,11 @@ class ControllerSlave(CPWalkSlave):
             return False
         com, vel = self._com, self._vel
         com[0], com[1], vel[0], vel[1] = cx, cy, vx, vy
-        o = self._ctrl.step(t, com, vel)
+        if self._in_contact is None:
+            o = self._ctrl.step(t, com, vel)
+        else:
+            o = self._ctrl.step(t, com, vel, (bool(v[self._in_contact[0]]),
+                                              bool(v[self._in_contact[1]])))  # fmt: skip
         out = controller_output_values(o)
         s = sum(out)
         if s - s != 0.0:

@@ -71,7 +71,8 @@ _CP_ONLY = ("mode", "cpt_reference", "dT", "dT_min")
 _ADJUST_ONLY = ("step_adjustment", "adjust_weight_step", "adjust_weight_offset",
                 "adjust_weight_time", "adjust_deadband", "adjust_lock_time",
                 "adjust_zmp_margin", "adjust_max_foot_speed", "adjust_max_foot_accel",
-                "adjust_max_time_rate", "adjust_retarget_bandwidth")  # fmt: skip
+                "adjust_max_time_rate", "adjust_retarget_bandwidth", "contact_timing",
+                "contact_early_window", "contact_max_delay")  # fmt: skip
 _BIPED_EXTRAS = ("fallen", "torso_tilt", "contact_left", "contact_right")
 #: The CP controller's adjusted step (issue 10).
 _CP_EXTRAS = ("next_foot_x", "next_foot_y", "step_duration")

@@ -33,7 +33,8 @@ __all__ = [
 #: Parameters of the table appended after the signals of issue 10 (the biped): registered
 #: after them, so that the value references of every earlier variable stay as they were.
 _LATE_PARAMETERS = ("adjust_zmp_margin", "adjust_max_foot_speed", "adjust_max_foot_accel",
-                    "adjust_max_time_rate", "adjust_retarget_bandwidth")
+                    "adjust_max_time_rate", "adjust_retarget_bandwidth", "contact_timing",
+                    "contact_early_window", "contact_max_delay")
 
 Causality = Literal["input", "output", "parameter"]
 VarType = Literal["Real", "Integer", "Boolean", "String"]
@@ -180,17 +181,21 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("step_duration", "Real", "s", "duration of the step being swung (in double "
              "support: of the next step), as adjusted online", {"CapturePointController":
                                                                "output"}),
-    *(
-        Variable(f"contact_{side}", "Boolean", "1", f"the {side} sole touches the ground: "
-                 "normal force of its force-torque sensor above contact_force (off below half "
-                 "of it)", {"BipedPlant": "output"})
-        for side in ("left", "right")
-    ),
     # parameters appended after the signals above (value references stay stable)
     *(
         Variable(p.name, p.type, p.unit, p.description,
                  {m: "parameter" for m in MODEL_NAMES if m in p.models}, p.default)
         for p in PARAMETERS if p.name in _LATE_PARAMETERS
+    ),
+    # the plant's touchdown, and the CP controller's input of it (contact_timing); after the
+    # parameters above, so that the controller's value references before it stay stable (the
+    # BipedPlant has no variable in between: its value references are unchanged)
+    *(
+        Variable(f"contact_{side}", "Boolean", "1", f"the {side} sole touches the ground: "
+                 "normal force of its force-torque sensor above contact_force (off below half "
+                 "of it); the CP controller's step timing with contact_timing = 1",
+                 {"BipedPlant": "output", "CapturePointController": "input"})
+        for side in ("left", "right")
     ),
 )  # fmt: skip
 

@@ -31,6 +31,9 @@ Function                    what
                             calls only
 ``cp_control_output``       the period's outputs for the unchanged state
                             (:func:`cpmodel.cp_system.build_cp_control_output`)
+``cp_touchdown_due``,       (CapturePointController, ``contact_timing`` on) the touchdown
+``cp_touchdown``            rule of the step timing, before ``cp_controller``
+                            (:func:`cpmodel.cp_system.build_cp_touchdown`)
 ``lip_plant_step``          :math:`s_{k+1} = A_d s_k + B_d u_k`
                             (:func:`cpmodel.plant.build_lip_plant_step`)
 ``lip_plant_output``        eqs. (16)-(18), (7) (:func:`cpmodel.plant.build_lip_plant_output`)
@@ -153,6 +156,8 @@ from cpmodel.cp_system import (
     build_cp_plan_advance,
     build_cp_plan_init,
     build_cp_state_hold,
+    build_cp_touchdown,
+    build_cp_touchdown_due,
     build_footstep_zmp,
     build_straight_plan_phase,
 )
@@ -306,8 +311,8 @@ def model_functions(model: str) -> tuple[ca.Function, ...]:
     plan = (build_straight_plan_phase(), build_footstep_rules(), build_cp_plan_init(),
             build_cp_plan_advance(), build_cp_controller(), build_cp_advance_due(),
             build_cp_state_hold(), build_cp_control_output())
-    if model == "CapturePointController":
-        return plan
+    if model == "CapturePointController":  # and the touchdown rule (contact_timing)
+        return (*plan, build_cp_touchdown_due(), build_cp_touchdown())
     if model == "BipedPlant":  # its CasADi C is cpmodel.biped.native's cpw_biped_functions.c
         return ()
     if model == "PreviewController":

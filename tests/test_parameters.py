@@ -117,7 +117,10 @@ def test_interface_parameters_come_from_the_table() -> None:
               # issue 10, the biped: the adjusted step's outputs, then its parameters
               ["next_foot_x", "next_foot_y", "step_duration", "adjust_zmp_margin",
                "adjust_max_foot_speed", "adjust_max_foot_accel",
-               "adjust_max_time_rate", "adjust_retarget_bandwidth"]]  # fmt: skip
+               "adjust_max_time_rate", "adjust_retarget_bandwidth"],
+              # issue 10, the biped: the touchdown closes the step timing
+              ["contact_timing", "contact_early_window", "contact_max_delay", "contact_left",
+               "contact_right"]]  # fmt: skip
     start = names.index("zmp_anchor_inward") + 1
     assert names[start:] == [n for g in groups for n in g]
     assert names.index("com_height") == 27 and names.index("eos_method") == 42  # as at e9e7fa2
@@ -210,9 +213,10 @@ def test_run_cosim_passes_the_whole_plan() -> None:
         out = controller_parameters(controller, gp)
         names = set(fmu_values(gp))
         if model == PV:  # CP-controller settings the preview controller lacks (and drops
-            # at their defaults: it adjusts no steps)
+            # at their defaults: it adjusts no steps and keeps the plan's timing)
             names -= {"dT", "dT_min", *(p.name for p in parameters_of("GaitParameters")
-                                        if p.name.startswith(("step_adjustment", "adjust_")))}
+                                        if p.name.startswith(("step_adjustment", "adjust_",
+                                                              "contact_")))}  # fmt: skip
         assert names <= set(out)
         assert out["first_swing"] == 1 and out["cp_offset_forward"] == 0.02
         assert out["cp_offset_inward"] == -0.01 and out["zmp_anchor_forward"] == 0.01

@@ -51,7 +51,8 @@ def simulate_biped(
     Per 1 ms macro step (DESIGN.md order): read the plant outputs, ``controller.step``, plant
     step with the commands (and the push) held. The feet, ``support`` and ``step_index``
     columns are the plan's (bit for bit the controller's with fixed footholds) or, with
-    ``step_adjustment``, the controller's adjusted commands. Columns: the DESIGN.md schema of
+    ``step_adjustment`` or ``contact_timing`` (the CP controller gets the plant's touchdown
+    flags), the controller's adjusted commands. Columns: the DESIGN.md schema of
     :mod:`cpmodel.simulation` (built by its ``schema_columns``), plus ``projection_case``,
     ``push_force_x/y``, ``walking_done``, ``fallen``, the true COM ``com_true_x/y/z``, the
     true torso tilt ``torso_tilt`` [rad], the true sole centres
@@ -114,7 +115,10 @@ def simulate_biped(
     wall = time.perf_counter()
     for k in range(n):
         y = plant.outputs()
-        o = ctrl.step(float(t[k]), y.com, y.com_vel)
+        if isinstance(ctrl, CapturePointController):  # touchdown: the plan's contact_timing
+            o = ctrl.step(float(t[k]), y.com, y.com_vel, (y.contact_left, y.contact_right))
+        else:
+            o = ctrl.step(float(t[k]), y.com, y.com_vel)
         rec[k, 0:2], rec[k, 2:4], rec[k, 4:6], rec[k, 6:8] = y.com, y.com_vel, y.zmp, o.cp
         rec[k, 8:10], rec[k, 10:12] = o.zmp_des, o.zmp_cmd
         cpd[k], cpr[k], dts[k], case[k] = o.cp_des, o.cp_ref, o.dT_now, o.projection_case
@@ -152,7 +156,8 @@ def simulate_biped(
     sl = slice(0, last)
     t, rec, forces = t[sl], rec[sl], forces[sl]
     samples = plan.sample(t)
-    if plan.params.step_adjustment != "fixed":  # the adjusted feet and support, as commanded
+    if plan.params.step_adjustment != "fixed" or plan.params.contact_timing != "plan":
+        # the adjusted feet and support (or their timing by touchdown), as commanded
         f, ph = feet[sl], phase[sl]
         samples = replace(samples, foot_left=f[:, 0:3], foot_left_yaw=f[:, 3],
                           foot_right=f[:, 4:7], foot_right_yaw=f[:, 7], support=ph[:, 0],

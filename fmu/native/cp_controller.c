@@ -14,6 +14,9 @@
  *                    step: cp_controller's x' is then x, and its outputs are
  *   cp_control_output (x, t, com, com_vel, p) -> outputs, which a plain period calls alone
  *                    (no copy of the state; the same numbers, tested bit for bit)
+ *   cp_touchdown_due / cp_touchdown (x, t, contact, p) -> due / x': with contact_timing on,
+ *                    the touchdown rule of the step timing (inputs contact_left/right), applied
+ *                    before the period (CapturePointController only, not the preview model)
  * This file is FMI bookkeeping only: it validates the parameters with the code generated from
  * the parameter table (cpw_params.c), gathers the parameter vector p from the variables
  * (generated index table CPW_P_*), keeps x (the FMU's dynamic state, saved and restored with
@@ -48,6 +51,7 @@ typedef struct {
     double p[CPW_P_COUNT];     /* parameter vector of cp_controller */
     double x[CPW_STATE_SIZE];  /* controller state */
     double xn[CPW_STATE_SIZE]; /* next state (written by the generated code) */
+    double xt[CPW_STATE_SIZE]; /* the state after the touchdown rule (contact_timing) */
     double *rows;              /* the plan table: n_rows x CPW_RECORD_SIZE (cpw_calloc) */
     int n_rows;
     const casadi_real *arg[CPW_SZ_ARG];
@@ -291,6 +295,7 @@ static int compute(cpw_instance *c, double t) {
     double com[2], vel[2], cp[2], p_d[2], p_p[2], pcase, cp_des[2], cp_ref[2], dT;
     double fl[4], fr[4], support, step_index, done, foot_next[2], t_step, hold = 0.0;
     double *outs[14];
+    const double *x_in;
     char v[48];
     int j;
     if (!isfinite(t)) {
@@ -307,7 +312,23 @@ static int compute(cpw_instance *c, double t) {
     }
     com[0] = c->r[VR_com_x], com[1] = c->r[VR_com_y];
     vel[0] = c->r[VR_com_vx], vel[1] = c->r[VR_com_vy];
-    m->arg[0] = m->x, m->arg[1] = &t, m->arg[2] = m->p, m->res[0] = &hold;
+    x_in = m->x;
+#ifdef VR_contact_left
+    if (m->p[CPW_P_IX_contact_timing] > 0.5) { /* the touchdown rule first (cp_touchdown) */
+        double contact[2] = {c->i[VR_contact_left] ? 1.0 : 0.0,
+                             c->i[VR_contact_right] ? 1.0 : 0.0};
+        double due = 0.0, duration = 0.0;
+        m->arg[0] = m->x, m->arg[1] = &t, m->arg[2] = contact, m->arg[3] = m->p;
+        m->res[0] = &due, m->res[1] = &duration;
+        cp_touchdown_due(m->arg, m->res, m->iw, m->w, 0);
+        if (due != 0.0) { /* into xt: a refused step keeps x */
+            m->res[0] = m->xt;
+            cp_touchdown(m->arg, m->res, m->iw, m->w, 0);
+            x_in = m->xt;
+        }
+    }
+#endif
+    m->arg[0] = x_in, m->arg[1] = &t, m->arg[2] = m->p, m->res[0] = &hold;
     cp_state_hold(m->arg, m->res, m->iw, m->w, 0);
     m->arg[2] = com;
     m->arg[3] = vel;
@@ -352,6 +373,7 @@ static int compute(cpw_instance *c, double t) {
             }
     }
     if (hold == 0.0) memcpy(m->x, m->xn, sizeof m->x);
+    else if (x_in != m->x) memcpy(m->x, x_in, sizeof m->x); /* the touchdown rule's state */
     c->r[VR_zmp_cmd_x] = p_p[0], c->r[VR_zmp_cmd_y] = p_p[1];
     c->r[VR_zmp_des_x] = p_d[0], c->r[VR_zmp_des_y] = p_d[1];
     c->r[VR_cp_x] = cp[0], c->r[VR_cp_y] = cp[1];
