@@ -53,7 +53,12 @@ from cpmodel.errors import SimulationError
 from cpmodel.gait import GaitPlan, controller_parameter_values, initial_window, parameter_vector
 from cpmodel.parameters import check_parameters, dataclass_values
 from cpmodel.plant import LipPlant, LipPlantParameters, build_lip_plant_output, build_lip_plant_step
-from cpmodel.simulation import PushProfile, SimulationResult, closed_loop_columns
+from cpmodel.simulation import (
+    PushProfile,
+    SimulationResult,
+    closed_loop_columns,
+    require_plan_timing,
+)
 
 __all__ = [
     "PerturbedRun",
@@ -253,6 +258,7 @@ def perturbed_run(
         As :func:`simulate_cp_perturbed`.
     """
     mode = control_mode(mode)
+    require_plan_timing(plan)  # the LIP has no touchdown outputs
     pp = plant if plant is not None else LipPlantParameters(
         com_height=plan.params.com_height, gravity=plan.params.gravity
     )

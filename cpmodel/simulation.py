@@ -72,6 +72,7 @@ __all__ = [
     "build_cp_closed_loop_step",
     "closed_loop_columns",
     "cp_event_loop",
+    "require_plan_timing",
     "schema_columns",
     "simulate_cp",
     "simulate_preview",
@@ -316,6 +317,31 @@ Evaluator = Literal["auto", "compiled", "vm"]
 HORIZON_CHUNK = 1024
 
 
+def require_plan_timing(plan: GaitPlan) -> None:
+    """Refuse a plan with ``contact_timing = "contact"`` for a LIP closed loop.
+
+    The LIP plant has no touchdown outputs, so the touchdown rule
+    (:func:`cpmodel.cp_system.build_cp_touchdown`) would hold every step; the in-process LIP
+    loops refuse such a plan instead (the biped, :func:`cpmodel.biped.simulate_biped`, and
+    the controller FMUs with the ``BipedPlant`` take it).
+
+    Parameters
+    ----------
+    plan : GaitPlan
+
+    Raises
+    ------
+    InvalidParameterError
+        ``contact_timing`` is ``"contact"``.
+    """
+    if plan.params.contact_timing != "plan":
+        raise InvalidParameterError(
+            "contact_timing", plan.params.contact_timing, "'plan' on the LIP",
+            "the LIP plant has no touchdown outputs (the biped and the controller FMUs with "
+            "BipedPlant take 'contact')",
+        )
+
+
 def _initial_state(
     plan: GaitPlan, com0: np.ndarray | None, com_vel0: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -369,6 +395,7 @@ def simulate_cp(
     SimulationResult
     """
     mode = control_mode(mode)
+    require_plan_timing(plan)
     pp = plant if plant is not None else LipPlantParameters(
         com_height=plan.params.com_height, gravity=plan.params.gravity
     )
@@ -618,6 +645,7 @@ def simulate_stepwise(
     Uses :class:`~cpmodel.controllers.CapturePointController` (buffered CasADi) and the
     numeric :class:`~cpmodel.plant.LipPlant`; slower, and the independent second computation.
     """
+    require_plan_timing(plan)
     pp = plant if plant is not None else LipPlantParameters(
         com_height=plan.params.com_height, gravity=plan.params.gravity
     )

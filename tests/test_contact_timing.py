@@ -277,3 +277,16 @@ def test_preview_and_lip_interfaces_are_unchanged() -> None:
     assert cp["contact_left"] == cp["contact_right"] == "input"
     assert cp["contact_timing"] == "parameter"
     assert replace(GaitParameters(), contact_timing="contact").contact_timing == "contact"
+
+
+def test_lip_loops_refuse_contact_timing() -> None:
+    """The in-process LIP closed loops refuse a plan with contact timing (the LIP has no
+    touchdown outputs: every step would be held), naming the parameter."""
+    from cpmodel.perturbed import simulate_cp_perturbed
+    from cpmodel.simulation import simulate_cp, simulate_stepwise
+
+    plan = _plan()
+    for run in (simulate_cp, simulate_stepwise, simulate_cp_perturbed):
+        with pytest.raises(InvalidParameterError,
+                           match=r"^`contact_timing` must be 'plan' on the LIP, got 'contact'"):
+            run(plan, ControlMode.CPS)
