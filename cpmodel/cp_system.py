@@ -346,22 +346,10 @@ def _double_support_polygon(pts: list[ca.SX], m: int) -> tuple[ca.SX, ca.SX]:
         dx, dy = bx - ax, by - ay
         return dx * dx + dy * dy
 
-    # start: the lexicographically smallest corner, then the lowest-index corner coinciding
-    # with it (a duplicate counts once, by its lowest index)
-    sx, sy = X[0], Y[0]
-    for j in range(1, len(pts)):
-        less = ca.logic_or(X[j] < sx, ca.logic_and(X[j] == sx, Y[j] < sy))
-        sx, sy = _sel(less, X[j], sx), _sel(less, Y[j], sy)
-    for j in range(len(pts) - 1, -1, -1):
-        same = dist2(sx, sy, X[j], Y[j]) <= dup_tol2
-        sx, sy = _sel(same, X[j], sx), _sel(same, Y[j], sy)
-    hull = [ca.vertcat(sx, sy)]
-    cx, cy = sx, sy
-    count, done = ca.SX(1.0), ca.SX(0.0)
-    for _step in range(1, m):
-        # the next vertex b: no corner strictly right of c -> b, the farthest collinear one
-        # (b starts at c itself, which the first corner apart from c replaces: collinear
-        # with c -> c and farther)
+    def wrap(cx: ca.SX, cy: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """The next vertex b from c: no corner strictly right of c -> b, the farthest of
+        those collinear with it (b starts at c itself, which the first corner apart from c
+        replaces: collinear with c -> c and farther)."""
         bx, by = cx, cy
         for j in range(len(pts)):
             dx, dy = X[j] - cx, Y[j] - cy
@@ -373,11 +361,45 @@ def _double_support_polygon(pts: list[ca.SX], m: int) -> tuple[ca.SX, ca.SX]:
             better = ca.logic_or(cross < -tol, ca.logic_and(ca.fabs(cross) <= tol, farther))
             take = ca.logic_and(dj > dup_tol2, better)
             bx, by = _sel(take, X[j], bx), _sel(take, Y[j], by)
-        closed = ca.logic_or(done, ca.logic_and(bx == sx, by == sy))
-        cx, cy = _sel(closed, cx, bx), _sel(closed, cy, by)  # padded: the last vertex again
+        return bx, by
+
+    # the lexicographically smallest corner, then the lowest-index corner coinciding with
+    # it (a duplicate counts once, by its lowest index): on the hull, but within the
+    # tolerance it may lie on an edge (feet side by side, x apart by rounding), so the wrap
+    # starts at the vertex after it, which is one, and closes there
+    sx, sy = X[0], Y[0]
+    for j in range(1, len(pts)):
+        less = ca.logic_or(X[j] < sx, ca.logic_and(X[j] == sx, Y[j] < sy))
+        sx, sy = _sel(less, X[j], sx), _sel(less, Y[j], sy)
+    for j in range(len(pts) - 1, -1, -1):
+        same = dist2(sx, sy, X[j], Y[j]) <= dup_tol2
+        sx, sy = _sel(same, X[j], sx), _sel(same, Y[j], sy)
+    vx, vy = wrap(sx, sy)
+    walk = [(vx, vy)]
+    cx, cy = vx, vy
+    count, done = ca.SX(1.0), ca.SX(0.0)
+    for _step in range(1, m):
+        bx, by = wrap(cx, cy)
+        closed = ca.logic_or(done, ca.logic_and(bx == vx, by == vy))
+        cx, cy = _sel(closed, cx, bx), _sel(closed, cy, by)
         count = count + ca.if_else(closed, 0.0, 1.0)
         done = closed
-        hull.append(ca.vertcat(cx, cy))
+        walk.append((cx, cy))
+    # from the lexicographically smallest vertex, padded with the last one: slot k is walk
+    # vertex (min(k, count - 1) + r) mod count, r the smallest one's position (copies)
+    r, rx, ry = ca.SX(0.0), walk[0][0], walk[0][1]
+    for j in range(1, m):
+        wx, wy = walk[j]
+        less = ca.logic_and(j < count, ca.logic_or(wx < rx, ca.logic_and(wx == rx, wy < ry)))
+        r, rx, ry = _sel(less, float(j), r), _sel(less, wx, rx), _sel(less, wy, ry)
+    hull = []
+    for k in range(m):
+        i = ca.fmin(float(k), count - 1.0) + r
+        i = _sel(i >= count, i - count, i)
+        ox, oy = walk[m - 1]
+        for j in range(m - 2, -1, -1):
+            ox, oy = _sel(i == j, walk[j][0], ox), _sel(i == j, walk[j][1], oy)
+        hull.append(ca.vertcat(ox, oy))
     return ca.horzcat(*hull), count
 
 

@@ -256,10 +256,55 @@ def _random_feet(rng: np.random.Generator, kind: int) -> tuple[np.ndarray, float
     elif kind == 3:  # the same pose twice (every corner repeated)
         pose = [*rng.uniform(-1, 1, 2), rng.choice([0.0, np.pi / 2, rng.uniform(-3, 3)])]
         feet = np.array([pose, pose])
-    else:  # far from the origin (the tolerances scale), yaws of exact quarter turns
+    elif kind == 4:  # far from the origin (the tolerances scale), yaws of exact quarter turns
         pose = [*rng.uniform(-50, 50, 2), rng.choice([0.0, np.pi / 2, np.pi])]
         feet = np.array([pose, [pose[0] + rng.choice([0.0, 0.2]), pose[1] + 0.2, pose[2]]])
+    else:  # side by side or staggered, apart by a few rounding steps (edges within tolerance)
+        x, y = rng.choice([0.0, 0.3, 1.0, 0.1 + 0.2, -3.3]), rng.choice([0.1, 0.2])
+        right = [x + rng.choice([0.0, 0.0, length, 0.1]), -y / 2, rng.choice([0.0, 1e-17])]
+        for i in range(2):
+            for _ in range(int(rng.integers(0, 4))):
+                right[i] = np.nextafter(right[i], rng.choice([-np.inf, np.inf]))
+        feet = np.array([[x, y / 2, right[2] if rng.random() < 0.5 else 0.0], right])
     return feet, float(length), float(width)
+
+
+def _edge_test_hull(corners: np.ndarray) -> np.ndarray:
+    """The hull by its definition, in NumPy: edge i -> j if every other corner lies strictly
+    left of it or on it (cross product within 1e-12 s^2) strictly between i and j, corners
+    within 1e-12 s counting once by their lowest index; from the lexicographically smallest
+    vertex (the controller system's definition, computed another way)."""
+    P = np.asarray(corners, dtype=float)
+    n = len(P)
+    scale = max(1.0, float(np.max(np.abs(P))))
+    tol, dup = 1e-12 * scale * scale, 1e-12 * scale
+    same = np.linalg.norm(P[:, None] - P[None], axis=2) <= dup
+    nxt = {}
+    for i in range(n):
+        for j in range(n):
+            if i == j or same[i, j]:
+                continue
+            d = P[j] - P[i]
+            ok = True
+            for k in range(n):
+                if k in (i, j):
+                    continue
+                q = P[k] - P[i]
+                c = d[0] * q[1] - d[1] * q[0]
+                e = q @ d
+                between = 0 < e < d @ d and not (same[i, k] or same[j, k])
+                duplicate = (same[i, k] and i < k) or (same[j, k] and j < k)
+                if not (c > tol or (abs(c) <= tol and (between or duplicate))):
+                    ok = False
+                    break
+            if ok:
+                nxt[i] = j
+    start = min(nxt, key=lambda i: (P[i, 0], P[i, 1]))
+    cycle, i = [start], nxt[start]
+    while i != start:
+        cycle.append(i)
+        i = nxt[i]
+    return P[cycle]
 
 
 def test_symbolic_hull_equals_the_monotone_chain(rng: np.random.Generator) -> None:
@@ -275,6 +320,7 @@ def test_symbolic_hull_equals_the_monotone_chain(rng: np.random.Generator) -> No
         ref = convex_hull(corners)
         assert nv == len(ref) <= MAX_VERTICES, (feet, length, width)
         _assert_same_cycle(verts[:nv], ref, atol=0)
+        np.testing.assert_array_equal(verts[:nv], _edge_test_hull(corners))
         # starts at the lexicographically smallest vertex, padded with the last one
         assert min(range(nv), key=lambda k: (verts[k, 0], verts[k, 1])) == 0
         np.testing.assert_array_equal(verts[nv:], np.repeat(verts[nv - 1 : nv], MAX_VERTICES - nv,
@@ -284,6 +330,25 @@ def test_symbolic_hull_equals_the_monotone_chain(rng: np.random.Generator) -> No
             tuple(v) for v in verts[:nv]}
         n_by_size[nv] = n_by_size.get(nv, 0) + 1
     assert set(n_by_size) >= {4, 6, 8}, n_by_size  # rectangles, staggered feet, overlaps
+
+
+def test_symbolic_hull_of_feet_apart_by_rounding(rng: np.random.Generator) -> None:
+    """Feet side by side or staggered whose coordinates differ from exact alignment by a
+    few rounding steps: corners within the tolerance of an edge are not vertices, the
+    lexicographically smallest corner among them (then the wrap must not start there).
+    The controller system's polygon equals the definition (edge tests in NumPy) bit for
+    bit, e.g. 4 vertices for feet at x = 1 and 1 + 2^-52."""
+    verts, nv, corners = _symbolic_polygons(np.array([[1.0, 0.1, 0.0],
+                                                      [1.0 + 2.0**-52, -0.1, 0.0]]), 0.22, 0.1)
+    assert nv == 4  # the outer corners: rear left (the smallest), rear right, front right, ...
+    np.testing.assert_array_equal(verts[:4], corners[[3, 4, 5, 2]])
+    np.testing.assert_array_equal(verts[:4], _edge_test_hull(corners))
+    for _ in range(300):
+        feet, length, width = _random_feet(rng, 5)
+        verts, nv, corners = _symbolic_polygons(feet, length, width)
+        ref = _edge_test_hull(corners)
+        assert nv == len(ref), (feet, length, width)
+        np.testing.assert_array_equal(verts[:nv], ref)
 
 
 @pytest.mark.parametrize(
