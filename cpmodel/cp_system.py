@@ -115,6 +115,10 @@ __all__ = [
 ]
 
 TIME_EPS = 1e-9  # [s] a time within this of a phase start belongs to the new phase
+#: The hold of a step without touchdown ends this long after the current time [s]: the next
+#: period (any period longer than it) either holds again or, at touchdown, ends the step
+#: (:func:`build_cp_touchdown_due`).
+_HOLD_STEP = 10.0 * TIME_EPS
 #: Longest time step [s] of the re-targeted landing's filter (a longer gap since its last
 #: update is cut to it).
 _MAX_FILTER_STEP = 0.01
@@ -922,16 +926,19 @@ def build_cp_advance_due(window: int = WINDOW) -> ca.Function:
 def build_cp_adjust_due(window: int = WINDOW) -> ca.Function:
     """``(x, t, p) -> (due)``: 1 if the step adjuster runs this period: ``step_adjustment``
     on, a single-support phase that is not the last one, and more than ``adjust_lock_time``
-    of the (adjusted) step left."""
+    (at least 2e-8 s, so never in a step held for its touchdown,
+    :func:`build_cp_touchdown_due`) of the (adjusted) step left."""
     lay = layout(window)
     x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
     rec0, row0 = _unpack_records(lay, x)[0], _unpack_derived(lay, x)[0]
     tau = t - row0[_D["t_start"]]
+    # at least 2 * _HOLD_STEP: a step held for its touchdown (build_cp_touchdown_due) ends
+    # _HOLD_STEP after the current time, so the adjuster never runs in it
+    lock = ca.fmax(p[_P["adjust_lock_time"]], 2.0 * _HOLD_STEP)
     due = ca.logic_and(
         ca.logic_and(p[_P["step_adjustment"]] > 0.5, rec0[_R["support"]] > 0.5),
-        ca.logic_and(rec0[_R["final"]] < 0.5,
-                     tau < rec0[_R["duration"]] - p[_P["adjust_lock_time"]]),
+        ca.logic_and(rec0[_R["final"]] < 0.5, tau < rec0[_R["duration"]] - lock),
     )  # fmt: skip
     return ca.Function("cp_adjust_due", [x, t, p], [due], ["x", "t", "p"], ["due"])
 
@@ -1104,12 +1111,6 @@ def _build_cp_step_adjust_core(window: int) -> ca.Function:
                        {"cse": True})  # fmt: skip
 
 
-#: The hold of a step without touchdown ends this long after the current time [s]: the next
-#: period (any period longer than it) either holds again or, at touchdown, ends the step
-#: (:func:`build_cp_touchdown_due`).
-_HOLD_STEP = 10.0 * TIME_EPS
-
-
 @cache
 def build_cp_touchdown_due(window: int = WINDOW) -> ca.Function:
     r"""``(x, t, contact, p) -> (due, duration)``: the contact rule of the step timing.
@@ -1121,8 +1122,10 @@ def build_cp_touchdown_due(window: int = WINDOW) -> ca.Function:
     * **early (or on time) touchdown**: the swing foot is down and
       :math:`\tau \ge T - \min(` ``contact_early_window`` :math:`, T/2)` (never in the
       first half of the step, where the foot that just lifted may still read loaded), or
-      the step is being held: the step ends now, :math:`T := \tau` (the plan advances in
-      this period);
+      the step is being held, and :math:`\tau` is not past the latest end
+      :math:`\max(T, T_n +` ``contact_max_delay``:math:`)` (a later time is a skipped
+      phase, which the host refuses): the step ends now, :math:`T := \tau` (the plan
+      advances in this period);
     * **late touchdown**: the swing foot is not down at the step's end and :math:`T` is
       below :math:`T_n +` ``contact_max_delay`` (:math:`T_n` the duration as the phase
       started): the step is held, :math:`T := \min(\tau + 10^{-8}\,s, T_n +`
@@ -1130,8 +1133,14 @@ def build_cp_touchdown_due(window: int = WINDOW) -> ca.Function:
 
     ``due`` is 1 if :math:`T` changes, ``duration`` the new :math:`T`. Times compare with
     the plan's tolerance (:data:`TIME_EPS`). The swing foot is then at its landing (the swing
-    trajectory at its end), and the adjuster is not due in a held step (:math:`\tau > T -`
-    ``adjust_lock_time`` unless that is 0).
+    trajectory at its end), and the adjuster is not due in a held step
+    (:func:`build_cp_adjust_due`: :math:`\tau < T - \max(` ``adjust_lock_time``
+    :math:`, 2 \cdot 10^{-8}\,s)` is false).
+
+    Parameters
+    ----------
+    window : int, optional
+        Plan window of the controller state.
     """
     lay = layout(window)
     x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
@@ -1145,7 +1154,10 @@ def build_cp_touchdown_due(window: int = WINDOW) -> ca.Function:
     T = rec0[_R["duration"]]
     latest = x[lay.adjust][4] + p[_P["contact_max_delay"]]
     early = ca.fmin(p[_P["contact_early_window"]], 0.5 * T)  # never in the first half
-    ends = ca.logic_and(down, ca.logic_and(tau + TIME_EPS >= T - early, tau != T))
+    # ... and never past the latest end: a time beyond it is a skipped phase, not a hold
+    ends = ca.logic_and(ca.logic_and(down, tau != T),
+                        ca.logic_and(tau + TIME_EPS >= T - early,
+                                     tau <= ca.fmax(T, latest) + TIME_EPS))  # fmt: skip
     holds = ca.logic_and(ca.logic_not(down),
                          ca.logic_and(tau + TIME_EPS >= T, T < latest))  # fmt: skip
     duration = _sel(ends, tau, _sel(holds, ca.fmin(tau + _HOLD_STEP, latest), T))
@@ -1185,6 +1197,11 @@ def build_cp_touchdown(window: int = WINDOW) -> ca.Function:
     ``x`` itself. A host with touchdown inputs calls it before :func:`build_cp_controller`
     in every period (the native and pythonfmu ``CapturePointController`` and
     :class:`cpmodel.controllers.CapturePointController` do, with ``contact_timing`` on).
+
+    Parameters
+    ----------
+    window : int, optional
+        Plan window of the controller state.
     """
     lay = layout(window)
     x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")

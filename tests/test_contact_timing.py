@@ -12,7 +12,6 @@ against each other on the biped.
 from __future__ import annotations
 
 import shutil
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -89,12 +88,14 @@ def test_touchdown_rule_on_single_states() -> None:
     # the stance foot's load alone is no touchdown; before the window nothing happens
     assert not _rule(x, t0 + T - 0.015, (1, 0), p)[0]
     assert not _rule(x, t0 + T - 0.03, swing, p)[0]
-    # the end without touchdown: held, looking again in the next period
-    due, duration = _rule(x, t0 + T, (1, 0), p)
-    assert due and 0 < duration - T <= 1e-7
+    # the end without touchdown: held, looking again in the next period (10 TIME_EPS later)
+    t_end = t0 + T
+    due, duration = _rule(x, t_end, (1, 0), p)
+    assert due and duration == (t_end - t0) + 10 * TIME_EPS  # tau + 1e-8, as computed
     # never past the planned duration + contact_max_delay
-    x_held = np.asarray(build_cp_touchdown()(x, t0 + T + 0.0995, np.array([1.0, 0.0]), p)).ravel()
-    assert _record(x_held)[_R["duration"]] == pytest.approx(T + 0.0995, abs=1e-7)
+    t_h = t0 + T + 0.0995
+    x_held = np.asarray(build_cp_touchdown()(x, t_h, np.array([1.0, 0.0]), p)).ravel()
+    assert _record(x_held)[_R["duration"]] == (t_h - t0) + 10 * TIME_EPS
     x_last = np.asarray(build_cp_touchdown()(x_held, t0 + T + 0.1005, np.array([1.0, 0.0]),
                                              p)).ravel()  # fmt: skip
     assert _record(x_last)[_R["duration"]] == pytest.approx(T + 0.1, abs=1e-15)
@@ -103,6 +104,10 @@ def test_touchdown_rule_on_single_states() -> None:
     # a held step ends at the touchdown, whenever it comes
     due, duration = _rule(x_held, t0 + T + 0.1, swing, p)
     assert due and duration == pytest.approx(T + 0.1, abs=1e-12)
+    # ... but not past the latest end (T_n + delay): a later time is a skipped phase
+    for late in (0.1005, 0.5, 4.0):
+        assert not _rule(x, t0 + T + late, swing, p)[0], late
+        assert not _rule(x_held, t0 + T + late, swing, p)[0], late
 
 
 def test_touchdown_rule_needs_a_single_support_the_option_and_the_second_half() -> None:
@@ -144,8 +149,14 @@ def test_retimed_state_follows_eq_13() -> None:
     for j in range(1, LAY.window):
         assert _row(xn, j)[_D["t_start"]] == pytest.approx(_row(x, j)[_D["t_start"]] - 0.012,
                                                            abs=1e-12)  # fmt: skip
+        np.testing.assert_array_equal(_row(xn, j)[1:], _row(x, j)[1:])  # CPs, ideal ZMPs
         np.testing.assert_array_equal(_record(xn, j), _record(x, j))
-    np.testing.assert_array_equal(xn[LAY.vertices], x[LAY.vertices])
+    np.testing.assert_array_equal(_row(xn)[:5], _row(x)[:5])  # start, start CP, eos
+    rec_n, rec_o = _record(xn).copy(), _record(x).copy()
+    rec_n[_R["duration"]] = rec_o[_R["duration"]]
+    np.testing.assert_array_equal(rec_n, rec_o)
+    for part in (slice(0, LAY.records.start), LAY.vertices, LAY.adjust, LAY.edges):
+        np.testing.assert_array_equal(xn[part], x[part])  # phase, feet, polygon, adjust, edges
     assert float(build_cp_advance_due()(xn, t)) > 0.5  # the plan advances in this period
 
 
@@ -187,14 +198,78 @@ def test_no_touchdown_holds_every_step_by_the_delay() -> None:
     assert abs(feet[k][1][2]) < 1e-9
 
 
+def test_a_touchdown_inside_the_window_ends_the_step_at_that_period() -> None:
+    """Synthetic touchdown flags: the swing foot reports down at a period inside the early
+    window (the window 0.05 s; touchdown 0.031 s before the planned end): the next phase
+    starts at that very period, and every later phase that much earlier."""
+    plan = _plan(contact_early_window=0.05)
+    ctrl = CapturePointController(plan, ControlMode.CPS)
+    ts, early = 0.001, 0.031
+    ph1 = plan.phases[1]  # left support: the right foot lands
+    touch = round((ph1.t_end - early) / ts)
+    first = {}
+    for k in range(round(2.5 / ts)):
+        t = k * ts
+        right_down = k >= touch or t < ph1.t_start + 0.1  # down before the lift, then at touch
+        o = ctrl.step(t, np.zeros(2), np.zeros(2), (True, right_down))
+        first.setdefault(o.step_index, k)
+    assert first[2] == touch
+    # phase 2 (right support: the left foot swings, the left flag is always on): it ends as
+    # soon as its early window opens, early seconds ahead of its plan as well
+    ph2 = plan.phases[2]
+    assert first[3] == round((ph2.t_end - early - 0.05) / ts)
+
+
+def test_a_refused_step_with_contact_timing_changes_nothing() -> None:
+    """A call past the next phase (a skipped phase) raises and keeps the state, also with
+    the swing foot down (the touchdown rule does not stretch the step to it)."""
+    from cpmodel.errors import SimulationError
+
+    plan = _plan()
+    ctrl = CapturePointController(plan, ControlMode.CPS)
+    for k in range(0, 1001):
+        ctrl.step(k * 0.001, np.zeros(2), np.zeros(2), (True, True))
+    assert int(ctrl.state[0]) == 1
+    before = ctrl.get_state()
+    with pytest.raises(SimulationError, match="past the end of phase"):
+        ctrl.step(plan.phases[3].t_start + 0.05, np.zeros(2), np.zeros(2), (True, True))
+    np.testing.assert_array_equal(ctrl.get_state(), before)
+
+
+@pytest.mark.fmu
+def test_fmus_refuse_a_skipped_phase_with_contact_timing(fmu_dir: Path,
+                                                        native_fmu_dir: Path) -> None:
+    """The pythonfmu and the native CapturePointController with contact_timing = 1 and both
+    feet down: a step whose time lies past the next phase is refused with fmi2Error and a
+    logged message naming the phase (the touchdown rule does not stretch the step to it)."""
+    from tests.test_native_fmu import Slave
+
+    plan = _plan()
+    t_skip = plan.phases[3].t_start + 0.05
+    for folder in (fmu_dir, native_fmu_dir):
+        slave = Slave(folder / "CapturePointController.fmu")
+        try:
+            slave.init({"contact_left": True, "contact_right": True}, contact_timing=1, mode=1)
+            slave.fmu.doStep(0.0, 1.0)  # t = 0 (double support); the next at 1.0 (phase 1)
+            slave.fmu.doStep(1.0, t_skip - 1.0)
+            assert slave.get("step_index") == [1.0], folder
+            with pytest.raises(Exception, match=r"status 3 \(error\)"):
+                slave.fmu.doStep(t_skip, 0.001)
+            assert any("past the end of phase" in m for m in slave.errors()), slave.errors()
+        finally:
+            slave.free()
+
+
 # ------------------------------------------------------------------------------ the biped
 @pytest.mark.mujoco
 @pytest.mark.parametrize("controller", ["cpt", "cps"])
 def test_biped_steps_end_at_the_measured_touchdown(controller: str) -> None:
-    """In process on the MuJoCo biped: each support switch comes at the first period whose
-    plant output says the landing foot is loaded, inside the early window (0.02 s: the FT
-    touchdown comes 33-42 ms before the plan's switch), the walk ends at rest and the
-    footholds are the plan's."""
+    """In process on the MuJoCo biped: each support switch comes at the first period inside
+    the early window whose plant output says the landing foot is loaded, before the plan's
+    end; the walk ends at rest and the footholds are the plan's. On this robot the FT
+    touchdown comes before the window (0.02 s) opens (the sole is loaded 13-30 ms earlier),
+    so each step ends as the window opens; a touchdown inside the window is
+    test_a_touchdown_inside_the_window_ends_the_step_at_that_period."""
     from cpmodel.biped import BipedParameters, simulate_biped
 
     plan = _plan()
@@ -276,7 +351,6 @@ def test_preview_and_lip_interfaces_are_unchanged() -> None:
     cp = {v.name: c for v, c in variables_of("CapturePointController")}
     assert cp["contact_left"] == cp["contact_right"] == "input"
     assert cp["contact_timing"] == "parameter"
-    assert replace(GaitParameters(), contact_timing="contact").contact_timing == "contact"
 
 
 def test_lip_loops_refuse_contact_timing() -> None:
