@@ -1030,22 +1030,36 @@ def _build_cp_step_adjust_zmp(window: int) -> ca.Function:
                        ["zmp_desired", "cp", "cp_desired", "inside"], {"cse": True})  # fmt: skip
 
 
+def _with_records(
+    lay: StateLayout, x: ca.SX, records: list[ca.SX], adjust: ca.SX, p: ca.SX
+) -> ca.SX:  # fmt: skip
+    """The state ``x`` of the same phase with new ``records`` (footholds or durations) and
+    ``adjust`` part: the derived rows and the ideal ZMP's margin recomputed, the phase's
+    polygon and edges kept (:func:`build_cp_step_adjust`, :func:`build_cp_touchdown`)."""
+    m = lay.max_vertices
+    row0 = _unpack_derived(lay, x)[0]
+    feet_start = x[lay.feet_start]
+    rows = _derive(records, feet_start, row0[_D["t_start"]], row0[1:3], p)
+    verts, nv = x[lay.vertices], x[lay.n_vertices]
+    margin = build_polygon_margin(m)(rows[0][5:7], ca.reshape(verts, 2, m), nv)
+    return ca.vertcat(x[lay.phase], feet_start, *records, *rows, verts, nv, margin, adjust,
+                      x[lay.edges])  # fmt: skip
+
+
 @cache
 def _build_cp_step_adjust_core(window: int) -> ca.Function:
     """SX part of :func:`build_cp_step_adjust` after the projection: ``(x, t, com,
     com_vel, p, zmp_ankle) -> (x_next)`` for the projected ZMP ``zmp_ankle``."""
     lay = layout(window)
-    m = lay.max_vertices
     x, t = ca.SX.sym("x", lay.size), ca.SX.sym("t")
     com, vel = ca.SX.sym("com", 2), ca.SX.sym("com_vel", 2)
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
     p_c = ca.SX.sym("zmp_ankle", 2)
     w, cp, tau, _p_d = _step_adjust_zmp_expr(lay, x, t, com, vel, p)
     records = _unpack_records(lay, x)
-    rows = _unpack_derived(lay, x)
     adj = x[lay.adjust]
     shift, landing_n, t_n, eos_n = adj[0:2], adj[2:4], adj[4], adj[5:7]
-    rec0, row0 = records[0], rows[0]
+    rec0 = records[0]
     feet_start = x[lay.feet_start]
     stance_left = rec0[_R["support"]] < 1.5
     stance = _sel(stance_left, feet_start[0:3], feet_start[3:6])
@@ -1055,7 +1069,6 @@ def _build_cp_step_adjust_core(window: int) -> ca.Function:
                                               "max_step_time")))  # fmt: skip
     weights = ca.vertcat(*(p[_P[n]] for n in ("adjust_weight_step", "adjust_weight_offset",
                                                "adjust_weight_time")))  # fmt: skip
-    verts, nv = x[lay.vertices], x[lay.n_vertices]
     # the ankle's ZMP: within the stance sole shrunk by adjust_zmp_margin (its frame)
     rel = _rot(-stance[2], p_c - stance[:2])
     margin = p[_P["adjust_zmp_margin"]]
@@ -1102,10 +1115,7 @@ def _build_cp_step_adjust_core(window: int) -> ca.Function:
         d_right = _sel(stance_left, delta, d_stance)
         new_records.append(ca.vertcat(rec[0:2], rec[2:4] + d_left, rec[4],
                                       rec[5:7] + d_right, rec[7:]))  # fmt: skip
-    new_rows = _derive(new_records, feet_start, row0[_D["t_start"]], row0[1:3], p)
-    margin = build_polygon_margin(m)(new_rows[0][5:7], ca.reshape(verts, 2, m), nv)
-    x_next = ca.vertcat(x[lay.phase], feet_start, *new_records, *new_rows, verts, nv, margin,
-                        shift + delta, adj[2:7], v1, t, x[lay.edges])  # fmt: skip
+    x_next = _with_records(lay, x, new_records, ca.vertcat(shift + delta, adj[2:7], v1, t), p)
     return ca.Function("cp_step_adjust_core", [x, t, com, vel, p, p_c], [x_next],
                        ["x", "t", "com", "com_vel", "p", "zmp_ankle"], ["x_next"],
                        {"cse": True})  # fmt: skip
@@ -1172,19 +1182,12 @@ def _build_cp_retime(window: int) -> ca.Function:
     rows (later start times, end-of-step CPs, ideal ZMPs) and its ideal ZMP's margin
     recomputed; the polygon does not change."""
     lay = layout(window)
-    m = lay.max_vertices
     x, duration = ca.SX.sym("x", lay.size), ca.SX.sym("duration")
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
     records = _unpack_records(lay, x)
-    row0 = _unpack_derived(lay, x)[0]
     rec0 = records[0]
     new_records = [ca.vertcat(rec0[0], duration, rec0[2:]), *records[1:]]
-    feet_start = x[lay.feet_start]
-    new_rows = _derive(new_records, feet_start, row0[_D["t_start"]], row0[1:3], p)
-    verts, nv = x[lay.vertices], x[lay.n_vertices]
-    margin = build_polygon_margin(m)(new_rows[0][5:7], ca.reshape(verts, 2, m), nv)
-    x_next = ca.vertcat(x[lay.phase], feet_start, *new_records, *new_rows, verts, nv, margin,
-                        x[lay.adjust], x[lay.edges])  # fmt: skip
+    x_next = _with_records(lay, x, new_records, x[lay.adjust], p)
     return ca.Function("cp_retime", [x, duration, p], [x_next], ["x", "duration", "p"],
                        ["x_next"], {"cse": True})  # fmt: skip
 
