@@ -101,6 +101,7 @@ __all__ = [
     "build_cp_period_targets",
     "build_cp_plan_advance",
     "build_cp_plan_init",
+    "build_cp_retime",
     "build_cp_state_hold",
     "build_cp_step_adjust",
     "build_cp_touchdown",
@@ -1177,10 +1178,17 @@ def build_cp_touchdown_due(window: int = WINDOW) -> ca.Function:
 
 
 @cache
-def _build_cp_retime(window: int) -> ca.Function:
+def build_cp_retime(window: int = WINDOW) -> ca.Function:
     """``(x, duration, p) -> (x_next)``: the current phase with a new duration, its derived
     rows (later start times, end-of-step CPs, ideal ZMPs) and its ideal ZMP's margin
-    recomputed; the polygon does not change."""
+    recomputed; the polygon does not change. The due branch of :func:`build_cp_touchdown`
+    (the native FMU calls it with :func:`build_cp_touchdown_due`'s duration).
+
+    Parameters
+    ----------
+    window : int, optional
+        Plan window of the controller state.
+    """
     lay = layout(window)
     x, duration = ca.SX.sym("x", lay.size), ca.SX.sym("duration")
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
@@ -1210,7 +1218,7 @@ def build_cp_touchdown(window: int = WINDOW) -> ca.Function:
     x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
     contact, p = ca.MX.sym("contact", 2), ca.MX.sym("p", len(PARAMETER_NAMES))
     due, duration = build_cp_touchdown_due(window)(x, t, contact, p)
-    x_next = ca.if_else(due, _build_cp_retime(window)(x, duration, p), x, True)
+    x_next = ca.if_else(due, build_cp_retime(window)(x, duration, p), x, True)
     return ca.Function("cp_touchdown", [x, t, contact, p], [x_next],
                        ["x", "t", "contact", "p"], ["x_next"])  # fmt: skip
 

@@ -32,7 +32,8 @@ Function                    what
 ``cp_control_output``       the period's outputs for the unchanged state
                             (:func:`cpmodel.cp_system.build_cp_control_output`)
 ``cp_touchdown_due``,       (CapturePointController, ``contact_timing`` on) the touchdown
-``cp_touchdown``            rule of the step timing, before ``cp_controller``
+``cp_retime``               rule of the step timing and, when it is due, the state with the
+                            new duration, before ``cp_controller``
                             (:func:`cpmodel.cp_system.build_cp_touchdown`)
 ``lip_plant_step``          :math:`s_{k+1} = A_d s_k + B_d u_k`
                             (:func:`cpmodel.plant.build_lip_plant_step`)
@@ -155,8 +156,8 @@ from cpmodel.cp_system import (
     build_cp_controller,
     build_cp_plan_advance,
     build_cp_plan_init,
+    build_cp_retime,
     build_cp_state_hold,
-    build_cp_touchdown,
     build_cp_touchdown_due,
     build_footstep_zmp,
     build_straight_plan_phase,
@@ -312,7 +313,7 @@ def model_functions(model: str) -> tuple[ca.Function, ...]:
             build_cp_plan_advance(), build_cp_controller(), build_cp_advance_due(),
             build_cp_state_hold(), build_cp_control_output())
     if model == "CapturePointController":  # and the touchdown rule (contact_timing)
-        return (*plan, build_cp_touchdown_due(), build_cp_touchdown())
+        return (*plan, build_cp_touchdown_due(), build_cp_retime())
     if model == "BipedPlant":  # its CasADi C is cpmodel.biped.native's cpw_biped_functions.c
         return ()
     if model == "PreviewController":

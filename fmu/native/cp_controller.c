@@ -14,9 +14,11 @@
  *                    step: cp_controller's x' is then x, and its outputs are
  *   cp_control_output (x, t, com, com_vel, p) -> outputs, which a plain period calls alone
  *                    (no copy of the state; the same numbers, tested bit for bit)
- *   cp_touchdown_due / cp_touchdown (x, t, contact, p) -> due / x': with contact_timing on,
- *                    the touchdown rule of the step timing (inputs contact_left/right), applied
- *                    before the period (CapturePointController only, not the preview model)
+ *   cp_touchdown_due (x, t, contact, p) -> (due, duration), cp_retime (x, duration, p) -> x':
+ *                    with contact_timing on, the touchdown rule of the step timing (inputs
+ *                    contact_left/right) and, when due, the state with the new duration, applied
+ *                    before the period (cp_touchdown of cpmodel.cp_system; CapturePointController
+ *                    only, not the preview model)
  * This file is FMI bookkeeping only: it validates the parameters with the code generated from
  * the parameter table (cpw_params.c), gathers the parameter vector p from the variables
  * (generated index table CPW_P_*), keeps x (the FMU's dynamic state, saved and restored with
@@ -314,7 +316,7 @@ static int compute(cpw_instance *c, double t) {
     vel[0] = c->r[VR_com_vx], vel[1] = c->r[VR_com_vy];
     x_in = m->x;
 #ifdef VR_contact_left
-    if (m->p[CPW_P_IX_contact_timing] > 0.5) { /* the touchdown rule first (cp_touchdown) */
+    if (m->p[CPW_P_IX_contact_timing] > 0.5) { /* the touchdown rule first */
         double contact[2] = {c->i[VR_contact_left] ? 1.0 : 0.0,
                              c->i[VR_contact_right] ? 1.0 : 0.0};
         double due = 0.0, duration = 0.0;
@@ -322,8 +324,8 @@ static int compute(cpw_instance *c, double t) {
         m->res[0] = &due, m->res[1] = &duration;
         cp_touchdown_due(m->arg, m->res, m->iw, m->w, 0);
         if (due != 0.0) { /* into xt: a refused step keeps x */
-            m->res[0] = m->xt;
-            cp_touchdown(m->arg, m->res, m->iw, m->w, 0);
+            m->arg[1] = &duration, m->arg[2] = m->p, m->res[0] = m->xt;
+            cp_retime(m->arg, m->res, m->iw, m->w, 0);
             x_in = m->xt;
         }
     }
