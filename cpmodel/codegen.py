@@ -124,7 +124,8 @@ def cached_library(
 #: Flags of every in-process library besides the optimisation level: ``-ffp-contract=off``
 #: as the native FMUs (``fmu.native_build.COMPILE_FLAGS``), so that a compiler that fuses
 #: multiply-adds by default (GCC on aarch64) gives the in-process paths the FMUs' numbers.
-_FLAGS: tuple[str, ...] = ("-std=c99", "-ffp-contract=off", "-shared", "-fPIC")
+_FLAGS: tuple[str, ...] = ("-std=c99", "-ffp-contract=off", "-shared", "-fPIC",
+                          "-fno-semantic-interposition")
 
 
 def compile_source(source: str, name: str, *, opt: str = "-O2") -> Path:

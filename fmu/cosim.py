@@ -287,6 +287,7 @@ def run_cosim(
     pool: InstancePool | None = None,
     columns: Sequence[str] | None = None,
     perturbation: PlantPerturbation | None = None,
+    time_steps: bool = False,
 ) -> SimulationResult:
     """Run the benchmark through the FMUs; the result has the in-process columns.
 
@@ -297,6 +298,8 @@ def run_cosim(
     ``instantiate_time``, ``initialize_time`` and ``step_time`` [s]. ``pool`` and
     ``columns`` (then the result has ``time`` and these): as :func:`build_system`.
     ``perturbation``: measurement noise and computation delay (module docstring).
+    ``time_steps``: time each ``doStep`` call (:meth:`fmu.master.CoSimulation.run`); ``meta``
+    then holds ``do_step_ns``, instance name -> the calls' durations [ns].
     """
     ts = _check_plant(plant, plant_name, plan)
     sim = build_system(controller, fmu_dir, plan=plan, plant=plant, push=push,
@@ -306,7 +309,7 @@ def run_cosim(
         _perturb(sim, perturbation, round((plan.duration + extra_time) / ts) + 1)
     wall = time.perf_counter()
     try:
-        res = sim.run(plan.duration + extra_time, progress=progress)
+        res = sim.run(plan.duration + extra_time, progress=progress, time_steps=time_steps)
     finally:
         sim.close()
     wall = time.perf_counter() - wall
@@ -318,6 +321,8 @@ def run_cosim(
                                "instantiate_time": res.meta.get("instantiate_time"),
                                "initialize_time": res.meta.get("initialize_time"),
                                "step_time": res.meta.get("step_time")}  # fmt: skip
+    if time_steps:
+        meta["do_step_ns"] = res.meta["do_step_ns"]
     if plant_name == "biped":
         cols["fallen"] = np.round(cols["fallen"]).astype(int)  # recorded whatever ``columns``
         fall = np.flatnonzero(cols["fallen"])

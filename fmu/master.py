@@ -449,7 +449,8 @@ class CoSimResult:
 
     ``meta``: ``loop`` ("compiled" or "python"), ``instantiate_time`` (instantiation, or the
     reset of pooled instances), ``initialize_time`` (that and the initialization) and
-    ``step_time`` (the stepping loop) [s].
+    ``step_time`` (the stepping loop) [s]; with ``run(time_steps=True)`` also
+    ``do_step_ns``, instance name -> each doStep call's duration [ns].
     """
 
     columns: dict[str, np.ndarray]
@@ -695,7 +696,8 @@ class CoSimulation:
             inst.exit_initialization()
 
     def run(
-        self, stop_time: float, *, progress: bool = False, loop: Loop = "auto"
+        self, stop_time: float, *, progress: bool = False, loop: Loop = "auto",
+        time_steps: bool = False,
     ) -> CoSimResult:
         """Initialise, step to ``stop_time`` and return the recording (then free the FMUs).
 
@@ -713,6 +715,11 @@ class CoSimulation:
             function pointers directly, with driven inputs sampled beforehand (they are
             functions of time only); ``"auto"`` takes the compiled loop when a C compiler is
             available. Both give identical results (tested).
+        time_steps : bool
+            Time every ``doStep`` call of every instance (the compiled loop, ``CLOCK_MONOTONIC``
+            around the call alone): ``meta["do_step_ns"]`` of the result is then a dict of
+            instance name -> the calls' durations [ns], one per macro step. Needs the
+            compiled loop.
         """
         if loop not in ("auto", "python", "compiled"):
             raise InvalidParameterError("loop", loop, "'auto', 'python' or 'compiled'")
@@ -721,6 +728,10 @@ class CoSimulation:
         n = round(stop_time / self.step_size) + 1
         h = self.step_size
         use_c = loop == "compiled" or (loop == "auto" and have_compiler())
+        if time_steps and not use_c:
+            raise InvalidParameterError("time_steps", time_steps,
+                                        "False with the Python loop (timing needs the compiled "
+                                        "loop and a C compiler)")  # fmt: skip
         try:
             t0 = time.perf_counter()
             self.timing = {}
@@ -730,8 +741,11 @@ class CoSimulation:
             if use_c:
                 self.timing["initialize_time"] = time.perf_counter() - t0
                 t0 = time.perf_counter()
-                data = self._compiled_loop().run(self, n, h, inits)
+                step_ns = np.zeros((len(self.instances), n)) if time_steps else None
+                data = self._compiled_loop().run(self, n, h, inits, step_ns)
                 self.timing["step_time"] = time.perf_counter() - t0
+                if step_ns is not None:
+                    self.timing["do_step_ns"] = dict(zip(self.instances, step_ns, strict=True))
                 return self._result(data, n, h, "compiled")
             plan = _SteppingPlan(self)
             plan.prepare_perturbations(self, n, inits)
@@ -1275,9 +1289,12 @@ class _CompiledLoop:
         return ctypes.cast(buf, ctypes.c_void_p).value  # type: ignore[return-value]
 
     def run(self, sim: CoSimulation, n: int, h: float,
-            inits: dict[tuple[str, str], float] | None = None) -> np.ndarray:  # fmt: skip
+            inits: dict[tuple[str, str], float] | None = None,
+            step_ns: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
         """Step ``sim`` (the system this loop was marshalled from, initialized) ``n`` times;
-        ``inits``: the perturbed inputs' initial values (:meth:`CoSimulation.perturb`)."""
+        ``inits``: the perturbed inputs' initial values (:meth:`CoSimulation.perturb`);
+        ``step_ns``: an (instances, n) C-contiguous array that receives each doStep call's
+        duration [ns], or None (no timing)."""
         times = np.arange(n) * h
         n_base = len(sim.drivers) + len(self.constant_keys)
         n_drv = n_base + len(self.offset_keys)
@@ -1309,6 +1326,7 @@ class _CompiledLoop:
             ctypes.c_int(len(sim.recorded)),
             *(a.ctypes.data_as(p_i) for a in self.rec),
             data.ctypes.data_as(p_d), ctypes.byref(pert), err.ctypes.data_as(p_i),
+            None if step_ns is None else step_ns.ctypes.data_as(p_d),
         )  # fmt: skip
         if rc != 0:
             step, i, call, status = (int(x) for x in err)

@@ -491,3 +491,31 @@ def test_run_cosim_columns_must_be_result_columns(native_fmu_dir: Path) -> None:
     with pytest.raises(InvalidParameterError, match=r"columns.*cp_ref_x.*'cp_err'"):
         run_cosim("cpt", native_fmu_dir, plan=default_gait(n_steps=1),
                   plant=LipPlantParameters(), columns=["cp_x", "cp_err"])  # fmt: skip
+
+
+def test_timing_needs_the_compiled_loop(sim: CoSimulation) -> None:
+    with pytest.raises(InvalidParameterError,
+                       match=r"`time_steps` must be False with the Python loop.*got True"):
+        sim.run(0.1, loop="python", time_steps=True)
+    assert all(inst._slave is None for inst in sim.instances.values())  # nothing started
+
+
+@pytest.mark.fmu
+@pytest.mark.skipif(not have_compiler(), reason="the compiled loop needs a C compiler")
+def test_timed_steps_record_every_do_step_and_change_nothing(native_fmu_dir: Path) -> None:
+    """``time_steps``: one duration per macro step and instance, each a positive, finite
+    time, and the run's columns bit for bit those of the untimed run."""
+    from cpmodel.plant import LipPlantParameters
+    from fmu.cosim import run_cosim
+
+    plan = default_gait(n_steps=1)
+    runs = [run_cosim("cpt", native_fmu_dir, plan=plan, plant=LipPlantParameters(),
+                      time_steps=timed) for timed in (False, True)]  # fmt: skip
+    assert "do_step_ns" not in runs[0].meta
+    ns = runs[1].meta["do_step_ns"]
+    assert set(ns) == {"controller", "plant"}
+    for name, each in ns.items():
+        assert each.shape == (len(runs[1].time),), name
+        assert np.all(np.isfinite(each)) and np.all(each > 0.0), name
+    for col in runs[0].columns:
+        np.testing.assert_array_equal(runs[0].columns[col], runs[1].columns[col], err_msg=col)

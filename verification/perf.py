@@ -86,6 +86,7 @@ from cpmodel.cp_system import (
 )
 from cpmodel.fast import BufferedFunction
 from cpmodel.gait import (
+    GaitParameters,
     GaitPlan,
     controller_parameter_values,
     default_gait,
@@ -381,6 +382,7 @@ def run_perf(out_dir: str | Path, *, quick: bool = False, verbose: bool = True) 
     rows += period_rows(repeat)
     rows += walk_rows(repeat)
     rows += controller_step_rows(repeat)
+    rows += fmu_step_rows(native, repeat)
     rows.append(_machine_row("at the end"))
     _write(out, rows)
     if verbose:
@@ -803,6 +805,52 @@ def walk_rows(repeat: int = 5) -> list[PerfRow]:
 
 
 _NATIVE = "native controller model per fmi2DoStep (cp_controller, generated C, per period)"
+_FMU_STEP = ("native CapturePointController.fmu, fmi2DoStep in the compiled master "
+             "(each call timed)")
+
+
+def fmu_step_rows(native_dir: Path, repeat: int = 5) -> list[PerfRow]:
+    """Every ``fmi2DoStep`` of the native ``CapturePointController.fmu`` timed on its own
+    (``CoSimulation.run(time_steps=True)``: ``CLOCK_MONOTONIC`` around the call in the
+    compiled master), against the native ``LipPlant`` and ``BipedPlant``: the benchmark walk
+    and walks with ``step_adjustment`` = 2 and a push (0.1 s; 150 N on the LIP, 50 N on the
+    biped, which it survives), CPT and CPS. Each call's time is the minimum over ``repeat``
+    identical runs (deterministic: the same calls with the same inputs), so a preempted call
+    does not count; the row gives the median and the worst call (issue 10's target:
+    <= 10 µs). Unlike :func:`controller_step_rows` this is the FMU's own call, with its
+    bookkeeping, in a master loop whose plant runs between the calls."""
+    from cpmodel.biped import BipedParameters, biped_gait
+    from fmu.cosim import run_cosim
+
+    lip_push = PushProfile((150.0, 40.0), 2.1, 0.1)
+    rows = []
+    for plant_name, push in (("lip", lip_push), ("biped", PushProfile((50.0, 0.0), 2.0, 0.1))):
+        for mode in ("cpt", "cps"):
+            for adjusted in (False, True):
+                gait = GaitParameters(step_adjustment="timing" if adjusted else "fixed")
+                plan = GaitPlan.from_parameters(biped_gait(gait) if plant_name == "biped"
+                                                else gait)  # fmt: skip
+                plant: LipPlantParameters | BipedParameters = (
+                    BipedParameters.for_plan(plan) if plant_name == "biped"
+                    else LipPlantParameters())  # fmt: skip
+                best = None
+                for _ in range(repeat):
+                    res = run_cosim(mode, native_dir, plan=plan, plant=plant,
+                                    push=push if adjusted else None, plant_name=plant_name,
+                                    time_steps=True)  # fmt: skip
+                    each = np.asarray(res.meta["do_step_ns"]["controller"])  # type: ignore[index]
+                    best = each if best is None else np.minimum(best, each)
+                assert best is not None
+                k = int(np.argmax(best))
+                what = (f"step_adjustment 2, {push.force[0]:.0f} N push" if adjusted
+                        else "benchmark walk")  # fmt: skip
+                label = f"{mode.upper()} + {'BipedPlant' if plant_name == 'biped' else 'LipPlant'}"
+                rows.append(PerfRow(_FMU_STEP, f"{label}, {what}: median call",
+                                    float(np.median(best)) / 1e3))  # fmt: skip
+                rows.append(PerfRow(_FMU_STEP, f"{label}, {what}: worst call", best[k] / 1e3,
+                                    note=f"at t = {res.time[k]:.3f} s; next worst "
+                                         f"{np.sort(best)[-2] / 1e3:.2f} µs"))  # fmt: skip
+    return rows
 
 
 def controller_step_rows(repeat: int = 5) -> list[PerfRow]:

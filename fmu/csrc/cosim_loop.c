@@ -23,9 +23,15 @@
  * with their FMI 3.0 signatures (nValues, the doStep out-arguments); its Boolean values pass
  * through a byte buffer (fmi3Boolean is a C bool), the caches hold every Integer and Boolean
  * as int whatever the version. Both versions number their statuses alike (OK 0 .. Error 3).
+ *
+ * Timing (fmu/master.py CoSimulation.run(time_steps=True)): if step_ns is not NULL, each
+ * doStep call is timed with CLOCK_MONOTONIC and its duration [ns] written to
+ * step_ns[i * n_steps + k] (instance i, step k); nothing else is timed.
  */
+#define _POSIX_C_SOURCE 199309L /* clock_gettime */
 #include <stdbool.h>
 #include <stddef.h>
+#include <time.h>
 
 typedef int (*do_step_t)(void *, double, double, int);
 typedef int (*get_real_t)(void *, const unsigned *, size_t, double *);
@@ -178,12 +184,26 @@ static void record(cs_inst *all, int n_rec, const int *ri, const int *rt, const 
     }
 }
 
+/* doStep of instance i at step k, timed into step_ns if it is not NULL (see the top) */
+static int timed_step(cs_inst *all, int i, int k, double t, double h, double *step_ns,
+                      int n_steps) {
+    struct timespec a, b;
+    int s;
+    if (!step_ns) return do_step(&all[i], t, h);
+    clock_gettime(CLOCK_MONOTONIC, &a);
+    s = do_step(&all[i], t, h);
+    clock_gettime(CLOCK_MONOTONIC, &b);
+    step_ns[(size_t)i * (size_t)n_steps + (size_t)k] =
+        1e9 * (double)(b.tv_sec - a.tv_sec) + (double)(b.tv_nsec - a.tv_nsec);
+    return s;
+}
+
 #define FAIL(k, i, call, s) do { err[0] = (k); err[1] = (i); err[2] = (call); err[3] = (s); return 1; } while (0)
 
 int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
               const double *drivers, int n_drv, int n_rec, const int *rec_inst,
               const int *rec_type, const int *rec_kind, const int *rec_pos, double *data,
-              const cs_pert *pert, int *err) {
+              const cs_pert *pert, int *err, double *step_ns) {
     int s;
     for (int i = 0; i < n_inst; ++i)
         if ((s = get_outputs(&inst[i])) > 1) FAIL(-1, i, C_GET, s);
@@ -202,7 +222,8 @@ int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
                     record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row,
                            (size_t)n_steps);
                 for (int i = 0; i < n_inst; ++i)
-                    if (inst[i].role == pass && (s = do_step(&inst[i], t, h)) > 1)
+                    if (inst[i].role == pass &&
+                        (s = timed_step(inst, i, k, t, h, step_ns, n_steps)) > 1)
                         FAIL(k, i, C_DOSTEP, s);
                 for (int i = 0; i < n_inst; ++i)
                     if (inst[i].role == pass && (s = get_outputs(&inst[i])) > 1)
@@ -213,7 +234,7 @@ int cosim_run(cs_inst *inst, int n_inst, int n_steps, double h, int jacobi,
                 if ((s = set_inputs(inst, i, drv, pert, k)) > 1) FAIL(k, i, C_SET, s);
             record(inst, n_rec, rec_inst, rec_type, rec_kind, rec_pos, drv, row, (size_t)n_steps);
             for (int i = 0; i < n_inst; ++i)
-                if ((s = do_step(&inst[i], t, h)) > 1) FAIL(k, i, C_DOSTEP, s);
+                if ((s = timed_step(inst, i, k, t, h, step_ns, n_steps)) > 1) FAIL(k, i, C_DOSTEP, s);
             for (int i = 0; i < n_inst; ++i)
                 if ((s = get_outputs(&inst[i])) > 1) FAIL(k, i, C_GET, s);
         }
