@@ -626,70 +626,97 @@ def build_footstep_zmp() -> ca.Function:
                        ["zmp"])  # fmt: skip
 
 
-def _derive(
-    records: list[ca.SX], feet_start: ca.SX, t_start0: ca.SX, cp_start0: ca.SX, p: ca.SX
-) -> list[ca.SX]:
-    """Derived rows (t_start, cp_start, eos, zmp) of a window of records."""
+def _midpoint(feet: ca.SX) -> ca.SX:
+    """The midpoint of the feet (left x, y, yaw, right x, y, yaw)."""
+    return 0.5 * (feet[0:2] + feet[3:5])
+
+
+def _eos_rule(records: list[ca.SX], j: int, nxt_eos: ca.SX | None, p: ca.SX) -> ca.SX:
+    """The end-of-step CP of phase ``j`` of a window of ``records``, given that of phase
+    ``j + 1`` (``nxt_eos``; None for the window's last phase): the offset point or the
+    recursion (``eos_method``), the midpoint of the feet before a double support or at the
+    end. It depends on records ``j`` and ``j + 1`` only (and, by the recursion, on
+    ``nxt_eos``)."""
     w = _omega(p)
     n = len(records)
     recursion = p[_P["eos_method"]] > 0.5
-    feet_end = [r[2:8] for r in records]
-    feet_begin = [feet_start, *feet_end[:-1]]
-    cp_solution, ideal = build_cp_solution(), build_ideal_zmp()
+    rec = records[j]
+    feet_end = rec[2:8]
+    final = rec[_R["final"]] > 0.5
+    rest = _midpoint(feet_end)
+    if j + 1 < n:
+        # phase j + 1 starts on the feet phase j ends on
+        nrec = records[j + 1]
+        next_double = nrec[_R["support"]] < 0.5
+        is_left = nrec[_R["support"]] < 1.5
+        foot = _sel(is_left, feet_end[0:3], feet_end[3:6])
+        next_T = nrec[_R["duration"]]
+        next_mid = _midpoint(nrec[2:8])
+    else:
+        # successor outside the window: a single support on the foot that just landed
+        # (the one not in support during phase j), its end-of-step CP at its anchor
+        lands_left = rec[_R["support"]] > 1.5
+        foot = _sel(lands_left, feet_end[0:3], feet_end[3:6])
+        is_left = lands_left
+        next_double = ca.SX(0.0)
+        next_T = ca.SX(0.0)
+        next_mid = rest
+    offset_pt = _offset_point(foot, is_left, p[_P["cp_offset_forward"]],
+                              p[_P["cp_offset_inward"]])  # fmt: skip
+    anchor = _offset_point(foot, is_left, p[_P["zmp_anchor_forward"]],
+                           p[_P["zmp_anchor_inward"]])  # fmt: skip
+    backward = anchor if nxt_eos is None else build_cp_solution()(nxt_eos, anchor, w, -next_T)
+    e_j = _sel(recursion, backward, offset_pt)
+    e_j = _sel(next_double, next_mid, e_j)
+    return _sel(final, rest, e_j)
 
-    def midpoint(feet: ca.SX) -> ca.SX:
-        return 0.5 * (feet[0:2] + feet[3:5])
 
-    def stance(feet: ca.SX, support: ca.SX) -> tuple[ca.SX, ca.SX]:
-        """The stance foot (x, y, yaw) of a single-support phase and 'is left'."""
-        is_left = support < 1.5
-        return _sel(is_left, feet[0:3], feet[3:6]), is_left
+def _row_rule(rec: ca.SX, t: ca.SX, c0: ca.SX, eos: ca.SX, p: ca.SX) -> ca.SX:
+    """The derived row (t_start, cp_start, eos, zmp) of a phase ``rec`` that starts at ``t``
+    with the CP ``c0`` and ends with ``eos``: the ideal ZMP of eq. (13); a final phase
+    rests at the midpoint of its feet."""
+    final = rec[_R["final"]] > 0.5
+    mid = _midpoint(rec[2:8])
+    c0 = _sel(final, mid, c0)
+    zmp = _sel(final, mid, build_ideal_zmp()(c0, eos, _omega(p), rec[_R["duration"]]))
+    return ca.vertcat(t, c0, eos, zmp)
 
+
+def _derive(
+    records: list[ca.SX], t_start0: ca.SX, cp_start0: ca.SX, p: ca.SX
+) -> list[ca.SX]:
+    """Derived rows (t_start, cp_start, eos, zmp) of a window of records: the end-of-step
+    CPs backwards (:func:`_eos_rule`), then the rows forwards (:func:`_row_rule`), each
+    phase starting with the CP its predecessor ends with."""
+    n = len(records)
     eos: list[ca.SX] = [ca.SX.zeros(2)] * n
     nxt_eos = None
     for j in range(n - 1, -1, -1):
-        rec = records[j]
-        final = rec[_R["final"]] > 0.5
-        rest = midpoint(feet_end[j])
-        if j + 1 < n:
-            nrec = records[j + 1]
-            next_double = nrec[_R["support"]] < 0.5
-            foot, is_left = stance(feet_begin[j + 1], nrec[_R["support"]])
-            next_T = nrec[_R["duration"]]
-            next_mid = midpoint(feet_end[j + 1])
-        else:
-            # successor outside the window: a single support on the foot that just landed
-            # (the one not in support during phase j), its end-of-step CP at its anchor
-            lands_left = rec[_R["support"]] > 1.5
-            foot = _sel(lands_left, feet_end[j][0:3], feet_end[j][3:6])
-            is_left = lands_left
-            next_double = ca.SX(0.0)
-            next_T = ca.SX(0.0)
-            next_mid = rest
-        offset_pt = _offset_point(foot, is_left, p[_P["cp_offset_forward"]],
-                                  p[_P["cp_offset_inward"]])  # fmt: skip
-        anchor = _offset_point(foot, is_left, p[_P["zmp_anchor_forward"]],
-                               p[_P["zmp_anchor_inward"]])  # fmt: skip
-        if nxt_eos is None:
-            backward = anchor
-        else:
-            backward = cp_solution(nxt_eos, anchor, w, -next_T)
-        e_j = _sel(recursion, backward, offset_pt)
-        e_j = _sel(next_double, next_mid, e_j)
-        e_j = _sel(final, rest, e_j)
-        eos[j] = e_j
-        nxt_eos = e_j
+        eos[j] = nxt_eos = _eos_rule(records, j, nxt_eos, p)
     rows = []
     t = t_start0
     for j in range(n):
-        rec = records[j]
-        final = rec[_R["final"]] > 0.5
-        c0 = cp_start0 if j == 0 else eos[j - 1]
-        c0 = _sel(final, midpoint(feet_end[j]), c0)
-        zmp = _sel(final, midpoint(feet_end[j]), ideal(c0, eos[j], w, rec[_R["duration"]]))
-        rows.append(ca.vertcat(t, c0, eos[j], zmp))
-        t = t + rec[_R["duration"]]
+        rows.append(_row_rule(records[j], t, cp_start0 if j == 0 else eos[j - 1], eos[j], p))
+        t = t + records[j][_R["duration"]]
     return rows
+
+
+def _derive_shifted(records: list[ca.SX], old_rows: list[ca.SX], p: ca.SX) -> list[ca.SX]:
+    """:func:`_derive` of the window shifted by one phase (``records``: the new window,
+    ``old_rows``: the rows of the old one) for ``eos_method`` "offset": the end-of-step CP
+    of a phase then depends on its record and its successor's only (:func:`_eos_rule`), so
+    the new rows 0 .. W - 3 are the old rows 1 .. W - 2 (the same records, the same start
+    times by the same sums, the same start CPs) and only the last two are computed. The
+    same numbers as :func:`_derive` (tested bit for bit); not for the recursion, whose
+    end-of-step CPs all depend on the phase that enters."""
+    n = len(records)
+    e_last = _eos_rule(records, n - 1, None, p)
+    e_prev = _eos_rule(records, n - 2, e_last, p)
+    t_prev = old_rows[n - 1][_D["t_start"]]
+    c_prev = old_rows[n - 2][_D["eos_x"] : _D["eos_y"] + 1]
+    row_prev = _row_rule(records[n - 2], t_prev, c_prev, e_prev, p)
+    t_last = t_prev + records[n - 2][_R["duration"]]
+    return [*old_rows[1 : n - 1], row_prev, _row_rule(records[n - 1], t_last, e_prev, e_last, p)]
 
 
 def _landing(record: ca.SX) -> ca.SX:
@@ -699,14 +726,13 @@ def _landing(record: ca.SX) -> ca.SX:
 
 
 def _pack(
-    lay: StateLayout, k: ca.SX, feet_start: ca.SX, records: list[ca.SX], p: ca.SX,
-    t_start0: ca.SX, cp_start0: ca.SX, shift: ca.SX,
+    lay: StateLayout, k: ca.SX, feet_start: ca.SX, records: list[ca.SX], rows: list[ca.SX],
+    shift: ca.SX,
 ) -> tuple[ca.SX, ca.SX]:  # fmt: skip
     """The state's parts before and after its polygon (:func:`_with_polygon` adds it)."""
-    rows = _derive(records, feet_start, t_start0, cp_start0, p)
     rec0 = records[0]
     nominal = ca.vertcat(shift, _landing(rec0), rec0[_R["duration"]], rows[0][3:5],
-                         ca.SX.zeros(2), t_start0)
+                         ca.SX.zeros(2), rows[0][_D["t_start"]])  # fmt: skip
     return ca.vertcat(k, feet_start, *records, *rows), nominal
 
 
@@ -759,8 +785,8 @@ def _build_cp_plan_init_core(window: int) -> ca.Function:
     records = [rec_in[j * _NR : (j + 1) * _NR] for j in range(window)]
     feet_start = records[0][2:8]
     cp0 = 0.5 * (feet_start[0:2] + feet_start[3:5])
-    head, nominal = _pack(lay, ca.SX(0.0), feet_start, records, p, ca.SX(0.0), cp0,
-                          ca.SX.zeros(2))  # fmt: skip
+    rows = _derive(records, ca.SX(0.0), cp0, p)
+    head, nominal = _pack(lay, ca.SX(0.0), feet_start, records, rows, ca.SX.zeros(2))
     return ca.Function("cp_plan_init_core", [rec_in, p], [head, nominal], ["records", "p"],
                        ["head", "nominal"], {"cse": True})  # fmt: skip
 
@@ -782,9 +808,10 @@ def build_cp_plan_init(window: int = WINDOW) -> ca.Function:
 
 
 @cache
-def _build_cp_plan_advance_core(window: int) -> ca.Function:
+def _build_cp_plan_advance_core(window: int, shifted: bool) -> ca.Function:
     """SX part of :func:`build_cp_plan_advance`: the next state's parts before and after its
-    polygon (:func:`_with_polygon` adds it)."""
+    polygon (:func:`_with_polygon` adds it); ``shifted``: the derived rows by
+    :func:`_derive_shifted` (``eos_method`` "offset" only), else by :func:`_derive`."""
     lay = layout(window)
     x, p = ca.SX.sym("x", lay.size), ca.SX.sym("p", len(PARAMETER_NAMES))
     incoming = ca.SX.sym("next_record", _NR)
@@ -798,11 +825,15 @@ def _build_cp_plan_advance_core(window: int) -> ca.Function:
                        incoming[7:])  # fmt: skip
     new_records = [*records[1:], _sel(adjusting, moved, incoming)]
     feet_start = records[0][2:8]
-    t_next = rows[0][_D["t_start"]] + records[0][_R["duration"]]
-    cp_next = rows[0][3:5]
-    head, nominal = _pack(lay, k + 1.0, feet_start, new_records, p, t_next, cp_next, shift)
-    return ca.Function("cp_plan_advance_core", [x, incoming, p], [head, nominal],
-                       ["x", "next_record", "p"], ["head", "nominal"], {"cse": True})  # fmt: skip
+    if shifted:
+        new_rows = _derive_shifted(new_records, rows, p)
+    else:
+        t_next = rows[0][_D["t_start"]] + records[0][_R["duration"]]
+        new_rows = _derive(new_records, t_next, rows[0][3:5], p)
+    head, nominal = _pack(lay, k + 1.0, feet_start, new_records, new_rows, shift)
+    name = "cp_plan_advance_shifted" if shifted else "cp_plan_advance_core"
+    return ca.Function(name, [x, incoming, p], [head, nominal], ["x", "next_record", "p"],
+                       ["head", "nominal"], {"cse": True})  # fmt: skip
 
 
 @cache
@@ -812,12 +843,18 @@ def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
     ``next_record`` (row :func:`plan_row_index` of the plan table) enters at the end; the
     start time of the new phase is the old one plus its duration, its start CP the old
     end-of-step CP; the derived rows, the polygon, the ZMP margin and the polygon's edges
-    are recomputed.
+    are recomputed. With ``eos_method`` "offset" (the default) the rows of the phases that
+    stay in the window are those of the old state and only the last two are computed
+    (:func:`_derive_shifted`, a short-circuit branch): the same numbers.
     """
     lay = layout(window)
     x, p = ca.MX.sym("x", lay.size), ca.MX.sym("p", len(PARAMETER_NAMES))
     incoming = ca.MX.sym("next_record", _NR)
-    x_next = _with_polygon(lay, *_build_cp_plan_advance_core(window)(x, incoming, p), p)
+    n_head = lay.derived.stop
+    parts = [ca.vertcat(*_build_cp_plan_advance_core(window, shifted)(x, incoming, p))
+             for shifted in (False, True)]  # fmt: skip
+    both = ca.if_else(p[_P["eos_method"]] > 0.5, parts[0], parts[1], True)
+    x_next = _with_polygon(lay, both[:n_head], both[n_head:], p)
     return ca.Function("cp_plan_advance", [x, incoming, p], [x_next],
                        ["x", "next_record", "p"], ["x_next"])  # fmt: skip
 
@@ -1040,7 +1077,7 @@ def _with_records(
     m = lay.max_vertices
     row0 = _unpack_derived(lay, x)[0]
     feet_start = x[lay.feet_start]
-    rows = _derive(records, feet_start, row0[_D["t_start"]], row0[1:3], p)
+    rows = _derive(records, row0[_D["t_start"]], row0[1:3], p)
     verts, nv = x[lay.vertices], x[lay.n_vertices]
     margin = build_polygon_margin(m)(rows[0][5:7], ca.reshape(verts, 2, m), nv)
     return ca.vertcat(x[lay.phase], feet_start, *records, *rows, verts, nv, margin, adjust,
