@@ -338,74 +338,168 @@ def build_cp_controller_step(max_vertices: int = MAX_VERTICES) -> ca.Function:
 
 
 # ------------------------------------------------------------------------------- geometry
-def _double_support_polygon(pts: list[ca.SX], m: int) -> tuple[ca.SX, ca.SX]:
-    """``(vertices (2, m), n_vertices)`` of the hull of the soles' corners ``pts`` by gift
-    wrapping (:func:`build_support_polygon`)."""
-    X = [q[0] for q in pts]
-    Y = [q[1] for q in pts]
+def _hull_tolerances(X: list[ca.SX], Y: list[ca.SX]) -> tuple[ca.SX, ca.SX]:
+    """``(tol, dup_tol2)`` of the hull of the corners ``X``, ``Y``: the collinearity
+    tolerance of a cross product and the squared distance under which corners coincide
+    (:func:`build_support_polygon`)."""
     scale = ca.fmax(1.0, ca.mmax(ca.fabs(ca.vertcat(*X, *Y))))
-    tol = _POLY_EPS * scale * scale
-    dup_tol2 = (_POLY_EPS * scale) ** 2
+    return _POLY_EPS * scale * scale, (_POLY_EPS * scale) ** 2
 
-    def dist2(ax: ca.SX, ay: ca.SX, bx: ca.SX, by: ca.SX) -> ca.SX:
-        dx, dy = bx - ax, by - ay
-        return dx * dx + dy * dy
 
-    def wrap(cx: ca.SX, cy: ca.SX) -> tuple[ca.SX, ca.SX]:
-        """The next vertex b from c: no corner strictly right of c -> b, the farthest of
-        those collinear with it (b starts at c itself, which the first corner apart from c
-        replaces: collinear with c -> c and farther)."""
-        bx, by = cx, cy
-        for j in range(len(pts)):
-            dx, dy = X[j] - cx, Y[j] - cy
-            dj = dx * dx + dy * dy
-            ex, ey = bx - cx, by - cy
-            cross = ex * dy - ey * dx  # < 0: corner j right of c -> b
-            farther = ca.logic_and(dj > ex * ex + ey * ey,
-                                   dist2(bx, by, X[j], Y[j]) > dup_tol2)  # fmt: skip
-            better = ca.logic_or(cross < -tol, ca.logic_and(ca.fabs(cross) <= tol, farther))
-            take = ca.logic_and(dj > dup_tol2, better)
-            bx, by = _sel(take, X[j], bx), _sel(take, Y[j], by)
-        return bx, by
+def _dist2(ax: ca.SX, ay: ca.SX, bx: ca.SX, by: ca.SX) -> ca.SX:
+    dx, dy = bx - ax, by - ay
+    return dx * dx + dy * dy
 
-    # the lexicographically smallest corner, then the lowest-index corner coinciding with
-    # it (a duplicate counts once, by its lowest index): on the hull, but within the
-    # tolerance it may lie on an edge (feet side by side, x apart by rounding), so the wrap
-    # starts at the vertex after it, which is one, and closes there
+
+def _hull_wrap(
+    X: list[ca.SX], Y: list[ca.SX], cx: ca.SX, cy: ca.SX, tol: ca.SX, dup_tol2: ca.SX
+) -> tuple[ca.SX, ca.SX]:
+    """The next vertex b of the wrap from c: no corner strictly right of c -> b, the
+    farthest of those collinear with it (b starts at c itself, which the first corner apart
+    from c replaces: collinear with c -> c and farther)."""
+    bx, by = cx, cy
+    for j in range(len(X)):
+        dx, dy = X[j] - cx, Y[j] - cy
+        dj = dx * dx + dy * dy
+        ex, ey = bx - cx, by - cy
+        cross = ex * dy - ey * dx  # < 0: corner j right of c -> b
+        farther = ca.logic_and(dj > ex * ex + ey * ey,
+                               _dist2(bx, by, X[j], Y[j]) > dup_tol2)  # fmt: skip
+        better = ca.logic_or(cross < -tol, ca.logic_and(ca.fabs(cross) <= tol, farther))
+        take = ca.logic_and(dj > dup_tol2, better)
+        bx, by = _sel(take, X[j], bx), _sel(take, Y[j], by)
+    return bx, by
+
+
+def _hull_first(
+    X: list[ca.SX], Y: list[ca.SX], tol: ca.SX, dup_tol2: ca.SX
+) -> tuple[ca.SX, ca.SX]:
+    """The wrap's first vertex: the one after the lexicographically smallest corner (the
+    lowest-index corner coinciding with it: a duplicate counts once, by its lowest index).
+    That corner is on the hull, but within the tolerance it may lie on an edge (feet side by
+    side, x apart by rounding), so the wrap starts at the vertex after it, which is one, and
+    closes there."""
     sx, sy = X[0], Y[0]
-    for j in range(1, len(pts)):
+    for j in range(1, len(X)):
         less = ca.logic_or(X[j] < sx, ca.logic_and(X[j] == sx, Y[j] < sy))
         sx, sy = _sel(less, X[j], sx), _sel(less, Y[j], sy)
-    for j in range(len(pts) - 1, -1, -1):
-        same = dist2(sx, sy, X[j], Y[j]) <= dup_tol2
+    for j in range(len(X) - 1, -1, -1):
+        same = _dist2(sx, sy, X[j], Y[j]) <= dup_tol2
         sx, sy = _sel(same, X[j], sx), _sel(same, Y[j], sy)
-    vx, vy = wrap(sx, sy)
-    walk = [(vx, vy)]
-    cx, cy = vx, vy
-    count, done = ca.SX(1.0), ca.SX(0.0)
-    for _step in range(1, m):
-        bx, by = wrap(cx, cy)
-        closed = ca.logic_or(done, ca.logic_and(bx == vx, by == vy))
-        cx, cy = _sel(closed, cx, bx), _sel(closed, cy, by)
-        count = count + ca.if_else(closed, 0.0, 1.0)
-        done = closed
-        walk.append((cx, cy))
-    # from the lexicographically smallest vertex, padded with the last one: slot k is walk
-    # vertex (min(k, count - 1) + r) mod count, r the smallest one's position (copies)
+    return _hull_wrap(X, Y, sx, sy, tol, dup_tol2)
+
+
+def _hull_step(
+    X: list[ca.SX], Y: list[ca.SX], first: tuple[ca.SX, ca.SX], tol: ca.SX, dup_tol2: ca.SX,
+    walk: tuple[ca.SX, ca.SX, ca.SX, ca.SX],
+) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:  # fmt: skip
+    """One wrapping step: ``walk`` = (current vertex x, y, vertices so far, closed) ->
+    the next; once the wrap is back at the ``first`` vertex it stays (closed)."""
+    cx, cy, count, done = walk
+    bx, by = _hull_wrap(X, Y, cx, cy, tol, dup_tol2)
+    closed = ca.logic_or(done, ca.logic_and(bx == first[0], by == first[1]))
+    return (_sel(closed, cx, bx), _sel(closed, cy, by), count + ca.if_else(closed, 0.0, 1.0),
+            closed)  # fmt: skip
+
+
+def _hull_rotation(walk: list[tuple[ca.SX, ca.SX]], count: ca.SX) -> ca.SX:
+    """Position ``r`` of the lexicographically smallest of the ``count`` walk vertices."""
     r, rx, ry = ca.SX(0.0), walk[0][0], walk[0][1]
-    for j in range(1, m):
+    for j in range(1, len(walk)):
         wx, wy = walk[j]
         less = ca.logic_and(j < count, ca.logic_or(wx < rx, ca.logic_and(wx == rx, wy < ry)))
         r, rx, ry = _sel(less, float(j), r), _sel(less, wx, rx), _sel(less, wy, ry)
-    hull = []
-    for k in range(m):
-        i = ca.fmin(float(k), count - 1.0) + r
-        i = _sel(i >= count, i - count, i)
-        ox, oy = walk[m - 1]
-        for j in range(m - 2, -1, -1):
-            ox, oy = _sel(i == j, walk[j][0], ox), _sel(i == j, walk[j][1], oy)
-        hull.append(ca.vertcat(ox, oy))
-    return ca.horzcat(*hull), count
+    return r
+
+
+def _hull_slot(
+    k: ca.SX | float, walk: list[tuple[ca.SX, ca.SX]], count: ca.SX, r: ca.SX
+) -> ca.SX:  # fmt: skip
+    """Slot ``k`` of the hull from its smallest vertex, padded with the last one: walk
+    vertex (min(k, count - 1) + r) mod count (a copy)."""
+    m = len(walk)
+    i = ca.fmin(k, count - 1.0) + r
+    i = _sel(i >= count, i - count, i)
+    ox, oy = walk[m - 1]
+    for j in range(m - 2, -1, -1):
+        ox, oy = _sel(i == j, walk[j][0], ox), _sel(i == j, walk[j][1], oy)
+    return ca.vertcat(ox, oy)
+
+
+def _double_support_polygon(pts: list[ca.SX], m: int) -> tuple[ca.SX, ca.SX]:
+    """``(vertices (2, m), n_vertices)`` of the hull of the soles' corners ``pts`` by gift
+    wrapping (:func:`build_support_polygon`), as one SX expression (the controller's state
+    runs the same steps as loops: :func:`_build_double_support_polygon`)."""
+    X = [q[0] for q in pts]
+    Y = [q[1] for q in pts]
+    tol, dup_tol2 = _hull_tolerances(X, Y)
+    first = _hull_first(X, Y, tol, dup_tol2)
+    state = (first[0], first[1], ca.SX(1.0), ca.SX(0.0))
+    walk = [first]
+    for _step in range(1, m):
+        state = _hull_step(X, Y, first, tol, dup_tol2, state)
+        walk.append(state[:2])
+    count = state[2]
+    r = _hull_rotation(walk, count)
+    return ca.horzcat(*[_hull_slot(float(k), walk, count, r) for k in range(m)]), count
+
+
+@cache
+def _build_double_support_polygon(max_vertices: int) -> ca.Function:
+    """The double-support branch of :func:`_build_phase_polygon`: the steps of
+    :func:`_double_support_polygon` as generated loops (the wrapping steps a ``mapaccum``,
+    the slots of the result a ``map``), so that its code, which runs once per double
+    support, is a fraction of the unrolled expression's (the same operations, the same
+    numbers)."""
+    m = max_vertices
+    n = 8  # corners of the two soles
+    # the wrapping step: (walk; corners, first vertex, tolerances) -> (walk, its vertex)
+    walk_in, const = ca.SX.sym("walk", 4), ca.SX.sym("corners", 2 * n + 4)
+    X, Y = [const[j] for j in range(n)], [const[n + j] for j in range(n)]
+    first, tols = (const[2 * n], const[2 * n + 1]), (const[2 * n + 2], const[2 * n + 3])
+    nxt = _hull_step(X, Y, first, *tols, tuple(walk_in[i] for i in range(4)))
+    step = ca.Function("hull_wrap_step", [walk_in, const],
+                       [ca.vertcat(*nxt), ca.vertcat(*nxt[:2])], ["walk", "corners"],
+                       ["walk_next", "vertex"], {"cse": True})  # fmt: skip
+    # a slot of the result: (k; walk vertices, count, rotation) -> vertex
+    k, walk_sym = ca.SX.sym("k"), ca.SX.sym("walk", 2 * m)
+    cnt, rot = ca.SX.sym("count"), ca.SX.sym("r")
+    walk = [(walk_sym[2 * j], walk_sym[2 * j + 1]) for j in range(m)]
+    slot = ca.Function("hull_slot", [k, walk_sym, cnt, rot], [_hull_slot(k, walk, cnt, rot)],
+                       ["k", "walk", "count", "r"], ["vertex"], {"cse": True})  # fmt: skip
+    order = ca.Function("hull_rotation", [walk_sym, cnt], [_hull_rotation(walk, cnt)],
+                        ["walk", "count"], ["r"], {"cse": True})  # fmt: skip
+    # the corners and the first vertex
+    left, right = ca.SX.sym("left", 3), ca.SX.sym("right", 3)
+    length, width = ca.SX.sym("foot_length"), ca.SX.sym("foot_width")
+    rect_l, rect_r = _sole_corners(left, right, length, width)
+    Xs, Ys = [q[0] for q in rect_l + rect_r], [q[1] for q in rect_l + rect_r]
+    tol, dup_tol2 = _hull_tolerances(Xs, Ys)
+    v0 = _hull_first(Xs, Ys, tol, dup_tol2)
+    start = ca.Function("hull_start", [left, right, length, width],
+                        [ca.vertcat(*Xs, *Ys, *v0, tol, dup_tol2)],
+                        ["left", "right", "foot_length", "foot_width"], ["corners"],
+                        {"cse": True})  # fmt: skip
+    # the loops, in MX
+    support = ca.MX.sym("support")
+    left_m, right_m = ca.MX.sym("left", 3), ca.MX.sym("right", 3)
+    length_m, width_m = ca.MX.sym("foot_length"), ca.MX.sym("foot_width")
+    zmp = ca.MX.sym("zmp", 2)
+    corners = start(left_m, right_m, length_m, width_m)
+    first_m = corners[2 * n : 2 * n + 2]
+    walk0 = ca.vertcat(first_m, 1.0, 0.0)
+    states, vertices = step.mapaccum("hull_wrap", m - 1)(walk0, ca.repmat(corners, 1, m - 1))
+    walk_all = ca.vec(ca.horzcat(first_m, vertices))  # x0, y0, x1, y1, ...
+    count = states[2, m - 2]
+    r = order(walk_all, count)
+    slots = slot.map("hull_slots", "serial", m, [1, 2, 3], [])(
+        ca.DM(list(range(m))).T, walk_all, count, r)
+    margin = build_polygon_margin(m)(zmp, slots, count)
+    return ca.Function("double_support_polygon",
+                       [support, left_m, right_m, length_m, width_m, zmp],
+                       [ca.vertcat(ca.vec(slots), count, margin)],
+                       ["support", "left", "right", "foot_length", "foot_width", "zmp"],
+                       ["polygon"])  # fmt: skip
 
 
 def _sole_corners(
@@ -447,7 +541,9 @@ def build_support_polygon(max_vertices: int = MAX_VERTICES) -> ca.Function:
     wrapping steps over the 8 corners (a hull of 8 corners has at most 8 vertices).
 
     The controller's state uses the two cases as separate branches
-    (:func:`build_cp_plan_advance`): a single-support phase does not compute the hull.
+    (:func:`build_cp_plan_advance`): a single-support phase does not compute the hull, and
+    a double-support phase runs the same steps as generated loops
+    (:func:`_build_double_support_polygon`), the same numbers.
     """
     m = max_vertices
     support = ca.SX.sym("support")
@@ -475,17 +571,16 @@ def _build_phase_polygon(max_vertices: int, double: bool) -> ca.Function:
     (:func:`_with_polygon`), the double-support hull or the stance sole, and the margin of
     the phase's ideal ZMP ``zmp`` to it (:func:`build_polygon_margin`)."""
     m = max_vertices
+    if double:
+        return _build_double_support_polygon(m)
     support = ca.SX.sym("support")
     left, right = ca.SX.sym("left", 3), ca.SX.sym("right", 3)
     length, width = ca.SX.sym("foot_length"), ca.SX.sym("foot_width")
     zmp = ca.SX.sym("zmp", 2)
     rect_l, rect_r = _sole_corners(left, right, length, width)
-    if double:
-        verts, nv = _double_support_polygon(rect_l + rect_r, m)
-    else:
-        verts, nv = _single_support_polygon(support, rect_l, rect_r, m), ca.SX(4.0)
+    verts, nv = _single_support_polygon(support, rect_l, rect_r, m), ca.SX(4.0)
     margin = build_polygon_margin(m)(zmp, verts, nv)
-    name = "double_support_polygon" if double else "single_support_polygon"
+    name = "single_support_polygon"
     return ca.Function(name, [support, left, right, length, width, zmp],
                        [ca.vertcat(ca.vec(verts), nv, margin)],
                        ["support", "left", "right", "foot_length", "foot_width", "zmp"],

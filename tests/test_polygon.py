@@ -623,3 +623,24 @@ def test_phase_margins_reuse_the_table_only_for_the_same_plan_and_times() -> Non
         assert np.any(got > 0) and np.any(got < 0)
         for j in range(0, len(t), 7):
             assert abs(got[j] - float(f(zmp[j], verts[ph[j]].T, nv[ph[j]]))) <= 1e-15
+
+
+def test_state_hull_loops_equal_the_unrolled_hull(rng: np.random.Generator) -> None:
+    """The controller state's double-support polygon runs the wrap as generated loops
+    (``cp_system._build_phase_polygon``: a mapaccum of wrapping steps, a map of result
+    slots); it is the unrolled ``build_support_polygon`` bit for bit, and its ZMP margin is
+    ``build_polygon_margin``'s, on every kind of configuration of the tests above."""
+    from cpmodel.cp_system import _build_phase_polygon, build_polygon_margin, build_support_polygon
+
+    looped = _build_phase_polygon(MAX_VERTICES, True)
+    unrolled = build_support_polygon(MAX_VERTICES)
+    margin = build_polygon_margin(MAX_VERTICES)
+    for i in range(600):
+        (left, right), length, width = _random_feet(rng, i % 6)
+        zmp = 0.5 * (left[:2] + right[:2]) + rng.normal(0.0, 0.05, 2)
+        out = np.asarray(looped(0, left, right, length, width, zmp)).ravel()
+        verts, nv = unrolled(0, left, right, length, width)
+        np.testing.assert_array_equal(out[: 2 * MAX_VERTICES],
+                                      np.asarray(verts).ravel(order="F"))  # fmt: skip
+        assert out[2 * MAX_VERTICES] == float(nv)
+        assert out[2 * MAX_VERTICES + 1] == float(margin(zmp, verts, nv))
