@@ -71,9 +71,12 @@ def test_cosim_writes_the_schema_and_matches_in_process(built: Path, tmp_path: P
         (["--control-delay", "-1"], "control_delay"),
         (["--extra-time", "-1"], "--extra-time"),
         (["--extra-time", "100"], "--extra-time"),
+        (["--contact-timing"], "`--contact-timing` must be used with --plant biped"),
+        (["--controller", "preview", "--step-adjustment", "timing"], "`--controller` must be"),
     ],
     ids=["negative-lag", "huge-lag", "huge-bias", "unknown-scenario", "negative-noise",
-         "nan-vel-noise", "negative-delay", "negative-extra-time", "huge-extra-time"],
+         "nan-vel-noise", "negative-delay", "negative-extra-time", "huge-extra-time",
+         "contact-timing-on-the-lip", "adjusting-preview"],
 )
 def test_cosim_bad_arguments_fail_before_running(
     built: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], needle: str
@@ -83,3 +86,29 @@ def test_cosim_bad_arguments_fail_before_running(
     assert rc == 2
     assert needle in capsys.readouterr().err
     assert not list(tmp_path.glob("*.csv"))  # nothing ran
+
+
+def test_cosim_with_step_adjustment_is_the_in_process_walk(built: Path, tmp_path: Path) -> None:
+    """``--step-adjustment timing`` with a push: the FMU walk is the in-process one with the
+    same plan (to round-off) and the push moved the landing of the pushed step."""
+    from cpmodel.gait import GaitParameters, GaitPlan
+    from cpmodel.plant import LipPlantParameters
+    from cpmodel.simulation import PushProfile
+
+    out = tmp_path / "adjusted"
+    rc = main(["cosim", "--controller", "cps", "--step-adjustment", "timing", "--push", "150",
+               "40", "2.1", "0.1", "--fmu-dir", str(built), "--out", str(out), "--quiet"])
+    assert rc == 0
+    with (out / "cps_lip_nominal.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    header, data = rows[0], np.array(rows[1:], dtype=float)
+    plan = GaitPlan.from_parameters(GaitParameters(step_adjustment="timing"))
+    ref = simulate_cp(plan, ControlMode.CPS, plant=LipPlantParameters(),
+                      push=PushProfile((150.0, 40.0), 2.1, 0.1))  # fmt: skip
+    fixed = simulate_cp(default_gait(), ControlMode.CPS, plant=LipPlantParameters(),
+                        push=PushProfile((150.0, 40.0), 2.1, 0.1))  # fmt: skip
+    for j, name in enumerate(header):
+        if name in ref.columns:
+            assert np.max(np.abs(data[:, j] - ref.columns[name])) < 1e-12, name
+    moved = np.max(np.abs(ref.columns["foot_left_x"] - fixed.columns["foot_left_x"]))
+    assert moved > 0.01  # [m] the adjuster moved a foothold

@@ -32,7 +32,7 @@ Subcommands
     per plant, controller and step adjustment, the cases on Dask (an embedded cluster, or any
     scheduler by address); ``push_map.md`` (table), ``push_map.json``, polar plots and heat
     maps.
-``cpwalk cosim --controller cpt|cps|preview --plant lip|biped [options]``
+``cpwalk cosim --controller cpt|cps|preview --plant lip|biped [--step-adjustment MODE] [--contact-timing] [options]``
     The benchmark through the FMUs with the fmpy master: CSV, ``metrics.json``, figures
     (``--fmi-version 3``: the native FMI 3.0 FMUs of ``FMU_DIR/native3``).
 ``cpwalk campaign SPEC.toml --out DIR [--scheduler ADDRESS] [--workers N] [--resume]``
@@ -157,6 +157,14 @@ def _parser() -> argparse.ArgumentParser:
                    help="override the COM bias [m]")  # fmt: skip
     c.add_argument("--push", type=float, nargs=4, metavar=("FX", "FY", "T0", "DURATION"),
                    help="push force [N] from T0 for DURATION [s]")  # fmt: skip
+    c.add_argument("--step-adjustment", default="fixed", choices=("fixed", "location", "timing"),
+                   help="online step adjustment (CPT/CPS): fixed footholds (the paper, "
+                        "default), the next foothold, or foothold and step time; with "
+                        "--plant biped the biped's adjuster settings "
+                        "(cpmodel.biped.BIPED_ADJUST_PARAMETERS)")  # fmt: skip
+    c.add_argument("--contact-timing", action="store_true",
+                   help="end or hold each step at the biped's measured touchdown "
+                        "(contact_left/right; --plant biped only)")  # fmt: skip
     c.add_argument("--com-noise", type=float, metavar="STD", default=0.0,
                    help="measurement noise on the COM the controller reads, std per axis [m]")
     c.add_argument("--com-vel-noise", type=float, metavar="STD", default=0.0,
@@ -329,8 +337,9 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
     import json
     from dataclasses import replace
 
+    from cpmodel.errors import InvalidParameterError
     from cpmodel.footsteps import FootstepPlan
-    from cpmodel.gait import GaitPlan, default_gait
+    from cpmodel.gait import GaitParameters, GaitPlan
     from cpmodel.simulation import PushProfile
     from fmu.build import build_fmus
     from fmu.cosim import run_cosim
@@ -338,9 +347,23 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
     from verification.metrics import compute_metrics
     from verification.scenarios import get_scenario
 
-    plan = default_gait()
+    if args.contact_timing and args.plant != "biped":
+        raise InvalidParameterError("--contact-timing", True, "used with --plant biped",
+                                    "the LIP has no touchdown outputs, so every step would "
+                                    "be held")  # fmt: skip
+    if args.controller == "preview" and (args.step_adjustment != "fixed" or args.contact_timing):
+        raise InvalidParameterError("--controller", args.controller, "cpt or cps with "
+                                    "--step-adjustment or --contact-timing",
+                                    "the preview controller walks fixed footholds")  # fmt: skip
+    gait = GaitParameters(step_adjustment=args.step_adjustment,
+                          contact_timing="contact" if args.contact_timing else "plan")
+    if args.plant == "biped":
+        from cpmodel.biped import biped_gait
+
+        gait = biped_gait(gait)
+    plan = GaitPlan.from_parameters(gait)
     if args.plan is not None:
-        plan = GaitPlan.from_footsteps(FootstepPlan.from_file(args.plan))
+        plan = GaitPlan.from_footsteps(FootstepPlan.from_file(args.plan), gait)
     sc = get_scenario(args.scenario)
     if args.zmp_lag is not None:
         sc = replace(sc, zmp_lag=args.zmp_lag)
@@ -359,14 +382,11 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
     from verification.campaign.spec import MAX_EXTRA_TIME
 
     if not (0.0 <= args.extra_time <= MAX_EXTRA_TIME):
-        from cpmodel.errors import InvalidParameterError
-
         raise InvalidParameterError("--extra-time", args.extra_time,
                                     f"in [0, {MAX_EXTRA_TIME:g}] s")  # fmt: skip
     plant_fmu = "LipPlant"
     if args.plant == "biped":
         from cpmodel.biped import BipedParameters
-        from cpmodel.errors import InvalidParameterError
 
         if sc.zmp_lag != 0.0:
             raise InvalidParameterError("zmp_lag", sc.zmp_lag, "0 with --plant biped",
