@@ -32,9 +32,11 @@ Subcommands
     per plant, controller and step adjustment, the cases on Dask (an embedded cluster, or any
     scheduler by address); ``push_map.md`` (table), ``push_map.json``, polar plots and heat
     maps.
-``cpwalk cosim --controller cpt|cps|preview --plant lip|biped [--step-adjustment MODE] [--contact-timing] [options]``
+``cpwalk cosim --controller cpt|cps|preview --plant lip|biped [options]``
     The benchmark through the FMUs with the fmpy master: CSV, ``metrics.json``, figures
-    (``--fmi-version 3``: the native FMI 3.0 FMUs of ``FMU_DIR/native3``).
+    (``--fmi-version 3``: the native FMI 3.0 FMUs of ``FMU_DIR/native3``;
+    ``--step-adjustment``, ``--contact-timing``: issue 10's step adjustment and touchdown
+    timing).
 ``cpwalk campaign SPEC.toml --out DIR [--scheduler ADDRESS] [--workers N] [--resume]``
     A robustness campaign on Dask distributed (:mod:`verification.campaign`):
     ``results.parquet`` (one row per sample) and ``report.md`` with figures.
