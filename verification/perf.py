@@ -455,6 +455,14 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
         w = max(worst, key=lambda r: r.us_per_call)
         lines.append(f"- native controller <= 10 µs per fmi2DoStep (issue 10): worst period of "
                      f"cp_controller {w.us_per_call:.1f} µs ({w.name.split(':')[0]}, {w.note})")
+    calls = [r for r in rows if r.group == _FMU_STEP and r.name.endswith("worst call")]
+    if calls:
+        w = max(calls, key=lambda r: r.us_per_call)
+        lines.append(f"- the same, the FMU's own fmi2DoStep in the compiled master: worst call "
+                     f"{w.us_per_call:.1f} µs ({w.name.split(':')[0]}, {w.note}); median "
+                     "calls: " + ", ".join(f"{r.us_per_call:.2f}" for r in rows
+                                           if r.group == _FMU_STEP
+                                           and r.name.endswith("median call")) + " µs")
     lines += ["", "What dominates: in the pythonfmu pair, the Python slaves (about 2 µs per FMI "
               "call inside pythonfmu's wrapper plus the controller period itself, see the FMI "
               "call costs); in the native pair, the controller's generated arithmetic "
