@@ -252,6 +252,11 @@ def _sel(cond: ca.SX, a: ca.SX, b: ca.SX) -> ca.SX:
     return ca.if_else(cond, a, b)
 
 
+def _midpoint(feet: ca.SX) -> ca.SX:
+    """The midpoint of the feet (left x, y, yaw, right x, y, yaw)."""
+    return 0.5 * (feet[0:2] + feet[3:5])
+
+
 def _pick(index: ca.SX, values: list[ca.SX]) -> ca.SX:
     """``values[index]`` for a symbolic integer-valued index (exact: one term is non-zero)."""
     out = values[0]
@@ -452,7 +457,10 @@ def _build_double_support_polygon(max_vertices: int) -> ca.Function:
     support, is a fraction of the unrolled expression's (the same operations, the same
     numbers)."""
     m = max_vertices
-    n = 8  # corners of the two soles
+    left, right = ca.SX.sym("left", 3), ca.SX.sym("right", 3)
+    length, width = ca.SX.sym("foot_length"), ca.SX.sym("foot_width")
+    rect_l, rect_r = _sole_corners(left, right, length, width)
+    n = len(rect_l + rect_r)  # corners of the two soles
     # the wrapping step: (walk; corners, first vertex, tolerances) -> (walk, its vertex)
     walk_in, const = ca.SX.sym("walk", 4), ca.SX.sym("corners", 2 * n + 4)
     X, Y = [const[j] for j in range(n)], [const[n + j] for j in range(n)]
@@ -470,9 +478,6 @@ def _build_double_support_polygon(max_vertices: int) -> ca.Function:
     order = ca.Function("hull_rotation", [walk_sym, cnt], [_hull_rotation(walk, cnt)],
                         ["walk", "count"], ["r"], {"cse": True})  # fmt: skip
     # the corners and the first vertex
-    left, right = ca.SX.sym("left", 3), ca.SX.sym("right", 3)
-    length, width = ca.SX.sym("foot_length"), ca.SX.sym("foot_width")
-    rect_l, rect_r = _sole_corners(left, right, length, width)
     Xs, Ys = [q[0] for q in rect_l + rect_r], [q[1] for q in rect_l + rect_r]
     tol, dup_tol2 = _hull_tolerances(Xs, Ys)
     v0 = _hull_first(Xs, Ys, tol, dup_tol2)
@@ -716,14 +721,9 @@ def build_footstep_zmp() -> ca.Function:
     is_left = support < 1.5
     foot = _sel(is_left, feet[0:3], feet[3:6])
     anchor = _offset_point(foot, is_left, p[_P["zmp_anchor_forward"]], p[_P["zmp_anchor_inward"]])
-    zmp = _sel(support < 0.5, 0.5 * (feet[0:2] + feet[3:5]), anchor)
+    zmp = _sel(support < 0.5, _midpoint(feet), anchor)
     return ca.Function("footstep_zmp", [support, feet, p], [zmp], ["support", "feet", "p"],
                        ["zmp"])  # fmt: skip
-
-
-def _midpoint(feet: ca.SX) -> ca.SX:
-    """The midpoint of the feet (left x, y, yaw, right x, y, yaw)."""
-    return 0.5 * (feet[0:2] + feet[3:5])
 
 
 def _eos_rule(records: list[ca.SX], j: int, nxt_eos: ca.SX | None, p: ca.SX) -> ca.SX:
@@ -879,7 +879,7 @@ def _build_cp_plan_init_core(window: int) -> ca.Function:
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
     records = [rec_in[j * _NR : (j + 1) * _NR] for j in range(window)]
     feet_start = records[0][2:8]
-    cp0 = 0.5 * (feet_start[0:2] + feet_start[3:5])
+    cp0 = _midpoint(feet_start)
     rows = _derive(records, ca.SX(0.0), cp0, p)
     head, nominal = _pack(lay, ca.SX(0.0), feet_start, records, rows, ca.SX.zeros(2))
     return ca.Function("cp_plan_init_core", [rec_in, p], [head, nominal], ["records", "p"],
