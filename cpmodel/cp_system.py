@@ -73,6 +73,7 @@ from functools import cache
 
 import casadi as ca
 
+from cpmodel.branch import first_argument, short_circuit
 from cpmodel.cp_control import build_cp_control_law, build_cps_dT, build_ideal_zmp
 from cpmodel.lip import build_capture_point, build_cp_solution
 from cpmodel.polygon import MAX_VERTICES
@@ -862,12 +863,12 @@ def _with_polygon(lay: StateLayout, head: ca.MX, nominal: ca.MX, p: ca.MX) -> ca
     feet = head[lay.feet_start]
     zmp0 = head[lay.derived.start + _D["zmp_x"] : lay.derived.start + _D["zmp_y"] + 1]
     args = (support, feet[0:3], feet[3:6], p[_P["foot_length"]], p[_P["foot_width"]], zmp0)
-    polygon = ca.if_else(support < 0.5, _build_phase_polygon(m, True)(*args),
-                         _build_phase_polygon(m, False)(*args), True)  # fmt: skip
-    x_core = ca.vertcat(head, polygon, nominal)
-    directions, tolerance = build_polygon_edges(m)(ca.reshape(x_core[lay.vertices], 2, m),
-                                                   x_core[lay.n_vertices])  # fmt: skip
-    return ca.vertcat(x_core, ca.vec(directions), tolerance)
+    polygon = short_circuit("phase_polygon", support < 0.5, _build_phase_polygon(m, True),
+                            _build_phase_polygon(m, False), args)  # fmt: skip
+    # polygon = [vec(vertices); n_vertices; margin], the state's rows after the head
+    directions, tolerance = build_polygon_edges(m)(ca.reshape(polygon[: 2 * m], 2, m),
+                                                   polygon[2 * m])  # fmt: skip
+    return ca.vertcat(head, polygon, nominal, ca.vec(directions), tolerance)
 
 
 @cache
@@ -945,11 +946,10 @@ def build_cp_plan_advance(window: int = WINDOW) -> ca.Function:
     lay = layout(window)
     x, p = ca.MX.sym("x", lay.size), ca.MX.sym("p", len(PARAMETER_NAMES))
     incoming = ca.MX.sym("next_record", _NR)
-    n_head = lay.derived.stop
-    parts = [ca.vertcat(*_build_cp_plan_advance_core(window, shifted)(x, incoming, p))
-             for shifted in (False, True)]  # fmt: skip
-    both = ca.if_else(p[_P["eos_method"]] > 0.5, parts[0], parts[1], True)
-    x_next = _with_polygon(lay, both[:n_head], both[n_head:], p)
+    head, nominal = short_circuit("plan_rows", p[_P["eos_method"]] > 0.5,
+                                  _build_cp_plan_advance_core(window, False),
+                                  _build_cp_plan_advance_core(window, True), (x, incoming, p))
+    x_next = _with_polygon(lay, head, nominal, p)
     return ca.Function("cp_plan_advance", [x, incoming, p], [x_next],
                        ["x", "next_record", "p"], ["x_next"])  # fmt: skip
 
@@ -1350,7 +1350,8 @@ def build_cp_touchdown(window: int = WINDOW) -> ca.Function:
     x, t = ca.MX.sym("x", lay.size), ca.MX.sym("t")
     contact, p = ca.MX.sym("contact", 2), ca.MX.sym("p", len(PARAMETER_NAMES))
     due, duration = build_cp_touchdown_due(window)(x, t, contact, p)
-    x_next = ca.if_else(due, build_cp_retime(window)(x, duration, p), x, True)
+    x_next = short_circuit("retime_if_due", due, build_cp_retime(window), first_argument,
+                           (x, duration, p))  # fmt: skip
     return ca.Function("cp_touchdown", [x, t, contact, p], [x_next],
                        ["x", "t", "contact", "p"], ["x_next"])  # fmt: skip
 
@@ -1373,9 +1374,11 @@ def build_cp_controller(window: int = WINDOW) -> ca.Function:
     p = ca.MX.sym("p", len(PARAMETER_NAMES))
     incoming = ca.MX.sym("next_record", _NR)
     due = build_cp_advance_due(window)(x, t)
-    x1 = ca.if_else(due, build_cp_plan_advance(window)(x, incoming, p), x, True)
+    x1 = short_circuit("advance_if_due", due, build_cp_plan_advance(window), first_argument,
+                       (x, incoming, p))  # fmt: skip
     adjust = build_cp_adjust_due(window)(x1, t, p)
-    x2 = ca.if_else(adjust, build_cp_step_adjust(window)(x1, t, com, vel, p), x1, True)
+    x2 = short_circuit("adjust_if_due", adjust, build_cp_step_adjust(window), first_argument,
+                       (x1, t, com, vel, p))  # fmt: skip
     outs = build_cp_control_output(window)(x2, t, com, vel, p)
     return ca.Function(
         "cp_controller", [x, t, com, vel, p, incoming], [x2, *outs],

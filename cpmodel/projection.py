@@ -102,6 +102,7 @@ import casadi as ca
 import numpy as np
 
 from cpmodel._validation import check_points, check_positive_int
+from cpmodel.branch import short_circuit
 from cpmodel.errors import InvalidParameterError, InvalidPolygonError
 from cpmodel.fast import BufferedFunction
 from cpmodel.polygon import MAX_VERTICES, normalize_polygon, pad_polygon, point_in_polygon
@@ -464,8 +465,9 @@ def projection_branch(
     if inside is None:
         directions, tolerance = build_polygon_edges(m)(vertices, n_vertices)
         inside = build_projection_inside(m)(p_d, vertices, directions, tolerance)
-    zmp_o, case_o = build_projection_outside(m)(p_d, xi, xi_d, vertices, n_vertices)
-    out = ca.if_else(inside, ca.DM.zeros(3), ca.vertcat(zmp_o, case_o), True)
+    out = short_circuit("projection_if_outside", inside, lambda *_a: ca.DM.zeros(3),
+                        lambda *a: ca.vertcat(*build_projection_outside(m)(*a)),
+                        (p_d, xi, xi_d, vertices, n_vertices))  # fmt: skip
     zmp, case = build_projection_combine()(inside, p_d, out[0:2], out[2])
     return zmp, case
 

@@ -33,6 +33,7 @@ import casadi as ca
 import numpy as np
 
 from cpmodel._validation import check_finite, check_nonnegative, check_points
+from cpmodel.branch import first_argument, short_circuit
 from cpmodel.codegen import CompiledEventLoop, CompilerUnavailableError, have_compiler
 from cpmodel.controllers import CapturePointController
 from cpmodel.cp_control import ControlMode, CptReference, control_mode, cpt_reference_option
@@ -287,10 +288,13 @@ def build_cp_closed_loop(n_rows: int, window: int = WINDOW) -> ca.Function:
     row = ca.fmin(x[0] + window, n_rows - 1)  # plan_row_index
     incoming = plan[ca.DM(range(nf)) + nf * row]
     due = build_cp_advance_due(window)(x, t)
-    x1 = ca.if_else(due, build_cp_plan_advance(window)(x, incoming, p), x, True)
+    x1 = short_circuit("advance_if_due", due, build_cp_plan_advance(window), first_argument,
+                       (x, incoming, p))  # fmt: skip
     adjust = build_cp_adjust_due(window)(x1, t, p)
-    x2 = ca.if_else(adjust, _build_cp_closed_loop_adjust(window)(ca.vertcat(state[:6], x1), t,
-                                                                  bias, w, p), x1, True)
+    adjust_fn = _build_cp_closed_loop_adjust(window)
+    x2 = short_circuit("adjust_if_due", adjust,
+                       lambda x_, lip, *r: adjust_fn(ca.vertcat(lip, x_), *r), first_argument,
+                       (x1, state[:6], t, bias, w, p))  # fmt: skip
     nxt, record = build_cp_closed_loop_body(window)(ca.vertcat(state[:6], x2), t, push, bias,
                                                     w, ad, bd, p)  # fmt: skip
     return ca.Function(
