@@ -377,14 +377,9 @@ def _hull_wrap(
     return bx, by
 
 
-def _hull_first(
-    X: list[ca.SX], Y: list[ca.SX], tol: ca.SX, dup_tol2: ca.SX
-) -> tuple[ca.SX, ca.SX]:
-    """The wrap's first vertex: the one after the lexicographically smallest corner (the
-    lowest-index corner coinciding with it: a duplicate counts once, by its lowest index).
-    That corner is on the hull, but within the tolerance it may lie on an edge (feet side by
-    side, x apart by rounding), so the wrap starts at the vertex after it, which is one, and
-    closes there."""
+def _hull_smallest(X: list[ca.SX], Y: list[ca.SX], dup_tol2: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The lexicographically smallest corner (the lowest-index corner coinciding with it: a
+    duplicate counts once, by its lowest index)."""
     sx, sy = X[0], Y[0]
     for j in range(1, len(X)):
         less = ca.logic_or(X[j] < sx, ca.logic_and(X[j] == sx, Y[j] < sy))
@@ -392,7 +387,17 @@ def _hull_first(
     for j in range(len(X) - 1, -1, -1):
         same = _dist2(sx, sy, X[j], Y[j]) <= dup_tol2
         sx, sy = _sel(same, X[j], sx), _sel(same, Y[j], sy)
-    return _hull_wrap(X, Y, sx, sy, tol, dup_tol2)
+    return sx, sy
+
+
+def _hull_first(
+    X: list[ca.SX], Y: list[ca.SX], tol: ca.SX, dup_tol2: ca.SX
+) -> tuple[ca.SX, ca.SX]:
+    """The wrap's first vertex: the one after the smallest corner (:func:`_hull_smallest`).
+    That corner is on the hull, but within the tolerance it may lie on an edge (feet side by
+    side, x apart by rounding), so the wrap starts at the vertex after it, which is one, and
+    closes there."""
+    return _hull_wrap(X, Y, *_hull_smallest(X, Y, dup_tol2), tol, dup_tol2)
 
 
 def _hull_step(
@@ -454,9 +459,10 @@ def _double_support_polygon(pts: list[ca.SX], m: int) -> tuple[ca.SX, ca.SX]:
 def _build_double_support_polygon(max_vertices: int) -> ca.Function:
     """The double-support branch of :func:`_build_phase_polygon`: the steps of
     :func:`_double_support_polygon` as generated loops (the wrapping steps a ``mapaccum``,
-    the slots of the result a ``map``), so that its code, which runs once per double
-    support, is a fraction of the unrolled expression's (the same operations, the same
-    numbers)."""
+    the slots of the result a ``map``; the first vertex by the same wrapping step, started
+    at the smallest corner before a first vertex exists), so that its code, which runs once
+    per double support, is a fraction of the unrolled expression's (the same operations, the
+    same numbers; the step's selections may turn a -0.0 into 0.0)."""
     m = max_vertices
     left, right = ca.SX.sym("left", 3), ca.SX.sym("right", 3)
     length, width = ca.SX.sym("foot_length"), ca.SX.sym("foot_width")
@@ -478,12 +484,12 @@ def _build_double_support_polygon(max_vertices: int) -> ca.Function:
                        ["k", "walk", "count", "r"], ["vertex"], {"cse": True})  # fmt: skip
     order = ca.Function("hull_rotation", [walk_sym, cnt], [_hull_rotation(walk, cnt)],
                         ["walk", "count"], ["r"], {"cse": True})  # fmt: skip
-    # the corners and the first vertex
+    # the corners and the wrap's start, the smallest corner (_hull_first without its wrap)
     Xs, Ys = [q[0] for q in rect_l + rect_r], [q[1] for q in rect_l + rect_r]
     tol, dup_tol2 = _hull_tolerances(Xs, Ys)
-    v0 = _hull_first(Xs, Ys, tol, dup_tol2)
+    smallest = _hull_smallest(Xs, Ys, dup_tol2)
     start = ca.Function("hull_start", [left, right, length, width],
-                        [ca.vertcat(*Xs, *Ys, *v0, tol, dup_tol2)],
+                        [ca.vertcat(*Xs, *Ys, *smallest, tol, dup_tol2)],
                         ["left", "right", "foot_length", "foot_width"], ["corners"],
                         {"cse": True})  # fmt: skip
     # the loops, in MX
@@ -492,8 +498,12 @@ def _build_double_support_polygon(max_vertices: int) -> ca.Function:
     length_m, width_m = ca.MX.sym("foot_length"), ca.MX.sym("foot_width")
     zmp = ca.MX.sym("zmp", 2)
     corners = start(left_m, right_m, length_m, width_m)
-    first_m = corners[2 * n : 2 * n + 2]
-    walk0 = ca.vertcat(first_m, 1.0, 0.0)
+    # the first vertex: the wrapping step from the smallest corner, with no first vertex
+    # yet (inf: no corner equals it, so the step does not close)
+    xy, tols = corners[: 2 * n], corners[2 * n + 2 :]
+    walk0, first_m = step(ca.vertcat(corners[2 * n : 2 * n + 2], 0.0, 0.0),
+                          ca.vertcat(xy, ca.inf, ca.inf, tols))  # fmt: skip
+    corners = ca.vertcat(xy, first_m, tols)
     states, vertices = step.mapaccum("hull_wrap", m - 1)(walk0, ca.repmat(corners, 1, m - 1))
     walk_all = ca.vec(ca.horzcat(first_m, vertices))  # x0, y0, x1, y1, ...
     count = states[2, m - 2]
@@ -594,35 +604,62 @@ def _build_phase_polygon(max_vertices: int, double: bool) -> ca.Function:
 
 
 @cache
+def _build_margin_edge() -> ca.Function:
+    """Edge i of :func:`build_polygon_margin`: ``(point, a, b_next, b_first, i, n_vertices)
+    -> (valid, outward, dist)``, the edge from vertex ``a`` to the next real vertex
+    (``b_next``, or ``b_first`` after the last real one), the outward distance of ``point``
+    to its line and its distance to the segment; ``valid`` 1 for a real edge."""
+    point, a = ca.SX.sym("point", 2), ca.SX.sym("a", 2)
+    b_next, b_first = ca.SX.sym("b_next", 2), ca.SX.sym("b_first", 2)
+    i, nv = ca.SX.sym("i"), ca.SX.sym("n_vertices")
+    b = ca.if_else((i + 1.5) < nv, b_next, b_first)
+    e = b - a
+    length2 = e[0] * e[0] + e[1] * e[1]
+    length = ca.sqrt(length2)
+    pa = point - a
+    outward = (e[1] * pa[0] - e[0] * pa[1]) / ca.fmax(length, 1e-300)
+    t = ca.fmin(ca.fmax((pa[0] * e[0] + pa[1] * e[1]) / ca.fmax(length2, 1e-300), 0.0), 1.0)
+    q = pa - t * e
+    dist = ca.sqrt(q[0] * q[0] + q[1] * q[1])
+    return ca.Function("polygon_margin_edge", [point, a, b_next, b_first, i, nv],
+                       [(i + 0.5) < nv, outward, dist],
+                       ["point", "a", "b_next", "b_first", "i", "n_vertices"],
+                       ["valid", "outward", "dist"], {"cse": True})  # fmt: skip
+
+
+@cache
 def build_polygon_margin(max_vertices: int = MAX_VERTICES) -> ca.Function:
     """``(point, vertices, n_vertices) -> (margin)``: signed distance to a padded CCW polygon.
 
     Inside: the distance to the nearest edge line (> 0); outside: minus the Euclidean
-    distance to the polygon (as :func:`cpmodel.polygon.polygon_margin`).
+    distance to the polygon (as :func:`cpmodel.polygon.polygon_margin`). The edges are a
+    generated loop (a ``map`` of :func:`_build_margin_edge`), their maximum and minimum an
+    SX fold in edge order; called with SX arguments it inlines to the same operations.
+
+    Parameters
+    ----------
+    max_vertices : int, optional
+        Number of columns of ``vertices``.
     """
     m = max_vertices
-    point = ca.SX.sym("point", 2)
-    verts, nv = ca.SX.sym("vertices", 2, m), ca.SX.sym("n_vertices")
+    valid, outward = ca.SX.sym("valid", 1, m), ca.SX.sym("outward", 1, m)
+    dist = ca.SX.sym("dist", 1, m)
     d_line = ca.SX(-1e30)  # max over edges of the outward distance to the edge line
     d_seg = ca.SX(1e30)  # min over edges of the distance to the segment
     for i in range(m):
-        valid = (i + 0.5) < nv
-        a = verts[:, i]
-        b = ca.if_else((i + 1.5) < nv, verts[:, i + 1], verts[:, 0]) if i + 1 < m else verts[:, 0]
-        e = b - a
-        length2 = e[0] * e[0] + e[1] * e[1]
-        length = ca.sqrt(length2)
-        pa = point - a
-        outward = (e[1] * pa[0] - e[0] * pa[1]) / ca.fmax(length, 1e-300)
-        t = ca.fmin(ca.fmax((pa[0] * e[0] + pa[1] * e[1]) / ca.fmax(length2, 1e-300), 0.0), 1.0)
-        q = pa - t * e
-        dist = ca.sqrt(q[0] * q[0] + q[1] * q[1])
-        d_line = ca.if_else(valid, ca.fmax(d_line, outward), d_line)
-        d_seg = ca.if_else(valid, ca.fmin(d_seg, dist), d_seg)
-    margin = ca.if_else(d_line <= 0.0, -d_line, -d_seg)
+        d_line = ca.if_else(valid[i], ca.fmax(d_line, outward[i]), d_line)
+        d_seg = ca.if_else(valid[i], ca.fmin(d_seg, dist[i]), d_seg)
+    fold = ca.Function("polygon_margin_fold", [valid, outward, dist],
+                       [ca.if_else(d_line <= 0.0, -d_line, -d_seg)],
+                       ["valid", "outward", "dist"], ["margin"], {"cse": True})  # fmt: skip
+    point = ca.MX.sym("point", 2)
+    verts, nv = ca.MX.sym("vertices", 2, m), ca.MX.sym("n_vertices")
+    edges = _build_margin_edge().map("polygon_margin_edges", "serial", m, [0, 3, 5], [])
+    nxt = ca.horzcat(verts[:, 1:], verts[:, 0])
+    per_edge = edges(point, verts, nxt, verts[:, 0], ca.DM(list(range(m))).T, nv)
     return ca.Function(
-        "polygon_margin", [point, verts, nv], [margin], ["point", "vertices", "n_vertices"],
-        ["margin"],
+        "polygon_margin", [point, verts, nv], [fold(*per_edge)],
+        ["point", "vertices", "n_vertices"], ["margin"],
     )  # fmt: skip
 
 

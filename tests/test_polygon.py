@@ -644,3 +644,36 @@ def test_state_hull_loops_equal_the_unrolled_hull(rng: np.random.Generator) -> N
                                       np.asarray(verts).ravel(order="F"))  # fmt: skip
         assert out[2 * MAX_VERTICES] == float(nv)
         assert out[2 * MAX_VERTICES + 1] == float(margin(zmp, verts, nv))
+
+
+def test_looped_margin_equals_its_inlined_and_generated_forms(rng: np.random.Generator) -> None:
+    """``build_polygon_margin`` is a generated loop over the edges (the double-support
+    branch calls it); the single-support polygon and the step adjuster inline it into their
+    SX. Both forms and the generated C give the same numbers bit for bit, inside and outside,
+    on random padded polygons of 3 to 8 vertices and on rectangles (the stance sole)."""
+    import casadi as ca
+
+    from cpmodel.codegen import compile_function, have_compiler
+    from cpmodel.cp_system import build_polygon_margin
+
+    looped = build_polygon_margin(MAX_VERTICES)
+    p, v, n = ca.SX.sym("p", 2), ca.SX.sym("v", 2, MAX_VERTICES), ca.SX.sym("n")
+    inlined = ca.Function("inlined", [p, v, n], [looped(p, v, n)])
+    assert inlined.class_name() == "SXFunction"
+    polys = [rectangle(rng.normal(0, 0.2, 2), FOOT_LENGTH, FOOT_WIDTH, rng.uniform(-3, 3))
+             for _ in range(50)]  # fmt: skip
+    while len(polys) < 400:
+        hull = convex_hull(rng.normal(size=(30, 2)) * rng.uniform(0.01, 2.0))
+        if 3 <= len(hull) <= MAX_VERTICES:
+            polys.append(hull)
+    padded = [pad_polygon(q) for q in polys]
+    V = np.hstack([np.asarray(q).T for q, _ in padded])
+    N = np.array([[k for _, k in padded]], dtype=float)
+    P = rng.normal(0.0, 0.3, (2, len(polys)))
+    want = np.asarray(looped.map(len(polys))(P, V, N)).ravel()
+    assert np.any(want > 0) and np.any(want < 0)
+    np.testing.assert_array_equal(np.asarray(inlined.map(len(polys))(P, V, N)).ravel(), want)
+    if have_compiler():
+        compiled = compile_function(looped)
+        np.testing.assert_array_equal(np.asarray(compiled.map(len(polys))(P, V, N)).ravel(),
+                                      want)  # fmt: skip
