@@ -318,9 +318,11 @@ class CPWalkSlave(Fmi2Slave):
             return True
         return False
 
-    def _reject_nonfinite_outputs(self, current_time: float) -> bool:
+    def _reject_nonfinite_outputs(self, current_time: float, kept: str = "outputs") -> bool:
+        """Log a step refused for its non-finite outputs (``kept``: what it left unchanged,
+        as the native FMUs say it); returns False (fmi2Error)."""
         self._log_error(f"{self.MODEL}: the step at t = {current_time!r} s produced non-finite "
-                        "outputs; step refused, outputs kept")  # fmt: skip
+                        f"outputs; step refused, {kept} kept")  # fmt: skip
         return False
 
     def _step_error(self, current_time: float, exc: BaseException) -> bool:
@@ -616,6 +618,7 @@ class ControllerSlave(CPWalkSlave):
             return False
         com, vel = self._com, self._vel
         com[0], com[1], vel[0], vel[1] = cx, cy, vx, vy
+        saved = self._ctrl.get_state()  # a step refused for its outputs keeps the state
         if self._in_contact is None:
             o = self._ctrl.step(t, com, vel)
         else:
@@ -623,8 +626,10 @@ class ControllerSlave(CPWalkSlave):
                                               bool(v[self._in_contact[1]])))  # fmt: skip
         out = controller_output_values(o)
         s = sum(out)
-        if s - s != 0.0:
-            return self._reject_nonfinite_outputs(t)
+        # the sum is not finite if an output is not, or if large finite outputs overflow it
+        if s - s != 0.0 and not all(map(math.isfinite, out)):
+            self._ctrl.set_state(saved)
+            return self._reject_nonfinite_outputs(t, "outputs and state")
         self._write_outputs(v, out)
         if self._step_vrs is not None and o.next_foot is not None:
             i_x, i_y, i_t = self._step_vrs

@@ -737,6 +737,42 @@ def test_nonfinite_inputs_refused_outputs_kept(native_dir: Path, python_dir: Pat
     assert logs[0] == logs[1]
 
 
+def test_nonfinite_outputs_refused_state_kept(native_dir: Path, python_dir: Path) -> None:
+    """Finite inputs can give non-finite outputs (a COM velocity near the largest double):
+    both FMUs refuse the step and keep their state, so after sane inputs they go on alike
+    (with step adjustment on, mid step, where a kept state matters: the adjuster would have
+    moved the landing). Huge inputs whose outputs are finite are accepted by both (the
+    pythonfmu check sums the outputs first; an overflowing sum is not a refusal)."""
+    logs, after, huge = [], [], []
+    for d in (native_dir, python_dir):
+        c = Slave(d / f"{CTRL}.fmu", logging=False)
+        c.init(step_adjustment=2)
+        t = 0.0
+        for _ in range(1200):  # to t = 1.2 s, mid single support of step 1
+            c.fmu.doStep(t, H)
+            t += H
+        c.set(com_x=0.0, com_vx=1.7e308)  # the CP overflows
+        before = c.get(*_CTRL_REAL_OUT)
+        with pytest.raises(FMICallException):
+            c.fmu.doStep(t, H)
+        assert c.get(*_CTRL_REAL_OUT) == before
+        refused_at = t
+        c.set(com_x=0.0, com_vx=0.0)
+        c.fmu.doStep(t, H)  # recovers, from the kept state
+        t += H
+        after.append(c.get(*_CTRL_REAL_OUT, "next_foot_x", "next_foot_y", "step_duration"))
+        c.set(com_x=1e200, com_vx=1e308)  # outputs about 3e307: finite
+        c.fmu.doStep(t, H)
+        huge.append(c.get("cp_x"))
+        logs.append(c.errors())
+        c.free()
+    assert math.isfinite(huge[0][0]) and huge[0][0] > 1e307 and huge[0] == huge[1]
+    assert logs[0] == [f"CapturePointController: the step at t = {refused_at!r} s produced "
+                       "non-finite outputs; step refused, outputs and state kept"]
+    assert logs[0] == logs[1]
+    np.testing.assert_allclose(after[1], after[0], rtol=0, atol=1e-12)
+
+
 def test_nonfinite_input_at_initialization(native_dir: Path, python_dir: Path) -> None:
     logs = []
     for d in (native_dir, python_dir):

@@ -172,8 +172,8 @@ class LipPlant(CPWalkSlave):
             u[0], u[1], u[2], u[3] = pcx, pcy, fx, fy
             adv.evaluate()
             y = adv.y.tolist()  # holds every state entry: finite iff the next state is
-            s = sum(y)
-            if s - s != 0.0:
+            s = sum(y)  # not finite also if large finite values overflow it
+            if s - s != 0.0 and not all(map(math.isfinite, y)):
                 return self._reject_nonfinite_outputs(current_time)
             self._st = adv.commit()
             self._time = current_time + step_size
