@@ -32,8 +32,8 @@ def short_circuit(
     Parameters
     ----------
     name : str
-        Name of the ``Switch`` Function (its branches are ``name + "_true"`` and
-        ``name + "_false"``).
+        Name of the ``Switch`` Function; a callable branch becomes the Function
+        ``name + "_true"`` or ``name + "_false"``.
     condition : casadi.MX
         Scalar; nonzero (truncated to an integer, as :meth:`casadi.Function.if_else`) selects
         ``when_true``. The callers pass comparisons, 0 or 1.
@@ -43,6 +43,11 @@ def short_circuit(
         same outputs' shapes.
     args : sequence of casadi.MX
         The branches' arguments, evaluated once before the branch.
+
+    Returns
+    -------
+    casadi.MX or tuple of casadi.MX
+        The chosen branch's output(s).
     """
     syms = [ca.MX.sym(f"i{k}", a.sparsity()) for k, a in enumerate(args)]
     branches = []
