@@ -70,5 +70,10 @@ def first_argument(first: ca.MX, *_rest: ca.MX) -> ca.MX:
         The value returned.
     *_rest : casadi.MX
         The branch's other arguments, unused.
+
+    Returns
+    -------
+    casadi.MX
+        ``first``.
     """
     return first

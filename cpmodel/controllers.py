@@ -323,7 +323,7 @@ class PreviewController:
     def get_state(self) -> np.ndarray:
         """Internal state (the pattern generator's, then the plan window's) as a flat array,
         for FMU rollback."""
-        return np.concatenate([self.generator.get_state().to_array(), self._lookup.get_state()])
+        return self.generator.state_array(self._lookup.get_state())
 
     def set_state(self, state: np.ndarray) -> None:
         """Restore a state from :meth:`get_state`."""

@@ -903,6 +903,7 @@ def _with_polygon(lay: StateLayout, head: ca.MX, nominal: ca.MX, p: ca.MX) -> ca
     polygon = short_circuit("phase_polygon", support < 0.5, _build_phase_polygon(m, True),
                             _build_phase_polygon(m, False), args)  # fmt: skip
     # polygon = [vec(vertices); n_vertices; margin], the state's rows after the head
+    assert lay.vertices.start == lay.derived.stop and lay.n_vertices == lay.vertices.stop
     directions, tolerance = build_polygon_edges(m)(ca.reshape(polygon[: 2 * m], 2, m),
                                                    polygon[2 * m])  # fmt: skip
     return ca.vertcat(head, polygon, nominal, ca.vec(directions), tolerance)

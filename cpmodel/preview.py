@@ -707,6 +707,19 @@ class PreviewPatternGenerator:
             jerk_offset=_readonly(self._offset),
         )
 
+    def state_array(self, *tail: np.ndarray) -> np.ndarray:
+        """:meth:`get_state` as :meth:`PreviewState.to_array` gives it, followed by ``tail``,
+        without building the :class:`PreviewState` (cheap enough to save the state before
+        every control period).
+
+        Parameters
+        ----------
+        *tail : ndarray
+            1-D arrays appended in order (e.g. a controller's own state).
+        """
+        return np.concatenate(([float(self._k)], self._x.ravel(order="F"), self._s, self._u,
+                               self._offset, *tail))  # fmt: skip
+
     def set_state(self, state: PreviewState) -> None:
         """Restore a state from :meth:`get_state` (same reference and gains assumed)."""
         if not isinstance(state, PreviewState):

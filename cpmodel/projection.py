@@ -465,11 +465,25 @@ def projection_branch(
     if inside is None:
         directions, tolerance = build_polygon_edges(m)(vertices, n_vertices)
         inside = build_projection_inside(m)(p_d, vertices, directions, tolerance)
-    out = short_circuit("projection_if_outside", inside, lambda *_a: ca.DM.zeros(3),
-                        lambda *a: ca.vertcat(*build_projection_outside(m)(*a)),
-                        (p_d, xi, xi_d, vertices, n_vertices))  # fmt: skip
+    out = _outside_branch(m)(inside, p_d, xi, xi_d, vertices, n_vertices)
     zmp, case = build_projection_combine()(inside, p_d, out[0:2], out[2])
     return zmp, case
+
+
+@cache
+def _outside_branch(m: int) -> ca.Function:
+    """``(inside, zmp_desired, cp, cp_desired, vertices, n_vertices) -> ([zmp; case])``:
+    zeros when inside, else the outside cases (:func:`build_projection_outside`); one
+    ``Switch`` per polygon size, so that every projection in a generated file shares its
+    code."""
+    args = (ca.MX.sym("zmp_desired", 2), ca.MX.sym("cp", 2), ca.MX.sym("cp_desired", 2),
+            ca.MX.sym("vertices", 2, m), ca.MX.sym("n_vertices"))  # fmt: skip
+    inside = ca.MX.sym("inside")
+    out = short_circuit("projection_if_outside", inside, lambda *_a: ca.MX.zeros(3),
+                        lambda *a: ca.vertcat(*build_projection_outside(m)(*a)), args)
+    return ca.Function("projection_outside_branch", [inside, *args], [out],
+                       ["inside", "zmp_desired", "cp", "cp_desired", "vertices",
+                        "n_vertices"], ["zmp_case"])  # fmt: skip
 
 
 @cache

@@ -48,7 +48,7 @@ import json
 import math
 from abc import abstractmethod
 from collections.abc import Callable, Sequence
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pythonfmu import (
@@ -318,7 +318,9 @@ class CPWalkSlave(Fmi2Slave):
             return True
         return False
 
-    def _reject_nonfinite_outputs(self, current_time: float, kept: str = "outputs") -> bool:
+    def _reject_nonfinite_outputs(
+        self, current_time: float, kept: Literal["outputs", "outputs and state"] = "outputs"
+    ) -> bool:
         """Log a step refused for its non-finite outputs (``kept``: what it left unchanged,
         as the native FMUs say it); returns False (fmi2Error)."""
         self._log_error(f"{self.MODEL}: the step at t = {current_time!r} s produced non-finite "

@@ -11,13 +11,15 @@ from __future__ import annotations
 
 import re
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
 import pytest
 
 from cpmodel.branch import first_argument, short_circuit
-from cpmodel.cp_system import build_cp_controller
+from cpmodel.cp_system import build_cp_controller, build_cp_touchdown
+from cpmodel.preview_system import build_preview_clamp
 from cpmodel.simulation import build_cp_closed_loop
 
 
@@ -92,18 +94,28 @@ def _call_sites(f: ca.Function) -> dict[str, int]:
     return counts
 
 
-@pytest.mark.parametrize("build", [build_cp_controller, lambda: build_cp_closed_loop(12)],
-                         ids=["cp_controller", "cp_closed_loop"])  # fmt: skip
-def test_each_part_of_the_period_has_one_call_site(build) -> None:
+_PERIOD_SITES = {"cp_advance_due": 1, "advance_if_due": 1, "plan_rows": 1, "phase_polygon": 1,
+                 "cp_adjust_due": 1, "adjust_if_due": 1, "cp_step_adjust_zmp": 1,
+                 "cp_step_adjust_core": 1, "cp_period_targets": 1,
+                 # two projections (the period's, the adjuster's) share one outside branch
+                 "projection_outside_branch": 2, "projection_if_outside": 1}  # fmt: skip
+
+
+@pytest.mark.parametrize(("build", "expected"), [
+    (build_cp_controller, _PERIOD_SITES),
+    (lambda: build_cp_closed_loop(12), _PERIOD_SITES),
+    (build_cp_touchdown, {"cp_touchdown_due": 1, "retime_if_due": 1}),
+    (build_preview_clamp, {"polygon_edges": 1, "project_zmp_inside": 1,
+                           "projection_outside_branch": 1, "project_zmp_outside": 1}),
+], ids=["cp_controller", "cp_closed_loop", "cp_touchdown", "preview_clamp"])  # fmt: skip
+def test_each_part_of_a_period_has_one_call_site(
+    build: Callable[[], ca.Function], expected: dict[str, int]
+) -> None:
     """One call site in the generated code: at most one evaluation per period. Before
-    :func:`short_circuit` the step adjustment's two branches each contained the plan advance
-    with its due test (``cp_advance_due``: 3 call sites, 2 evaluations per period), the
-    polygon's branches the plan rows, and the projection's outside branch the period's
-    targets and the adjuster's ZMP (2 call sites each)."""
+    :func:`short_circuit` the step adjustment's two branches each contained the plan
+    advance's branch with its due test (``cp_advance_due``: 3 call sites, 2 evaluations per
+    period; the plan advance itself twice at a phase change), the polygon's branches the
+    plan rows, the projection's outside branch the period's targets and the adjuster's ZMP,
+    and the touchdown rule's branch its due test (2 call sites each)."""
     sites = _call_sites(build())
-    for name in ("cp_advance_due", "advance_if_due", "plan_rows", "phase_polygon",
-                 "cp_adjust_due", "adjust_if_due", "cp_step_adjust_zmp", "cp_step_adjust_core",
-                 "cp_period_targets"):  # fmt: skip
-        assert sites.get(name) == 1, (name, sites.get(name))
-    # two projections, each with its outside branch: the period's and the adjuster's
-    assert sites.get("projection_if_outside") == 2
+    assert {name: sites.get(name) for name in expected} == expected

@@ -649,8 +649,9 @@ def test_state_hull_loops_equal_the_unrolled_hull(rng: np.random.Generator) -> N
 def test_looped_margin_equals_its_inlined_and_generated_forms(rng: np.random.Generator) -> None:
     """``build_polygon_margin`` is a generated loop over the edges (the double-support
     branch calls it); the single-support polygon and the step adjuster inline it into their
-    SX. Both forms and the generated C give the same numbers bit for bit, inside and outside,
-    on random padded polygons of 3 to 8 vertices and on rectangles (the stance sole)."""
+    SX. The forms agree with each other bit for bit (the generated C too), inside and
+    outside, on random padded polygons of 3 to 8 vertices and on rectangles (the stance
+    sole); that the margin is right is the NumPy comparisons' job above."""
     import casadi as ca
 
     from cpmodel.codegen import compile_function, have_compiler

@@ -343,6 +343,10 @@ def test_state_round_trip(gains: PreviewGains) -> None:
     for ti in np.arange(0, 2001) * TS:
         gen.pattern(float(ti))
     saved = gen.get_state()
+    # the flat form saved before every period: to_array's numbers, then the tail
+    np.testing.assert_array_equal(gen.state_array(), saved.to_array())
+    tail = np.array([7.0, -1.0])
+    np.testing.assert_array_equal(gen.state_array(tail), np.r_[saved.to_array(), tail])
     later = np.arange(2001, 3001) * TS
     first = np.array([np.concatenate(gen.pattern(float(ti))) for ti in later])
     with pytest.raises(InvalidParameterError, match="only runs forward"):
