@@ -56,12 +56,14 @@ def api_markdown() -> str:
         lines += [f"## `{modname}`", "", _first_line(mod), ""]
         for name in getattr(mod, "__all__", []):
             obj = getattr(mod, name)
+            # a cached builder (functools.cache) documents the function it wraps
+            fn = inspect.unwrap(obj) if callable(obj) and hasattr(obj, "__wrapped__") else obj
             if inspect.isclass(obj) and issubclass(obj, enum.Enum):
                 members = ", ".join(f"{m.name} = {m.value}" for m in obj)
                 lines.append(f"- `enum {name}` ({members}) — {_first_line(obj)}")
-            elif inspect.isclass(obj) or inspect.isfunction(obj):
+            elif inspect.isclass(obj) or inspect.isfunction(fn):
                 kind = "class" if inspect.isclass(obj) else "def"
-                lines.append(f"- `{kind} {name}{_signature(obj)}` — {_first_line(obj)}")
+                lines.append(f"- `{kind} {name}{_signature(fn)}` — {_first_line(fn)}")
             else:
                 lines.append(f"- `{name}` (constant)")
         lines.append("")
