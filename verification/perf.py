@@ -453,7 +453,8 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
     worst = [r for r in rows if r.group == _NATIVE and r.name.endswith("worst period")]
     if worst:
         w = max(worst, key=lambda r: r.us_per_call)
-        lines.append(f"- native controller <= 10 µs per fmi2DoStep (issue 10): worst period of "
+        lines.append(f"- native controller <= {_PERIOD_TARGET_US:g} µs per fmi2DoStep (issue 10): "
+                     "worst period of "
                      f"cp_controller {w.us_per_call:.1f} µs ({w.name.split(':')[0]}, {w.note})")
     calls = [r for r in rows if r.group == _FMU_STEP and r.name.endswith("worst call")]
     if calls:
@@ -463,6 +464,10 @@ def _write(out: Path, rows: list[PerfRow]) -> None:
                      "calls: " + ", ".join(f"{r.us_per_call:.2f}" for r in rows
                                            if r.group == _FMU_STEP
                                            and r.name.endswith("median call")) + " µs")
+        lines.append("  - per case: " + "; ".join(
+            f"{r.name.removesuffix(': worst call')} {r.us_per_call:.1f} µs "
+            f"({'met' if r.us_per_call <= _PERIOD_TARGET_US else 'not met'})"
+            for r in calls))  # fmt: skip
     lines += ["", "What dominates: in the pythonfmu pair, the Python slaves (about 2 µs per FMI "
               "call inside pythonfmu's wrapper plus the controller period itself, see the FMI "
               "call costs); in the native pair, the controller's generated arithmetic "
@@ -813,6 +818,8 @@ def walk_rows(repeat: int = 5) -> list[PerfRow]:
 
 
 _NATIVE = "native controller model per fmi2DoStep (cp_controller, generated C, per period)"
+#: Issue 10's bound on the native controller FMU's fmi2DoStep in the worst case [µs].
+_PERIOD_TARGET_US = 10.0
 _FMU_STEP = ("native CapturePointController.fmu, fmi2DoStep in the compiled master "
              "(each call timed)")
 
