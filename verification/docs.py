@@ -57,7 +57,7 @@ def api_markdown() -> str:
         for name in getattr(mod, "__all__", []):
             obj = getattr(mod, name)
             # a cached builder (functools.cache) documents the function it wraps
-            fn = inspect.unwrap(obj) if callable(obj) and hasattr(obj, "__wrapped__") else obj
+            fn = inspect.unwrap(obj)
             if inspect.isclass(obj) and issubclass(obj, enum.Enum):
                 members = ", ".join(f"{m.name} = {m.value}" for m in obj)
                 lines.append(f"- `enum {name}` ({members}) — {_first_line(obj)}")
