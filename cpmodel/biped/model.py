@@ -217,7 +217,21 @@ class BipedParameters:
         Touchdown threshold of the ``contact_left``/``contact_right`` outputs [N]: a sole is
         in contact once the normal force of its FT sensor (period mean, foot mass
         compensated) exceeds it, and until it drops below half of it (hysteresis against
-        the swing foot's inertial spikes).
+        the swing foot's inertial spikes); also the normal force above which the
+        stabilizer treats a sole as loaded.
+    stabilizer : bool
+        Foot flattening of the whole-body layer on (:mod:`cpmodel.biped.plant`,
+        "Stabilizer"): a loaded sole that starts to tip is turned back flat by offsets on its
+        ankle pitch and roll set points.
+    foot_flattening : float
+        Gain :math:`K_f` [1/s], >= 0, of the loaded sole's measured tilt (IMU and encoders)
+        beyond the dead zone on the rate of its ankle offsets.
+    foot_tilt_deadband : float
+        Sole tilt within which foot flattening does not act [rad], in [0, 0.1].
+    ankle_leak_time : float
+        Time constant :math:`T_l` [s], > 0, with which an ankle offset returns to zero.
+    ankle_max_offset : float
+        Bound of each ankle offset [rad], in [0, 0.5].
     """
 
     com_height: float = 0.80
@@ -236,6 +250,11 @@ class BipedParameters:
     fall_height_ratio: float = 0.5
     min_normal_force: float = 10.0
     contact_force: float = 50.0
+    stabilizer: bool = True
+    foot_flattening: float = 100.0
+    foot_tilt_deadband: float = 0.005
+    ankle_leak_time: float = 0.5
+    ankle_max_offset: float = 0.1
 
     def __post_init__(self) -> None:
         check_in_range(self.com_height, "com_height", *COM_HEIGHT_RANGE, "m")
@@ -270,6 +289,12 @@ class BipedParameters:
                        low_inclusive=False, high_inclusive=False)  # fmt: skip
         check_nonnegative(self.min_normal_force, "min_normal_force", "N")
         check_positive(self.contact_force, "contact_force", "N")
+        if not isinstance(self.stabilizer, bool | np.bool_):
+            raise InvalidParameterError("stabilizer", self.stabilizer, "True or False")
+        check_nonnegative(self.foot_flattening, "foot_flattening", "1/s")
+        check_in_range(self.foot_tilt_deadband, "foot_tilt_deadband", 0.0, 0.1, "rad")
+        check_positive(self.ankle_leak_time, "ankle_leak_time", "s")
+        check_in_range(self.ankle_max_offset, "ankle_max_offset", 0.0, 0.5, "rad")
 
     @property
     def omega(self) -> float:

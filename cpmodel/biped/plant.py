@@ -24,19 +24,39 @@ Whole-body layer (paper Fig. 10, after the CP controller), every control period
    targets move < 1 mm per period).
    :math:`z_c` is ``com_height`` plus the static correction found at initialisation (servo
    deflection), so that the *estimated* COM height is ``com_height``.
-3. Servo set points (above); physics steps with ``push_force_x/y`` applied at the torso COM
+3. Stabilizer (``stabilizer``, on by default; below): foot flattening, offsets added to the
+   IK's ankle pitch and roll set points of the loaded soles that tip.
+4. Servo set points (above); physics steps with ``push_force_x/y`` applied at the torso COM
    (MuJoCo ``xfrc_applied``), all inputs held over the period.
 
-Foot inputs ``foot_left_x/y/z``, ``foot_right_x/y/z``: the planned **sole centre** (the point
-of the sole under the ankle) in the world frame; standing, it lies on the ground,
-:math:`z = 0`. The swing trajectory is the controller's (the gait plan's quintic blend with
-lift :math:`h\,64 s^3 (1-s)^3`, ``swing_height`` :math:`h` = 0.05 m by default); the plant
-tracks it open loop, like the DLR Biped. ``support`` only selects the feet the estimator
-anchors to. ``foot_left_yaw``/``foot_right_yaw`` [rad] are the planned sole yaws (default 0);
-the torso follows their mean (:func:`~cpmodel.biped.ik.torso_yaw`), so each hip yaw joint
-turns by half their wrapped difference, within ±0.6 rad: feet at most ±1.2 rad apart
-(:func:`~cpmodel.biped.model.step_limits`). A loaded sole does not turn on the floor
-(friction); a turn is a sequence of steps that land the swing foot at its new yaw.
+Stabilizer
+----------
+A position-controlled robot whose ZMP reaches a sole's edge starts to tip about that edge,
+and its IK, which keeps the soles flat relative to an upright torso, does not see it: the
+robot rotates as one body, the measured ZMP stays at the edge for 0.1–0.25 s after the
+command has left it, and a high-gain controller (CPT) then rocks the stance foot from heel
+to toe with a growing amplitude until it falls (``docs/biped_push_diagnosis.md``). With
+``stabilizer`` on (the default), foot flattening closes a loop the IK leaves open: per sole
+:math:`k` whose normal force exceeds ``contact_force``, its tilt :math:`\theta_k` (pitch: toe
+down +, roll: left edge down +, in the frame of the sole's yaw; from the IMU and the
+encoders, the estimator's kinematics) beyond a dead zone drives offsets :math:`\delta_k` on
+the IK's ankle pitch and roll set points,
+
+.. math::
+
+    \dot\delta_k = -K_f\, \mathrm{dz}_\epsilon(\theta_k) - \delta_k / T_l, \qquad
+    |\delta_k| \le \delta_{max}
+
+(explicit Euler over the control period, after the IK; :math:`K_f` = ``foot_flattening``,
+:math:`\epsilon` = ``foot_tilt_deadband``, :math:`T_l` = ``ankle_leak_time``,
+:math:`\delta_{max}` = ``ankle_max_offset``; an unloaded sole's offsets only leak back to
+zero). A sole that has started to tip is turned back flat by its ankle, so the ground
+reaction returns from the edge instead of levering the whole robot about it. In a walk whose
+soles never tip by more than the dead zone (every undisturbed walk of the benchmark and the
+test plans) the offsets stay exactly zero and the plant is bit for bit the one with
+``stabilizer`` off. The ankle-torque "foot damping" of Kajita et al. ("Biped walking
+stabilization based on linear inverted pendulum tracking", IROS 2010) was tried as well: it
+made loaded soles creep 5–7 mm per walk and did not raise the push limits further.
 
 Rates
 -----
@@ -99,8 +119,8 @@ then frozen and the simulation goes on without NaN. A numerically unstable physi
 
 State (:meth:`BipedPlant.get_state`): MuJoCo's full integration state (``mjSTATE_INTEGRATION``:
 time, qpos, qvel, act, warm start, ctrl, applied forces, ...), the IK warm start, the ZMP
-controller state, the current and previous IK joint angles, the last sensor sample and
-estimate, the COM-height correction, the fall flag, the stance-hold flag and the contact
+controller state, the current and previous IK joint angles, the last sensor sample, the
+stabilizer's ankle offsets, the sole tilts, the last estimate, the COM-height correction, the fall flag, the stance-hold flag and the contact
 flags: restoring it
 continues bitwise identically.
 """

@@ -377,6 +377,15 @@ void cpw_estimate(cpw_estimator *e, const double wrenches[12], const double imu_
     cpw_combine_cops(cop[0], cop[1], fz[0], fz[1], e->min_normal_force, out + 6);
     out[8] = fz[0];
     out[9] = fz[1];
+    for (int k = 0; k < 2; k++) { /* for the stabilizer: the tilt of each sole */
+        const double *r = d->site_xmat + 9 * e->sole[k];
+        /* the sole normal (R's third column) in the frame of the sole's own yaw */
+        double nx = r[2], ny = r[5], nz = r[8], ax = r[0], ay = r[3];
+        double nrm = sqrt(ax * ax + ay * ay), cy = nrm > 0.0 ? ax / nrm : 1.0,
+               sy = nrm > 0.0 ? ay / nrm : 0.0;
+        e->sole_tilt[k][0] = atan2(cy * nx + sy * ny, nz);       /* pitch: toe down + */
+        e->sole_tilt[k][1] = atan2(-(-sy * nx + cy * ny), nz);   /* roll: left edge down + */
+    }
 }
 
 /* ================================================================== the plant */
@@ -634,6 +643,26 @@ int cpw_biped_check_inputs(const double u[CPW_N_INPUTS], char *err, size_t n) {
     return 0;
 }
 
+/* ------------------------------------------------------------------ stabilizer */
+/* foot flattening (cpmodel.biped.plant "Stabilizer"): the loaded feet's measured sole tilt,
+ * beyond its dead zone, turns their ankle set points back towards flat */
+static void foot_flattening(cpw_biped *b) {
+    const cpw_biped_params *p = &b->p;
+    double h = p->control_period, mx = p->ankle_max_offset, db = p->foot_tilt_deadband;
+    for (int k = 0; k < 2; k++) {
+        double *off = b->ankle_offset[k];
+        int loaded = b->meas[8 + k] > p->contact_force;
+        for (int a = 0; a < 2; a++) {
+            double t = loaded ? b->est.sole_tilt[k][a] : 0.0;
+            t = t > db ? t - db : t < -db ? t + db : 0.0;
+            double v = off[a] + h * (-p->foot_flattening * t - off[a] / p->ankle_leak_time);
+            off[a] = v < -mx ? -mx : v > mx ? mx : v;
+        }
+        b->q_des[6 * k + 4] += off[0]; /* ankle pitch */
+        b->q_des[6 * k + 5] += off[1]; /* ankle roll */
+    }
+}
+
 int cpw_biped_step(cpw_biped *b, int n_periods, const double u[CPW_N_INPUTS], char *err,
                    size_t n) {
     static const double start[CPW_N_INPUTS] = CPW_INPUT_START;
@@ -669,6 +698,7 @@ int cpw_biped_step(cpw_biped *b, int n_periods, const double u[CPW_N_INPUTS], ch
             cpw_ik_track(b->ik, target, anchors, anchors + 3, b->p.ik_iterations, u[11], u[12]);
             if (profile) b->prof_time[1] += now() - t1;
             memcpy(b->q_des, b->ik->d->qpos + 7, sizeof b->q_des);
+            if (b->p.stabilizer) foot_flattening(b);
         }
         physics_period(b, u + 9);
         if (check_physics(b, err, n)) return 1;
@@ -706,10 +736,12 @@ void cpw_biped_outputs(const cpw_biped *b, double out[CPW_N_OUTPUTS]) {
 
 /* ------------------------------------------------------------------ state */
 /* layout (cpmodel.biped.plant.BipedPlant.get_state): MuJoCo's mjSTATE_INTEGRATION, IK qpos,
- * ZMP controller (com, com_vel, zmp_filtered), q_des, q_des_prev, ff_prev, wrench, meas, com_z,
- * fallen, hold, contact (2) */
+ * ZMP controller (com, com_vel, zmp_filtered), q_des, q_des_prev, ff_prev, wrench, the
+ * stabilizer's ankle offsets (4), the estimator's sole tilts (4), meas, com_z, fallen, hold,
+ * contact (2) */
 int cpw_biped_state_size_of(const mjModel *m) {
-    return mj_stateSize(m, mjSTATE_INTEGRATION) + CPW_NQ + 6 + 3 * CPW_NU + 12 + CPW_N_MEAS + 5;
+    return mj_stateSize(m, mjSTATE_INTEGRATION) + CPW_NQ + 6 + 3 * CPW_NU + 12 + 8 + CPW_N_MEAS +
+           5;
 }
 
 int cpw_biped_state_size(const cpw_biped *b) { return cpw_biped_state_size_of(b->m); }
@@ -731,6 +763,9 @@ void cpw_biped_get_state(const cpw_biped *b, double *s) {
     s += CPW_NU;
     memcpy(s, b->wrench, sizeof b->wrench);
     s += 12;
+    memcpy(s, b->ankle_offset, 4 * sizeof(double));
+    memcpy(s + 4, b->est.sole_tilt, 4 * sizeof(double));
+    s += 8;
     memcpy(s, b->meas, sizeof b->meas);
     s += CPW_N_MEAS;
     s[0] = b->com_z;
@@ -764,6 +799,9 @@ int cpw_biped_set_state(cpw_biped *b, const double *s) {
     s += CPW_NU;
     memcpy(b->wrench, s, sizeof b->wrench);
     s += 12;
+    memcpy(b->ankle_offset, s, 4 * sizeof(double));
+    memcpy(b->est.sole_tilt, s + 4, 4 * sizeof(double));
+    s += 8;
     memcpy(b->meas, s, sizeof b->meas);
     s += CPW_N_MEAS;
     b->com_z = s[0];

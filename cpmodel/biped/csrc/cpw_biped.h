@@ -100,6 +100,9 @@ typedef struct {
     mjData *d; /* kinematics of the sensed configuration (base at the origin) */
     int torso, sole[2], ft[2];
     double foot_mass, foot_com[3], gravity, min_normal_force;
+    /* of the last cpw_estimate, per foot: the sole's tilt (pitch: toe down +, roll: left
+     * edge down +, in the frame of the sole's yaw) [rad] */
+    double sole_tilt[2][2];
     double jac_com[3 * CPW_NV], jac_sole[3 * CPW_NV], jac_sole2[3 * CPW_NV], qvel[CPW_NV];
 } cpw_estimator;
 
@@ -117,7 +120,10 @@ typedef struct {
     double com_height, gravity, com_bias[2], stance_width, control_period, physics_timestep;
     double zmp_feedback, zmp_filter_time, settle_time, fall_tilt, fall_height_ratio;
     double min_normal_force, contact_force;
-    int ik_iterations;
+    /* stabilizer (cpmodel.biped.plant "Stabilizer"): foot flattening on the loaded feet's
+     * ankle set points */
+    double foot_flattening, foot_tilt_deadband, ankle_leak_time, ankle_max_offset;
+    int ik_iterations, stabilizer;
 } cpw_biped_params;
 
 typedef struct {
@@ -133,6 +139,7 @@ typedef struct {
     /* dynamic state (besides MuJoCo's and the IK's warm start) */
     double q_des[CPW_NU], q_des_prev[CPW_NU], ff_prev[CPW_NU], wrench[12], meas[CPW_N_MEAS];
     double com_z;
+    double ankle_offset[2][2]; /* stabilizer: [left, right][ankle pitch, ankle roll] [rad] */
     int fallen, hold, contact[2], bad_qacc;
     /* optional profile (cpw_biped_profile): wall time [s] of the MuJoCo steps, the IK, the
      * estimator and the whole of cpw_biped_step, and the periods stepped */
