@@ -120,8 +120,8 @@ then frozen and the simulation goes on without NaN. A numerically unstable physi
 State (:meth:`BipedPlant.get_state`): MuJoCo's full integration state (``mjSTATE_INTEGRATION``:
 time, qpos, qvel, act, warm start, ctrl, applied forces, ...), the IK warm start, the ZMP
 controller state, the current and previous IK joint angles, the last sensor sample, the
-stabilizer's ankle offsets, the sole tilts, the last estimate, the COM-height correction, the fall flag, the stance-hold flag and the contact
-flags: restoring it
+stabilizer's ankle offsets, the sole tilts, the last estimate, the COM-height correction,
+the fall flag, the stance-hold flag and the contact flags: restoring it
 continues bitwise identically.
 """
 
