@@ -112,8 +112,9 @@ class BipedPlant(CPWalkSlave):
     REAL_OUTPUT_VARIABILITY = Fmi2Variability.continuous
     description = ("MuJoCo multibody biped (50.2 kg, 12 position-servoed joints): FT-sensor "
                    "ZMP, kinematic COM estimate with COM bias (eq. 16), position-based ZMP "
-                   "controller and whole-body IK tracking the commanded ZMP and footholds; "
-                   "push force; fall detection; cpwalk")  # fmt: skip
+                   "controller and whole-body IK tracking the commanded ZMP and footholds, "
+                   "foot flattening of tipping soles; push force; fall detection; "
+                   "cpwalk")  # fmt: skip
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

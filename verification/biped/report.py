@@ -199,8 +199,8 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
         f"preview {PREVIEW_HORIZON:g} s. "
         f"Biped: MuJoCo, {biped_mass():.1f} kg, {load_biped_model().nu} position-servoed "
         "joints, FT-sensor ZMP, "
-        f"kinematic COM estimate, position-based ZMP controller with ZMP feedback k_z = {kz0:g} "
-        "(`cpmodel/biped/`). LIP: the `LipPlant` FMU "
+        f"kinematic COM estimate, position-based ZMP controller with ZMP feedback k_z = {kz0:g}, "
+        "foot flattening of tipping soles (`cpmodel/biped/`). LIP: the `LipPlant` FMU "
         + ("through the fmpy master (`fmu.cosim.run_cosim`)" if res.lip_backend == "fmu"
            else "in process (`cpmodel.simulation`)")
         + f". Control period 1 ms; {'quick mode (smoke test); ' if res.quick else ''}"
