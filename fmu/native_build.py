@@ -286,7 +286,8 @@ _DESCRIPTIONS = {
         "MuJoCo multibody biped (50.2 kg, 12 position-servoed joints): FT-sensor ZMP, "
         "kinematic COM estimate with COM bias (eq. 16), position-based ZMP controller and "
         "whole-body IK tracking the commanded ZMP and footholds, foot flattening of tipping "
-        "soles; push force; fall detection; native C on MuJoCo's C API (libmujoco shipped in the FMU); cpwalk"
+        "soles; push force; fall detection; native C on MuJoCo's C API (libmujoco shipped in "
+        "the FMU); cpwalk"
     ),
 }
 _LOG_CATEGORIES = [("logStatusError", "errors (always logged)"),
