@@ -52,9 +52,9 @@ the IK's ankle pitch and roll set points,
 :math:`\delta_{max}` = ``ankle_max_offset``; an unloaded sole's offsets only leak back to
 zero). A sole that has started to tip is turned back flat by its ankle, so the ground
 reaction returns from the edge instead of levering the whole robot about it. In a walk whose
-soles never tip by more than the dead zone (every undisturbed walk of the benchmark and the
-test plans) the offsets stay exactly zero and the plant is bit for bit the one with
-``stabilizer`` off. The ankle-torque "foot damping" of Kajita et al. ("Biped walking
+soles never tip by more than the dead zone the offsets stay exactly zero and the plant is bit
+for bit the one with ``stabilizer`` off (the undisturbed benchmark walks of CPT, CPS and
+preview control are such walks: tested). The ankle-torque "foot damping" of Kajita et al. ("Biped walking
 stabilization based on linear inverted pendulum tracking", IROS 2010) was tried as well: it
 made loaded soles creep 5–7 mm per walk and did not raise the push limits further.
 
