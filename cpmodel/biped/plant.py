@@ -56,8 +56,8 @@ soles never tip by more than the dead zone the offsets stay exactly zero and the
 for bit the one with ``stabilizer`` off (the undisturbed benchmark walks of CPT, CPS and
 preview control are such walks: tested). The ankle-torque "foot damping" of Kajita et al.
 ("Biped walking stabilization based on linear inverted pendulum tracking", IROS 2010) was
-tried as well: it made loaded soles creep 5–7 mm per walk and did not raise the push limits
-further.
+tried as well: it made loaded soles creep 5–7 mm per walk, alone it barely raised the push
+limits (CPT forward 65.6 → 68.8 N) and with foot flattening not reliably.
 
 Rates
 -----
