@@ -38,7 +38,7 @@ command has left it, and a high-gain controller (CPT) then rocks the stance foot
 to toe with a growing amplitude until it falls (``docs/biped_push_diagnosis.md``). With
 ``stabilizer`` on (the default), foot flattening closes a loop the IK leaves open: per sole
 :math:`k` whose normal force exceeds ``contact_force``, its tilt :math:`\theta_k` (pitch: toe
-down +, roll: left edge down +, in the frame of the sole's yaw; from the IMU and the
+down +, roll: right edge down +, in the frame of the sole's yaw; from the IMU and the
 encoders, the estimator's kinematics) beyond a dead zone drives offsets :math:`\delta_k` on
 the IK's ankle pitch and roll set points,
 

@@ -384,7 +384,7 @@ void cpw_estimate(cpw_estimator *e, const double wrenches[12], const double imu_
         double nrm = sqrt(ax * ax + ay * ay), cy = nrm > 0.0 ? ax / nrm : 1.0,
                sy = nrm > 0.0 ? ay / nrm : 0.0;
         e->sole_tilt[k][0] = atan2(cy * nx + sy * ny, nz);       /* pitch: toe down + */
-        e->sole_tilt[k][1] = atan2(-(-sy * nx + cy * ny), nz);   /* roll: left edge down + */
+        e->sole_tilt[k][1] = atan2(-(-sy * nx + cy * ny), nz);   /* roll: right edge down + */
     }
 }
 

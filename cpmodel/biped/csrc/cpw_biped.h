@@ -100,7 +100,7 @@ typedef struct {
     mjData *d; /* kinematics of the sensed configuration (base at the origin) */
     int torso, sole[2], ft[2];
     double foot_mass, foot_com[3], gravity, min_normal_force;
-    /* of the last cpw_estimate, per foot: the sole's tilt (pitch: toe down +, roll: left
+    /* of the last cpw_estimate, per foot: the sole's tilt (pitch: toe down +, roll: right
      * edge down +, in the frame of the sole's yaw) [rad] */
     double sole_tilt[2][2];
     double jac_com[3 * CPW_NV], jac_sole[3 * CPW_NV], jac_sole2[3 * CPW_NV], qvel[CPW_NV];
