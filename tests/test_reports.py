@@ -188,3 +188,13 @@ def test_biped_report_missing_com_lag_is_missing(lip: tuple, tmp_path: Path) -> 
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[13] == MISSING  # COM lag column
     assert not re.search(r"\| 0 \|", row)
+
+
+def test_diverging_lip_prediction_is_named_not_measured() -> None:
+    """A LIP prediction whose loop diverged (RMS CP error 1 m or more: e.g. 1.8e6 m, seen
+    with an identified lag of 85 ms) is reported as diverging, not as a size in mm."""
+    from verification.biped.report import _rms_cp_text
+
+    assert _rms_cp_text(0.0123) == "12.3 mm"
+    assert _rms_cp_text(1.765e6) == "diverging (above 1 m)"
+    assert _rms_cp_text(float("nan")) == f"{MISSING} mm"

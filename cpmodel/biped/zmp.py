@@ -63,9 +63,10 @@ reference COM trajectory, since the outer CP loop closes on the measured COM.
 
 Measured on the reference biped (:mod:`cpmodel.biped.plant`, default gait): with :math:`k_z = 0`
 the multibody ZMP error drives the CP controllers' ZMP into the foot edges, the stance foot
-rolls and CPT and preview control fall in the fourth step (CPS in the final double
-support); with :math:`k_z = 1` only CPS walks; all three walk the benchmark for
-:math:`k_z \in [1.5, 8]` (tested). Default :math:`k_z = 3`, :math:`T_f` = 5 ms.
+rolls and CPT and preview control fall (without the plant's foot flattening CPS fell as
+well, in the final double support, and with :math:`k_z = 1` only CPS walked; with it all
+three walk at :math:`k_z = 1`); all three walk the benchmark for :math:`k_z \in [1.5, 8]`
+(tested). Default :math:`k_z = 3`, :math:`T_f` = 5 ms.
 """
 
 from __future__ import annotations

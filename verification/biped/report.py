@@ -30,6 +30,14 @@ def _mm(x: float | None, digits: int = 2) -> str:
     return MISSING if x is None or not math.isfinite(x) else f"{1e3 * x:.{digits}f}"
 
 
+def _rms_cp_text(x: float | None) -> str:
+    """An RMS CP error of a LIP prediction [m] as text; 1 m or more is a prediction that
+    diverged (its LIP loop is unstable), not an error size."""
+    if x is not None and math.isfinite(x) and x >= 1.0:
+        return "diverging (above 1 m)"
+    return f"{_mm(x, 1)} mm"
+
+
 def _mean(v: Sequence[float]) -> float | None:
     return float(np.mean(v)) if len(v) else None
 
@@ -606,8 +614,8 @@ def _mbd_section(res: BipedBenchResult) -> list[str]:
             f"{x.fit.r_squared:.3f} on {x.t_min:.1f}–{x.t_max:.1f} s; dT_crit = "
             f"{1e3 * x.dT_crit:.0f} ms {'>' if x.dT_crit > x.dT else '<'} dT = {1e3 * x.dT:.0f} ms "
             f"({'complex' if x.dT_crit > x.dT else 'real'} poles); the robot {fate}. LIP "
-            f"prediction RMS CP {_mm(a.rms_cp, 1)} mm with T_id vs {_mm(b.rms_cp, 1)} mm with "
-            "T = 0."
+            f"prediction RMS CP {_rms_cp_text(a.rms_cp)} with T_id vs "
+            f"{_rms_cp_text(b.rms_cp)} with T = 0."
         )
     fell_stable = [x for x in low if x.fall_time is not None and x.stable]
     if fell_stable and nominal:
