@@ -90,8 +90,6 @@ def config_header() -> str:
         BIPED_INPUT_NAMES,
         BIPED_INPUT_START,
         MAX_PUSH_FORCE,
-        MODEL_FOOT_LENGTH,
-        MODEL_FOOT_WIDTH,
         SENSOR_HEIGHT,
         BipedParameters,
     )
@@ -132,8 +130,6 @@ def config_header() -> str:
         f"#define CPW_SENSOR_HEIGHT {_c_float(SENSOR_HEIGHT)}",
         f"#define CPW_MAX_PUSH_FORCE {_c_float(MAX_PUSH_FORCE)}",
         f"#define CPW_STANCE_HOLD_DT {_c_float(STANCE_HOLD_DT)}",
-        f"#define CPW_SOLE_HALF_LENGTH {_c_float(0.5 * MODEL_FOOT_LENGTH)}",
-        f"#define CPW_SOLE_HALF_WIDTH {_c_float(0.5 * MODEL_FOOT_WIDTH)}",
         "#endif",
         "",
     ])  # fmt: skip

@@ -377,15 +377,6 @@ void cpw_estimate(cpw_estimator *e, const double wrenches[12], const double imu_
     cpw_combine_cops(cop[0], cop[1], fz[0], fz[1], e->min_normal_force, out + 6);
     out[8] = fz[0];
     out[9] = fz[1];
-    for (int k = 0; k < 2; k++) { /* for the stabilizer: the tilt of each sole */
-        const double *r = d->site_xmat + 9 * e->sole[k];
-        /* the sole normal (R's third column) in the frame of the sole's own yaw */
-        double nx = r[2], ny = r[5], nz = r[8], ax = r[0], ay = r[3];
-        double nrm = sqrt(ax * ax + ay * ay), cy = nrm > 0.0 ? ax / nrm : 1.0,
-               sy = nrm > 0.0 ? ay / nrm : 0.0;
-        e->sole_tilt[k][0] = atan2(cy * nx + sy * ny, nz);       /* pitch: toe down + */
-        e->sole_tilt[k][1] = atan2(-(-sy * nx + cy * ny), nz);   /* roll: right edge down + */
-    }
 }
 
 /* ================================================================== the plant */
@@ -467,10 +458,25 @@ static void physics_period(cpw_biped *b, const double push[2]) {
      * reads them (refresh_kinematics). */
 }
 
+/* the stabilizer's sensing: each sole's tilt from the estimate's kinematics (IMU and
+ * encoders), the sole normal (R's third column) in the frame of the sole's own yaw */
+static void sole_tilts(cpw_biped *b) {
+    const cpw_estimator *e = &b->est;
+    for (int k = 0; k < 2; k++) {
+        const double *r = e->d->site_xmat + 9 * e->sole[k];
+        double nx = r[2], ny = r[5], nz = r[8], ax = r[0], ay = r[3];
+        double nrm = sqrt(ax * ax + ay * ay), cy = nrm > 0.0 ? ax / nrm : 1.0,
+               sy = nrm > 0.0 ? ay / nrm : 0.0;
+        b->sole_tilt[k][0] = atan2(cy * nx + sy * ny, nz);     /* pitch: toe down + */
+        b->sole_tilt[k][1] = atan2(-(-sy * nx + cy * ny), nz); /* roll: right edge down + */
+    }
+}
+
 static void measure(cpw_biped *b, int support, const double anchors[6]) {
     mjData *d = b->d;
     cpw_estimate(&b->est, b->wrench, d->qpos + 3, d->qvel + 3, d->qpos + 7, d->qvel + 6,
                  support, anchors, b->meas);
+    if (b->p.stabilizer) sole_tilts(b);
     /* touchdown: on above contact_force, off below half of it */
     double on = b->p.contact_force;
     for (int k = 0; k < 2; k++) {
@@ -653,7 +659,7 @@ static void foot_flattening(cpw_biped *b) {
         double *off = b->ankle_offset[k];
         int loaded = b->meas[8 + k] > p->contact_force;
         for (int a = 0; a < 2; a++) {
-            double t = loaded ? b->est.sole_tilt[k][a] : 0.0;
+            double t = loaded ? b->sole_tilt[k][a] : 0.0;
             t = t > db ? t - db : t < -db ? t + db : 0.0;
             double v = off[a] + h * (-p->foot_flattening * t - off[a] / p->ankle_leak_time);
             off[a] = v < -mx ? -mx : v > mx ? mx : v;
@@ -737,7 +743,7 @@ void cpw_biped_outputs(const cpw_biped *b, double out[CPW_N_OUTPUTS]) {
 /* ------------------------------------------------------------------ state */
 /* layout (cpmodel.biped.plant.BipedPlant.get_state): MuJoCo's mjSTATE_INTEGRATION, IK qpos,
  * ZMP controller (com, com_vel, zmp_filtered), q_des, q_des_prev, ff_prev, wrench, the
- * stabilizer's ankle offsets (4), the estimator's sole tilts (4), meas, com_z, fallen, hold,
+ * stabilizer's ankle offsets (4) and sole tilts (4), meas, com_z, fallen, hold,
  * contact (2) */
 int cpw_biped_state_size_of(const mjModel *m) {
     return mj_stateSize(m, mjSTATE_INTEGRATION) + CPW_NQ + 6 + 3 * CPW_NU + 12 + 8 + CPW_N_MEAS +
@@ -764,7 +770,7 @@ void cpw_biped_get_state(const cpw_biped *b, double *s) {
     memcpy(s, b->wrench, sizeof b->wrench);
     s += 12;
     memcpy(s, b->ankle_offset, 4 * sizeof(double));
-    memcpy(s + 4, b->est.sole_tilt, 4 * sizeof(double));
+    memcpy(s + 4, b->sole_tilt, 4 * sizeof(double));
     s += 8;
     memcpy(s, b->meas, sizeof b->meas);
     s += CPW_N_MEAS;
@@ -800,7 +806,7 @@ int cpw_biped_set_state(cpw_biped *b, const double *s) {
     memcpy(b->wrench, s, sizeof b->wrench);
     s += 12;
     memcpy(b->ankle_offset, s, 4 * sizeof(double));
-    memcpy(b->est.sole_tilt, s + 4, 4 * sizeof(double));
+    memcpy(b->sole_tilt, s + 4, 4 * sizeof(double));
     s += 8;
     memcpy(b->meas, s, sizeof b->meas);
     s += CPW_N_MEAS;

@@ -100,9 +100,6 @@ typedef struct {
     mjData *d; /* kinematics of the sensed configuration (base at the origin) */
     int torso, sole[2], ft[2];
     double foot_mass, foot_com[3], gravity, min_normal_force;
-    /* of the last cpw_estimate, per foot: the sole's tilt (pitch: toe down +, roll: right
-     * edge down +, in the frame of the sole's yaw) [rad] */
-    double sole_tilt[2][2];
     double jac_com[3 * CPW_NV], jac_sole[3 * CPW_NV], jac_sole2[3 * CPW_NV], qvel[CPW_NV];
 } cpw_estimator;
 
@@ -140,6 +137,9 @@ typedef struct {
     double q_des[CPW_NU], q_des_prev[CPW_NU], ff_prev[CPW_NU], wrench[12], meas[CPW_N_MEAS];
     double com_z;
     double ankle_offset[2][2]; /* stabilizer: [left, right][ankle pitch, ankle roll] [rad] */
+    /* stabilizer, from the last sample (0 with it off): each sole's tilt (pitch: toe down +,
+     * roll: right edge down +, in the frame of the sole's yaw) [rad] */
+    double sole_tilt[2][2];
     int fallen, hold, contact[2], bad_qacc;
     /* optional profile (cpw_biped_profile): wall time [s] of the MuJoCo steps, the IK, the
      * estimator and the whole of cpw_biped_step, and the periods stepped */
