@@ -443,6 +443,9 @@ def _controller_header_lines(variables: list[tuple[Variable, str]]) -> list[str]
         f"#define CPW_RECORD_SIZE {len(RECORD_FIELDS)}",
         f"#define CPW_X_ZMP_MARGIN {lay.zmp_margin}",
         f"#define CPW_X_ZMP {zmp_row}",
+        # the current phase's start and the next one's (cp_controller.c's warm-up)
+        f"#define CPW_X_T_START0 {lay.derived.start + DERIVED_FIELDS.index('t_start')}",
+        f"#define CPW_X_T_START1 {lay.derived.start + len(DERIVED_FIELDS) + DERIVED_FIELDS.index('t_start')}",
         # footstep_rules' limits input and margins output (cpmodel.footsteps)
         f"#define CPW_FS_LIMIT_VRS {{{', '.join(f'VR_{n}' for n in LIMIT_NAMES)}}}",
         f"#define CPW_FS_N_RULES {len(RULE_NAMES)}",

@@ -40,6 +40,11 @@
  * the plan advances at most one phase per period, so a step whose t is past the end of the
  * next phase too (h longer than a phase) is refused with an error status.
  */
+#if !defined(CPW_NO_WARM_UP) && defined(__linux__)
+#define _GNU_SOURCE /* dl_iterate_phdr: the FMU's own code segment (keep_warm) */
+#include <link.h>
+#define CPW_KEEP_WARM 1
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -60,6 +65,7 @@ typedef struct {
     casadi_real *res[CPW_SZ_RES];
     casadi_int iw[CPW_SZ_IW + 1];
     casadi_real w[CPW_SZ_W + 1];
+    const char *text_lo, *text_hi, *text_pos; /* keep_warm: this library's code segment */
 } ctrl_t;
 
 const size_t cpw_model_private_bytes = sizeof(ctrl_t);
@@ -239,6 +245,95 @@ static void gait_repr(const ctrl_t *m, char *out, size_t n) {
     snprintf(out, n, "%s", text);
 }
 
+#ifdef CPW_KEEP_WARM
+/* Cache lines of this library's code that each period touches (prefetch), in turn: the
+ * whole code segment (about 4300 lines of 64 bytes) once every ~110 periods, so that the code
+ * of the rare periods (a phase change, the first adjusted period) stays in the last-level
+ * cache while the plant runs in between, instead of being fetched from main memory. */
+#define CPW_KEEP_WARM_LINES 40
+
+static int text_segment(struct dl_phdr_info *info, size_t size, void *data) {
+    ctrl_t *m = (ctrl_t *)data;
+    const char *self = (const char *)(size_t)&text_segment;
+    int i;
+    (void)size;
+    for (i = 0; i < info->dlpi_phnum; ++i) {
+        const ElfW(Phdr) *ph = &info->dlpi_phdr[i];
+        const char *lo = (const char *)(info->dlpi_addr + ph->p_vaddr), *hi = lo + ph->p_memsz;
+        if (ph->p_type == PT_LOAD && (ph->p_flags & PF_X) && self >= lo && self < hi) {
+            m->text_lo = m->text_pos = lo, m->text_hi = hi;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static void keep_warm(ctrl_t *m) {
+    int i;
+    if (m->text_lo == NULL) return;
+    for (i = 0; i < CPW_KEEP_WARM_LINES; ++i) {
+        __builtin_prefetch(m->text_pos, 0, 2);
+        m->text_pos += 64;
+        if (m->text_pos >= m->text_hi) m->text_pos = m->text_lo;
+    }
+}
+#endif
+
+#ifndef CPW_NO_WARM_UP
+/* A dry run of the period's code when initialization ends, on scratch memory (the state,
+ * the outputs and the variables are not touched): in every phase of the plan, a period in
+ * its middle with the measured CP on the reference's ZMP and one far outside the support
+ * polygon (the projection's outside cases, the step adjuster when it is on), the touchdown
+ * rule, and the phase change at its end. So the first real period of each kind (the first
+ * step, the first adjusted period, the first double support) does not pay for the first
+ * execution of its code (page mapping, instruction and data caches cold): the worst
+ * fmi2DoStep of a walk is a period like the others. The generated Functions are pure, so
+ * the numbers of every later period are the same with and without it. */
+static void warm_up(ctrl_t *m) {
+    double xs[CPW_STATE_SIZE], out[32], *res[CPW_SZ_RES];
+    static const double probe_vel[2][2] = {{0.0, 0.0}, {3.0, -3.0}};
+    int k, q, j;
+    memcpy(xs, m->x, sizeof xs);
+    for (j = 0; j < CPW_SZ_RES; ++j) res[j] = out;
+    for (k = 0; k < m->n_rows; ++k) {
+        double t0 = xs[CPW_X_T_START0], t1 = xs[CPW_X_T_START1];
+        double t_mid = isfinite(t1) && t1 > t0 ? 0.5 * (t0 + t1) : t0;
+        double com[2] = {xs[CPW_X_ZMP], xs[CPW_X_ZMP + 1]}, hold = 0.0, due = 0.0, dur = 0.0;
+        double contact[2] = {1.0, 1.0};
+        for (q = 0; q < 2; ++q) {
+            m->arg[0] = xs, m->arg[1] = &t_mid, m->arg[2] = com, m->arg[3] = probe_vel[q];
+            m->arg[4] = m->p, m->arg[5] = plan_row(m, xs[0]);
+            m->res[0] = m->xn;
+            for (j = 1; j < CPW_SZ_RES; ++j) m->res[j] = res[j];
+            cp_controller(m->arg, m->res, m->iw, m->w, 0);
+            for (j = 0; j < CPW_SZ_RES; ++j) m->res[j] = res[j];
+            cp_control_output(m->arg, m->res, m->iw, m->w, 0);
+        }
+        m->arg[0] = xs, m->arg[1] = &t_mid, m->arg[2] = m->p, m->res[0] = &hold;
+        cp_state_hold(m->arg, m->res, m->iw, m->w, 0);
+#ifdef VR_contact_left
+        m->arg[0] = xs, m->arg[1] = &t_mid, m->arg[2] = contact, m->arg[3] = m->p;
+        m->res[0] = &due, m->res[1] = &dur;
+        cp_touchdown_due(m->arg, m->res, m->iw, m->w, 0);
+        dur = t1 - t0;
+        m->arg[1] = &dur, m->arg[2] = m->p, m->res[0] = m->xt;
+        cp_retime(m->arg, m->res, m->iw, m->w, 0);
+#endif
+        if (k + 1 >= m->n_rows || !isfinite(t1)) break;
+        /* the phase change: the period at the next phase's start */
+        m->arg[0] = xs, m->arg[1] = &t1, m->arg[2] = com, m->arg[3] = probe_vel[0];
+        m->arg[4] = m->p, m->arg[5] = plan_row(m, xs[0]);
+        m->res[0] = m->xn;
+        for (j = 1; j < CPW_SZ_RES; ++j) m->res[j] = res[j];
+        cp_controller(m->arg, m->res, m->iw, m->w, 0);
+        m->arg[0] = m->xn, m->arg[1] = &t1, m->res[0] = &due;
+        cp_advance_due(m->arg, m->res, m->iw, m->w, 0);
+        plan_advance(m, xs, m->xn);
+        memcpy(xs, m->xn, sizeof xs);
+    }
+}
+#endif
+
 int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
     ctrl_t *m = (ctrl_t *)c->model;
     int k, n_phases, worst = -1;
@@ -289,6 +384,12 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
         return 1;
     }
     plan_init(m, m->x); /* back to the start */
+#ifndef CPW_NO_WARM_UP
+    warm_up(m);
+#endif
+#ifdef CPW_KEEP_WARM
+    if (m->text_lo == NULL) dl_iterate_phdr(text_segment, m);
+#endif
     return 0;
 }
 
@@ -396,6 +497,9 @@ static int compute(cpw_instance *c, double t) {
     c->i[VR_walking_done] = done > 0.5;
     c->i[VR_projection_case] = (int)lround(pcase);
     c->time = t;
+#ifdef CPW_KEEP_WARM
+    keep_warm(m);
+#endif
     return 0;
 }
 

@@ -45,6 +45,7 @@
 #define cpw_model_step cp_model_step
 #define cpw_model_save cp_model_save
 #define cpw_model_restore cp_model_restore
+#define CPW_NO_WARM_UP /* the preview model does not run cp_controller */
 #include "cp_controller.c"
 #undef cpw_model_private_bytes
 #undef cpw_model_state_bytes
