@@ -35,6 +35,14 @@
  * interface renamed, for the same plan: nothing here may assume the CP law's parameters exist
  * as variables (they are read from p, which holds the table defaults for a model without them).
  *
+ * Worst-case period (issue 10: <= 10 µs per fmi2DoStep): when initialization ends, warm_up
+ * runs every kind of period once on scratch memory (no state, output or variable changes), so
+ * the first step, the first adjusted period and the first double support do not pay for the
+ * first execution of their code; and on Linux each period prefetches CPW_KEEP_WARM_LINES
+ * cache lines of this library's code segment in turn (keep_warm), so that the code of the
+ * rare periods stays in the last-level cache while the plant runs between the calls. Neither
+ * changes a number (the generated Functions are pure).
+ *
  * doStep(t, h) runs one control period at t (the outputs are computed from the inputs at
  * t and held over the step): the control period is the communication step, whatever h is;
  * the plan advances at most one phase per period, so a step whose t is past the end of the
