@@ -432,6 +432,7 @@ def _controller_header_lines(variables: list[tuple[Variable, str]]) -> list[str]
         dflt.append(repr(float(defaults[name])))
     lay = cp_layout()
     zmp_row = lay.derived.start + DERIVED_FIELDS.index("zmp_x")
+    t_start_row = lay.derived.start + DERIVED_FIELDS.index("t_start")
     return [
         f"#define CPW_P_COUNT {len(PARAMETER_NAMES)}",
         f"#define CPW_P_KIND {{{', '.join(kind)}}}",
@@ -444,8 +445,8 @@ def _controller_header_lines(variables: list[tuple[Variable, str]]) -> list[str]
         f"#define CPW_X_ZMP_MARGIN {lay.zmp_margin}",
         f"#define CPW_X_ZMP {zmp_row}",
         # the current phase's start and the next one's (cp_controller.c's warm-up)
-        f"#define CPW_X_T_START0 {lay.derived.start + DERIVED_FIELDS.index('t_start')}",
-        f"#define CPW_X_T_START1 {lay.derived.start + len(DERIVED_FIELDS) + DERIVED_FIELDS.index('t_start')}",
+        f"#define CPW_X_T_START0 {t_start_row}",
+        f"#define CPW_X_T_START1 {t_start_row + len(DERIVED_FIELDS)}",
         # footstep_rules' limits input and margins output (cpmodel.footsteps)
         f"#define CPW_FS_LIMIT_VRS {{{', '.join(f'VR_{n}' for n in LIMIT_NAMES)}}}",
         f"#define CPW_FS_N_RULES {len(RULE_NAMES)}",

@@ -19,6 +19,7 @@ import math
 import os
 import shutil
 import subprocess
+import sys
 import zipfile
 from ctypes import byref
 from pathlib import Path
@@ -823,6 +824,23 @@ def test_errors_are_logged_with_logging_off_and_info_only_when_on(native_dir: Pa
         quiet.set(mode=1)
     assert [s for s, _ in quiet.log] == [3]
     quiet.free()
+
+
+def test_controller_warm_up_and_keep_warm_are_on(native_dir: Path) -> None:
+    """When initialization ends the native controller runs its warm-up over the plan and, on
+    Linux, finds its own code segment for the per-period prefetch (the log says so, with
+    logging on). The benchmark plan has 7 phases; the library's code is some 100-500 kB
+    (measured 272 kB: 4 300 lines of 64 bytes). That neither changes a number is checked by
+    every native equivalence test (``test_same_trajectories_as_pythonfmu*``)."""
+    s = Slave(native_dir / f"{CTRL}.fmu", logging=True)
+    s.init()
+    lines = [m for _, m in s.log if "warm-up over" in m]
+    s.free()
+    assert len(lines) == 1, s.log
+    assert f"{CTRL}: warm-up over {len(default_gait().phases)} phases" in lines[0]
+    if sys.platform.startswith("linux"):
+        n = int(lines[0].split("keep-warm over ")[1].split(" cache lines")[0])
+        assert 100_000 // 64 <= n <= 500_000 // 64, lines[0]
 
 
 @pytest.mark.parametrize("step", [0.0005, 0.002, 0.0137])

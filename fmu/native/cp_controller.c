@@ -394,9 +394,16 @@ int cpw_model_build(cpw_instance *c, char *err, size_t nerr) {
     plan_init(m, m->x); /* back to the start */
 #ifndef CPW_NO_WARM_UP
     warm_up(m);
-#endif
 #ifdef CPW_KEEP_WARM
     if (m->text_lo == NULL) dl_iterate_phdr(text_segment, m);
+    cpw_log_info(c, "%s: warm-up over %d phases; keep-warm over %ld cache lines of code, %d per "
+                 "period", CPW_MODEL_NAME, m->n_rows,
+                 m->text_lo ? (long)((m->text_hi - m->text_lo + 63) / 64) : 0L,
+                 CPW_KEEP_WARM_LINES);
+#else
+    cpw_log_info(c, "%s: warm-up over %d phases; no keep-warm on this platform", CPW_MODEL_NAME,
+                 m->n_rows);
+#endif
 #endif
     return 0;
 }
