@@ -372,6 +372,10 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("control_delay", "Integer", "1", 0, "computation delay: the plant applies the "
               "ZMP command computed this many control periods earlier", _PERTURB,
               Range(0, 1000)),
+    # --- appended (issue 10, the biped): the plant's stabilizer switch ----------------------
+    Parameter("stabilizer", "Boolean", "1", True, "the biped's stabilizer: foot flattening, "
+              "the loaded soles' measured tilt fed back to their ankle set points "
+              "(cpmodel.biped.plant, Stabilizer); false = the plant without it", (_BIPED,)),
 )  # fmt: skip
 
 

@@ -32,6 +32,9 @@ __all__ = [
 
 #: Parameters of the table appended after the signals of issue 10 (the biped): registered
 #: after them, so that the value references of every earlier variable stay as they were.
+#: Parameters after every signal, at the very end (the BipedPlant's value references before
+#: them stay stable).
+_TAIL_PARAMETERS = ("stabilizer",)
 _LATE_PARAMETERS = ("adjust_zmp_margin", "adjust_max_foot_speed", "adjust_max_foot_accel",
                     "adjust_max_time_rate", "adjust_retarget_bandwidth", "contact_timing",
                     "contact_early_window", "contact_max_delay")
@@ -161,7 +164,7 @@ VARIABLES: tuple[Variable, ...] = (
         Variable(p.name, p.type, p.unit, p.description,
                  {m: "parameter" for m in MODEL_NAMES if m in p.models}, p.default)
         for p in PARAMETERS if any(m in p.models for m in MODEL_NAMES)
-        and p.name not in _LATE_PARAMETERS
+        and p.name not in _LATE_PARAMETERS and p.name not in _TAIL_PARAMETERS
     ),
     # --- signals appended after the parameters (issue 15; value references stay stable) ---
     *(
@@ -196,6 +199,12 @@ VARIABLES: tuple[Variable, ...] = (
                  "of it); the CP controller's step timing with contact_timing = 1",
                  {"BipedPlant": "output", "CapturePointController": "input"})
         for side in ("left", "right")
+    ),
+    # parameters after every signal (the plant's value references before them stay stable)
+    *(
+        Variable(p.name, p.type, p.unit, p.description,
+                 {m: "parameter" for m in MODEL_NAMES if m in p.models}, p.default)
+        for p in PARAMETERS if p.name in _TAIL_PARAMETERS
     ),
 )  # fmt: skip
 

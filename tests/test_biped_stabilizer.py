@@ -9,6 +9,8 @@ the restorable state.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -127,3 +129,31 @@ def test_offsets_act_during_the_push_leak_back_and_restore() -> None:
     for ui, state in replay:
         plant.step_array(1, ui)
         np.testing.assert_array_equal(plant.get_state(), state)
+
+
+@pytest.mark.slow
+@pytest.mark.fmu
+@pytest.mark.parametrize("kind", ["pythonfmu", "native"])
+def test_fmu_parameter_switches_the_stabilizer(
+    fmu_dir: Path, native_fmu_dir: Path, kind: str
+) -> None:
+    """The ``BipedPlant`` FMU's Boolean parameter ``stabilizer`` (default true) is the
+    in-process ``BipedParameters.stabilizer``: CPT against the FMU under the 100 N forward
+    push equals the in-process walk with the same setting, to round-off (measured: 0 m apart
+    for the native plant), and the robot survives with it and falls without it."""
+    from fmu.cosim import run_cosim
+
+    plan = _plan()
+    push = _push(plan, 100.0)
+    plant_dir = fmu_dir if kind == "pythonfmu" else native_fmu_dir
+    for stabilizer in (True, False):
+        params = BipedParameters.for_plan(plan, stabilizer=stabilizer)
+        ref = simulate_biped(plan, "cpt", params=params, push=push, extra_time=0.5,
+                             record_qpos=False, stop_on_fall=False)  # fmt: skip
+        run = run_cosim("cpt", plant_dir, plan=plan, plant=params, push=push,
+                        plant_name="biped", extra_time=0.5)  # fmt: skip
+        assert bool(ref.meta["fallen"]) is (not stabilizer)
+        assert bool(np.any(run["fallen"])) is (not stabilizer)
+        for name in ("com_x", "com_y", "zmp_x", "zmp_y", "cp_x", "cp_y"):
+            np.testing.assert_allclose(run[name], ref.columns[name], rtol=0, atol=1e-9,
+                                       err_msg=f"{name}, stabilizer={stabilizer}")

@@ -10,10 +10,10 @@
  * fmu/slaves/cpwalk_biped_plant.py:
  *
  *  - parameters (read when initialization ends): com_height, gravity, com_bias_x/y,
- *    foot_length/foot_width (the model's sole), step_width (-> stance_width); everything else
- *    is cpmodel.biped.BipedParameters' default (cpw_biped_default_params). Their checks and
- *    messages are those of BipedParameters / the slave ("`com_height` must be in [0.7, 0.86]
- *    m, got 0.5").
+ *    foot_length/foot_width (the model's sole), step_width (-> stance_width), stabilizer;
+ *    everything else is cpmodel.biped.BipedParameters' default (cpw_biped_default_params).
+ *    Their checks and messages are those of BipedParameters / the slave ("`com_height` must
+ *    be in [0.7, 0.86] m, got 0.5").
  *  - Building loads the MJCF, configures gravity and the physics step
  *    (cpw_biped_configure_model), makes three MjData (simulation, IK, estimator) and settles
  *    the robot standing (cpw_biped_init, ~0.2 s). The settled state is kept: a rebuild with
@@ -86,7 +86,7 @@ static void free_mujoco(biped_t *m) {
 
 void cpw_model_release(cpw_instance *c) { free_mujoco((biped_t *)c->model); }
 
-/* The 7 FMU parameters -> p (cpw_biped_default_params for the rest); 1 with the message of
+/* The 8 FMU parameters -> p (cpw_biped_default_params for the rest); 1 with the message of
  * cpmodel.biped.BipedParameters / the pythonfmu slave if one is invalid. */
 static int read_parameters(const cpw_instance *c, cpw_biped_params *p, char *err, size_t n) {
     const double *r = c->r;
@@ -130,6 +130,7 @@ static int read_parameters(const cpw_instance *c, cpw_biped_params *p, char *err
     p->com_bias[0] = r[VR_com_bias_x];
     p->com_bias[1] = r[VR_com_bias_y];
     p->stance_width = r[VR_step_width];
+    p->stabilizer = c->i[VR_stabilizer] != 0;
     return 0;
 }
 
@@ -137,7 +138,7 @@ static int read_parameters(const cpw_instance *c, cpw_biped_params *p, char *err
 static int same_params(const cpw_biped_params *a, const cpw_biped_params *b) {
     return a->com_height == b->com_height && a->gravity == b->gravity &&
            a->com_bias[0] == b->com_bias[0] && a->com_bias[1] == b->com_bias[1] &&
-           a->stance_width == b->stance_width;
+           a->stance_width == b->stance_width && a->stabilizer == b->stabilizer;
 }
 
 int cpw_model_build(cpw_instance *c, char *err, size_t n) {
