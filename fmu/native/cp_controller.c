@@ -297,45 +297,46 @@ static void keep_warm(ctrl_t *m) {
  * execution of its code (page mapping, instruction and data caches cold): the worst
  * fmi2DoStep of a walk is a period like the others. The generated Functions are pure, so
  * the numbers of every later period are the same with and without it. */
+/* the first result into first, the others into out (a called Function writes its own
+ * scratch pointers past its outputs into res, so they are set again before each call) */
+static void scratch_results(ctrl_t *m, double *first, double *out) {
+    int j;
+    m->res[0] = first;
+    for (j = 1; j < CPW_SZ_RES; ++j) m->res[j] = out;
+}
+
 static void warm_up(ctrl_t *m) {
-    double xs[CPW_STATE_SIZE], out[32], *res[CPW_SZ_RES];
+    /* cp_state_hold, cp_control_output and cp_advance_due run in every period from the
+     * first one on (cpw_model_publish_initial): only the rarer code is run here */
+    double xs[CPW_STATE_SIZE], out[32];
     static const double probe_vel[2][2] = {{0.0, 0.0}, {3.0, -3.0}};
-    int k, q, j;
+    int k, q;
     memcpy(xs, m->x, sizeof xs);
-    for (j = 0; j < CPW_SZ_RES; ++j) res[j] = out;
     for (k = 0; k < m->n_rows; ++k) {
         double t0 = xs[CPW_X_T_START0], t1 = xs[CPW_X_T_START1];
         double t_mid = isfinite(t1) && t1 > t0 ? 0.5 * (t0 + t1) : t0;
-        double com[2] = {xs[CPW_X_ZMP], xs[CPW_X_ZMP + 1]}, hold = 0.0, due = 0.0, dur = 0.0;
-        double contact[2] = {1.0, 1.0};
-        for (q = 0; q < 2; ++q) {
-            m->arg[0] = xs, m->arg[1] = &t_mid, m->arg[2] = com, m->arg[3] = probe_vel[q];
-            m->arg[4] = m->p, m->arg[5] = plan_row(m, xs[0]);
-            m->res[0] = m->xn;
-            for (j = 1; j < CPW_SZ_RES; ++j) m->res[j] = res[j];
-            cp_controller(m->arg, m->res, m->iw, m->w, 0);
-            for (j = 0; j < CPW_SZ_RES; ++j) m->res[j] = res[j];
-            cp_control_output(m->arg, m->res, m->iw, m->w, 0);
-        }
-        m->arg[0] = xs, m->arg[1] = &t_mid, m->arg[2] = m->p, m->res[0] = &hold;
-        cp_state_hold(m->arg, m->res, m->iw, m->w, 0);
+        double com[2] = {xs[CPW_X_ZMP], xs[CPW_X_ZMP + 1]};
 #ifdef VR_contact_left
-        m->arg[0] = xs, m->arg[1] = &t_mid, m->arg[2] = contact, m->arg[3] = m->p;
-        m->res[0] = &due, m->res[1] = &dur;
+        double contact[2] = {1.0, 1.0}, due = 0.0, dur = 0.0;
+#endif
+        m->arg[0] = xs, m->arg[2] = com, m->arg[4] = m->p, m->arg[5] = plan_row(m, xs[0]);
+        for (q = 0; q < 3; ++q) { /* mid phase twice, then the phase change at its end */
+            if (q == 2 && !(k + 1 < m->n_rows && isfinite(t1))) break;
+            m->arg[1] = q < 2 ? &t_mid : &t1, m->arg[3] = probe_vel[q == 1];
+            scratch_results(m, m->xn, out);
+            cp_controller(m->arg, m->res, m->iw, m->w, 0);
+        }
+#ifdef VR_contact_left
+        m->arg[1] = &t_mid, m->arg[2] = contact, m->arg[3] = m->p;
+        scratch_results(m, &due, out);
+        m->res[1] = &dur;
         cp_touchdown_due(m->arg, m->res, m->iw, m->w, 0);
         dur = t1 - t0;
-        m->arg[1] = &dur, m->arg[2] = m->p, m->res[0] = m->xt;
+        m->arg[1] = &dur, m->arg[2] = m->p;
+        scratch_results(m, m->xt, out);
         cp_retime(m->arg, m->res, m->iw, m->w, 0);
 #endif
         if (k + 1 >= m->n_rows || !isfinite(t1)) break;
-        /* the phase change: the period at the next phase's start */
-        m->arg[0] = xs, m->arg[1] = &t1, m->arg[2] = com, m->arg[3] = probe_vel[0];
-        m->arg[4] = m->p, m->arg[5] = plan_row(m, xs[0]);
-        m->res[0] = m->xn;
-        for (j = 1; j < CPW_SZ_RES; ++j) m->res[j] = res[j];
-        cp_controller(m->arg, m->res, m->iw, m->w, 0);
-        m->arg[0] = m->xn, m->arg[1] = &t1, m->res[0] = &due;
-        cp_advance_due(m->arg, m->res, m->iw, m->w, 0);
         plan_advance(m, xs, m->xn);
         memcpy(xs, m->xn, sizeof xs);
     }
