@@ -232,6 +232,24 @@ class BipedParameters:
         Time constant :math:`T_l` [s], > 0, with which an ankle offset returns to zero.
     ankle_max_offset : float
         Bound of each ankle offset [rad], in [0, 0.5].
+    torque_control : bool
+        Balance by torque control of the stance legs (:mod:`cpmodel.biped.plant`, "Torque
+        control") instead of the IK's joint set points: the contact wrench of the commanded
+        ZMP, its centre of pressure kept ``cop_margin`` inside the soles, mapped to joint
+        torques; the swing leg follows the IK with softened servos. Off by default (the
+        position-controlled plant, bit for bit); foot flattening (``stabilizer``) does not act
+        while it is on (a centre of pressure inside the sole does not tip it).
+    balance_height_stiffness, balance_height_damping : float
+        PD gains of the COM height on the vertical contact force [N/m], [N s/m], in
+        [0, 1e5] and [0, 1e4].
+    balance_torso_stiffness, balance_torso_damping : float
+        PD gains of the torso orientation (upright, the feet's mean yaw) on the moment about
+        the COM [N m/rad], [N m s/rad], in [0, 1e4] and [0, 1e3].
+    swing_servo_share : float
+        Share of the servo gains (kp, kv of the MJCF) left in the swing leg, in (0, 1].
+    cop_margin : float
+        Distance of the commanded centres of pressure from the sole's edges [m], in
+        [0, 0.05].
     """
 
     com_height: float = 0.80
@@ -255,6 +273,13 @@ class BipedParameters:
     foot_tilt_deadband: float = 0.005
     ankle_leak_time: float = 0.5
     ankle_max_offset: float = 0.1
+    torque_control: bool = False
+    balance_height_stiffness: float = 5000.0
+    balance_height_damping: float = 700.0
+    balance_torso_stiffness: float = 1500.0
+    balance_torso_damping: float = 150.0
+    swing_servo_share: float = 0.02
+    cop_margin: float = 0.01
 
     def __post_init__(self) -> None:
         check_in_range(self.com_height, "com_height", *COM_HEIGHT_RANGE, "m")
@@ -295,6 +320,19 @@ class BipedParameters:
         check_in_range(self.foot_tilt_deadband, "foot_tilt_deadband", 0.0, 0.1, "rad")
         check_positive(self.ankle_leak_time, "ankle_leak_time", "s")
         check_in_range(self.ankle_max_offset, "ankle_max_offset", 0.0, 0.5, "rad")
+        if not isinstance(self.torque_control, bool | np.bool_):
+            raise InvalidParameterError("torque_control", self.torque_control, "True or False")
+        check_in_range(self.balance_height_stiffness, "balance_height_stiffness", 0.0, 1e5,
+                       "N/m")  # fmt: skip
+        check_in_range(self.balance_height_damping, "balance_height_damping", 0.0, 1e4,
+                       "N s/m")  # fmt: skip
+        check_in_range(self.balance_torso_stiffness, "balance_torso_stiffness", 0.0, 1e4,
+                       "N m/rad")  # fmt: skip
+        check_in_range(self.balance_torso_damping, "balance_torso_damping", 0.0, 1e3,
+                       "N m s/rad")  # fmt: skip
+        check_in_range(self.swing_servo_share, "swing_servo_share", 0.0, 1.0,
+                       low_inclusive=False)  # fmt: skip
+        check_in_range(self.cop_margin, "cop_margin", 0.0, 0.05, "m")
 
     @property
     def omega(self) -> float:

@@ -90,6 +90,8 @@ def config_header() -> str:
         BIPED_INPUT_NAMES,
         BIPED_INPUT_START,
         MAX_PUSH_FORCE,
+        MODEL_FOOT_LENGTH,
+        MODEL_FOOT_WIDTH,
         SENSOR_HEIGHT,
         BipedParameters,
     )
@@ -100,8 +102,10 @@ def config_header() -> str:
     order = ("com_height", "gravity", "com_bias", "stance_width", "control_period",
              "physics_timestep", "zmp_feedback", "zmp_filter_time", "settle_time", "fall_tilt",
              "fall_height_ratio", "min_normal_force", "contact_force", "foot_flattening",
-             "foot_tilt_deadband", "ankle_leak_time", "ankle_max_offset", "ik_iterations",
-             "stabilizer")  # fmt: skip
+             "foot_tilt_deadband", "ankle_leak_time", "ankle_max_offset",
+             "balance_height_stiffness", "balance_height_damping", "balance_torso_stiffness",
+             "balance_torso_damping", "swing_servo_share", "cop_margin", "ik_iterations",
+             "stabilizer", "torque_control")  # fmt: skip
     known = {f.name for f in fields(BipedParameters)} - {"foot_length", "foot_width"}
     if set(order) != known:  # a new field needs its place in cpw_biped_params
         raise RuntimeError(f"cpw_biped_params does not match BipedParameters: {sorted(known)}")
@@ -110,7 +114,7 @@ def config_header() -> str:
         v = getattr(p, name)
         if name == "com_bias":
             parts.append("{" + ", ".join(_c_float(x) for x in v) + "}")
-        elif name in ("ik_iterations", "stabilizer"):
+        elif name in ("ik_iterations", "stabilizer", "torque_control"):
             parts.append(str(int(v)))
         else:
             parts.append(_c_float(v))
@@ -130,6 +134,8 @@ def config_header() -> str:
         f"#define CPW_SENSOR_HEIGHT {_c_float(SENSOR_HEIGHT)}",
         f"#define CPW_MAX_PUSH_FORCE {_c_float(MAX_PUSH_FORCE)}",
         f"#define CPW_STANCE_HOLD_DT {_c_float(STANCE_HOLD_DT)}",
+        f"#define CPW_SOLE_HALF_LENGTH {_c_float(0.5 * MODEL_FOOT_LENGTH)}",
+        f"#define CPW_SOLE_HALF_WIDTH {_c_float(0.5 * MODEL_FOOT_WIDTH)}",
         "#endif",
         "",
     ])  # fmt: skip
@@ -273,8 +279,11 @@ class BipedParamsC(ctypes.Structure):
             "stance_width", "control_period", "physics_timestep", "zmp_feedback",
             "zmp_filter_time", "settle_time", "fall_tilt", "fall_height_ratio",
             "min_normal_force", "contact_force", "foot_flattening", "foot_tilt_deadband",
-            "ankle_leak_time", "ankle_max_offset")] + [("ik_iterations", ctypes.c_int),
-                                     ("stabilizer", ctypes.c_int)]  # fmt: skip
+            "ankle_leak_time", "ankle_max_offset", "balance_height_stiffness",
+            "balance_height_damping", "balance_torso_stiffness", "balance_torso_damping",
+            "swing_servo_share", "cop_margin")] + [
+        ("ik_iterations", ctypes.c_int), ("stabilizer", ctypes.c_int),
+        ("torque_control", ctypes.c_int)]  # fmt: skip
 
 
 def c_params(params: object) -> BipedParamsC:

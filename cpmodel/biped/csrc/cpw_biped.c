@@ -424,6 +424,145 @@ static void stance_zmp(const cpw_biped *b, double zmp[2]) {
     cp_control_law(arg, res, NULL, NULL, 0);
 }
 
+
+/* ------------------------------------------------------------------ torque control */
+/* cpmodel.biped.plant "Torque control": the contact wrench of the commanded ZMP and the torso's
+ * orientation, its centre of pressure kept inside the soles, mapped to the stance legs' joint
+ * torques; the swing leg's servos keep a share of their gains and get gravity compensation. */
+
+/* p clipped into the sole (site position s, orientation R row-major) shrunk by the margin */
+static void clip_to_sole(const double *R, const double s[3], double margin, const double p[2],
+                         double out[3]) {
+    double r[2] = {p[0] - s[0], p[1] - s[1]};
+    double lx = R[0] * r[0] + R[3] * r[1], ly = R[1] * r[0] + R[4] * r[1]; /* R^T r */
+    double hx = CPW_SOLE_HALF_LENGTH - margin, hy = CPW_SOLE_HALF_WIDTH - margin;
+    lx = lx > hx ? hx : lx < -hx ? -hx : lx;
+    ly = ly > hy ? hy : ly < -hy ? -hy : ly;
+    out[0] = s[0] + R[0] * lx + R[1] * ly;
+    out[1] = s[1] + R[3] * lx + R[4] * ly;
+    out[2] = s[2] + R[6] * lx + R[7] * ly;
+}
+
+/* the torso's orientation PD: moment about the COM [N m] (world), towards upright with the
+ * IK's torso yaw, from the IMU's orientation and rate */
+static void torso_moment(const cpw_biped *b, double M[3]) {
+    const double *quat = b->d->qpos + 3, *w_body = b->d->qvel + 3;
+    double R[9];
+    mju_quat2Mat(R, quat);
+    double cy = cos(b->ik->torso_yaw), sy = sin(b->ik->torso_yaw);
+    const double Rd[9] = {cy, -sy, 0.0, sy, cy, 0.0, 0.0, 0.0, 1.0};
+    double E[9]; /* Rd^T R - R^T Rd */
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            double s1 = 0.0, s2 = 0.0;
+            for (int k = 0; k < 3; k++) {
+                s1 += Rd[3 * k + i] * R[3 * k + j];
+                s2 += R[3 * k + i] * Rd[3 * k + j];
+            }
+            E[3 * i + j] = s1 - s2;
+        }
+    double e_d[3] = {0.5 * E[7], 0.5 * E[2], 0.5 * E[3]}; /* vee, in the desired frame */
+    for (int i = 0; i < 3; i++) {
+        double e = Rd[3 * i] * e_d[0] + Rd[3 * i + 1] * e_d[1] + Rd[3 * i + 2] * e_d[2];
+        double w = R[3 * i] * w_body[0] + R[3 * i + 1] * w_body[1] + R[3 * i + 2] * w_body[2];
+        M[i] = -b->p.balance_torso_stiffness * e - b->p.balance_torso_damping * w;
+    }
+}
+
+/* this period's joint torques b->tau and stance legs b->stance (measure() has run: the
+ * estimator's kinematics are those of the sensed configuration) */
+static void balance_torques(cpw_biped *b, int support, const double zmp_cmd[2]) {
+    const mjModel *m = b->m;
+    cpw_estimator *e = &b->est;
+    mjData *ed = e->d;
+    const cpw_biped_params *p = &b->p;
+    const double *c = b->meas, *v = b->meas + 3;
+    /* gravity torques of the sensed configuration */
+    for (int i = 0; i < CPW_NV; i++) ed->qvel[i] = 0.0;
+    mj_comVel(m, ed);
+    mj_rne(m, ed, 0, b->bias);
+    /* the estimator's frame (base at the origin) shifted to the anchored COM */
+    const double *c_kin = ed->subtree_com + 3 * e->torso;
+    double shift[3], sole[2][3];
+    for (int i = 0; i < 3; i++) shift[i] = c[i] - c_kin[i];
+    const double *rot[2];
+    for (int k = 0; k < 2; k++) {
+        const double *x = ed->site_xpos + 3 * e->sole[k];
+        for (int i = 0; i < 3; i++) sole[k][i] = x[i] + shift[i];
+        rot[k] = ed->site_xmat + 9 * e->sole[k];
+    }
+    b->stance[0] = support != CPW_RIGHT;
+    b->stance[1] = support != CPW_LEFT;
+    int both = b->stance[0] && b->stance[1];
+    double ground = both ? 0.5 * (sole[0][2] + sole[1][2]) : b->stance[0] ? sole[0][2] : sole[1][2];
+    double h = c[2] - ground;
+    if (h < 0.3) h = 0.3;
+    /* the wrench: vertical force of the COM height PD, the torso's moment, and the centre of
+     * pressure that realises both with the commanded ZMP */
+    double fz = b->total_mass * p->gravity + p->balance_height_stiffness * (b->com_z - c[2]) -
+                p->balance_height_damping * v[2];
+    if (fz < 0.1 * b->total_mass * p->gravity) fz = 0.1 * b->total_mass * p->gravity;
+    double M[3];
+    torso_moment(b, M);
+    double cop[2] = {zmp_cmd[0] - M[1] / fz, zmp_cmd[1] + M[0] / fz};
+    double share[2];
+    if (both) { /* split by the centre of pressure's position between the soles */
+        double dx = sole[0][0] - sole[1][0], dy = sole[0][1] - sole[1][1], l2 = dx * dx + dy * dy;
+        double a = l2 > 0.0 ? ((cop[0] - sole[1][0]) * dx + (cop[1] - sole[1][1]) * dy) / l2 : 0.5;
+        share[0] = a < 0.0 ? 0.0 : a > 1.0 ? 1.0 : a;
+        share[1] = 1.0 - share[0];
+    } else {
+        share[0] = b->stance[0] ? 1.0 : 0.0;
+        share[1] = 1.0 - share[0];
+    }
+    double cop_k[2][3], real[2] = {0.0, 0.0};
+    for (int k = 0; k < 2; k++) {
+        clip_to_sole(rot[k], sole[k], p->cop_margin, cop, cop_k[k]);
+        real[0] += share[k] * cop_k[k][0];
+        real[1] += share[k] * cop_k[k][1];
+    }
+    /* the horizontal force from the realised centre of pressure: the torso's moment first,
+     * the COM's acceleration takes what the soles cannot (M = (cop - c) x f) */
+    double f[3] = {((c[0] - real[0]) * fz - M[1]) / h, ((c[1] - real[1]) * fz + M[0]) / h, fz};
+    for (int j = 0; j < CPW_NU; j++) b->tau[j] = b->bias[6 + j];
+    for (int k = 0; k < 2; k++) {
+        if (share[k] == 0.0) continue;
+        double fk[3], mk[3], r[3];
+        for (int i = 0; i < 3; i++) {
+            fk[i] = share[k] * f[i];
+            r[i] = cop_k[k][i] - sole[k][i];
+        }
+        mk[0] = r[1] * fk[2] - r[2] * fk[1];
+        mk[1] = r[2] * fk[0] - r[0] * fk[2];
+        mk[2] = r[0] * fk[1] - r[1] * fk[0] + share[k] * M[2];
+        /* tau = g - J^T w, the ground's wrench w on the sole at the sole's site */
+        mj_jacSite(m, ed, b->jac_p, b->jac_r, e->sole[k]);
+        for (int j = 0; j < CPW_NU; j++) {
+            double s = 0.0;
+            for (int i = 0; i < 3; i++)
+                s += b->jac_p[CPW_NV * i + 6 + j] * fk[i] + b->jac_r[CPW_NV * i + 6 + j] * mk[i];
+            b->tau[j] -= s;
+        }
+    }
+    for (int j = 0; j < CPW_NU; j++) {
+        double lim = m->actuator_forcerange[2 * j + 1];
+        b->tau[j] = b->tau[j] > lim ? lim : b->tau[j] < -lim ? -lim : b->tau[j];
+    }
+}
+
+/* the servo gains of this period: none in a torque-controlled stance leg, swing_servo_share
+ * in the swing leg; share 1 restores the MJCF's */
+static void set_servo_gains(cpw_biped *b, int restore) {
+    mjModel *m = (mjModel *)b->m; /* the plant's own model (one per plant) */
+    for (int j = 0; j < CPW_NU; j++) {
+        double s = restore ? 1.0 : b->stance[j / 6] ? 0.0 : b->p.swing_servo_share;
+        m->actuator_gainprm[mjNGAIN * j] = s * b->kp_nominal[j];
+        m->actuator_biasprm[mjNBIAS * j + 1] = -s * b->kp_nominal[j];
+        m->actuator_biasprm[mjNBIAS * j + 2] = -s * b->kv_nominal[j];
+        b->d->qfrc_applied[6 + j] = restore ? 0.0 : b->tau[j];
+    }
+}
+
 /* one control period of physics (cpmodel.biped.plant.BipedPlant._physics_period) */
 static void physics_period(cpw_biped *b, const double push[2]) {
     const mjModel *m = b->m;
@@ -437,6 +576,7 @@ static void physics_period(cpw_biped *b, const double push[2]) {
     d->xfrc_applied[6 * b->torso + 1] = push[1];
     double *acc = b->wrench;
     for (int i = 0; i < 12; i++) acc[i] = 0.0;
+    if (b->torque_on) set_servo_gains(b, 0);
     for (int k = 0; k < n; k++) {
         double s = (double)(k + 1) / n;
         for (int j = 0; j < CPW_NU; j++)
@@ -452,6 +592,7 @@ static void physics_period(cpw_biped *b, const double push[2]) {
     }
     for (int i = 0; i < 12; i++) acc[i] /= n;
     for (int j = 0; j < CPW_NU; j++) ff0[j] = ff1[j];
+    if (b->torque_on) set_servo_gains(b, 1);
     /* The simulation's kinematics (xpos, subtree_com, ...) are not recomputed here: the
      * sensors are qpos/qvel and the period's wrenches, the fall check uses the estimator's
      * kinematics (check_fall); cpw_biped_step refreshes them once at its end for a host that
@@ -604,8 +745,12 @@ int cpw_biped_init(cpw_biped *b, const mjModel *m, mjData *d, cpw_ik *ik, mjData
         return 1;
     }
     if ((b->torso = lookup(m, mjOBJ_BODY, "torso", err, n)) < 0) return 1;
-    for (int j = 0; j < CPW_NU; j++)
+    for (int j = 0; j < CPW_NU; j++) {
         b->kv_over_kp[j] = m->actuator_biasprm[mjNBIAS * j + 2] / m->actuator_biasprm[mjNBIAS * j + 1];
+        b->kp_nominal[j] = m->actuator_gainprm[mjNGAIN * j];
+        b->kv_nominal[j] = -m->actuator_biasprm[mjNBIAS * j + 2];
+    }
+    b->total_mass = mj_getTotalmass(m);
     b->substeps = (int)nearbyint(p->control_period / p->physics_timestep);
     b->state_mj = mj_stateSize(m, mjSTATE_INTEGRATION);
     static const char *const sensors[4] = {"l_ft_force", "l_ft_torque", "r_ft_force",
@@ -690,21 +835,39 @@ int cpw_biped_step(cpw_biped *b, int n_periods, const double u[CPW_N_INPUTS], ch
         support = CPW_DOUBLE;
     }
     double target[3];
-    target[2] = b->com_z;
     int profile = b->profile;
     double t0 = profile ? now() : 0.0, t1 = 0.0, t2 = 0.0;
     for (int k = 0; k < n_periods; k++) {
         memcpy(b->q_des_prev, b->q_des, sizeof b->q_des);
         if (!b->fallen) {
             if (hold) stance_zmp(b, zmp_cmd);
-            cpw_zmp_update(&b->zmp, zmp_cmd, b->meas, b->meas + 6);
-            target[0] = b->zmp.com[0];
-            target[1] = b->zmp.com[1];
-            if (profile) t1 = now();
-            cpw_ik_track(b->ik, target, anchors, anchors + 3, b->p.ik_iterations, u[11], u[12]);
+            b->torque_on = b->p.torque_control && !hold;
+            if (b->torque_on) {
+                /* torque control: the stance legs' torques; the IK, from the sensed COM and
+                 * torso orientation, gives the swing leg's set points */
+                balance_torques(b, support, zmp_cmd);
+                memcpy(target, b->meas, sizeof target);
+                if (profile) t1 = now();
+                cpw_ik_set_yaw_targets(b->ik, u[11], u[12]);
+                memcpy(b->ik->d->qpos + 3, b->d->qpos + 3, 4 * sizeof(double));
+                for (int i = 0; i < b->p.ik_iterations; i++) {
+                    cpw_ik_residual(b->ik, target, anchors, anchors + 3);
+                    cpw_ik_newton_step(b->ik);
+                }
+            } else {
+                cpw_zmp_update(&b->zmp, zmp_cmd, b->meas, b->meas + 6);
+                target[0] = b->zmp.com[0];
+                target[1] = b->zmp.com[1];
+                target[2] = b->com_z;
+                if (profile) t1 = now();
+                cpw_ik_track(b->ik, target, anchors, anchors + 3, b->p.ik_iterations, u[11],
+                             u[12]);
+            }
             if (profile) b->prof_time[1] += now() - t1;
             memcpy(b->q_des, b->ik->d->qpos + 7, sizeof b->q_des);
-            if (b->p.stabilizer) foot_flattening(b);
+            if (b->p.stabilizer && !b->torque_on) foot_flattening(b);
+        } else {
+            b->torque_on = 0;
         }
         physics_period(b, u + 9);
         if (check_physics(b, err, n)) return 1;

@@ -120,7 +120,11 @@ typedef struct {
     /* stabilizer (cpmodel.biped.plant "Stabilizer"): foot flattening on the loaded feet's
      * ankle set points */
     double foot_flattening, foot_tilt_deadband, ankle_leak_time, ankle_max_offset;
-    int ik_iterations, stabilizer;
+    /* torque control (cpmodel.biped.plant "Torque control"): the contact wrench's gains, the
+     * swing leg's share of the servo gains, the centre of pressure's margin in the soles */
+    double balance_height_stiffness, balance_height_damping, balance_torso_stiffness;
+    double balance_torso_damping, swing_servo_share, cop_margin;
+    int ik_iterations, stabilizer, torque_control;
 } cpw_biped_params;
 
 typedef struct {
@@ -141,6 +145,12 @@ typedef struct {
      * roll: right edge down +, in the frame of the sole's yaw) [rad] */
     double sole_tilt[2][2];
     int fallen, hold, contact[2], bad_qacc;
+    /* torque control: total mass, the MJCF's servo gains (the model holds them between
+     * control periods), this period's joint torques and support (torque_on: 1 while the
+     * stance legs are torque-controlled, in this period), scratch */
+    double total_mass, kp_nominal[CPW_NU], kv_nominal[CPW_NU], tau[CPW_NU];
+    double jac_p[3 * CPW_NV], jac_r[3 * CPW_NV], bias[CPW_NV];
+    int torque_on, stance[2];
     /* optional profile (cpw_biped_profile): wall time [s] of the MuJoCo steps, the IK, the
      * estimator and the whole of cpw_biped_step, and the periods stepped */
     int profile;
