@@ -376,6 +376,12 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("stabilizer", "Boolean", "1", True, "the biped's stabilizer: foot flattening, "
               "the loaded soles' measured tilt fed back to their ankle set points "
               "(cpmodel.biped.plant, Stabilizer); false = the plant without it", (_BIPED,)),
+    # --- appended (issue 10, the biped): torque control of the stance legs ------------------
+    Parameter("torque_control", "Boolean", "1", False, "the biped's balance by torque "
+              "control: the contact wrench of the commanded ZMP, its centre of pressure kept "
+              "inside the soles, as joint torques of the stance legs (cpmodel.biped.plant, "
+              "Torque control); false = the IK's joint set points on stiff servos",
+              (_BIPED,)),
 )  # fmt: skip
 
 

@@ -79,7 +79,8 @@ _CP_EXTRAS = ("next_foot_x", "next_foot_y", "step_duration")
 #: BipedParameters fields -> BipedPlant FMU parameters (the other fields keep their defaults).
 _BIPED_FMU_PARAMETERS = {"com_height": "com_height", "gravity": "gravity",
                          "foot_length": "foot_length", "foot_width": "foot_width",
-                         "stance_width": "step_width", "stabilizer": "stabilizer"}  # fmt: skip
+                         "stance_width": "step_width", "stabilizer": "stabilizer",
+                         "torque_control": "torque_control"}  # fmt: skip
 
 
 def controller_parameters(

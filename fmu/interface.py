@@ -34,7 +34,7 @@ __all__ = [
 #: after them, so that the value references of every earlier variable stay as they were.
 #: Parameters after every signal, at the very end (the BipedPlant's value references before
 #: them stay stable).
-_TAIL_PARAMETERS = ("stabilizer",)
+_TAIL_PARAMETERS = ("stabilizer", "torque_control")
 _LATE_PARAMETERS = ("adjust_zmp_margin", "adjust_max_foot_speed", "adjust_max_foot_accel",
                     "adjust_max_time_rate", "adjust_retarget_bandwidth", "contact_timing",
                     "contact_early_window", "contact_max_delay")

@@ -279,7 +279,7 @@ class BipedParameters:
     balance_torso_stiffness: float = 1500.0
     balance_torso_damping: float = 150.0
     swing_servo_share: float = 0.02
-    cop_margin: float = 0.01
+    cop_margin: float = 0.02
 
     def __post_init__(self) -> None:
         check_in_range(self.com_height, "com_height", *COM_HEIGHT_RANGE, "m")

@@ -59,6 +59,52 @@ preview control are such walks: tested). The ankle-torque "foot damping" of Kaji
 tried as well: it made loaded soles creep 5–7 mm per walk, alone it barely raised the push
 limits (CPT forward 65.6 → 68.8 N) and with foot flattening not reliably.
 
+Torque control
+--------------
+With ``torque_control`` on (off by default), steps 1–3 are replaced in every period in which
+a controller drives the plant (not in the stance hold, not after a fall): the stance legs
+are torque-controlled and the commanded ZMP becomes a contact wrench, not a COM trajectory.
+A position-controlled robot realises a ZMP only through the stiff servos' kinematic
+targets; when its centre of pressure reaches a sole's edge it tips, and the stepping of a
+large push becomes a kinematic conflict between a landing target and the ground
+(``docs/biped_push_diagnosis.md``). Here, from the estimate (COM :math:`c`, velocity
+:math:`\dot c`, both anchored as the ZMP of step 4 above) and the IMU:
+
+1. The vertical force :math:`f_z = m g + k_h (z_c - c_z) - d_h \dot c_z` (total mass
+   :math:`m`; :math:`k_h, d_h` = ``balance_height_stiffness``/``_damping``) and the moment
+   about the COM of the torso's orientation PD towards upright at the IK's torso yaw,
+   :math:`M = -k_R\, e_R - d_R\, \omega` (:math:`e_R` the vee of
+   :math:`(R_d^T R - R^T R_d)/2` in the world, :math:`\omega` the gyro;
+   ``balance_torso_stiffness``/``_damping``).
+2. The centre of pressure that realises :math:`M` with the commanded ZMP :math:`p_p`,
+   :math:`p = p_p + (-M_y, M_x)/f_z`, is clipped into each stance sole shrunk by
+   ``cop_margin``; in double support the force is shared by the position of :math:`p`
+   between the soles (the share of the left sole is the projection of :math:`p` onto the
+   segment from the right sole's centre to the left's, in [0, 1]), giving the realised
+   centre of pressure :math:`\bar p` (the shares' weighted mean of the clipped points).
+3. The horizontal force follows from :math:`\bar p`, so that the moment about the COM is
+   still :math:`M`: :math:`f_{xy} = (f_z (c - \bar p)_{xy} + (-M_y, M_x)) / h` with
+   :math:`h` the COM height above the stance soles. Unclipped this is the LIP's
+   :math:`f_{xy} = m\omega^2 (c - p_p)_{xy}`; clipped, the torso keeps upright and the COM
+   accelerates as a LIP with its ZMP at the sole's edge (which the CP controller and its
+   step adjuster predict), instead of the robot rotating about that edge.
+4. Each stance sole :math:`k` receives the share of the force at its clipped centre of
+   pressure, the wrench :math:`w_k` at its sole site, and the joint torques are
+   :math:`\tau = g(q) - \sum_k J_k^T w_k` (the sensed configuration's gravity torques,
+   MuJoCo's ``mj_rne`` at zero velocity; :math:`J_k` the actuated columns of the sole
+   site's Jacobian), clipped to the actuators' torque limits, applied over the period
+   (``qfrc_applied``) with the stance legs' servo gains set to zero.
+5. The swing leg follows the IK, solved from the *sensed* COM and torso orientation (so
+   that its set points place the foot at the planned swing position in the world whatever
+   the torso does), on servos with ``swing_servo_share`` of their gains (2 %: 2000 N m/rad
+   at the hip, knee and ankle) plus its gravity torques; a swing foot that meets the
+   ground early yields instead of fighting it. Foot flattening (``stabilizer``) does not
+   act while torque control does: a centre of pressure inside the sole does not tip it.
+
+The MJCF's servo gains are restored after every period (the plant's model holds them
+between periods) and the applied torques reset to zero, so the state of
+:meth:`BipedPlant.get_state` is as without torque control.
+
 Rates
 -----
 Physics step 0.5 ms (``physics_timestep``; 1 ms also walks, slightly less accurately),

@@ -10,7 +10,8 @@
  * fmu/slaves/cpwalk_biped_plant.py:
  *
  *  - parameters (read when initialization ends): com_height, gravity, com_bias_x/y,
- *    foot_length/foot_width (the model's sole), step_width (-> stance_width), stabilizer;
+ *    foot_length/foot_width (the model's sole), step_width (-> stance_width), stabilizer,
+ *    torque_control;
  *    everything else is cpmodel.biped.BipedParameters' default (cpw_biped_default_params).
  *    Their checks and messages are those of BipedParameters / the slave ("`com_height` must
  *    be in [0.7, 0.86] m, got 0.5").
@@ -131,6 +132,7 @@ static int read_parameters(const cpw_instance *c, cpw_biped_params *p, char *err
     p->com_bias[1] = r[VR_com_bias_y];
     p->stance_width = r[VR_step_width];
     p->stabilizer = c->i[VR_stabilizer] != 0;
+    p->torque_control = c->i[VR_torque_control] != 0;
     return 0;
 }
 
@@ -138,7 +140,8 @@ static int read_parameters(const cpw_instance *c, cpw_biped_params *p, char *err
 static int same_params(const cpw_biped_params *a, const cpw_biped_params *b) {
     return a->com_height == b->com_height && a->gravity == b->gravity &&
            a->com_bias[0] == b->com_bias[0] && a->com_bias[1] == b->com_bias[1] &&
-           a->stance_width == b->stance_width && a->stabilizer == b->stabilizer;
+           a->stance_width == b->stance_width && a->stabilizer == b->stabilizer &&
+           a->torque_control == b->torque_control;
 }
 
 int cpw_model_build(cpw_instance *c, char *err, size_t n) {

@@ -134,6 +134,7 @@ class BipedPlant(CPWalkSlave):
                 com_height=par("com_height"), gravity=par("gravity"), com_bias=bias,
                 foot_length=par("foot_length"), foot_width=par("foot_width"),
                 stance_width=par("step_width"), stabilizer=bool(par("stabilizer")),
+                torque_control=bool(par("torque_control")),
             )  # fmt: skip
         except InvalidParameterError as exc:
             if exc.name != "stance_width":

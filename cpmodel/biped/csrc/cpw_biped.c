@@ -979,6 +979,14 @@ int cpw_biped_set_state(cpw_biped *b, const double *s) {
     b->contact[0] = s[3] > 0.5;
     b->contact[1] = s[4] > 0.5;
     b->bad_qacc = bad_count(d);
+    /* the estimator's kinematics of the restored sensed configuration (torque control reads
+     * them before the next period's estimate) */
+    mjData *ed = b->est.d;
+    for (int i = 0; i < 3; i++) ed->qpos[i] = 0.0;
+    for (int i = 0; i < 4; i++) ed->qpos[3 + i] = d->qpos[3 + i];
+    for (int j = 0; j < CPW_NU; j++) ed->qpos[7 + j] = d->qpos[7 + j];
+    mj_kinematics(m, ed);
+    mj_comPos(m, ed);
     return 0;
 }
 
