@@ -239,8 +239,10 @@ def test_units_descriptions_and_causalities(fmu_dir: Path) -> None:
     assert by_name["push_force_x"].unit == "N" and UNITS["N"] == {"kg": 1, "m": 1, "s": -2}
     params = {v.name for v in md.modelVariables if v.causality == "parameter"}
     assert params == {"com_height", "gravity", "step_width", "foot_length", "foot_width",
-                      "com_bias_x", "com_bias_y", "stabilizer"}  # fmt: skip
+                      "com_bias_x", "com_bias_y", "stabilizer", "torque_control"}  # fmt: skip
     assert by_name["stabilizer"].type == "Boolean" and by_name["stabilizer"].start == "true"
+    assert by_name["torque_control"].type == "Boolean"
+    assert by_name["torque_control"].start == "false"
     # the foot inputs start at the default stance (feet at y = +-step_width / 2)
     assert [float(by_name[n].start) for n in STANCE] == list(STANCE.values())
     assert float(md.defaultExperiment.stepSize) == H
@@ -594,9 +596,12 @@ def test_cosim_plant_parameters() -> None:
     bp = BipedParameters(com_bias=(0.01, -0.02), stance_width=0.22)
     assert plant_parameters(bp) == {"com_height": 0.8, "gravity": 9.81, "foot_length": 0.22,
                                     "foot_width": 0.12, "step_width": 0.22,
-                                    "stabilizer": 1.0, "com_bias_x": 0.01,
-                                    "com_bias_y": -0.02}  # fmt: skip
+                                    "stabilizer": 1.0, "torque_control": 0.0,
+                                    "com_bias_x": 0.01, "com_bias_y": -0.02}  # fmt: skip
     assert plant_parameters(BipedParameters(stabilizer=False))["stabilizer"] == 0.0
+    assert plant_parameters(BipedParameters(torque_control=True))["torque_control"] == 1.0
+    with pytest.raises(InvalidParameterError, match=r"`plant\.cop_margin`"):
+        plant_parameters(BipedParameters(cop_margin=0.01))
     assert "zmp_lag" in plant_parameters(LipPlantParameters())  # the LIP path is unchanged
     with pytest.raises(InvalidParameterError, match=r"`plant\.zmp_feedback`"):
         plant_parameters(BipedParameters(zmp_feedback=1.0))

@@ -178,12 +178,13 @@ def test_fmu_parameter_switches_torque_control(
 ) -> None:
     """The ``BipedPlant`` FMU's Boolean parameter ``torque_control`` (default false) is the
     in-process ``BipedParameters.torque_control``: CPS with location + timing adjustment
-    against the FMU under a 200 N forward push equals the in-process walk with the same
-    setting to 1e-9 m, and the robot survives with torque control and falls without it."""
+    against the FMU under a 250 N forward push equals the in-process walk with the same
+    setting to 1e-9 m, and the robot survives with torque control and falls without it
+    (position control: 200 N survives, 225 N falls, measured)."""
     from fmu.cosim import run_cosim
 
     plan = _plan("timing")
-    push = _push(plan, 200.0)
+    push = _push(plan, 250.0)
     plant_dir = fmu_dir if kind == "pythonfmu" else native_fmu_dir
     for on in (True, False):
         params = _torque(plan, on)

@@ -72,11 +72,12 @@ def test_cosim_writes_the_schema_and_matches_in_process(built: Path, tmp_path: P
         (["--extra-time", "-1"], "--extra-time"),
         (["--extra-time", "100"], "--extra-time"),
         (["--contact-timing"], "`--contact-timing` must be used with --plant biped"),
+        (["--torque-control"], "`--torque-control` must be used with --plant biped"),
         (["--controller", "preview", "--step-adjustment", "timing"], "`--controller` must be"),
     ],
     ids=["negative-lag", "huge-lag", "huge-bias", "unknown-scenario", "negative-noise",
          "nan-vel-noise", "negative-delay", "negative-extra-time", "huge-extra-time",
-         "contact-timing-on-the-lip", "adjusting-preview"],
+         "contact-timing-on-the-lip", "torque-control-on-the-lip", "adjusting-preview"],
 )
 def test_cosim_bad_arguments_fail_before_running(
     built: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], needle: str

@@ -22,7 +22,8 @@ from verification.push_map import (
     write_push_map,
 )
 
-SETTINGS = PushMapSettings(n_grid=4, tolerance=25.0, high=(("lip", 400.0), ("biped", 400.0)))
+SETTINGS = PushMapSettings(n_grid=4, tolerance=25.0, high=(("lip", 400.0), ("biped", 400.0),
+                                                           ("biped-torque", 400.0)))
 
 
 def test_map_through_a_pluggable_map_and_equal_to_the_direct_search(tmp_path: Path) -> None:
@@ -114,3 +115,29 @@ def test_cli_refuses_bad_arguments_before_running(capsys: pytest.CaptureFixture[
     assert "onset" in capsys.readouterr().err
     assert main(["push-map", "--adjustment", "7", "--quiet"]) == 2
     assert "step_adjustment" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("plant", "torque"), [("biped", False), ("biped-torque", True)])
+def test_biped_plants_run_with_their_whole_body_layer(
+    monkeypatch: pytest.MonkeyPatch, plant: str, torque: bool
+) -> None:
+    """``biped`` is the position-controlled plant, ``biped-torque`` the one with torque
+    control; both walk the biped's gait (its adjuster settings) with the case's adjustment.
+    The survival rule is replaced by a stub that records what it is given and survives
+    below 100 N, so the search's bracket is checked as well."""
+    import verification.push_map as pmod
+    from cpmodel.biped import BIPED_ADJUST_PARAMETERS
+
+    seen = []
+
+    def survives(plan, controller, force, direction, t0, duration, *, params):  # type: ignore[no-untyped-def]
+        seen.append((plan, controller, params))
+        return force < 100.0
+
+    monkeypatch.setattr(pmod, "biped_push_survives", survives)
+    p = pmod.evaluate_push_case(PushMapCase(plant, "cps", 2, 0.0, 0.5), SETTINGS)  # type: ignore[arg-type]
+    assert p.force < 100.0 <= p.failed  # type: ignore[operator]
+    for plan, controller, params in seen:
+        assert controller == "cps" and params.torque_control is torque
+        assert plan.params.step_adjustment == "timing"
+        assert plan.params.adjust_zmp_margin == BIPED_ADJUST_PARAMETERS["adjust_zmp_margin"]

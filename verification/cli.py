@@ -36,7 +36,7 @@ Subcommands
     The benchmark through the FMUs with the fmpy master: CSV, ``metrics.json``, figures
     (``--fmi-version 3``: the native FMI 3.0 FMUs of ``FMU_DIR/native3``;
     ``--step-adjustment``, ``--contact-timing``: issue 10's step adjustment and touchdown
-    timing).
+    timing; ``--torque-control``: the biped's torque-controlled balance).
 ``cpwalk campaign SPEC.toml --out DIR [--scheduler ADDRESS] [--workers N] [--resume]``
     A robustness campaign on Dask distributed (:mod:`verification.campaign`):
     ``results.parquet`` (one row per sample) and ``report.md`` with figures.
@@ -124,8 +124,9 @@ def _parser() -> argparse.ArgumentParser:
     pm.add_argument("--out", type=Path, default=Path("build/push_map"), help="output directory")
     pm.add_argument("--quick", action="store_true",
                     help="coarse search (4 grid points, 25 N tolerance)")
-    pm.add_argument("--plant", nargs="+", default=["lip"], choices=["lip", "biped"],
-                    help="plants (the biped costs ~20 s per simulation)")
+    pm.add_argument("--plant", nargs="+", default=["lip"],
+                    choices=["lip", "biped", "biped-torque"],
+                    help="plants (a biped simulation costs about 1 s)")
     pm.add_argument("--controller", nargs="+", default=["cpt", "cps"], choices=["cpt", "cps"])
     pm.add_argument("--adjustment", nargs="+", type=int, default=[0],
                     help="step_adjustment values (0 fixed footholds, 1 location, 2 + timing)")
@@ -164,6 +165,9 @@ def _parser() -> argparse.ArgumentParser:
                         "default), the next foothold, or foothold and step time; with "
                         "--plant biped the biped's adjuster settings "
                         "(cpmodel.biped.BIPED_ADJUST_PARAMETERS)")  # fmt: skip
+    c.add_argument("--torque-control", action="store_true",
+                   help="the biped balances by torque control of its stance legs (the "
+                        "BipedPlant parameter torque_control; --plant biped only)")  # fmt: skip
     c.add_argument("--contact-timing", action="store_true",
                    help="end or hold each step at the biped's measured touchdown "
                         "(contact_left/right; --plant biped only)")  # fmt: skip
@@ -393,8 +397,12 @@ def _cmd_cosim(args: argparse.Namespace) -> int:
         if sc.zmp_lag != 0.0:
             raise InvalidParameterError("zmp_lag", sc.zmp_lag, "0 with --plant biped",
                                         "the biped's ZMP lag is its own dynamics")  # fmt: skip
-        plant = BipedParameters.for_plan(plan, com_bias=sc.com_bias)
+        plant = BipedParameters.for_plan(plan, com_bias=sc.com_bias,
+                                         torque_control=args.torque_control)  # fmt: skip
         plant_fmu = "BipedPlant"
+    elif args.torque_control:
+        raise InvalidParameterError("--torque-control", True, "used with --plant biped",
+                                    "the LIP has no legs")  # fmt: skip
     needed = ("CapturePointController" if args.controller != "preview" else "PreviewController",
               plant_fmu)  # fmt: skip
     fmu_dir = args.fmu_dir

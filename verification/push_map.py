@@ -9,7 +9,8 @@ change: every case and the settings are frozen, picklable dataclasses and
 :func:`evaluate_push_case` is a module-level function.
 
 The push is a constant force over ``duration`` (0.1 s) on the COM (LIP) or the torso
-(biped), in the world direction ``angle`` (0° = +x forward, 90° = +y left) during the
+(biped, ``biped-torque``: the biped with torque control,
+:attr:`cpmodel.biped.BipedParameters.torque_control`), in the world direction ``angle`` (0° = +x forward, 90° = +y left) during the
 single-support phase ``phase`` of the plan (default 2: right-foot support of the benchmark,
 so 90° pushes towards the swing foot and 270° outwards over the stance foot), starting at
 the fraction ``onset`` of that phase. The reported limit is the largest force such that
@@ -37,7 +38,7 @@ import numpy as np
 from tqdm import tqdm
 
 from cpmodel._validation import check_in_range, check_positive, check_positive_int
-from cpmodel.biped import biped_gait
+from cpmodel.biped import BipedParameters, biped_gait
 from cpmodel.cp_control import ControlMode
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitParameters, GaitPlan, Support
@@ -50,6 +51,7 @@ from verification.metrics import compute_metrics
 from verification.push_search import largest_survivable
 
 __all__ = [
+    "BIPED_PLANTS",
     "DIRECTIONS",
     "ONSETS",
     "PushMap",
@@ -71,7 +73,9 @@ DIRECTIONS: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 31
 #: Push onsets as fractions of the pushed single-support phase.
 ONSETS: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75)
 
-PlantName = Literal["lip", "biped"]
+PlantName = Literal["lip", "biped", "biped-torque"]
+#: The multibody plants: position-controlled (the default plant) and torque-controlled.
+BIPED_PLANTS: tuple[str, ...] = ("biped", "biped-torque")
 MapFunction = Callable[..., Iterable["PushMapPoint"]]
 
 
@@ -162,7 +166,8 @@ class PushMapSettings:
     duration : float
         Push length [s].
     high : dict-like pairs
-        Upper end of the force grid per plant [N], ``(("lip", 1000.0), ("biped", 400.0))``.
+        Upper end of the force grid per plant [N], ``(("lip", 1000.0), ("biped", 400.0),
+        ("biped-torque", 400.0))``.
     n_grid : int
         Grid points per search.
     tolerance : float
@@ -172,7 +177,8 @@ class PushMapSettings:
     gait: GaitParameters = field(default_factory=GaitParameters)
     phase: int = 2
     duration: float = PUSH_DURATION
-    high: tuple[tuple[str, float], ...] = (("lip", 1000.0), ("biped", 400.0))
+    high: tuple[tuple[str, float], ...] = (("lip", 1000.0), ("biped", 400.0),
+                                           ("biped-torque", 400.0))
     n_grid: int = 10
     tolerance: float = 2.0
 
@@ -185,7 +191,10 @@ class PushMapSettings:
 
     def high_for(self, plant: str) -> float:
         """Upper end of the grid for ``plant`` [N]."""
-        return dict(self.high)[plant]
+        high = dict(self.high)
+        if plant not in high:
+            raise InvalidParameterError("high", self.high, f"an upper force for {plant!r}")
+        return high[plant]
 
 
 @dataclass(frozen=True)
@@ -199,8 +208,8 @@ class PushMapCase:
     onset: float
 
     def __post_init__(self) -> None:
-        if self.plant not in ("lip", "biped"):
-            raise InvalidParameterError("plant", self.plant, "'lip' or 'biped'")
+        if self.plant not in ("lip", *BIPED_PLANTS):
+            raise InvalidParameterError("plant", self.plant, "'lip', 'biped' or 'biped-torque'")
         if self.controller not in ("cpt", "cps"):
             raise InvalidParameterError("controller", self.controller, "'cpt' or 'cps'")
         if self.adjustment not in (0, 1, 2):
@@ -233,7 +242,7 @@ def _check_phase(plan: GaitPlan, phase: int) -> None:
 def evaluate_push_case(case: PushMapCase, settings: PushMapSettings) -> PushMapPoint:
     """Search the largest survivable push of one case (module docstring)."""
     wall = time.perf_counter()
-    gait = biped_gait(settings.gait) if case.plant == "biped" else settings.gait
+    gait = biped_gait(settings.gait) if case.plant in BIPED_PLANTS else settings.gait
     plan = adjusted_plan(GaitPlan.from_parameters(gait), case.adjustment)
     _check_phase(plan, settings.phase)
     ph = plan.phases[settings.phase]
@@ -245,8 +254,9 @@ def evaluate_push_case(case: PushMapCase, settings: PushMapSettings) -> PushMapP
     def survives(force: float) -> bool:
         if case.plant == "lip":
             return lip_push_survives(plan, mode, force, direction, t0, settings.duration)
+        params = BipedParameters.for_plan(plan, torque_control=case.plant == "biped-torque")
         return biped_push_survives(plan, case.controller, force, direction, t0,
-                                   settings.duration)  # fmt: skip
+                                   settings.duration, params=params)  # fmt: skip
 
     b = largest_survivable(survives, settings.high_for(case.plant), n_grid=settings.n_grid,
                            tolerance=settings.tolerance)  # fmt: skip
