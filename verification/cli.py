@@ -117,7 +117,8 @@ def _parser() -> argparse.ArgumentParser:
     bp.add_argument("--no-push", action="store_true", help="skip the push-recovery search")
     bp.add_argument("--no-render", action="store_true", help="skip the GIF and key frames")
     bp.add_argument("--push-map", action="store_true",
-                    help="also the push-recovery map of the biped (slow: hours in full)")
+                    help="also the biped's push-recovery maps, position and torque control, "
+                         "fixed and adjusted footholds (slow: 20-30 min)")
     bp.add_argument("--quiet", action="store_true", help="no progress display")
 
     pm = sub.add_parser("push-map", help="push-recovery maps (direction x onset)")

@@ -829,7 +829,7 @@ def fmu_step_rows(native_dir: Path, repeat: int = 5) -> list[PerfRow]:
     (``CoSimulation.run(time_steps=True)``: ``CLOCK_MONOTONIC`` around the call in the
     compiled master), against the native ``LipPlant`` and ``BipedPlant``: the benchmark walk
     and walks with ``step_adjustment`` = 2 and a push (0.1 s; 150 N on the LIP, 50 N on the
-    biped, which it survives), CPT and CPS. Each call's time is the minimum over ``repeat``
+    biped, 250 N on the biped with torque control: pushes they survive), CPT and CPS. Each call's time is the minimum over ``repeat``
     identical runs (deterministic: the same calls with the same inputs), so a preempted call
     does not count; the row gives the median and the worst call (issue 10's target:
     <= 10 µs). Unlike :func:`controller_step_rows` this is the FMU's own call, with its
@@ -839,15 +839,18 @@ def fmu_step_rows(native_dir: Path, repeat: int = 5) -> list[PerfRow]:
 
     lip_push = PushProfile((150.0, 40.0), 2.1, 0.1)
     rows = []
-    for plant_name, push in (("lip", lip_push), ("biped", PushProfile((50.0, 0.0), 2.0, 0.1))):
+    cases = (("lip", lip_push), ("biped", PushProfile((50.0, 0.0), 2.0, 0.1)),
+             ("biped-torque", PushProfile((250.0, 0.0), 2.0, 0.1)))
+    for case, push in cases:
+        plant_name = "lip" if case == "lip" else "biped"
         for mode in ("cpt", "cps"):
             for adjusted in (False, True):
                 gait = GaitParameters(step_adjustment="timing" if adjusted else "fixed")
                 plan = GaitPlan.from_parameters(biped_gait(gait) if plant_name == "biped"
                                                 else gait)  # fmt: skip
                 plant: LipPlantParameters | BipedParameters = (
-                    BipedParameters.for_plan(plan) if plant_name == "biped"
-                    else LipPlantParameters())  # fmt: skip
+                    BipedParameters.for_plan(plan, torque_control=case == "biped-torque")
+                    if plant_name == "biped" else LipPlantParameters())  # fmt: skip
                 best = None
                 for _ in range(repeat):
                     res = run_cosim(mode, native_dir, plan=plan, plant=plant,
@@ -859,7 +862,8 @@ def fmu_step_rows(native_dir: Path, repeat: int = 5) -> list[PerfRow]:
                 k = int(np.argmax(best))
                 what = (f"step_adjustment 2, {push.force[0]:.0f} N push" if adjusted
                         else "benchmark walk")  # fmt: skip
-                label = f"{mode.upper()} + {'BipedPlant' if plant_name == 'biped' else 'LipPlant'}"
+                label = mode.upper() + {"lip": " + LipPlant", "biped": " + BipedPlant",
+                                        "biped-torque": " + BipedPlant (torque_control)"}[case]
                 rows.append(PerfRow(_FMU_STEP, f"{label}, {what}: median call",
                                     float(np.median(best)) / 1e3))  # fmt: skip
                 rows.append(PerfRow(_FMU_STEP, f"{label}, {what}: worst call", best[k] / 1e3,

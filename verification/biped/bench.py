@@ -158,10 +158,11 @@ def run_biped_bench(
     push_workers : int, optional
         Processes of the push search (default: CPU count).
     push_map : bool
-        Also the biped's push-recovery map (:mod:`verification.push_map`; CPT and CPS,
-        fixed footholds): 8 directions x 4 onsets, grid of 8 up to 400 N, bisection to 5 N
-        (quick: 4 directions at mid step, grid of 2, 50 N); about 20 s per simulation, so
-        hours in full. Written to ``OUT/push_map/``.
+        Also the biped's push-recovery maps (:mod:`verification.push_map`; CPT and CPS, the
+        position- and the torque-controlled plant, fixed footholds and location + timing
+        adjustment): 8 directions x 4 onsets, grid of 8 up to 400 N, bisection to 5 N
+        (quick: 4 directions at mid step, grid of 2, 50 N); about 1 s per simulation,
+        20-30 min in full on two cores. Written to ``OUT/push_map/``.
     render_controller : str
         Controller of the rendered walk.
     """
@@ -279,7 +280,7 @@ def run_biped_bench(
         t0 = time.perf_counter()
         settings = PushMapSettings(gait=plan.params, n_grid=2 if quick else 8,
                                    tolerance=50.0 if quick else 5.0)  # fmt: skip
-        map_cases = push_map_cases(("biped",), map_ctrls, (0,),
+        map_cases = push_map_cases(("biped", "biped-torque"), map_ctrls, (0, 2),
                                    angles=DIRECTIONS[::2] if quick else DIRECTIONS,
                                    onsets=(0.5,) if quick else ONSETS)  # fmt: skip
         run_on = partial(dask_map, progress=progress, desc="push map")  # one Dask worker per core
