@@ -829,11 +829,12 @@ def fmu_step_rows(native_dir: Path, repeat: int = 5) -> list[PerfRow]:
     (``CoSimulation.run(time_steps=True)``: ``CLOCK_MONOTONIC`` around the call in the
     compiled master), against the native ``LipPlant`` and ``BipedPlant``: the benchmark walk
     and walks with ``step_adjustment`` = 2 and a push (0.1 s; 150 N on the LIP, 50 N on the
-    biped, 250 N on the biped with torque control: pushes they survive), CPT and CPS. Each call's time is the minimum over ``repeat``
-    identical runs (deterministic: the same calls with the same inputs), so a preempted call
-    does not count; the row gives the median and the worst call (issue 10's target:
-    <= 10 µs). Unlike :func:`controller_step_rows` this is the FMU's own call, with its
-    bookkeeping, in a master loop whose plant runs between the calls."""
+    biped, 250 N on the biped with torque control: pushes they survive), CPT and CPS. Each
+    call's time is the minimum over ``repeat`` identical runs (deterministic: the same calls
+    with the same inputs), so a preempted call does not count; the row gives the median and
+    the worst call (issue 10's target: <= 10 µs). Unlike :func:`controller_step_rows` this
+    is the FMU's own call, with its bookkeeping, in a master loop whose plant runs between
+    the calls."""
     from cpmodel.biped import BipedParameters, biped_gait
     from fmu.cosim import run_cosim
 

@@ -8,13 +8,14 @@ campaign engine (e.g. a Dask ``Client.map`` whose results are gathered in order)
 change: every case and the settings are frozen, picklable dataclasses and
 :func:`evaluate_push_case` is a module-level function.
 
-The push is a constant force over ``duration`` (0.1 s) on the COM (LIP) or the torso
-(biped, ``biped-torque``: the biped with torque control,
-:attr:`cpmodel.biped.BipedParameters.torque_control`), in the world direction ``angle`` (0° = +x forward, 90° = +y left) during the
-single-support phase ``phase`` of the plan (default 2: right-foot support of the benchmark,
-so 90° pushes towards the swing foot and 270° outwards over the stance foot), starting at
-the fraction ``onset`` of that phase. The reported limit is the largest force such that
-every force of a grid below it survives, refined by bisection, with its bracket
+The push is a constant force over ``duration`` (0.1 s) on the COM (LIP) or the torso (biped,
+``biped-torque``: the biped with torque control,
+:attr:`cpmodel.biped.BipedParameters.torque_control`), in the world direction ``angle`` (0°
+= +x forward, 90° = +y left) during the single-support phase ``phase`` of the plan (default
+2: right-foot support of the benchmark, so 90° pushes towards the swing foot and 270°
+outwards over the stance foot), starting at the fraction ``onset`` of that phase. The
+reported limit is the largest force such that every force of a grid below it survives,
+refined by bisection, with its bracket
 (:func:`verification.push_search.largest_survivable`).
 
 Survival: on the LIP :func:`lip_recovered` (the benchmark's divergence rule of
