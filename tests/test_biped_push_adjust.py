@@ -60,8 +60,9 @@ def _plan(adjust: str, *, legs: bool = True) -> GaitPlan:
 
 @cache
 def _walk(controller: str, adjust: str, force: float = 0.0,
-          direction: tuple[float, float] = (1.0, 0.0), phase: int = 2) -> SimulationResult:
-    from cpmodel.biped import simulate_biped
+          direction: tuple[float, float] = (1.0, 0.0), phase: int = 2,
+          torque: bool = False) -> SimulationResult:
+    from cpmodel.biped import BipedParameters, simulate_biped
 
     plan = _plan(adjust)
     push = None
@@ -69,8 +70,9 @@ def _walk(controller: str, adjust: str, force: float = 0.0,
         ph = plan.phases[phase]
         t0 = ph.t_start + 0.5 * ph.duration - 0.05
         push = PushProfile((force * direction[0], force * direction[1]), t0, 0.1)
+    params = BipedParameters.for_plan(plan, torque_control=torque)
     return simulate_biped(plan, controller, push=push, extra_time=1.0,  # type: ignore[arg-type]
-                          record_qpos=False)  # fmt: skip
+                          params=params, record_qpos=False)  # fmt: skip
 
 
 def test_default_reach_box_is_reachable() -> None:
@@ -90,11 +92,13 @@ def test_default_reach_box_is_reachable() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("torque", [False, True], ids=["position", "torque"])
 @pytest.mark.parametrize("controller", ["cpt", "cps"])
-def test_undisturbed_walk_moves_no_foothold(controller: str) -> None:
+def test_undisturbed_walk_moves_no_foothold(controller: str, torque: bool) -> None:
     """Without a push, adjustment (location + timing) moves no landing by more than 10 mm
-    and changes no step duration by more than a control period, and the robot walks."""
-    run = _walk(controller, "timing")
+    and changes no step duration by more than a control period, and the robot walks; with
+    either whole-body layer (``BipedParameters.torque_control``)."""
+    run = _walk(controller, "timing", torque=torque)
     plan = run.plan
     assert not run.meta["fallen"]
     c = run.columns

@@ -82,16 +82,17 @@ def test_yaw_inputs_are_appended() -> None:
 
 def test_fmu_value_references_stable() -> None:
     """In the FMU the yaw inputs come after every older variable of BipedPlant and only the
-    contact outputs (issue 10, later still) and the stabilizer switch (last) after them: every
-    older variable keeps its value reference (its position in the table)."""
+    contact outputs (issue 10, later still), the stabilizer switch and the torque-control
+    switch (last) after them: every older variable keeps its value reference (its position
+    in the table)."""
     from fmu._slave_common import value_references
     from fmu.interface import variables_of
 
     vrs = value_references("BipedPlant")
     names = [v.name for v, _ in variables_of("BipedPlant")]
-    assert names[-5:] == ["foot_left_yaw", "foot_right_yaw", "contact_left", "contact_right",
-                          "stabilizer"]  # fmt: skip
-    assert (vrs["foot_left_yaw"], vrs["foot_right_yaw"]) == (len(names) - 5, len(names) - 4)
+    assert names[-6:] == ["foot_left_yaw", "foot_right_yaw", "contact_left", "contact_right",
+                          "stabilizer", "torque_control"]  # fmt: skip
+    assert (vrs["foot_left_yaw"], vrs["foot_right_yaw"]) == (len(names) - 6, len(names) - 5)
     by_name = {v.name: (v, c) for v, c in variables_of("BipedPlant")}
     assert by_name["foot_left_yaw"][0].unit == "rad" and by_name["foot_left_yaw"][1] == "input"
 
