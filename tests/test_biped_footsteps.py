@@ -51,6 +51,22 @@ def test_biped_walks_the_plan(name: str, controller: str) -> None:
     _check_walk(res.columns, plan)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["cpt", "cps", "preview"])
+@pytest.mark.parametrize("name", sorted(PLANS))
+def test_biped_walks_the_plan_with_torque_control(name: str, controller: str) -> None:
+    """The same plans and bounds with the torque-controlled whole-body layer
+    (``BipedParameters.torque_control``): the torso's yaw PD and the swing leg's IK follow
+    the planned yaws."""
+    from cpmodel.biped import BipedParameters
+    from cpmodel.biped.simulation import simulate_biped
+
+    plan = GaitPlan.from_footsteps(PLANS[name]())
+    res = simulate_biped(plan, controller, extra_time=1.0, record_qpos=False,  # type: ignore[arg-type]
+                         params=BipedParameters.for_plan(plan, torque_control=True))
+    _check_walk(res.columns, plan)
+
+
 @pytest.mark.fmu
 @pytest.mark.slow
 def test_biped_fmu_turns_with_the_native_controller(

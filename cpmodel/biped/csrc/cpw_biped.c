@@ -845,10 +845,10 @@ int cpw_biped_step(cpw_biped *b, int n_periods, const double u[CPW_N_INPUTS], ch
             if (b->torque_on) {
                 /* torque control: the stance legs' torques; the IK, from the sensed COM and
                  * torso orientation, gives the swing leg's set points */
+                cpw_ik_set_yaw_targets(b->ik, u[11], u[12]); /* this period's torso yaw */
                 balance_torques(b, support, zmp_cmd);
                 memcpy(target, b->meas, sizeof target);
                 if (profile) t1 = now();
-                cpw_ik_set_yaw_targets(b->ik, u[11], u[12]);
                 memcpy(b->ik->d->qpos + 3, b->d->qpos + 3, 4 * sizeof(double));
                 for (int i = 0; i < b->p.ik_iterations; i++) {
                     cpw_ik_residual(b->ik, target, anchors, anchors + 3);
