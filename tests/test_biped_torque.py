@@ -197,3 +197,47 @@ def test_fmu_parameter_switches_torque_control(
         for name in ("com_x", "com_y", "zmp_x", "zmp_y", "cp_x", "cp_y"):
             np.testing.assert_allclose(run[name], ref.columns[name], rtol=0, atol=1e-9,
                                        err_msg=f"{name}, torque_control={on}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["cpt", "cps"])
+@pytest.mark.parametrize(("direction", "force"), [((0.0, 1.0), 150.0), ((-1.0, 0.0), 150.0)],
+                         ids=["toward-the-swing-side", "backward"])  # fmt: skip
+def test_step_adjustment_takes_the_sideways_and_backward_targets(
+    controller: str, direction: tuple[float, float], force: float
+) -> None:
+    """Issue 10's targets toward the swing side and backward, 150 N for 0.1 s mid step 2
+    (step 2 is right support, so +y pushes toward the swinging left foot): survived with
+    torque control and location + timing adjustment (the limits on a 12.5 N grid: 187.5 /
+    162.5 N toward the swing side and 212.5 / 187.5 N backward for CPT / CPS, measured),
+    ending at rest; with fixed footholds both fall (limits 62.5-75 and 112.5 N)."""
+    for adjustment, falls in (("fixed", True), ("timing", False)):
+        plan = _plan(adjustment)
+        res = simulate_biped(plan, controller, params=_torque(plan),  # type: ignore[arg-type]
+                             push=_push(plan, force, direction), extra_time=1.0,
+                             record_qpos=False)  # fmt: skip
+        assert bool(res.meta["fallen"]) is falls, adjustment
+    c = res.columns
+    assert np.hypot(c["com_vx"][-1], c["com_vy"][-1]) < 0.01
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["cpt", "cps"])
+def test_step_adjustment_doubles_the_outward_limit(controller: str) -> None:
+    """Issue 10's outward target (away from the swing foot: -y in step 2, two steps needed),
+    twice the fixed-foothold figure, by the issue's rule: with fixed footholds every force of
+    the 12.5 N grid up to 50 N survives and 62.5 N falls; with location + timing every force
+    up to 100 N survives (measured: up to 100 N for CPT, 112.5 N for CPS)."""
+    outward = (0.0, -1.0)
+
+    def falls(adjustment: str, force: float) -> bool:
+        plan = _plan(adjustment)
+        res = simulate_biped(plan, controller, params=_torque(plan),  # type: ignore[arg-type]
+                             push=_push(plan, force, outward), extra_time=1.0,
+                             record_qpos=False)  # fmt: skip
+        return bool(res.meta["fallen"])
+
+    grid = np.arange(12.5, 100.0 + 1e-9, 12.5)
+    assert not any(falls("fixed", f) for f in grid[grid <= 50.0])
+    assert falls("fixed", 62.5)
+    assert not any(falls("timing", f) for f in grid)
