@@ -375,6 +375,10 @@ def _figures(pm: PushMap, out: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     groups = pm.groups()
+    # one force scale per plant, so that a plant's groups compare at a glance
+    top: dict[str, float] = {}
+    for g in groups:
+        top[g[0]] = max(top.get(g[0], 0.0), float(np.nanmax(pm.grid(g)[2])))
     paths = []
     fig = plt.figure(figsize=(4.2 * len(groups), 4.4))
     for i, g in enumerate(groups):
@@ -384,6 +388,7 @@ def _figures(pm: PushMap, out: Path) -> list[Path]:
         for j, o in enumerate(onsets):
             ax.plot(th, np.r_[f[j], f[j, :1]], marker="o", label=f"onset {o:.2f}")
         ax.set_title(f"{g[0]} {g[1].upper()} adj={g[2]} [N]", fontsize=9)
+        ax.set_ylim(0.0, 1.05 * top[g[0]])
         ax.tick_params(labelsize=7)
         ax.set_rlabel_position(112.5)
     fig.axes[0].legend(loc="lower left", fontsize=7, bbox_to_anchor=(-0.3, -0.25))
@@ -394,7 +399,8 @@ def _figures(pm: PushMap, out: Path) -> list[Path]:
     fig, axs = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 3.4), squeeze=False)
     for ax, g in zip(axs[0], groups, strict=True):
         angles, onsets, f = pm.grid(g)
-        im = ax.imshow(f, origin="lower", aspect="auto", cmap="viridis")
+        im = ax.imshow(f, origin="lower", aspect="auto", cmap="viridis", vmin=0.0,
+                       vmax=top[g[0]])
         ax.set_xticks(range(len(angles)), [f"{a:.0f}" for a in angles], fontsize=7)
         ax.set_yticks(range(len(onsets)), [f"{o:.2f}" for o in onsets], fontsize=7)
         ax.set_xlabel("direction [deg]")
