@@ -28,7 +28,7 @@ COM as the controller measured it, as in-process.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -49,6 +49,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CONTROLLER_FMU",
     "PLANT_FMU",
+    "biped_plant_of",
     "build_system",
     "controller_parameters",
     "plant_parameters",
@@ -158,6 +159,39 @@ def _biped_parameters(plant: BipedParameters) -> dict[str, float]:
                              for f, fmu in _BIPED_FMU_PARAMETERS.items()}  # fmt: skip
     out["com_bias_x"], out["com_bias_y"] = (float(b) for b in plant.com_bias)
     return out
+
+
+def biped_plant_of(plan: GaitPlan, values: Mapping[str, Any]) -> BipedParameters:
+    """The :class:`~cpmodel.biped.BipedParameters` of ``BipedPlant`` FMU parameter values.
+
+    The inverse of :func:`plant_parameters` for the biped: every given value, by its FMU
+    name (``com_bias_x``, ``com_bias_y``, ``stabilizer``, ``torque_control``, ...), on
+    :meth:`~cpmodel.biped.BipedParameters.for_plan` of ``plan`` (the plan's COM height,
+    gravity and stance).
+
+    Parameters
+    ----------
+    plan : GaitPlan
+        The walked plan.
+    values : mapping
+        FMU parameter name -> value; a name that is no ``BipedPlant`` parameter raises
+        :class:`~cpmodel.errors.InvalidParameterError`.
+    """
+    from cpmodel.biped import BipedParameters
+
+    inverse = {fmu: f for f, fmu in _BIPED_FMU_PARAMETERS.items()}
+    bias = [0.0, 0.0]
+    kw: dict[str, Any] = {}
+    booleans = {f.name for f in fields(BipedParameters) if f.type in ("bool", bool)}
+    for name, value in values.items():
+        if name in ("com_bias_x", "com_bias_y"):
+            bias[name.endswith("y")] = value
+        elif name in inverse:
+            field_name = inverse[name]
+            kw[field_name] = bool(value) if field_name in booleans else value
+        else:
+            raise InvalidParameterError(name, value, "a BipedPlant FMU parameter")
+    return BipedParameters.for_plan(plan, com_bias=(bias[0], bias[1]), **kw)
 
 
 def _check_plant(plant: Any, plant_name: str, plan: GaitPlan) -> float:

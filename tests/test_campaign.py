@@ -457,3 +457,29 @@ def test_spec_given_as_a_mapping_has_its_toml_text() -> None:
     numpy_data = {**data, "vary": {"zmp_lag": {"uniform": [np.float64(0.0), np.float64(0.05)]}}}
     assert tomllib.loads(parse_spec(numpy_data).source)["vary"]["zmp_lag"]["uniform"] == [
         0.0, 0.05]
+
+
+def test_biped_plant_parameters_reach_the_plant(tmp_path: Path) -> None:
+    """Every BipedPlant parameter of a biped campaign reaches the plant of its samples (the
+    Boolean switches and the COM bias; before, all but the bias were dropped silently), and
+    a varied Boolean is a Boolean column of the results (it was refused by the writer)."""
+    import pyarrow as pa
+
+    from verification.campaign.results import schema, write_chunk
+    from verification.campaign.tasks import build_system
+
+    spec = parse_spec({**BASE, "controller": "cps", "plant": "biped", "backend": "native",
+                       "vary": {"torque_control": {"grid": [False, True]}},
+                       "fixed": {"stabilizer": False, "com_bias_x": 0.004}})  # fmt: skip
+    for on in (False, True):
+        values = {"torque_control": on, "stabilizer": False, "com_bias_x": 0.004}
+        plant = build_system(spec, values).plant
+        assert plant.torque_control is on
+        assert plant.stabilizer is False
+        assert plant.com_bias == (0.004, 0.0)
+    assert schema(spec).field("torque_control").type == pa.bool_()
+    row = {"sample": 0, "torque_control": True, "fell": False, "fall_time": float("nan"),
+           "max_cp_error": 0.01, "final_com_error": 0.0, "min_zmp_margin": 0.0, "error": "",
+           "wall_time": 1.0}  # fmt: skip
+    table = pq.read_table(write_chunk(tmp_path, spec, [row]))
+    assert table.column("torque_control").to_pylist() == [True]

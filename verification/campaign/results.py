@@ -51,7 +51,8 @@ def _type_of(name: str) -> pa.DataType:
     if name in PUSH_FIELDS:
         return pa.float64()
     p = parameter(name.split(".", 1)[1] if name.startswith("plant.") else name)
-    return pa.float64() if p.type == "Real" else pa.int64()
+    return {"Real": pa.float64(), "Boolean": pa.bool_(), "String": pa.string()}.get(
+        p.type, pa.int64())
 
 
 def schema(spec: CampaignSpec) -> pa.Schema:

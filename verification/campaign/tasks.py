@@ -153,10 +153,9 @@ def build_system(spec: CampaignSpec, values: dict[str, Any]) -> SampleSystem:
     shared.update({n.split(".", 1)[1]: v for n, v in values.items() if kinds[n] == "model_error"})
     plant_v = {n: v for n, v in values.items() if kinds[n] == "plant"}
     if spec.plant == "biped":
-        from cpmodel.biped import BipedParameters
+        from fmu.cosim import biped_plant_of
 
-        bias = (plant_v.get("com_bias_x", 0.0), plant_v.get("com_bias_y", 0.0))
-        plant: Any = BipedParameters.for_plan(plan, com_bias=bias)
+        plant: Any = biped_plant_of(plan, plant_v)
     else:
         fields = dataclass_fields("LipPlantParameters",
                                   _with_pairs("LipPlantParameters", {**shared, **plant_v}))
