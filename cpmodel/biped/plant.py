@@ -97,7 +97,8 @@ large push becomes a kinematic conflict between a landing target and the ground
 5. The swing leg follows the IK, solved from the *sensed* COM and torso orientation (so
    that its set points place the foot at the planned swing position in the world whatever
    the torso does), on servos with ``swing_servo_share`` of their gains (2 %: 2000 N m/rad
-   at the hip, knee and ankle) plus its gravity torques; a swing foot that meets the
+   at the hip roll and pitch, the knee and the ankle, 600 N m/rad at the hip yaw) plus its
+   gravity torques; a swing foot that meets the
    ground early yields instead of fighting it. Foot flattening (``stabilizer``) does not
    act while torque control does: a centre of pressure inside the sole does not tip it.
 
