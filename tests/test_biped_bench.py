@@ -202,6 +202,40 @@ def test_push_search_brackets_the_limit(bench: tuple[BipedBenchResult, Path]) ->
     assert found.impulse == pytest.approx(found.force * 0.1, rel=1e-12)
 
 
+@pytest.mark.slow
+def test_push_recovery_by_stepping_section(
+    bench: tuple[BipedBenchResult, Path], tmp_path: Path
+) -> None:
+    """The section of the full ``cpwalk biped`` (not run in quick mode): the torque-controlled
+    biped under the forward push, fixed footholds and location + timing. A coarse search here
+    (bisection to 50 N from [0, 400] N; measured 100 N fixed, 250 N stepping, for CPS),
+    whose records carry the plan's adjustment and the plant's torque control; the report
+    shows the table and the ratio of the two figures."""
+    from dataclasses import replace
+
+    from cpmodel.biped import biped_gait
+    from cpmodel.gait import GaitPlan
+    from verification.biped.report import write_biped_report
+
+    res, _ = bench
+    got = []
+    for adjust in ("fixed", "timing"):
+        plan = GaitPlan.from_parameters(replace(biped_gait(res.plan.params),
+                                                step_adjustment=adjust))  # fmt: skip
+        (x,) = push_recovery(plan, ["cps"], ["forward"], tolerance=50.0, high=400.0,
+                             workers=1, torque_control=True)  # fmt: skip
+        assert x.torque_control and x.step_adjustment == adjust
+        got.append(x)
+    fixed, stepping = got
+    assert stepping.force >= fixed.force + 100.0
+    report = write_biped_report(replace(res, pushes_stepping=got), tmp_path / "report.md")
+    text = report.read_text()
+    assert "## Push recovery by stepping (torque control)" in text
+    ratio = stepping.force / fixed.force
+    assert f"CPS {ratio:.1f}×" in text
+    assert f"| cps | timing | {stepping.force:.1f} |" in text
+
+
 # ------------------------------------------------------------------------------ render
 @pytest.mark.slow
 @pytest.mark.fmu

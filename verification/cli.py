@@ -448,6 +448,9 @@ def _cmd_biped(args: argparse.Namespace) -> int:
               f"r2 = {x.fit.r_squared:.4f}, dT_crit = {1e3 * x.dT_crit:.2f} ms")  # fmt: skip
     for p in res.pushes:
         print(f"  push {p.controller}/{p.case}: survives {p.force:.1f} N for {p.duration:g} s")
+    for p in res.pushes_stepping:
+        print(f"  push {p.controller}/{p.case}, torque control, {p.step_adjustment} footholds: "
+              f"survives {p.force:.1f} N for {p.duration:g} s")
     if res.render is not None:
         print(f"  render: {res.render.gif}")
     fell = [c for c, ex in res.biped_extras.items() if ex["fallen"]]

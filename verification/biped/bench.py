@@ -73,7 +73,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from cpmodel._validation import check_positive
-from cpmodel.biped import BipedParameters, simulate_biped
+from cpmodel.biped import BipedParameters, biped_gait, simulate_biped
 from cpmodel.biped.render import available_backend
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitPlan, default_gait
@@ -273,6 +273,16 @@ def run_biped_bench(
             common = 1.5 * cpt_fwd[0].force
             for c in tqdm(ctrls, desc="push response", unit="run", disable=not progress):
                 res.push_responses.append(push_response(plan, c, "forward", common))  # type: ignore[arg-type]
+        step_ctrls = [c for c in ctrls if c in ("cpt", "cps")]
+        if step_ctrls and not quick and "forward" in [push_case(k).name for k in cases]:
+            # push recovery by stepping: the torque-controlled biped, fixed footholds and
+            # location + timing (the biped's adjuster settings), forward mid step 2
+            for adjust in ("fixed", "timing"):
+                gait = replace(biped_gait(plan.params), step_adjustment=adjust)
+                res.pushes_stepping.extend(push_recovery(
+                    GaitPlan.from_parameters(gait), step_ctrls, ["forward"], tolerance=tol,
+                    high=400.0, workers=push_workers, progress=progress,
+                    torque_control=True))  # fmt: skip
         res.timings["push_recovery"] = time.perf_counter() - t0
 
     map_ctrls = [c for c in ctrls if c in ("cpt", "cps")]

@@ -151,7 +151,8 @@ class PushRecovery:
     ``force`` [N] is the largest force held over ``duration`` [s] from ``t_start`` [s] that
     the robot survived, ``first_failing`` the smallest force it did not survive (None if
     even ``high`` was survived), ``impulse = force * duration`` [N s]; ``trials`` the
-    ``(force, survived)`` pairs in search order; ``wall_time`` [s].
+    ``(force, survived)`` pairs in search order; ``wall_time`` [s]; ``step_adjustment`` of
+    the plan and ``torque_control`` of the plant.
     """
 
     controller: str
@@ -166,6 +167,8 @@ class PushRecovery:
     tolerance: float
     trials: list[tuple[float, bool]]
     wall_time: float
+    step_adjustment: str = "fixed"
+    torque_control: bool = False
 
 
 def push_case(name: str | PushCase) -> PushCase:
@@ -181,8 +184,10 @@ def push_case(name: str | PushCase) -> PushCase:
 
 def _push_job(
     params: GaitParameters, controller: str, case: PushCase, tolerance: float, high: float,
+    torque_control: bool = False,
 ) -> PushRecovery:  # fmt: skip
     plan = GaitPlan.from_parameters(params)
+    plant = BipedParameters.for_plan(plan, torque_control=torque_control)
     if case.phase >= plan.n_phases - 1 or plan.phases[case.phase].support == Support.DOUBLE:
         raise InvalidParameterError(
             "push case", case.name, f"a single-support phase of the plan (phase {case.phase})"
@@ -192,7 +197,7 @@ def _push_job(
     wall = time.perf_counter()
     force, trials = find_max_push(
         plan, controller, direction=case.direction, t_start=t0,  # type: ignore[arg-type]
-        duration=PUSH_DURATION, high=high, tolerance=tolerance,
+        duration=PUSH_DURATION, high=high, tolerance=tolerance, params=plant,
     )  # fmt: skip
     failing = [f for f, ok in trials if not ok and f > force]
     return PushRecovery(
@@ -200,7 +205,8 @@ def _push_job(
         description=case.description, t_start=t0, duration=PUSH_DURATION, force=float(force),
         first_failing=min(failing) if failing else None, impulse=float(force) * PUSH_DURATION,
         tolerance=tolerance, trials=[(float(f), bool(ok)) for f, ok in trials],
-        wall_time=time.perf_counter() - wall,
+        wall_time=time.perf_counter() - wall, step_adjustment=params.step_adjustment,
+        torque_control=torque_control,
     )  # fmt: skip
 
 
@@ -213,6 +219,7 @@ def push_recovery(
     high: float = 400.0,
     workers: int | None = None,
     progress: bool = False,
+    torque_control: bool = False,
 ) -> list[PushRecovery]:
     """Largest survivable push for every (controller, case), by bisection.
 
@@ -232,18 +239,20 @@ def push_recovery(
         default: the number of CPUs, at most the number of searches); 1 runs in this process.
     progress : bool
         tqdm progress bar.
+    torque_control : bool
+        The biped with torque control (:attr:`cpmodel.biped.BipedParameters.torque_control`).
     """
     plan = plan if plan is not None else default_gait()
     ctrls = check_controllers(controllers)
     cs = [push_case(c) for c in cases]
     tol = check_positive(tolerance, "tolerance", "N")
     hi = check_positive(high, "high", "N")
-    jobs = [(plan.params, c, k, tol, hi) for k in cs for c in ctrls]
+    jobs = [(plan.params, c, k, tol, hi, bool(torque_control)) for k in cs for c in ctrls]
     return dask_map(_push_star, jobs, workers=workers, progress=progress,
                     desc="push recovery")  # fmt: skip
 
 
-def _push_star(args: tuple[GaitParameters, str, PushCase, float, float]) -> PushRecovery:
+def _push_star(args: tuple[GaitParameters, str, PushCase, float, float, bool]) -> PushRecovery:
     """:func:`_push_job` of one job's arguments (the Dask task)."""
     return _push_job(*args)
 

@@ -301,6 +301,30 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
         L += ["![push recovery](figures/push_recovery.png)", ""]
     else:
         L += ["(not run: `--no-push`)", ""]
+    L += ["## Push recovery by stepping (torque control)", ""]
+    if res.pushes_stepping:
+        mass = biped_mass()
+        L += ["The same forward push (mid step 2, bisection from 0 N) on the biped with torque "
+              "control (`BipedParameters.torque_control`, the `BipedPlant` parameter "
+              "`torque_control`), with fixed footholds and with location + timing "
+              "adjustment (the biped's adjuster settings, `cpmodel.biped.biped_gait`): the "
+              "push recovery of issue 10.", "",
+              "| controller | footholds | survives [N] | falls at [N] | impulse [N s] | "
+              "Δv of the COM [m/s] | trials |", "|" + "---|" * 7]  # fmt: skip
+        for x in res.pushes_stepping:
+            L.append(f"| {x.controller} | {x.step_adjustment} | {x.force:.1f} | "
+                     f"{'none fell' if x.first_failing is None else f'{x.first_failing:.1f}'} | "
+                     f"{x.impulse:.2f} | {x.impulse / mass:.3f} | {len(x.trials)} |")  # fmt: skip
+        by = {(x.controller, x.step_adjustment): x.force for x in res.pushes_stepping}
+        ratios = [f"{c.upper()} {by[(c, 'timing')] / by[(c, 'fixed')]:.1f}×"
+                  for c in dict.fromkeys(x.controller for x in res.pushes_stepping)
+                  if by.get((c, "fixed")) and (c, "timing") in by]  # fmt: skip
+        if ratios:
+            L += ["", "Stepping multiplies the survivable forward push by " + ", ".join(ratios)
+                  + " (location + timing against fixed footholds, both with torque control)."]
+        L += [""]
+    else:
+        L += ["(not run: `--quick` or `--no-push`)", ""]
     L += ["## Push-recovery map", ""]
     if res.push_map is not None:
         pts = res.push_map.points

@@ -73,6 +73,7 @@ class BipedBenchResult:
     lags: list[LagIdentification] = field(default_factory=list)
     predictions: list[LipPrediction] = field(default_factory=list)
     pushes: list[PushRecovery] = field(default_factory=list)
+    pushes_stepping: list[PushRecovery] = field(default_factory=list)
     push_responses: list[PushResponse] = field(default_factory=list)
     push_map: PushMap | None = None
     render: RenderOutput | None = None
@@ -124,6 +125,7 @@ class BipedBenchResult:
             "zmp_lag_identification": lag_rows,
             "lip_prediction": [asdict(x) for x in self.predictions],
             "push_recovery": [asdict(x) for x in self.pushes],
+            "push_recovery_stepping": [asdict(x) for x in self.pushes_stepping],
             "push_response": [asdict(x) for x in self.push_responses],
             "push_map": None if self.push_map is None else self.push_map.to_dict(),
             "findings": [] if findings is None else findings,
