@@ -233,7 +233,7 @@ def test_push_recovery_by_stepping_section(
     assert "## Push recovery by stepping (torque control)" in text
     ratio = stepping.force / fixed.force
     assert f"CPS {ratio:.1f}×" in text
-    assert f"| cps | timing | {stepping.force:.1f} |" in text
+    assert f"| cps | location + timing | {stepping.force:.1f} |" in text
 
 
 # ------------------------------------------------------------------------------ render

@@ -449,7 +449,9 @@ def _cmd_biped(args: argparse.Namespace) -> int:
     for p in res.pushes:
         print(f"  push {p.controller}/{p.case}: survives {p.force:.1f} N for {p.duration:g} s")
     for p in res.pushes_stepping:
-        print(f"  push {p.controller}/{p.case}, torque control, {p.step_adjustment} footholds: "
+        how = "fixed footholds" if p.step_adjustment == "fixed" else (
+            "location" if p.step_adjustment == "location" else "location + timing")
+        print(f"  push {p.controller}/{p.case}, torque control, {how}: "
               f"survives {p.force:.1f} N for {p.duration:g} s")
     if res.render is not None:
         print(f"  render: {res.render.gif}")

@@ -312,7 +312,9 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
               "| controller | footholds | survives [N] | falls at [N] | impulse [N s] | "
               "Δv of the COM [m/s] | trials |", "|" + "---|" * 7]  # fmt: skip
         for x in res.pushes_stepping:
-            L.append(f"| {x.controller} | {x.step_adjustment} | {x.force:.1f} | "
+            how = {"fixed": "fixed", "location": "location",
+                   "timing": "location + timing"}[x.step_adjustment]
+            L.append(f"| {x.controller} | {how} | {x.force:.1f} | "
                      f"{'none fell' if x.first_failing is None else f'{x.first_failing:.1f}'} | "
                      f"{x.impulse:.2f} | {x.impulse / mass:.3f} | {len(x.trials)} |")  # fmt: skip
         by = {(x.controller, x.step_adjustment): x.force for x in res.pushes_stepping}
