@@ -31,7 +31,7 @@ def test_build_writes_fmus_and_ssps(built: Path) -> None:
     for name in ("cpt_lip", "cps_lip", "preview_lip"):
         assert (built / f"{name}.ssp").is_file()
     assert (built / "BipedPlant.fmu").is_file()  # and its systems
-    for name in ("cpt_biped", "cps_biped", "preview_biped"):
+    for name in ("cpt_biped", "cps_biped", "preview_biped", "cpt_biped_push", "cps_biped_push"):
         assert (built / f"{name}.ssp").is_file()
 
 

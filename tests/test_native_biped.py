@@ -761,7 +761,8 @@ def test_native_biped_ssps_run_in_libcosim_and_the_master(
     from fmu.systems import write_system_ssps
 
     paths = {p.stem: p for p in write_system_ssps(tmp_path, fmus[2])}
-    assert set(paths) == {"cpt_biped", "cps_biped", "preview_biped"}
+    assert set(paths) == {"cpt_biped", "cps_biped", "preview_biped", "cpt_biped_push",
+                          "cps_biped_push"}
     stop = 0.5
     names = [("plant", n) for n in OUTPUTS[:9]]
     paths3 = {p.stem: p for p in write_system_ssps(tmp_path / "v3", fmus[3])}

@@ -603,7 +603,8 @@ def test_cli_build_fmi3_writes_fmus_and_ssps_the_master_runs(
     assert sorted(p.name for p in fmi3.glob("*.fmu")) == sorted(f"{m}.fmu" for m in NATIVE_MODELS)
     assert not (out / "native").exists()  # FMI 2.0 only when asked for
     ssps = {p.stem: p for p in fmi3.glob("*.ssp")}
-    assert set(ssps) == {f"{c}_{p}" for c in ("cpt", "cps", "preview") for p in ("lip", "biped")}
+    benchmark = {f"{c}_{p}" for c in ("cpt", "cps", "preview") for p in ("lip", "biped")}
+    assert set(ssps) == benchmark | {"cpt_biped_push", "cps_biped_push"}
     ssd = read_ssd(str(ssps["cps_lip"]), validate=True)  # SSP 1.0 schema
     assert {e.name for e in ssd.system.elements} == {"controller", "plant"}
     with zipfile.ZipFile(ssps["cps_lip"]) as zf:

@@ -407,7 +407,8 @@ def test_native_ssps_run_in_libcosim_and_the_master(
 
     native = {m: native_fmu_dir / f"{m}.fmu" for m in NATIVE_MODELS}
     paths = {p.stem: p for p in write_system_ssps(tmp_path, native)}
-    assert set(paths) == {f"{c}_{p}" for c in CONTROLLER_FMU for p in ("lip", "biped")}
+    assert set(paths) == {f"{c}_{p}" for c in CONTROLLER_FMU for p in ("lip", "biped")} | {
+        "cpt_biped_push", "cps_biped_push"}
     for name in ("cps_lip", "preview_lip"):  # the native biped pairs: tests/test_native_biped.py
         lc = _libcosim(paths[name])
         got = run_ssp(paths[name], ordering="jacobi", stop_time=default_gait().duration)
@@ -428,7 +429,8 @@ def test_biped_ssps_are_written_and_run_in_the_master(fmu_dir: Path, tmp_path: P
     models = ("CapturePointController", "PreviewController", "LipPlant", "BipedPlant")
     paths = {p.stem: p for p in write_system_ssps(tmp_path, {m: fmu_dir / f"{m}.fmu"
                                                              for m in models})}  # fmt: skip
-    assert set(paths) == {f"{c}_{p}" for c in CONTROLLER_FMU for p in ("lip", "biped")}
+    assert set(paths) == {f"{c}_{p}" for c in CONTROLLER_FMU for p in ("lip", "biped")} | {
+        "cpt_biped_push", "cps_biped_push"}
     sys_ = read_ssp(paths["cps_biped"], tmp_path / "x")
     assert [c.name for c in sys_.components] == ["controller", "plant"]
     assert sys_.components[1].fmu.name == "BipedPlant.fmu"
@@ -436,6 +438,47 @@ def test_biped_ssps_are_written_and_run_in_the_master(fmu_dir: Path, tmp_path: P
     stop = 0.3
     got = run_ssp(paths["cps_biped"], stop_time=stop)
     sim = build_system("cps", fmu_dir, plan=plan, plant=BipedParameters.for_plan(plan),
+                       plant_name="biped")  # fmt: skip
+    sim.record([(f"plant.{n}", "plant", n) for n in (*_PLANT_OUT, "fallen")])
+    try:
+        ref = sim.run(stop)
+    finally:
+        sim.close()
+    for n in (*_PLANT_OUT, "fallen"):
+        np.testing.assert_array_equal(got.columns[f"plant.{n}"], ref.columns[f"plant.{n}"])
+
+
+@pytest.mark.fmu
+@pytest.mark.mujoco
+def test_push_recovery_ssp_is_the_torque_controlled_adjusted_pair(
+    fmu_dir: Path, tmp_path: Path
+) -> None:
+    """``cps_biped_push.ssp`` binds location + timing adjustment with the biped's adjuster
+    settings on the controller and torque control on the plant; the master runs it as
+    build_system runs the same pair, bit for bit."""
+    from dataclasses import replace
+
+    from cpmodel.biped import BIPED_ADJUST_PARAMETERS, BipedParameters, biped_gait
+    from cpmodel.gait import GaitPlan
+    from fmu.ssp import read_ssp, run_ssp
+
+    models = ("CapturePointController", "PreviewController", "LipPlant", "BipedPlant")
+    paths = {p.stem: p for p in write_system_ssps(tmp_path, {m: fmu_dir / f"{m}.fmu"
+                                                             for m in models})}  # fmt: skip
+    sys_ = read_ssp(paths["cps_biped_push"], tmp_path / "x")
+    ctrl, plant = sys_.components
+    assert ctrl.parameters["step_adjustment"] == 2
+    for name, value in BIPED_ADJUST_PARAMETERS.items():
+        assert ctrl.parameters[name] == pytest.approx(value, abs=0.0), name
+    assert plant.parameters["torque_control"] in (True, 1, 1.0)
+    assert read_ssp(paths["cps_biped"], tmp_path / "y").components[1].parameters[
+        "torque_control"] in (False, 0, 0.0)
+    plan = GaitPlan.from_parameters(replace(biped_gait(default_gait().params),
+                                            step_adjustment="timing"))  # fmt: skip
+    stop = 0.3
+    got = run_ssp(paths["cps_biped_push"], stop_time=stop)
+    sim = build_system("cps", fmu_dir, plan=plan,
+                       plant=BipedParameters.for_plan(plan, torque_control=True),
                        plant_name="biped")  # fmt: skip
     sim.record([(f"plant.{n}", "plant", n) for n in (*_PLANT_OUT, "fallen")])
     try:
