@@ -106,25 +106,23 @@ def write_system_ssps(out_dir: str | Path, fmus: Mapping[str, Path]) -> list[Pat
     for the controllers whose FMU is there too; with the biped also
     ``<controller>_biped_push.ssp`` for :data:`PUSH_SYSTEM_CONTROLLERS`."""
     out = []
+
+    def write(name: str, comps: list[SspComponent]) -> None:
+        conns = connections_by_name({c.name: c.fmu for c in comps})
+        out.append(write_ssp(Path(out_dir) / f"{name}.ssp", name, comps, conns,
+                             stop_time=STOP_TIME))  # fmt: skip
+
     for plant_name, plant_model in PLANT_FMU.items():
         if plant_model not in fmus:
             continue
         for controller, (model, _fixed) in CONTROLLER_FMU.items():
             if model not in fmus:
                 continue
-            comps = system_components(controller, fmus, plant_name=plant_name)
-            conns = connections_by_name({c.name: c.fmu for c in comps})
-            name = f"{controller}_{plant_name}"
-            out.append(write_ssp(Path(out_dir) / f"{name}.ssp", name, comps, conns,
-                                 stop_time=STOP_TIME))  # fmt: skip
+            write(f"{controller}_{plant_name}",
+                  system_components(controller, fmus, plant_name=plant_name))
         if plant_name != "biped":
             continue
         for controller in PUSH_SYSTEM_CONTROLLERS:
-            if CONTROLLER_FMU[controller][0] not in fmus:
-                continue
-            comps = push_recovery_components(controller, fmus)
-            conns = connections_by_name({c.name: c.fmu for c in comps})
-            name = f"{controller}_biped_push"
-            out.append(write_ssp(Path(out_dir) / f"{name}.ssp", name, comps, conns,
-                                 stop_time=STOP_TIME))  # fmt: skip
+            if CONTROLLER_FMU[controller][0] in fmus:
+                write(f"{controller}_biped_push", push_recovery_components(controller, fmus))
     return out

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,8 @@ from cpmodel.errors import InvalidParameterError
 from cpmodel.fast import BufferedFunction
 from cpmodel.polygon import closest_point_unchecked
 
-__all__ = ["BipedRowsRun", "Row", "drive_rows", "quasi_static_step"]
+__all__ = ["BipedRowsRun", "Row", "assert_replays", "controller_inputs", "drive_rows",
+           "quasi_static_step"]
 
 Row = Mapping[str, float]
 RowSource = Callable[[float, BipedOutputs, BipedPlant], Row]
@@ -187,3 +189,22 @@ def quasi_static_step(
                 "foot_right_yaw": feet[1, 3]}  # fmt: skip
 
     return row, round(total / 0.001)
+
+
+def controller_inputs(out: object, push: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``u`` (:data:`BIPED_INPUT_NAMES` order) filled from a CP controller's output ``out``
+    (:class:`~cpmodel.controllers.ControllerOutput`) and the push force ``push`` [N]."""
+    o: Any = out
+    u[0:2], u[2:5], u[5:8], u[8] = o.zmp_cmd, o.foot_left, o.foot_right, o.support
+    u[9:11], u[11], u[12] = push, o.foot_left_yaw, o.foot_right_yaw
+    return u
+
+
+def assert_replays(plant: BipedPlant, saved: np.ndarray,
+                   replay: list[tuple[np.ndarray, np.ndarray]]) -> None:
+    """Restore ``saved`` and step the recorded inputs again: every state bit for bit as
+    recorded."""
+    plant.set_state(saved)
+    for ui, state in replay:
+        plant.step_array(1, ui)
+        np.testing.assert_array_equal(plant.get_state(), state)

@@ -21,6 +21,7 @@ from cpmodel.cp_control import ControlMode
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitParameters, GaitPlan
 from cpmodel.simulation import PushProfile
+from tests.biped_commands import assert_replays, controller_inputs
 
 pytestmark = pytest.mark.mujoco
 
@@ -110,8 +111,7 @@ def test_offsets_act_during_the_push_leak_back_and_restore() -> None:
     for k in range(len(t)):
         y = plant.outputs()
         o = ctrl.step(float(t[k]), y.com, y.com_vel, (y.contact_left, y.contact_right))
-        u[0:2], u[2:5], u[5:8], u[8] = o.zmp_cmd, o.foot_left, o.foot_right, o.support
-        u[9:11], u[11], u[12] = forces[k], o.foot_left_yaw, o.foot_right_yaw
+        controller_inputs(o, forces[k], u)
         offsets = plant.get_state()[_OFFSETS]
         if t[k] < push.t_start:
             assert np.all(offsets == 0.0)
@@ -125,10 +125,7 @@ def test_offsets_act_during_the_push_leak_back_and_restore() -> None:
     assert peak > 0.01  # the flattening acted [rad]
     assert np.max(np.abs(plant.get_state()[_OFFSETS])) < 1e-6  # and leaked back at rest
     assert saved is not None
-    plant.set_state(saved)
-    for ui, state in replay:
-        plant.step_array(1, ui)
-        np.testing.assert_array_equal(plant.get_state(), state)
+    assert_replays(plant, saved, replay)
 
 
 @pytest.mark.slow

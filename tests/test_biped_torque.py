@@ -23,6 +23,7 @@ from cpmodel.cp_control import ControlMode
 from cpmodel.errors import InvalidParameterError
 from cpmodel.gait import GaitParameters, GaitPlan
 from cpmodel.simulation import PushProfile
+from tests.biped_commands import assert_replays, controller_inputs
 
 pytestmark = pytest.mark.mujoco
 
@@ -155,8 +156,7 @@ def test_torque_control_state_restores() -> None:
     for k in range(k_save + 300):
         y = plant.outputs()
         o = ctrl.step(float(t[k]), y.com, y.com_vel, (y.contact_left, y.contact_right))
-        u[0:2], u[2:5], u[5:8], u[8] = o.zmp_cmd, o.foot_left, o.foot_right, o.support
-        u[9:11], u[11], u[12] = forces[k], o.foot_left_yaw, o.foot_right_yaw
+        controller_inputs(o, forces[k], u)
         if k == k_save:
             saved = plant.get_state()
         plant.step_array(1, u)
@@ -164,10 +164,7 @@ def test_torque_control_state_restores() -> None:
             replay.append((u.copy(), plant.get_state()))
     assert not plant.outputs().fallen
     assert saved is not None
-    plant.set_state(saved)
-    for ui, state in replay:
-        plant.step_array(1, ui)
-        np.testing.assert_array_equal(plant.get_state(), state)
+    assert_replays(plant, saved, replay)
 
 
 @pytest.mark.slow

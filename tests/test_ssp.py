@@ -418,13 +418,31 @@ def test_native_ssps_run_in_libcosim_and_the_master(
                 assert err <= LIBCOSIM_TOL, (name, key, err)
 
 
+def _assert_master_runs_it_as_build_system(
+    ssp: Path, fmu_dir: Path, plan: object, plant: object, stop: float = 0.3
+) -> None:
+    """CPS against the BipedPlant: the master runs the ``.ssp`` as build_system runs the
+    same pair, bit for bit (the plant's outputs and fall flag)."""
+    from fmu.ssp import run_ssp
+
+    got = run_ssp(ssp, stop_time=stop)
+    sim = build_system("cps", fmu_dir, plan=plan, plant=plant, plant_name="biped")  # type: ignore[arg-type]
+    sim.record([(f"plant.{n}", "plant", n) for n in (*_PLANT_OUT, "fallen")])
+    try:
+        ref = sim.run(stop)
+    finally:
+        sim.close()
+    for n in (*_PLANT_OUT, "fallen"):
+        np.testing.assert_array_equal(got.columns[f"plant.{n}"], ref.columns[f"plant.{n}"])
+
+
 @pytest.mark.fmu
 @pytest.mark.mujoco
 def test_biped_ssps_are_written_and_run_in_the_master(fmu_dir: Path, tmp_path: Path) -> None:
     """With BipedPlant.fmu, write_system_ssps adds <controller>_biped.ssp (the plant for the
     default plan); the master runs it as build_system runs the biped pair, bit for bit."""
     from cpmodel.biped import BipedParameters
-    from fmu.ssp import read_ssp, run_ssp
+    from fmu.ssp import read_ssp
 
     models = ("CapturePointController", "PreviewController", "LipPlant", "BipedPlant")
     paths = {p.stem: p for p in write_system_ssps(tmp_path, {m: fmu_dir / f"{m}.fmu"
@@ -435,17 +453,8 @@ def test_biped_ssps_are_written_and_run_in_the_master(fmu_dir: Path, tmp_path: P
     assert [c.name for c in sys_.components] == ["controller", "plant"]
     assert sys_.components[1].fmu.name == "BipedPlant.fmu"
     plan = default_gait()
-    stop = 0.3
-    got = run_ssp(paths["cps_biped"], stop_time=stop)
-    sim = build_system("cps", fmu_dir, plan=plan, plant=BipedParameters.for_plan(plan),
-                       plant_name="biped")  # fmt: skip
-    sim.record([(f"plant.{n}", "plant", n) for n in (*_PLANT_OUT, "fallen")])
-    try:
-        ref = sim.run(stop)
-    finally:
-        sim.close()
-    for n in (*_PLANT_OUT, "fallen"):
-        np.testing.assert_array_equal(got.columns[f"plant.{n}"], ref.columns[f"plant.{n}"])
+    _assert_master_runs_it_as_build_system(paths["cps_biped"], fmu_dir, plan,
+                                           BipedParameters.for_plan(plan))  # fmt: skip
 
 
 @pytest.mark.fmu
@@ -460,7 +469,7 @@ def test_push_recovery_ssp_is_the_torque_controlled_adjusted_pair(
 
     from cpmodel.biped import BIPED_ADJUST_PARAMETERS, BipedParameters, biped_gait
     from cpmodel.gait import GaitPlan
-    from fmu.ssp import read_ssp, run_ssp
+    from fmu.ssp import read_ssp
 
     models = ("CapturePointController", "PreviewController", "LipPlant", "BipedPlant")
     paths = {p.stem: p for p in write_system_ssps(tmp_path, {m: fmu_dir / f"{m}.fmu"
@@ -475,18 +484,8 @@ def test_push_recovery_ssp_is_the_torque_controlled_adjusted_pair(
         "torque_control"] in (False, 0, 0.0)
     plan = GaitPlan.from_parameters(replace(biped_gait(default_gait().params),
                                             step_adjustment="timing"))  # fmt: skip
-    stop = 0.3
-    got = run_ssp(paths["cps_biped_push"], stop_time=stop)
-    sim = build_system("cps", fmu_dir, plan=plan,
-                       plant=BipedParameters.for_plan(plan, torque_control=True),
-                       plant_name="biped")  # fmt: skip
-    sim.record([(f"plant.{n}", "plant", n) for n in (*_PLANT_OUT, "fallen")])
-    try:
-        ref = sim.run(stop)
-    finally:
-        sim.close()
-    for n in (*_PLANT_OUT, "fallen"):
-        np.testing.assert_array_equal(got.columns[f"plant.{n}"], ref.columns[f"plant.{n}"])
+    _assert_master_runs_it_as_build_system(paths["cps_biped_push"], fmu_dir, plan,
+                                           BipedParameters.for_plan(plan, torque_control=True))
 
 
 def test_read_ssp_refuses_what_it_cannot_read(tmp_path: Path) -> None:

@@ -437,6 +437,7 @@ def _cmd_biped(args: argparse.Namespace) -> int:
     import time
 
     from verification.biped.bench import run_biped_bench
+    from verification.biped.push import ADJUSTMENT_LABELS
 
     t0 = time.perf_counter()
     res = run_biped_bench(args.out, quick=args.quick, push=not args.no_push,
@@ -449,9 +450,8 @@ def _cmd_biped(args: argparse.Namespace) -> int:
     for p in res.pushes:
         print(f"  push {p.controller}/{p.case}: survives {p.force:.1f} N for {p.duration:g} s")
     for p in res.pushes_stepping:
-        how = "fixed footholds" if p.step_adjustment == "fixed" else (
-            "location" if p.step_adjustment == "location" else "location + timing")
-        print(f"  push {p.controller}/{p.case}, torque control, {how}: "
+        print(f"  push {p.controller}/{p.case}, torque control, "
+              f"{ADJUSTMENT_LABELS[p.step_adjustment]}: "
               f"survives {p.force:.1f} N for {p.duration:g} s")
     if res.render is not None:
         print(f"  render: {res.render.gif}")

@@ -262,6 +262,7 @@ def run_biped_bench(
                                                  res.lip_runs.get(("cpt", "Tid")))  # fmt: skip
     res.timings["zmp_lag_and_lip"] = time.perf_counter() - t0
 
+    cp_ctrls = [c for c in ctrls if c in ("cpt", "cps")]  # the step-adjusting controllers
     if push:
         t0 = time.perf_counter()
         push_ctrls = ctrls[:1] if quick else ctrls
@@ -273,24 +274,20 @@ def run_biped_bench(
             common = 1.5 * cpt_fwd[0].force
             for c in tqdm(ctrls, desc="push response", unit="run", disable=not progress):
                 res.push_responses.append(push_response(plan, c, "forward", common))  # type: ignore[arg-type]
-        step_ctrls = [c for c in ctrls if c in ("cpt", "cps")]
-        if step_ctrls and not quick and "forward" in [push_case(k).name for k in cases]:
+        if cp_ctrls and not quick and "forward" in [push_case(k).name for k in cases]:
             # push recovery by stepping: the torque-controlled biped, fixed footholds and
             # location + timing (the biped's adjuster settings), forward mid step 2
-            for adjust in ("fixed", "timing"):
-                gait = replace(biped_gait(plan.params), step_adjustment=adjust)
-                res.pushes_stepping.extend(push_recovery(
-                    GaitPlan.from_parameters(gait), step_ctrls, ["forward"], tolerance=tol,
-                    high=400.0, workers=push_workers, progress=progress,
-                    torque_control=True))  # fmt: skip
+            res.pushes_stepping.extend(push_recovery(
+                GaitPlan.from_parameters(biped_gait(plan.params)), cp_ctrls, ["forward"],
+                tolerance=tol, high=400.0, workers=push_workers, progress=progress,
+                torque_control=True, step_adjustments=("fixed", "timing")))  # fmt: skip
         res.timings["push_recovery"] = time.perf_counter() - t0
 
-    map_ctrls = [c for c in ctrls if c in ("cpt", "cps")]
-    if push_map and map_ctrls:
+    if push_map and cp_ctrls:
         t0 = time.perf_counter()
         settings = PushMapSettings(gait=plan.params, n_grid=2 if quick else 8,
                                    tolerance=50.0 if quick else 5.0)  # fmt: skip
-        map_cases = push_map_cases(("biped", "biped-torque"), map_ctrls, (0, 2),
+        map_cases = push_map_cases(("biped", "biped-torque"), cp_ctrls, (0, 2),
                                    angles=DIRECTIONS[::2] if quick else DIRECTIONS,
                                    onsets=(0.5,) if quick else ONSETS)  # fmt: skip
         run_on = partial(dask_map, progress=progress, desc="push map")  # one Dask worker per core

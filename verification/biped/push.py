@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -20,6 +20,7 @@ from verification.biped.impact import zmp_at_edge
 from verification.campaign.dask_map import dask_map
 
 __all__ = [
+    "ADJUSTMENT_LABELS",
     "PUSH_CASES",
     "PUSH_DURATION",
     "PushCase",
@@ -123,6 +124,11 @@ def find_max_push(
     return lo, trials
 
 
+#: How each ``step_adjustment`` reads in reports and on the console.
+ADJUSTMENT_LABELS: dict[str, str] = {"fixed": "fixed footholds", "location": "location",
+                                     "timing": "location + timing"}  # fmt: skip
+
+
 @dataclass(frozen=True)
 class PushCase:
     """A push of the search: ``direction`` axis (+x or +y) in the middle of ``phase``."""
@@ -220,8 +226,10 @@ def push_recovery(
     workers: int | None = None,
     progress: bool = False,
     torque_control: bool = False,
+    step_adjustments: Sequence[str] | None = None,
 ) -> list[PushRecovery]:
-    """Largest survivable push for every (controller, case), by bisection.
+    """Largest survivable push for every (step adjustment, case, controller), by bisection,
+    all on one set of workers.
 
     Parameters
     ----------
@@ -241,13 +249,18 @@ def push_recovery(
         tqdm progress bar.
     torque_control : bool
         The biped with torque control (:attr:`cpmodel.biped.BipedParameters.torque_control`).
+    step_adjustments : sequence of str, optional
+        ``step_adjustment`` values to search, each on ``plan`` with it replaced (default:
+        the plan's own).
     """
     plan = plan if plan is not None else default_gait()
     ctrls = check_controllers(controllers)
     cs = [push_case(c) for c in cases]
     tol = check_positive(tolerance, "tolerance", "N")
     hi = check_positive(high, "high", "N")
-    jobs = [(plan.params, c, k, tol, hi, bool(torque_control)) for k in cs for c in ctrls]
+    gaits = [plan.params] if step_adjustments is None else [
+        replace(plan.params, step_adjustment=a) for a in step_adjustments]
+    jobs = [(g, c, k, tol, hi, bool(torque_control)) for g in gaits for k in cs for c in ctrls]
     return dask_map(_push_star, jobs, workers=workers, progress=progress,
                     desc="push recovery")  # fmt: skip
 

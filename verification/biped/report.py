@@ -18,7 +18,7 @@ from verification.bench_report import MISSING, saturated_decay
 from verification.biped.common import CONTROLLERS, biped_mass, leg_mass
 from verification.biped.identification import FALL_GUARD, FALLEN_WINDOW
 from verification.biped.impact import IMPACT_CP_WINDOW, zmp_at_edge
-from verification.biped.push import PUSH_DURATION
+from verification.biped.push import ADJUSTMENT_LABELS, PUSH_DURATION
 from verification.biped.results import BipedBenchResult
 from verification.metrics import RunMetrics
 from verification.push_map import push_map_table
@@ -312,9 +312,8 @@ def write_biped_report(res: BipedBenchResult, path: str | Path) -> Path:
               "| controller | footholds | survives [N] | falls at [N] | impulse [N s] | "
               "Δv of the COM [m/s] | trials |", "|" + "---|" * 7]  # fmt: skip
         for x in res.pushes_stepping:
-            how = {"fixed": "fixed", "location": "location",
-                   "timing": "location + timing"}[x.step_adjustment]
-            L.append(f"| {x.controller} | {how} | {x.force:.1f} | "
+            L.append(f"| {x.controller} | {ADJUSTMENT_LABELS[x.step_adjustment]} | "
+                     f"{x.force:.1f} | "
                      f"{'none fell' if x.first_failing is None else f'{x.first_failing:.1f}'} | "
                      f"{x.impulse:.2f} | {x.impulse / mass:.3f} | {len(x.trials)} |")  # fmt: skip
         by = {(x.controller, x.step_adjustment): x.force for x in res.pushes_stepping}

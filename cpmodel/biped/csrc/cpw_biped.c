@@ -285,14 +285,20 @@ double cpw_ik_solve(cpw_ik *ik, const double com[3], const double foot_left[3],
     return res;
 }
 
-void cpw_ik_track(cpw_ik *ik, const double com[3], const double foot_left[3],
-                  const double foot_right[3], int iterations, double foot_left_yaw,
-                  double foot_right_yaw) {
-    cpw_ik_set_yaw_targets(ik, foot_left_yaw, foot_right_yaw);
+/* `iterations` Newton steps from the current configuration (yaw targets set) */
+static void ik_iterate(cpw_ik *ik, const double com[3], const double foot_left[3],
+                       const double foot_right[3], int iterations) {
     for (int i = 0; i < iterations; i++) {
         cpw_ik_residual(ik, com, foot_left, foot_right);
         cpw_ik_newton_step(ik);
     }
+}
+
+void cpw_ik_track(cpw_ik *ik, const double com[3], const double foot_left[3],
+                  const double foot_right[3], int iterations, double foot_left_yaw,
+                  double foot_right_yaw) {
+    cpw_ik_set_yaw_targets(ik, foot_left_yaw, foot_right_yaw);
+    ik_iterate(ik, com, foot_left, foot_right, iterations);
 }
 
 /* ================================================================== estimator */
@@ -324,17 +330,24 @@ static void jac_times(const double *jac, const double *x, double y[3]) {
     }
 }
 
+/* the kinematics of the sensed configuration, base at the origin */
+static void estimator_pose(cpw_estimator *e, const double imu_quat[4],
+                           const double joint_pos[CPW_NU]) {
+    mjData *d = e->d;
+    for (int i = 0; i < 3; i++) d->qpos[i] = 0.0;
+    for (int i = 0; i < 4; i++) d->qpos[3 + i] = imu_quat[i];
+    for (int j = 0; j < CPW_NU; j++) d->qpos[7 + j] = joint_pos[j];
+    mj_kinematics(e->m, d);
+    mj_comPos(e->m, d);
+}
+
 void cpw_estimate(cpw_estimator *e, const double wrenches[12], const double imu_quat[4],
                   const double imu_gyro[3], const double joint_pos[CPW_NU],
                   const double joint_vel[CPW_NU], int support, const double anchors[6],
                   double out[CPW_N_MEAS]) {
     const mjModel *m = e->m;
     mjData *d = e->d;
-    for (int i = 0; i < 3; i++) d->qpos[i] = 0.0;
-    for (int i = 0; i < 4; i++) d->qpos[3 + i] = imu_quat[i];
-    for (int j = 0; j < CPW_NU; j++) d->qpos[7 + j] = joint_pos[j];
-    mj_kinematics(m, d);
-    mj_comPos(m, d);
+    estimator_pose(e, imu_quat, joint_pos);
     for (int i = 0; i < 3; i++) e->qvel[i] = 0.0;
     for (int i = 0; i < 3; i++) e->qvel[3 + i] = imu_gyro[i];
     for (int j = 0; j < CPW_NU; j++) e->qvel[6 + j] = joint_vel[j];
@@ -745,10 +758,10 @@ int cpw_biped_init(cpw_biped *b, const mjModel *m, mjData *d, cpw_ik *ik, mjData
         return 1;
     }
     if ((b->torso = lookup(m, mjOBJ_BODY, "torso", err, n)) < 0) return 1;
-    for (int j = 0; j < CPW_NU; j++) {
-        b->kv_over_kp[j] = m->actuator_biasprm[mjNBIAS * j + 2] / m->actuator_biasprm[mjNBIAS * j + 1];
-        b->kp_nominal[j] = m->actuator_gainprm[mjNGAIN * j];
+    for (int j = 0; j < CPW_NU; j++) { /* MuJoCo's position actuator: bias (0, -kp, -kv) */
+        b->kp_nominal[j] = -m->actuator_biasprm[mjNBIAS * j + 1];
         b->kv_nominal[j] = -m->actuator_biasprm[mjNBIAS * j + 2];
+        b->kv_over_kp[j] = b->kv_nominal[j] / b->kp_nominal[j];
     }
     b->total_mass = mj_getTotalmass(m);
     b->substeps = (int)nearbyint(p->control_period / p->physics_timestep);
@@ -850,10 +863,7 @@ int cpw_biped_step(cpw_biped *b, int n_periods, const double u[CPW_N_INPUTS], ch
                 memcpy(target, b->meas, sizeof target);
                 if (profile) t1 = now();
                 memcpy(b->ik->d->qpos + 3, b->d->qpos + 3, 4 * sizeof(double));
-                for (int i = 0; i < b->p.ik_iterations; i++) {
-                    cpw_ik_residual(b->ik, target, anchors, anchors + 3);
-                    cpw_ik_newton_step(b->ik);
-                }
+                ik_iterate(b->ik, target, anchors, anchors + 3, b->p.ik_iterations);
             } else {
                 cpw_zmp_update(&b->zmp, zmp_cmd, b->meas, b->meas + 6);
                 target[0] = b->zmp.com[0];
@@ -981,12 +991,7 @@ int cpw_biped_set_state(cpw_biped *b, const double *s) {
     b->bad_qacc = bad_count(d);
     /* the estimator's kinematics of the restored sensed configuration (torque control reads
      * them before the next period's estimate) */
-    mjData *ed = b->est.d;
-    for (int i = 0; i < 3; i++) ed->qpos[i] = 0.0;
-    for (int i = 0; i < 4; i++) ed->qpos[3 + i] = d->qpos[3 + i];
-    for (int j = 0; j < CPW_NU; j++) ed->qpos[7 + j] = d->qpos[7 + j];
-    mj_kinematics(m, ed);
-    mj_comPos(m, ed);
+    estimator_pose(&b->est, d->qpos + 3, d->qpos + 7);
     return 0;
 }
 
