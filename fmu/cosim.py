@@ -191,7 +191,13 @@ def biped_plant_of(plan: GaitPlan, values: Mapping[str, Any]) -> BipedParameters
             kw[field_name] = bool(value) if field_name in booleans else value
         else:
             raise InvalidParameterError(name, value, "a BipedPlant FMU parameter")
-    return BipedParameters.for_plan(plan, com_bias=(bias[0], bias[1]), **kw)
+    try:
+        return BipedParameters.for_plan(plan, com_bias=(bias[0], bias[1]), **kw)
+    except InvalidParameterError as exc:  # name the FMU parameter (stance_width: step_width)
+        fmu_name = _BIPED_FMU_PARAMETERS.get(exc.name, exc.name)
+        if fmu_name == exc.name:
+            raise
+        raise InvalidParameterError(fmu_name, exc.value, exc.allowed) from None
 
 
 def _check_plant(plant: Any, plant_name: str, plan: GaitPlan) -> float:

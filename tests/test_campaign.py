@@ -483,3 +483,13 @@ def test_biped_plant_parameters_reach_the_plant(tmp_path: Path) -> None:
            "wall_time": 1.0}  # fmt: skip
     table = pq.read_table(write_chunk(tmp_path, spec, [row]))
     assert table.column("torque_control").to_pylist() == [True]
+
+
+def test_biped_plant_of_refuses_what_is_no_plant_parameter() -> None:
+    from cpmodel.gait import default_gait
+    from fmu.cosim import biped_plant_of
+
+    with pytest.raises(InvalidParameterError, match=r"zmp_lag.*a BipedPlant FMU parameter"):
+        biped_plant_of(default_gait(), {"zmp_lag": 0.1})
+    with pytest.raises(InvalidParameterError, match="step_width"):  # the plant's own range
+        biped_plant_of(default_gait(), {"step_width": 0.9})

@@ -108,6 +108,8 @@ def test_bad_cases() -> None:
         adjusted_plan(default_gait(), 3)
     with pytest.raises(InvalidParameterError, match="tolerance"):
         PushMapSettings(tolerance=0.0)
+    with pytest.raises(InvalidParameterError, match="upper force for 'biped-torque'"):
+        PushMapSettings(high=(("lip", 400.0),)).high_for("biped-torque")
 
 
 def test_cli_refuses_bad_arguments_before_running(capsys: pytest.CaptureFixture[str]) -> None:
